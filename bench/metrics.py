@@ -1,0 +1,58 @@
+"""Traces -> one row of metrics.  Pure functions, no simulation, no plotting."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from bench.scenario import Scenario
+
+
+def error_metrics(trace: pd.DataFrame) -> dict[str, float]:
+    """RMS, max and final tracking error [m] over the steps (the t = 0 row excluded)."""
+    e = trace["error_m"].to_numpy()[1:]
+    if e.size == 0:
+        return {"rms_error_m": np.nan, "max_error_m": np.nan, "final_error_m": np.nan}
+    return {
+        "rms_error_m": float(np.sqrt(np.mean(e**2))),
+        "max_error_m": float(np.max(e)),
+        "final_error_m": float(e[-1]),
+    }
+
+
+def obstacle_distances(trace: pd.DataFrame, scenario: Scenario) -> np.ndarray:
+    """Per row, min over obstacles of |p_EE - c| - R_o [m]; empty if no obstacles."""
+    if not scenario.obstacles:
+        return np.full(len(trace), np.nan)
+    p = trace[["ee_x", "ee_y", "ee_z"]].to_numpy()
+    d = [np.linalg.norm(p - np.asarray(o.center), axis=1) - o.radius for o in scenario.obstacles]
+    return np.min(np.vstack(d), axis=0)
+
+
+def timing_metrics(step_time_ns: np.ndarray, dt: float, warmup: int) -> dict[str, float]:
+    """Step-time statistics [us] of `method.step` alone, the first `warmup` steps excluded."""
+    t = step_time_ns[warmup:] if step_time_ns.size > warmup else step_time_ns
+    if t.size == 0:
+        return {
+            "step_time_median_us": np.nan,
+            "step_time_p95_us": np.nan,
+            "step_time_max_us": np.nan,
+            "deadline_miss_rate": np.nan,
+        }
+    us = t / 1e3
+    return {
+        "step_time_median_us": float(np.median(us)),
+        "step_time_p95_us": float(np.percentile(us, 95)),
+        "step_time_max_us": float(np.max(us)),
+        "deadline_miss_rate": float(np.mean(us > dt * 1e6)),
+    }
+
+
+def is_success(row: dict, scenario: Scenario) -> bool:
+    s = scenario.success
+    if row["status"] != "ok":
+        return False
+    ok = row["rms_error_m"] <= s.rms_error_m and row["final_error_m"] <= s.final_error_m
+    if scenario.obstacles:
+        ok = ok and row["min_obstacle_distance_m"] >= s.min_obstacle_distance_m
+    return bool(ok)

@@ -1,0 +1,71 @@
+"""The one kinematic simulator every method runs on.
+
+Differential-drive base (no sideways slip) integrated exactly over dt for a constant
+input (an arc, not an Euler step), arm joints integrated exactly (constant rate), inputs
+saturated to the robot's limits and arm positions clamped to their limits.  Every
+saturation is recorded.  The plant decides nothing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from robots.model import Limits
+
+Array = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class PlantStep:
+    """Result of one plant step.
+
+    Attributes:
+        state: Next state s(k+1) = [x, y, phi, arm...].
+        u_applied: The input after saturation.
+        input_saturated: Per input component, whether it was clipped to a limit.
+        joint_clamped: Per arm joint, whether its position was clamped to a limit.
+    """
+
+    state: Array
+    u_applied: Array
+    input_saturated: npt.NDArray[np.bool_]
+    joint_clamped: npt.NDArray[np.bool_]
+
+    @property
+    def saturated(self) -> bool:
+        return bool(self.input_saturated.any() or self.joint_clamped.any())
+
+
+def unicycle_arc(x: float, y: float, phi: float, v: float, omega: float, dt: float) -> Array:
+    """Exact pose after moving at constant (v, omega) for dt [s] from (x, y, phi)."""
+    dphi = omega * dt
+    # sinc form: exact for all omega, no division blow-up near omega = 0
+    half = 0.5 * dphi
+    chord = v * dt * (np.sinc(half / np.pi))
+    mid = phi + half
+    return np.array([x + chord * np.cos(mid), y + chord * np.sin(mid), phi + dphi])
+
+
+class Plant:
+    """Kinematic plant with the limits of one robot."""
+
+    def __init__(self, limits: Limits) -> None:
+        self.limits = limits
+
+    def step(self, s: Array, u: Array, dt: float) -> PlantStep:
+        lim = self.limits
+        u = np.asarray(u, dtype=float)
+        u_sat = np.clip(u, lim.u_lower, lim.u_upper)
+        input_saturated = u_sat != u
+        base = unicycle_arc(s[0], s[1], s[2], u_sat[0], u_sat[1], dt)
+        arm = s[3:] + u_sat[2:] * dt
+        arm_c = np.clip(arm, lim.q_lower, lim.q_upper)
+        joint_clamped = arm_c != arm
+        if joint_clamped.any():
+            # the joint stopped at its limit: the rate actually applied is smaller
+            u_sat = u_sat.copy()
+            u_sat[2:] = (arm_c - s[3:]) / dt
+        return PlantStep(np.concatenate([base, arm_c]), u_sat, input_saturated, joint_clamped)

@@ -1,0 +1,213 @@
+"""The loop: for each step, time `method.step`, integrate the plant, record.
+
+A method that raises, returns a non-finite or mis-shaped command, or lets the error grow
+past the scenario's bound ends its own run with a status; the runner never crashes and
+the other runs go on.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import traceback
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from bench import metrics
+from bench.errors import BenchError, MethodFailure
+from bench.plant import Plant
+from bench.provenance import environment_id, git_state, now_utc
+from bench.results import run_id
+from bench.scenario import Scenario, initial_state
+from methods.base import Method, Observation, settings_dict
+from methods.registry import make_settings, method_class
+from robots.model import Robot, load_robot
+
+WARMUP_STEPS = 5
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """One run: its row (the `runs.csv` columns) and its per-step trace."""
+
+    row: dict[str, Any]
+    trace: pd.DataFrame
+
+
+def settings_json(settings: Any) -> str:
+    return json.dumps(settings_dict(settings), sort_keys=True, separators=(",", ":"))
+
+
+def run(
+    method_name: str,
+    scenario: Scenario,
+    *,
+    overrides: dict[str, Any] | None = None,
+    robot_name: str | None = None,
+    seed: int = 0,
+    method: Method | None = None,
+) -> RunResult:
+    """Run one method on one scenario.  `BenchError` only for the user's mistakes
+    (unknown names, bad settings); everything the method does wrong becomes the row."""
+    settings = method.settings if method is not None else make_settings(method_name, overrides)
+    if method is None:
+        method = method_class(method_name)(settings)
+    robot = load_robot(robot_name or scenario.robot)
+    if robot.name != scenario.robot and scenario.initial is not None:
+        # the explicit start pose belongs to the scenario's own robot
+        scenario = _without_initial(scenario)
+    s = initial_state(scenario, robot)
+    return _loop(method_name, method, settings, scenario, robot, s, seed)
+
+
+def _without_initial(scenario: Scenario) -> Scenario:
+    import dataclasses
+
+    return dataclasses.replace(scenario, initial=None)
+
+
+def _loop(
+    name: str, method: Method, settings: Any, sc: Scenario, robot: Robot, s0: np.ndarray, seed: int
+) -> RunResult:
+    plant = Plant(robot.limits)
+    ref = sc.reference
+    n, dt = sc.steps, sc.dt
+    method.seed = seed  # type: ignore[attr-defined]
+    nu, ns = robot.nu, robot.n_state
+    S = np.full((n + 1, ns), np.nan)
+    P = np.full((n + 1, 3), np.nan)
+    U = np.full((n + 1, nu), np.nan)
+    UA = np.full((n + 1, nu), np.nan)
+    SAT = np.zeros(n + 1, dtype=bool)
+    T_NS = np.zeros(n + 1, dtype=np.int64)
+    infos: list[dict[str, float]] = [{}]
+    S[0], P[0] = s0, robot.ee_position(s0)
+    status, message, diverged_step, done = "ok", "", np.nan, 0
+    bound = sc.success.diverge_error_m
+
+    t0 = time.perf_counter_ns()
+    try:
+        method.reset(robot, sc, s0.copy())
+        setup_ms = (time.perf_counter_ns() - t0) / 1e6
+    except MethodFailure as exc:
+        setup_ms = (time.perf_counter_ns() - t0) / 1e6
+        status, message = exc.status, exc.message
+        n = 0
+    except Exception as exc:  # a method's bug is its row, not our crash
+        setup_ms = (time.perf_counter_ns() - t0) / 1e6
+        status, message, n = "error", _describe(exc), 0
+
+    s = s0
+    for k in range(n):
+        obs = Observation(k=k, t=k * dt, state=s.copy())
+        try:
+            a = time.perf_counter_ns()
+            cmd = method.step(obs, ref)
+            T_NS[k + 1] = time.perf_counter_ns() - a
+        except MethodFailure as exc:
+            status, message = exc.status, f"step {k}: {exc.message}"
+            break
+        except Exception as exc:
+            status, message = "error", f"step {k}: {_describe(exc)}"
+            break
+        u = np.asarray(cmd.u, dtype=float)
+        if u.shape != (nu,):
+            status, message = "error", f"step {k}: command has shape {u.shape}, expected ({nu},)"
+            break
+        if not np.all(np.isfinite(u)):
+            status, message, diverged_step = "diverged", f"step {k}: non-finite command", k
+            break
+        ps = plant.step(s, u, dt)
+        s = ps.state
+        p = robot.ee_position(s)
+        S[k + 1], P[k + 1], U[k + 1], UA[k + 1], SAT[k + 1] = s, p, u, ps.u_applied, ps.saturated
+        infos.append(cmd.info)
+        done = k + 1
+        err = float(np.linalg.norm(p - ref.position((k + 1) * dt)))
+        if not np.isfinite(err) or err > bound:
+            status, diverged_step = "diverged", k
+            message = f"step {k}: tracking error {err:.3g} m exceeds the bound {bound} m"
+            break
+
+    trace = _trace(robot, sc, S[: done + 1], P[: done + 1], U[: done + 1], UA[: done + 1],
+                   SAT[: done + 1], T_NS[: done + 1], infos, dt)  # fmt: skip
+    row = _row(name, settings, sc, robot, seed, status, message, trace, T_NS[1 : done + 1],
+               SAT[1 : done + 1], diverged_step, setup_ms, infos)  # fmt: skip
+    return RunResult(row=row, trace=trace)
+
+
+def _describe(exc: BaseException) -> str:
+    tb = traceback.extract_tb(exc.__traceback__)
+    where = f" at {tb[-1].filename.rsplit('/', 1)[-1]}:{tb[-1].lineno}" if tb else ""
+    return f"{type(exc).__name__}: {exc}{where}"
+
+
+def _trace(robot, sc, S, P, U, UA, SAT, T_NS, infos, dt) -> pd.DataFrame:
+    k = np.arange(len(S))
+    t = k * dt
+    R = sc.reference.position(t)
+    cols: dict[str, Any] = {"k": k, "t_s": t}
+    for i, a in enumerate("xyz"):
+        cols[f"ref_{a}"] = R[:, i]
+    for i, a in enumerate("xyz"):
+        cols[f"ee_{a}"] = P[:, i]
+    cols["error_m"] = np.linalg.norm(P - R, axis=1)
+    cols["base_x"], cols["base_y"], cols["base_phi"] = S[:, 0], S[:, 1], S[:, 2]
+    for i, j in enumerate(robot.joint_names):
+        cols[f"q_{j}"] = S[:, 3 + i]
+    u_names = ["v", "omega", *robot.joint_names]
+    for i, j in enumerate(u_names):
+        cols[f"u_{j}"] = U[:, i]
+    for i, j in enumerate(u_names):
+        cols[f"applied_{j}"] = UA[:, i]
+    cols["saturated"] = SAT
+    cols["step_time_us"] = np.where(k > 0, T_NS / 1e3, np.nan)
+    trace = pd.DataFrame(cols)
+    keys = sorted({key for info in infos for key in info})
+    for key in keys:
+        trace[f"info_{key}"] = [info.get(key, np.nan) for info in infos]
+    trace["obstacle_distance_m"] = metrics.obstacle_distances(trace, sc)
+    return trace
+
+
+def _row(name, settings, sc, robot, seed, status, message, trace, t_ns, sat, diverged_step,
+         setup_ms, infos) -> dict[str, Any]:  # fmt: skip
+    sj = settings_json(settings)
+    commit, dirty = git_state()
+    row: dict[str, Any] = {
+        "run_id": run_id(name, sj, sc.name, robot.name, seed),
+        "method": name,
+        "settings": sj,
+        "scenario": sc.name,
+        "robot": robot.name,
+        "seed": int(seed),
+        "status": status,
+        "steps": int(len(trace) - 1),
+        "dt_s": sc.dt,
+        **metrics.error_metrics(trace),
+        "min_obstacle_distance_m": (
+            float(np.nanmin(trace["obstacle_distance_m"])) if sc.obstacles and len(trace) else np.nan
+        ),
+        **metrics.timing_metrics(t_ns, sc.dt, WARMUP_STEPS),
+        "saturation_rate": float(np.mean(sat)) if sat.size else np.nan,
+        "message": message,
+        "steps_planned": sc.steps,
+        "diverged_step": diverged_step,
+        "fallback_steps": int(sum(1 for i in infos if i.get("fallback", 0.0))),
+        "setup_time_ms": setup_ms,
+        "scenario_source": sc.source,
+        "scenario_sha256": sc.sha256,
+        "trace": "",
+        "commit": commit,
+        "dirty": dirty,
+        "env_id": environment_id(),
+        "created_utc": now_utc(),
+    }
+    row["success"] = metrics.is_success(row, sc)
+    return row
+
+
+__all__ = ["RunResult", "run", "BenchError"]

@@ -1,0 +1,315 @@
+"""Scenario files (TOML) -> frozen, validated `Scenario` objects.
+
+The format is DESIGN.md's; every key is checked, and an unknown key, a wrong type or an
+out-of-range value is a `ScenarioError` naming the file, the key and the value.
+Extension beyond DESIGN.md: an optional `[success]` table with the thresholds that decide
+a run's `success` column (defaults below).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from bench.errors import ScenarioError, UsageError
+from bench.trajectory import TIMINGS, TRAJECTORY_KINDS, Circle, Line, Reference, Waypoints
+
+SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+NAME_RE = re.compile(r"^[a-z0-9_]+$")
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A sphere: centre [m] in the world frame, radius R_o [m]."""
+
+    center: tuple[float, float, float]
+    radius: float
+
+
+@dataclass(frozen=True)
+class Success:
+    """Thresholds a run must meet (status ok and all of these) to count as a success.
+
+    Attributes:
+        rms_error_m: Largest allowed RMS tracking error [m].
+        final_error_m: Largest allowed error at the last step [m].
+        min_obstacle_distance_m: Smallest allowed end-effector distance to an obstacle's
+            surface [m]; 0 means the end-effector point must not enter an obstacle.
+        diverge_error_m: A tracking error above this ends the run as `diverged` [m].
+    """
+
+    rms_error_m: float = 0.01
+    final_error_m: float = 0.01
+    min_obstacle_distance_m: float = 0.0
+    diverge_error_m: float = 1.0
+
+
+@dataclass(frozen=True)
+class Initial:
+    base: tuple[float, float, float]  # x [m], y [m], phi [rad] of the axle midpoint
+    arm: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    description: str
+    robot: str
+    duration: float
+    dt: float
+    reference: Reference
+    obstacles: tuple[Obstacle, ...]
+    ee_radius: float
+    initial: Initial | None
+    success: Success = field(default_factory=Success)
+    source: str = ""
+    sha256: str = ""
+
+    @property
+    def steps(self) -> int:
+        return int(round(self.duration / self.dt))
+
+    def detection_radius(self, obstacle: Obstacle) -> float:
+        """R_d = R_o + R_E [m]."""
+        return obstacle.radius + self.ee_radius
+
+
+# --- validation helpers ------------------------------------------------------------
+
+
+class _Checker:
+    def __init__(self, path: str) -> None:
+        self.path = path
+
+    def fail(self, key: str, value: object, allowed: str) -> ScenarioError:
+        return ScenarioError(self.path, key, value, allowed)
+
+    def keys(self, table: dict, prefix: str, allowed: set[str], required: set[str]) -> None:
+        for k in table:
+            if k not in allowed:
+                raise self.fail(
+                    f"{prefix}{k}", table[k], f"unknown key (allowed: {', '.join(sorted(allowed))})"
+                )
+        for k in sorted(required):
+            if k not in table:
+                raise self.fail(f"{prefix}{k}", None, "required key is missing")
+
+    def number(self, v: object, key: str, *, positive: bool = False, nonneg: bool = False) -> float:
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise self.fail(key, v, "must be a number")
+        x = float(v)
+        if not math.isfinite(x):
+            raise self.fail(key, v, "must be finite")
+        if positive and x <= 0:
+            raise self.fail(key, v, "must be > 0")
+        if nonneg and x < 0:
+            raise self.fail(key, v, "must be >= 0")
+        return x
+
+    def vector(self, v: object, key: str, n: int | None = 3) -> tuple[float, ...]:
+        if not isinstance(v, list) or (n is not None and len(v) != n):
+            want = f"a list of {n} numbers" if n else "a list of numbers"
+            raise self.fail(key, v, f"must be {want}")
+        return tuple(self.number(x, f"{key}[{i}]") for i, x in enumerate(v))
+
+    def string(self, v: object, key: str) -> str:
+        if not isinstance(v, str):
+            raise self.fail(key, v, "must be a string")
+        return v
+
+    def table(self, v: object, key: str) -> dict:
+        if not isinstance(v, dict):
+            raise self.fail(key, v, "must be a table")
+        return v
+
+
+def _trajectory(c: _Checker, t: dict, duration: float) -> Reference:
+    kind = c.string(t.get("kind"), "trajectory.kind") if "kind" in t else None
+    if kind not in TRAJECTORY_KINDS:
+        raise c.fail("trajectory.kind", kind, f"allowed: {', '.join(TRAJECTORY_KINDS)}")
+    common = {"kind", "timing"}
+    path: Line | Circle | Waypoints
+    if kind == "line":
+        c.keys(t, "trajectory.", common | {"start", "end"}, {"start", "end"})
+        path = Line(c.vector(t["start"], "trajectory.start"), c.vector(t["end"], "trajectory.end"))  # type: ignore[arg-type]
+        if path.length <= 0:
+            raise c.fail("trajectory.end", t["end"], "must differ from trajectory.start")
+    elif kind == "circle":
+        c.keys(
+            t,
+            "trajectory.",
+            common | {"center", "radius", "start_angle", "turns"},
+            {"center", "radius"},
+        )
+        path = Circle(
+            c.vector(t["center"], "trajectory.center"),  # type: ignore[arg-type]
+            c.number(t["radius"], "trajectory.radius", positive=True),
+            c.number(t.get("start_angle", 0.0), "trajectory.start_angle"),
+            c.number(t.get("turns", 1.0), "trajectory.turns", positive=True),
+        )
+    else:
+        c.keys(t, "trajectory.", common | {"points"}, {"points"})
+        pts = t["points"]
+        if not isinstance(pts, list) or len(pts) < 2:
+            raise c.fail("trajectory.points", pts, "must be a list of at least 2 [x, y, z] points")
+        points = tuple(c.vector(p, f"trajectory.points[{i}]") for i, p in enumerate(pts))
+        path = Waypoints(points)  # type: ignore[arg-type]
+        if path.length <= 0:
+            raise c.fail("trajectory.points", pts, "must not all coincide")
+    timing = t.get("timing", "uniform")
+    if timing not in TIMINGS:
+        raise c.fail("trajectory.timing", timing, f"allowed: {', '.join(TIMINGS)}")
+    return Reference(path=path, duration=duration, timing=timing)
+
+
+def parse_scenario(text: str, source: str) -> Scenario:
+    """Parse and validate the TOML text of a scenario; `source` names it in errors."""
+    from robots import ROBOTS, robot_names
+
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(source, "(file)", "(TOML)", f"not valid TOML: {exc}") from None
+    c = _Checker(source)
+    top = {"name", "description", "robot", "duration", "dt", "trajectory", "obstacles"}
+    top |= {"safety", "initial", "success"}
+    c.keys(doc, "", top, {"name", "robot", "duration", "dt", "trajectory"})
+    name = c.string(doc["name"], "name")
+    if not NAME_RE.match(name):
+        raise c.fail("name", name, "must match [a-z0-9_]+")
+    robot = c.string(doc["robot"], "robot")
+    if robot not in ROBOTS:
+        raise c.fail("robot", robot, f"unknown robot (available: {', '.join(robot_names())})")
+    duration = c.number(doc["duration"], "duration", positive=True)
+    dt = c.number(doc["dt"], "dt", positive=True)
+    if dt > duration:
+        raise c.fail("dt", doc["dt"], f"must be <= duration ({duration})")
+    reference = _trajectory(c, c.table(doc["trajectory"], "trajectory"), duration)
+
+    obstacles = []
+    raw_obs = doc.get("obstacles", [])
+    if not isinstance(raw_obs, list):
+        raise c.fail("obstacles", raw_obs, "must be an array of tables ([[obstacles]])")
+    for i, o in enumerate(raw_obs):
+        key = f"obstacles[{i}]"
+        o = c.table(o, key)
+        c.keys(o, f"{key}.", {"center", "radius"}, {"center", "radius"})
+        obstacles.append(
+            Obstacle(
+                c.vector(o["center"], f"{key}.center"),  # type: ignore[arg-type]
+                c.number(o["radius"], f"{key}.radius", positive=True),
+            )
+        )
+
+    safety = c.table(doc.get("safety", {}), "safety")
+    c.keys(safety, "safety.", {"ee_radius"}, set())
+    ee_radius = c.number(safety.get("ee_radius", 0.1), "safety.ee_radius", nonneg=True)
+
+    initial = None
+    if "initial" in doc:
+        ini = c.table(doc["initial"], "initial")
+        c.keys(ini, "initial.", {"base", "arm"}, {"base", "arm"})
+        n_arm = len(ROBOTS[robot].joints)
+        initial = Initial(
+            c.vector(ini["base"], "initial.base"),  # type: ignore[arg-type]
+            c.vector(ini["arm"], "initial.arm", n_arm),
+        )
+
+    succ = c.table(doc.get("success", {}), "success")
+    fields = Success.__dataclass_fields__
+    c.keys(succ, "success.", set(fields), set())
+    success = Success(
+        **{k: c.number(v, f"success.{k}", nonneg=k != "min_obstacle_distance_m") for k, v in succ.items()}
+    )
+    description = c.string(doc.get("description", ""), "description")
+    return Scenario(
+        name=name,
+        description=description,
+        robot=robot,
+        duration=duration,
+        dt=dt,
+        reference=reference,
+        obstacles=tuple(obstacles),
+        ee_radius=ee_radius,
+        initial=initial,
+        success=success,
+        source=source,
+        sha256=hashlib.sha256(text.encode()).hexdigest(),
+    )
+
+
+def load_scenario_file(path: Path) -> Scenario:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ScenarioError(str(path), "(file)", str(path), f"cannot read: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(str(path), "(file)", str(path), "not UTF-8 text") from None
+    return parse_scenario(text, str(path))
+
+
+def scenario_names() -> list[str]:
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
+
+
+def load_scenario(name_or_path: str) -> Scenario:
+    """A shipped scenario by name, or a `.toml` file by path."""
+    if name_or_path.endswith(".toml") or "/" in name_or_path:
+        return load_scenario_file(Path(name_or_path))
+    path = SCENARIO_DIR / f"{name_or_path}.toml"
+    if not path.exists():
+        raise UsageError(
+            f"unknown scenario {name_or_path!r} (available: {', '.join(scenario_names())}, "
+            "or a path to a .toml file)"
+        )
+    sc = load_scenario_file(path)
+    if sc.name != name_or_path:
+        raise ScenarioError(str(path), "name", sc.name, f"must equal the file's stem {name_or_path!r}")
+    return sc
+
+
+def initial_state(scenario: Scenario, robot: "Robot") -> np.ndarray:  # noqa: F821
+    """Start state s0 = [x, y, phi, arm...] of the robot for the scenario.
+
+    Explicit `[initial]`, or computed: the robot's home arm posture (with the arm's
+    vertical reach adjusted by damped Gauss-Newton when the home height misses the start
+    point), heading along the trajectory's first horizontal direction of motion, and the
+    base placed so the end-effector is exactly at the trajectory's start.
+    """
+    from robots.model import Robot  # noqa: F401  (type only)
+
+    if scenario.initial is not None:
+        return robot.state(scenario.initial.base, scenario.initial.arm)
+    p0 = scenario.reference.position(0.0)
+    d = scenario.reference.initial_direction()
+    if np.hypot(d[0], d[1]) < 1e-9:
+        phi = 0.0
+    else:
+        phi = float(np.arctan2(d[1], d[0]))
+    arm = robot.home.copy()
+    lim = robot.limits
+    for _ in range(50):  # match the start height with the arm joints alone
+        s = robot.state([0.0, 0.0, phi], arm)
+        p, J = robot.ee_position_jacobian(s)
+        ez = p0[2] - p[2]
+        if abs(ez) < 1e-12:
+            break
+        jz = J[2, 2:]
+        arm = np.clip(arm + jz * ez / (jz @ jz + 1e-6), lim.q_lower, lim.q_upper)
+    s = robot.state([0.0, 0.0, phi], arm)
+    p = robot.ee_position(s)
+    if abs(p[2] - p0[2]) > 1e-9:
+        raise ScenarioError(
+            scenario.source,
+            "trajectory",
+            [float(x) for x in p0],
+            f"start height {p0[2]:.3f} m is out of robot {robot.name!r}'s reach from its "
+            "home posture; give an [initial] table",
+        )
+    return robot.state([p0[0] - p[0], p0[1] - p[1], phi], arm)

@@ -1,0 +1,17 @@
+"""Motion-control methods, one module each, behind `methods.base.Method`.
+
+The registry (`methods.registry.METHODS`) is data; see there to add a method.
+"""
+
+from methods.base import Command, Method, Observation
+from methods.registry import METHODS, MethodEntry, available_methods, make_method
+
+__all__ = [
+    "Command",
+    "Method",
+    "Observation",
+    "METHODS",
+    "MethodEntry",
+    "available_methods",
+    "make_method",
+]

@@ -1,0 +1,82 @@
+"""The method interface: one small abstract base every method implements.
+
+A method is reset once per run with the robot, the scenario and the start state, then
+stepped: from the measured state and the reference (which it may read ahead of now) it
+returns a command in the plant's input space u = [v, omega, arm joint rates].  It never
+touches the plant or any file.
+"""
+
+from __future__ import annotations
+
+import abc
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+import numpy.typing as npt
+
+from bench.scenario import Scenario
+from bench.trajectory import Reference
+from robots.model import Robot
+
+Array = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What a method sees at step k.
+
+    Attributes:
+        k: Step index.
+        t: Time [s] of this step, k * dt.
+        state: Measured state [x, y, phi, arm...] (a copy; the method may keep it).
+    """
+
+    k: int
+    t: float
+    state: Array
+
+
+@dataclass(frozen=True)
+class Command:
+    """A method's output for one step.
+
+    Attributes:
+        u: Input [v [m/s], omega [rad/s], arm joint rates [rad/s]].
+        info: Per-step extras for the trace (scalars only), e.g. solver iterations.
+    """
+
+    u: Array
+    info: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Base of every method's settings: a frozen dataclass of scalars with defaults."""
+
+
+class Method(abc.ABC):
+    """Base class of every method.
+
+    Subclasses set `Settings` to a frozen dataclass (scalar fields with defaults) and
+    implement `reset` and `step`.  Work that can be done once (building a solver,
+    allocating buffers) belongs in `reset`: it is timed apart from the steps.
+    """
+
+    Settings: ClassVar[type[Any]] = Settings
+
+    def __init__(self, settings: Any | None = None) -> None:
+        self.settings = settings if settings is not None else self.Settings()
+
+    @abc.abstractmethod
+    def reset(self, robot: Robot, scenario: Scenario, state: Array) -> None:
+        """Prepare a run of `scenario` on `robot` from start state `state`."""
+
+    @abc.abstractmethod
+    def step(self, obs: Observation, ref: Reference) -> Command:
+        """Command for step `obs.k`; `ref.position(t)` may be read at any t."""
+
+
+def settings_dict(settings: Any) -> dict[str, Any]:
+    return dataclasses.asdict(settings)

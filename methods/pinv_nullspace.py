@@ -1,0 +1,177 @@
+"""`pinv_nullspace`: damped least squares with task priorities and null-space terms.
+
+Jacobian: the end-effector position Jacobian in the plant's input space (Pinocchio's
+frame Jacobian composed with the differential-drive map), weighted per input so the
+base and the arm share the motion.
+
+Task velocity: reference feed-forward (the secant of the reference over the next
+period) plus proportional feedback.
+
+Priorities, highest first:
+1. obstacle distance, for each obstacle whose detection sphere R_d = R_o + R_E holds the
+   end-effector and which the tracking task would approach: the distance rate is set to
+   k_obstacle (R_d - d) >= 0.  The control point is the end-effector itself, so the
+   avoidance cannot live in the tracking task's null space; tracking lives in its instead
+   and goes on tangentially around the sphere.  A deterministic tie-break (go left of the
+   obstacle, seen from above) keeps a minimum tangential speed when the reference points
+   straight at the obstacle.
+2. end-effector tracking.
+3. in the remaining null space: posture (arm towards home) and joint-limit avoidance.
+
+The command is scaled uniformly into the input limits so its direction is kept.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bench.scenario import Scenario
+from bench.trajectory import Reference
+from methods.base import Array, Command, Method, Observation, Settings
+from robots.model import Robot
+
+
+@dataclass(frozen=True)
+class PinvSettings(Settings):
+    """Settings of `pinv_nullspace`.
+
+    Attributes:
+        kp: Feedback gain [1/s], capped at 1/dt.
+        damping: Largest damping lambda of the least squares, reached at singularity.
+        sigma_min: Singular value [m] below which damping ramps in.
+        w_v, w_omega, w_arm: Input weights (larger = that input moves less).
+        k_obstacle: Push-out gain [1/s] inside the detection sphere.
+        v_around: Minimum tangential speed [m/s] round an obstacle (tie-break).
+        k_posture: Gain [1/s] pulling the arm towards its home posture (null space).
+        k_limits: Gain [1/s] of the joint-limit repulsion (null space).
+        limit_margin: Fraction of each joint's range where the repulsion acts.
+        scale_to_limits: Scale the command uniformly into the input limits.
+    """
+
+    kp: float = 20.0
+    damping: float = 0.05
+    sigma_min: float = 0.02
+    w_v: float = 1.0
+    w_omega: float = 0.5
+    w_arm: float = 1.0
+    k_obstacle: float = 5.0
+    v_around: float = 0.3
+    k_posture: float = 1.0
+    k_limits: float = 2.0
+    limit_margin: float = 0.1
+    scale_to_limits: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "damping", "sigma_min", "w_v", "w_omega", "w_arm", "limit_margin"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} = {getattr(self, name)} must be > 0")
+
+
+def damped_pinv(A: Array, damping: float, sigma_min: float) -> Array:
+    """Damped least-squares inverse A^T (A A^T + lambda^2 I)^-1, lambda from the smallest
+    singular value: 0 while it exceeds sigma_min, rising to `damping` at 0."""
+    m = A.shape[0]
+    sv = np.linalg.svd(A, compute_uv=False)
+    smin = sv[-1] if sv.size == m else 0.0
+    lam2 = 0.0 if smin >= sigma_min else damping**2 * (1.0 - (smin / sigma_min) ** 2)
+    return A.T @ np.linalg.solve(A @ A.T + (lam2 + 1e-12) * np.eye(m), np.eye(m))
+
+
+def side_direction(n: Array) -> Array:
+    """Deterministic tie-break direction perpendicular to n: left of n seen from above."""
+    b = np.cross([0.0, 0.0, 1.0], n)
+    nb = np.linalg.norm(b)
+    if nb < 1e-9:
+        return np.array([1.0, 0.0, 0.0])
+    return b / nb
+
+
+class PinvNullspace(Method):
+    Settings = PinvSettings
+
+    def reset(self, robot: Robot, scenario: Scenario, state: Array) -> None:
+        st = self.settings
+        self.robot = robot
+        self.dt = scenario.dt
+        self.kp = min(st.kp, 1.0 / scenario.dt)
+        w = np.concatenate([[st.w_v, st.w_omega], np.full(robot.n_arm, st.w_arm)])
+        self.w_isqrt = 1.0 / np.sqrt(w)
+        self.obstacles = [
+            (np.asarray(o.center), scenario.detection_radius(o)) for o in scenario.obstacles
+        ]
+        lim = robot.limits
+        self.q_mid = 0.5 * (lim.q_lower + lim.q_upper)
+        self.q_range = lim.q_upper - lim.q_lower
+        self.home = robot.home
+        self.eye = np.eye(robot.nu)
+
+    def task_velocity(self, obs: Observation, ref: Reference, p: Array) -> Array:
+        t, dt = obs.t, self.dt
+        p_ref = ref.position(t)
+        ff = (ref.position(t + dt) - p_ref) / dt
+        return ff + self.kp * (p_ref - p)
+
+    def step(self, obs: Observation, ref: Reference) -> Command:
+        st = self.settings
+        s = obs.state
+        p, J = self.robot.ee_position_jacobian(s)
+        xd = self.task_velocity(obs, ref, p)
+        Jw = J * self.w_isqrt  # weighted coordinates: u = w_isqrt * u_w
+
+        rows, rates = [], []
+        for c, r_d in self.obstacles:
+            diff = p - c
+            d = float(np.linalg.norm(diff))
+            if d >= r_d or d < 1e-9:
+                continue
+            n = diff / d
+            rate = st.k_obstacle * (r_d - d)
+            if n @ xd >= rate:
+                continue  # tracking already moves away fast enough
+            xt = xd - (n @ xd) * n
+            if np.linalg.norm(xt) < st.v_around:
+                b = side_direction(n)
+                sign = -1.0 if xt @ b < -1e-9 else 1.0
+                xt_b = xt @ (sign * b)
+                xd = xd + sign * b * (st.v_around - max(xt_b, 0.0))
+            rows.append(n @ Jw)
+            rates.append(rate)
+
+        eye = self.eye
+        if rows:
+            Jo = np.vstack(rows)
+            Jo_p = damped_pinv(Jo, st.damping, st.sigma_min)
+            uw = Jo_p @ np.asarray(rates)
+            N = eye - np.linalg.pinv(Jo) @ Jo
+            A = Jw @ N
+            uw = uw + damped_pinv(A, st.damping, st.sigma_min) @ (xd - Jw @ uw)
+            N = N - np.linalg.pinv(A, rcond=1e-6) @ A
+        else:
+            uw = damped_pinv(Jw, st.damping, st.sigma_min) @ xd
+            N = eye - np.linalg.pinv(Jw, rcond=1e-6) @ Jw
+
+        uw = uw + N @ (self._secondary(s) / self.w_isqrt)
+        u = uw * self.w_isqrt
+        scale = 1.0
+        if st.scale_to_limits:
+            lim = self.robot.limits
+            ratio = np.max(np.maximum(u / lim.u_upper, u / lim.u_lower))
+            if ratio > 1.0:
+                scale = 1.0 / ratio
+                u = u * scale
+        return Command(u, {"obstacle_active": float(len(rows)), "scale": scale})
+
+    def _secondary(self, s: Array) -> Array:
+        """Desired input of the null-space terms: posture and joint-limit repulsion."""
+        st = self.settings
+        q = s[3:]
+        z = np.zeros(self.robot.nu)
+        qd = -st.k_posture * (q - self.home)
+        edge = st.limit_margin * self.q_range
+        lo = self.robot.limits.q_lower + edge
+        hi = self.robot.limits.q_upper - edge
+        qd += st.k_limits * (np.maximum(lo - q, 0.0) - np.maximum(q - hi, 0.0)) / edge
+        z[2:] = qd
+        return z

@@ -1,0 +1,149 @@
+"""The method registry: data.  A name maps to a module, a class and preset settings.
+
+Modules are imported on first use; a module whose import fails (a missing optional
+dependency such as pin-pink) makes its entries unavailable, with the reason kept, and
+the rest of the package keeps working.  A named variant (`lm_net_paper`, `nmpc_ipopt`)
+is an entry with the same class and other presets.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+from dataclasses import dataclass, field
+from typing import Any
+
+from bench.errors import UsageError
+from methods.base import Method
+
+
+@dataclass(frozen=True)
+class MethodEntry:
+    """A registered method.
+
+    Attributes:
+        name: Registry key, [a-z0-9_]+.
+        module: Module that defines the class.
+        cls: Class name in that module.
+        preset: Settings this entry fixes on top of the class defaults.
+        description: One line for `bench list`.
+        extra: The pip extra that provides an optional dependency, if any.
+    """
+
+    name: str
+    module: str
+    cls: str
+    preset: dict[str, Any] = field(default_factory=dict)
+    description: str = ""
+    extra: str | None = None
+
+
+_ENTRIES = [
+    MethodEntry("lm_net", "methods.lm_net", "LmNet", {},
+                "the paper's operation network trained online by Levenberg-Marquardt (corrected rule)"),
+    MethodEntry("lm_net_paper", "methods.lm_net", "LmNet", {"rule": "paper"},
+                "the paper's learning rule exactly as printed (expected to diverge)"),
+    MethodEntry("nmpc", "methods.nmpc", "Nmpc", {},
+                "CasADi nonlinear MPC, real-time SQP, warm-started"),
+    MethodEntry("nmpc_ipopt", "methods.nmpc", "Nmpc", {"solver": "ipopt"},
+                "CasADi nonlinear MPC solved by IPOPT to convergence"),
+    MethodEntry("pink_ik", "methods.pink_ik", "PinkIk", {},
+                "Pink (pin-pink) QP differential IK as a peer, base sideways speed forbidden",
+                extra="peers"),
+    MethodEntry("pinv_nullspace", "methods.pinv_nullspace", "PinvNullspace", {},
+                "damped least squares + null-space obstacle, joint-limit and posture terms"),
+    MethodEntry("qp_ik", "methods.qp_ik", "QpIk", {},
+                "QP differential IK with hard obstacle velocity dampers, OSQP via qpsolvers"),
+    MethodEntry("qp_ik_daqp", "methods.qp_ik", "QpIk", {"solver": "daqp"},
+                "qp_ik solved by DAQP through qpsolvers"),
+]  # fmt: skip
+
+METHODS: dict[str, MethodEntry] = {e.name: e for e in _ENTRIES}
+
+_unavailable: dict[str, str] = {}
+
+
+def method_class(name: str) -> type[Method]:
+    """The class of a registered method; `UsageError` if unknown or unavailable."""
+    entry = get_entry(name)
+    try:
+        module = importlib.import_module(entry.module)
+    except ImportError as exc:
+        hint = f"; pip install 'mmbench[{entry.extra}]'" if entry.extra else ""
+        raise UsageError(f"method {name!r} is unavailable: {exc}{hint}") from None
+    return getattr(module, entry.cls)
+
+
+def get_entry(name: str) -> MethodEntry:
+    try:
+        return METHODS[name]
+    except KeyError:
+        raise UsageError(
+            f"unknown method {name!r} (available: {', '.join(sorted(METHODS))})"
+        ) from None
+
+
+def availability() -> dict[str, str | None]:
+    """name -> None if available, else the reason it is not."""
+    out: dict[str, str | None] = {}
+    for name in sorted(METHODS):
+        try:
+            method_class(name)
+            out[name] = None
+        except UsageError as exc:
+            out[name] = str(exc)
+    return out
+
+
+def available_methods() -> list[str]:
+    return [n for n, why in availability().items() if why is None]
+
+
+def _coerce(cls_name: str, key: str, raw: Any, default: Any) -> Any:
+    if isinstance(default, bool):
+        if isinstance(raw, bool):
+            return raw
+        s = str(raw).lower()
+        if s in ("1", "true", "yes", "on"):
+            return True
+        if s in ("0", "false", "no", "off"):
+            return False
+        raise UsageError(f"setting {key}={raw!r} for {cls_name}: must be true or false")
+    if isinstance(default, int):
+        try:
+            return int(raw)
+        except (TypeError, ValueError):
+            raise UsageError(f"setting {key}={raw!r} for {cls_name}: must be an integer") from None
+    if isinstance(default, float):
+        try:
+            return float(raw)
+        except (TypeError, ValueError):
+            raise UsageError(f"setting {key}={raw!r} for {cls_name}: must be a number") from None
+    return str(raw)
+
+
+def make_settings(name: str, overrides: dict[str, Any] | None = None) -> Any:
+    """Settings of method `name`: class defaults, then the entry's preset, then overrides.
+
+    An unknown key is a `UsageError` listing the valid ones; values are coerced to the
+    type of the default, and the settings class may validate further in __post_init__.
+    """
+    entry = get_entry(name)
+    cls = method_class(name)
+    settings_cls = cls.Settings
+    defaults = {f.name: getattr(settings_cls(), f.name) for f in dataclasses.fields(settings_cls)}
+    values = dict(defaults)
+    for source in (entry.preset, overrides or {}):
+        for key, raw in source.items():
+            if key not in defaults:
+                valid = ", ".join(sorted(defaults)) or "(none)"
+                raise UsageError(f"unknown setting {key!r} for method {name!r} (valid: {valid})")
+            values[key] = _coerce(name, key, raw, defaults[key])
+    try:
+        return settings_cls(**values)
+    except (ValueError, TypeError) as exc:
+        raise UsageError(f"method {name!r}: {exc}") from None
+
+
+def make_method(name: str, overrides: dict[str, Any] | None = None) -> Method:
+    return method_class(name)(make_settings(name, overrides))
