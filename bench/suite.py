@@ -1,0 +1,117 @@
+"""Many runs: resolve names, validate everything up front, run with progress, save each
+row as soon as it exists (so nothing computed is lost), print the summary table."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from tqdm import tqdm
+
+from bench.errors import UsageError
+from bench.results import load_runs, run_id, save_runs, save_trace
+from bench.runner import run, settings_json
+from bench.scenario import Scenario, load_scenario, scenario_names
+from methods.registry import METHODS, available_methods, get_entry, make_settings, method_class
+from robots import get_spec
+
+SUMMARY_COLUMNS = {
+    "method": "method",
+    "scenario": "scenario",
+    "status": "status",
+    "success": "success",
+    "rms_error_m": "rms [mm]",
+    "max_error_m": "max [mm]",
+    "final_error_m": "final [mm]",
+    "min_obstacle_distance_m": "min obst. dist [m]",
+    "step_time_median_us": "step median [us]",
+    "saturation_rate": "saturation",
+}
+
+
+def resolve_methods(value: str) -> list[str]:
+    from bench.cli import split_names
+
+    if value.strip() == "all":
+        return available_methods()
+    names = split_names(value, sorted(METHODS), "method")
+    for n in names:
+        get_entry(n)
+        method_class(n)  # unavailable -> UsageError with the pip hint
+    return names
+
+
+def resolve_scenarios(value: str) -> list[Scenario]:
+    from bench.cli import split_names
+
+    return [load_scenario(n) for n in split_names(value, scenario_names(), "scenario")]
+
+
+def split_overrides(overrides: dict[str, str], methods: list[str]) -> dict[str, dict[str, Any]]:
+    """`KEY=V` applies to every selected method (and must be valid for each);
+    `METHOD.KEY=V` to that method only."""
+    per: dict[str, dict[str, Any]] = {m: {} for m in methods}
+    for key, val in overrides.items():
+        if "." in key:
+            m, k = key.split(".", 1)
+            if m not in per:
+                raise UsageError(f"--set {key}={val}: method {m!r} is not selected ({', '.join(methods)})")
+            per[m][k] = val
+        else:
+            for m in methods:
+                per[m][key] = val
+    for m in methods:
+        make_settings(m, per[m])  # validates keys and values before any run starts
+    return per
+
+
+def run_suite(
+    methods: str,
+    scenarios: str,
+    *,
+    robot: str | None = None,
+    seed: int = 0,
+    overrides: dict[str, str] | None = None,
+    out_dir: Path = Path("results"),
+    rerun: bool = True,
+    quiet: bool = False,
+) -> pd.DataFrame:
+    names = resolve_methods(methods)
+    if not names:
+        raise UsageError("no method available (see `bench list`)")
+    scs = resolve_scenarios(scenarios)
+    if robot is not None:
+        get_spec(robot)
+    per = split_overrides(overrides or {}, names)
+    jobs = [(m, sc) for sc in scs for m in names]
+    existing: set[str] = set()
+    if not rerun and (out_dir / "runs.csv").exists():
+        existing = set(load_runs(out_dir)["run_id"])
+    rows = []
+    bar = tqdm(jobs, desc="runs", unit="run", disable=quiet or len(jobs) < 2, file=sys.stderr)
+    for m, sc in bar:
+        bar.set_postfix_str(f"{m} on {sc.name}")
+        rname = robot or sc.robot
+        rid = run_id(m, settings_json(make_settings(m, per[m])), sc.name, rname, seed)
+        if rid in existing:
+            continue
+        result = run(m, sc, overrides=per[m], robot_name=robot, seed=seed)
+        row = dict(result.row)
+        row["trace"] = save_trace(out_dir, row["run_id"], result.trace)
+        save_runs(out_dir, pd.DataFrame([row]))
+        rows.append(row)
+    df = pd.DataFrame(rows)
+    if not quiet and not df.empty:
+        print(summary_table(df))
+        print(f"\n{len(df)} run(s) written to {out_dir / 'runs.csv'}")
+    return df
+
+
+def summary_table(df: pd.DataFrame) -> str:
+    t = df[list(SUMMARY_COLUMNS)].copy()
+    for c in ("rms_error_m", "max_error_m", "final_error_m"):
+        t[c] = t[c] * 1e3
+    t = t.rename(columns=SUMMARY_COLUMNS)
+    return t.to_markdown(index=False, floatfmt=".4g", missingval="—")
