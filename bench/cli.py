@@ -83,7 +83,9 @@ EXTRA_COMMANDS: dict[str, tuple[str, str]] = {
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="bench", description="mmbench: benchmark motion control of mobile manipulators")
+    p = _Parser(
+        prog="bench", description="mmbench: benchmark motion control of mobile manipulators"
+    )
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     sub.add_parser("list", help="methods, scenarios and robots").set_defaults(func=cmd_list)
 

@@ -7,16 +7,23 @@ import pandas as pd
 
 from bench.scenario import Scenario
 
+TAIL_FRACTION = 0.2
+
 
 def error_metrics(trace: pd.DataFrame) -> dict[str, float]:
-    """RMS, max and final tracking error [m] over the steps (the t = 0 row excluded)."""
+    """RMS, max and final tracking error [m] over the steps (the t = 0 row excluded), and
+    the max over the last 20 % of the steps (has the method rejoined the reference?)."""
     e = trace["error_m"].to_numpy()[1:]
     if e.size == 0:
-        return {"rms_error_m": np.nan, "max_error_m": np.nan, "final_error_m": np.nan}
+        return dict.fromkeys(
+            ("rms_error_m", "max_error_m", "final_error_m", "tail_max_error_m"), np.nan
+        )
+    tail = e[int(np.floor((1 - TAIL_FRACTION) * e.size)) :]
     return {
         "rms_error_m": float(np.sqrt(np.mean(e**2))),
         "max_error_m": float(np.max(e)),
         "final_error_m": float(e[-1]),
+        "tail_max_error_m": float(np.max(tail)),
     }
 
 

@@ -12,7 +12,18 @@ from importlib import metadata
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ("mmbench", "numpy", "pin", "casadi", "qpsolvers", "osqp", "daqp", "pandas", "matplotlib", "pin-pink")
+PACKAGES = (
+    "mmbench",
+    "numpy",
+    "pin",
+    "casadi",
+    "qpsolvers",
+    "osqp",
+    "daqp",
+    "pandas",
+    "matplotlib",
+    "pin-pink",
+)
 
 
 def _git(*args: str) -> str | None:

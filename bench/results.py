@@ -43,6 +43,7 @@ SCHEMA: dict[str, str] = {
     "saturation_rate": "float64",
     # extensions
     "message": "string",
+    "tail_max_error_m": "float64",
     "steps_planned": "int64",
     "diverged_step": "float64",
     "fallback_steps": "int64",
@@ -73,7 +74,9 @@ def typed(df: pd.DataFrame, source: str = "rows") -> pd.DataFrame:
         try:
             if dtype == "bool":
                 vals = out[col].map(
-                    lambda v: v if isinstance(v, bool | np.bool_) else str(v).strip().lower() == "true"
+                    lambda v: (
+                        v if isinstance(v, bool | np.bool_) else str(v).strip().lower() == "true"
+                    )
                 )
                 out[col] = vals.astype(bool)
             else:
@@ -91,7 +94,9 @@ def load_runs(out_dir: Path) -> pd.DataFrame:
     if not path.exists():
         raise ResultsError(f"{path}: no such file (run `bench run` first)")
     try:
-        df = pd.read_csv(path, dtype={"settings": "string", "message": "string"}, keep_default_na=True)
+        df = pd.read_csv(
+            path, dtype={"settings": "string", "message": "string"}, keep_default_na=True
+        )
     except (pd.errors.ParserError, UnicodeDecodeError) as exc:
         raise ResultsError(f"{path}: not a readable CSV: {exc}") from None
     df["message"] = df["message"].fillna("")
@@ -106,7 +111,9 @@ def merge_rows(old: pd.DataFrame | None, new: pd.DataFrame) -> pd.DataFrame:
     else:
         keep = old[~old["run_id"].isin(set(new["run_id"]))]
         merged = pd.concat([keep, new], ignore_index=True)
-    return merged.sort_values(["scenario", "method", "robot", "seed", "settings"]).reset_index(drop=True)
+    return merged.sort_values(["scenario", "method", "robot", "seed", "settings"]).reset_index(
+        drop=True
+    )
 
 
 def save_runs(out_dir: Path, rows: pd.DataFrame) -> Path:
@@ -137,7 +144,12 @@ def write_meta(out_dir: Path) -> None:
     envs[environment_id(env)] = env
     meta = {
         "about": "provenance of runs.csv: each row's env_id keys an entry of environments",
-        "latest": {"commit": commit, "dirty": dirty, "date": now_utc(), "env_id": environment_id(env)},
+        "latest": {
+            "commit": commit,
+            "dirty": dirty,
+            "date": now_utc(),
+            "env_id": environment_id(env),
+        },
         "environments": envs,
     }
     meta_path.write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n")

@@ -189,7 +189,9 @@ def _row(name, settings, sc, robot, seed, status, message, trace, t_ns, sat, div
         "dt_s": sc.dt,
         **metrics.error_metrics(trace),
         "min_obstacle_distance_m": (
-            float(np.nanmin(trace["obstacle_distance_m"])) if sc.obstacles and len(trace) else np.nan
+            float(np.nanmin(trace["obstacle_distance_m"]))
+            if sc.obstacles and len(trace)
+            else np.nan
         ),
         **metrics.timing_metrics(t_ns, sc.dt, WARMUP_STEPS),
         "saturation_rate": float(np.mean(sat)) if sat.size else np.nan,

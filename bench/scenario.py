@@ -225,7 +225,10 @@ def parse_scenario(text: str, source: str) -> Scenario:
     fields = Success.__dataclass_fields__
     c.keys(succ, "success.", set(fields), set())
     success = Success(
-        **{k: c.number(v, f"success.{k}", nonneg=k != "min_obstacle_distance_m") for k, v in succ.items()}
+        **{
+            k: c.number(v, f"success.{k}", nonneg=k != "min_obstacle_distance_m")
+            for k, v in succ.items()
+        }
     )
     description = c.string(doc.get("description", ""), "description")
     return Scenario(
@@ -248,7 +251,9 @@ def load_scenario_file(path: Path) -> Scenario:
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise ScenarioError(str(path), "(file)", str(path), f"cannot read: {exc.strerror}") from None
+        raise ScenarioError(
+            str(path), "(file)", str(path), f"cannot read: {exc.strerror}"
+        ) from None
     except UnicodeDecodeError:
         raise ScenarioError(str(path), "(file)", str(path), "not UTF-8 text") from None
     return parse_scenario(text, str(path))
@@ -270,11 +275,13 @@ def load_scenario(name_or_path: str) -> Scenario:
         )
     sc = load_scenario_file(path)
     if sc.name != name_or_path:
-        raise ScenarioError(str(path), "name", sc.name, f"must equal the file's stem {name_or_path!r}")
+        raise ScenarioError(
+            str(path), "name", sc.name, f"must equal the file's stem {name_or_path!r}"
+        )
     return sc
 
 
-def initial_state(scenario: Scenario, robot: "Robot") -> np.ndarray:  # noqa: F821
+def initial_state(scenario: Scenario, robot: Robot) -> np.ndarray:  # noqa: F821
     """Start state s0 = [x, y, phi, arm...] of the robot for the scenario.
 
     Explicit `[initial]`, or computed: the robot's home arm posture (with the arm's

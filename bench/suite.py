@@ -57,7 +57,9 @@ def split_overrides(overrides: dict[str, str], methods: list[str]) -> dict[str, 
         if "." in key:
             m, k = key.split(".", 1)
             if m not in per:
-                raise UsageError(f"--set {key}={val}: method {m!r} is not selected ({', '.join(methods)})")
+                raise UsageError(
+                    f"--set {key}={val}: method {m!r} is not selected ({', '.join(methods)})"
+                )
             per[m][k] = val
         else:
             for m in methods:

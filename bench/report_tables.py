@@ -1,0 +1,313 @@
+"""The report's tables, as pandas DataFrames of formatted strings.
+
+Pure functions of `runs.csv` (and `runs.meta.json`): no files, no plotting.  Every
+number printed comes from one `runs.csv` cell, scaled by a stated unit and rounded to
+`DIGITS` significant digits, so a reader (and a test) can trace it back.  A cell that
+has no value is never blank: a run that is not in `runs.csv` shows `missing`, a metric
+that does not apply or could not be measured shows `n/a`, and a failed run keeps its
+status.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+DIGITS = 4  # significant digits of every printed number
+MISSING = "missing"
+NA = "n/a"
+
+# shift of the shifted geometric mean of step times [us] and the factor of the charge
+# for a failed or missing run (times the largest median step time observed)
+SGM_SHIFT_US = 10.0
+FAILURE_PENALTY_FACTOR = 10.0
+
+
+@dataclass(frozen=True)
+class Column:
+    """A per-scenario table column: the `runs.csv` column, its header and the scale
+    from the stored unit to the printed one."""
+
+    source: str
+    header: str
+    scale: float = 1.0
+
+
+SCENARIO_COLUMNS: tuple[Column, ...] = (
+    Column("rms_error_m", "RMS error [mm]", 1e3),
+    Column("max_error_m", "max error [mm]", 1e3),
+    Column("final_error_m", "final error [mm]", 1e3),
+    Column("min_obstacle_distance_m", "min obstacle distance [m]"),
+    Column("saturation_rate", "saturation rate"),
+    Column("step_time_median_us", "step time median [us]"),
+    Column("step_time_p95_us", "step time p95 [us]"),
+    Column("deadline_miss_rate", "deadline-miss rate"),
+)
+
+
+def fmt(value: object, scale: float = 1.0) -> str:
+    """`value * scale` to `DIGITS` significant digits; `n/a` when there is no number."""
+    if value is None or value is pd.NA:
+        return NA
+    x = float(value)  # type: ignore[arg-type]
+    if not math.isfinite(x):
+        return NA
+    return f"{x * scale:.{DIGITS}g}"
+
+
+def settings_tag(settings: str) -> str:
+    """A short stable tag of a settings JSON string (6 hex digits)."""
+    return hashlib.sha1(settings.encode()).hexdigest()[:6]
+
+
+def run_labels(runs: pd.DataFrame) -> pd.Series:
+    """The name a run goes by in tables and legends: its method, plus what tells it
+    apart from other runs of the same method (robot, seed, settings tag) when needed."""
+    labels = pd.Series(runs["method"].astype(str).to_numpy(), index=runs.index, dtype=object)
+    for _, g in runs.groupby("method", sort=False):
+        parts: list[pd.Series] = []
+        if g["robot"].nunique() > 1:
+            parts.append("robot " + g["robot"].astype(str))
+        if g["seed"].nunique() > 1:
+            parts.append("seed " + g["seed"].astype(str))
+        if g["settings"].nunique() > 1:
+            parts.append("settings " + g["settings"].astype(str).map(settings_tag))
+        if parts:
+            suffix = parts[0]
+            for p in parts[1:]:
+                suffix = suffix + ", " + p
+            labels.loc[g.index] = g["method"].astype(str) + " [" + suffix + "]"
+    return labels
+
+
+def with_labels(runs: pd.DataFrame) -> pd.DataFrame:
+    out = runs.copy()
+    out["label"] = run_labels(runs)
+    return out
+
+
+def scenario_table(runs: pd.DataFrame, scenario: str, labels: list[str]) -> pd.DataFrame:
+    """One row per label: status, success and the metrics of its run on `scenario`;
+    a label with no run there is a row of `missing`."""
+    rows = []
+    sub = runs[runs["scenario"] == scenario].set_index("label")
+    for label in labels:
+        if label not in sub.index:
+            rows.append([label, MISSING, MISSING] + [MISSING] * len(SCENARIO_COLUMNS))
+            continue
+        r = sub.loc[label]
+        cells = [fmt(r[c.source], c.scale) for c in SCENARIO_COLUMNS]
+        rows.append([label, str(r["status"]), "yes" if bool(r["success"]) else "no", *cells])
+    header = ["method", "status", "success"] + [c.header for c in SCENARIO_COLUMNS]
+    return pd.DataFrame(rows, columns=header)
+
+
+@dataclass(frozen=True)
+class Aggregate:
+    """The aggregate table and the penalty [us] charged for failed or missing runs."""
+
+    table: pd.DataFrame
+    penalty_us: float
+
+
+def shifted_geometric_mean(values: np.ndarray, shift: float = SGM_SHIFT_US) -> float:
+    """exp(mean(log(values + shift))) - shift: a mean of ratios that one outlier or one
+    tiny value does not dominate."""
+    v = np.asarray(values, dtype=float)
+    return float(np.exp(np.mean(np.log(v + shift))) - shift)
+
+
+def aggregate_table(runs: pd.DataFrame, labels: list[str], scenarios: list[str]) -> Aggregate:
+    """Per label, over `scenarios`: how many runs are ok / failed / missing, the success
+    rate (missing counts as not a success) and the shifted geometric mean of the median
+    step time, every run that is not a success (failed, thresholds missed or missing)
+    charged the penalty, as qpbenchmark charges a solver's failures."""
+    observed = runs["step_time_median_us"].to_numpy(dtype=float)
+    observed = observed[np.isfinite(observed)]
+    biggest = float(observed.max()) if observed.size else 1.0
+    penalty = FAILURE_PENALTY_FACTOR * biggest
+    rows = []
+    means: list[float] = []
+    for label in labels:
+        sub = runs[runs["label"] == label].set_index("scenario")
+        times, n_ok, n_fail, n_missing, n_success = [], 0, 0, 0, 0
+        for sc in scenarios:
+            if sc not in sub.index:
+                n_missing += 1
+                times.append(penalty)
+                continue
+            r = sub.loc[sc]
+            ok, success = r["status"] == "ok", bool(r["success"])
+            n_ok, n_fail, n_success = n_ok + ok, n_fail + (not ok), n_success + success
+            t = float(r["step_time_median_us"])
+            times.append(t if success and math.isfinite(t) else penalty)
+        sgm = shifted_geometric_mean(np.array(times))
+        means.append(sgm)
+        n = len(scenarios)
+        rows.append([label, f"{n_success}/{n}", fmt(100.0 * n_success / n if n else np.nan), str(n_ok),
+                     str(n_fail), str(n_missing), fmt(sgm)])  # fmt: skip
+    best = min(means) if means else np.nan
+    for row, m in zip(rows, means, strict=True):
+        row.append(fmt(m / best if best > 0 else np.nan))
+    header = ["method", "successes", "success rate [%]", "ok", "failed", "missing",
+              "step time shifted geo. mean [us]", "relative to best"]  # fmt: skip
+    return Aggregate(pd.DataFrame(rows, columns=header), penalty)
+
+
+def failures_table(runs: pd.DataFrame) -> pd.DataFrame:
+    """Every run whose status is not ok, with the runner's message."""
+    bad = runs[runs["status"] != "ok"].sort_values(["scenario", "label"])
+    return pd.DataFrame(
+        {
+            "method": bad["label"].astype(str).to_numpy(),
+            "scenario": bad["scenario"].astype(str).to_numpy(),
+            "status": bad["status"].astype(str).to_numpy(),
+            "steps done": [f"{s}/{p}" for s, p in zip(bad["steps"], bad["steps_planned"], strict=True)],
+            "message": [_one_line(m) for m in bad["message"]],
+        }
+    )
+
+
+def _one_line(text: object, limit: int = 140) -> str:
+    s = "" if text is None or text is pd.NA else str(text)
+    s = " ".join(s.split()).replace("|", "/")  # a pipe would end the Markdown cell
+    return s if len(s) <= limit else s[: limit - 3] + "..."
+
+
+def settings_table(runs: pd.DataFrame) -> pd.DataFrame:
+    """The settings of every label (a label's runs share them, see `run_labels`)."""
+    first = runs.sort_values("label").drop_duplicates("label")
+    return pd.DataFrame(
+        {
+            "method": first["label"].astype(str).to_numpy(),
+            "robot": first["robot"].astype(str).to_numpy(),
+            "settings": [str(s).replace("|", "/") for s in first["settings"]],
+        }
+    )
+
+
+def provenance_tables(runs: pd.DataFrame, meta: dict | None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(environments, commits): the software and machine of each environment the runs
+    were made in (from `runs.meta.json`), and how many runs each commit produced."""
+    envs = (meta or {}).get("environments", {})
+    used = [e for e in sorted(runs["env_id"].astype(str).unique())]
+    fields: dict[str, dict[str, str]] = {}
+    for env_id in used:
+        env = envs.get(env_id)
+        col: dict[str, str] = {}
+        if env is None:
+            col["python"] = "(not in runs.meta.json)"
+        else:
+            for key in ("python", "platform", "cpu", "cpu_count"):
+                col[key] = str(env.get(key, NA))
+            for pkg, ver in sorted(env.get("packages", {}).items()):
+                col[pkg] = "not installed" if ver is None else str(ver)
+        fields[env_id] = col
+    keys: list[str] = []
+    for col in fields.values():
+        keys += [k for k in col if k not in keys]
+    env_df = pd.DataFrame({"item": keys, **{e: [fields[e].get(k, NA) for k in keys] for e in used}})
+    commits = (
+        runs.groupby(["commit", "dirty"], sort=True)
+        .size()
+        .reset_index(name="runs")
+        .astype({"commit": str, "dirty": str, "runs": str})
+    )
+    return env_df, commits
+
+
+# --- compare --------------------------------------------------------------------------
+
+COMPARE_METRICS: tuple[Column, ...] = (
+    Column("rms_error_m", "RMS error [mm]", 1e3),
+    Column("max_error_m", "max error [mm]", 1e3),
+    Column("final_error_m", "final error [mm]", 1e3),
+    Column("min_obstacle_distance_m", "min obstacle distance [m]"),
+    Column("saturation_rate", "saturation rate"),
+    Column("deadline_miss_rate", "deadline-miss rate"),
+    Column("step_time_median_us", "step time median [us]"),
+    Column("step_time_p95_us", "step time p95 [us]"),
+)
+TIMING_METRICS = {"step_time_median_us", "step_time_p95_us", "deadline_miss_rate"}
+# wall-clock times differ between any two runs; below this relative change it is noise
+TIMING_TOLERANCE = 0.10
+VALUE_TOLERANCE = 1e-6  # relative, for the deterministic metrics (csv keeps 9 digits)
+
+COMPARE_KEY = ["method", "scenario", "robot", "seed"]
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """`summary`: one row per (method, scenario, robot, seed) in either folder with what
+    happened to it; `changes`: one row per metric that changed."""
+
+    summary: pd.DataFrame
+    changes: pd.DataFrame
+
+
+def _differs(col: str, a: float, b: float) -> bool:
+    fa, fb = math.isfinite(a), math.isfinite(b)
+    if not (fa and fb):
+        return fa != fb
+    tol = TIMING_TOLERANCE if col in TIMING_METRICS else VALUE_TOLERANCE
+    return abs(b - a) > tol * max(abs(a), abs(b), 1e-12)
+
+
+def _change(a: float, b: float, scale: float) -> str:
+    if not (math.isfinite(a) and math.isfinite(b)):
+        return NA
+    d = (b - a) * scale
+    rel = f" ({100.0 * (b - a) / abs(a):+.3g} %)" if a != 0 else ""
+    return f"{d:+.{DIGITS}g}{rel}"
+
+
+def _keyed(runs: pd.DataFrame) -> pd.DataFrame:
+    """Runs keyed by COMPARE_KEY; where one folder holds several settings of the same
+    key, the settings join the key so that each run still finds its counterpart."""
+    out = runs.copy()
+    dup = out.duplicated(COMPARE_KEY, keep=False)
+    out["variant"] = np.where(dup, out["settings"].astype(str).map(settings_tag), "")
+    return out
+
+
+def compare_runs(a: pd.DataFrame, b: pd.DataFrame) -> Comparison:
+    ka, kb = _keyed(a), _keyed(b)
+    key = [*COMPARE_KEY, "variant"]
+    m = ka.merge(kb, on=key, how="outer", suffixes=("_a", "_b"), indicator=True)
+    m = m.sort_values(["scenario", "method", "robot", "seed", "variant"]).reset_index(drop=True)
+    summary_rows, change_rows = [], []
+    for _, r in m.iterrows():
+        name = str(r["method"]) + (f" [settings {r['variant']}]" if r["variant"] else "")
+        ident = [name, str(r["scenario"]), str(r["robot"]), str(r["seed"])]
+        if r["_merge"] != "both":
+            side = "only in A (removed)" if r["_merge"] == "left_only" else "only in B (added)"
+            st = r["status_a"] if r["_merge"] == "left_only" else r["status_b"]
+            summary_rows.append([*ident, side, str(st), ""])
+            continue
+        changed = []
+        for c in COMPARE_METRICS:
+            va, vb = float(r[f"{c.source}_a"]), float(r[f"{c.source}_b"])
+            if _differs(c.source, va, vb):
+                changed.append(c.header)
+                change_rows.append([*ident, c.header, fmt(va, c.scale), fmt(vb, c.scale),
+                                    _change(va, vb, c.scale)])  # fmt: skip
+        status = f"{r['status_a']} -> {r['status_b']}" if r["status_a"] != r["status_b"] else str(r["status_a"])
+        if r["status_a"] != r["status_b"] or bool(r["success_a"]) != bool(r["success_b"]):
+            sa, sb = ("yes" if bool(r[f"success_{s}"]) else "no" for s in "ab")
+            change_rows.append([*ident, "status / success", f"{r['status_a']} / {sa}",
+                                f"{r['status_b']} / {sb}", "changed"])  # fmt: skip
+            changed.insert(0, "status / success")
+        if str(r["settings_a"]) != str(r["settings_b"]):
+            changed.append("settings")
+            change_rows.append([*ident, "settings", _one_line(r["settings_a"]),
+                                _one_line(r["settings_b"]), "changed"])  # fmt: skip
+        what = "changed" if changed else "unchanged"
+        summary_rows.append([*ident, what, status, ", ".join(changed)])
+    ident_cols = ["method", "scenario", "robot", "seed"]
+    summary = pd.DataFrame(summary_rows, columns=[*ident_cols, "result", "status", "what changed"])
+    changes = pd.DataFrame(change_rows, columns=[*ident_cols, "metric", "A", "B", "B - A"])
+    return Comparison(summary, changes)

@@ -1,0 +1,34 @@
+"""Methods that misbehave on purpose, for the runner's failure handling tests."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from methods.base import Command, Method, Settings
+
+
+@dataclass(frozen=True)
+class FakeSettings(Settings):
+    fail_at: int = 50
+
+
+class Boom(Method):
+    """Moves a little, then raises mid-run."""
+
+    Settings = FakeSettings
+
+    def reset(self, robot, scenario, state):
+        self.nu = robot.nu
+
+    def step(self, obs, ref):
+        if obs.k == self.settings.fail_at:
+            raise RuntimeError("boom")
+        return Command(np.zeros(self.nu))
+
+
+class NanCommand(Boom):
+    def step(self, obs, ref):
+        u = np.zeros(self.nu)
+        if obs.k >= self.settings.fail_at:
+            u[0] = np.nan
+        return Command(u)

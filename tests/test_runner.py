@@ -1,0 +1,81 @@
+"""The runner and the suite: failures become rows, the other runs go on, rows merge."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bench.results import SCHEMA, load_runs, load_trace
+from bench.runner import run
+from bench.scenario import load_scenario
+from bench.suite import run_suite
+from methods import registry
+from methods.registry import MethodEntry
+
+
+@pytest.fixture
+def fake_methods(monkeypatch):
+    monkeypatch.setitem(registry.METHODS, "boom", MethodEntry("boom", "tests.fake_methods", "Boom"))
+    monkeypatch.setitem(
+        registry.METHODS, "nan_cmd", MethodEntry("nan_cmd", "tests.fake_methods", "NanCommand")
+    )
+
+
+def test_a_method_that_raises_is_an_error_row_and_the_others_complete(fake_methods, tmp_path):
+    df = run_suite("boom,pinv_nullspace,nan_cmd", "line", out_dir=tmp_path, quiet=True)
+    by = df.set_index("method")
+    assert by.loc["boom", "status"] == "error"
+    assert "step 50: RuntimeError: boom" in by.loc["boom", "message"]
+    assert by.loc["boom", "steps"] == 50
+    assert by.loc["nan_cmd", "status"] == "diverged"
+    assert by.loc["nan_cmd", "diverged_step"] == 50
+    assert by.loc["pinv_nullspace", "status"] == "ok"
+    assert by.loc["pinv_nullspace", "steps"] == 1000
+    saved = load_runs(tmp_path)
+    assert len(saved) == 3 and list(saved.columns[: len(SCHEMA)]) == list(SCHEMA)
+    # the failed run's trace keeps what was computed before the failure
+    boom = saved[saved["method"] == "boom"].iloc[0]
+    trace = load_trace(tmp_path, boom)
+    assert len(trace) == 51 and np.isfinite(trace["ee_x"]).all()
+
+
+def test_rows_merge_by_key_and_settings_are_recorded(tmp_path):
+    run_suite("pinv_nullspace", "line", out_dir=tmp_path, quiet=True)
+    run_suite("pinv_nullspace", "line", out_dir=tmp_path, quiet=True)  # same key: replaced
+    assert len(load_runs(tmp_path)) == 1
+    run_suite("pinv_nullspace", "line", overrides={"kp": "5"}, out_dir=tmp_path, quiet=True)
+    runs = load_runs(tmp_path)
+    assert len(runs) == 2
+    assert sorted(json.loads(s)["kp"] for s in runs["settings"]) == [5.0, 20.0]
+    meta = json.loads((tmp_path / "runs.meta.json").read_text())
+    env = meta["environments"][runs["env_id"].iloc[0]]
+    assert env["packages"]["pin"] and env["cpu"]
+    assert runs["commit"].iloc[0]
+
+
+def test_metrics_follow_design_definitions():
+    sc = load_scenario("obstacle")
+    res = run("pinv_nullspace", sc)
+    tr = res.trace
+    e = tr["error_m"].to_numpy()[1:]
+    assert res.row["rms_error_m"] == pytest.approx(np.sqrt(np.mean(e**2)))
+    assert res.row["final_error_m"] == pytest.approx(e[-1])
+    p = tr[["ee_x", "ee_y", "ee_z"]].to_numpy()
+    d = np.linalg.norm(p - np.array(sc.obstacles[0].center), axis=1) - sc.obstacles[0].radius
+    assert res.row["min_obstacle_distance_m"] == pytest.approx(d.min())
+    assert res.row["steps"] == 1000 and res.row["dt_s"] == 0.01
+    assert 0 <= res.row["deadline_miss_rate"] <= 1
+    assert res.row["step_time_median_us"] > 0
+
+
+def test_divergence_bound_ends_the_run(fake_methods):
+    # a method that never moves falls behind the reference, past a tight bound
+    import dataclasses
+
+    sc = load_scenario("line")
+    sc = dataclasses.replace(sc, success=dataclasses.replace(sc.success, diverge_error_m=0.05))
+    res = run("boom", sc, overrides={"fail_at": 10**6})
+    assert res.row["status"] == "diverged"
+    assert "exceeds the bound 0.05 m" in res.row["message"]
+    assert pd.notna(res.row["diverged_step"]) and res.row["steps"] < 1000
