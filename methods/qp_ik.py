@@ -1,0 +1,342 @@
+"""`qp_ik`: QP differential IK in the plant's input space with hard obstacle dampers.
+
+Decision variable z = [u, sigma]: the plant's input u = [v, omega, arm joint rates] (so the
+base's no-slip constraint holds by construction: there is no sideways velocity to solve
+for) and a tracking slack sigma [m/s] in the world frame.  The QP, at state s:
+
+    minimise   1/2 |sigma|^2 + 1/2 reg sum_i w_i u_i^2 + 1/2 w_posture |qdot - qdot_home|^2
+    subject to J u - sigma = xd                                     (tracking, soft via sigma)
+               u_lower <= u <= u_upper, joint limits as rate bounds over dt     (hard)
+               n_o^T J u >= -k (d_o - d_s,o) + c_o / dt   for every obstacle o with d_o < d_i,o
+
+J is the end-effector position Jacobian w.r.t. u, xd the task velocity (the secant of the
+reference over the next period plus proportional feedback), qdot_home = k_posture (home - q).
+The slack is on tracking only; safety has none.  Without active obstacle rows and with
+w_posture = 0 the answer is the damped least-squares solution
+u = W^-1 J^T (J W^-1 J^T + reg I)^-1 xd.
+
+Obstacle rows (velocity dampers).  d = |p - c| is the end-effector-centre distance, d_s =
+R_o + R_E the safety distance, n = (p - c) / d, d_i = d_s + influence.  The rate
+k = xi / influence is capped at 0.5 / dt so that the damper also holds in discrete time:
+d(t + dt) - d_s >= (1 - k dt) (d - d_s) for a straight end-effector displacement J u dt,
+and the linear bound errs on the safe side there because the distance to a point is convex
+(|p + delta - c| >= d + n^T delta).  What can still bite is the curvature of the real
+motion over one period (the base drives an arc, the arm rotates): a second-order error,
+0.1 mm at dt = 0.01 s but ~25x more at dt = 0.05 s.  The correction c_o is the amount by
+which last period's linear prediction of d_o overestimated the distance reached (a one-step
+disturbance observer, never negative), so a persistent curvature error is cancelled instead
+of accumulating into the safety margin.
+
+Tie-break: when the reference drives the end-effector straight at an obstacle, the
+projection onto the damper half-space has no tangential component and the end-effector
+would stop in front of it.  Inside the influence distance, while approaching, the task
+velocity gets a tangential bias of (v_tie - |xd_t|) along z x n (or its opposite if xd_t
+already leans that way), so it fades out continuously as the natural tangential speed grows.
+
+Solving.  `solver = "osqp"`: the OSQP problem is set up once in `reset` with a fixed
+sparsity (an obstacle's row is always present, switched off by a lower bound of -inf), and
+each step only updates the matrix values and bounds and warm-starts from the last answer.
+Any other name is a qpsolvers backend called through `qpsolvers.solve_problem` on the dense
+problem.  A solve whose status is not "solved" makes the step fall back to u = 0 (for this
+kinematic plant the one input certain to keep every constraint: nothing moves, so no
+distance shrinks and no joint leaves its range; the previous command scaled down could be
+the very motion that was approaching the obstacle); `max_failures` in a row end the run with
+`solver_failure`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import qpsolvers
+import scipy.sparse as sp
+
+from bench.errors import SolverFailure
+from bench.scenario import Scenario
+from bench.trajectory import Reference
+from methods.base import Array, Command, Method, Observation, Settings
+from methods.pinv_nullspace import side_direction
+from robots.model import Robot
+
+INF = 1e30  # OSQP's infinity
+OSQP_SOLVED = 1  # osqp.SolverStatus.OSQP_SOLVED
+
+
+@dataclass(frozen=True)
+class QpIkSettings(Settings):
+    """Settings of `qp_ik`.
+
+    Attributes:
+        solver: "osqp" (set up once, updated each step) or an installed qpsolvers backend.
+        kp: Feedback gain [1/s] of the task velocity, capped at 1/dt.
+        reg: Weight of the input regularisation relative to tracking [(m/s)^2 per unit^2].
+        w_v, w_omega, w_arm: Per-input regularisation weights (larger = that input moves less).
+        w_posture: Weight of the arm posture term (0 = off).
+        k_posture: Gain [1/s] of the posture term's desired rate k_posture (home - q).
+        influence: d_i - d_s [m]: how far outside the safety distance a damper acts.
+        xi: Damper speed [m/s]: allowed approach speed at the influence distance.
+        margin: Extra clearance [m] added to every safety distance d_s.
+        correct_linearisation: Use the one-step disturbance observer on the damper rows.
+        v_tie: Tangential speed [m/s] of the tie-break bias when heading straight at an
+            obstacle (0 = no tie-break).
+        eps: OSQP's absolute and relative tolerances.
+        polish: OSQP's solution polishing (an exact active-set refinement, slower).
+        max_iter: OSQP's iteration limit (1 forces failures, for tests).
+        max_failures: Consecutive failed solves that end the run as `solver_failure`.
+    """
+
+    solver: str = "osqp"
+    kp: float = 20.0
+    reg: float = 1e-4
+    w_v: float = 1.0
+    w_omega: float = 0.5
+    w_arm: float = 1.0
+    w_posture: float = 1e-3
+    k_posture: float = 1.0
+    influence: float = 0.15
+    xi: float = 0.75
+    margin: float = 0.0
+    correct_linearisation: bool = True
+    v_tie: float = 0.2
+    eps: float = 1e-6
+    polish: bool = False
+    max_iter: int = 4000
+    max_failures: int = 5
+
+    def __post_init__(self) -> None:
+        if self.solver != "osqp" and self.solver not in qpsolvers.available_solvers:
+            raise ValueError(
+                f"solver = {self.solver!r}: allowed: osqp or an installed qpsolvers backend "
+                f"({', '.join(sorted(qpsolvers.available_solvers))})"
+            )
+        for name in ("kp", "reg", "w_v", "w_omega", "w_arm", "influence", "xi", "eps"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} = {getattr(self, name)} must be > 0")
+        for name in ("w_posture", "k_posture", "margin", "v_tie"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} = {getattr(self, name)} must be >= 0")
+        if self.max_iter < 1 or self.max_failures < 1:
+            raise ValueError("max_iter and max_failures must be >= 1")
+
+
+class QpIk(Method):
+    """QP differential IK; see the module docstring for the problem."""
+
+    Settings = QpIkSettings
+
+    # --- setup ---------------------------------------------------------------------
+    def reset(self, robot: Robot, scenario: Scenario, state: Array) -> None:
+        st = self.settings
+        self.robot = robot
+        self.dt = dt = scenario.dt
+        self.kp = min(st.kp, 1.0 / dt)
+        nu = self.nu = robot.nu
+        m = self.m = len(scenario.obstacles)
+        self.n = n = nu + 3
+        self.rows = rows = 3 + nu + m
+        self.r_obs = 3 + nu  # first obstacle row
+
+        # obstacles: centres (m, 3), safety and influence distances
+        self.centers = np.array([o.center for o in scenario.obstacles], dtype=float).reshape(m, 3)
+        self.d_s = np.array([scenario.detection_radius(o) + st.margin for o in scenario.obstacles])
+        self.d_i = self.d_s + st.influence
+        self.k_damper = min(st.xi / st.influence, 0.5 / dt)
+        self.d_pred = np.full(m, np.nan)  # last step's linear prediction of each distance
+
+        lim = robot.limits
+        self.u_lo, self.u_hi = lim.u_lower.copy(), lim.u_upper.copy()
+        self.q_lo, self.q_hi = lim.q_lower.copy(), lim.q_upper.copy()
+        self.home = robot.home.copy()
+
+        # the dense problem, filled in place by `build`
+        w = np.concatenate([[st.w_v, st.w_omega], np.full(robot.n_arm, st.w_arm)])
+        self.P_diag = np.concatenate([st.reg * w, np.ones(3)])
+        self.P_diag[2:nu] += st.w_posture
+        self.q_lin = np.zeros(n)
+        self.A = np.zeros((rows, n), order="F")
+        self.A[0:3, nu:] = -np.eye(3)
+        self.A[3 : 3 + nu, :nu] = np.eye(nu)
+        self.l = np.full(rows, -INF)
+        self.u = np.full(rows, INF)
+        self.active = np.zeros(m, dtype=bool)
+        self.u_cmd = np.zeros(nu)
+        self.failures = 0
+        self.z0 = np.zeros(n)
+
+        # the reference on the step grid: Reference.position costs ~16 us a call
+        self._ref = scenario.reference
+        self._ref_grid = scenario.reference.position(np.arange(scenario.steps + 2) * dt)
+
+        if st.solver == "osqp":
+            self._setup_osqp()
+
+    def _setup_osqp(self) -> None:
+        import osqp
+
+        st = self.settings
+        nu, rows, n = self.nu, self.rows, self.n
+        pattern = np.zeros((rows, n), dtype=bool)
+        pattern[0:3, :nu] = True
+        pattern[0:3, nu:] = np.eye(3, dtype=bool)
+        pattern[3 : 3 + nu, :nu] = np.eye(nu, dtype=bool)
+        pattern[3 + nu :, :nu] = True
+        r, c = np.nonzero(pattern)
+        A_sp = sp.csc_matrix((np.ones(r.size), (r, c)), shape=(rows, n))
+        A_sp.sort_indices()
+        # position of each stored value in the column-major (Fortran) dense A
+        cols = np.repeat(np.arange(n), np.diff(A_sp.indptr))
+        self._ax_idx = cols * rows + A_sp.indices
+        self._A_flat = self.A.ravel(order="K")  # a view: A is Fortran-ordered
+        self._Ax = np.empty(self._ax_idx.size)
+        np.take(self._A_flat, self._ax_idx, out=self._Ax)
+        A_sp.data[:] = self._Ax
+        self._osqp = osqp.OSQP()
+        self._osqp.setup(
+            sp.diags(self.P_diag, format="csc"),
+            self.q_lin,
+            A_sp,
+            np.zeros(rows),
+            np.zeros(rows),
+            eps_abs=st.eps,
+            eps_rel=st.eps,
+            polishing=st.polish,
+            max_iter=st.max_iter,
+            warm_starting=True,
+            verbose=False,
+            # a fixed interval: OSQP's default adapts rho on a wall-clock rule,
+            # which makes iteration counts (and answers, at eps) irreproducible
+            adaptive_rho_interval=25,
+            check_termination=5,
+        )
+        self._solver = self._osqp._solver  # the extension object: skips per-call wrapping
+
+    # --- the problem ---------------------------------------------------------------
+    def reference_pair(self, obs: Observation, ref: Reference) -> tuple[Array, Array]:
+        """Reference positions [m] at t and t + dt (the grid cache when it applies)."""
+        k = obs.k
+        if ref is self._ref and 0 <= k < len(self._ref_grid) - 1 and obs.t == k * self.dt:
+            return self._ref_grid[k], self._ref_grid[k + 1]
+        pr = ref.position(np.array([obs.t, obs.t + self.dt]))
+        return pr[0], pr[1]
+
+    def build(self, obs: Observation, ref: Reference) -> Array:
+        """Fill the dense QP (self.P_diag, q_lin, A, l, u) for this step; return p [m].
+
+        The arrays are reused: valid until the next call.
+        """
+        st = self.settings
+        s = obs.state
+        nu, dt = self.nu, self.dt
+        p, J = self.robot.ee_position_jacobian(s)
+        p_ref, p_next = self.reference_pair(obs, ref)
+        xd = (p_next - p_ref) / dt + self.kp * (p_ref - p)
+
+        A, lo, hi = self.A, self.l, self.u
+        for o in range(self.m):
+            r = self.r_obs + o
+            diff = p - self.centers[o]
+            d = math.sqrt(diff @ diff)
+            if d >= self.d_i[o] or d < 1e-9:
+                self.active[o] = False
+                lo[r] = -INF
+                continue
+            n = diff / d
+            row = n @ J
+            A[r, :nu] = row
+            bound = -self.k_damper * (d - self.d_s[o])
+            if st.correct_linearisation and self.active[o]:
+                bound += max(self.d_pred[o] - d, 0.0) / dt
+            lo[r] = bound
+            self.active[o] = True
+            self.d_pred[o] = d  # completed with dt * row @ u after the solve
+            xn = n @ xd
+            if st.v_tie > 0.0 and xn < 0.0:
+                xt = xd - xn * n
+                nt = math.sqrt(xt @ xt)
+                if nt < st.v_tie:
+                    b = side_direction(n)
+                    sign = -1.0 if xt @ b < -1e-9 else 1.0
+                    xd = xd + (sign * (st.v_tie - nt)) * b
+
+        A[0:3, :nu] = J
+        lo[0:3] = xd
+        hi[0:3] = xd
+        q = s[3:]
+        a = 3 + 2
+        lo[3:a] = self.u_lo[:2]
+        hi[3:a] = self.u_hi[:2]
+        np.maximum(self.u_lo[2:], (self.q_lo - q) / dt, out=lo[a : 3 + nu])
+        np.minimum(self.u_hi[2:], (self.q_hi - q) / dt, out=hi[a : 3 + nu])
+        if st.w_posture > 0.0:
+            self.q_lin[2:nu] = -st.w_posture * st.k_posture * (self.home - q)
+        self._p, self._J = p, J
+        return p
+
+    # --- solving -------------------------------------------------------------------
+    def _solve_osqp(self) -> tuple[Array | None, float, float]:
+        np.take(self._A_flat, self._ax_idx, out=self._Ax)
+        solver = self._solver
+        solver.update_data_vec(q=self.q_lin, l=self.l, u=self.u)
+        solver.update_data_mat(P_x=None, P_i=None, A_x=self._Ax, A_i=None)
+        solver.solve()
+        info = solver.info
+        status = float(info.status_val)
+        if info.status_val != OSQP_SOLVED:
+            return None, status, float(info.iter)
+        return solver.solution.x, status, float(info.iter)
+
+    def _solve_qpsolvers(self) -> tuple[Array | None, float, float]:
+        nu, m = self.nu, self.m
+        act = self.active
+        G = h = None
+        if m and act.any():
+            rows = self.r_obs + np.flatnonzero(act)
+            G = -self.A[rows]
+            h = -self.l[rows]
+        lb = np.concatenate([self.l[3 : 3 + nu], np.full(3, -np.inf)])
+        ub = np.concatenate([self.u[3 : 3 + nu], np.full(3, np.inf)])
+        problem = qpsolvers.Problem(
+            np.diag(self.P_diag), self.q_lin, G, h, self.A[0:3], self.l[0:3], lb, ub
+        )
+        sol = qpsolvers.solve_problem(problem, solver=self.settings.solver)
+        it = float(sol.extras.get("iter", np.nan)) if isinstance(sol.extras, dict) else np.nan
+        if not sol.found or sol.x is None:
+            return None, 0.0, it
+        return sol.x, 1.0, it
+
+    def solve(self) -> tuple[Array | None, float, float]:
+        """Solve the problem `build` filled: (z or None on failure, status, iterations)."""
+        if self.settings.solver == "osqp":
+            return self._solve_osqp()
+        return self._solve_qpsolvers()
+
+    def step(self, obs: Observation, ref: Reference) -> Command:
+        self.build(obs, ref)
+        z, status, iters = self.solve()
+        u = self.u_cmd
+        if z is None:
+            self.failures += 1
+            if self.failures >= self.settings.max_failures:
+                raise SolverFailure(
+                    f"{self.settings.solver}: {self.failures} consecutive failed solves "
+                    f"(last status {status:g})"
+                )
+            u = np.zeros(self.nu)
+            self.active[:] = False  # no prediction to correct against after a fallback
+            return Command(u, {"fallback": 1.0, "solver_status": status, "iterations": iters,
+                               "active": 0.0})  # fmt: skip
+        self.failures = 0
+        # the solver meets the bounds to its tolerance; clip so the plant does not record
+        # a 1e-7 excess as saturation
+        u = np.clip(z[: self.nu], self.l[3 : 3 + self.nu], self.u[3 : 3 + self.nu])
+        n_active = 0.0
+        if self.m:
+            act = self.active
+            if act.any():
+                # complete the prediction d(t + dt) ~ d + dt n^T J u for the observer
+                self.d_pred[act] += self.dt * (self.A[self.r_obs :][act, : self.nu] @ u)
+                n_active = float(act.sum())
+        return Command(u, {"fallback": 0.0, "solver_status": status, "iterations": iters,
+                           "active": n_active})  # fmt: skip
