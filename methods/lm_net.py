@@ -1,0 +1,431 @@
+"""`lm_net` and `lm_net_paper`: the seed paper's operation network trained online.
+
+At every control step the network of eq. (3) (`methods.operation_net`), fed with the
+state q = [theta = theta1 + phi, theta2, theta3, xB, yB], is trained for a few
+iterations so that its output x3 approaches the reference r(t + dt); the trained weights
+then scale the inputs into the next reference state (eq. 25), which the low-level
+controllers of Fig. 4 turn into commands u = [v, omega, theta1_dot, theta2_dot,
+theta3_dot] for the shared plant.
+
+`lm_net` (rule = "corrected") is the rule of ERRATA.md:
+- eps3 = dE/dx3 = 2 (x3 - r) (+ the obstacle term), the sign of (12) fixed;
+- diagonal Levenberg-Marquardt w_k <- w_k - (J_k^T e) / ((J^T J)_kk + mu) with the
+  full-chain (J^T J)_kk (or, with `full`, the 5 x 5 step (J^T J + mu I)^-1 J^T e);
+- mu decreased on improvement, increased and the step rejected otherwise, mu >= mu0;
+- weights reset to 1 after every transfer;
+- obstacle cost alpha (exp(-beta d) - exp(-beta R_d)) inside the detection sphere
+  R_d = R_o + R_E: shifted so it does not jump where the sphere is entered.
+
+`lm_net_paper` (rule = "paper") is the learning rule exactly as printed, and it fails:
+- eps3 = 2 (r - x3) (6) and eps12 = -eps22 l2 - ... (12) make every update of (17)-(23)
+  a step *up* the error (gradient ascent);
+- (23) divides by the local j^2 + mu of (24) instead of the full-chain (J^T J)_kk, and
+  its numerator j eps is twice the LM one;
+- mu is increased when the error improved and decreased otherwise (section 6), with no
+  step rejection and no floor, so the ascent speeds up as it goes;
+- the weights are kept from one step to the next (compounding, eq. 25 read literally);
+- the obstacle cost (26)-(28) is unshifted.
+On the paper's own line the reference runs away within a few control steps; the run
+ends as `diverged` (the runner's error bound, or a non-finite network here).
+
+Domain: the network is the kinematics of the paper's robot only (three revolute arm
+joints, a vertical one then two horizontal ones, the mount B ahead of the axle) and its
+arccos folding equals the kinematics only for theta, theta2 in (0, pi).  Another robot,
+or a state or reference outside that domain, ends the run with `OutOfDomain`.
+The geometry (d, l1, l2, l3) is read from the robot's Pinocchio model and the network's
+output is checked against `robot.ee_position` at reset.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from bench.errors import MethodFailure, OutOfDomain
+from bench.scenario import Scenario
+from bench.trajectory import Reference
+from methods.base import Array, Command, Method, Observation, Settings
+from methods.operation_net import ONES, Inputs, Nodes, OperationNet, Weights
+from robots.model import Robot
+
+RULES = ("corrected", "paper")
+NET_INPUTS = ("reference", "measured")
+# theta and theta2 must stay this far inside (0, pi) [rad]: at the edges the arccos folds
+# and the backward pass divides by sin(theta), sin(theta2)
+DOMAIN_MARGIN = 1e-3
+# network output vs robot.ee_position at reset [m]
+GEOMETRY_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class LmNetSettings(Settings):
+    """Settings of `lm_net` / `lm_net_paper`.
+
+    Attributes:
+        rule: "corrected" (ERRATA.md) or "paper" (the printed equations).
+        iterations: Training iterations per control step.
+        full: Take the 5 x 5 LM step instead of the diagonal one (corrected rule only).
+        mu0: Initial LM damping, and its floor in the corrected rule.
+        mu_inc: Damping factor on a failed iteration (corrected); on an improved one (paper).
+        mu_dec: Damping factor on an improved iteration (corrected); on a failed one (paper).
+        alpha: Weight of the obstacle cost inside the detection sphere.
+        beta: Shape of the obstacle cost [1/m]; 0 means 1/R_o of each obstacle.
+        net_input: "reference": the network's input is its own previous reference state
+            (eq. 5, the paper's recursion); "measured": the measured state.
+        base_gain: Feedback of the base's B-point controller, as a fraction of 1/dt.
+        arm_gain: Feedback of the arm's joint controllers, as a fraction of 1/dt.
+        exact_base: Invert the plant's exact arc for the base command, so B lands on its
+            reference; otherwise the first-order off-axle point law alone.
+    """
+
+    rule: str = "corrected"
+    iterations: int = 5
+    full: bool = False
+    mu0: float = 0.05
+    mu_inc: float = 1.05
+    mu_dec: float = 0.95
+    alpha: float = 1.0
+    beta: float = 0.0
+    net_input: str = "reference"
+    base_gain: float = 1.0
+    arm_gain: float = 1.0
+    exact_base: bool = True
+
+    def __post_init__(self) -> None:
+        if self.rule not in RULES:
+            raise ValueError(f"rule = {self.rule!r}: allowed: {', '.join(RULES)}")
+        if self.net_input not in NET_INPUTS:
+            raise ValueError(f"net_input = {self.net_input!r}: allowed: {', '.join(NET_INPUTS)}")
+        if self.iterations < 1:
+            raise ValueError(f"iterations = {self.iterations} must be >= 1")
+        if self.full and self.rule == "paper":
+            raise ValueError("full = true is a corrected-rule option (the paper has no 5 x 5 step)")
+        if self.mu0 <= 0:
+            raise ValueError(f"mu0 = {self.mu0} must be > 0")
+        if self.mu_inc <= 0 or self.mu_dec <= 0:
+            raise ValueError("mu_inc and mu_dec must be > 0")
+        if self.rule == "corrected" and not (self.mu_inc >= 1.0 >= self.mu_dec):
+            raise ValueError("corrected rule: need mu_inc >= 1 >= mu_dec")
+        if self.alpha < 0 or self.beta < 0:
+            raise ValueError("alpha and beta must be >= 0")
+        for name in ("base_gain", "arm_gain"):
+            g = getattr(self, name)
+            if not 0.0 <= g <= 1.0:
+                raise ValueError(f"{name} = {g} must be in [0, 1] (fraction of 1/dt)")
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """The paper robot's geometry as read from the Pinocchio model [m]."""
+
+    d: float  # B ahead of the axle midpoint
+    l1: float  # shoulder height above B
+    l2: float  # upper arm
+    l3: float  # forearm
+
+
+def paper_geometry(robot: Robot) -> Geometry:
+    """Read d, l1, l2, l3 from the joint placements; `OutOfDomain` if the robot is not
+    shaped like the paper's (vertical turret at B, then two parallel horizontal joints)."""
+    m = robot.model
+    why = f"robot {robot.name!r}: the operation network is the kinematics of the paper's robot"
+    if robot.n_arm != 3:
+        raise OutOfDomain(f"{why} (3 arm joints); this one has {robot.n_arm}")
+    kinds = [m.joints[j].shortname() for j in range(2, m.njoints)]
+    if kinds != ["JointModelRZ", "JointModelRY", "JointModelRY"]:
+        raise OutOfDomain(f"{why} (revolute z, y, y); this one has {', '.join(kinds)}")
+    pl = [m.jointPlacements[j] for j in range(2, 5)]
+    ee = m.frames[robot.ee_frame_id]
+    if ee.parentJoint != 4:
+        raise OutOfDomain(f"{why}: its end-effector frame is not on the third arm joint")
+    placements = [*pl, ee.placement]
+    if any(not np.allclose(p.rotation, np.eye(3), atol=1e-12) for p in placements):
+        raise OutOfDomain(f"{why}: joint frames must not be rotated")
+    t = [p.translation for p in placements]
+    zero = [(0, 1), (0, 2), (1, 0), (1, 1), (2, 1), (2, 2), (3, 1), (3, 2)]
+    if any(abs(t[i][k]) > 1e-12 for i, k in zero):
+        raise OutOfDomain(
+            f"{why}: link offsets must be B = (d, 0, 0), l1 along z, l2 and l3 along x"
+        )
+    g = Geometry(d=float(t[0][0]), l1=float(t[1][2]), l2=float(t[2][0]), l3=float(t[3][0]))
+    if g.d <= 0 or g.l2 <= 0 or g.l3 <= 0:
+        raise OutOfDomain(f"{why}: needs d, l2, l3 > 0 (got {g})")
+    return g
+
+
+def domain_violation(q: Inputs, what: str) -> str | None:
+    """Why q is outside the network's domain (theta, theta2 in (0, pi), margin
+    DOMAIN_MARGIN), or None if it is inside."""
+    lo, hi = DOMAIN_MARGIN, math.pi - DOMAIN_MARGIN
+    for name, value in (("theta = theta1 + phi", q[0]), ("theta2", q[1])):
+        if not (lo < value < hi):
+            return (
+                f"{what} {name} = {value:.4f} rad is outside (0, pi), where the network's "
+                "arccos folding equals the kinematics"
+            )
+    return None
+
+
+def check_domain(q: Inputs, what: str) -> None:
+    """`OutOfDomain` unless q is inside the network's domain."""
+    why = domain_violation(q, what)
+    if why is not None:
+        raise OutOfDomain(why)
+
+
+def _solve5(A: list[list[float]], b: list[float]) -> list[float]:
+    """Solve the 5 x 5 symmetric positive definite system A x = b (Cholesky)."""
+    x = np.linalg.solve(np.asarray(A), np.asarray(b))
+    return [float(v) for v in x]
+
+
+class LmNet(Method):
+    """The operation network trained by Levenberg-Marquardt, plus Fig. 4's controllers."""
+
+    Settings = LmNetSettings
+
+    # --- setup ----------------------------------------------------------------------
+    def reset(self, robot: Robot, scenario: Scenario, state: Array) -> None:
+        st = self.settings
+        self.geometry = g = paper_geometry(robot)
+        self.net = OperationNet(g.l1, g.l2, g.l3, printed=st.rule == "paper")
+        self.paper = st.rule == "paper"
+        self.dt = scenario.dt
+        lim = robot.limits
+        self.omega_lo, self.omega_hi = float(lim.u_lower[1]), float(lim.u_upper[1])
+        self.kb = st.base_gain / scenario.dt
+        self.ka = st.arm_gain / scenario.dt
+        # obstacles as plain floats: (ox, oy, oz, R_d, beta, shift)
+        obs = []
+        for o in scenario.obstacles:
+            r_d = scenario.detection_radius(o)
+            beta = st.beta if st.beta > 0 else 1.0 / o.radius
+            shift = 0.0 if self.paper else math.exp(-beta * r_d)
+            obs.append((*map(float, o.center), r_d, beta, shift))
+        self.obstacles = tuple(obs)
+        # the reference at every step time, read once (it is known in advance)
+        self._ref_obj = scenario.reference
+        times = np.arange(scenario.steps + 2) * scenario.dt
+        self._ref_table = [tuple(map(float, p)) for p in scenario.reference.position(times)]
+        self.mu = st.mu0
+        self.w = ONES
+        q0 = self._inputs(state)
+        check_domain(q0, "the start state's")
+        p_net = self.net.forward(q0, ONES)
+        p_robot = robot.ee_position(state)
+        gap = float(np.linalg.norm(np.array(p_net[8:11]) - p_robot))
+        if gap > GEOMETRY_TOL:
+            raise OutOfDomain(
+                f"robot {robot.name!r}: the network's output differs from the robot's "
+                f"end-effector position by {gap:.3g} m at the start state"
+            )
+        self.q_ref = q0
+
+    def _inputs(self, s: Any) -> Inputs:
+        """Network inputs of the measured state s = [x, y, phi, theta1, theta2, theta3]."""
+        phi = float(s[2])
+        d = self.geometry.d
+        return Inputs(
+            float(s[3]) + phi,
+            float(s[4]),
+            float(s[5]),
+            float(s[0]) + d * math.cos(phi),
+            float(s[1]) + d * math.sin(phi),
+        )
+
+    # --- cost ---------------------------------------------------------------------------
+    def cost(self, n: Nodes, r: tuple[float, float, float]) -> float:
+        """E_p of (28): squared tracking error plus the obstacle cost (shifted if corrected)."""
+        ex, ey, ez = n.x31 - r[0], n.x32 - r[1], n.x33 - r[2]
+        e = ex * ex + ey * ey + ez * ez
+        for ox, oy, oz, r_d, beta, shift in self.obstacles:
+            dx, dy, dz = n.x31 - ox, n.x32 - oy, n.x33 - oz
+            dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if dist < r_d:
+                e += self.settings.alpha * (math.exp(-beta * dist) - shift)
+        return e
+
+    def output_error(self, n: Nodes, r: tuple[float, float, float]) -> tuple[float, float, float]:
+        """Output error signals eps3i = dE/dx3i (corrected) or as printed in (6)."""
+        sign = -1.0 if self.paper else 1.0
+        e1 = sign * 2.0 * (n.x31 - r[0])
+        e2 = sign * 2.0 * (n.x32 - r[1])
+        e3 = sign * 2.0 * (n.x33 - r[2])
+        for ox, oy, oz, r_d, beta, _ in self.obstacles:
+            dx, dy, dz = n.x31 - ox, n.x32 - oy, n.x33 - oz
+            dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if 0.0 < dist < r_d:
+                k = -self.settings.alpha * beta * math.exp(-beta * dist) / dist
+                e1 += k * dx
+                e2 += k * dy
+                e3 += k * dz
+        return e1, e2, e3
+
+    # --- learning -------------------------------------------------------------------
+    def proposal(self, q: Inputs, w: Weights, n: Nodes, r: tuple[float, float, float]) -> Weights:
+        """One LM trial step from weights w (node outputs n) towards reference r."""
+        net, mu = self.net, self.mu
+        eps = self.output_error(n, r)
+        g = net.gradient(q, w, net.backward(n, *eps))
+        if self.paper:
+            # (23): w <- w - j eps / (j^2 + mu), j the local derivative of (24)
+            j = net.local_derivatives(q, w)
+            return Weights(*(w[k] - g[k] / (j[k] * j[k] + mu) for k in range(5)))
+        if self.settings.full:
+            J = net.jacobian(q, w, n)
+            A = [[sum(J[i][a] * J[i][b] for i in range(3)) for b in range(5)] for a in range(5)]
+            for a in range(5):
+                A[a][a] += mu
+            step = _solve5(A, [0.5 * gk for gk in g])
+            return Weights(*(w[k] - step[k] for k in range(5)))
+        # J_k^T e = dE/dw_k / 2 (E = |e|^2), denominators the full-chain (J^T J)_kk
+        D = net.jtj_diagonal(q, w, n)
+        return Weights(
+            w[0] - 0.5 * g[0] / (D[0] + mu),
+            w[1] - 0.5 * g[1] / (D[1] + mu),
+            w[2] - 0.5 * g[2] / (D[2] + mu),
+            w[3] - 0.5 * g[3] / (D[3] + mu),
+            w[4] - 0.5 * g[4] / (D[4] + mu),
+        )
+
+    def train(
+        self, q: Inputs, r: tuple[float, float, float]
+    ) -> tuple[Weights, Nodes, float, float]:
+        """`iterations` LM iterations on the network at inputs q; returns the weights, the
+        node outputs at those weights, E_p after and E_p before the iterations."""
+        st = self.settings
+        net = self.net
+        w = self.w
+        n = net.forward(q, w)
+        E = E_start = self.cost(n, r)
+        for _ in range(st.iterations):
+            try:
+                w_new = self.proposal(q, w, n, r)
+                n_new = net.forward(q, w_new)
+                E_new = self.cost(n_new, r)
+            except (ZeroDivisionError, ValueError, OverflowError):
+                # a trial weight on the edge of the arccos folding: a failed step
+                w_new, n_new, E_new = w, n, math.inf
+            improved = E_new < E
+            if self.paper:
+                # section 6 as printed: no rejection; mu up on improvement, down otherwise
+                w, n, E = w_new, n_new, E_new
+                self.mu *= st.mu_inc if improved else st.mu_dec
+            elif improved:
+                w, n, E = w_new, n_new, E_new
+                self.mu = max(self.mu * st.mu_dec, st.mu0)
+            else:
+                self.mu *= st.mu_inc
+        if not math.isfinite(E) or not all(map(math.isfinite, w)):
+            raise MethodFailure("diverged", f"network not finite (E_p = {E}, weights = {tuple(w)})")
+        return w, n, E, E_start
+
+    # --- control step ---------------------------------------------------------------
+    def step(self, obs: Observation, ref: Reference) -> Command:
+        st = self.settings
+        dt = self.dt
+        s = obs.state
+        k1 = obs.k + 1
+        if ref is self._ref_obj and k1 < len(self._ref_table):
+            r = self._ref_table[k1]
+        else:
+            r = tuple(map(float, ref.position(obs.t + dt)))
+        q_meas = self._inputs(s)
+        q_in = q_meas if st.net_input == "measured" else self.q_ref
+        check_domain(q_in, "the network input's")
+        w, n, E, E_start = self.train(q_in, r)
+        q_next = self.net.transfer(q_in, w)
+        self.w = w if self.paper else ONES  # corrected: reset to 1 after the transfer
+        why = domain_violation(q_next, "the reference state's")
+        if why is not None:
+            if E > E_start:
+                # the rule itself ran away (the printed one climbs the error), not the task
+                raise MethodFailure(
+                    "diverged",
+                    f"the learning rule raised E_p from {E_start:.3g} to {E:.3g} m^2 and {why}",
+                )
+            raise OutOfDomain(why)
+        self.q_ref = q_next
+        u = self.low_level(s, q_in, q_next, q_meas)
+        info = {
+            "E_p": E,
+            "mu": self.mu,
+            "w11": w[0],
+            "w22": w[1],
+            "w33": w[2],
+            "b1": w[3],
+            "b2": w[4],
+            "x31": n.x31,
+            "x32": n.x32,
+            "x33": n.x33,
+        }
+        return Command(u, info)
+
+    # --- Fig. 4: low-level controllers ----------------------------------------------
+    def low_level(self, s: Array, q_prev: Inputs, q_next: Inputs, q_meas: Inputs) -> Array:
+        """Commands that take the robot from its measured state towards q_next in dt.
+
+        Each reference coordinate: feed-forward of the reference change over dt plus
+        proportional feedback on the tracking error of the previous reference.  The base
+        drives B with the off-axle point law ([xB_dot, yB_dot] = R(phi) diag(1, d)
+        [v, omega]); theta1 follows theta - phi with phi the heading *predicted* at the
+        end of the step (phi + omega dt, omega as the plant will saturate it), so that
+        theta = theta1 + phi lands on its reference.
+        """
+        dt, kb, ka, d = self.dt, self.kb, self.ka, self.geometry.d
+        phi = float(s[2])
+        bx = (q_next[3] - q_prev[3]) / dt + kb * (q_prev[3] - q_meas[3])
+        by = (q_next[4] - q_prev[4]) / dt + kb * (q_prev[4] - q_meas[4])
+        c, sn = math.cos(phi), math.sin(phi)
+        if self.settings.exact_base:
+            v, omega = self._arc_command(float(s[0]), float(s[1]), phi, q_meas[3] + bx * dt,
+                                         q_meas[4] + by * dt)  # fmt: skip
+        else:
+            v = c * bx + sn * by
+            omega = (-sn * bx + c * by) / d
+        omega_applied = min(max(omega, self.omega_lo), self.omega_hi)
+        theta_rate = (q_next[0] - q_prev[0]) / dt + ka * (q_prev[0] - q_meas[0])
+        return np.array(
+            [
+                v,
+                omega,
+                theta_rate - omega_applied,
+                (q_next[1] - q_prev[1]) / dt + ka * (q_prev[1] - q_meas[1]),
+                (q_next[2] - q_prev[2]) / dt + ka * (q_prev[2] - q_meas[2]),
+            ]
+        )
+
+    def _arc_command(
+        self, x: float, y: float, phi: float, bx: float, by: float
+    ) -> tuple[float, float]:
+        """(v, omega) whose exact unicycle arc over dt puts B at (bx, by).
+
+        The axle ends at A' = B' - d u(phi'), and an arc from A at heading phi ending at
+        heading phi' has its chord along u((phi + phi') / 2): one scalar equation in phi',
+        solved by Newton from the first-order off-axle law.
+        """
+        dt, d = self.dt, self.geometry.d
+        c, sn = math.cos(phi), math.sin(phi)
+        dx, dy = bx - x - d * c, by - y - d * sn  # B' - B
+        p1 = phi + (-sn * dx + c * dy) / d  # first-order heading after the step
+        for _ in range(3):
+            m = 0.5 * (phi + p1)
+            cm, sm = math.cos(m), math.sin(m)
+            ax, ay = bx - d * math.cos(p1) - x, by - d * math.sin(p1) - y  # A' - A
+            f = cm * ay - sm * ax
+            # df/dphi' with dA'/dphi' = d (sin phi', -cos phi')
+            df = -0.5 * (sm * ay + cm * ax) + cm * (-d * math.cos(p1)) - sm * (d * math.sin(p1))
+            if df == 0.0:
+                break
+            p1 -= f / df
+        m = 0.5 * (phi + p1)
+        ax, ay = bx - d * math.cos(p1) - x, by - d * math.sin(p1) - y
+        chord = math.cos(m) * ax + math.sin(m) * ay
+        omega = (p1 - phi) / dt
+        half = 0.5 * (p1 - phi)
+        sinc = math.sin(half) / half if abs(half) > 1e-9 else 1.0
+        return chord / (dt * sinc), omega
