@@ -301,14 +301,17 @@ def initial_state(scenario: Scenario, robot: Robot) -> np.ndarray:  # noqa: F821
         phi = float(np.arctan2(d[1], d[0]))
     arm = robot.home.copy()
     lim = robot.limits
-    for _ in range(50):  # match the start height with the arm joints alone
+    for _ in range(300):  # match the start height with the arm joints alone (damped Gauss-Newton)
         s = robot.state([0.0, 0.0, phi], arm)
         p, J = robot.ee_position_jacobian(s)
         ez = p0[2] - p[2]
         if abs(ez) < 1e-12:
             break
-        jz = J[2, 2:]
-        arm = np.clip(arm + jz * ez / (jz @ jz + 1e-6), lim.q_lower, lim.q_upper)
+        jz = J[2, 2:].copy()
+        # joints at a limit that the step would push further out do not take part
+        push = jz * ez
+        jz[((arm <= lim.q_lower) & (push < 0)) | ((arm >= lim.q_upper) & (push > 0))] = 0.0
+        arm = np.clip(arm + jz * ez / (jz @ jz + 1e-4), lim.q_lower, lim.q_upper)
     s = robot.state([0.0, 0.0, phi], arm)
     p = robot.ee_position(s)
     if abs(p[2] - p0[2]) > 1e-9:

@@ -7,7 +7,10 @@ including times ahead of now (MPC reads the horizon) and past the end (hold the 
 
 from __future__ import annotations
 
+import bisect
+import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
@@ -27,10 +30,18 @@ class Line:
     def length(self) -> float:
         return float(np.linalg.norm(np.subtract(self.end, self.start)))
 
+    @cached_property
+    def _a_u(self) -> tuple[Array, Array]:
+        a, b = np.asarray(self.start, dtype=float), np.asarray(self.end, dtype=float)
+        return a, (b - a) / max(self.length, 1e-300)
+
     def point(self, s: Array) -> Array:
-        a, b = np.asarray(self.start), np.asarray(self.end)
-        u = (b - a) / max(self.length, 1e-300)
+        a, u = self._a_u
         return a + np.multiply.outer(s, u)
+
+    def point1(self, s: float) -> Array:
+        a, u = self._a_u
+        return a + s * u
 
     def tangent(self, s: Array) -> Array:
         a, b = np.asarray(self.start), np.asarray(self.end)
@@ -60,6 +71,11 @@ class Circle:
         out[..., 2] = c[2]
         return out
 
+    def point1(self, s: float) -> Array:
+        a = self.start_angle + s / self.radius
+        c = self.center
+        return np.array([c[0] + self.radius * math.cos(a), c[1] + self.radius * math.sin(a), c[2]])
+
     def tangent(self, s: Array) -> Array:
         a = self.start_angle + np.asarray(s) / self.radius
         out = np.zeros((*np.shape(a), 3))
@@ -74,7 +90,7 @@ class Waypoints:
 
     points: tuple[tuple[float, float, float], ...]
 
-    @property
+    @cached_property
     def _cum(self) -> Array:
         seg = np.linalg.norm(np.diff(np.asarray(self.points), axis=0), axis=1)
         return np.concatenate([[0.0], np.cumsum(seg)])
@@ -96,6 +112,18 @@ class Waypoints:
         frac = np.where(seglen > 0, (s - cum[idx]) / np.where(seglen > 0, seglen, 1.0), 0.0)
         frac = np.clip(frac, 0.0, 1.0)
         return p[idx] + (p[idx + 1] - p[idx]) * frac[..., None]
+
+    @cached_property
+    def _cum_list(self) -> list[float]:
+        return [float(c) for c in self._cum]
+
+    def point1(self, s: float) -> Array:
+        cum = self._cum_list
+        i = min(max(bisect.bisect_right(cum, s) - 1, 0), len(cum) - 2)
+        seg = cum[i + 1] - cum[i]
+        frac = min(max((s - cum[i]) / seg, 0.0), 1.0) if seg > 0 else 0.0
+        a, b = self.points[i], self.points[i + 1]
+        return np.array([a[j] + (b[j] - a[j]) * frac for j in range(3)])
 
     def tangent(self, s: Array) -> Array:
         p = np.asarray(self.points)
@@ -129,7 +157,16 @@ class Reference:
             ds = np.where(inside, L / T * (30 * tau**2 - 60 * tau**3 + 30 * tau**4), 0.0)
         return s, ds
 
+    @cached_property
+    def _length(self) -> float:
+        return self.path.length
+
     def position(self, t: npt.ArrayLike) -> Array:
+        if isinstance(t, float | int):  # the per-step hot path: plain floats, no broadcasting
+            tau = min(max(t / self.duration, 0.0), 1.0)
+            if self.timing != "uniform":
+                tau = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+            return self.path.point1(self._length * tau)
         s, _ = self._progress(t)
         return self.path.point(s)
 

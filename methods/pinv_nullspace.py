@@ -69,14 +69,26 @@ class PinvSettings(Settings):
                 raise ValueError(f"{name} = {getattr(self, name)} must be > 0")
 
 
-def damped_pinv(A: Array, damping: float, sigma_min: float) -> Array:
-    """Damped least-squares inverse A^T (A A^T + lambda^2 I)^-1, lambda from the smallest
-    singular value: 0 while it exceeds sigma_min, rising to `damping` at 0."""
+def damped_pinv_nullspace(A: Array, damping: float, sigma_min: float) -> tuple[Array, Array]:
+    """Damped least-squares inverse of A (m x n) and the projector onto its null space,
+    from one SVD.
+
+    The damping lambda is 0 while the smallest singular value exceeds `sigma_min` and
+    rises to `damping` as it goes to 0 (Nakamura & Hanafusa); the projector
+    I - V_r V_r^T drops directions whose singular value is below 1e-6 of the largest.
+    """
+    U, sv, Vt = np.linalg.svd(A, full_matrices=False)
     m = A.shape[0]
-    sv = np.linalg.svd(A, compute_uv=False)
     smin = sv[-1] if sv.size == m else 0.0
     lam2 = 0.0 if smin >= sigma_min else damping**2 * (1.0 - (smin / sigma_min) ** 2)
-    return A.T @ np.linalg.solve(A @ A.T + (lam2 + 1e-12) * np.eye(m), np.eye(m))
+    inv = (Vt.T * (sv / (sv**2 + lam2 + 1e-300))) @ U.T
+    Vr = Vt[sv > 1e-6 * max(sv[0], 1e-300)]
+    return inv, np.eye(A.shape[1]) - Vr.T @ Vr
+
+
+def damped_pinv(A: Array, damping: float, sigma_min: float) -> Array:
+    """Damped least-squares inverse A^T (A A^T + lambda^2 I)^-1 (see above)."""
+    return damped_pinv_nullspace(A, damping, sigma_min)[0]
 
 
 def side_direction(n: Array) -> Array:
@@ -105,7 +117,6 @@ class PinvNullspace(Method):
         self.q_mid = 0.5 * (lim.q_lower + lim.q_upper)
         self.q_range = lim.q_upper - lim.q_lower
         self.home = robot.home
-        self.eye = np.eye(robot.nu)
 
     def task_velocity(self, obs: Observation, ref: Reference, p: Array) -> Array:
         t, dt = obs.t, self.dt
@@ -139,18 +150,17 @@ class PinvNullspace(Method):
             rows.append(n @ Jw)
             rates.append(rate)
 
-        eye = self.eye
         if rows:
             Jo = np.vstack(rows)
-            Jo_p = damped_pinv(Jo, st.damping, st.sigma_min)
+            Jo_p, N = damped_pinv_nullspace(Jo, st.damping, st.sigma_min)
             uw = Jo_p @ np.asarray(rates)
-            N = eye - np.linalg.pinv(Jo) @ Jo
             A = Jw @ N
-            uw = uw + damped_pinv(A, st.damping, st.sigma_min) @ (xd - Jw @ uw)
-            N = N - np.linalg.pinv(A, rcond=1e-6) @ A
+            A_p, NA = damped_pinv_nullspace(A, st.damping, st.sigma_min)
+            uw = uw + A_p @ (xd - Jw @ uw)
+            N = N @ NA  # N projects onto null(Jo) and NA onto null(Jw N): both
         else:
-            uw = damped_pinv(Jw, st.damping, st.sigma_min) @ xd
-            N = eye - np.linalg.pinv(Jw, rcond=1e-6) @ Jw
+            Jw_p, N = damped_pinv_nullspace(Jw, st.damping, st.sigma_min)
+            uw = Jw_p @ xd
 
         uw = uw + N @ (self._secondary(s) / self.w_isqrt)
         u = uw * self.w_isqrt

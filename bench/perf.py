@@ -1,0 +1,191 @@
+"""`bench perf`: every method's step timed in one process, interleaved on the same states.
+
+The states come from one recorded run (a driver method on the scenario), so every method
+is timed on exactly the same sequence of observations.  At every state, each method's
+`step` is timed once, in an order rotated from state to state so that no method always
+runs right after another (cache effects are shared out).  The kinematics floor — the
+Pinocchio forward kinematics plus frame Jacobian that any Jacobian-based method needs —
+is timed in the same loop as the row `floor`.  Ratios are against the floor and against
+`pink_ik` in the same run.  This is a benchmark, not a test: nothing asserts timings.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pinocchio as pin
+from tqdm import tqdm
+
+from bench.errors import MethodFailure, UsageError
+from bench.provenance import environment_id, git_state, now_utc
+from bench.results import write_meta
+from bench.runner import run, settings_json
+from bench.scenario import load_scenario
+from methods.base import Method, Observation
+from methods.registry import make_method
+from robots.model import Robot, load_robot
+
+PERF_FILE = "perf.csv"
+FLOOR = "floor"
+PEER = "pink_ik"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robot", default="paper_mm", help="robot (default paper_mm)")
+    p.add_argument("--methods", default="all", help="NAMES: a name, a comma-separated list or all")
+    p.add_argument(
+        "--scenario",
+        default="obstacle",
+        help="scenario whose states are replayed (default obstacle)",
+    )
+    p.add_argument("--driver", default="pinv_nullspace", help="method whose run records the states")
+    p.add_argument(
+        "--repeats", type=int, default=3, help="passes over the recorded states (default 3)"
+    )
+    p.add_argument("--out", default="results", help="folder for perf.csv (default results/)")
+
+
+def record_states(driver: str, scenario, robot: str) -> tuple[np.ndarray, np.ndarray]:
+    """States and times of the driver's run: the sequence every method is timed on."""
+    res = run(driver, scenario, robot_name=robot)
+    if res.row["status"] != "ok":
+        raise UsageError(
+            f"perf: driver {driver!r} did not complete {scenario.name!r}: {res.row['message']}"
+        )
+    tr = res.trace
+    cols = ["base_x", "base_y", "base_phi"] + [c for c in tr.columns if c.startswith("q_")]
+    return tr[cols].to_numpy()[:-1], tr["t_s"].to_numpy()[:-1]
+
+
+def floor_step(robot: Robot):
+    model, data, fid = robot.model, robot.data, robot.ee_frame_id
+
+    def step(obs: Observation, ref) -> None:
+        pin.computeFrameJacobian(model, data, robot.q_pin(obs.state), fid, pin.LOCAL_WORLD_ALIGNED)
+
+    return step
+
+
+def measure(
+    names: list[str],
+    robot_name: str,
+    scenario_name: str,
+    driver: str,
+    repeats: int,
+    quiet: bool = False,
+) -> pd.DataFrame:
+    sc = load_scenario(scenario_name)
+    robot = load_robot(robot_name)
+    if robot.name != sc.robot:
+        import dataclasses
+
+        sc = dataclasses.replace(sc, initial=None)
+    from bench.scenario import initial_state
+
+    states, times = record_states(driver, sc, robot_name)
+    s0 = initial_state(sc, robot)
+    ref = sc.reference
+    methods: dict[str, Method] = {}
+    status: dict[str, tuple[str, str]] = {}
+    for n in names:
+        m = make_method(n)
+        try:
+            m.reset(robot, sc, s0.copy())
+            methods[n] = m
+            status[n] = ("ok", "")
+        except MethodFailure as exc:
+            status[n] = (exc.status, exc.message)
+        except Exception as exc:  # a method's bug is its row
+            status[n] = ("error", f"{type(exc).__name__}: {exc}")
+    steppers = {FLOOR: floor_step(robot), **{n: m.step for n, m in methods.items()}}
+    status[FLOOR] = ("ok", "")
+    order = list(steppers)
+    samples: dict[str, list[int]] = {n: [] for n in order}
+    total = repeats * len(states)
+    bar = tqdm(total=total, desc="perf", unit="state", disable=quiet, file=sys.stderr)
+    for r in range(repeats):
+        for k, (s, t) in enumerate(zip(states, times, strict=True)):
+            obs = Observation(k=k, t=float(t), state=s.copy())
+            shift = (r * len(states) + k) % len(order)
+            for n in order[shift:] + order[:shift]:
+                if n not in steppers:
+                    continue
+                try:
+                    a = time.perf_counter_ns()
+                    steppers[n](obs, ref)
+                    samples[n].append(time.perf_counter_ns() - a)
+                except Exception as exc:  # stop timing a method that fails; keep its row
+                    status[n] = ("error", f"step {k}: {type(exc).__name__}: {exc}")
+                    del steppers[n]
+            bar.update(1)
+    bar.close()
+    commit, dirty = git_state()
+    rows = []
+    for n in [FLOOR, *names]:
+        t = np.asarray(samples.get(n, []), dtype=float)[5:] / 1e3  # 5 warm-up steps
+        st, msg = status[n]
+        rows.append(
+            {
+                "method": n,
+                "robot": robot.name,
+                "scenario": sc.name,
+                "step_time_median_us": float(np.median(t)) if t.size else np.nan,
+                "step_time_p95_us": float(np.percentile(t, 95)) if t.size else np.nan,
+                "step_time_mean_us": float(np.mean(t)) if t.size else np.nan,
+                "samples": int(t.size),
+                "status": st,
+                "message": msg,
+                "settings": settings_json(methods[n].settings) if n in methods else "",
+                "commit": commit,
+                "dirty": dirty,
+                "env_id": environment_id(),
+                "created_utc": now_utc(),
+            }
+        )
+    df = pd.DataFrame(rows)
+    floor = df.loc[df["method"] == FLOOR, "step_time_median_us"].iloc[0]
+    df.insert(6, "ratio_to_floor", df["step_time_median_us"] / floor)
+    peer = df.loc[df["method"] == PEER, "step_time_median_us"]
+    df.insert(
+        7, f"ratio_to_{PEER}", df["step_time_median_us"] / peer.iloc[0] if len(peer) else np.nan
+    )
+    return df
+
+
+def main(args: argparse.Namespace) -> int:
+    from bench.suite import resolve_methods
+
+    if args.repeats < 1:
+        raise UsageError(f"--repeats {args.repeats}: must be >= 1")
+    names = resolve_methods(args.methods)
+    load_robot(args.robot) if args.robot else None
+    df = measure(names, args.robot, args.scenario, args.driver, args.repeats)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    df.to_csv(out / PERF_FILE, index=False, float_format="%.6g")
+    write_meta(out)
+    show = df[
+        [
+            "method",
+            "status",
+            "step_time_median_us",
+            "step_time_p95_us",
+            "ratio_to_floor",
+            f"ratio_to_{PEER}",
+            "samples",
+        ]
+    ]
+    print(
+        f"step time of every method on robot {args.robot}, states of {args.scenario!r} replayed, interleaved [us]"
+    )
+    print(show.to_markdown(index=False, floatfmt=".3g"))
+    failed = df[df["status"] != "ok"]
+    for _, r in failed.iterrows():
+        print(f"{r['method']}: {r['status']}: {r['message']}")
+    print(f"\nwritten to {out / PERF_FILE}")
+    return 0
