@@ -166,7 +166,9 @@ def failures_table(runs: pd.DataFrame) -> pd.DataFrame:
             "method": bad["label"].astype(str).to_numpy(),
             "scenario": bad["scenario"].astype(str).to_numpy(),
             "status": bad["status"].astype(str).to_numpy(),
-            "steps done": [f"{s}/{p}" for s, p in zip(bad["steps"], bad["steps_planned"], strict=True)],
+            "steps done": [
+                f"{s}/{p}" for s, p in zip(bad["steps"], bad["steps_planned"], strict=True)
+            ],
             "message": [_one_line(m) for m in bad["message"]],
         }
     )
@@ -295,7 +297,11 @@ def compare_runs(a: pd.DataFrame, b: pd.DataFrame) -> Comparison:
                 changed.append(c.header)
                 change_rows.append([*ident, c.header, fmt(va, c.scale), fmt(vb, c.scale),
                                     _change(va, vb, c.scale)])  # fmt: skip
-        status = f"{r['status_a']} -> {r['status_b']}" if r["status_a"] != r["status_b"] else str(r["status_a"])
+        status = (
+            f"{r['status_a']} -> {r['status_b']}"
+            if r["status_a"] != r["status_b"]
+            else str(r["status_a"])
+        )
         if r["status_a"] != r["status_b"] or bool(r["success_a"]) != bool(r["success_b"]):
             sa, sb = ("yes" if bool(r[f"success_{s}"]) else "no" for s in "ab")
             change_rows.append([*ident, "status / success", f"{r['status_a']} / {sa}",

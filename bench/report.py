@@ -1,0 +1,389 @@
+"""`bench report`: the comparison report of a results folder, and `--compare` of two.
+
+    bench report [--in DIR] [--out DIR] [--figures METHOD:SCENARIO ...]
+    bench report --compare DIR_A DIR_B [--out DIR]
+
+The report is generated from `runs.csv` (plus `runs.meta.json` and the traces beside
+it) alone: `report.md` (tables under one-line titles, so two reports diff),
+`report.html` (the same blocks as one page that opens from disk, figures by relative
+path) and the PNG figures in `figures/`.  Tables are built in `report_tables`, figures
+in `report_figures`, rendering in `report_doc`; this module loads the inputs, decides
+what goes in and writes the files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from bench import report_figures as figs
+from bench import report_tables as tables
+from bench.errors import BenchError, ResultsError, UsageError
+from bench.report_doc import Block, Heading, Image, Table, Text, to_html, to_markdown
+from bench.results import META_FILE, RUNS_FILE, load_runs, load_trace
+from bench.scenario import Scenario, load_scenario, load_scenario_file, scenario_names
+
+REPORT_MD = "report.md"
+REPORT_HTML = "report.html"
+COMPARE_MD = "compare.md"
+FIGURE_DIR = "figures"
+DEFAULT_FIGURES = (("lm_net", "line"), ("lm_net", "obstacle"))
+_OUR_FIGURES = ("compare_*.png", "run_*.png", "step_times.png")
+
+
+@dataclass(frozen=True)
+class ReportFiles:
+    """What `build_report` wrote, and how long it took [s]."""
+
+    markdown: Path
+    html: Path
+    figures: tuple[Path, ...]
+    seconds: float
+    aggregate: pd.DataFrame
+
+
+# --- inputs -----------------------------------------------------------------------------
+
+
+def load_meta(folder: Path) -> dict | None:
+    path = Path(folder) / META_FILE
+    if not path.exists():
+        return None
+    try:
+        meta = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ResultsError(f"{path}: not valid JSON: {exc}") from None
+    if not isinstance(meta, dict):
+        raise ResultsError(f"{path}: expected a JSON object")
+    return meta
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """A scenario as the figures draw it; `scenario` None when it cannot be loaded."""
+
+    scenario: Scenario | None
+    note: str
+
+
+def scenario_geometry(rows: pd.DataFrame) -> Geometry:
+    """The scenario of these runs: from the file the runs recorded, else the shipped
+    scenario of that name; None (with a note saying so) when neither loads."""
+    row = rows.iloc[0]
+    name = str(row["scenario"])
+    source = "" if pd.isna(row["scenario_source"]) else str(row["scenario_source"])
+    sha = "" if pd.isna(row["scenario_sha256"]) else str(row["scenario_sha256"])
+    sc: Scenario | None = None
+    if source and Path(source).is_file():
+        try:
+            sc = load_scenario_file(Path(source))
+        except BenchError:
+            sc = None
+    if sc is None and name in scenario_names():
+        try:
+            sc = load_scenario(name)
+        except BenchError:
+            sc = None
+    if sc is None:
+        return Geometry(None, f"The scenario file of `{name}` could not be loaded "
+                              f"(recorded source: `{source or 'none'}`): figures are drawn without obstacles.")  # fmt: skip
+    note = ""
+    if sha and sc.sha256 != sha:
+        note = (f"The scenario file `{sc.source}` differs from the one the runs used (sha256); "
+                "obstacles are drawn from the current file.")  # fmt: skip
+    return Geometry(sc, note)
+
+
+def scenario_text(name: str, g: Geometry, rows: pd.DataFrame) -> str:
+    sc = g.scenario
+    if sc is None:
+        dt = ", ".join(sorted({f"{d:g}" for d in rows["dt_s"]}))
+        return f"dt = {dt} s. {g.note}"
+    s = sc.success
+    crit = f"RMS error <= {s.rms_error_m * 1e3:g} mm, final error <= {s.final_error_m * 1e3:g} mm"
+    if sc.obstacles:
+        crit += f", min obstacle distance >= {s.min_obstacle_distance_m:g} m"
+    obst = (f"{len(sc.obstacles)} obstacle(s), R_E = {sc.ee_radius:g} m" if sc.obstacles
+            else "no obstacles")  # fmt: skip
+    text = (f"{sc.description}. Robot `{sc.robot}`, {sc.duration:g} s at dt = {sc.dt:g} s, {obst}. "
+            f"Success: status ok and {crit}.")  # fmt: skip
+    return f"{text} {g.note}".strip()
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^a-z0-9_]+", "-", text.lower()).strip("-")
+
+
+def _run_trace(folder: Path, row: pd.Series) -> figs.RunTrace:
+    trace = None
+    try:
+        trace = load_trace(folder, row)
+    except (OSError, ValueError, pd.errors.ParserError, EOFError):
+        trace = None  # an unreadable trace is reported like a missing one
+    return figs.RunTrace(label=str(row["label"]), method=str(row["method"]), scenario=str(row["scenario"]),
+                         status=str(row["status"]), dt=float(row["dt_s"]), trace=trace)  # fmt: skip
+
+
+def parse_figure_specs(specs: list[str] | None, runs: pd.DataFrame) -> list[pd.Series]:
+    """METHOD:SCENARIO -> the run rows to draw the paper's figure set for.
+
+    METHOD is a method name or a label of `run_labels`; explicit specs must exist, the
+    default (lm_net on line and obstacle) is drawn for whichever of those runs exist."""
+    chosen: list[pd.Series] = []
+    if specs is None:
+        pairs, explicit = list(DEFAULT_FIGURES), False
+    else:
+        pairs, explicit = [], True
+        for spec in specs:
+            m, sep, s = spec.rpartition(":")
+            if not sep or not m or not s:
+                raise UsageError(f"--figures {spec!r}: expected METHOD:SCENARIO")
+            pairs.append((m, s))
+    for m, s in pairs:
+        hit = runs[((runs["label"] == m) | (runs["method"] == m)) & (runs["scenario"] == s)]
+        if hit.empty:
+            if explicit:
+                raise UsageError(
+                    f"--figures {m}:{s}: no such run in runs.csv (methods: "
+                    f"{', '.join(sorted(runs['label'].unique()))}; scenarios: "
+                    f"{', '.join(sorted(runs['scenario'].unique()))})"
+                )
+            continue
+        chosen.append(hit.sort_values("label").iloc[0])
+    return chosen
+
+
+# --- the report -------------------------------------------------------------------------
+
+
+def _provenance_blocks(runs: pd.DataFrame, meta: dict | None, folder: Path) -> list[Block]:
+    blocks: list[Block] = [Heading("Provenance")]
+    if meta is None:
+        blocks.append(Text(f"`{META_FILE}` is missing from `{folder}`: environments unknown."))
+    else:
+        latest = meta.get("latest", {})
+        dirty = " (dirty tree)" if latest.get("dirty") else ""
+        blocks.append(Text(f"Latest write of `{RUNS_FILE}`: {latest.get('date', 'unknown')}, "
+                           f"commit `{latest.get('commit', 'unknown')}`{dirty}."))  # fmt: skip
+    env, commits = tables.provenance_tables(runs, meta)
+    blocks.append(
+        Table("environments the runs were made in (env_id columns, from runs.meta.json)", env)
+    )
+    blocks.append(
+        Table(
+            "commits the runs were made at, and whether the tree was dirty (from runs.csv)", commits
+        )
+    )
+    return blocks
+
+
+def build_report(
+    in_dir: Path, out_dir: Path | None = None, figure_specs: list[str] | None = None
+) -> ReportFiles:
+    """Write report.md, report.html and figures/*.png for the runs in `in_dir`."""
+    t0 = time.perf_counter()
+    in_dir = Path(in_dir)
+    out_dir = Path(out_dir) if out_dir is not None else in_dir
+    raw = load_runs(in_dir)
+    if raw.empty:
+        raise ResultsError(f"{in_dir / RUNS_FILE}: no runs")
+    meta = load_meta(in_dir)
+    runs = tables.with_labels(raw)
+    labels = sorted(runs["label"].unique())
+    scenarios = sorted(runs["scenario"].unique())
+    chosen = parse_figure_specs(figure_specs, runs)
+
+    fig_dir = out_dir / FIGURE_DIR
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    for pattern in _OUR_FIGURES:  # figures of an earlier report must not linger
+        for old in fig_dir.glob(pattern):
+            old.unlink()
+    colours = figs.method_colours(sorted(runs["method"].unique()))
+    traces = {str(r["run_id"]): _run_trace(in_dir, r) for _, r in runs.iterrows()}
+    geometry = {sc: scenario_geometry(runs[runs["scenario"] == sc]) for sc in scenarios}
+    written: list[Path] = []
+
+    def rel(p: Path) -> str:
+        return p.relative_to(out_dir).as_posix()
+
+    n_methods = len(labels)
+    blocks: list[Block] = [
+        Heading("mmbench report", 1),
+        Text(
+            f"Generated by `bench report` from `{RUNS_FILE}` alone: {len(runs)} run(s), "
+            f"{n_methods} method(s), {len(scenarios)} scenario(s). Errors are end-effector position "
+            "errors |p_EE - p_ref| over the steps; step times are the wall time of `method.step` "
+            "alone, warm-up excluded. In the tables `missing` means no such run in runs.csv, "
+            "`n/a` a metric that does not apply or was not measured (no obstacles, no steps); a "
+            "failed run keeps its status."
+        ),  # fmt: skip
+    ]
+    blocks += _provenance_blocks(runs, meta, in_dir)
+
+    agg = tables.aggregate_table(runs, labels, scenarios)
+    blocks += [
+        Heading("Summary"),
+        Table(
+            f"success rate and shifted geometric mean of the median step time per method over "
+            f"{len(scenarios)} scenario(s) (shift {tables.SGM_SHIFT_US:g} us; runs that are not a "
+            f"success, failed or missing, charged {tables.FAILURE_PENALTY_FACTOR:g} x the largest "
+            f"median observed = {tables.fmt(agg.penalty_us)} us)",
+            agg.table,
+        ),  # fmt: skip
+    ]
+    all_runs = list(traces.values())
+    if any(r.trace is not None for r in all_runs):
+        p = figs.step_time_figure(all_runs, colours, fig_dir / "step_times.png")
+        written.append(p)
+        blocks.append(
+            Image(rel(p), "step-time distribution per method, all scenarios pooled (log scale)")
+        )
+    missing_traces = sorted(f"{r.label} on {r.scenario}" for r in all_runs if r.trace is None)
+    if missing_traces:
+        blocks.append(Text("Trace file missing (not drawn): " + "; ".join(missing_traces) + "."))
+
+    fail = tables.failures_table(runs)
+    if not fail.empty:
+        blocks += [
+            Heading("Failures"),
+            Table("runs whose status is not ok, with the runner's message", fail),
+        ]
+
+    blocks.append(Heading("Scenarios"))
+    for sc in scenarios:
+        rows = runs[runs["scenario"] == sc]
+        blocks += [
+            Heading(sc, 3),
+            Text(scenario_text(sc, geometry[sc], rows)),
+            Table(
+                f"scenario {sc}: one row per method (errors in mm, distance to the obstacle "
+                "surface in m, step times in us)",
+                tables.scenario_table(runs, sc, labels),
+            ),  # fmt: skip
+        ]
+        sc_runs = [traces[str(rid)] for rid in rows.sort_values("label")["run_id"]]
+        if any(r.trace is not None for r in sc_runs):
+            p = figs.comparison_figure(sc, sc_runs, geometry[sc].scenario, colours,
+                                       fig_dir / f"compare_{_slug(sc)}.png")  # fmt: skip
+            written.append(p)
+            blocks.append(
+                Image(rel(p), f"{sc}: tracking error, X-Y paths and step times, all methods")
+            )
+
+    if chosen:
+        blocks.append(Heading("Figures of single runs (the paper's figure set)"))
+        for row in chosen:
+            r = traces[str(row["run_id"])]
+            blocks.append(Heading(f"{r.label} on {r.scenario}", 3))
+            made = figs.run_figures(r, geometry[r.scenario].scenario, colours, fig_dir,
+                                    f"run_{_slug(r.label)}_{_slug(r.scenario)}")  # fmt: skip
+            if not made:
+                blocks.append(Text("No trace for this run: nothing to draw."))
+            for p, caption in made:
+                written.append(p)
+                blocks.append(Image(rel(p), caption))
+    elif figure_specs is None:
+        blocks.append(Text("No lm_net runs on line or obstacle: single-run figures skipped "
+                           "(choose runs with `--figures METHOD:SCENARIO`)."))  # fmt: skip
+
+    blocks += [
+        Heading("Settings"),
+        Table("settings of each method's runs", tables.settings_table(runs)),
+    ]
+    blocks += _not_run_blocks(runs)
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    md, page = out_dir / REPORT_MD, out_dir / REPORT_HTML
+    md.write_text(to_markdown(blocks))
+    page.write_text(to_html(blocks, f"mmbench report: {in_dir}"))
+    return ReportFiles(md, page, tuple(written), time.perf_counter() - t0, agg.table)
+
+
+def _not_run_blocks(runs: pd.DataFrame) -> list[Block]:
+    from methods.registry import METHODS
+
+    absent = sorted(set(METHODS) - set(runs["method"]))
+    if not absent:
+        return []
+    return [Text("Registered methods with no run in runs.csv: " + ", ".join(absent) + ".")]
+
+
+# --- compare ----------------------------------------------------------------------------
+
+
+def _folder_line(tag: str, folder: Path, runs: pd.DataFrame, meta: dict | None) -> str:
+    commits = ", ".join(f"`{c[:12]}`" + (" (dirty)" if d else "")
+                        for c, d in sorted(set(zip(runs["commit"], runs["dirty"], strict=True))))  # fmt: skip
+    date = (meta or {}).get("latest", {}).get("date", "unknown")
+    return (
+        f"{tag} = `{folder}`: {len(runs)} run(s), commits {commits or 'unknown'}, written {date}."
+    )
+
+
+def compare_blocks(dir_a: Path, dir_b: Path) -> list[Block]:
+    a, b = load_runs(dir_a), load_runs(dir_b)
+    cmp = tables.compare_runs(a, b)
+    blocks: list[Block] = [
+        Heading("mmbench compare", 1),
+        Text(_folder_line("A", dir_a, a, load_meta(dir_a))),
+        Text(_folder_line("B", dir_b, b, load_meta(dir_b))),
+        Table(
+            "per (method, scenario, robot, seed): changed, unchanged, or only in one folder",
+            cmp.summary,
+        ),
+    ]
+    if cmp.changes.empty:
+        blocks.append(Text("No metric changed."))
+    else:
+        blocks.append(Table(
+            f"what changed, B - A (errors, distances and rates beyond {tables.VALUE_TOLERANCE:g} relative; "
+            f"step times and deadline misses beyond {tables.TIMING_TOLERANCE * 100:g} %, below that is timing noise)",
+            cmp.changes))  # fmt: skip
+    return blocks
+
+
+def write_compare(dir_a: Path, dir_b: Path, out_dir: Path) -> tuple[Path, str]:
+    text = to_markdown(compare_blocks(Path(dir_a), Path(dir_b)))
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / COMPARE_MD
+    path.write_text(text)
+    return path, text
+
+
+# --- CLI --------------------------------------------------------------------------------
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--in",
+        dest="in_dir",
+        default="results",
+        help="results folder to report on (default results/)",
+    )
+    parser.add_argument("--out", default=None,
+                        help="where to write (default: the --in folder; with --compare, DIR_B)")  # fmt: skip
+    parser.add_argument("--figures", nargs="+", metavar="METHOD:SCENARIO", default=None,
+                        help="runs to draw the paper's figure set for (default lm_net:line lm_net:obstacle)")  # fmt: skip
+    parser.add_argument("--compare", nargs=2, metavar=("DIR_A", "DIR_B"), default=None,
+                        help="what changed per (method, scenario) from DIR_A to DIR_B; writes compare.md")  # fmt: skip
+
+
+def main(args: argparse.Namespace) -> int:
+    if args.compare is not None:
+        dir_a, dir_b = (Path(d) for d in args.compare)
+        path, text = write_compare(dir_a, dir_b, Path(args.out) if args.out else dir_b)
+        print(text, end="")
+        print(f"\nwritten to {path}")
+        return 0
+    files = build_report(Path(args.in_dir), Path(args.out) if args.out else None, args.figures)
+    print(files.aggregate.to_markdown(index=False, disable_numparse=True))
+    print(f"\nwrote {files.markdown}, {files.html.name} and {len(files.figures)} figure(s) "
+          f"in {files.seconds:.1f} s")  # fmt: skip
+    return 0
