@@ -168,6 +168,11 @@ class QpIk(Method):
         # the reference on the step grid: Reference.position costs ~16 us a call
         self._ref = scenario.reference
         self._ref_grid = scenario.reference.position(np.arange(scenario.steps + 2) * dt)
+        self._ff_grid = np.diff(self._ref_grid, axis=0) / dt
+        # the base's input bounds never change; the arm's are set per step
+        self.l[3:5], self.u[3:5] = self.u_lo[:2], self.u_hi[:2]
+        self._u_box_lo = self.l[3 : 3 + nu]  # views
+        self._u_box_hi = self.u[3 : 3 + nu]
 
         if st.solver == "osqp":
             self._setup_osqp()
@@ -209,17 +214,21 @@ class QpIk(Method):
             # which makes iteration counts (and answers, at eps) irreproducible
             adaptive_rho_interval=25,
             check_termination=5,
+            # no Ruiz equilibration: the data are O(1) in SI units already, and OSQP
+            # re-runs the equilibration on every matrix update (~4 us of a ~6 us update)
+            scaling=0,
         )
         self._solver = self._osqp._solver  # the extension object: skips per-call wrapping
 
     # --- the problem ---------------------------------------------------------------
     def reference_pair(self, obs: Observation, ref: Reference) -> tuple[Array, Array]:
-        """Reference positions [m] at t and t + dt (the grid cache when it applies)."""
+        """Reference position [m] at t and its secant [m/s] over [t, t + dt] (from the
+        grid cached in `reset` when obs is on it)."""
         k = obs.k
-        if ref is self._ref and 0 <= k < len(self._ref_grid) - 1 and obs.t == k * self.dt:
-            return self._ref_grid[k], self._ref_grid[k + 1]
+        if ref is self._ref and 0 <= k < len(self._ff_grid) and obs.t == k * self.dt:
+            return self._ref_grid[k], self._ff_grid[k]
         pr = ref.position(np.array([obs.t, obs.t + self.dt]))
-        return pr[0], pr[1]
+        return pr[0], (pr[1] - pr[0]) / self.dt
 
     def build(self, obs: Observation, ref: Reference) -> Array:
         """Fill the dense QP (self.P_diag, q_lin, A, l, u) for this step; return p [m].
@@ -230,8 +239,8 @@ class QpIk(Method):
         s = obs.state
         nu, dt = self.nu, self.dt
         p, J = self.robot.ee_position_jacobian(s)
-        p_ref, p_next = self.reference_pair(obs, ref)
-        xd = (p_next - p_ref) / dt + self.kp * (p_ref - p)
+        p_ref, ff = self.reference_pair(obs, ref)
+        xd = ff + self.kp * (p_ref - p)
 
         A, lo, hi = self.A, self.l, self.u
         for o in range(self.m):
@@ -264,11 +273,8 @@ class QpIk(Method):
         lo[0:3] = xd
         hi[0:3] = xd
         q = s[3:]
-        a = 3 + 2
-        lo[3:a] = self.u_lo[:2]
-        hi[3:a] = self.u_hi[:2]
-        np.maximum(self.u_lo[2:], (self.q_lo - q) / dt, out=lo[a : 3 + nu])
-        np.minimum(self.u_hi[2:], (self.q_hi - q) / dt, out=hi[a : 3 + nu])
+        np.maximum(self.u_lo[2:], (self.q_lo - q) / dt, out=lo[5 : 3 + nu])
+        np.minimum(self.u_hi[2:], (self.q_hi - q) / dt, out=hi[5 : 3 + nu])
         if st.w_posture > 0.0:
             self.q_lin[2:nu] = -st.w_posture * st.k_posture * (self.home - q)
         self._p, self._J = p, J
@@ -330,7 +336,7 @@ class QpIk(Method):
         self.failures = 0
         # the solver meets the bounds to its tolerance; clip so the plant does not record
         # a 1e-7 excess as saturation
-        u = np.clip(z[: self.nu], self.l[3 : 3 + self.nu], self.u[3 : 3 + self.nu])
+        u = np.minimum(np.maximum(z[: self.nu], self._u_box_lo), self._u_box_hi)
         n_active = 0.0
         if self.m:
             act = self.active

@@ -1,0 +1,207 @@
+"""`pink_ik`: Pink (pin-pink) differential IK as a peer, on the same robot and plant.
+
+Pink solves, at each step, the QP of its `solve_ik` over the displacement dq in the
+Pinocchio model's tangent space (planar base: body-frame [vx, vy, wz], then the arm):
+
+- a `FrameTask` on the end-effector frame, position cost 1, orientation cost 0, whose
+  target is the reference at t + dt (Pink's task gain 1 is dead-beat: it aims to reach the
+  target in one period);
+- a `PostureTask` pulling the arm towards the robot's home posture (Pink leaves the root
+  joint out of it), weighted like `qp_ik`'s posture term;
+- limits: Pink's `ConfigurationLimit` (arm joint ranges), `VelocityLimit` (the arm's rate
+  limits and the base's v_max and omega_max), and `NoSidewaysLimit` below, which forbids
+  the base's body-frame sideways velocity vy (Pink's planar base would otherwise slide);
+- obstacles: Pink's own `BodySphericalBarrier` between the end-effector frame and a fixed
+  frame added at each obstacle's centre (a copy of the model, not the shared one), with
+  d_min = R_o + R_E: a control-barrier inequality on h = |p - c|^2 - d_min^2,
+  dh/dt >= -gain h / (1 + |h|).  Pink has no tie-break: on an obstacle dead on the path the
+  end-effector can stall in front of it, and that is recorded, not patched.
+
+The velocity it returns is mapped to the plant's input u = [vx, wz, arm rates]; with vy
+forced to 0 this mapping loses nothing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pink
+import pinocchio as pin
+import qpsolvers
+from pink.barriers import BodySphericalBarrier
+from pink.exceptions import NoSolutionFound
+from pink.limits import ConfigurationLimit, Limit, VelocityLimit
+from pink.tasks import FrameTask, PostureTask
+
+from bench.errors import SolverFailure
+from bench.scenario import Scenario
+from bench.trajectory import Reference
+from methods.base import Array, Command, Method, Observation, Settings
+from robots.model import Robot
+
+
+@dataclass(frozen=True)
+class PinkIkSettings(Settings):
+    """Settings of `pink_ik`.
+
+    Attributes:
+        solver: qpsolvers backend Pink calls (DAQP: exact and the fastest on these QPs).
+        damping: Pink's Tikhonov damping on dq (same role and units as `qp_ik`'s reg).
+        posture_cost: Cost of the posture task (sqrt of `qp_ik`'s w_posture).
+        k_posture: Rate [1/s] of the posture pull; Pink's task gain is k_posture * dt.
+        barrier_gain: Gain of the obstacle barriers (5 matches `qp_ik`'s damper rate).
+        obstacles: Add the obstacle barriers (false: Pink without obstacle avoidance).
+        max_failures: Consecutive failed solves that end the run as `solver_failure`.
+    """
+
+    solver: str = "daqp"
+    damping: float = 1e-4
+    posture_cost: float = 0.0316
+    k_posture: float = 1.0
+    barrier_gain: float = 5.0
+    obstacles: bool = True
+    max_failures: int = 5
+
+    def __post_init__(self) -> None:
+        if self.solver not in qpsolvers.available_solvers:
+            raise ValueError(
+                f"solver = {self.solver!r}: allowed: an installed qpsolvers backend "
+                f"({', '.join(sorted(qpsolvers.available_solvers))})"
+            )
+        for name in ("damping", "barrier_gain"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} = {getattr(self, name)} must be > 0")
+        for name in ("posture_cost", "k_posture"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} = {getattr(self, name)} must be >= 0")
+        if self.max_failures < 1:
+            raise ValueError("max_failures must be >= 1")
+
+
+class NoSidewaysLimit(Limit):
+    """Pink limit vy = 0 for a planar root joint (body-frame sideways velocity).
+
+    Written as the two inequalities e_vy^T dq <= 0 and -e_vy^T dq <= 0, since Pink's
+    limits are inequalities G dq <= h.
+
+    Attributes:
+        index: Tangent index of vy.
+    """
+
+    def __init__(self, model: pin.Model) -> None:
+        jid = model.getJointId("root_joint")
+        self.index = model.joints[jid].idx_v + 1
+        G = np.zeros((2, model.nv))
+        G[0, self.index], G[1, self.index] = 1.0, -1.0
+        self.G = G
+        self.h = np.zeros(2)
+
+    def compute_qp_inequalities(
+        self, configuration: pink.Configuration, dt: float
+    ) -> tuple[Array, Array]:
+        return self.G, self.h
+
+
+class PinkIk(Method):
+    Settings = PinkIkSettings
+
+    def reset(self, robot: Robot, scenario: Scenario, state: Array) -> None:
+        st = self.settings
+        self.robot = robot
+        self.dt = dt = scenario.dt
+        model = pin.Model(robot.model)  # a copy: obstacle frames must not leak out
+        frames = []
+        for i, o in enumerate(scenario.obstacles):
+            name = f"obstacle_{i}"
+            placement = pin.SE3(np.eye(3), np.asarray(o.center, dtype=float))
+            model.addFrame(pin.Frame(name, 0, 0, placement, pin.FrameType.OP_FRAME))
+            frames.append((name, scenario.detection_radius(o)))
+        self.model = model
+        self.data = model.createData()
+        self.q = pin.neutral(model)
+        self._set_q(state)
+        self.configuration = pink.Configuration(model, self.data, self.q, copy_data=False)
+        ee = robot.spec.ee_frame
+        self.ee_frame = ee
+        self.ee_id = model.getFrameId(ee)
+        self.frame_task = FrameTask(ee, position_cost=1.0, orientation_cost=0.0)
+        self.posture_task = PostureTask(cost=st.posture_cost, gain=min(st.k_posture * dt, 1.0))
+        q_home = self.q.copy()
+        q_home[4:] = robot.home
+        self.posture_task.set_target(q_home)
+        self.tasks = (
+            [self.frame_task] if st.posture_cost == 0 else [self.frame_task, self.posture_task]
+        )
+
+        lim = robot.limits
+        jv = model.joints[model.getJointId("root_joint")].idx_v
+        vel = np.array(model.velocityLimit, dtype=float)
+        # vy's own bound is a placeholder: Pink's VelocityLimit skips a joint unless all
+        # its coordinates are bounded, and NoSidewaysLimit fixes vy = 0 anyway
+        vel[jv : jv + 3] = [lim.u_upper[0], lim.u_upper[0], lim.u_upper[1]]
+        vel[jv + 3 :] = lim.u_upper[2:]
+        self.limits = [
+            ConfigurationLimit(model, config_limit_gain=1.0),
+            VelocityLimit(model, velocity_limit=vel),
+            NoSidewaysLimit(model),
+        ]
+        self.barriers = (
+            [
+                BodySphericalBarrier(
+                    (ee, name), d_min=d_s, gain=st.barrier_gain, safe_displacement_gain=0.0
+                )
+                for name, d_s in frames
+            ]
+            if st.obstacles
+            else []
+        )
+        self.u_cols = np.array([jv, jv + 2, *range(jv + 3, model.nv)])
+        self.u_lo, self.u_hi = lim.u_lower, lim.u_upper
+        self.failures = 0
+        # the reference on the step grid: Reference.position costs ~16 us a call
+        self._ref = scenario.reference
+        self._ref_grid = scenario.reference.position(np.arange(scenario.steps + 2) * dt)
+
+    def _set_q(self, s: Array) -> None:
+        q = self.q
+        q[0], q[1] = s[0], s[1]
+        q[2], q[3] = np.cos(s[2]), np.sin(s[2])
+        q[4:] = s[3:]
+
+    def target(self, obs: Observation, ref: Reference) -> Array:
+        """Reference position [m] at t + dt (from the grid cached in `reset` when on it)."""
+        k = obs.k + 1
+        if ref is self._ref and 0 <= k < len(self._ref_grid) and obs.t == obs.k * self.dt:
+            return self._ref_grid[k]
+        return ref.position(obs.t + self.dt)
+
+    def step(self, obs: Observation, ref: Reference) -> Command:
+        st = self.settings
+        self._set_q(obs.state)
+        conf = self.configuration
+        conf.update(self.q)
+        # the target keeps the frame's current orientation: with orientation cost 0 that
+        # part is free anyway, and it makes the log's translation exactly R^T (p_ref - p)
+        T = self.data.oMf[self.ee_id]
+        self.frame_task.set_target(pin.SE3(T.rotation, self.target(obs, ref)))
+        try:
+            v = pink.solve_ik(
+                conf,
+                self.tasks,
+                self.dt,
+                solver=st.solver,
+                damping=st.damping,
+                limits=self.limits,
+                barriers=self.barriers or None,
+            )
+        except NoSolutionFound as exc:
+            self.failures += 1
+            if self.failures >= st.max_failures:
+                raise SolverFailure(
+                    f"pink/{st.solver}: {self.failures} consecutive failed solves ({exc})"
+                ) from None
+            return Command(np.zeros(self.robot.nu), {"fallback": 1.0})
+        self.failures = 0
+        u = np.minimum(np.maximum(v[self.u_cols], self.u_lo), self.u_hi)
+        return Command(u, {"fallback": 0.0, "vy": float(v[self.u_cols[0] + 1])})
