@@ -144,6 +144,7 @@ class QpIk(Method):
         self.d_i = self.d_s + st.influence
         self.k_damper = min(st.xi / st.influence, 0.5 / dt)
         self.d_pred = np.full(m, np.nan)  # last step's linear prediction of each distance
+        self.pred_k = -2  # the step that made d_pred
 
         lim = robot.limits
         self.u_lo, self.u_hi = lim.u_lower.copy(), lim.u_upper.copy()
@@ -243,6 +244,8 @@ class QpIk(Method):
         xd = ff + self.kp * (p_ref - p)
 
         A, lo, hi = self.A, self.l, self.u
+        # the observer needs last step's prediction, made from the previous state
+        correct = st.correct_linearisation and obs.k == self.pred_k + 1
         for o in range(self.m):
             r = self.r_obs + o
             diff = p - self.centers[o]
@@ -255,7 +258,7 @@ class QpIk(Method):
             row = n @ J
             A[r, :nu] = row
             bound = -self.k_damper * (d - self.d_s[o])
-            if st.correct_linearisation and self.active[o]:
+            if correct and self.active[o]:
                 bound += max(self.d_pred[o] - d, 0.0) / dt
             lo[r] = bound
             self.active[o] = True
@@ -330,7 +333,7 @@ class QpIk(Method):
                     f"(last status {status:g})"
                 )
             u = np.zeros(self.nu)
-            self.active[:] = False  # no prediction to correct against after a fallback
+            self.pred_k = -2  # no prediction to correct against after a fallback
             return Command(u, {"fallback": 1.0, "solver_status": status, "iterations": iters,
                                "active": 0.0})  # fmt: skip
         self.failures = 0
@@ -343,6 +346,7 @@ class QpIk(Method):
             if act.any():
                 # complete the prediction d(t + dt) ~ d + dt n^T J u for the observer
                 self.d_pred[act] += self.dt * (self.A[self.r_obs :][act, : self.nu] @ u)
+                self.pred_k = obs.k
                 n_active = float(act.sum())
         return Command(u, {"fallback": 0.0, "solver_status": status, "iterations": iters,
                            "active": n_active})  # fmt: skip

@@ -1,0 +1,209 @@
+"""qp_ik: the QP's rows against finite differences, the unconstrained answer against damped
+least squares, hard safety on a scenario built to push into an obstacle, solver failure."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bench.errors import UsageError
+from bench.plant import Plant
+from bench.runner import run
+from bench.scenario import initial_state, load_scenario
+from methods.base import Observation
+from methods.qp_ik import INF, QpIk
+from methods.registry import make_method, make_settings
+from robots.model import load_robot
+
+SOLVERS = ["osqp", "daqp"]
+
+
+def write_scenario(
+    tmp_path: Path,
+    name: str,
+    obstacles: list[tuple[list[float], float]],
+    dt: float = 0.01,
+    duration: float = 10.0,
+) -> Path:
+    """The paper's line and start pose with the given spheres."""
+    text = f"""
+name = "{name}"
+robot = "paper_mm"
+duration = {duration}
+dt = {dt}
+[trajectory]
+kind = "line"
+start = [1.0, 1.0, 0.2]
+end = [5.0, 5.0, 0.5]
+[initial]
+base = [0.3458, 0.1211, 0.7854]
+arm = [0.2, 0.9273, -0.9273]
+[safety]
+ee_radius = 0.1
+"""
+    for c, r in obstacles:
+        text += f"[[obstacles]]\ncenter = {c}\nradius = {r}\n"
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    return path
+
+
+def reset_method(overrides: dict, scenario_path: Path | str) -> tuple[QpIk, object, np.ndarray]:
+    sc = load_scenario(str(scenario_path))
+    robot = load_robot(sc.robot)
+    method = make_method("qp_ik", overrides)
+    s0 = initial_state(sc, robot)
+    method.reset(robot, sc, s0.copy())
+    return method, sc, s0
+
+
+def test_obstacle_rows_match_finite_differences_of_the_distance(tmp_path):
+    # one sphere inside the influence distance of the start point, one far away
+    near = [1.25, 1.2, 0.3]
+    path = write_scenario(tmp_path, "near", [(near, 0.2), ([4.0, 1.0, 0.3], 0.2)])
+    method, sc, s0 = reset_method({}, path)
+    robot = load_robot(sc.robot)
+    plant = Plant(robot.limits)
+    rng = np.random.default_rng(0)
+    c = np.asarray(near)
+    for trial in range(5):
+        s = s0 + np.concatenate([rng.normal(0, 0.02, 3), rng.normal(0, 0.05, robot.n_arm)])
+        method.build(Observation(trial, trial * sc.dt, s), sc.reference)
+        r = method.r_obs
+        assert method.active.tolist() == [True, False]
+        assert method.l[r + 1] == -INF  # the far sphere's row is switched off
+        row = method.A[r, : robot.nu]
+        d = np.linalg.norm(robot.ee_position(s) - c)
+        d_s = 0.2 + 0.1
+        assert method.l[r] == pytest.approx(-method.k_damper * (d - d_s), rel=1e-12)
+        for _ in range(4):
+            u = rng.uniform(-0.5, 0.5, robot.nu)
+            h = 1e-6
+            d_plus = np.linalg.norm(robot.ee_position(plant.step(s, u, h).state) - c)
+            d_minus = np.linalg.norm(robot.ee_position(plant.step(s, -u, h).state) - c)
+            fd = (d_plus - d_minus) / (2 * h)
+            assert row @ u == pytest.approx(fd, abs=1e-7)
+
+
+def test_tracking_rows_are_the_jacobian_and_the_slack():
+    method, sc, s0 = reset_method({}, "line")
+    robot = load_robot("paper_mm")
+    p = method.build(Observation(0, 0.0, s0), sc.reference)
+    _, J = robot.ee_position_jacobian(s0)
+    nu = robot.nu
+    np.testing.assert_array_equal(method.A[0:3, :nu], J)
+    np.testing.assert_array_equal(method.A[0:3, nu:], -np.eye(3))
+    xd = (sc.reference.position(sc.dt) - sc.reference.position(0.0)) / sc.dt
+    xd = xd + method.kp * (sc.reference.position(0.0) - p)
+    np.testing.assert_allclose(method.l[0:3], xd, atol=1e-12)
+    np.testing.assert_array_equal(method.l[0:3], method.u[0:3])
+
+
+@pytest.mark.parametrize("overrides", [{"solver": "daqp"}, {"solver": "osqp", "polish": True}])
+def test_without_active_constraints_the_answer_is_damped_least_squares(overrides):
+    st = {"w_posture": 0.0, **overrides}
+    method, sc, s0 = reset_method(st, "line")
+    robot = load_robot("paper_mm")
+    settings = method.settings
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        # off the start point by a few mm so the feedback term matters
+        s = s0 + np.concatenate([rng.normal(0, 0.003, 3), rng.normal(0, 0.003, robot.n_arm)])
+        obs = Observation(0, 0.0, s)
+        p = method.build(obs, sc.reference)
+        z, status, _ = method.solve()
+        assert z is not None and status == 1.0
+        u = z[: robot.nu]
+        _, J = robot.ee_position_jacobian(s)
+        xd = method.l[0:3]
+        w = np.array([settings.w_v, settings.w_omega, *[settings.w_arm] * robot.n_arm])
+        Winv = np.diag(1.0 / w)
+        u_dls = Winv @ J.T @ np.linalg.solve(J @ Winv @ J.T + settings.reg * np.eye(3), xd)
+        assert np.all(np.abs(u_dls) < robot.limits.u_upper)  # no bound active
+        assert 1e-3 < np.linalg.norm(sc.reference.position(0.0) - p) < 0.05
+        np.testing.assert_allclose(u, u_dls, rtol=0, atol=1e-8)
+        np.testing.assert_allclose(z[robot.nu :], J @ u - xd, atol=1e-8)
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+@pytest.mark.parametrize("dt", [0.01, 0.05])
+def test_safety_margin_is_never_entered_when_the_reference_pushes_through(tmp_path, solver, dt):
+    # a big sphere dead on the line: the reference runs 1.3 m through its safety sphere
+    c, r_o = [3.0, 3.0, 0.35], 0.5
+    path = write_scenario(tmp_path, "push", [(c, r_o)], dt=dt)
+    method, sc, s = reset_method({"solver": solver}, path)
+    robot = load_robot(sc.robot)
+    plant = Plant(robot.limits)
+    ref_d = np.linalg.norm(sc.reference.position(np.linspace(0, 10, 101)) - c, axis=1)
+    assert ref_d.min() < r_o  # the reference really does go through the obstacle
+    d_s = r_o + 0.1
+    # OSQP stops at eps relative to the data (|xd| reaches ~10 m/s here): 1e-5 m/s on a row
+    # is 1e-7 m over a period; DAQP's active set is exact
+    tol = 1e-4 if solver == "osqp" else 1e-8
+    dmin = np.inf
+    for k in range(sc.steps):
+        cmd = method.step(Observation(k, k * sc.dt, s.copy()), sc.reference)
+        assert cmd.info["fallback"] == 0.0
+        # the hard rows hold in the answer: no slack on safety
+        for o in np.flatnonzero(method.active):
+            row = method.r_obs + o
+            assert method.A[row, : robot.nu] @ cmd.u >= method.l[row] - tol
+        s = plant.step(s, cmd.u, sc.dt).state
+        dmin = min(dmin, np.linalg.norm(robot.ee_position(s) - c))
+    assert dmin >= d_s - 1e-3
+    p_end = robot.ee_position(s)
+    assert np.linalg.norm(p_end - sc.reference.position(sc.duration)) < 1e-3  # and it gets there
+
+
+def test_tie_break_is_deterministic_and_goes_round_on_the_z_cross_n_side():
+    sc = load_scenario("obstacle_centered")
+    a = run("qp_ik", sc)
+    b = run("qp_ik", sc)
+    assert a.row["status"] == "ok"
+    cols = ["ee_x", "ee_y", "ee_z"]
+    np.testing.assert_array_equal(a.trace[cols].to_numpy(), b.trace[cols].to_numpy())
+    # approaching (3, 3) from (1, 1): n = (-1, -1, 0)/sqrt(2), z x n = (1, -1, 0)/sqrt(2)
+    rel = a.trace[cols].to_numpy() - [3.0, 3.0, 0.35]
+    k = int(np.argmax(rel @ np.array([1.0, 1.0, 0.0]) > 0))  # first step past the centre
+    assert rel[k] @ np.array([1.0, -1.0, 0.0]) / np.sqrt(2) > 0.25
+    assert a.trace["info_active"].max() >= 1
+
+
+def test_forced_solver_failure_falls_back_then_ends_as_solver_failure():
+    res = run("qp_ik", load_scenario("line"), overrides={"max_iter": 1, "max_failures": 4})
+    row, trace = res.row, res.trace
+    assert row["status"] == "solver_failure"
+    assert "4 consecutive failed solves" in row["message"]
+    assert row["fallback_steps"] == 3  # the 4th failure ends the run instead
+    assert row["steps"] == 3
+    assert (trace["info_fallback"].iloc[1:] == 1.0).all()
+    assert (trace["info_solver_status"].iloc[1:] == 7.0).all()  # OSQP_MAX_ITER_REACHED
+    np.testing.assert_array_equal(trace[["u_v", "u_omega"]].iloc[1:].to_numpy(), 0.0)
+
+
+def test_a_transient_failure_falls_back_to_zero_and_the_run_recovers(monkeypatch):
+    sc = load_scenario("line")
+    method = make_method("qp_ik")
+    real = method.solve
+    calls = {"n": 0}
+
+    def flaky():
+        calls["n"] += 1
+        if calls["n"] in (20, 21):
+            return None, 3.0, 1.0
+        return real()
+
+    monkeypatch.setattr(method, "solve", flaky)
+    res = run("qp_ik", sc, method=method)
+    assert res.row["status"] == "ok"
+    assert res.row["fallback_steps"] == 2
+    fb = res.trace[res.trace["info_fallback"] == 1.0]
+    assert fb["k"].tolist() == [20, 21]
+    assert (fb[[c for c in res.trace.columns if c.startswith("u_")]].to_numpy() == 0.0).all()
+    assert res.row["rms_error_m"] < 1e-3
+
+
+def test_unknown_solver_is_a_usage_error_listing_the_backends():
+    with pytest.raises(UsageError, match="solver = 'nope'.*osqp"):
+        make_settings("qp_ik", {"solver": "nope"})
+    assert make_settings("qp_ik_daqp").solver == "daqp"
