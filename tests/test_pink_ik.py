@@ -1,0 +1,79 @@
+"""pink_ik: Pink on the same robot, no sideways base velocity, its barriers, its failures."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pink")
+
+from pink.exceptions import NoSolutionFound  # noqa: E402
+
+import methods.pink_ik as pink_ik  # noqa: E402
+from bench.plant import Plant  # noqa: E402
+from bench.runner import run  # noqa: E402
+from bench.scenario import initial_state, load_scenario  # noqa: E402
+from methods.base import Observation  # noqa: E402
+from methods.registry import make_method  # noqa: E402
+from robots.model import load_robot  # noqa: E402
+
+
+def test_tracks_the_line_within_a_millimetre():
+    row = run("pink_ik", load_scenario("line")).row
+    assert row["status"] == "ok"
+    assert row["rms_error_m"] <= 1e-3
+
+
+def test_the_base_never_slides_sideways_and_u_is_pinks_velocity(monkeypatch):
+    # the circle needs the base to turn all the time: a sideways slip would be tempting
+    sc = load_scenario("circle")
+    robot = load_robot(sc.robot)
+    method = make_method("pink_ik")
+    s = initial_state(sc, robot)
+    method.reset(robot, sc, s.copy())
+    seen = []
+    real_solve = pink_ik.pink.solve_ik
+
+    def spy(*args, **kwargs):
+        v = real_solve(*args, **kwargs)
+        seen.append(v.copy())
+        return v
+
+    monkeypatch.setattr(pink_ik.pink, "solve_ik", spy)
+    lim = robot.limits
+    plant = Plant(lim)
+    for k in range(50):
+        cmd = method.step(Observation(k, k * sc.dt, s.copy()), sc.reference)
+        v = seen[-1]
+        assert abs(v[1]) < 1e-9  # body-frame vy
+        np.testing.assert_array_equal(cmd.u, np.clip(v[[0, 2, 3, 4, 5]], lim.u_lower, lim.u_upper))
+        s = plant.step(s, cmd.u, sc.dt).state
+
+
+def test_reset_does_not_touch_the_shared_robot_model():
+    robot = load_robot("paper_mm")
+    n_frames = robot.model.nframes
+    sc = load_scenario("two_obstacles")
+    method = make_method("pink_ik")
+    method.reset(robot, sc, initial_state(sc, robot))
+    assert robot.model.nframes == n_frames
+    assert method.model.nframes == n_frames + 2
+
+
+@pytest.mark.parametrize("name", ["obstacle", "obstacle_centered"])
+def test_pinks_spherical_barrier_keeps_the_margin_and_without_it_the_margin_is_entered(name):
+    sc = load_scenario(name)
+    with_barrier = run("pink_ik", sc).row
+    assert with_barrier["status"] == "ok"
+    assert with_barrier["min_obstacle_distance_m"] >= sc.ee_radius - 1e-3
+    without = run("pink_ik", sc, overrides={"obstacles": False}).row
+    assert without["min_obstacle_distance_m"] < 0.0  # straight through the sphere
+
+
+def test_failed_solves_fall_back_to_zero_then_end_as_solver_failure(monkeypatch):
+    def fail(*args, **kwargs):
+        raise NoSolutionFound(None, None)
+
+    monkeypatch.setattr(pink_ik.pink, "solve_ik", fail)
+    res = run("pink_ik", load_scenario("line"), overrides={"max_failures": 3})
+    assert res.row["status"] == "solver_failure"
+    assert res.row["fallback_steps"] == 2
+    np.testing.assert_array_equal(res.trace["u_v"].iloc[1:].to_numpy(), 0.0)
