@@ -25,7 +25,16 @@ import pandas as pd
 from bench import report_figures as figs
 from bench import report_tables as tables
 from bench.errors import BenchError, ResultsError, UsageError
-from bench.report_doc import Block, Heading, Image, Table, Text, to_html, to_markdown
+from bench.report_doc import (
+    Block,
+    Heading,
+    Image,
+    Table,
+    Text,
+    table_markdown,
+    to_html,
+    to_markdown,
+)
 from bench.results import META_FILE, RUNS_FILE, load_runs, load_trace
 from bench.scenario import Scenario, load_scenario, load_scenario_file, scenario_names
 
@@ -383,7 +392,7 @@ def main(args: argparse.Namespace) -> int:
         print(f"\nwritten to {path}")
         return 0
     files = build_report(Path(args.in_dir), Path(args.out) if args.out else None, args.figures)
-    print(files.aggregate.to_markdown(index=False, disable_numparse=True))
+    print(table_markdown(Table("success rate and step time per method", files.aggregate)))
     print(f"\nwrote {files.markdown}, {files.html.name} and {len(files.figures)} figure(s) "
           f"in {files.seconds:.1f} s")  # fmt: skip
     return 0

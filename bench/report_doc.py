@@ -41,9 +41,25 @@ class Image:
 Block = Heading | Text | Table | Image
 
 
+_NOT_NUMBERS = {"n/a", "missing", ""}
+
+
+def _numeric(cells: pd.Series) -> bool:
+    """A column of numbers (or of their placeholders) is right-aligned."""
+    for c in cells:
+        if c in _NOT_NUMBERS:
+            continue
+        try:
+            float(c)
+        except (TypeError, ValueError):
+            return False
+    return True
+
+
 def table_markdown(t: Table) -> str:
+    align = ["right" if _numeric(t.frame[c]) else "left" for c in t.frame.columns]
     # disable_numparse: the cells are formatted already and must be printed as they are
-    body = t.frame.to_markdown(index=False, disable_numparse=True)
+    body = t.frame.to_markdown(index=False, disable_numparse=True, colalign=align)
     return f"Table: {t.title}\n\n{body}"
 
 

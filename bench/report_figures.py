@@ -59,20 +59,24 @@ class RunTrace:
 
 @dataclass(frozen=True)
 class Style:
+    """A label's line: its method's colour, a line style per variant of the method, and
+    a width that shrinks along the sorted labels so that identical paths stay visible
+    (a thinner line on top of a thicker one)."""
+
     colour: tuple[float, ...]
     linestyle: str
+    width: float
 
 
 def styles(runs: list[RunTrace], colours: dict[str, tuple[float, ...]]) -> dict[str, Style]:
     """label -> style: the method's colour, and a line style per variant of a method."""
     out: dict[str, Style] = {}
     seen: dict[str, int] = {}
-    for label, method in sorted({(r.label, r.method) for r in runs}):
+    for n, (label, method) in enumerate(sorted({(r.label, r.method) for r in runs})):
         i = seen.get(method, 0)
         seen[method] = i + 1
-        out[label] = Style(
-            colours.get(method, (0.5, 0.5, 0.5, 1.0)), _LINESTYLES[i % len(_LINESTYLES)]
-        )
+        colour = colours.get(method, (0.5, 0.5, 0.5, 1.0))
+        out[label] = Style(colour, _LINESTYLES[i % len(_LINESTYLES)], max(0.7, 2.6 - 0.3 * n))
     return out
 
 
@@ -120,9 +124,14 @@ def _error_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style]) -> None:
         e = r.trace["error_m"].to_numpy()[1:] * 1e3
         e = np.where(e > 0, e, np.nan)  # log axis: an exact zero has no place on it
         s = st[r.label]
-        ax.plot(t, e, color=s.colour, ls=s.linestyle, lw=1.2, label=_legend_name(r))
+        ax.plot(t, e, color=s.colour, ls=s.linestyle, lw=s.width, label=_legend_name(r))
         if r.status != "ok":
             ax.plot(t[-1:], e[-1:], "x", color=s.colour, ms=9, mew=2)
+    undrawn = [_legend_name(r) + (" (no trace)" if r.trace is None else " (no step)")
+               for r in runs if r.trace is None or len(r.trace) < 2]  # fmt: skip
+    if undrawn:
+        ax.text(0.01, 0.01, "not drawn: " + ", ".join(undrawn), transform=ax.transAxes,
+                fontsize=7, color="0.3", va="bottom")  # fmt: skip
     ax.set_yscale("log")
     ax.set_xlabel("time t [s]")
     ax.set_ylabel("tracking error |p_EE - p_ref| [mm]")
@@ -132,8 +141,7 @@ def _error_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style]) -> None:
         ax.legend(fontsize=8)
 
 
-def _xy_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style], scenario: Scenario | None,
-              legend_methods: bool = False) -> None:  # fmt: skip
+def _draw_paths_xy(ax: Axes, runs: list[RunTrace], st: dict[str, Style], legend: bool) -> None:
     ref_drawn = False
     for r in runs:
         if r.trace is None or r.trace.empty:
@@ -143,12 +151,51 @@ def _xy_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style], scenario: Sc
             ax.plot(tr["ref_x"], tr["ref_y"], color="k", ls=":", lw=1.5)
             ref_drawn = True
         s = st[r.label]
-        ax.plot(tr["ee_x"], tr["ee_y"], color=s.colour, ls="-", lw=1.3,
-                label=_legend_name(r) if legend_methods else None)  # fmt: skip
-        ax.plot(tr["base_x"], tr["base_y"], color=s.colour, ls="--", lw=1.0)
+        ax.plot(tr["ee_x"], tr["ee_y"], color=s.colour, ls="-", lw=s.width,
+                label=_legend_name(r) if legend else None)  # fmt: skip
+        ax.plot(tr["base_x"], tr["base_y"], color=s.colour, ls="--", lw=0.6 * s.width + 0.3)
+
+
+def _obstacle_inset(
+    ax: Axes, runs: list[RunTrace], st: dict[str, Style], scenario: Scenario | None
+) -> None:
+    """A zoom on the obstacles when they are small against the whole path."""
+    if scenario is None or not scenario.obstacles:
+        return
+    lo = np.min(
+        [np.asarray(o.center[:2]) - scenario.detection_radius(o) for o in scenario.obstacles],
+        axis=0,
+    )
+    hi = np.max(
+        [np.asarray(o.center[:2]) + scenario.detection_radius(o) for o in scenario.obstacles],
+        axis=0,
+    )
+    pad = 0.3 * float(np.max(hi - lo))
+    lo, hi = lo - pad, hi + pad
+    x0, x1 = ax.dataLim.intervalx
+    y0, y1 = ax.dataLim.intervaly
+    if float(np.max(hi - lo)) > 0.4 * max(x1 - x0, y1 - y0):
+        return  # the obstacles fill the plot already
+    inset = ax.inset_axes((0.58, 0.03, 0.4, 0.4))
+    _draw_paths_xy(inset, runs, st, False)
+    _draw_obstacles_xy(inset, scenario)
+    half = 0.5 * float(np.max(hi - lo))
+    mid = 0.5 * (lo + hi)
+    inset.set_xlim(mid[0] - half, mid[0] + half)
+    inset.set_ylim(mid[1] - half, mid[1] + half)
+    inset.set_aspect("equal")
+    inset.tick_params(labelsize=6)
+    inset.set_title("zoom on the obstacles", fontsize=7)
+    ax.indicate_inset_zoom(inset, edgecolor="0.4")
+
+
+def _xy_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style], scenario: Scenario | None,
+              legend_methods: bool = False) -> None:  # fmt: skip
+    _draw_paths_xy(ax, runs, st, legend_methods)
     _draw_obstacles_xy(ax, scenario)
     _no_geometry_note(ax, scenario)
     ax.set_aspect("equal", adjustable="datalim")
+    _obstacle_inset(ax, runs, st, scenario)
     ax.set_xlabel("x [m] (world)")
     ax.set_ylabel("y [m] (world)")
     ax.set_title("X-Y paths: end-effector (solid), platform (dashed)")
@@ -181,7 +228,8 @@ def _step_time_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style], deadl
             line.set_color("k")
     for i, lab in enumerate(labels, start=1):
         if not pooled[lab].size:
-            ax.text(i, 0.5, "no steps", transform=ax.get_xaxis_transform(), ha="center", fontsize=8)
+            why = "no steps" if data[lab] else "no trace"
+            ax.text(i, 0.5, why, transform=ax.get_xaxis_transform(), ha="center", fontsize=8)
     if deadline_us is not None:
         ax.axhline(
             deadline_us, color="tab:red", ls=":", lw=1.2, label=f"deadline dt = {deadline_us:g} us"
@@ -192,7 +240,7 @@ def _step_time_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style], deadl
     ax.set_xlim(0.4, len(labels) + 0.6)
     ax.set_yscale("log")
     ax.set_ylabel("method.step wall time [us]")
-    ax.set_title(title)
+    ax.set_title(title + "\nbox 25-75 %, whiskers 5-95 %, line: median", fontsize=10)
     ax.grid(True, axis="y", which="both", alpha=0.3)
 
 
@@ -207,7 +255,7 @@ def comparison_figure(scenario_name: str, runs: list[RunTrace], scenario: Scenar
     _xy_panel(b, runs, st, scenario)
     dts = {r.dt for r in runs}
     deadline = dts.pop() * 1e6 if len(dts) == 1 else None
-    _step_time_panel(c, runs, st, deadline, "step time per method (box 25-75 %, whiskers 5-95 %)")
+    _step_time_panel(c, runs, st, deadline, "step time per method (log scale)")
     fig.suptitle(f"scenario {scenario_name}: all methods compared", fontsize=13)
     return _save(fig, path)
 
@@ -223,8 +271,7 @@ def step_time_figure(
     deadline = dts.pop() * 1e6 if len(dts) == 1 else None
     n_sc = len({r.scenario for r in runs})
     _step_time_panel(ax, runs, st, deadline,
-                     f"step time per method over {n_sc} scenario(s), warm-up excluded "
-                     "(box 25-75 %, whiskers 5-95 %)")  # fmt: skip
+                     f"step time per method over {n_sc} scenario(s), warm-up excluded (log scale)")  # fmt: skip
     return _save(fig, path)
 
 
@@ -330,7 +377,7 @@ def run_3d_figure(r: RunTrace, scenario: Scenario | None, path: Path) -> Path:
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
-    ax.set_title(_title(r, "3-D paths with obstacles (world frame)"), fontsize=10)
+    ax.set_title(_title(r, "3-D paths with obstacles (world frame, z stretched)"), fontsize=10)
     ax.legend(fontsize=8, loc="upper left")
     return _save(fig, path)
 
