@@ -43,7 +43,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from bench.errors import MethodFailure, OutOfDomain
 from bench.scenario import Scenario
@@ -80,6 +79,12 @@ class LmNetSettings(Settings):
         arm_gain: Feedback of the arm's joint controllers, as a fraction of 1/dt.
         exact_base: Invert the plant's exact arc for the base command, so B lands on its
             reference; otherwise the first-order off-axle point law alone.
+        v_around: Corrected rule: least tangential speed [m/s] round an obstacle whose
+            detection sphere holds the end-effector while the reference pulls it inwards
+            (the deterministic tie-break of the symmetric case; 0 turns it off).
+        reach_limit: Corrected rule: scale each LM step so the reference moves no further
+            in one control step than the plant's rate limits allow (the step is then
+            judged, accepted or rejected, at a reference the robot can reach).
     """
 
     rule: str = "corrected"
@@ -94,6 +99,8 @@ class LmNetSettings(Settings):
     base_gain: float = 1.0
     arm_gain: float = 1.0
     exact_base: bool = True
+    v_around: float = 0.3
+    reach_limit: bool = True
 
     def __post_init__(self) -> None:
         if self.rule not in RULES:
@@ -110,8 +117,8 @@ class LmNetSettings(Settings):
             raise ValueError("mu_inc and mu_dec must be > 0")
         if self.rule == "corrected" and not (self.mu_inc >= 1.0 >= self.mu_dec):
             raise ValueError("corrected rule: need mu_inc >= 1 >= mu_dec")
-        if self.alpha < 0 or self.beta < 0:
-            raise ValueError("alpha and beta must be >= 0")
+        if self.alpha < 0 or self.beta < 0 or self.v_around < 0:
+            raise ValueError("alpha, beta and v_around must be >= 0")
         for name in ("base_gain", "arm_gain"):
             g = getattr(self, name)
             if not 0.0 <= g <= 1.0:
@@ -197,6 +204,11 @@ class LmNet(Method):
         self.dt = scenario.dt
         lim = robot.limits
         self.omega_lo, self.omega_hi = float(lim.u_lower[1]), float(lim.u_upper[1])
+        dt = scenario.dt
+        ub = lim.u_upper
+        # how far each network input can move in one control step (see _limit_reach)
+        self.reach = (ub[2] * dt, ub[3] * dt, ub[4] * dt, ub[0] * dt, g.d * ub[1] * dt)
+        self._phi = float(state[2])
         self.kb = st.base_gain / scenario.dt
         self.ka = st.arm_gain / scenario.dt
         # obstacles as plain floats: (ox, oy, oz, R_d, beta, shift)
@@ -207,6 +219,7 @@ class LmNet(Method):
             shift = 0.0 if self.paper else math.exp(-beta * r_d)
             obs.append((*map(float, o.center), r_d, beta, shift))
         self.obstacles = tuple(obs)
+        self._side = [0.0] * len(obs)  # tie-break side chosen per obstacle, 0: none yet
         # the reference at every step time, read once (it is known in advance)
         self._ref_obj = scenario.reference
         times = np.arange(scenario.steps + 2) * scenario.dt
@@ -265,32 +278,150 @@ class LmNet(Method):
                 e3 += k * dz
         return e1, e2, e3
 
+    def tie_break(self, n: Nodes, r: tuple[float, float, float]) -> tuple[float, float, float]:
+        """The training target, moved sideways when an obstacle would hold the end-effector.
+
+        When the end-effector is in (or on) a detection sphere and the reference pulls it
+        inwards with less than v_around dt of tangential offset, the cost (28) has a
+        saddle: with the reference straight behind the obstacle the step slides to the
+        sphere's front point and stops there.  The target is then moved along the side
+        direction b (horizontal, left of the outward normal seen from above; or right if
+        the reference already leads that way when the sphere is entered; kept until it is
+        left) until its offset that way is v_around dt.
+        """
+        tmin = self.settings.v_around * self.dt
+        if tmin <= 0.0:
+            return r
+        x, y, z = n.x31, n.x32, n.x33
+        for i, (ox, oy, oz, r_d, _, _) in enumerate(self.obstacles):
+            dx, dy, dz = x - ox, y - oy, z - oz
+            dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if dist >= r_d + tmin or dist < 1e-12:
+                # (the slide stops the end-effector just outside the sphere)
+                self._side[i] = 0.0
+                continue
+            nx, ny, nz = dx / dist, dy / dist, dz / dist
+            ex, ey, ez = r[0] - x, r[1] - y, r[2] - z
+            if ex * nx + ey * ny + ez * nz >= 0.0:
+                continue  # the reference leads out of the sphere
+            # side direction b = e_z x n (horizontal, left of n), or x if n is vertical
+            bx, by = -ny, nx
+            nb = math.hypot(bx, by)
+            if nb < 1e-9:
+                bx, by, nb = 1.0, 0.0, 1.0
+            bx, by = bx / nb, by / nb
+            along = ex * bx + ey * by
+            side = self._side[i]
+            if side == 0.0:
+                # the way the reference already leads, else left; kept until the sphere
+                # is left, so the slide does not turn back past the symmetric point
+                side = self._side[i] = -1.0 if along <= -tmin else 1.0
+            if side * along < tmin:
+                shift = side * tmin - along
+                r = (r[0] + shift * bx, r[1] + shift * by, r[2])
+        return r
+
     # --- learning -------------------------------------------------------------------
     def proposal(self, q: Inputs, w: Weights, n: Nodes, r: tuple[float, float, float]) -> Weights:
         """One LM trial step from weights w (node outputs n) towards reference r."""
         net, mu = self.net, self.mu
-        eps = self.output_error(n, r)
-        g = net.gradient(q, w, net.backward(n, *eps))
         if self.paper:
+            eps = self.output_error(n, r)
+            g = net.gradient(q, w, net.backward(n, *eps))
             # (23): w <- w - j eps / (j^2 + mu), j the local derivative of (24)
             j = net.local_derivatives(q, w)
             return Weights(*(w[k] - g[k] / (j[k] * j[k] + mu) for k in range(5)))
+        # J^T e = dE_track/dw / 2 (E_track = |e|^2, e = x3 - r): one backward pass
+        g = net.gradient(
+            q, w, net.backward(n, 2.0 * (n.x31 - r[0]), 2.0 * (n.x32 - r[1]), 2.0 * (n.x33 - r[2]))
+        )
+        b = [0.5 * gk for gk in g]
         if self.settings.full:
             J = net.jacobian(q, w, n)
-            A = [[sum(J[i][a] * J[i][b] for i in range(3)) for b in range(5)] for a in range(5)]
+            A = [[sum(J[i][a] * J[i][c] for i in range(3)) for c in range(5)] for a in range(5)]
             for a in range(5):
                 A[a][a] += mu
-            step = _solve5(A, [0.5 * gk for gk in g])
+            H = np.asarray(A)
+
+            def h_inv(v: list[float]) -> list[float]:
+                return [float(x) for x in np.linalg.solve(H, np.asarray(v))]
+        else:
+            # the full-chain (J^T J)_kk, not the local j^2 of (24)
+            D = net.jtj_diagonal(q, w, n)
+            h = [D[k] + mu for k in range(5)]
+
+            def h_inv(v: list[float]) -> list[float]:
+                return [v[k] / h[k] for k in range(5)]
+
+        step = h_inv(b)
+        if not self.obstacles and not self.settings.reach_limit:
             return Weights(*(w[k] - step[k] for k in range(5)))
-        # J_k^T e = dE/dw_k / 2 (E = |e|^2), denominators the full-chain (J^T J)_kk
-        D = net.jtj_diagonal(q, w, n)
-        return Weights(
-            w[0] - 0.5 * g[0] / (D[0] + mu),
-            w[1] - 0.5 * g[1] / (D[1] + mu),
-            w[2] - 0.5 * g[2] / (D[2] + mu),
-            w[3] - 0.5 * g[3] / (D[3] + mu),
-            w[4] - 0.5 * g[4] / (D[4] + mu),
-        )
+        delta = [-x for x in step]
+        if self.obstacles:
+            delta = self._obstacle_step(q, w, n, delta, h_inv)
+        if self.settings.reach_limit:
+            delta = self._limit_reach(q, w, delta)
+        return Weights(*(w[k] + delta[k] for k in range(5)))
+
+    def _limit_reach(self, q: Inputs, w: Weights, delta: list[float]) -> list[float]:
+        """The step scaled (direction kept) so the reference moves no further in this
+        control step than the plant's rate limits allow: |d theta| <= theta1_dot_max dt,
+        |d theta_i| <= theta_i_dot_max dt, and B by at most v_max dt along the heading and
+        d omega_max dt across it (weights start at 1, so w - 1 is the step so far)."""
+        phi = self._phi
+        c, sn = math.cos(phi), math.sin(phi)
+        # the reference change as a + s b, for s in [0, 1]
+        a = [(w[k] - 1.0) * q[k] for k in range(5)]
+        b = [delta[k] * q[k] for k in range(5)]
+        pairs = [
+            (a[0], b[0]),
+            (a[1], b[1]),
+            (a[2], b[2]),
+            (c * a[3] + sn * a[4], c * b[3] + sn * b[4]),
+            (-sn * a[3] + c * a[4], -sn * b[3] + c * b[4]),
+        ]
+        s = 1.0
+        for (ak, bk), reach in zip(pairs, self.reach, strict=True):
+            if abs(ak + bk) > reach and bk != 0.0:
+                s = min(s, max(0.0, (reach - math.copysign(ak, bk)) / abs(bk)))
+        if s >= 1.0:
+            return delta
+        return [s * x for x in delta]
+
+    def _obstacle_step(self, q: Inputs, w: Weights, n: Nodes, delta: list[float],
+                       h_inv: Any) -> list[float]:  # fmt: skip
+        """The LM step of (28) with the obstacle term in it.
+
+        Gauss-Newton models the tracking term; the obstacle term, not a squared residual,
+        enters by its first-order model alpha beta exp(-beta d) (R_d - d), switched on
+        where the step crosses into the detection sphere (alpha of (26)).  The model's
+        minimiser is the free step `delta` if it stays outside; else the step that stops on
+        the sphere (sliding along it) if the tracking pull is weaker than the obstacle
+        cost's slope there; else the step with the full slope (pushed from inside).
+        Obstacles are taken one after the other.
+        """
+        nt = self.net.forward(q, Weights(*(w[k] + delta[k] for k in range(5))))
+        alpha = self.settings.alpha
+        for ox, oy, oz, r_d, beta, _ in self.obstacles:
+            dx, dy, dz = n.x31 - ox, n.x32 - oy, n.x33 - oz
+            dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+            tx, ty, tz = nt.x31 - ox, nt.x32 - oy, nt.x33 - oz
+            if dist >= r_d and tx * tx + ty * ty + tz * tz >= r_d * r_d:
+                continue  # neither here nor after the free step inside this sphere
+            if dist < 1e-12:
+                continue  # no direction to push in
+            # a = d(dist)/dw: the backward pass of the unit outward normal
+            a = self.net.gradient(q, w, self.net.backward(n, dx / dist, dy / dist, dz / dist))
+            ha = h_inv(list(a))
+            aha = sum(a[k] * ha[k] for k in range(5))
+            if aha <= 0.0:
+                continue
+            slope = alpha * beta * math.exp(-beta * min(dist, r_d))
+            lam = (r_d - dist - sum(a[k] * delta[k] for k in range(5))) / aha
+            lam = min(lam, 0.5 * slope)
+            if lam > 0.0:
+                delta = [delta[k] + lam * ha[k] for k in range(5)]
+        return delta
 
     def train(
         self, q: Inputs, r: tuple[float, float, float]
@@ -301,6 +432,8 @@ class LmNet(Method):
         net = self.net
         w = self.w
         n = net.forward(q, w)
+        if self.obstacles and not self.paper:
+            r = self.tie_break(n, r)
         E = E_start = self.cost(n, r)
         for _ in range(st.iterations):
             try:
@@ -335,6 +468,7 @@ class LmNet(Method):
         else:
             r = tuple(map(float, ref.position(obs.t + dt)))
         q_meas = self._inputs(s)
+        self._phi = float(s[2])
         q_in = q_meas if st.net_input == "measured" else self.q_ref
         check_domain(q_in, "the network input's")
         w, n, E, E_start = self.train(q_in, r)
