@@ -320,7 +320,7 @@ def run_xy_figure(r: RunTrace, scenario: Scenario | None, colours: dict[str, tup
     """X-Y plot of end-effector and platform (paper figs 10, 20, 25)."""
     fig = Figure(figsize=(6.5, 6), layout="constrained")
     ax = fig.subplots()
-    st = styles([r], colours)
+    st = {r.label: Style(colours.get(r.method, (0.5, 0.5, 0.5, 1.0)), "-", 1.5)}
     _xy_panel(ax, [r], st, scenario, legend_methods=True)
     ax.set_title(_title(r, "X-Y paths of end-effector and platform"), fontsize=10)
     return _save(fig, path)
