@@ -230,7 +230,7 @@ def build_report(
             "errors |p_EE - p_ref| over the steps; step times are the wall time of `method.step` "
             "alone, warm-up excluded. In the tables `missing` means no such run in runs.csv, "
             "`n/a` a metric that does not apply or was not measured (no obstacles, no steps); a "
-            "failed run keeps its status."
+            "failed run keeps its status, and its metrics cover the steps it made."
         ),  # fmt: skip
     ]
     blocks += _provenance_blocks(runs, meta, in_dir)

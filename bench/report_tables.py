@@ -215,9 +215,10 @@ def provenance_tables(runs: pd.DataFrame, meta: dict | None) -> tuple[pd.DataFra
     env_df = pd.DataFrame({"item": keys, **{e: [fields[e].get(k, NA) for k in keys] for e in used}})
     commits = (
         runs.groupby(["commit", "dirty"], sort=True)
-        .size()
-        .reset_index(name="runs")
-        .astype({"commit": str, "dirty": str, "runs": str})
+        .agg(runs=("run_id", "size"), first=("created_utc", "min"), last=("created_utc", "max"))
+        .reset_index()
+        .astype(str)
+        .rename(columns={"first": "first run (UTC)", "last": "last run (UTC)"})
     )
     return env_df, commits
 

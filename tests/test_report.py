@@ -94,7 +94,8 @@ def results(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture(scope="module")
 def built(results: Path) -> report.ReportFiles:
-    return report.build_report(results, figure_specs=["pinv_nullspace:tiny_obs"])
+    # written beside, not into, the results: --out must not need the traces next to it
+    return report.build_report(results, results.parent / "report", ["pinv_nullspace:tiny_obs"])
 
 
 def _tables(md: str) -> dict[str, pd.DataFrame]:
@@ -123,7 +124,7 @@ def _table(tables: dict[str, pd.DataFrame], prefix: str) -> pd.DataFrame:
 
 
 def test_all_files_written(built: report.ReportFiles, results: Path) -> None:
-    assert built.markdown == results / "report.md" and built.markdown.exists()
+    assert built.markdown == results.parent / "report" / "report.md" and built.markdown.exists()
     assert built.html.exists()
     names = {p.name for p in built.figures}
     assert {
@@ -221,7 +222,7 @@ def test_html_references_real_pngs(built: report.ReportFiles, results: Path) -> 
     assert sorted(md_links) == sorted(srcs)
     for src in srcs:
         assert not src.startswith(("/", "http")), src  # relative: the page opens from disk
-        path = results / src
+        path = built.html.parent / src
         assert path.is_file(), src
         data = path.read_bytes()
         assert data[:8] == PNG_MAGIC and len(data) > 10_000, src
