@@ -50,6 +50,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 import qpsolvers
 import scipy.sparse as sp
 
@@ -172,8 +173,24 @@ class QpIk(Method):
         self._ff_grid = np.diff(self._ref_grid, axis=0) / dt
         # the base's input bounds never change; the arm's are set per step
         self.l[3:5], self.u[3:5] = self.u_lo[:2], self.u_hi[:2]
-        self._u_box_lo = self.l[3 : 3 + nu]  # views
+        # views and constants for `build`: slicing and temporaries cost ~0.3 us each
+        self._u_box_lo = self.l[3 : 3 + nu]
         self._u_box_hi = self.u[3 : 3 + nu]
+        self._A_J = self.A[0:3, :nu]
+        self._xd_lo, self._xd_hi = self.l[0:3], self.u[0:3]
+        self._arm_lo, self._arm_hi = self.l[5 : 3 + nu], self.u[5 : 3 + nu]
+        self._u_lo_arm, self._u_hi_arm = self.u_lo[2:].copy(), self.u_hi[2:].copy()
+        self._q_lo_dt, self._q_hi_dt = self.q_lo / dt, self.q_hi / dt
+        self._q_lin_arm = self.q_lin[2:nu]
+        self._c_posture = st.w_posture * st.k_posture
+        self._tmp_arm = np.empty(robot.n_arm)
+        self._xd = np.empty(3)
+        # own Pinocchio data (the shared robot's is not ours to keep state in)
+        self._model = robot.model
+        self._data = robot.model.createData()
+        self._qp = pin.neutral(robot.model)
+        self._fid = robot.ee_frame_id
+        self._u_cols = np.array([0, 2, *range(3, 3 + robot.n_arm)])
 
         if st.solver == "osqp":
             self._setup_osqp()
@@ -239,11 +256,21 @@ class QpIk(Method):
         st = self.settings
         s = obs.state
         nu, dt = self.nu, self.dt
-        p, J = self.robot.ee_position_jacobian(s)
+        qp = self._qp  # Pinocchio q = [x, y, cos phi, sin phi, arm...]
+        qp[0], qp[1], qp[2], qp[3] = s[0], s[1], math.cos(s[2]), math.sin(s[2])
+        qp[4:] = s[3:]
+        Jf = pin.computeFrameJacobian(
+            self._model, self._data, qp, self._fid, pin.LOCAL_WORLD_ALIGNED
+        )
+        J = Jf[:3, self._u_cols]  # w.r.t. u: vx = v, vy = 0, wz = omega
+        p = self._data.oMf[self._fid].translation
         p_ref, ff = self.reference_pair(obs, ref)
-        xd = ff + self.kp * (p_ref - p)
+        xd = self._xd
+        np.subtract(p_ref, p, out=xd)
+        xd *= self.kp
+        xd += ff
 
-        A, lo, hi = self.A, self.l, self.u
+        A, lo = self.A, self.l
         # the observer needs last step's prediction, made from the previous state
         correct = st.correct_linearisation and obs.k == self.pred_k + 1
         for o in range(self.m):
@@ -270,17 +297,21 @@ class QpIk(Method):
                 if nt < st.v_tie:
                     b = side_direction(n)
                     sign = -1.0 if xt @ b < -1e-9 else 1.0
-                    xd = xd + (sign * (st.v_tie - nt)) * b
+                    xd += (sign * (st.v_tie - nt)) * b
 
-        A[0:3, :nu] = J
-        lo[0:3] = xd
-        hi[0:3] = xd
+        self._A_J[:] = J
+        self._xd_lo[:] = xd
+        self._xd_hi[:] = xd
+        # joint ranges as rate bounds over dt: exact, the plant integrates the arm exactly
         q = s[3:]
-        np.maximum(self.u_lo[2:], (self.q_lo - q) / dt, out=lo[5 : 3 + nu])
-        np.minimum(self.u_hi[2:], (self.q_hi - q) / dt, out=hi[5 : 3 + nu])
-        if st.w_posture > 0.0:
-            self.q_lin[2:nu] = -st.w_posture * st.k_posture * (self.home - q)
-        self._p, self._J = p, J
+        tmp = self._tmp_arm
+        np.subtract(self._q_lo_dt, q / dt, out=tmp)
+        np.maximum(self._u_lo_arm, tmp, out=self._arm_lo)
+        np.subtract(self._q_hi_dt, q / dt, out=tmp)
+        np.minimum(self._u_hi_arm, tmp, out=self._arm_hi)
+        if self._c_posture > 0.0:
+            np.subtract(q, self.home, out=tmp)
+            np.multiply(tmp, self._c_posture, out=self._q_lin_arm)
         return p
 
     # --- solving -------------------------------------------------------------------
