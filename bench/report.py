@@ -120,7 +120,9 @@ def scenario_text(name: str, g: Geometry, rows: pd.DataFrame) -> str:
         crit += f", min obstacle distance >= {s.min_obstacle_distance_m:g} m"
     obst = (f"{len(sc.obstacles)} obstacle(s), R_E = {sc.ee_radius:g} m" if sc.obstacles
             else "no obstacles")  # fmt: skip
-    text = (f"{sc.description}. Robot `{sc.robot}`, {sc.duration:g} s at dt = {sc.dt:g} s, {obst}. "
+    desc = sc.description.rstrip(".")
+    desc = desc[:1].upper() + desc[1:] + ". " if desc else ""
+    text = (f"{desc}Robot `{sc.robot}`, {sc.duration:g} s at dt = {sc.dt:g} s, {obst}. "
             f"Success: status ok and {crit}.")  # fmt: skip
     return f"{text} {g.note}".strip()
 

@@ -108,7 +108,7 @@ def scenario_table(runs: pd.DataFrame, scenario: str, labels: list[str]) -> pd.D
 
 @dataclass(frozen=True)
 class Aggregate:
-    """The aggregate table and the penalty [us] charged for failed or missing runs."""
+    """The aggregate table and the penalty [us] charged for each run that is not a success."""
 
     table: pd.DataFrame
     penalty_us: float

@@ -290,3 +290,17 @@ def test_labels_tell_variants_apart() -> None:
     labels = report_tables.run_labels(df)
     assert labels[2] == "b"
     assert labels[0] != labels[1] and labels[0].startswith("a [settings ")
+
+
+def test_default_figure_runs_are_lm_net_on_line_and_obstacle() -> None:
+    runs = pd.DataFrame({"method": ["lm_net", "lm_net", "qp_ik"], "label": ["lm_net", "lm_net", "qp_ik"],
+                         "scenario": ["line", "circle", "obstacle"]})  # fmt: skip
+    chosen = report.parse_figure_specs(None, runs)
+    assert [(r["method"], r["scenario"]) for r in chosen] == [
+        ("lm_net", "line")
+    ]  # obstacle: no lm_net run
+    picked = report.parse_figure_specs(["qp_ik:obstacle", "lm_net:circle"], runs)
+    assert [(r["method"], r["scenario"]) for r in picked] == [
+        ("qp_ik", "obstacle"),
+        ("lm_net", "circle"),
+    ]
