@@ -1,0 +1,581 @@
+"""`nmpc`, `nmpc_ipopt`: nonlinear MPC in CasADi, kinematics generated from the Pinocchio model.
+
+The optimal control problem (multiple shooting, built once per run in `reset`):
+
+    state  s = [x, y, phi, arm...]          (robots.model's layout)
+    input  u = [v, omega, arm rates...]
+    min    sum_k  w_track  h_k/h |p(s_k) - p_ref(t + tau_k)|^2      k = 1..N-1
+             +    w_terminal     |p(s_N) - p_ref(t + tau_N)|^2
+             +    sum_k h_k/h (w_effort |u_k / u_max|^2 + w_posture |q_k - q_home|^2)
+             +    w_rate sum_k |(u_k - u_{k-1}) / u_max|^2              (u_{-1}: last command)
+             +    w_slack sum slack  (+ a small quadratic term)
+    s.t.   s_0 = measured state,  s_{k+1} = F(s_k, u_k, h_k)
+           u_min <= u_k <= u_max,  q_min <= q_k <= q_max
+           |p(s_k) - c_o|^2 + slack_{k,o} >= (R_o + R_E)^2,  slack >= 0   every node, obstacle
+
+F is the plant's own discretisation (exact unicycle arc for a constant input, sinc form
+that stays smooth through omega = 0; arm joints integrate exactly), so a plan that is
+feasible for the model is feasible for the plant.  p(s) comes from
+`methods.casadi_kinematics`, i.e. from the robot's Pinocchio model, for any robot.
+
+Time grid: the first interval is the scenario's control period dt, the others the MPC
+step h (coarser).  The first input is what the plant applies for exactly one period, so
+node 1 is the next measured state: the obstacle constraint there holds on the plant, not
+only on a coarse model of it, and the tracking error at node 1 is what the metric
+measures.  The remaining N-1 intervals of h look about (N-1) h ahead.
+
+The slack enters linearly with a large weight (an exact penalty): it stays zero whenever
+the hard constraint can be met and takes only the violation that cannot be avoided
+(e.g. a start inside the safety margin).  Its use is recorded per step.
+
+Variants:
+- `solver = "sqp"` (`nmpc`): real-time SQP, CasADi `sqpmethod` with the `qrqp` QP solver
+  and a Gauss-Newton Hessian (J_r^T J_r of the least-squares residual; the exact
+  Hessian adds the concave curvature of the obstacle constraints and makes the QP
+  indefinite), at most `max_iter` iterations per control step, warm-started from the
+  previous plan shifted by one control period.  `max_iter = 1` is the real-time
+  iteration scheme.
+- `solver = "ipopt"` (`nmpc_ipopt`): the same problem solved by IPOPT (exact Hessian) to
+  convergence, the accurate reference.
+
+A failed solve falls back to the previous plan shifted by one period (info fallback = 1);
+`max_failures` consecutive failures end the run as `solver_failure`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from bench.errors import OutOfDomain, SolverFailure
+from bench.scenario import Scenario
+from bench.trajectory import Reference
+from methods.base import Array, Command, Method, Observation, Settings
+from methods.casadi_kinematics import UnsupportedJoint, ee_position
+from robots.model import Robot
+
+__all__ = ["Nmpc", "NmpcSettings", "Ocp", "Plan", "build_ocp", "STATUS_CODES"]
+
+SOLVERS = ("sqp", "ipopt")
+
+# info["status"]: index of the solver's return status in this tuple (-1: another one)
+STATUS_CODES = (
+    "Solve_Succeeded",
+    "Solved_To_Acceptable_Level",
+    "Maximum_Iterations_Exceeded",
+    "Search_Direction_Becomes_Too_Small",
+    "Infeasible_Problem_Detected",
+    "Restoration_Failed",
+    "Error_In_Step_Computation",
+    "Invalid_Number_Detected",
+    "QP_Failed",
+)
+
+
+@dataclass(frozen=True)
+class NmpcSettings(Settings):
+    """Settings of `nmpc` / `nmpc_ipopt`.
+
+    Attributes:
+        solver: "sqp" (real-time SQP, sqpmethod + qrqp, Gauss-Newton) or "ipopt".
+        horizon: Number of intervals N.
+        mpc_dt: MPC step h [s] of intervals 1..N-1 (interval 0 is the scenario's dt).
+        w_track: Weight of the end-effector error [1/m^2] at each node.
+        w_terminal: Weight of the end-effector error at the last node [1/m^2].
+        w_effort: Weight of the input, normalised by its limit.
+        w_rate: Weight of the input change between intervals, normalised by the limit.
+        w_posture: Weight pulling the arm towards its home posture [1/rad^2].
+        w_slack: Linear (exact-penalty) weight of the obstacle slack [1/m^2].
+        hess_reg: Multiple of the identity added to the Gauss-Newton Hessian.
+        max_iter: SQP iterations per step: the real-time budget (1: real-time iteration).
+        ipopt_max_iter: IPOPT's iteration limit (reaching it is a failed solve).
+        tol: Solver tolerance (sqpmethod's tol_pr/tol_du, IPOPT's tol).
+        feas_tol: Largest constraint violation [m, rad] of a returned plan that is
+            still accepted when the SQP stops at its iteration budget.
+        max_failures: Consecutive failed solves that end the run as solver_failure.
+        warm_start: Start each solve from the previous plan shifted by one period
+            (False: from rest, for comparison).
+    """
+
+    solver: str = "sqp"
+    horizon: int = 20
+    mpc_dt: float = 0.05
+    w_track: float = 1.0e4
+    w_terminal: float = 3.0e4
+    w_effort: float = 1.0e-2
+    w_rate: float = 1.0e-3
+    w_posture: float = 1.0e-1
+    w_slack: float = 1.0e5
+    hess_reg: float = 1.0e-6
+    max_iter: int = 1
+    ipopt_max_iter: int = 200
+    tol: float = 1.0e-6
+    feas_tol: float = 1.0e-4
+    max_failures: int = 5
+    warm_start: bool = True
+
+    def __post_init__(self) -> None:
+        if self.solver not in SOLVERS:
+            raise ValueError(f"solver = {self.solver!r}: allowed: {', '.join(SOLVERS)}")
+        if self.horizon < 1:
+            raise ValueError(f"horizon = {self.horizon} must be >= 1")
+        for name in ("max_iter", "ipopt_max_iter"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} = {getattr(self, name)} must be >= 0")
+        if self.max_failures < 1:
+            raise ValueError(f"max_failures = {self.max_failures} must be >= 1")
+        for name in ("mpc_dt", "tol", "feas_tol", "w_track"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} = {getattr(self, name)} must be > 0")
+        for name in ("w_terminal", "w_effort", "w_rate", "w_posture", "w_slack", "hess_reg"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} = {getattr(self, name)} must be >= 0")
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A solution of the OCP at one step.
+
+    Attributes:
+        t: Node times [s], shape (N+1,).
+        states: Node states, shape (N+1, n_state); row 0 is the measured state.
+        inputs: Interval inputs, shape (N, nu).
+        ee: End-effector positions at the nodes [m], shape (N+1, 3).
+        slack: Obstacle slacks [m^2], shape (N, n_obstacles), nodes 1..N.
+    """
+
+    t: Array
+    states: Array
+    inputs: Array
+    ee: Array
+    slack: Array
+
+
+def _sinc(x: ca.SX) -> ca.SX:
+    """sin(x)/x, smooth through 0: a Taylor branch near 0 (if_else masks the 0/0)."""
+    small = ca.fabs(x) < 1e-3
+    x2 = x * x
+    return ca.if_else(small, 1.0 - x2 / 6.0 + x2 * x2 / 120.0, ca.sin(x) / x)
+
+
+def transition(s: ca.SX, u: ca.SX, h: float | ca.SX) -> ca.SX:
+    """State after input u held for h [s]: the plant's exact arc and joint integration."""
+    dphi = u[1] * h
+    half = 0.5 * dphi
+    chord = u[0] * h * _sinc(half)
+    mid = s[2] + half
+    return ca.vertcat(
+        s[0] + chord * ca.cos(mid), s[1] + chord * ca.sin(mid), s[2] + dphi, s[3:] + u[2:] * h
+    )
+
+
+@dataclass(frozen=True)
+class Ocp:
+    """The transcribed problem: CasADi NLP, bounds and the layout of its vectors.
+
+    Attributes:
+        nlp: {"x", "p", "f", "g"} for `nlpsol`.
+        gn_hessian: Function (x, p, lam_f, lam_g) -> lam_f J_r^T J_r (Gauss-Newton).
+        lbx, ubx, lbg, ubg: Bounds of the decision vector and the constraints.
+        iu: Indices of u_k in x, shape (N, nu).  is_: of s_{k+1}, shape (N, n_state).
+        isl: Indices of the slacks, shape (N, n_obstacles).
+        ig_dyn: Rows of the dynamics in g, (N, n_state).  ig_obs: obstacle rows, (N, n_obs).
+        tau: Node time offsets [s], shape (N+1,).  h: Interval lengths [s], shape (N,).
+        np_: Length of the parameter vector [s0, p_ref(t + tau_1..N), u_prev, rate0].
+        rollout: Function (s0, U (nu x N)) -> S (n_state x N), states of nodes 1..N.
+        ee: Function (S (n_state x M)) -> P (3 x M), end-effector positions.
+    """
+
+    nlp: dict[str, ca.SX]
+    gn_hessian: ca.Function
+    lbx: Array
+    ubx: Array
+    lbg: Array
+    ubg: Array
+    iu: np.ndarray
+    is_: np.ndarray
+    isl: np.ndarray
+    ig_dyn: np.ndarray
+    ig_obs: np.ndarray
+    tau: Array
+    h: Array
+    np_: int
+    rollout: ca.Function
+    ee: ca.Function
+
+
+def build_ocp(robot: Robot, scenario: Scenario, st: NmpcSettings) -> Ocp:
+    """Transcribe the OCP for `robot` on `scenario` (obstacles, dt) with settings `st`."""
+    N, nx, nu = st.horizon, robot.n_state, robot.nu
+    obstacles = [(np.asarray(o.center), scenario.detection_radius(o)) for o in scenario.obstacles]
+    no = len(obstacles)
+    h = np.full(N, st.mpc_dt)
+    h[0] = scenario.dt
+    tau = np.concatenate([[0.0], np.cumsum(h)])
+    lim = robot.limits
+    u_scale = 1.0 / np.maximum(np.abs(lim.u_upper), 1e-9)
+
+    s_sym = ca.SX.sym("s", nx)
+    try:
+        p_ee = ee_position(robot, s_sym)
+    except UnsupportedJoint as exc:
+        raise OutOfDomain(str(exc)) from None
+    ee_fun = ca.Function("ee", [s_sym], [p_ee])
+    u_sym = ca.SX.sym("u", nu)
+    h_sym = ca.SX.sym("h")
+    F = ca.Function("F", [s_sym, u_sym, h_sym], [transition(s_sym, u_sym, h_sym)])
+
+    # parameters
+    s0 = ca.SX.sym("s0", nx)
+    P_ref = ca.SX.sym("p_ref", 3, N)
+    u_prev = ca.SX.sym("u_prev", nu)
+    rate0 = ca.SX.sym("rate0")  # 0 at the first step: no previous command to smooth against
+    p = ca.vertcat(s0, ca.vec(P_ref), u_prev, rate0)
+
+    U = [ca.SX.sym(f"u{k}", nu) for k in range(N)]
+    S = [ca.SX.sym(f"s{k + 1}", nx) for k in range(N)]
+    SL = [ca.SX.sym(f"sl{k + 1}", no) for k in range(N)]
+    x_parts: list[ca.SX] = []
+    for k in range(N):
+        x_parts += [U[k], S[k]]
+    x_parts += SL
+    x = ca.vertcat(*x_parts)
+    n_x = x.numel()
+    idx = np.arange(n_x)
+    blk = nu + nx
+    iu = np.array([idx[k * blk : k * blk + nu] for k in range(N)])
+    is_ = np.array([idx[k * blk + nu : (k + 1) * blk] for k in range(N)])
+    isl = idx[N * blk :].reshape(N, no)
+
+    w_sqrt = np.sqrt
+    res: list[ca.SX] = []
+    g: list[ca.SX] = []
+    lbg: list[float] = []
+    ubg: list[float] = []
+    home = robot.home
+    prev_s, prev_u = s0, u_prev
+    for k in range(N):
+        wk = h[k] / st.mpc_dt  # cost as a quadrature over the interval
+        res.append(w_sqrt(st.w_effort * wk) * (U[k] * u_scale))
+        on = rate0 if k == 0 else 1.0  # rate0 is 0 or 1
+        res.append(on * w_sqrt(st.w_rate) * ((U[k] - prev_u) * u_scale))
+        g.append(S[k] - F(prev_s, U[k], h[k]))
+        lbg += [0.0] * nx
+        ubg += [0.0] * nx
+        pk = ee_fun(S[k])
+        w_p = st.w_terminal if k == N - 1 else st.w_track * wk
+        res.append(w_sqrt(w_p) * (pk - P_ref[:, k]))
+        res.append(w_sqrt(st.w_posture * wk) * (S[k][3:] - home))
+        for o, (c, r_d) in enumerate(obstacles):
+            d = pk - c
+            # (|d|^2 - R^2) / 2R: metres near the surface, so the slack's scale matches
+            # the other terms (better-conditioned QPs)
+            g.append((ca.dot(d, d) - r_d**2) / (2.0 * r_d) + SL[k][o])
+            lbg.append(0.0)
+            ubg.append(np.inf)
+        prev_s, prev_u = S[k], U[k]
+    if no:
+        # a small quadratic term keeps the Gauss-Newton Hessian positive definite in the
+        # slacks; the linear term is the exact penalty
+        res.append(w_sqrt(st.w_slack) * ca.vertcat(*SL))
+    r = ca.vertcat(*res)
+    slack_all = ca.vertcat(*SL) if no else ca.SX(0, 1)
+    f = 0.5 * ca.dot(r, r) + st.w_slack * ca.sum1(slack_all)
+    gg = ca.vertcat(*g)
+    n_g = gg.numel()
+    rows = np.arange(n_g).reshape(N, nx + no)
+    ig_dyn, ig_obs = rows[:, :nx], rows[:, nx:]
+
+    lam_f = ca.SX.sym("lam_f")
+    lam_g = ca.SX.sym("lam_g", n_g)
+    Jr = ca.jacobian(r, x)
+    # + eps I (Levenberg-Marquardt): the states enter the residual only through the
+    # end-effector and the arm, so J_r^T J_r is singular in them; the QP solver copes
+    # better with a definite Hessian, and the converged point is unchanged
+    H = lam_f * (ca.mtimes(Jr.T, Jr) + st.hess_reg * ca.SX.eye(n_x))
+    gn = ca.Function("gn_hess", [x, p, lam_f, lam_g], [H], ["x", "p", "lam_f", "lam_g"], ["hess"])
+
+    lbx = np.full(n_x, -np.inf)
+    ubx = np.full(n_x, np.inf)
+    lbx[iu] = lim.u_lower
+    ubx[iu] = lim.u_upper
+    lbx[is_[:, 3:]] = lim.q_lower
+    ubx[is_[:, 3:]] = lim.q_upper
+    lbx[isl] = 0.0
+
+    # rollout of an input sequence from s0, for warm starts
+    Us = ca.SX.sym("U", nu, N)
+    s_k = s0
+    cols = []
+    for k in range(N):
+        s_k = F(s_k, Us[:, k], h[k])
+        cols.append(s_k)
+    rollout = ca.Function("rollout", [s0, Us], [ca.horzcat(*cols)])
+    Sm = ca.SX.sym("S", nx, 1)
+    ee_map = ca.Function("ee_map", [Sm], [ee_fun(Sm)])
+
+    return Ocp(
+        nlp={"x": x, "p": p, "f": f, "g": gg},
+        gn_hessian=gn,
+        lbx=lbx,
+        ubx=ubx,
+        lbg=np.asarray(lbg),
+        ubg=np.asarray(ubg),
+        iu=iu,
+        is_=is_,
+        isl=isl,
+        ig_dyn=ig_dyn,
+        ig_obs=ig_obs,
+        tau=tau,
+        h=h,
+        np_=p.numel(),
+        rollout=rollout,
+        ee=ee_map,
+    )
+
+
+def _solver(ocp: Ocp, st: NmpcSettings) -> ca.Function:
+    # calc_lam_p off: nobody reads the parameter sensitivities, and they cost a gradient
+    common: dict[str, Any] = {"print_time": False, "error_on_fail": False, "calc_lam_p": False}
+    if st.solver == "ipopt":
+        opts = {
+            **common,
+            "ipopt": {
+                "print_level": 0,
+                "sb": "yes",
+                "max_iter": st.ipopt_max_iter,
+                "tol": st.tol,
+            },
+        }
+        return ca.nlpsol("nmpc_ipopt", "ipopt", ocp.nlp, opts)
+    opts = {
+        **common,
+        "qpsol": "qrqp",
+        "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
+        "hess_lag": ocp.gn_hessian,
+        "max_iter": st.max_iter,
+        "tol_pr": st.tol,
+        "tol_du": st.tol,
+        "print_header": False,
+        "print_iteration": False,
+        "print_status": False,
+    }
+    return ca.nlpsol("nmpc_sqp", "sqpmethod", ocp.nlp, opts)
+
+
+def _shift_maps(ocp: Ocp, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Index maps that shift a plan by one control period dt on the (non-uniform) grid.
+
+    New interval k covers [dt + tau_k, dt + tau_{k+1}] of the old plan's time axis; it
+    takes the old input in effect at its midpoint (the last one past the horizon).
+    Returns (interval map (N,), map of x for the multipliers, map of g for them).
+    """
+    tau = ocp.tau
+    N = len(ocp.h)
+    mid = dt + 0.5 * (tau[:-1] + tau[1:])
+    j = np.clip(np.searchsorted(tau, mid, side="right") - 1, 0, N - 1)
+    xmap = np.arange(len(ocp.lbx))
+    gmap = np.arange(len(ocp.lbg))
+    for k in range(N):
+        xmap[ocp.iu[k]] = ocp.iu[j[k]]
+        xmap[ocp.is_[k]] = ocp.is_[j[k]]
+        xmap[ocp.isl[k]] = ocp.isl[j[k]]
+        gmap[ocp.ig_dyn[k]] = ocp.ig_dyn[j[k]]
+        gmap[ocp.ig_obs[k]] = ocp.ig_obs[j[k]]
+    return j, xmap, gmap
+
+
+class _BufferedCall:
+    """A CasADi Function called through preallocated numpy buffers.
+
+    Converting numpy arrays to DM and back costs tens of microseconds per argument; the
+    buffer interface binds memory once, so a call is only the numeric evaluation.  Write
+    inputs in place (`arg[name][:] = ...`), call, read `res[name]`.
+    """
+
+    def __init__(self, f: ca.Function, outputs: tuple[str, ...] | None = None) -> None:
+        self.f = f
+        self.buf, self._eval = f.buffer()
+        self.arg: dict[str, Array] = {}
+        self.res: dict[str, Array] = {}
+        for i, name in enumerate(f.name_in()):
+            self.arg[name] = np.zeros(f.nnz_in(i))
+            self.buf.set_arg(i, memoryview(self.arg[name]))
+        for i, name in enumerate(f.name_out()):
+            if outputs is None or name in outputs:
+                self.res[name] = np.zeros(f.nnz_out(i))
+                self.buf.set_res(i, memoryview(self.res[name]))
+
+    def __call__(self) -> None:
+        self._eval()
+
+    def stats(self) -> dict[str, Any]:
+        return self.buf.stats()
+
+
+class Nmpc(Method):
+    """Nonlinear MPC: real-time SQP (`nmpc`) or IPOPT to convergence (`nmpc_ipopt`)."""
+
+    Settings = NmpcSettings
+
+    def reset(self, robot: Robot, scenario: Scenario, state: Array) -> None:
+        st = self.settings
+        self.robot = robot
+        self.dt = scenario.dt
+        self.ocp = ocp = build_ocp(robot, scenario, st)
+        self.solver = _solver(ocp, st)
+        self._nlp = _BufferedCall(self.solver, ("x", "g", "lam_x", "lam_g"))
+        for name, value in (("lbx", ocp.lbx), ("ubx", ocp.ubx), ("lbg", ocp.lbg), ("ubg", ocp.ubg)):
+            self._nlp.arg[name][:] = value
+        self._rollout = _BufferedCall(ocp.rollout)
+        self.nx, self.nu, self.N = robot.n_state, robot.nu, st.horizon
+        self.n_obs = len(scenario.obstacles)
+        self._jmap, self._xmap, self._gmap = _shift_maps(ocp, scenario.dt)
+        self._p = self._nlp.arg["p"]
+        self._i_ref = slice(self.nx, self.nx + 3 * self.N)
+        self._i_uprev = slice(self.nx + 3 * self.N, self.nx + 3 * self.N + self.nu)
+        self._t_nodes = ocp.tau[1:].copy()
+        self._u_lo, self._u_hi = robot.limits.u_lower, robot.limits.u_upper
+        self._u_last = np.zeros(self.nu)
+        self._failures = 0
+        self._t = 0.0
+        self._s0 = state.copy()
+        # the plan (x with multipliers) behind the last command
+        self._x = self._rest_guess(state)
+        self._lam_x = np.zeros(len(ocp.lbx))
+        self._lam_g = np.zeros(len(ocp.lbg))
+        if st.warm_start:
+            self._prime(state, scenario.reference)
+
+    # --- warm starts -----------------------------------------------------------------
+    def _assemble(self, s0: Array, U: Array, slack: Array | None = None) -> Array:
+        """Decision vector of inputs U (N, nu) with the states rolled out from s0."""
+        ocp, ro = self.ocp, self._rollout
+        ro.arg["i0"][:] = s0
+        ro.arg["i1"][:] = U.ravel()  # row-major (N, nu) = column-major (nu, N)
+        ro()
+        x = np.zeros(len(ocp.lbx))
+        x[ocp.iu] = U
+        x[ocp.is_] = ro.res["o0"].reshape(self.N, self.nx)
+        if slack is not None:
+            x[ocp.isl] = slack
+        return x
+
+    def _rest_guess(self, s0: Array) -> Array:
+        return self._assemble(s0, np.zeros((self.N, self.nu)))
+
+    def _shifted(self, s0: Array) -> tuple[Array, Array, Array]:
+        """The previous plan shifted by one period, re-rolled from the measured state."""
+        ocp = self.ocp
+        U = self._x[ocp.iu][self._jmap]
+        x = self._assemble(s0, U, self._x[ocp.isl][self._jmap])
+        return x, self._lam_x[self._xmap], self._lam_g[self._gmap]
+
+    def _prime(self, s0: Array, ref: Reference) -> None:
+        """Converge the plan at t = 0 (setup time, not step time) so step 0 is warm."""
+        self._set_params(s0, ref, 0.0, first=True)
+        for _ in range(1 if self.settings.solver == "ipopt" else 20):
+            stats = self._solve(self._x, self._lam_x, self._lam_g)
+            res = self._nlp.res
+            if not np.all(np.isfinite(res["x"])):
+                return
+            self._x = res["x"].copy()
+            self._lam_x = res["lam_x"].copy()
+            self._lam_g = res["lam_g"].copy()
+            if stats["success"]:
+                return
+
+    # --- one step --------------------------------------------------------------------
+    def _set_params(self, s0: Array, ref: Reference, t: float, first: bool) -> None:
+        p = self._p
+        p[: self.nx] = s0
+        # vec of the 3 x N matrix of reference points = row-major ravel of (N, 3)
+        p[self._i_ref] = ref.position(t + self._t_nodes).ravel()
+        p[self._i_uprev] = self._u_last
+        p[-1] = 0.0 if first else 1.0
+
+    def _solve(self, x0: Array, lam_x0: Array, lam_g0: Array) -> dict[str, Any]:
+        arg = self._nlp.arg
+        arg["x0"][:] = x0
+        arg["lam_x0"][:] = lam_x0
+        arg["lam_g0"][:] = lam_g0
+        self._nlp()
+        return self._nlp.stats()
+
+    def _accepted(self, stats: dict[str, Any]) -> bool:
+        res = self._nlp.res
+        x = res["x"]
+        if not np.all(np.isfinite(x)):
+            return False
+        if stats["success"]:
+            return True
+        if self.settings.solver != "sqp" or stats["return_status"] != "Maximum_Iterations_Exceeded":
+            return False
+        # the real-time budget ran out: keep the iterate if it is feasible enough
+        ocp = self.ocp
+        g = res["g"]
+        viol = max(
+            float(np.max(ocp.lbg - g, initial=0.0)),
+            float(np.max(g - ocp.ubg, initial=0.0)),
+            float(np.max(ocp.lbx - x, initial=0.0)),
+            float(np.max(x - ocp.ubx, initial=0.0)),
+        )
+        return viol <= self.settings.feas_tol
+
+    def step(self, obs: Observation, ref: Reference) -> Command:
+        st = self.settings
+        s = obs.state
+        first = obs.k == 0
+        if not st.warm_start:
+            x0 = self._rest_guess(s)
+            lam_x0, lam_g0 = np.zeros_like(self._lam_x), np.zeros_like(self._lam_g)
+        elif first:
+            x0, lam_x0, lam_g0 = self._x, self._lam_x, self._lam_g
+        else:
+            x0, lam_x0, lam_g0 = self._shifted(s)
+        self._set_params(s, ref, obs.t, first)
+        stats = self._solve(x0, lam_x0, lam_g0)
+        ok = self._accepted(stats)
+        if ok:
+            res = self._nlp.res
+            self._x = res["x"].copy()
+            self._lam_x = res["lam_x"].copy()
+            self._lam_g = res["lam_g"].copy()
+            self._failures = 0
+        else:
+            self._x, self._lam_x, self._lam_g = x0, lam_x0, lam_g0
+            self._failures += 1
+            if self._failures >= st.max_failures:
+                raise SolverFailure(
+                    f"{self._failures} consecutive failed solves "
+                    f"(last status {stats['return_status']})"
+                )
+        self._s0, self._t = s.copy(), obs.t
+        u = np.clip(self._x[self.ocp.iu[0]], self._u_lo, self._u_hi)
+        self._u_last = u
+        status = stats["return_status"]
+        info = {
+            "iterations": float(stats["iter_count"]),
+            "success": float(stats["success"]),
+            "status": float(STATUS_CODES.index(status) if status in STATUS_CODES else -1),
+            "fallback": 0.0 if ok else 1.0,
+        }
+        if self.n_obs:
+            info["slack_max"] = float(np.max(self._x[self.ocp.isl]))
+        return Command(u, info)
+
+    @property
+    def last_plan(self) -> Plan:
+        """The plan behind the last command (after a fallback: the shifted previous plan)."""
+        ocp = self.ocp
+        S = np.vstack([self._s0, self._x[ocp.is_]])
+        return Plan(
+            t=self._t + ocp.tau,
+            states=S,
+            inputs=self._x[ocp.iu].copy(),
+            ee=np.asarray(ocp.ee.map(len(S))(S.T)).T,
+            slack=self._x[ocp.isl].copy(),
+        )
