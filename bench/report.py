@@ -353,8 +353,10 @@ def compare_blocks(dir_a: Path, dir_b: Path) -> list[Block]:
         blocks.append(Text("No metric changed."))
     else:
         blocks.append(Table(
-            f"what changed, B - A (errors, distances and rates beyond {tables.VALUE_TOLERANCE:g} relative; "
-            f"step times and deadline misses beyond {tables.TIMING_TOLERANCE * 100:g} %, below that is timing noise)",
+            f"what changed, B - A (errors, distances and saturation beyond {tables.VALUE_TOLERANCE:g} relative; "
+            f"median step time beyond {tables.TIMING_TOLERANCE['step_time_median_us']:.0%}, p95 beyond "
+            f"{tables.TIMING_TOLERANCE['step_time_p95_us']:.0%}, deadline-miss rate beyond "
+            f"{tables.DEADLINE_MISS_TOLERANCE:g}: smaller timing changes are noise)",
             cmp.changes))  # fmt: skip
     return blocks
 

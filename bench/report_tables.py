@@ -235,10 +235,15 @@ COMPARE_METRICS: tuple[Column, ...] = (
     Column("step_time_median_us", "step time median [us]"),
     Column("step_time_p95_us", "step time p95 [us]"),
 )
-TIMING_METRICS = {"step_time_median_us", "step_time_p95_us", "deadline_miss_rate"}
-# wall-clock times differ between any two runs; below this relative change it is noise
-TIMING_TOLERANCE = 0.10
-VALUE_TOLERANCE = 1e-6  # relative, for the deterministic metrics (csv keeps 9 digits)
+# A change below these is not reported.  Wall-clock times differ between any two runs on
+# a shared machine (the p95 more than the median); the other metrics are deterministic and
+# runs.csv keeps 9 significant digits.
+VALUE_TOLERANCE = 1e-6  # relative
+TIMING_TOLERANCE: dict[str, float] = {
+    "step_time_median_us": 0.10,
+    "step_time_p95_us": 0.25,
+}  # relative
+DEADLINE_MISS_TOLERANCE = 0.01  # absolute, a fraction of the steps
 
 COMPARE_KEY = ["method", "scenario", "robot", "seed"]
 
@@ -256,7 +261,9 @@ def _differs(col: str, a: float, b: float) -> bool:
     fa, fb = math.isfinite(a), math.isfinite(b)
     if not (fa and fb):
         return fa != fb
-    tol = TIMING_TOLERANCE if col in TIMING_METRICS else VALUE_TOLERANCE
+    if col == "deadline_miss_rate":
+        return abs(b - a) > DEADLINE_MISS_TOLERANCE
+    tol = TIMING_TOLERANCE.get(col, VALUE_TOLERANCE)
     return abs(b - a) > tol * max(abs(a), abs(b), 1e-12)
 
 
@@ -289,7 +296,7 @@ def compare_runs(a: pd.DataFrame, b: pd.DataFrame) -> Comparison:
         if r["_merge"] != "both":
             side = "only in A (removed)" if r["_merge"] == "left_only" else "only in B (added)"
             st = r["status_a"] if r["_merge"] == "left_only" else r["status_b"]
-            summary_rows.append([*ident, side, str(st), ""])
+            summary_rows.append([*ident, side, str(st), "whole run"])
             continue
         changed = []
         for c in COMPARE_METRICS:
@@ -313,7 +320,7 @@ def compare_runs(a: pd.DataFrame, b: pd.DataFrame) -> Comparison:
             change_rows.append([*ident, "settings", _one_line(r["settings_a"]),
                                 _one_line(r["settings_b"]), "changed"])  # fmt: skip
         what = "changed" if changed else "unchanged"
-        summary_rows.append([*ident, what, status, ", ".join(changed)])
+        summary_rows.append([*ident, what, status, ", ".join(changed) or "nothing"])
     ident_cols = ["method", "scenario", "robot", "seed"]
     summary = pd.DataFrame(summary_rows, columns=[*ident_cols, "result", "status", "what changed"])
     changes = pd.DataFrame(change_rows, columns=[*ident_cols, "metric", "A", "B", "B - A"])
