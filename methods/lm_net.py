@@ -168,6 +168,8 @@ def domain_violation(q: Inputs, what: str) -> str | None:
     """Why q is outside the network's domain (theta, theta2 in (0, pi), margin
     DOMAIN_MARGIN), or None if it is inside."""
     lo, hi = DOMAIN_MARGIN, math.pi - DOMAIN_MARGIN
+    if lo < q[0] < hi and lo < q[1] < hi:
+        return None
     for name, value in (("theta = theta1 + phi", q[0]), ("theta2", q[1])):
         if not (lo < value < hi):
             return (
@@ -207,8 +209,9 @@ class LmNet(Method):
         dt = scenario.dt
         ub = lim.u_upper
         # how far each network input can move in one control step (see _limit_reach)
-        self.reach = (ub[2] * dt, ub[3] * dt, ub[4] * dt, ub[0] * dt, g.d * ub[1] * dt)
-        self._phi = float(state[2])
+        self.reach = tuple(float(x) for x in (ub[2] * dt, ub[3] * dt, ub[4] * dt, ub[0] * dt,
+                                               g.d * ub[1] * dt))  # fmt: skip
+        self._cos_phi, self._sin_phi = math.cos(state[2]), math.sin(state[2])
         self.kb = st.base_gain / scenario.dt
         self.ka = st.arm_gain / scenario.dt
         # obstacles as plain floats: (ox, oy, oz, R_d, beta, shift)
@@ -335,7 +338,7 @@ class LmNet(Method):
         g = net.gradient(
             q, w, net.backward(n, 2.0 * (n.x31 - r[0]), 2.0 * (n.x32 - r[1]), 2.0 * (n.x33 - r[2]))
         )
-        b = [0.5 * gk for gk in g]
+        h_inv = None
         if self.settings.full:
             J = net.jacobian(q, w, n)
             A = [[sum(J[i][a] * J[i][c] for i in range(3)) for c in range(5)] for a in range(5)]
@@ -345,34 +348,54 @@ class LmNet(Method):
 
             def h_inv(v: list[float]) -> list[float]:
                 return [float(x) for x in np.linalg.solve(H, np.asarray(v))]
+
+            delta = [-x for x in h_inv([0.5 * gk for gk in g])]
         else:
             # the full-chain (J^T J)_kk, not the local j^2 of (24)
             D = net.jtj_diagonal(q, w, n)
-            h = [D[k] + mu for k in range(5)]
+            h0, h1, h2, h3, h4 = D[0] + mu, D[1] + mu, D[2] + mu, D[3] + mu, D[4] + mu
+            d0, d1, d2 = -0.5 * g[0] / h0, -0.5 * g[1] / h1, -0.5 * g[2] / h2
+            d3, d4 = -0.5 * g[3] / h3, -0.5 * g[4] / h4
+            if not self.obstacles:
+                if self.settings.reach_limit and not self._within_reach(q, w, d0, d1, d2, d3, d4):
+                    d0, d1, d2, d3, d4 = self._limit_reach(q, w, [d0, d1, d2, d3, d4])
+                return Weights(w[0] + d0, w[1] + d1, w[2] + d2, w[3] + d3, w[4] + d4)
+            delta = [d0, d1, d2, d3, d4]
 
             def h_inv(v: list[float]) -> list[float]:
-                return [v[k] / h[k] for k in range(5)]
+                return [v[0] / h0, v[1] / h1, v[2] / h2, v[3] / h3, v[4] / h4]
 
-        step = h_inv(b)
-        if not self.obstacles and not self.settings.reach_limit:
-            return Weights(*(w[k] - step[k] for k in range(5)))
-        delta = [-x for x in step]
         if self.obstacles:
             delta = self._obstacle_step(q, w, n, delta, h_inv)
-        if self.settings.reach_limit:
+        if self.settings.reach_limit and not self._within_reach(q, w, *delta):
             delta = self._limit_reach(q, w, delta)
-        return Weights(*(w[k] + delta[k] for k in range(5)))
+        return Weights(w[0] + delta[0], w[1] + delta[1], w[2] + delta[2], w[3] + delta[3],
+                       w[4] + delta[4])  # fmt: skip
+
+    def _within_reach(self, q: Inputs, w: Weights, d0: float, d1: float, d2: float, d3: float,
+                      d4: float) -> bool:  # fmt: skip
+        """Whether the reference change (w + delta - 1) q is within one step's reach."""
+        reach = self.reach
+        bx = (w[3] - 1.0 + d3) * q[3]
+        by = (w[4] - 1.0 + d4) * q[4]
+        c, sn = self._cos_phi, self._sin_phi
+        return (
+            abs((w[0] - 1.0 + d0) * q[0]) <= reach[0]
+            and abs((w[1] - 1.0 + d1) * q[1]) <= reach[1]
+            and abs((w[2] - 1.0 + d2) * q[2]) <= reach[2]
+            and abs(c * bx + sn * by) <= reach[3]
+            and abs(c * by - sn * bx) <= reach[4]
+        )
 
     def _limit_reach(self, q: Inputs, w: Weights, delta: list[float]) -> list[float]:
         """The step scaled (direction kept) so the reference moves no further in this
         control step than the plant's rate limits allow: |d theta| <= theta1_dot_max dt,
         |d theta_i| <= theta_i_dot_max dt, and B by at most v_max dt along the heading and
         d omega_max dt across it (weights start at 1, so w - 1 is the step so far)."""
-        phi = self._phi
-        c, sn = math.cos(phi), math.sin(phi)
         # the reference change as a + s b, for s in [0, 1]
         a = [(w[k] - 1.0) * q[k] for k in range(5)]
         b = [delta[k] * q[k] for k in range(5)]
+        c, sn = self._cos_phi, self._sin_phi
         pairs = [
             (a[0], b[0]),
             (a[1], b[1]),
@@ -381,9 +404,9 @@ class LmNet(Method):
             (-sn * a[3] + c * a[4], -sn * b[3] + c * b[4]),
         ]
         s = 1.0
-        for (ak, bk), reach in zip(pairs, self.reach, strict=True):
-            if abs(ak + bk) > reach and bk != 0.0:
-                s = min(s, max(0.0, (reach - math.copysign(ak, bk)) / abs(bk)))
+        for (ak, bk), rk in zip(pairs, self.reach, strict=True):
+            if abs(ak + bk) > rk and bk != 0.0:
+                s = min(s, max(0.0, (rk - math.copysign(ak, bk)) / abs(bk)))
         if s >= 1.0:
             return delta
         return [s * x for x in delta]
@@ -468,7 +491,7 @@ class LmNet(Method):
         else:
             r = tuple(map(float, ref.position(obs.t + dt)))
         q_meas = self._inputs(s)
-        self._phi = float(s[2])
+        self._cos_phi, self._sin_phi = math.cos(s[2]), math.sin(s[2])
         q_in = q_meas if st.net_input == "measured" else self.q_ref
         check_domain(q_in, "the network input's")
         w, n, E, E_start = self.train(q_in, r)
@@ -546,11 +569,13 @@ class LmNet(Method):
         c, sn = math.cos(phi), math.sin(phi)
         dx, dy = bx - x - d * c, by - y - d * sn  # B' - B
         p1 = phi + (-sn * dx + c * dy) / d  # first-order heading after the step
-        for _ in range(3):
+        for _ in range(3):  # quadratic convergence from an O(dt^2) start
             m = 0.5 * (phi + p1)
             cm, sm = math.cos(m), math.sin(m)
             ax, ay = bx - d * math.cos(p1) - x, by - d * math.sin(p1) - y  # A' - A
             f = cm * ay - sm * ax
+            if abs(f) < 1e-14:
+                break
             # df/dphi' with dA'/dphi' = d (sin phi', -cos phi')
             df = -0.5 * (sm * ay + cm * ax) + cm * (-d * math.cos(p1)) - sm * (d * math.sin(p1))
             if df == 0.0:

@@ -93,8 +93,8 @@ class NmpcSettings(Settings):
         max_iter: SQP iterations per step: the real-time budget (1: real-time iteration).
         ipopt_max_iter: IPOPT's iteration limit (reaching it is a failed solve).
         tol: Solver tolerance (sqpmethod's tol_pr/tol_du, IPOPT's tol).
-        feas_tol: Largest constraint violation [m, rad] of a returned plan that is
-            still accepted when the SQP stops at its iteration budget.
+        feas_tol: Largest violation [m, rad] of the bounds and of node 1's constraints
+            in a plan that is still accepted when the SQP stops at its iteration budget.
         max_failures: Consecutive failed solves that end the run as solver_failure.
         warm_start: Start each solve from the previous plan shifted by one period
             (False: from rest, for comparison).
@@ -514,14 +514,17 @@ class Nmpc(Method):
             return True
         if self.settings.solver != "sqp" or stats["return_status"] != "Maximum_Iterations_Exceeded":
             return False
-        # the real-time budget ran out: keep the iterate if it is feasible enough
+        # the real-time budget ran out.  Far nodes may keep dynamics defects (later
+        # iterations remove them); what must hold is what the plant will see next:
+        # bounds, node 1's dynamics and node 1's obstacle constraints.  A QP solver that
+        # silently returns a wrong step fails this test.
         ocp = self.ocp
         g = res["g"]
         viol = max(
-            float(np.max(ocp.lbg - g, initial=0.0)),
-            float(np.max(g - ocp.ubg, initial=0.0)),
             float(np.max(ocp.lbx - x, initial=0.0)),
             float(np.max(x - ocp.ubx, initial=0.0)),
+            float(np.max(np.abs(g[ocp.ig_dyn[0]]), initial=0.0)),
+            float(np.max(-g[ocp.ig_obs[0]], initial=0.0)),
         )
         return viol <= self.settings.feas_tol
 

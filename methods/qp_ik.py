@@ -25,7 +25,9 @@ motion over one period (the base drives an arc, the arm rotates): a second-order
 0.1 mm at dt = 0.01 s but ~25x more at dt = 0.05 s.  The correction c_o is the amount by
 which last period's linear prediction of d_o overestimated the distance reached (a one-step
 disturbance observer, never negative), so a persistent curvature error is cancelled instead
-of accumulating into the safety margin.
+of accumulating into the safety margin.  Outside the safety sphere the corrected bound is
+capped at 0 (hold the distance): u = 0 then meets every row, so the QP (whose tracking is
+soft) is feasible whenever the end-effector is outside all safety spheres.
 
 Tie-break: when the reference drives the end-effector straight at an obstacle, the
 projection onto the damper half-space has no tangential component and the end-effector
@@ -287,6 +289,10 @@ class QpIk(Method):
             bound = -self.k_damper * (d - self.d_s[o])
             if correct and self.active[o]:
                 bound += max(self.d_pred[o] - d, 0.0) / dt
+                if d >= self.d_s[o]:
+                    # outside the safety sphere never demand more than holding still: u = 0
+                    # then stays feasible, so the QP can only be infeasible from inside one
+                    bound = min(bound, 0.0)
             lo[r] = bound
             self.active[o] = True
             self.d_pred[o] = d  # completed with dt * row @ u after the solve
