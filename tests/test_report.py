@@ -244,13 +244,16 @@ def test_compare_lists_changed_rows(results: Path, tmp_path: Path) -> None:
     hit = (runs["method"] == "pinv_nullspace") & (runs["scenario"] == "tiny_obs")
     runs.loc[hit, "rms_error_m"] = runs.loc[hit, "rms_error_m"] * 2
     runs.loc[runs["method"] == "qp_ik", "status"] = "ok"
+    line = (runs["method"] == "pinv_nullspace") & (runs["scenario"] == "tiny_line")
+    runs.loc[line, "settings"] = '{"kp":1.0}'
     runs = runs[runs["scenario"] != "ghost"]
     runs.to_csv(b / RUNS_FILE, index=False)
 
     cmp = report_tables.compare_runs(load_runs(results), load_runs(b))
     s = cmp.summary.set_index(["method", "scenario"])["result"]
     assert s[("pinv_nullspace", "tiny_obs")] == "changed"
-    assert s[("pinv_nullspace", "tiny_line")] == "unchanged"
+    assert s[("lm_net", "tiny_obs")] == "unchanged"
+    assert s[("pinv_nullspace", "tiny_line")] == "changed"  # settings only: still matched
     assert s[("qp_ik", "tiny_line")] == "changed"
     assert s[("pinv_nullspace", "ghost")].startswith("only in A")
     changed = set(
@@ -259,6 +262,7 @@ def test_compare_lists_changed_rows(results: Path, tmp_path: Path) -> None:
     assert changed == {
         ("pinv_nullspace", "tiny_obs", "RMS error [mm]"),
         ("qp_ik", "tiny_line", "status / success"),
+        ("pinv_nullspace", "tiny_line", "settings"),
     }
 
     assert cli_main(["report", "--compare", str(results), str(b)]) == 0
