@@ -207,3 +207,34 @@ def test_unknown_solver_is_a_usage_error_listing_the_backends():
     with pytest.raises(UsageError, match="solver = 'nope'.*osqp"):
         make_settings("qp_ik", {"solver": "nope"})
     assert make_settings("qp_ik_daqp").solver == "daqp"
+
+
+def test_the_observer_adds_last_steps_overestimate_and_never_asks_more_than_holding_still(
+    tmp_path,
+):
+    near = [1.25, 1.2, 0.3]
+    path = write_scenario(tmp_path, "near", [(near, 0.2)])
+    method, sc, s = reset_method({}, path)
+    robot = load_robot(sc.robot)
+    plant = Plant(robot.limits)
+    c, d_s, r = np.asarray(near), 0.3, method.r_obs
+    capped = 0
+    for k in range(30):
+        cmd = method.step(Observation(k, k * sc.dt, s.copy()), sc.reference)
+        assert method.active[0]
+        # here the real distance always exceeds the linear prediction (convexity beats the
+        # path's curvature), so the correction would stay 0: pretend it overestimated
+        method.d_pred[0] += [0.0, 1e-4, 1e-2][k % 3]
+        predicted = method.d_pred[0]
+        s = plant.step(s, cmd.u, sc.dt).state
+        d = np.linalg.norm(robot.ee_position(s) - c)
+        method.build(Observation(k + 1, (k + 1) * sc.dt, s.copy()), sc.reference)
+        want = -method.k_damper * (d - d_s) + max(predicted - d, 0.0) / sc.dt
+        if d >= d_s and want > 0.0:
+            want, capped = 0.0, capped + 1
+        assert method.l[r] == pytest.approx(want, rel=1e-9, abs=1e-12)
+    assert capped >= 5
+    # off the step sequence (a replayed or repeated state) there is nothing to correct
+    method.build(Observation(5, 5 * sc.dt, s.copy()), sc.reference)
+    d = np.linalg.norm(robot.ee_position(s) - c)
+    assert method.l[r] == pytest.approx(-method.k_damper * (d - d_s), rel=1e-9)
