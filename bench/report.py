@@ -131,14 +131,27 @@ def _slug(text: str) -> str:
     return re.sub(r"[^a-z0-9_]+", "-", text.lower()).strip("-")
 
 
-def _run_trace(folder: Path, row: pd.Series) -> figs.RunTrace:
-    trace = None
+# what the figures read from a trace (bench/runner.py _trace writes these and more)
+TRACE_COLUMNS = ("t_s", "ref_x", "ref_y", "ref_z", "ee_x", "ee_y", "ee_z", "error_m",
+                 "base_x", "base_y", "base_phi", "step_time_us")  # fmt: skip
+
+
+def _run_trace(folder: Path, row: pd.Series) -> tuple[figs.RunTrace, str | None]:
+    """The run with its trace, or with None and why (missing, unreadable, old format)."""
+    problem: str | None = None
     try:
         trace = load_trace(folder, row)
-    except (OSError, ValueError, pd.errors.ParserError, EOFError):
-        trace = None  # an unreadable trace is reported like a missing one
-    return figs.RunTrace(label=str(row["label"]), method=str(row["method"]), scenario=str(row["scenario"]),
-                         status=str(row["status"]), dt=float(row["dt_s"]), trace=trace)  # fmt: skip
+        if trace is None:
+            problem = "trace file missing"
+    except (OSError, ValueError, pd.errors.ParserError, EOFError) as exc:
+        trace, problem = None, f"trace unreadable ({type(exc).__name__})"
+    if trace is not None:
+        lacking = [c for c in TRACE_COLUMNS if c not in trace.columns]
+        if lacking:
+            trace, problem = None, f"trace lacks {', '.join(lacking)}"
+    run = figs.RunTrace(label=str(row["label"]), method=str(row["method"]), scenario=str(row["scenario"]),
+                        status=str(row["status"]), dt=float(row["dt_s"]), trace=trace)  # fmt: skip
+    return run, problem
 
 
 def parse_figure_specs(specs: list[str] | None, runs: pd.DataFrame) -> list[pd.Series]:
@@ -216,7 +229,12 @@ def build_report(
         for old in fig_dir.glob(pattern):
             old.unlink()
     colours = figs.method_colours(sorted(runs["method"].unique()))
-    traces = {str(r["run_id"]): _run_trace(in_dir, r) for _, r in runs.iterrows()}
+    traces: dict[str, figs.RunTrace] = {}
+    problems: list[str] = []
+    for _, row in runs.iterrows():
+        traces[str(row["run_id"])], problem = _run_trace(in_dir, row)
+        if problem:
+            problems.append(f"{row['label']} on {row['scenario']} ({problem})")
     geometry = {sc: scenario_geometry(runs[runs["scenario"] == sc]) for sc in scenarios}
     written: list[Path] = []
 
@@ -255,9 +273,8 @@ def build_report(
         blocks.append(
             Image(rel(p), "step-time distribution per method, all scenarios pooled (log scale)")
         )
-    missing_traces = sorted(f"{r.label} on {r.scenario}" for r in all_runs if r.trace is None)
-    if missing_traces:
-        blocks.append(Text("Trace file missing (not drawn): " + "; ".join(missing_traces) + "."))
+    if problems:
+        blocks.append(Text("Not drawn, no usable trace: " + "; ".join(sorted(problems)) + "."))
 
     fail = tables.failures_table(runs)
     if not fail.empty:

@@ -308,3 +308,15 @@ def test_default_figure_runs_are_lm_net_on_line_and_obstacle() -> None:
         ("qp_ik", "obstacle"),
         ("lm_net", "circle"),
     ]
+
+
+def test_unusable_traces_are_named_not_drawn(built: report.ReportFiles, tmp_path: Path) -> None:
+    assert "lm_net on tiny_obs (trace file missing)" in built.markdown.read_text()
+    (tmp_path / "traces").mkdir()
+    pd.DataFrame({"t_s": [0.0, 0.01], "error_m": [0.0, 0.1]}).to_csv(
+        tmp_path / "traces" / "old.csv.gz"
+    )
+    row = pd.Series({"trace": "traces/old.csv.gz", "label": "m", "method": "m", "scenario": "s",
+                     "status": "ok", "dt_s": 0.01})  # fmt: skip
+    run_trace, problem = report._run_trace(tmp_path, row)
+    assert run_trace.trace is None and problem is not None and "base_phi" in problem
