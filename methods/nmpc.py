@@ -98,6 +98,8 @@ class NmpcSettings(Settings):
         max_failures: Consecutive failed solves that end the run as solver_failure.
         warm_start: Start each solve from the previous plan shifted by one period
             (False: from rest, for comparison).
+        backup_qp: When the SQP step with qrqp is rejected, retry it with proxqp
+            before falling back (sqp only).
     """
 
     solver: str = "sqp"
@@ -116,6 +118,7 @@ class NmpcSettings(Settings):
     feas_tol: float = 1.0e-4
     max_failures: int = 5
     warm_start: bool = True
+    backup_qp: bool = True
 
     def __post_init__(self) -> None:
         if self.solver not in SOLVERS:
@@ -337,7 +340,14 @@ def build_ocp(robot: Robot, scenario: Scenario, st: NmpcSettings) -> Ocp:
     )
 
 
-def _solver(ocp: Ocp, st: NmpcSettings) -> ca.Function:
+QP_OPTIONS: dict[str, dict[str, Any]] = {
+    "qrqp": {"print_iter": False, "print_header": False, "print_info": False},
+    "proxqp": {},
+}
+
+
+def _solver(ocp: Ocp, st: NmpcSettings, qpsol: str = "qrqp") -> ca.Function:
+    """The NLP solver of the variant: IPOPT, or sqpmethod with QP solver `qpsol`."""
     # calc_lam_p off: nobody reads the parameter sensitivities, and they cost a gradient
     common: dict[str, Any] = {"print_time": False, "error_on_fail": False, "calc_lam_p": False}
     if st.solver == "ipopt":
@@ -348,13 +358,20 @@ def _solver(ocp: Ocp, st: NmpcSettings) -> ca.Function:
                 "sb": "yes",
                 "max_iter": st.ipopt_max_iter,
                 "tol": st.tol,
+                # MPC warm start: start at the shifted plan with its multipliers instead
+                # of IPOPT's default push into the interior, and a small barrier
+                "warm_start_init_point": "yes" if st.warm_start else "no",
+                "mu_init": 1e-6 if st.warm_start else 0.1,
+                "warm_start_bound_push": 1e-9,
+                "warm_start_mult_bound_push": 1e-9,
+                "warm_start_slack_bound_push": 1e-9,
             },
         }
         return ca.nlpsol("nmpc_ipopt", "ipopt", ocp.nlp, opts)
     opts = {
         **common,
-        "qpsol": "qrqp",
-        "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
+        "qpsol": qpsol,
+        "qpsol_options": {**QP_OPTIONS[qpsol], "error_on_fail": False},
         "hess_lag": ocp.gn_hessian,
         "max_iter": st.max_iter,
         "tol_pr": st.tol,
@@ -363,7 +380,7 @@ def _solver(ocp: Ocp, st: NmpcSettings) -> ca.Function:
         "print_iteration": False,
         "print_status": False,
     }
-    return ca.nlpsol("nmpc_sqp", "sqpmethod", ocp.nlp, opts)
+    return ca.nlpsol(f"nmpc_sqp_{qpsol}", "sqpmethod", ocp.nlp, opts)
 
 
 def _shift_maps(ocp: Ocp, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -396,13 +413,20 @@ class _BufferedCall:
     inputs in place (`arg[name][:] = ...`), call, read `res[name]`.
     """
 
-    def __init__(self, f: ca.Function, outputs: tuple[str, ...] | None = None) -> None:
+    def __init__(
+        self,
+        f: ca.Function,
+        outputs: tuple[str, ...] | None = None,
+        share_args: _BufferedCall | None = None,
+    ) -> None:
         self.f = f
         self.buf, self._eval = f.buffer()
         self.arg: dict[str, Array] = {}
         self.res: dict[str, Array] = {}
         for i, name in enumerate(f.name_in()):
-            self.arg[name] = np.zeros(f.nnz_in(i))
+            # sharing: two solvers of the same problem read the same input arrays
+            shared = share_args.arg[name] if share_args is not None else None
+            self.arg[name] = shared if shared is not None else np.zeros(f.nnz_in(i))
             self.buf.set_arg(i, memoryview(self.arg[name]))
         for i, name in enumerate(f.name_out()):
             if outputs is None or name in outputs:
@@ -427,9 +451,19 @@ class Nmpc(Method):
         self.dt = scenario.dt
         self.ocp = ocp = build_ocp(robot, scenario, st)
         self.solver = _solver(ocp, st)
-        self._nlp = _BufferedCall(self.solver, ("x", "g", "lam_x", "lam_g"))
+        self._primary = _BufferedCall(self.solver, ("x", "g", "lam_x", "lam_g"))
         for name, value in (("lbx", ocp.lbx), ("ubx", ocp.ubx), ("lbg", ocp.lbg), ("ubg", ocp.ubg)):
-            self._nlp.arg[name][:] = value
+            self._primary.arg[name][:] = value
+        # qrqp is fast but now and then returns a wrong step without saying so (caught
+        # by `_accepted`); the same SQP step with proxqp is the robust second try
+        self._backup = (
+            _BufferedCall(
+                _solver(ocp, st, "proxqp"), ("x", "g", "lam_x", "lam_g"), self._primary
+            )
+            if st.solver == "sqp" and st.backup_qp
+            else None
+        )
+        self._nlp = self._primary
         self._rollout = _BufferedCall(ocp.rollout)
         self.nx, self.nu, self.N = robot.n_state, robot.nu, st.horizon
         self.n_obs = len(scenario.obstacles)
@@ -540,8 +574,14 @@ class Nmpc(Method):
         else:
             x0, lam_x0, lam_g0 = self._shifted(s)
         self._set_params(s, ref, obs.t, first)
+        self._nlp = self._primary
         stats = self._solve(x0, lam_x0, lam_g0)
         ok = self._accepted(stats)
+        retried = False
+        if not ok and self._backup is not None:
+            self._nlp, retried = self._backup, True
+            stats = self._solve(x0, lam_x0, lam_g0)
+            ok = self._accepted(stats)
         if ok:
             res = self._nlp.res
             self._x = res["x"].copy()
@@ -565,6 +605,7 @@ class Nmpc(Method):
             "success": float(stats["success"]),
             "status": float(STATUS_CODES.index(status) if status in STATUS_CODES else -1),
             "fallback": 0.0 if ok else 1.0,
+            "backup_qp": float(retried),
         }
         if self.n_obs:
             info["slack_max"] = float(np.max(self._x[self.ocp.isl]))

@@ -1,0 +1,315 @@
+"""`lm_net` / `lm_net_paper`: the operation network, its backward pass, the corrected and
+the printed learning rule, the low-level controllers and the domain guard."""
+
+import math
+
+import numpy as np
+import pytest
+
+from bench.errors import OutOfDomain
+from bench.plant import Plant
+from bench.runner import run
+from bench.scenario import initial_state, load_scenario
+from methods.lm_net import (
+    DOMAIN_MARGIN,
+    LmNet,
+    LmNetSettings,
+    check_domain,
+    paper_geometry,
+)
+from methods.operation_net import ONES, Inputs, OperationNet, Weights
+from robots.model import load_robot
+
+L1, L2, L3 = 0.6, 0.5, 0.5
+H = 1e-6  # central-difference step
+
+
+def random_point(rng: np.random.Generator) -> tuple[Inputs, Weights]:
+    """Inputs and weights with w11 theta, w22 theta2 well inside (0, pi)."""
+    while True:
+        q = Inputs(
+            rng.uniform(0.3, 2.8),
+            rng.uniform(0.3, 2.8),
+            rng.uniform(-2.0, 2.0),
+            rng.uniform(-5.0, 5.0),
+            rng.uniform(-5.0, 5.0),
+        )
+        w = Weights(*rng.uniform(0.9, 1.1, size=5))
+        if 0.2 < w.w11 * q.theta < math.pi - 0.2 and 0.2 < w.w22 * q.theta2 < math.pi - 0.2:
+            return q, w
+
+
+def outputs(net: OperationNet, q: Inputs, w: Weights) -> np.ndarray:
+    n = net.forward(q, w)
+    return np.array([n.x31, n.x32, n.x33])
+
+
+def shifted(w: Weights, k: int, h: float) -> Weights:
+    v = list(w)
+    v[k] += h
+    return Weights(*v)
+
+
+def fd_gradient(f, w: Weights) -> np.ndarray:
+    return np.array([(f(shifted(w, k, H)) - f(shifted(w, k, -H))) / (2 * H) for k in range(5)])
+
+
+def kinematics(q: Inputs) -> np.ndarray:
+    """Eq. (1) of the paper."""
+    rho = L2 * math.cos(q.theta2) + L3 * math.cos(q.theta2 + q.theta3)
+    return np.array(
+        [
+            q.xB + math.cos(q.theta) * rho,
+            q.yB + math.sin(q.theta) * rho,
+            L1 - L2 * math.sin(q.theta2) - L3 * math.sin(q.theta2 + q.theta3),
+        ]
+    )
+
+
+# --- the network -------------------------------------------------------------------
+def test_forward_is_the_kinematics_of_eq_1_inside_the_domain():
+    rng = np.random.default_rng(0)
+    net = OperationNet(L1, L2, L3)
+    for _ in range(50):
+        q, _ = random_point(rng)
+        np.testing.assert_allclose(outputs(net, q, ONES), kinematics(q), atol=1e-12)
+
+
+def test_backward_pass_equals_finite_differences_of_E_p():
+    rng = np.random.default_rng(1)
+    net = OperationNet(L1, L2, L3)
+    for _ in range(50):
+        q, w = random_point(rng)
+        r = outputs(net, q, w) + rng.normal(scale=0.3, size=3)
+
+        def E(wk: Weights) -> float:
+            return float(np.sum((outputs(net, q, wk) - r) ** 2))
+
+        n = net.forward(q, w)
+        e = 2.0 * (np.array([n.x31, n.x32, n.x33]) - r)
+        g = np.array(net.gradient(q, w, net.backward(n, *e)))
+        np.testing.assert_allclose(g, fd_gradient(E, w), rtol=1e-6, atol=1e-6)
+
+
+def test_jacobian_by_unit_backward_passes_equals_finite_differences():
+    rng = np.random.default_rng(2)
+    net = OperationNet(L1, L2, L3)
+    for _ in range(20):
+        q, w = random_point(rng)
+        J = np.array(net.jacobian(q, w, net.forward(q, w)))
+        J_fd = np.column_stack(
+            [
+                (outputs(net, q, shifted(w, k, H)) - outputs(net, q, shifted(w, k, -H))) / (2 * H)
+                for k in range(5)
+            ]
+        )
+        np.testing.assert_allclose(J, J_fd, atol=1e-7)
+
+
+def test_jtj_diagonal_is_the_errata_closed_form_and_the_full_chain_column_norm():
+    rng = np.random.default_rng(3)
+    net = OperationNet(L1, L2, L3)
+    for _ in range(20):
+        q, w = random_point(rng)
+        n = net.forward(q, w)
+        D = np.array(net.jtj_diagonal(q, w, n))
+        J = np.array(net.jacobian(q, w, n))
+        np.testing.assert_allclose(D, np.sum(J**2, axis=0), rtol=1e-12, atol=1e-12)
+        # ERRATA.md's closed forms, stated at w = 1
+        n1 = net.forward(q, ONES)
+        closed = [
+            q.theta**2 * n1.x22**2,
+            q.theta2**2 * (L2**2 + L3**2 + 2 * L2 * L3 * math.cos(q.theta3)),
+            L3**2 * q.theta3**2,
+            q.xB**2,
+            q.yB**2,
+        ]
+        np.testing.assert_allclose(net.jtj_diagonal(q, ONES, n1), closed, rtol=1e-12)
+
+
+def test_printed_backward_pass_differs_only_in_the_sign_of_eq_12():
+    rng = np.random.default_rng(4)
+    good, printed = OperationNet(L1, L2, L3), OperationNet(L1, L2, L3, printed=True)
+    for _ in range(20):
+        q, w = random_point(rng)
+        n = good.forward(q, w)
+        eps3 = rng.normal(size=3)
+        a, b = good.backward(n, *eps3), printed.backward(n, *eps3)
+        for field in a._fields:
+            if field != "eps12":
+                assert getattr(a, field) == getattr(b, field), field
+        # (12): +eps22 l2 (right) vs -eps22 l2 (printed)
+        assert b.eps12 == pytest.approx(a.eps12 - 2.0 * a.eps22 * L2, abs=1e-12)
+        assert a.eps12 != pytest.approx(b.eps12)
+
+
+# --- the learning rules ------------------------------------------------------------
+def make(rule: str = "corrected", scenario: str = "line", **kw) -> tuple[LmNet, np.ndarray]:
+    sc = load_scenario(scenario)
+    robot = load_robot("paper_mm")
+    s0 = initial_state(sc, robot)
+    m = LmNet(LmNetSettings(rule=rule, **kw))
+    m.reset(robot, sc, s0)
+    return m, s0
+
+
+def test_output_error_signals_corrected_is_dE_dx3_printed_is_its_negative():
+    good, s0 = make()
+    printed, _ = make("paper")
+    q = good._inputs(s0)
+    n = good.net.forward(q, ONES)
+    r = (1.1, 0.95, 0.3)
+    x3 = np.array([n.x31, n.x32, n.x33])
+    np.testing.assert_allclose(good.output_error(n, r), 2.0 * (x3 - np.array(r)), atol=1e-15)
+    np.testing.assert_allclose(printed.output_error(n, r), 2.0 * (np.array(r) - x3), atol=1e-15)
+
+
+def test_corrected_diagonal_step_is_lm_with_the_full_chain_denominator():
+    m, s0 = make(reach_limit=False)
+    q = m._inputs(s0)
+    n = m.net.forward(q, ONES)
+    r = (n.x31 + 0.01, n.x32 - 0.02, n.x33 + 0.005)
+    e = np.array([n.x31, n.x32, n.x33]) - np.array(r)
+    J = np.array(m.net.jacobian(q, ONES, n))
+    expected = 1.0 - (J.T @ e) / (np.sum(J**2, axis=0) + m.mu)
+    np.testing.assert_allclose(m.proposal(q, ONES, n, r), expected, rtol=1e-12)
+    # the full option is the 5 x 5 LM step
+    f, _ = make(full=True, reach_limit=False)
+    full = 1.0 - np.linalg.solve(J.T @ J + f.mu * np.eye(5), J.T @ e)
+    np.testing.assert_allclose(f.proposal(q, ONES, n, r), full, rtol=1e-9)
+
+
+def test_printed_step_is_eq_23_with_the_local_j_of_eq_24():
+    m, s0 = make("paper")
+    q = m._inputs(s0)
+    n = m.net.forward(q, ONES)
+    r = (n.x31 + 0.01, n.x32 - 0.02, n.x33 + 0.005)
+    e = m.net.backward(n, *m.output_error(n, r))
+    j = [-q.theta * math.sin(q.theta), -q.theta2 * math.sin(q.theta2), q.theta3, q.xB, q.yB]
+    eps = [e.eps11, e.eps12, e.eps14, e.eps31, e.eps32]
+    expected = [1.0 - j[k] / (j[k] ** 2 + m.mu) * eps[k] for k in range(5)]
+    np.testing.assert_allclose(m.proposal(q, ONES, n, r), expected, rtol=1e-12)
+
+
+def test_corrected_training_never_raises_E_p_and_keeps_mu_above_its_floor():
+    rng = np.random.default_rng(5)
+    m, s0 = make()
+    q0 = m._inputs(s0)
+    for _ in range(30):
+        r = tuple(np.array(kinematics(q0)) + rng.normal(scale=0.05, size=3))
+        m.mu = float(rng.uniform(0.05, 2.0))
+        w, n, E, E_start = m.train(q0, r)
+        assert E <= E_start
+        assert m.mu >= m.settings.mu0
+
+
+@pytest.mark.parametrize("rule", ["corrected", "paper"])
+def test_mu_rule_per_iteration(rule):
+    """Corrected: improvement -> mu * 0.95 (floor mu0), failure -> mu * 1.05 and the step
+    is rejected.  Printed: improvement -> mu * 1.05, failure -> mu * 0.95, no rejection."""
+    rng = np.random.default_rng(7)
+    m, s0 = make(rule, iterations=1, **({} if rule == "paper" else {"reach_limit": False}))
+    q0 = m._inputs(s0)
+    seen = set()
+    for _ in range(60):
+        r = tuple(np.array(kinematics(q0)) + rng.normal(scale=0.3, size=3))
+        mu = m.mu = float(10.0 ** rng.uniform(-3.0, 1.0))
+        m.w = ONES
+        w, n, E, E_start = m.train(q0, r)
+        improved = E < E_start
+        seen.add(improved)
+        if rule == "corrected":
+            want = max(mu * 0.95, 0.05) if improved else mu * 1.05
+            if not improved:
+                assert w == ONES and E == E_start
+        else:
+            want = mu * 1.05 if improved else mu * 0.95
+        assert m.mu == pytest.approx(want, rel=1e-12)
+    if rule == "corrected":
+        assert seen == {True, False}  # both branches exercised
+
+
+def test_obstacle_cost_is_continuous_at_the_detection_sphere_only_when_corrected():
+    good, _ = make(scenario="obstacle")
+    printed, _ = make("paper", scenario="obstacle")
+    ox, oy, oz, r_d, beta, _ = good.obstacles[0]
+    net = good.net
+    n_at = net.forward(Inputs(1.0, 1.0, -1.0, 1.0, 1.0), ONES)
+    # place the network output just inside and just outside the sphere (shift xB)
+    d_vec = np.array([n_at.x31 - ox, n_at.x32 - oy, n_at.x33 - oz])
+    u = d_vec / np.linalg.norm(d_vec)
+    costs = {}
+    for name, m in (("good", good), ("printed", printed)):
+        vals = []
+        for rad in (r_d - 1e-9, r_d + 1e-9):
+            target = np.array([ox, oy, oz]) + rad * u
+            n = n_at._replace(x31=target[0], x32=target[1], x33=target[2])
+            vals.append(m.cost(n, tuple(target)))  # zero tracking error
+        costs[name] = vals
+    assert costs["good"][0] == pytest.approx(costs["good"][1], abs=1e-8)
+    assert costs["printed"][0] - costs["printed"][1] == pytest.approx(
+        math.exp(-beta * r_d), rel=1e-6
+    )
+
+
+# --- low-level controllers -----------------------------------------------------------
+def test_low_level_controllers_land_the_robot_on_the_reference_state():
+    rng = np.random.default_rng(6)
+    m, s0 = make()
+    robot = load_robot("paper_mm")
+    plant = Plant(robot.limits)
+    for _ in range(20):
+        s = s0 + np.concatenate([rng.normal(scale=0.05, size=3), rng.normal(scale=0.1, size=3)])
+        q = m._inputs(s)
+        dq = np.array([0.005, -0.005, 0.005, 0.003, -0.002]) * rng.uniform(-1, 1, size=5)
+        q_next = Inputs(*(np.array(q) + dq))
+        u = m.low_level(s, q, q_next, q)
+        step = plant.step(s, u, m.dt)
+        assert not step.saturated
+        np.testing.assert_allclose(m._inputs(step.state), q_next, atol=1e-10)
+
+
+# --- the domain guard ---------------------------------------------------------------
+@pytest.mark.parametrize("theta", [0.0, -0.3, math.pi, 3.5, DOMAIN_MARGIN / 2])
+def test_domain_guard_fires_outside_0_pi(theta):
+    with pytest.raises(OutOfDomain, match="theta = theta1"):
+        check_domain(Inputs(theta, 1.0, -1.0, 1.0, 1.0), "test")
+    with pytest.raises(OutOfDomain, match="theta2"):
+        check_domain(Inputs(1.0, theta, -1.0, 1.0, 1.0), "test")
+    check_domain(Inputs(1.0, 1.0, -1.0, 1.0, 1.0), "test")  # inside: no error
+
+
+def test_geometry_is_read_from_the_model_and_checked_at_reset():
+    g = paper_geometry(load_robot("paper_mm"))
+    assert (g.d, g.l1, g.l2, g.l3) == (0.3, 0.6, 0.5, 0.5)
+
+
+@pytest.mark.parametrize("method", ["lm_net", "lm_net_paper"])
+def test_on_tiago_the_row_says_out_of_domain(method):
+    row = run(method, load_scenario("line"), robot_name="tiago").row
+    assert row["status"] == "error"
+    assert "out of domain" in row["message"] and "paper's robot" in row["message"]
+
+
+def test_a_start_state_outside_the_domain_is_an_error_row():
+    row = run("lm_net", load_scenario("line_reversed")).row
+    assert row["status"] == "error"
+    assert "out of domain" in row["message"] and "(0, pi)" in row["message"]
+
+
+# --- the rules end to end --------------------------------------------------------------
+def test_lm_net_tracks_the_line_and_lm_net_paper_diverges():
+    good = run("lm_net", load_scenario("line")).row
+    assert good["status"] == "ok" and good["rms_error_m"] < 3e-3 and good["final_error_m"] < 2e-3
+    bad = run("lm_net_paper", load_scenario("line")).row
+    assert bad["status"] == "diverged"
+    assert bad["message"].startswith("step ")
+
+
+def test_settings_are_validated():
+    with pytest.raises(ValueError, match="rule"):
+        LmNetSettings(rule="nope")
+    with pytest.raises(ValueError, match="full"):
+        LmNetSettings(rule="paper", full=True)
+    with pytest.raises(ValueError, match="iterations"):
+        LmNetSettings(iterations=0)
