@@ -82,7 +82,7 @@ def test_backward_pass_equals_finite_differences_of_E_p():
         q, w = random_point(rng)
         r = outputs(net, q, w) + rng.normal(scale=0.3, size=3)
 
-        def E(wk: Weights) -> float:
+        def E(wk: Weights, q: Inputs = q, r: np.ndarray = r) -> float:
             return float(np.sum((outputs(net, q, wk) - r) ** 2))
 
         n = net.forward(q, w)
