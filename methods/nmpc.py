@@ -457,9 +457,7 @@ class Nmpc(Method):
         # qrqp is fast but now and then returns a wrong step without saying so (caught
         # by `_accepted`); the same SQP step with proxqp is the robust second try
         self._backup = (
-            _BufferedCall(
-                _solver(ocp, st, "proxqp"), ("x", "g", "lam_x", "lam_g"), self._primary
-            )
+            _BufferedCall(_solver(ocp, st, "proxqp"), ("x", "g", "lam_x", "lam_g"), self._primary)
             if st.solver == "sqp" and st.backup_qp
             else None
         )
