@@ -101,8 +101,14 @@ def _loop(
         status, message, n = "error", _describe(exc), 0
 
     s = s0
+    noise = sc.noise
+    rng = np.random.default_rng(seed)
+    sigma = np.concatenate(
+        [[noise.base_xy_m] * 2, [noise.heading_rad], [noise.joints] * robot.n_arm]
+    )
     for k in range(n):
-        obs = Observation(k=k, t=k * dt, state=s.copy())
+        measured = s + sigma * rng.standard_normal(ns) if noise.active else s.copy()
+        obs = Observation(k=k, t=k * dt, state=measured)
         try:
             a = time.perf_counter_ns()
             cmd = method.step(obs, ref)

@@ -51,6 +51,28 @@ class Success:
 
 
 @dataclass(frozen=True)
+class Noise:
+    """Gaussian measurement noise on what a method observes (the plant stays exact).
+
+    Drawn from a generator seeded by the run's seed, so a seed reproduces a run and
+    several seeds measure robustness.  Standard deviations:
+
+    Attributes:
+        base_xy_m: Of the base position x, y [m].
+        heading_rad: Of the heading phi [rad].
+        joints: Of each arm joint [rad] or [m].
+    """
+
+    base_xy_m: float = 0.0
+    heading_rad: float = 0.0
+    joints: float = 0.0
+
+    @property
+    def active(self) -> bool:
+        return self.base_xy_m > 0 or self.heading_rad > 0 or self.joints > 0
+
+
+@dataclass(frozen=True)
 class Initial:
     base: tuple[float, float, float]  # x [m], y [m], phi [rad] of the axle midpoint
     arm: tuple[float, ...]
@@ -68,6 +90,7 @@ class Scenario:
     ee_radius: float
     initial: Initial | None
     success: Success = field(default_factory=Success)
+    noise: Noise = field(default_factory=Noise)
     source: str = ""
     sha256: str = ""
 
@@ -178,7 +201,7 @@ def parse_scenario(text: str, source: str) -> Scenario:
         raise ScenarioError(source, "(file)", "(TOML)", f"not valid TOML: {exc}") from None
     c = _Checker(source)
     top = {"name", "description", "robot", "duration", "dt", "trajectory", "obstacles"}
-    top |= {"safety", "initial", "success"}
+    top |= {"safety", "initial", "success", "noise"}
     c.keys(doc, "", top, {"name", "robot", "duration", "dt", "trajectory"})
     name = c.string(doc["name"], "name")
     if not NAME_RE.match(name):
@@ -230,6 +253,9 @@ def parse_scenario(text: str, source: str) -> Scenario:
             for k, v in succ.items()
         }
     )
+    raw_noise = c.table(doc.get("noise", {}), "noise")
+    c.keys(raw_noise, "noise.", set(Noise.__dataclass_fields__), set())
+    noise = Noise(**{k: c.number(v, f"noise.{k}", nonneg=True) for k, v in raw_noise.items()})
     description = c.string(doc.get("description", ""), "description")
     return Scenario(
         name=name,
@@ -242,9 +268,19 @@ def parse_scenario(text: str, source: str) -> Scenario:
         ee_radius=ee_radius,
         initial=initial,
         success=success,
+        noise=noise,
         source=source,
         sha256=hashlib.sha256(text.encode()).hexdigest(),
     )
+
+
+def display_path(path: Path) -> str:
+    """The path as rows and messages show it: relative to the project for shipped files."""
+    root = SCENARIO_DIR.parent.parent
+    try:
+        return str(path.resolve().relative_to(root))
+    except ValueError:
+        return str(path)
 
 
 def load_scenario_file(path: Path) -> Scenario:
@@ -256,7 +292,7 @@ def load_scenario_file(path: Path) -> Scenario:
         ) from None
     except UnicodeDecodeError:
         raise ScenarioError(str(path), "(file)", str(path), "not UTF-8 text") from None
-    return parse_scenario(text, str(path))
+    return parse_scenario(text, display_path(path) if path.is_absolute() else str(path))
 
 
 def scenario_names() -> list[str]:

@@ -79,3 +79,15 @@ def test_divergence_bound_ends_the_run(fake_methods):
     assert res.row["status"] == "diverged"
     assert "exceeds the bound 0.05 m" in res.row["message"]
     assert pd.notna(res.row["diverged_step"]) and res.row["steps"] < 1000
+
+
+def test_measurement_noise_is_drawn_from_the_seed():
+    sc = load_scenario("line_noisy")
+    a = run("pinv_nullspace", sc, seed=1)
+    b = run("pinv_nullspace", sc, seed=1)
+    c = run("pinv_nullspace", sc, seed=2)
+    np.testing.assert_array_equal(a.trace["ee_x"], b.trace["ee_x"])
+    assert not np.array_equal(a.trace["ee_x"], c.trace["ee_x"])
+    assert a.row["run_id"] != c.row["run_id"]
+    clean = run("pinv_nullspace", load_scenario("line"), seed=1)
+    assert clean.row["rms_error_m"] < a.row["rms_error_m"]
