@@ -159,7 +159,7 @@ class PinkIk(Method):
         self.u_cols = np.array([jv, jv + 2, *range(jv + 3, model.nv)])
         self.u_lo, self.u_hi = lim.u_lower, lim.u_upper
         self.failures = 0
-        # the reference on the step grid: Reference.position costs ~16 us a call
+        # the reference on the step grid, as qp_ik does: the comparison is then of the IK
         self._ref = scenario.reference
         self._ref_grid = scenario.reference.position(np.arange(scenario.steps + 2) * dt)
 

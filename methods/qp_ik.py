@@ -165,11 +165,10 @@ class QpIk(Method):
         self.l = np.full(rows, -INF)
         self.u = np.full(rows, INF)
         self.active = np.zeros(m, dtype=bool)
-        self.u_cmd = np.zeros(nu)
         self.failures = 0
-        self.z0 = np.zeros(n)
 
-        # the reference on the step grid: Reference.position costs ~16 us a call
+        # the reference on the step grid: Reference.position costs 2.5 us a call (scalar
+        # t), two a step would be ~20 % of this method's step
         self._ref = scenario.reference
         self._ref_grid = scenario.reference.position(np.arange(scenario.steps + 2) * dt)
         self._ff_grid = np.diff(self._ref_grid, axis=0) / dt
@@ -238,7 +237,9 @@ class QpIk(Method):
             # re-runs the equilibration on every matrix update (~4 us of a ~6 us update)
             scaling=0,
         )
-        self._solver = self._osqp._solver  # the extension object: skips per-call wrapping
+        # osqp >= 1.0's extension object: calling it directly skips the wrapper's per-call
+        # clipping, copying and info namespace (~3 us a step)
+        self._solver = self._osqp._solver
 
     # --- the problem ---------------------------------------------------------------
     def reference_pair(self, obs: Observation, ref: Reference) -> tuple[Array, Array]:
@@ -247,8 +248,8 @@ class QpIk(Method):
         k = obs.k
         if ref is self._ref and 0 <= k < len(self._ff_grid) and obs.t == k * self.dt:
             return self._ref_grid[k], self._ff_grid[k]
-        pr = ref.position(np.array([obs.t, obs.t + self.dt]))
-        return pr[0], (pr[1] - pr[0]) / self.dt
+        p_ref = ref.position(obs.t)
+        return p_ref, (ref.position(obs.t + self.dt) - p_ref) / self.dt
 
     def build(self, obs: Observation, ref: Reference) -> Array:
         """Fill the dense QP (self.P_diag, q_lin, A, l, u) for this step; return p [m].
@@ -361,7 +362,6 @@ class QpIk(Method):
     def step(self, obs: Observation, ref: Reference) -> Command:
         self.build(obs, ref)
         z, status, iters = self.solve()
-        u = self.u_cmd
         if z is None:
             self.failures += 1
             if self.failures >= self.settings.max_failures:
@@ -369,7 +369,7 @@ class QpIk(Method):
                     f"{self.settings.solver}: {self.failures} consecutive failed solves "
                     f"(last status {status:g})"
                 )
-            u = np.zeros(self.nu)
+            u = np.zeros(self.nu)  # holds still: safe for this plant (module docstring)
             self.pred_k = -2  # no prediction to correct against after a fallback
             return Command(u, {"fallback": 1.0, "solver_status": status, "iterations": iters,
                                "active": 0.0})  # fmt: skip
