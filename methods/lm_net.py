@@ -75,8 +75,11 @@ class LmNetSettings(Settings):
         beta: Shape of the obstacle cost [1/m]; 0 means 1/R_o of each obstacle.
         net_input: "reference": the network's input is its own previous reference state
             (eq. 5, the paper's recursion); "measured": the measured state.
-        base_gain: Feedback of the base's B-point controller, as a fraction of 1/dt.
-        arm_gain: Feedback of the arm's joint controllers, as a fraction of 1/dt.
+        base_kp: Feedback gain [1/s] of the base's B-point controller, capped at 1/dt.
+        arm_kp: Feedback gain [1/s] of the arm's joint controllers, capped at 1/dt.
+            (The feed-forward already takes the robot onto the reference when it is
+            followed; the feedback only corrects what the plant did not do, and a
+            deadbeat 1/dt would pass measurement noise at full gain.)
         exact_base: Invert the plant's exact arc for the base command, so B lands on its
             reference; otherwise the first-order off-axle point law alone.
         v_around: Corrected rule: least tangential speed [m/s] round an obstacle whose
@@ -96,8 +99,8 @@ class LmNetSettings(Settings):
     alpha: float = 1.0
     beta: float = 0.0
     net_input: str = "reference"
-    base_gain: float = 1.0
-    arm_gain: float = 1.0
+    base_kp: float = 10.0
+    arm_kp: float = 10.0
     exact_base: bool = True
     v_around: float = 0.3
     reach_limit: bool = True
@@ -119,10 +122,8 @@ class LmNetSettings(Settings):
             raise ValueError("corrected rule: need mu_inc >= 1 >= mu_dec")
         if self.alpha < 0 or self.beta < 0 or self.v_around < 0:
             raise ValueError("alpha, beta and v_around must be >= 0")
-        for name in ("base_gain", "arm_gain"):
-            g = getattr(self, name)
-            if not 0.0 <= g <= 1.0:
-                raise ValueError(f"{name} = {g} must be in [0, 1] (fraction of 1/dt)")
+        if self.base_kp < 0 or self.arm_kp < 0:
+            raise ValueError("base_kp and arm_kp must be >= 0")
 
 
 @dataclass(frozen=True)
@@ -212,8 +213,8 @@ class LmNet(Method):
         self.reach = tuple(float(x) for x in (ub[2] * dt, ub[3] * dt, ub[4] * dt, ub[0] * dt,
                                                g.d * ub[1] * dt))  # fmt: skip
         self._cos_phi, self._sin_phi = math.cos(state[2]), math.sin(state[2])
-        self.kb = st.base_gain / scenario.dt
-        self.ka = st.arm_gain / scenario.dt
+        self.kb = min(st.base_kp, 1.0 / scenario.dt)
+        self.ka = min(st.arm_kp, 1.0 / scenario.dt)
         # obstacles as plain floats: (ox, oy, oz, R_d, beta, shift)
         obs = []
         for o in scenario.obstacles:
