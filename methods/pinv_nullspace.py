@@ -47,7 +47,9 @@ class PinvSettings(Settings):
         k_posture: Gain [1/s] pulling the arm towards its home posture (null space).
         k_limits: Gain [1/s] of the joint-limit repulsion (null space).
         limit_margin: Fraction of each joint's range where the repulsion acts.
-        scale_to_limits: Scale the command uniformly into the input limits.
+        scale_to_limits: Scale the command uniformly into the input limits (last resort).
+        saturate_in_nullspace: Fix a joint that would cross its position limit within dt
+            at the limit and re-solve the others.
     """
 
     kp: float = 20.0
@@ -62,6 +64,7 @@ class PinvSettings(Settings):
     k_limits: float = 2.0
     limit_margin: float = 0.1
     scale_to_limits: bool = True
+    saturate_in_nullspace: bool = True
 
     def __post_init__(self) -> None:
         for name in ("kp", "damping", "sigma_min", "w_v", "w_omega", "w_arm", "limit_margin"):
@@ -147,23 +150,26 @@ class PinvNullspace(Method):
                 sign = -1.0 if xt @ b < -1e-9 else 1.0
                 xt_b = xt @ (sign * b)
                 xd = xd + sign * b * (st.v_around - max(xt_b, 0.0))
-            rows.append(n @ Jw)
+            rows.append(n @ J)
             rates.append(rate)
 
-        if rows:
-            Jo = np.vstack(rows)
-            Jo_p, N = damped_pinv_nullspace(Jo, st.damping, st.sigma_min)
-            uw = Jo_p @ np.asarray(rates)
-            A = Jw @ N
-            A_p, NA = damped_pinv_nullspace(A, st.damping, st.sigma_min)
-            uw = uw + A_p @ (xd - Jw @ uw)
-            N = N @ NA  # N projects onto null(Jo) and NA onto null(Jw N): both
-        else:
-            Jw_p, N = damped_pinv_nullspace(Jw, st.damping, st.sigma_min)
-            uw = Jw_p @ xd
-
-        uw = uw + N @ (self._secondary(s) / self.w_isqrt)
-        u = uw * self.w_isqrt
+        Jo = np.vstack(rows) if rows else None
+        lo, hi = self._position_bounds(s)
+        z = self._secondary(s) / self.w_isqrt
+        # Saturation in the null space (Flacco, De Luca & Khatib 2012): an input that
+        # would leave its bounds is fixed at the bound and the rest re-solved, so one
+        # slow joint does not scale the whole command down.
+        fixed = np.zeros(self.robot.nu, dtype=bool)
+        u_fix = np.zeros(self.robot.nu)
+        for _ in range(self.robot.nu):
+            u = self._solve(Jw, xd - J @ u_fix, Jo, np.asarray(rates), fixed, u_fix, z) + u_fix
+            over = np.maximum(u - hi, lo - u)
+            over[fixed] = 0.0
+            if not self.settings.saturate_in_nullspace or over.max() <= 1e-12:
+                break
+            j = int(np.argmax(over))
+            fixed[j] = True
+            u_fix[j] = min(max(u[j], lo[j]), hi[j])
         scale = 1.0
         if st.scale_to_limits:
             lim = self.robot.limits
@@ -171,7 +177,54 @@ class PinvNullspace(Method):
             if ratio > 1.0:
                 scale = 1.0 / ratio
                 u = u * scale
-        return Command(u, {"obstacle_active": float(len(rows)), "scale": scale})
+        return Command(
+            u, {"obstacle_active": float(len(rows)), "scale": scale, "fixed": float(fixed.sum())}
+        )
+
+    def _solve(
+        self,
+        Jw: Array,
+        xd: Array,
+        Jo: Array | None,
+        rates: Array,
+        fixed: Array,
+        u_fix: Array,
+        z: Array,
+    ) -> Array:
+        """The task-priority solution on the free inputs (weighted coordinates inside)."""
+        st = self.settings
+        w = self.w_isqrt
+        if fixed.any():
+            Jw = Jw.copy()
+            Jw[:, fixed] = 0.0
+        if Jo is not None:
+            Jo_w = Jo * w
+            Jo_w[:, fixed] = 0.0
+            Jo_p, N = damped_pinv_nullspace(Jo_w, st.damping, st.sigma_min)
+            uw = Jo_p @ (rates - Jo @ u_fix)
+            A = Jw @ N
+            A_p, NA = damped_pinv_nullspace(A, st.damping, st.sigma_min)
+            uw = uw + A_p @ (xd - Jw @ uw)
+            N = N @ NA  # N projects onto null(Jo) and NA onto null(Jw N): both
+        else:
+            Jw_p, N = damped_pinv_nullspace(Jw, st.damping, st.sigma_min)
+            uw = Jw_p @ xd
+        free = ~fixed
+        uw = uw + N @ np.where(free, z, 0.0)
+        uw[fixed] = 0.0  # e_j of a fixed input lies in every null space: keep it out
+        return uw * w
+
+    def _position_bounds(self, s: Array) -> tuple[Array, Array]:
+        """Input bounds from the arm's position limits over one period (the base has none).
+
+        Rate limits are left to the uniform scaling, which keeps the command's direction
+        and so the obstacle task's priority; a joint at its position limit is fixed."""
+        lim = self.robot.limits
+        lo, hi = np.full(self.robot.nu, -np.inf), np.full(self.robot.nu, np.inf)
+        q = s[3:]
+        lo[2:] = np.minimum((lim.q_lower - q) / self.dt, 0.0)
+        hi[2:] = np.maximum((lim.q_upper - q) / self.dt, 0.0)
+        return lo, hi
 
     def _secondary(self, s: Array) -> Array:
         """Desired input of the null-space terms: posture and joint-limit repulsion."""
