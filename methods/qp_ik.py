@@ -4,13 +4,17 @@ Decision variable z = [u, sigma]: the plant's input u = [v, omega, arm joint rat
 base's no-slip constraint holds by construction: there is no sideways velocity to solve
 for) and a tracking slack sigma [m/s] in the world frame.  The QP, at state s:
 
-    minimise   1/2 |sigma|^2 + 1/2 reg sum_i w_i u_i^2 + 1/2 w_posture |qdot - qdot_home|^2
+    minimise   1/2 |sigma|^2 + 1/2 reg sum_i w_i u_i^2 + 1/2 w_posture |qdot - qdot_2|^2
     subject to J u - sigma = xd                                     (tracking, soft via sigma)
                u_lower <= u <= u_upper, joint limits as rate bounds over dt     (hard)
                n_o^T J u >= -k (d_o - d_s,o) + c_o / dt   for every obstacle o with d_o < d_i,o
 
 J is the end-effector position Jacobian w.r.t. u, xd the task velocity (the secant of the
-reference over the next period plus proportional feedback), qdot_home = k_posture (home - q).
+reference over the next period plus proportional feedback), and qdot_2 the secondary arm
+rate: k_posture (home - q) plus a joint-limit repulsion k_limits (clip(q, lo_e, hi_e) - q) /
+edge that acts only within `limit_margin` of a joint's range (edge = margin x range).
+Without it a redundant arm (TIAGo) rides its joints into their limits, the hard rate bounds
+then freeze them and the end-effector loses directions it needs.
 The slack is on tracking only; safety has none.  Without active obstacle rows and with
 w_posture = 0 the answer is the damped least-squares solution
 u = W^-1 J^T (J W^-1 J^T + reg I)^-1 xd.
@@ -76,8 +80,11 @@ class QpIkSettings(Settings):
         kp: Feedback gain [1/s] of the task velocity, capped at 1/dt.
         reg: Weight of the input regularisation relative to tracking [(m/s)^2 per unit^2].
         w_v, w_omega, w_arm: Per-input regularisation weights (larger = that input moves less).
-        w_posture: Weight of the arm posture term (0 = off).
-        k_posture: Gain [1/s] of the posture term's desired rate k_posture (home - q).
+        w_posture: Weight of the secondary arm-rate term, posture and joint-limit repulsion
+            (0 = off).
+        k_posture: Gain [1/s] of the posture pull k_posture (home - q).
+        k_limits: Gain [1/s] of the joint-limit repulsion, per edge of penetration.
+        limit_margin: Fraction of each joint's range near either limit where it acts.
         influence: d_i - d_s [m]: how far outside the safety distance a damper acts.
         xi: Damper speed [m/s]: allowed approach speed at the influence distance.
         margin: Extra clearance [m] added to every safety distance d_s.
@@ -98,6 +105,8 @@ class QpIkSettings(Settings):
     w_arm: float = 1.0
     w_posture: float = 1e-3
     k_posture: float = 1.0
+    k_limits: float = 20.0
+    limit_margin: float = 0.1
     influence: float = 0.15
     xi: float = 0.75
     margin: float = 0.0
@@ -117,9 +126,11 @@ class QpIkSettings(Settings):
         for name in ("kp", "reg", "w_v", "w_omega", "w_arm", "influence", "xi", "eps"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} = {getattr(self, name)} must be > 0")
-        for name in ("w_posture", "k_posture", "margin", "v_tie"):
+        for name in ("w_posture", "k_posture", "k_limits", "margin", "v_tie"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} = {getattr(self, name)} must be >= 0")
+        if not 0.0 < self.limit_margin < 0.5:
+            raise ValueError(f"limit_margin = {self.limit_margin}: must be in (0, 0.5)")
         if self.max_iter < 1 or self.max_failures < 1:
             raise ValueError("max_iter and max_failures must be >= 1")
 
@@ -184,7 +195,11 @@ class QpIk(Method):
         self._q_lo_dt, self._q_hi_dt = self.q_lo / dt, self.q_hi / dt
         self._q_lin_arm = self.q_lin[2:nu]
         self._c_posture = st.w_posture * st.k_posture
+        edge = st.limit_margin * (self.q_hi - self.q_lo)
+        self._lo_edge, self._hi_edge = self.q_lo + edge, self.q_hi - edge
+        self._c_limits = st.w_posture * st.k_limits / edge
         self._tmp_arm = np.empty(robot.n_arm)
+        self._tmp_arm2 = np.empty(robot.n_arm)
         self._xd = np.empty(3)
         # own Pinocchio data (the shared robot's is not ours to keep state in)
         self._model = robot.model
@@ -316,9 +331,16 @@ class QpIk(Method):
         np.maximum(self._u_lo_arm, tmp, out=self._arm_lo)
         np.subtract(self._q_hi_dt, q / dt, out=tmp)
         np.minimum(self._u_hi_arm, tmp, out=self._arm_hi)
-        if self._c_posture > 0.0:
+        if st.w_posture > 0.0:
+            # q_lin = -w_posture qdot_2
             np.subtract(q, self.home, out=tmp)
             np.multiply(tmp, self._c_posture, out=self._q_lin_arm)
+            rep = self._tmp_arm2
+            np.maximum(q, self._lo_edge, out=rep)
+            np.minimum(rep, self._hi_edge, out=rep)
+            np.subtract(rep, q, out=rep)
+            np.multiply(rep, self._c_limits, out=rep)
+            np.subtract(self._q_lin_arm, rep, out=self._q_lin_arm)
         return p
 
     # --- solving -------------------------------------------------------------------
