@@ -53,10 +53,14 @@ def fmt(value: object, scale: float = 1.0) -> str:
     """`value * scale` to `DIGITS` significant digits; `n/a` when there is no number."""
     if value is None or value is pd.NA:
         return NA
-    x = float(value)  # type: ignore[arg-type]
+    x = float(value) * scale  # type: ignore[arg-type]
     if not math.isfinite(x):
         return NA
-    return f"{x * scale:.{DIGITS}g}"
+    text = f"{x:.{DIGITS}g}"
+    rounded = float(text)
+    if 10**DIGITS <= abs(rounded) < 1e9:  # 40770 reads better than 4.077e+04, same digits
+        return f"{rounded:.0f}"
+    return text
 
 
 def settings_tag(settings: str) -> str:

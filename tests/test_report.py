@@ -320,3 +320,12 @@ def test_unusable_traces_are_named_not_drawn(built: report.ReportFiles, tmp_path
                      "status": "ok", "dt_s": 0.01})  # fmt: skip
     run_trace, problem = report._run_trace(tmp_path, row)
     assert run_trace.trace is None and problem is not None and "base_phi" in problem
+
+
+@pytest.mark.parametrize(
+    ("value", "scale", "text"),
+    [(0.0123456, 1e3, "12.35"), (40771.3, 1.0, "40770"), (9999.6, 1.0, "10000"), (3.1e-5, 1.0, "3.1e-05"),
+     (0.0, 1.0, "0"), (float("nan"), 1.0, "n/a"), (None, 1.0, "n/a"), (float("inf"), 1.0, "n/a")],
+)  # fmt: skip
+def test_fmt_keeps_four_digits_and_never_blank(value: object, scale: float, text: str) -> None:
+    assert report_tables.fmt(value, scale) == text
