@@ -52,6 +52,7 @@ from methods.operation_net import ONES, Inputs, Nodes, OperationNet, Weights
 from robots.model import Robot
 
 RULES = ("corrected", "paper")
+_new = tuple.__new__
 NET_INPUTS = ("reference", "measured")
 # theta and theta2 must stay this far inside (0, pi) [rad]: at the edges the arccos folds
 # and the backward pass divides by sin(theta), sin(theta2)
@@ -204,6 +205,7 @@ class LmNet(Method):
         self.geometry = g = paper_geometry(robot)
         self.net = OperationNet(g.l1, g.l2, g.l3, printed=st.rule == "paper")
         self.paper = st.rule == "paper"
+        self._reach_limit = st.reach_limit
         self.dt = scenario.dt
         lim = robot.limits
         self.omega_lo, self.omega_hi = float(lim.u_lower[1]), float(lim.u_upper[1])
@@ -223,6 +225,7 @@ class LmNet(Method):
             shift = 0.0 if self.paper else math.exp(-beta * r_d)
             obs.append((*map(float, o.center), r_d, beta, shift))
         self.obstacles = tuple(obs)
+        self._plain = not self.paper and not st.full and not obs
         self._side = [0.0] * len(obs)  # tie-break side chosen per obstacle, 0: none yet
         # the reference at every step time, read once (it is known in advance)
         self._ref_obj = scenario.reference
@@ -329,6 +332,23 @@ class LmNet(Method):
     def proposal(self, q: Inputs, w: Weights, n: Nodes, r: tuple[float, float, float]) -> Weights:
         """One LM trial step from weights w (node outputs n) towards reference r."""
         net, mu = self.net, self.mu
+        if self._plain:
+            # the corrected diagonal step without obstacles: the hot path, written out
+            g = net.gradient(
+                q,
+                w,
+                net.backward(n, 2.0 * (n[8] - r[0]), 2.0 * (n[9] - r[1]), 2.0 * (n[10] - r[2])),
+            )
+            D = net.jtj_diagonal(q, w, n)
+            d0, d1, d2 = (
+                -0.5 * g[0] / (D[0] + mu),
+                -0.5 * g[1] / (D[1] + mu),
+                -0.5 * g[2] / (D[2] + mu),
+            )
+            d3, d4 = -0.5 * g[3] / (D[3] + mu), -0.5 * g[4] / (D[4] + mu)
+            if self._reach_limit and not self._within_reach(q, w, d0, d1, d2, d3, d4):
+                d0, d1, d2, d3, d4 = self._limit_reach(q, w, [d0, d1, d2, d3, d4])
+            return _new(Weights, (w[0] + d0, w[1] + d1, w[2] + d2, w[3] + d3, w[4] + d4))
         if self.paper:
             eps = self.output_error(n, r)
             g = net.gradient(q, w, net.backward(n, *eps))

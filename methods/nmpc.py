@@ -96,6 +96,10 @@ class NmpcSettings(Settings):
         feas_tol: Largest violation [m, rad] of the bounds and of node 1's constraints
             in a plan that is still accepted when the SQP stops at its iteration budget.
         max_failures: Consecutive failed solves that end the run as solver_failure.
+        project_reference: Track reference points inside a detection sphere at their
+            projection on its surface (see `project_reference`).
+        tie_break: Tilt of that projection towards the left of the motion, as a
+            fraction of R_d at the centre (breaks the symmetric case).
         warm_start: Start each solve from the previous plan shifted by one period
             (False: from rest, for comparison).
         backup_qp: When the SQP step with qrqp is rejected, retry it with proxqp
@@ -117,6 +121,8 @@ class NmpcSettings(Settings):
     tol: float = 1.0e-6
     feas_tol: float = 1.0e-4
     max_failures: int = 5
+    project_reference: bool = True
+    tie_break: float = 0.3
     warm_start: bool = True
     backup_qp: bool = True
 
@@ -383,6 +389,38 @@ def _solver(ocp: Ocp, st: NmpcSettings, qpsol: str = "qrqp") -> ca.Function:
     return ca.nlpsol(f"nmpc_sqp_{qpsol}", "sqpmethod", ocp.nlp, opts)
 
 
+def project_reference(R: Array, obstacles: list[tuple[Array, float]], tie_break: float) -> Array:
+    """Reference points the end-effector may reach: those inside a detection sphere
+    (centre c, radius R_d [m]) moved to its surface, radially.
+
+    Tracking an unreachable point pulls the plan straight into the constraint; towards
+    its nearest reachable point the pull is along the surface.  Radial projection is
+    undefined at the centre, and a reference through the centre is a symmetric saddle a
+    Gauss-Newton SQP never leaves (the QP does not see the sphere's curvature), so the
+    direction is tilted towards the left of the reference's motion (seen from above) by
+    `tie_break` R_d (1 - |r - c| / R_d): decisive at the centre, nothing at the surface.
+
+    R: Reference points, shape (N, 3) [m].  Returns a new (N, 3) array.
+    """
+    out = R
+    for c, r_d in obstacles:
+        v = out - c
+        d = np.linalg.norm(v, axis=1)
+        inside = d < r_d
+        if not inside.any():
+            continue
+        out = out.copy()
+        travel = np.diff(R, axis=0, append=R[-1:] + (R[-1:] - R[-2:-1] if len(R) > 1 else 0.0))
+        left = np.stack([-travel[:, 1], travel[:, 0], np.zeros(len(R))], axis=1)
+        norm = np.linalg.norm(left, axis=1)
+        left = np.where(norm[:, None] > 1e-12, left / np.maximum(norm, 1e-300)[:, None], [1.0, 0.0, 0.0])
+        w = v + (tie_break * r_d * (1.0 - d / r_d))[:, None] * left
+        wn = np.maximum(np.linalg.norm(w, axis=1), 1e-12)
+        proj = c + r_d * w / wn[:, None]
+        out[inside] = proj[inside]
+    return out
+
+
 def _shift_maps(ocp: Ocp, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Index maps that shift a plan by one control period dt on the (non-uniform) grid.
 
@@ -465,6 +503,10 @@ class Nmpc(Method):
         self._rollout = _BufferedCall(ocp.rollout)
         self.nx, self.nu, self.N = robot.n_state, robot.nu, st.horizon
         self.n_obs = len(scenario.obstacles)
+        self._obstacles = [
+            (np.asarray(o.center, dtype=float), scenario.detection_radius(o))
+            for o in scenario.obstacles
+        ]
         self._jmap, self._xmap, self._gmap = _shift_maps(ocp, scenario.dt)
         self._p = self._nlp.arg["p"]
         self._i_ref = slice(self.nx, self.nx + 3 * self.N)
@@ -524,8 +566,11 @@ class Nmpc(Method):
     def _set_params(self, s0: Array, ref: Reference, t: float, first: bool) -> None:
         p = self._p
         p[: self.nx] = s0
+        R = ref.position(t + self._t_nodes)
+        if self._obstacles and self.settings.project_reference:
+            R = project_reference(R, self._obstacles, self.settings.tie_break)
         # vec of the 3 x N matrix of reference points = row-major ravel of (N, 3)
-        p[self._i_ref] = ref.position(t + self._t_nodes).ravel()
+        p[self._i_ref] = R.ravel()
         p[self._i_uprev] = self._u_last
         p[-1] = 0.0 if first else 1.0
 

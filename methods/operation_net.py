@@ -69,6 +69,7 @@ class Weights(NamedTuple):
 
 
 ONES = Weights(1.0, 1.0, 1.0, 1.0, 1.0)
+_new = tuple.__new__
 
 
 class Nodes(NamedTuple):
@@ -146,21 +147,26 @@ class OperationNet:
         x22 = l3 * c14 + l2 * x12
         x23 = l2 * math.sin(x13)
         x24 = l3 * s14
-        return Nodes(
-            x11,
-            x12,
-            x13,
-            x14,
-            x21,
-            x22,
-            x23,
-            x24,
-            x11 * x22 + w[3] * q[3],
-            x21 * x22 + w[4] * q[4],
-            self.l1 - x23 - x24,
-            x12,  # cos(arccos(x12)) = x12
-            c14,
-            s14,
+        # tuple.__new__ directly: the NamedTuple constructor's keyword handling is a third
+        # of the forward pass's time
+        return _new(
+            Nodes,
+            (
+                x11,
+                x12,
+                x13,
+                x14,
+                x21,
+                x22,
+                x23,
+                x24,
+                x11 * x22 + w[3] * q[3],
+                x21 * x22 + w[4] * q[4],
+                self.l1 - x23 - x24,
+                x12,  # cos(arccos(x12)) = x12
+                c14,
+                s14,
+            ),
         )
 
     # --- backward -------------------------------------------------------------------
@@ -171,17 +177,19 @@ class OperationNet:
         with the skip links, evaluated as (11)-(14).
         """
         l2, l3 = self.l2, self.l3
-        eps21 = eps32 * n.x22
-        eps22 = eps31 * n.x11 + eps32 * n.x21
+        x11, _, _, _, x21, x22, x23, _, _, _, _, c13, c14, s14 = n
+        eps21 = eps32 * x22
+        eps22 = eps31 * x11 + eps32 * x21
         eps23 = -eps33
         eps24 = -eps33
-        eps14 = l3 * (eps24 * n.c14 - eps22 * n.s14)
-        eps13 = eps23 * l2 * n.c13 + eps14
-        # sqrt(1 - x12^2) = sin(x13) = x23 / l2 and sqrt(1 - x11^2) = x21 (in the domain)
-        eps12 = self._sign12 * eps22 * l2 - eps13 * l2 / n.x23
-        eps11 = -eps21 * n.x11 / n.x21 + eps31 * n.x22
-        return ErrorSignals(
-            eps11, eps12, eps13, eps14, eps21, eps22, eps23, eps24, eps31, eps32, eps33
+        eps14 = l3 * (eps24 * c14 - eps22 * s14)
+        eps13 = eps23 * l2 * c13 + eps14
+        # sqrt(1 - x12^2) = sin(arccos(x12)) = x23 / l2 and sqrt(1 - x11^2) = x21
+        eps12 = self._sign12 * eps22 * l2 - eps13 * l2 / x23
+        eps11 = -eps21 * x11 / x21 + eps31 * x22
+        return _new(
+            ErrorSignals,
+            (eps11, eps12, eps13, eps14, eps21, eps22, eps23, eps24, eps31, eps32, eps33),
         )
 
     @staticmethod
@@ -216,14 +224,17 @@ class OperationNet:
         xB^2, yB^2.  (ERRATA.md writes cos(theta3): the same at w33 = 1.)
         """
         l2, l3 = self.l2, self.l3
-        a = q[0] * n.x22
+        a = q[0] * n[5]
         c = l3 * q[2]
-        return Gradient(
-            a * a,
-            q[1] * q[1] * (l2 * l2 + l3 * l3 + 2.0 * l2 * l3 * math.cos(n.x14 - n.x13)),
-            c * c,
-            q[3] * q[3],
-            q[4] * q[4],
+        return _new(
+            Gradient,
+            (
+                a * a,
+                q[1] * q[1] * (l2 * l2 + l3 * l3 + 2.0 * l2 * l3 * math.cos(n[3] - n[2])),
+                c * c,
+                q[3] * q[3],
+                q[4] * q[4],
+            ),
         )
 
     @staticmethod
