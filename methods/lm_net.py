@@ -54,6 +54,7 @@ from robots.model import Robot
 RULES = ("corrected", "paper")
 _new = tuple.__new__
 NET_INPUTS = ("reference", "measured")
+FRAMES = ("world", "local")
 # theta and theta2 must stay this far inside (0, pi) [rad]: at the edges the arccos folds
 # and the backward pass divides by sin(theta), sin(theta2)
 DOMAIN_MARGIN = 1e-3
@@ -89,6 +90,10 @@ class LmNetSettings(Settings):
         reach_limit: Corrected rule: scale each LM step so the reference moves no further
             in one control step than the plant's rate limits allow (the step is then
             judged, accepted or rejected, at a reference the robot can reach).
+        frame: "world": the network in the world frame, as in the paper (theta must stay
+            in (0, pi)); "local": in a frame turned and shifted at every step so that
+            theta = pi/2 and B = (frame_offset, frame_offset) (see `_step_local`).
+        frame_offset: B's coordinates [m] in the local frame (the authority of b1, b2).
     """
 
     rule: str = "corrected"
@@ -105,12 +110,18 @@ class LmNetSettings(Settings):
     exact_base: bool = True
     v_around: float = 0.3
     reach_limit: bool = True
+    frame: str = "world"
+    frame_offset: float = 1.0
 
     def __post_init__(self) -> None:
         if self.rule not in RULES:
             raise ValueError(f"rule = {self.rule!r}: allowed: {', '.join(RULES)}")
         if self.net_input not in NET_INPUTS:
             raise ValueError(f"net_input = {self.net_input!r}: allowed: {', '.join(NET_INPUTS)}")
+        if self.frame not in FRAMES:
+            raise ValueError(f"frame = {self.frame!r}: allowed: {', '.join(FRAMES)}")
+        if self.frame_offset <= 0:
+            raise ValueError(f"frame_offset = {self.frame_offset} must be > 0")
         if self.iterations < 1:
             raise ValueError(f"iterations = {self.iterations} must be >= 1")
         if self.full and self.rule == "paper":
@@ -206,6 +217,7 @@ class LmNet(Method):
         self.net = OperationNet(g.l1, g.l2, g.l3, printed=st.rule == "paper")
         self.paper = st.rule == "paper"
         self._reach_limit = st.reach_limit
+        self._local = st.frame == "local"
         self.dt = scenario.dt
         lim = robot.limits
         self.omega_lo, self.omega_hi = float(lim.u_lower[1]), float(lim.u_upper[1])
@@ -234,10 +246,19 @@ class LmNet(Method):
         self.mu = st.mu0
         self.w = ONES
         q0 = self._inputs(state)
-        check_domain(q0, "the start state's")
-        p_net = self.net.forward(q0, ONES)
+        if not self._local:
+            check_domain(q0, "the start state's")
         p_robot = robot.ee_position(state)
-        gap = float(np.linalg.norm(np.array(p_net[8:11]) - p_robot))
+        if self._local:
+            # compare in the local frame, where theta = pi/2 is inside the domain
+            q_loc = Inputs(0.5 * math.pi, q0[1], q0[2], st.frame_offset, st.frame_offset)
+            n0 = self.net.forward(q_loc, ONES)
+            rho = math.hypot(n0.x31 - st.frame_offset, n0.x32 - st.frame_offset)
+            rho = math.copysign(rho, n0.x32 - st.frame_offset)
+            p_net = (q0[3] + rho * math.cos(q0[0]), q0[4] + rho * math.sin(q0[0]), n0.x33)
+        else:
+            p_net = self.net.forward(q0, ONES)[8:11]
+        gap = float(np.linalg.norm(np.array(p_net) - p_robot))
         if gap > GEOMETRY_TOL:
             raise OutOfDomain(
                 f"robot {robot.name!r}: the network's output differs from the robot's "
@@ -512,13 +533,16 @@ class LmNet(Method):
         else:
             r = tuple(map(float, ref.position(obs.t + dt)))
         q_meas = self._inputs(s)
-        self._cos_phi, self._sin_phi = math.cos(s[2]), math.sin(s[2])
         q_in = q_meas if st.net_input == "measured" else self.q_ref
-        check_domain(q_in, "the network input's")
-        w, n, E, E_start = self.train(q_in, r)
-        q_next = self.net.transfer(q_in, w)
+        if self._local:
+            q_next, w, n, E, E_start = self._step_local(q_in, r, float(s[2]))
+        else:
+            self._cos_phi, self._sin_phi = math.cos(s[2]), math.sin(s[2])
+            check_domain(q_in, "the network input's")
+            w, n, E, E_start = self.train(q_in, r)
+            q_next = self.net.transfer(q_in, w)
         self.w = w if self.paper else ONES  # corrected: reset to 1 after the transfer
-        why = domain_violation(q_next, "the reference state's")
+        why = None if self._local else domain_violation(q_next, "the reference state's")
         if why is not None:
             if E > E_start:
                 # the rule itself ran away (the printed one climbs the error), not the task
@@ -542,6 +566,42 @@ class LmNet(Method):
             "x33": n.x33,
         }
         return Command(u, info)
+
+    def _step_local(self, q: Inputs, r: tuple[float, float, float], phi: float) -> tuple:
+        """Train and transfer in the step's own frame (`frame = "local"`).
+
+        The frame is turned about z by psi = theta - pi/2 and shifted so that B sits at
+        (c, c), c = frame_offset: the network's inputs are then [pi/2, theta2, theta3,
+        c, c] at every step, theta never nears the arccos folds, and b1, b2 always have
+        the same authority c.  Reference and obstacles go into that frame; the trained
+        reference state comes back to the world frame.  Returns (q_next, w, nodes in world
+        coordinates, E_p, E_p at the start).
+        """
+        c0 = self.settings.frame_offset
+        psi = q[0] - 0.5 * math.pi
+        cp, sp = math.cos(psi), math.sin(psi)
+        bx, by = q[3], q[4]
+
+        def to_local(x: float, y: float) -> tuple[float, float]:
+            dx, dy = x - bx, y - by
+            return cp * dx + sp * dy + c0, -sp * dx + cp * dy + c0
+
+        q_loc = Inputs(0.5 * math.pi, q[1], q[2], c0, c0)
+        check_domain(q_loc, "the network input's")
+        r_loc = (*to_local(r[0], r[1]), r[2])
+        world = self.obstacles
+        self.obstacles = tuple((*to_local(o[0], o[1]), *o[2:]) for o in world)
+        self._cos_phi, self._sin_phi = math.cos(phi - psi), math.sin(phi - psi)
+        try:
+            w, n, E, E_start = self.train(q_loc, r_loc)
+        finally:
+            self.obstacles = world
+        ql = self.net.transfer(q_loc, w)
+        ex, ey = ql[3] - c0, ql[4] - c0
+        q_next = Inputs(ql[0] + psi, ql[1], ql[2], bx + cp * ex - sp * ey, by + sp * ex + cp * ey)
+        nx, ny = n.x31 - c0, n.x32 - c0
+        n = n._replace(x31=bx + cp * nx - sp * ny, x32=by + sp * nx + cp * ny)
+        return q_next, w, n, E, E_start
 
     # --- Fig. 4: low-level controllers ----------------------------------------------
     def low_level(self, s: Array, q_prev: Inputs, q_next: Inputs, q_meas: Inputs) -> Array:

@@ -313,3 +313,10 @@ def test_settings_are_validated():
         LmNetSettings(rule="paper", full=True)
     with pytest.raises(ValueError, match="iterations"):
         LmNetSettings(iterations=0)
+
+
+def test_local_frame_lifts_the_theta_domain_limit():
+    """frame = "local" keeps theta = pi/2 inside the network: the reversed line, out of
+    the world-frame domain from its first step, is tracked."""
+    row = run("lm_net", load_scenario("line_reversed"), overrides={"frame": "local"}).row
+    assert row["status"] == "ok" and row["rms_error_m"] < 1e-3
