@@ -15,6 +15,15 @@ theta3_dot] for the shared plant.
 - weights reset to 1 after every transfer;
 - obstacle cost alpha (exp(-beta d) - exp(-beta R_d)) inside the detection sphere
   R_d = R_o + R_E: shifted so it does not jump where the sphere is entered.
+Three additions the paper does not have, each because the rule above failed without it
+(README.md, "lm_net", has the figures):
+- the obstacle term enters the LM step by its first-order model, switched where the
+  step crosses the sphere (`_obstacle_step`): Gauss-Newton alone never sees an obstacle
+  from outside, and every step into the sphere was rejected until the tracking error
+  dragged the end-effector through it;
+- each step is scaled to what the plant can do in one period (`_limit_reach`), so the
+  reference the step is judged at is one the robot can reach;
+- a deterministic tie-break round an obstacle dead on the path (`tie_break`).
 
 `lm_net_paper` (rule = "paper") is the learning rule exactly as printed, and it fails:
 - eps3 = 2 (r - x3) (6) and eps12 = -eps22 l2 - ... (12) make every update of (17)-(23)
@@ -25,8 +34,10 @@ theta3_dot] for the shared plant.
   step rejection and no floor, so the ascent speeds up as it goes;
 - the weights are kept from one step to the next (compounding, eq. 25 read literally);
 - the obstacle cost (26)-(28) is unshifted.
-On the paper's own line the reference runs away within a few control steps; the run
-ends as `diverged` (the runner's error bound, or a non-finite network here).
+On the paper's own line the first step's training multiplies E_p by 1e5 and throws
+theta2 out of the network's domain; the run ends as `diverged` at step 0 (a reference
+that leaves the domain while the training raised E_p is the rule's divergence, and a
+non-finite network is one too).
 
 Domain: the network is the kinematics of the paper's robot only (three revolute arm
 joints, a vertical one then two horizontal ones, the mount B ahead of the axle) and its
