@@ -98,8 +98,8 @@ class NmpcSettings(Settings):
         max_failures: Consecutive failed solves that end the run as solver_failure.
         project_reference: Track reference points inside a detection sphere at their
             projection on its surface (see `project_reference`).
-        tie_break: Tilt of that projection towards the left of the motion, as a
-            fraction of R_d at the centre (breaks the symmetric case).
+        tie_break: Core radius, as a fraction of R_d, where that projection is tilted
+            towards the left of the motion (breaks the symmetric case).
         warm_start: Start each solve from the previous plan shifted by one period
             (False: from rest, for comparison).
         backup_qp: When the SQP step with qrqp is rejected, retry it with proxqp
@@ -275,7 +275,8 @@ def build_ocp(robot: Robot, scenario: Scenario, st: NmpcSettings) -> Ocp:
         lbg += [0.0] * nx
         ubg += [0.0] * nx
         pk = ee_fun(S[k])
-        w_p = st.w_terminal if k == N - 1 else st.w_track * wk
+        # every node at full weight, node 1 included: its error is what the plant realises
+        w_p = st.w_terminal if k == N - 1 else st.w_track
         res.append(w_sqrt(w_p) * (pk - P_ref[:, k]))
         res.append(w_sqrt(st.w_posture * wk) * (S[k][3:] - home))
         for o, (c, r_d) in enumerate(obstacles):
@@ -347,7 +348,9 @@ def build_ocp(robot: Robot, scenario: Scenario, st: NmpcSettings) -> Ocp:
 
 
 QP_OPTIONS: dict[str, dict[str, Any]] = {
-    "qrqp": {"print_iter": False, "print_header": False, "print_info": False},
+    # a warm-started QP needs a few active-set changes; a QP that needs hundreds is
+    # one qrqp is failing on, and the proxqp retry is cheaper than waiting for it
+    "qrqp": {"print_iter": False, "print_header": False, "print_info": False, "max_iter": 100},
     "proxqp": {},
 }
 
@@ -398,7 +401,8 @@ def project_reference(R: Array, obstacles: list[tuple[Array, float]], tie_break:
     undefined at the centre, and a reference through the centre is a symmetric saddle a
     Gauss-Newton SQP never leaves (the QP does not see the sphere's curvature), so the
     direction is tilted towards the left of the reference's motion (seen from above) by
-    `tie_break` R_d (1 - |r - c| / R_d): decisive at the centre, nothing at the surface.
+    max(0, tie_break R_d - |r - c|): decisive at the centre, nothing outside the core
+    |r - c| < tie_break R_d (a reference passing off-centre keeps its natural side).
 
     R: Reference points, shape (N, 3) [m].  Returns a new (N, 3) array.
     """
@@ -413,8 +417,10 @@ def project_reference(R: Array, obstacles: list[tuple[Array, float]], tie_break:
         travel = np.diff(R, axis=0, append=R[-1:] + (R[-1:] - R[-2:-1] if len(R) > 1 else 0.0))
         left = np.stack([-travel[:, 1], travel[:, 0], np.zeros(len(R))], axis=1)
         norm = np.linalg.norm(left, axis=1)
-        left = np.where(norm[:, None] > 1e-12, left / np.maximum(norm, 1e-300)[:, None], [1.0, 0.0, 0.0])
-        w = v + (tie_break * r_d * (1.0 - d / r_d))[:, None] * left
+        left = np.where(
+            norm[:, None] > 1e-12, left / np.maximum(norm, 1e-300)[:, None], [1.0, 0.0, 0.0]
+        )
+        w = v + np.maximum(tie_break * r_d - d, 0.0)[:, None] * left
         wn = np.maximum(np.linalg.norm(w, axis=1), 1e-12)
         proj = c + r_d * w / wn[:, None]
         out[inside] = proj[inside]
