@@ -387,6 +387,7 @@ def run_figures(r: RunTrace, scenario: Scenario | None, colours: dict[str, tuple
     """The paper's figure set for one run: [(path, caption)]."""
     if r.trace is None or r.trace.empty:
         return []
+    with_obstacles = " with the obstacles" if scenario is not None and scenario.obstacles else ""
     return [
         (run_xyz_figure(r, folder / f"{stem}_xyz.png"),
          f"{r.label} on {r.scenario}: desired and measured x, y, z and the error (paper figs 7-9, 17-19)"),
@@ -395,5 +396,5 @@ def run_figures(r: RunTrace, scenario: Scenario | None, colours: dict[str, tuple
         (run_joints_figure(r, folder / f"{stem}_joints.png"),
          f"{r.label} on {r.scenario}: joint angles and platform heading (paper figs 11-14, 21-24)"),
         (run_3d_figure(r, scenario, folder / f"{stem}_3d.png"),
-         f"{r.label} on {r.scenario}: 3-D view with the obstacle (paper figs 15-16, 26)"),
+         f"{r.label} on {r.scenario}: 3-D view of the paths{with_obstacles} (paper figs 15-16, 26)"),
     ]  # fmt: skip
