@@ -377,7 +377,8 @@ def run_3d_figure(r: RunTrace, scenario: Scenario | None, path: Path) -> Path:
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
-    ax.set_title(_title(r, "3-D paths with obstacles (world frame, z stretched)"), fontsize=10)
+    what = "3-D paths" + (" and obstacles" if scenario is not None and scenario.obstacles else "")
+    ax.set_title(_title(r, f"{what} (world frame, z stretched)"), fontsize=10)
     ax.legend(fontsize=8, loc="upper left")
     return _save(fig, path)
 
