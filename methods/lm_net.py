@@ -101,6 +101,9 @@ class LmNetSettings(Settings):
         reach_limit: Corrected rule: scale each LM step so the reference moves no further
             in one control step than the plant's rate limits allow (the step is then
             judged, accepted or rejected, at a reference the robot can reach).
+        reanchor: With net_input = "reference": restart the recursion from the measured
+            state when the robot is more than this many periods of full-rate motion away
+            from the reference (0: never).
         frame: "world": the network in the world frame, as in the paper (theta must stay
             in (0, pi)); "local": in a frame turned and shifted at every step so that
             theta = pi/2 and B = (frame_offset, frame_offset) (see `_step_local`).
@@ -122,6 +125,7 @@ class LmNetSettings(Settings):
     v_around: float = 0.3
     reach_limit: bool = True
     frame: str = "world"
+    reanchor: float = 10.0
     frame_offset: float = 1.0
 
     def __post_init__(self) -> None:
@@ -131,6 +135,8 @@ class LmNetSettings(Settings):
             raise ValueError(f"net_input = {self.net_input!r}: allowed: {', '.join(NET_INPUTS)}")
         if self.frame not in FRAMES:
             raise ValueError(f"frame = {self.frame!r}: allowed: {', '.join(FRAMES)}")
+        if self.reanchor < 0:
+            raise ValueError(f"reanchor = {self.reanchor} must be >= 0")
         if self.frame_offset <= 0:
             raise ValueError(f"frame_offset = {self.frame_offset} must be > 0")
         if self.iterations < 1:
@@ -276,6 +282,7 @@ class LmNet(Method):
                 f"end-effector position by {gap:.3g} m at the start state"
             )
         self.q_ref = q0
+        self.reanchored = 0  # steps on which the recursion restarted from the measurement
 
     def _inputs(self, s: Any) -> Inputs:
         """Network inputs of the measured state s = [x, y, phi, theta1, theta2, theta3]."""
@@ -544,7 +551,8 @@ class LmNet(Method):
         else:
             r = tuple(map(float, ref.position(obs.t + dt)))
         q_meas = self._inputs(s)
-        q_in = q_meas if st.net_input == "measured" else self.q_ref
+        n_anchor = self.reanchored
+        q_in = q_meas if st.net_input == "measured" else self._anchored(q_meas)
         if self._local:
             q_next, w, n, E, E_start = self._step_local(q_in, r, float(s[2]))
         else:
@@ -575,8 +583,31 @@ class LmNet(Method):
             "x31": n.x31,
             "x32": n.x32,
             "x33": n.x33,
+            "reanchored": float(self.reanchored != n_anchor),
         }
         return Command(u, info)
+
+    def _anchored(self, q_meas: Inputs) -> Inputs:
+        """The network's previous reference state, or the measured state if the robot is
+        further from it than `reanchor` periods of motion at the rate limits in any
+        coordinate: a reference the robot does not follow (held, pushed, or a replayed
+        state sequence as in `bench perf`) is not propagated by eq. (5) on its own."""
+        q = self.q_ref
+        m = self.settings.reanchor
+        if m <= 0.0:
+            return q
+        reach = self.reach
+        bx, by = q[3] - q_meas[3], q[4] - q_meas[4]
+        lim_b = m * math.hypot(reach[3], reach[4])
+        if (
+            abs(q[0] - q_meas[0]) > m * reach[0]
+            or abs(q[1] - q_meas[1]) > m * reach[1]
+            or abs(q[2] - q_meas[2]) > m * reach[2]
+            or bx * bx + by * by > lim_b * lim_b
+        ):
+            self.reanchored += 1
+            return q_meas
+        return q
 
     def _step_local(self, q: Inputs, r: tuple[float, float, float], phi: float) -> tuple:
         """Train and transfer in the step's own frame (`frame = "local"`).

@@ -320,3 +320,19 @@ def test_local_frame_lifts_the_theta_domain_limit():
     the world-frame domain from its first step, is tracked."""
     row = run("lm_net", load_scenario("line_reversed"), overrides={"frame": "local"}).row
     assert row["status"] == "ok" and row["rms_error_m"] < 1e-3
+
+
+def test_reference_recursion_restarts_from_the_measurement_when_the_robot_is_far():
+    from methods.base import Observation
+
+    m, s0 = make()
+    ref = load_scenario("line").reference
+    assert m.step(Observation(0, 0.0, s0.copy()), ref).info["reanchored"] == 0.0
+    moved = s0.copy()
+    moved[0] += 0.5  # the robot is 0.5 m from where the reference put it
+    info = m.step(Observation(1, 0.01, moved), ref).info
+    assert info["reanchored"] == 1.0
+    # trained from the measured state (one reach-limited step from it), not from the
+    # reference 0.5 m away
+    p = np.array([info["x31"], info["x32"], info["x33"]])
+    assert np.linalg.norm(p - load_robot("paper_mm").ee_position(moved)) < 0.05
