@@ -35,7 +35,7 @@ from bench.report_doc import (
     to_html,
     to_markdown,
 )
-from bench.results import META_FILE, RUNS_FILE, load_runs, load_trace
+from bench.results import META_FILE, RUNS_FILE, SCHEMA, load_runs, load_trace, typed
 from bench.scenario import Scenario, load_scenario, load_scenario_file, scenario_names
 
 REPORT_MD = "report.md"
@@ -71,6 +71,54 @@ def load_meta(folder: Path) -> dict | None:
     if not isinstance(meta, dict):
         raise ResultsError(f"{path}: expected a JSON object")
     return meta
+
+
+# DESIGN.md's runs.csv contract; the other SCHEMA columns were added over time
+CONTRACT_COLUMNS = ("run_id", "method", "settings", "scenario", "robot", "seed", "status", "success",
+                    "steps", "dt_s", "rms_error_m", "max_error_m", "final_error_m",
+                    "min_obstacle_distance_m", "step_time_median_us", "step_time_p95_us",
+                    "step_time_max_us", "deadline_miss_rate", "saturation_rate")  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Runs:
+    """runs.csv, and the extension columns it lacked (written by an older mmbench)."""
+
+    frame: pd.DataFrame
+    lacking: tuple[str, ...]
+
+    def note(self, folder: Path) -> list[Block]:
+        if not self.lacking:
+            return []
+        return [Text(f"`{folder / RUNS_FILE}` predates the columns {', '.join(self.lacking)}: "
+                     "they are read as empty.")]  # fmt: skip
+
+
+def read_runs(folder: Path) -> Runs:
+    """`load_runs`, except that a file from before a schema extension is still read (its
+    missing extension columns empty), so that old results can be reported and compared.
+    A missing contract column is still a `ResultsError`."""
+    try:
+        return Runs(load_runs(folder), ())
+    except ResultsError as exc:
+        path = Path(folder) / RUNS_FILE
+        if not path.exists():
+            raise
+        try:
+            df = pd.read_csv(path, dtype={"settings": "string", "message": "string"})
+        except (pd.errors.ParserError, UnicodeDecodeError):
+            raise exc from None
+        lacking = tuple(c for c in SCHEMA if c not in df.columns)
+        if not lacking or any(c in CONTRACT_COLUMNS for c in lacking):
+            raise exc from None
+        for c in lacking:
+            dtype = SCHEMA[c]
+            if c == "steps_planned":
+                df[c] = df["steps"]
+            else:
+                df[c] = {"float64": float("nan"), "int64": 0, "bool": False}.get(dtype, "")
+        df["message"] = df["message"].fillna("")
+        return Runs(typed(df, str(path)), lacking)
 
 
 @dataclass(frozen=True)
@@ -317,7 +365,8 @@ def build_report(
     t0 = time.perf_counter()
     in_dir = Path(in_dir)
     out_dir = Path(out_dir) if out_dir is not None else in_dir
-    raw = load_runs(in_dir)
+    read = read_runs(in_dir)
+    raw = read.frame
     if raw.empty:
         raise ResultsError(f"{in_dir / RUNS_FILE}: no runs")
     meta = load_meta(in_dir)
@@ -348,7 +397,7 @@ def build_report(
             old.unlink()
 
     summary, aggregate = _summary_blocks(x, problems)
-    blocks = _intro_blocks(x) + _provenance_blocks(runs, meta, in_dir) + summary
+    blocks = _intro_blocks(x) + read.note(in_dir) + _provenance_blocks(runs, meta, in_dir) + summary
     blocks += _scenario_blocks(x)
     blocks += _run_blocks(x, chosen, explicit=figure_specs is not None)
     blocks += [
@@ -385,12 +434,15 @@ def _folder_line(tag: str, folder: Path, runs: pd.DataFrame, meta: dict | None) 
 
 
 def compare_blocks(dir_a: Path, dir_b: Path) -> list[Block]:
-    a, b = load_runs(dir_a), load_runs(dir_b)
+    ra, rb = read_runs(dir_a), read_runs(dir_b)
+    a, b = ra.frame, rb.frame
     cmp = tables.compare_runs(a, b)
     blocks: list[Block] = [
         Heading("mmbench compare", 1),
         Text(_folder_line("A", dir_a, a, load_meta(dir_a))),
         Text(_folder_line("B", dir_b, b, load_meta(dir_b))),
+        *ra.note(dir_a),
+        *rb.note(dir_b),
         Table(
             "per (method, scenario, robot, seed): changed, unchanged, or only in one folder",
             cmp.summary,

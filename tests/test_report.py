@@ -15,6 +15,7 @@ import pytest
 
 from bench import report, report_tables
 from bench.cli import main as cli_main
+from bench.errors import ResultsError
 from bench.report_figures import method_colours
 from bench.results import RUNS_FILE, load_runs, save_runs, save_trace
 from bench.runner import run
@@ -329,3 +330,22 @@ def test_unusable_traces_are_named_not_drawn(built: report.ReportFiles, tmp_path
 )  # fmt: skip
 def test_fmt_keeps_four_digits_and_never_blank(value: object, scale: float, text: str) -> None:
     assert report_tables.fmt(value, scale) == text
+
+
+def test_older_runs_csv_is_still_compared(results: Path, tmp_path: Path) -> None:
+    old = tmp_path / "old"
+    old.mkdir()
+    runs = pd.read_csv(results / RUNS_FILE)
+    runs.drop(columns=["tail_max_error_m", "fallback_steps"]).to_csv(old / RUNS_FILE, index=False)
+    read = report.read_runs(old)
+    assert set(read.lacking) == {"tail_max_error_m", "fallback_steps"} and len(read.frame) == len(
+        runs
+    )
+    text = report.write_compare(old, results, tmp_path)[1]
+    assert (
+        "predates the columns" in text and "only in A (" not in text and "only in B (" not in text
+    )
+    # a contract column missing is still an error
+    runs.drop(columns=["rms_error_m"]).to_csv(old / RUNS_FILE, index=False)
+    with pytest.raises(ResultsError, match="rms_error_m"):
+        report.read_runs(old)
