@@ -1,0 +1,175 @@
+"""`nmpc` / `nmpc_ipopt`: model, warm start, constraints, slack, failure handling.
+
+Short scenario slices keep this file fast; the full scenarios run in test_baselines.py.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from bench.errors import UsageError
+from bench.plant import Plant, unicycle_arc
+from bench.runner import run
+from bench.scenario import Obstacle, initial_state, load_scenario
+from methods.base import Observation
+from methods.nmpc import Nmpc, project_reference, transition
+from methods.registry import make_method, make_settings
+from robots.model import load_robot
+
+VARIANTS = ("nmpc", "nmpc_ipopt")
+
+
+def _slice(name: str, duration: float):
+    return dataclasses.replace(load_scenario(name), duration=duration)
+
+
+def _drive(method: Nmpc, scenario, steps: int, start: int = 0):
+    """Step `method` on the plant; yields (k, command) from step `start` on."""
+    robot = load_robot(scenario.robot)
+    plant = Plant(robot.limits)
+    s = initial_state(scenario, robot)
+    method.reset(robot, scenario, s.copy())
+    for k in range(steps):
+        cmd = method.step(Observation(k, k * scenario.dt, s.copy()), scenario.reference)
+        if k >= start:
+            yield k, cmd
+        s = plant.step(s, cmd.u, scenario.dt).state
+
+
+def test_transition_is_the_plant_exactly_and_smooth_through_omega_zero():
+    s, u, h = ca.SX.sym("s", 6), ca.SX.sym("u", 5), 0.05
+    f = ca.Function("f", [s, u], [transition(s, u, h), ca.jacobian(transition(s, u, h), u)])
+    rng = np.random.default_rng(1)
+    for omega in (0.0, 1e-9, 1e-4, 1e-3 * 0.999, 1e-3 * 1.001, 0.7, -2.0):
+        s0 = rng.normal(size=6)
+        u0 = np.concatenate([[rng.uniform(-1, 1), omega], rng.normal(size=3)])
+        nxt, jac = (np.asarray(v) for v in f(s0, u0))
+        want = unicycle_arc(s0[0], s0[1], s0[2], u0[0], u0[1], h)
+        np.testing.assert_allclose(nxt.ravel()[:3], want, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(nxt.ravel()[3:], s0[3:] + h * u0[2:], rtol=0, atol=1e-14)
+        assert np.all(np.isfinite(jac))
+
+
+def test_reference_projection_moves_only_unreachable_points_and_breaks_ties_left():
+    c, r_d = np.array([3.0, 3.0, 0.35]), 0.3
+    line = np.array([3.0, 3.0, 0.35]) + np.outer(np.linspace(-0.5, 0.5, 11), [1.0, 0.0, 0.0])
+    out = project_reference(line, [(c, r_d)], tie_break=0.3)
+    d_in = np.linalg.norm(line - c, axis=1)
+    outside = d_in >= r_d
+    np.testing.assert_array_equal(out[outside], line[outside])
+    np.testing.assert_allclose(np.linalg.norm(out[~outside] - c, axis=1), r_d, atol=1e-12)
+    # through the centre, moving +x: the projection goes to the left (+y) side
+    centre = out[np.argmin(d_in)]
+    np.testing.assert_allclose(centre, c + [0.0, r_d, 0.0], atol=1e-12)
+
+
+def test_unknown_solver_is_a_usage_error():
+    with pytest.raises(UsageError, match="solver"):
+        make_settings("nmpc", {"solver": "snopt"})
+    assert make_settings("nmpc_ipopt").solver == "ipopt"
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_shifted_warm_start_takes_fewer_iterations_than_a_cold_start(variant):
+    sc = _slice("line", 0.3)
+    # the SQP to convergence (not the real-time budget) so iteration counts can differ
+    extra = {"max_iter": 30} if variant == "nmpc" else {}
+    warm = run(variant, sc, overrides={**extra, "warm_start": True}).trace
+    cold = run(variant, sc, overrides={**extra, "warm_start": False}).trace
+    it_warm = warm["info_iterations"].iloc[2:].to_numpy()
+    it_cold = cold["info_iterations"].iloc[2:].to_numpy()
+    assert (warm["info_success"].iloc[1:] == 1).all() and (cold["info_success"].iloc[1:] == 1).all()
+    assert it_warm.sum() < 0.6 * it_cold.sum()
+    assert np.median(it_warm) < np.median(it_cold)
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_obstacle_constraint_holds_at_every_node_of_the_returned_plans(variant):
+    sc = load_scenario("obstacle")
+    (o,) = sc.obstacles
+    c, r_d = np.asarray(o.center), sc.detection_radius(o)
+    method = make_method(variant)
+    worst_node, worst_node1, active = np.inf, np.inf, 0
+    # steps 420..520 pass the obstacle (the reference crosses its detection sphere)
+    for _k, cmd in _drive(method, sc, 520, start=420):
+        plan = method.last_plan
+        assert plan.ee.shape == (method.N + 1, 3) and plan.states.shape[0] == method.N + 1
+        d = np.linalg.norm(plan.ee[1:] - c, axis=1) - r_d
+        active += int(np.min(d) < 1e-3)
+        worst_node = min(worst_node, float(np.min(d)))
+        worst_node1 = min(worst_node1, float(d[0]))
+        assert cmd.info["fallback"] == 0.0
+        assert cmd.info["slack_max"] < 1e-6  # feasible: the slack stays unused
+    assert active > 50  # the constraint really was active along the way
+    # IPOPT converges; one real-time iteration leaves a linearisation error, which the
+    # method bounds by feas_tol at node 1 (the next plant state)
+    tol = 1e-6 if variant == "nmpc_ipopt" else method.settings.feas_tol
+    assert worst_node1 > -tol
+    assert worst_node > -(1e-6 if variant == "nmpc_ipopt" else 1e-3)
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_slack_is_used_only_when_the_start_is_inside_the_margin(variant):
+    base = _slice("line", 0.4)
+    robot = load_robot(base.robot)
+    p0 = robot.ee_position(initial_state(base, robot))
+    # an obstacle whose safety margin holds the start: 0.05 m from its surface
+    inside = Obstacle(center=tuple(p0 + [0.0, 0.0, 0.25]), radius=0.2)
+    sc = dataclasses.replace(base, obstacles=(inside,))
+    res = run(variant, sc)
+    tr = res.trace
+    assert res.row["status"] == "ok"
+    assert tr["info_slack_max"].iloc[1] > 1e-3  # infeasible at first: slack taken
+    assert tr["info_slack_max"].iloc[-1] < 1e-9  # out of the margin: none
+    d = tr["obstacle_distance_m"].to_numpy()
+    assert d[-1] >= sc.ee_radius - 1e-4 and d[-1] > d[0]  # it left the margin
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_failed_solves_fall_back_to_the_shifted_plan_then_end_the_run(variant, monkeypatch):
+    sc = _slice("line", 0.5)
+    fail_from = 10
+    orig = Nmpc._accepted
+
+    def accepted(self, stats):
+        return orig(self, stats) and self._steps_seen < fail_from
+
+    def step(self, obs, ref, _orig=Nmpc.step):
+        self._steps_seen = obs.k
+        return _orig(self, obs, ref)
+
+    monkeypatch.setattr(Nmpc, "_accepted", accepted)
+    monkeypatch.setattr(Nmpc, "step", step)
+    method = make_method(variant, {"max_failures": 5})
+    plans, cmds = [], []
+    with pytest.raises(Exception) as err:
+        for _k, cmd in _drive(method, sc, sc.steps):
+            plans.append(method.last_plan)
+            cmds.append(cmd)
+    assert type(err.value).__name__ == "SolverFailure"
+    assert len(cmds) == fail_from + 4  # four fallbacks, the fifth failure ends it
+    assert [c.info["fallback"] for c in cmds[fail_from - 1 :]] == [0.0, 1.0, 1.0, 1.0, 1.0]
+    # a fallback applies the previous plan shifted by one period
+    jmap = method._jmap
+    for k in range(fail_from, fail_from + 4):
+        np.testing.assert_allclose(plans[k].inputs, plans[k - 1].inputs[jmap], atol=1e-12)
+        np.testing.assert_allclose(cmds[k].u, plans[k - 1].inputs[jmap[0]], atol=1e-12)
+
+
+def test_forced_failure_through_a_setting_ends_as_solver_failure():
+    """IPOPT allowed one iteration cannot converge: fallbacks, then solver_failure."""
+    row = run("nmpc_ipopt", _slice("line", 0.5), overrides={"ipopt_max_iter": 1}).row
+    assert row["status"] == "solver_failure"
+    assert row["fallback_steps"] == 4 and row["steps"] == 4
+    assert "consecutive failed solves" in row["message"]
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_tracks_a_line_slice(variant):
+    row = run(variant, _slice("line", 1.0)).row
+    assert row["status"] == "ok" and row["fallback_steps"] == 0
+    assert row["rms_error_m"] < 1e-4
