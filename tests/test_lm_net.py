@@ -336,3 +336,15 @@ def test_reference_recursion_restarts_from_the_measurement_when_the_robot_is_far
     # reference 0.5 m away
     p = np.array([info["x31"], info["x32"], info["x33"]])
     assert np.linalg.norm(p - load_robot("paper_mm").ee_position(moved)) < 0.05
+
+
+def test_network_with_geometry_from_the_model_equals_pinocchio():
+    rng = np.random.default_rng(8)
+    m, s0 = make()
+    robot = load_robot("paper_mm")
+    for _ in range(30):
+        s = s0 + rng.normal(scale=[1.0, 1.0, 0.3, 0.3, 0.3, 0.5])
+        q = m._inputs(s)
+        if not (0.1 < q.theta < 3.0 and 0.1 < q.theta2 < 3.0):
+            continue
+        np.testing.assert_allclose(outputs(m.net, q, ONES), robot.ee_position(s), atol=1e-12)
