@@ -254,7 +254,13 @@ class LmNet(Method):
             shift = 0.0 if self.paper else math.exp(-beta * r_d)
             obs.append((*map(float, o.center), r_d, beta, shift))
         self.obstacles = tuple(obs)
-        self._plain = not self.paper and not st.full and not obs
+        self._plain_rule = not self.paper and not st.full
+        self._plain = self._plain_rule and not obs
+        self._near = self.obstacles
+        # how far the end-effector can move in one period when the steps are reach-limited
+        # (B, then theta, theta2, theta3 on their lever arms), with room for curvature
+        r0, r1, r2, r3, r4 = self.reach
+        self._max_move = 1.5 * (math.hypot(r3, r4) + (g.l2 + g.l3) * (r0 + r1) + g.l3 * r2)
         self._side = [0.0] * len(obs)  # tie-break side chosen per obstacle, 0: none yet
         # the reference at every step time, read once (it is known in advance)
         self._ref_obj = scenario.reference
@@ -323,6 +329,19 @@ class LmNet(Method):
                 e2 += k * dy
                 e3 += k * dz
         return e1, e2, e3
+
+    def _near_obstacles(self, n: Nodes) -> tuple:
+        """The obstacles this control step's LM steps can reach: all of them, or with
+        `reach_limit` those whose detection sphere is within `_max_move` of the
+        end-effector (the others cannot change any step)."""
+        if not self.settings.reach_limit:
+            return self.obstacles
+        near = []
+        for o in self.obstacles:
+            dx, dy, dz = n.x31 - o[0], n.x32 - o[1], n.x33 - o[2]
+            if math.sqrt(dx * dx + dy * dy + dz * dz) < o[3] + self._max_move:
+                near.append(o)
+        return tuple(near)
 
     def tie_break(self, n: Nodes, r: tuple[float, float, float]) -> tuple[float, float, float]:
         """The training target, moved sideways when an obstacle would hold the end-effector.
@@ -416,7 +435,7 @@ class LmNet(Method):
             h0, h1, h2, h3, h4 = D[0] + mu, D[1] + mu, D[2] + mu, D[3] + mu, D[4] + mu
             d0, d1, d2 = -0.5 * g[0] / h0, -0.5 * g[1] / h1, -0.5 * g[2] / h2
             d3, d4 = -0.5 * g[3] / h3, -0.5 * g[4] / h4
-            if not self.obstacles:
+            if not self._near:
                 if self.settings.reach_limit and not self._within_reach(q, w, d0, d1, d2, d3, d4):
                     d0, d1, d2, d3, d4 = self._limit_reach(q, w, [d0, d1, d2, d3, d4])
                 return Weights(w[0] + d0, w[1] + d1, w[2] + d2, w[3] + d3, w[4] + d4)
@@ -425,7 +444,7 @@ class LmNet(Method):
             def h_inv(v: list[float]) -> list[float]:
                 return [v[0] / h0, v[1] / h1, v[2] / h2, v[3] / h3, v[4] / h4]
 
-        if self.obstacles:
+        if self._near:
             delta = self._obstacle_step(q, w, n, delta, h_inv)
         if self.settings.reach_limit and not self._within_reach(q, w, *delta):
             delta = self._limit_reach(q, w, delta)
@@ -485,7 +504,7 @@ class LmNet(Method):
         """
         nt = self.net.forward(q, Weights(*(w[k] + delta[k] for k in range(5))))
         alpha = self.settings.alpha
-        for ox, oy, oz, r_d, beta, _ in self.obstacles:
+        for ox, oy, oz, r_d, beta, _ in self._near:
             dx, dy, dz = n.x31 - ox, n.x32 - oy, n.x33 - oz
             dist = math.sqrt(dx * dx + dy * dy + dz * dz)
             tx, ty, tz = nt.x31 - ox, nt.x32 - oy, nt.x33 - oz
@@ -517,6 +536,8 @@ class LmNet(Method):
         n = net.forward(q, w)
         if self.obstacles and not self.paper:
             r = self.tie_break(n, r)
+            self._near = self._near_obstacles(n)
+            self._plain = self._plain_rule and not self._near
         E = E_start = self.cost(n, r)
         for _ in range(st.iterations):
             try:
