@@ -203,11 +203,19 @@ class OperationNet:
             q[4],
         )
 
-    def gradient(self, q: Inputs, w: Weights, e: ErrorSignals) -> Gradient:
-        """dE/dw (16): each weight's node error signal times its local derivative."""
-        j = self.local_derivatives(q, w)
-        return Gradient(
-            e.eps11 * j[0], e.eps12 * j[1], e.eps14 * j[2], e.eps31 * j[3], e.eps32 * j[4]
+    @staticmethod
+    def gradient(q: Inputs, w: Weights, e: ErrorSignals) -> Gradient:
+        """dE/dw (16): each weight's node error signal times its local derivative, the
+        j of (24) (`local_derivatives`, written out here: this is the hot path)."""
+        return _new(
+            Gradient,
+            (
+                -e[0] * q[0] * math.sin(w[0] * q[0]),
+                -e[1] * q[1] * math.sin(w[1] * q[1]),
+                e[3] * q[2],
+                e[8] * q[3],
+                e[9] * q[4],
+            ),
         )
 
     def jacobian(self, q: Inputs, w: Weights, n: Nodes) -> list[list[float]]:
