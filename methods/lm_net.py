@@ -350,9 +350,11 @@ class LmNet(Method):
         inwards with less than v_around dt of tangential offset, the cost (28) has a
         saddle: with the reference straight behind the obstacle the step slides to the
         sphere's front point and stops there.  The target is then moved along the side
-        direction b (horizontal, left of the outward normal seen from above; or right if
-        the reference already leads that way when the sphere is entered; kept until it is
-        left) until its offset that way is v_around dt.
+        direction until its offset that way is v_around dt.  The direction is chosen when
+        the sphere is entered and kept until it is left: +-b, b = e_z x n (horizontal),
+        with the sign of the reference's offset along b then (the short way round), +b
+        when that offset is nil (an end-effector meeting the sphere head-on passes it on
+        the right of its direction of travel).
         """
         tmin = self.settings.v_around * self.dt
         if tmin <= 0.0:
@@ -378,9 +380,10 @@ class LmNet(Method):
             along = ex * bx + ey * by
             side = self._side[i]
             if side == 0.0:
-                # the way the reference already leads, else left; kept until the sphere
-                # is left, so the slide does not turn back past the symmetric point
-                side = self._side[i] = -1.0 if along <= -tmin else 1.0
+                # the way the reference already leads (the short way round), else +b;
+                # kept until the sphere is left, so the slide does not turn back past
+                # the symmetric point
+                side = self._side[i] = -1.0 if along < -1e-9 else 1.0
             if side * along < tmin:
                 shift = side * tmin - along
                 r = (r[0] + shift * bx, r[1] + shift * by, r[2])
