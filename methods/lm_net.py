@@ -63,7 +63,6 @@ from methods.operation_net import ONES, Inputs, Nodes, OperationNet, Weights
 from robots.model import Robot
 
 RULES = ("corrected", "paper")
-_new = tuple.__new__
 NET_INPUTS = ("reference", "measured")
 FRAMES = ("world", "local")
 # theta and theta2 must stay this far inside (0, pi) [rad]: at the edges the arccos folds
@@ -71,6 +70,7 @@ FRAMES = ("world", "local")
 DOMAIN_MARGIN = 1e-3
 # network output vs robot.ee_position at reset [m]
 GEOMETRY_TOL = 1e-9
+_new = tuple.__new__  # NamedTuple construction without the keyword handling (hot path)
 
 
 @dataclass(frozen=True)
@@ -124,8 +124,8 @@ class LmNetSettings(Settings):
     exact_base: bool = True
     v_around: float = 0.3
     reach_limit: bool = True
-    frame: str = "world"
     reanchor: float = 10.0
+    frame: str = "world"
     frame_offset: float = 1.0
 
     def __post_init__(self) -> None:
