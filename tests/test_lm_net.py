@@ -348,3 +348,28 @@ def test_network_with_geometry_from_the_model_equals_pinocchio():
         if not (0.1 < q.theta < 3.0 and 0.1 < q.theta2 < 3.0):
             continue
         np.testing.assert_allclose(outputs(m.net, q, ONES), robot.ee_position(s), atol=1e-12)
+
+
+def test_obstacle_step_slides_on_the_detection_sphere_instead_of_entering_it():
+    """A reference just behind a sphere: the free Gauss-Newton step would enter it (and
+    be rejected for ever); the obstacle step stops on it and lowers E_p."""
+    m, s0 = make(scenario="obstacle", reach_limit=False, v_around=0.0)
+    q = m._inputs(s0)
+    n = m.net.forward(q, ONES)
+    x = np.array([n.x31, n.x32, n.x33])
+    r_d, beta = 0.3, 5.0
+    ahead = np.array([1.0, 1.0, 0.0]) / math.sqrt(2.0)
+    side = np.array([-1.0, 1.0, 0.0]) / math.sqrt(2.0)
+    # centre 1 mm beyond the sphere's reach, a little to the side; the reference behind it
+    c = x + (r_d + 1e-3) * (0.995 * ahead - 0.0999 * side)
+    r = tuple(x + 0.02 * ahead)
+    m.obstacles = m._near = ((*c, r_d, beta, math.exp(-beta * r_d)),)
+    m._plain = False
+    w = m.proposal(q, ONES, n, r)
+    x_new = outputs(m.net, q, w)
+    assert np.linalg.norm(x_new - c) > r_d - 1e-4  # on the sphere, not in it
+    assert m.cost(m.net.forward(q, w), r) < m.cost(n, r)  # and an improvement
+    # the free step goes in
+    m._near = ()
+    free = outputs(m.net, q, m.proposal(q, ONES, n, r))
+    assert np.linalg.norm(free - c) < r_d - 1e-3
