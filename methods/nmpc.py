@@ -654,8 +654,9 @@ class Nmpc(Method):
             "success": float(stats["success"]),
             "status": float(STATUS_CODES.index(status) if status in STATUS_CODES else -1),
             "fallback": 0.0 if ok else 1.0,
-            "backup_qp": float(retried),
         }
+        if self._backup is not None:
+            info["backup_qp"] = float(retried)
         if self.n_obs:
             info["slack_max"] = float(np.max(self._x[self.ocp.isl]))
         return Command(u, info)
