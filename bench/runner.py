@@ -115,6 +115,8 @@ def _loop(
             T_NS[k + 1] = time.perf_counter_ns() - a
         except MethodFailure as exc:
             status, message = exc.status, f"step {k}: {exc.message}"
+            if status == "diverged":
+                diverged_step = k
             break
         except Exception as exc:
             status, message = "error", f"step {k}: {_describe(exc)}"
