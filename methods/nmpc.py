@@ -588,6 +588,11 @@ class Nmpc(Method):
         self._nlp()
         return self._nlp.stats()
 
+    def _g_node0(self) -> Array:
+        """Obstacle constraints (|p - c|^2 - R_d^2) / 2 R_d [m] at the measured state."""
+        p = self.robot.ee_position(self._p[: self.nx])
+        return np.array([(np.dot(p - c, p - c) - r**2) / (2.0 * r) for c, r in self._obstacles])
+
     def _accepted(self, stats: dict[str, Any]) -> bool:
         res = self._nlp.res
         x = res["x"]
@@ -599,15 +604,19 @@ class Nmpc(Method):
             return False
         # the real-time budget ran out.  Far nodes may keep dynamics defects (later
         # iterations remove them); what must hold is what the plant will see next:
-        # bounds, node 1's dynamics and node 1's obstacle constraints.  A QP solver that
+        # bounds, node 1's dynamics, and node 1 no deeper inside a safety margin than the
+        # measured state is (outside: not inside; inside, the escape can be fast enough
+        # for the linearisation to leave node 1 short of the surface).  A QP solver that
         # silently returns a wrong step fails this test.
         ocp = self.ocp
         g = res["g"]
+        g1 = g[ocp.ig_obs[0]] - x[ocp.isl[0]]  # without the slack
+        deeper = np.maximum(-g1, 0.0) - np.maximum(-self._g_node0(), 0.0)
         viol = max(
             float(np.max(ocp.lbx - x, initial=0.0)),
             float(np.max(x - ocp.ubx, initial=0.0)),
             float(np.max(np.abs(g[ocp.ig_dyn[0]]), initial=0.0)),
-            float(np.max(-g[ocp.ig_obs[0]], initial=0.0)),
+            float(np.max(deeper, initial=0.0)),
         )
         return viol <= self.settings.feas_tol
 
