@@ -4,42 +4,60 @@ The optimal control problem (multiple shooting, built once per run in `reset`):
 
     state  s = [x, y, phi, arm...]          (robots.model's layout)
     input  u = [v, omega, arm rates...]
-    min    sum_k  w_track  h_k/h |p(s_k) - p_ref(t + tau_k)|^2      k = 1..N-1
-             +    w_terminal     |p(s_N) - p_ref(t + tau_N)|^2
+    min    sum_k  w_track    |p(s_k) - r_k|^2                           k = 1..N-1
+             +    w_terminal |p(s_N) - r_N|^2
              +    sum_k h_k/h (w_effort |u_k / u_max|^2 + w_posture |q_k - q_home|^2)
              +    w_rate sum_k |(u_k - u_{k-1}) / u_max|^2              (u_{-1}: last command)
-             +    w_slack sum slack  (+ a small quadratic term)
+             +    w_slack sum (slack + slack^2 / 2)
     s.t.   s_0 = measured state,  s_{k+1} = F(s_k, u_k, h_k)
            u_min <= u_k <= u_max,  q_min <= q_k <= q_max
-           |p(s_k) - c_o|^2 + slack_{k,o} >= (R_o + R_E)^2,  slack >= 0   every node, obstacle
+           (|p(s_k) - c_o|^2 - R_d^2) / (2 R_d) + slack_{k,o} >= 0,  slack >= 0
+                                              every node k = 1..N, obstacle o, R_d = R_o + R_E
 
-F is the plant's own discretisation (exact unicycle arc for a constant input, sinc form
-that stays smooth through omega = 0; arm joints integrate exactly), so a plan that is
-feasible for the model is feasible for the plant.  p(s) comes from
-`methods.casadi_kinematics`, i.e. from the robot's Pinocchio model, for any robot.
+r_k is the reference at the node's time t + tau_k, read ahead through `Reference`.  F is
+the plant's own discretisation (exact unicycle arc for a constant input, in a sinc form
+that stays smooth through omega = 0; arm joints integrate exactly), so a plan feasible
+for the model is feasible for the plant.  p(s) comes from `methods.casadi_kinematics`,
+i.e. from the robot's Pinocchio model, for any registered robot.  The obstacle row is
+|p - c|^2 >= R_d^2 divided by 2 R_d: the same set, in metres near the surface, which keeps
+the QPs well scaled.
 
 Time grid: the first interval is the scenario's control period dt, the others the MPC
 step h (coarser).  The first input is what the plant applies for exactly one period, so
 node 1 is the next measured state: the obstacle constraint there holds on the plant, not
-only on a coarse model of it, and the tracking error at node 1 is what the metric
-measures.  The remaining N-1 intervals of h look about (N-1) h ahead.
+only on a coarse model of it, and the tracking error at node 1 is the one the metric
+measures (hence full weight at every node, not a quadrature weight).  The other N-1
+intervals look (N-1) h ahead.
 
-The slack enters linearly with a large weight (an exact penalty): it stays zero whenever
-the hard constraint can be met and takes only the violation that cannot be avoided
-(e.g. a start inside the safety margin).  Its use is recorded per step.
+The slack has a linear exact-penalty weight, larger than any multiplier the tracking
+term produces: it stays zero whenever the hard constraint can be met and takes only the
+violation that cannot be avoided (a state inside the safety margin, where node 1 is a
+period away).  Its largest value is in the trace (info slack_max).
+
+Reference points inside a detection sphere cannot be tracked; the OCP tracks their
+projection on the sphere (`project_reference`, with a deterministic tie-break for a
+reference through the centre, a saddle a Gauss-Newton method never leaves).
 
 Variants:
 - `solver = "sqp"` (`nmpc`): real-time SQP, CasADi `sqpmethod` with the `qrqp` QP solver
-  and a Gauss-Newton Hessian (J_r^T J_r of the least-squares residual; the exact
-  Hessian adds the concave curvature of the obstacle constraints and makes the QP
-  indefinite), at most `max_iter` iterations per control step, warm-started from the
-  previous plan shifted by one control period.  `max_iter = 1` is the real-time
-  iteration scheme.
+  and a Gauss-Newton Hessian J_r^T J_r (+ hess_reg I) of the least-squares residual (the
+  exact Hessian adds the concave curvature of the obstacle rows and makes the QP
+  indefinite), at most `max_iter` iterations per control step (default 1: the
+  real-time iteration), warm-started from the previous plan shifted by one control
+  period with its multipliers.  A step is kept when it meets `_accepted`; qrqp now and
+  then returns a wrong step without a failure status, and the same step is then retried
+  with proxqp (`backup_qp`).
 - `solver = "ipopt"` (`nmpc_ipopt`): the same problem solved by IPOPT (exact Hessian) to
-  convergence, the accurate reference.
+  convergence (tol), warm-started the same way, the accurate reference.
+
+Numerics per step are buffer calls only: the solvers are built in `reset`, inputs and
+outputs are numpy arrays bound once to CasADi's function buffers (a DM conversion costs
+tens of microseconds per argument).
 
 A failed solve falls back to the previous plan shifted by one period (info fallback = 1);
-`max_failures` consecutive failures end the run as `solver_failure`.
+`max_failures` consecutive failures end the run as `solver_failure`.  Per-step info:
+iterations, success, status (index in STATUS_CODES, -1 other), fallback, backup_qp,
+slack_max.
 """
 
 from __future__ import annotations
@@ -88,7 +106,8 @@ class NmpcSettings(Settings):
         w_effort: Weight of the input, normalised by its limit.
         w_rate: Weight of the input change between intervals, normalised by the limit.
         w_posture: Weight pulling the arm towards its home posture [1/rad^2].
-        w_slack: Linear (exact-penalty) weight of the obstacle slack [1/m^2].
+        w_slack: Exact-penalty weight of the obstacle slack [1/m] (and w_slack/2 [1/m^2] on
+            its square, which keeps the Gauss-Newton Hessian definite).
         hess_reg: Multiple of the identity added to the Gauss-Newton Hessian.
         max_iter: SQP iterations per step: the real-time budget (1: real-time iteration).
         ipopt_max_iter: IPOPT's iteration limit (reaching it is a failed solve).
@@ -153,7 +172,7 @@ class Plan:
         states: Node states, shape (N+1, n_state); row 0 is the measured state.
         inputs: Interval inputs, shape (N, nu).
         ee: End-effector positions at the nodes [m], shape (N+1, 3).
-        slack: Obstacle slacks [m^2], shape (N, n_obstacles), nodes 1..N.
+        slack: Obstacle slacks [m], shape (N, n_obstacles), nodes 1..N.
     """
 
     t: Array
@@ -288,8 +307,8 @@ def build_ocp(robot: Robot, scenario: Scenario, st: NmpcSettings) -> Ocp:
             ubg.append(np.inf)
         prev_s, prev_u = S[k], U[k]
     if no:
-        # a small quadratic term keeps the Gauss-Newton Hessian positive definite in the
-        # slacks; the linear term is the exact penalty
+        # the quadratic term keeps the Gauss-Newton Hessian definite in the slacks (same
+        # weight: a well-scaled QP); the linear term is the exact penalty
         res.append(w_sqrt(st.w_slack) * ca.vertcat(*SL))
     r = ca.vertcat(*res)
     slack_all = ca.vertcat(*SL) if no else ca.SX(0, 1)
