@@ -38,6 +38,7 @@ from bench.errors import SolverFailure
 from bench.scenario import Scenario
 from bench.trajectory import Reference
 from methods.base import Array, Command, Method, Observation, Settings
+from methods.reference_grid import ReferenceGrid
 from robots.model import Robot
 
 
@@ -159,22 +160,13 @@ class PinkIk(Method):
         self.u_cols = np.array([jv, jv + 2, *range(jv + 3, model.nv)])
         self.u_lo, self.u_hi = lim.u_lower, lim.u_upper
         self.failures = 0
-        # the reference on the step grid, as qp_ik does: the comparison is then of the IK
-        self._ref = scenario.reference
-        self._ref_grid = scenario.reference.position(np.arange(scenario.steps + 2) * dt)
+        self.grid = ReferenceGrid(scenario)  # as qp_ik: the comparison is then of the IK
 
     def _set_q(self, s: Array) -> None:
         q = self.q
         q[0], q[1] = s[0], s[1]
         q[2], q[3] = np.cos(s[2]), np.sin(s[2])
         q[4:] = s[3:]
-
-    def target(self, obs: Observation, ref: Reference) -> Array:
-        """Reference position [m] at t + dt (from the grid cached in `reset` when on it)."""
-        k = obs.k + 1
-        if ref is self._ref and 0 <= k < len(self._ref_grid) and obs.t == obs.k * self.dt:
-            return self._ref_grid[k]
-        return ref.position(obs.t + self.dt)
 
     def step(self, obs: Observation, ref: Reference) -> Command:
         st = self.settings
@@ -184,7 +176,7 @@ class PinkIk(Method):
         # the target keeps the frame's current orientation: with orientation cost 0 that
         # part is free anyway, and it makes the log's translation exactly R^T (p_ref - p)
         T = self.data.oMf[self.ee_id]
-        self.frame_task.set_target(pin.SE3(T.rotation, self.target(obs, ref)))
+        self.frame_task.set_target(pin.SE3(T.rotation, self.grid.ahead(obs, ref)))
         try:
             v = pink.solve_ik(
                 conf,

@@ -30,6 +30,7 @@ import numpy as np
 from bench.scenario import Scenario
 from bench.trajectory import Reference
 from methods.base import Array, Command, Method, Observation, Settings
+from methods.reference_grid import ReferenceGrid
 from robots.model import Robot
 
 
@@ -72,6 +73,14 @@ class PinvSettings(Settings):
                 raise ValueError(f"{name} = {getattr(self, name)} must be > 0")
 
 
+def damping2(smin2: float, damping: float, sigma_min: float) -> float:
+    """lambda^2 from the squared smallest singular value: 0 above sigma_min, rising to
+    damping^2 at a singularity (Nakamura & Hanafusa)."""
+    if smin2 >= sigma_min**2:
+        return 0.0
+    return damping**2 * (1.0 - smin2 / sigma_min**2)
+
+
 def damped_pinv_nullspace(A: Array, damping: float, sigma_min: float) -> tuple[Array, Array]:
     """Damped least-squares inverse of A (m x n) and the projector onto its null space,
     from one SVD.
@@ -83,7 +92,7 @@ def damped_pinv_nullspace(A: Array, damping: float, sigma_min: float) -> tuple[A
     U, sv, Vt = np.linalg.svd(A, full_matrices=False)
     m = A.shape[0]
     smin = sv[-1] if sv.size == m else 0.0
-    lam2 = 0.0 if smin >= sigma_min else damping**2 * (1.0 - (smin / sigma_min) ** 2)
+    lam2 = damping2(smin**2, damping, sigma_min)
     inv = (Vt.T * (sv / (sv**2 + lam2 + 1e-300))) @ U.T
     Vr = Vt[sv > 1e-6 * max(sv[0], 1e-300)]
     return inv, np.eye(A.shape[1]) - Vr.T @ Vr
@@ -120,11 +129,12 @@ class PinvNullspace(Method):
         self.q_mid = 0.5 * (lim.q_lower + lim.q_upper)
         self.q_range = lim.q_upper - lim.q_lower
         self.home = robot.home
+        self.eye3 = np.eye(3)
+        self.grid = ReferenceGrid(scenario)
 
     def task_velocity(self, obs: Observation, ref: Reference, p: Array) -> Array:
-        t, dt = obs.t, self.dt
-        p_ref = ref.position(t)
-        ff = (ref.position(t + dt) - p_ref) / dt
+        """Secant feed-forward of the reference over the next period plus feedback [m/s]."""
+        p_ref, ff = self.grid.pair(obs, ref)
         return ff + self.kp * (p_ref - p)
 
     def step(self, obs: Observation, ref: Reference) -> Command:
@@ -197,21 +207,24 @@ class PinvNullspace(Method):
         if fixed.any():
             Jw = Jw.copy()
             Jw[:, fixed] = 0.0
-        if Jo is not None:
-            Jo_w = Jo * w
-            Jo_w[:, fixed] = 0.0
-            Jo_p, N = damped_pinv_nullspace(Jo_w, st.damping, st.sigma_min)
-            uw = Jo_p @ (rates - Jo @ u_fix)
-            A = Jw @ N
-            A_p, NA = damped_pinv_nullspace(A, st.damping, st.sigma_min)
-            uw = uw + A_p @ (xd - Jw @ uw)
-            N = N @ NA  # N projects onto null(Jo) and NA onto null(Jw N): both
-        else:
-            Jw_p, N = damped_pinv_nullspace(Jw, st.damping, st.sigma_min)
-            uw = Jw_p @ xd
-        free = ~fixed
-        uw = uw + N @ np.where(free, z, 0.0)
-        uw[fixed] = 0.0  # e_j of a fixed input lies in every null space: keep it out
+            z = np.where(fixed, 0.0, z)  # e_j of a fixed input lies in every null space
+        if Jo is None:
+            # the common step: uw = z + Jw^T (Jw Jw^T + lambda^2 I)^-1 (xd - Jw z), i.e.
+            # J^+ xd + (I - J^+ J) z without forming the projector (exact for lambda = 0)
+            M = Jw @ Jw.T
+            smin2 = max(float(np.linalg.eigvalsh(M)[0]), 0.0)
+            lam2 = damping2(smin2, st.damping, st.sigma_min)
+            y = np.linalg.solve(M + (lam2 + 1e-12) * self.eye3, xd - Jw @ z)
+            return (z + Jw.T @ y) * w
+        Jo_w = Jo * w
+        Jo_w[:, fixed] = 0.0
+        Jo_p, N = damped_pinv_nullspace(Jo_w, st.damping, st.sigma_min)
+        uw = Jo_p @ (rates - Jo @ u_fix)
+        A = Jw @ N
+        A_p, NA = damped_pinv_nullspace(A, st.damping, st.sigma_min)
+        uw = uw + A_p @ (xd - Jw @ uw)
+        N = N @ NA  # N projects onto null(Jo) and NA onto null(Jw N): both
+        uw = uw + N @ z
         return uw * w
 
     def _position_bounds(self, s: Array) -> tuple[Array, Array]:

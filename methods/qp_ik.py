@@ -65,6 +65,7 @@ from bench.scenario import Scenario
 from bench.trajectory import Reference
 from methods.base import Array, Command, Method, Observation, Settings
 from methods.pinv_nullspace import side_direction
+from methods.reference_grid import ReferenceGrid
 from robots.model import Robot
 
 INF = 1e30  # OSQP's infinity
@@ -178,11 +179,7 @@ class QpIk(Method):
         self.active = np.zeros(m, dtype=bool)
         self.failures = 0
 
-        # the reference on the step grid: Reference.position costs 2.5 us a call (scalar
-        # t), two a step would be ~20 % of this method's step
-        self._ref = scenario.reference
-        self._ref_grid = scenario.reference.position(np.arange(scenario.steps + 2) * dt)
-        self._ff_grid = np.diff(self._ref_grid, axis=0) / dt
+        self.grid = ReferenceGrid(scenario)
         # the base's input bounds never change; the arm's are set per step
         self.l[3:5], self.u[3:5] = self.u_lo[:2], self.u_hi[:2]
         # views and constants for `build`: slicing and temporaries cost ~0.3 us each
@@ -257,15 +254,6 @@ class QpIk(Method):
         self._solver = self._osqp._solver
 
     # --- the problem ---------------------------------------------------------------
-    def reference_pair(self, obs: Observation, ref: Reference) -> tuple[Array, Array]:
-        """Reference position [m] at t and its secant [m/s] over [t, t + dt] (from the
-        grid cached in `reset` when obs is on it)."""
-        k = obs.k
-        if ref is self._ref and 0 <= k < len(self._ff_grid) and obs.t == k * self.dt:
-            return self._ref_grid[k], self._ff_grid[k]
-        p_ref = ref.position(obs.t)
-        return p_ref, (ref.position(obs.t + self.dt) - p_ref) / self.dt
-
     def build(self, obs: Observation, ref: Reference) -> Array:
         """Fill the dense QP (self.P_diag, q_lin, A, l, u) for this step; return p [m].
 
@@ -282,7 +270,7 @@ class QpIk(Method):
         )
         J = Jf[:3, self._u_cols]  # w.r.t. u: vx = v, vy = 0, wz = omega
         p = self._data.oMf[self._fid].translation
-        p_ref, ff = self.reference_pair(obs, ref)
+        p_ref, ff = self.grid.pair(obs, ref)
         xd = self._xd
         np.subtract(p_ref, p, out=xd)
         xd *= self.kp

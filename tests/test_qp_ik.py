@@ -238,14 +238,3 @@ def test_the_observer_adds_last_steps_overestimate_and_never_asks_more_than_hold
     method.build(Observation(5, 5 * sc.dt, s.copy()), sc.reference)
     d = np.linalg.norm(robot.ee_position(s) - c)
     assert method.l[r] == pytest.approx(-method.k_damper * (d - d_s), rel=1e-9)
-
-
-def test_reference_cache_matches_the_reference_on_and_off_the_grid():
-    method, sc, s0 = reset_method({}, "circle")
-    ref = sc.reference
-    for k, t in [(0, 0.0), (7, 7 * sc.dt), (7, 0.0712), (sc.steps, sc.steps * sc.dt)]:
-        p_ref, ff = method.reference_pair(Observation(k, t, s0), ref)
-        np.testing.assert_allclose(p_ref, ref.position(t), atol=1e-12)
-        np.testing.assert_allclose(
-            ff, (ref.position(t + sc.dt) - ref.position(t)) / sc.dt, atol=1e-9
-        )
