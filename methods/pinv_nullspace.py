@@ -131,6 +131,12 @@ class PinvNullspace(Method):
         self.home = robot.home
         self.eye3 = np.eye(3)
         self.grid = ReferenceGrid(scenario)
+        self._no_fixed = np.zeros(robot.nu, dtype=bool)
+        self._zeros = np.zeros(robot.nu)
+        edge = st.limit_margin * self.q_range
+        self._edge_lo = robot.limits.q_lower + edge
+        self._edge_hi = robot.limits.q_upper - edge
+        self._k_edge = st.k_limits / edge
 
     def task_velocity(self, obs: Observation, ref: Reference, p: Array) -> Array:
         """Secant feed-forward of the reference over the next period plus feedback [m/s]."""
@@ -164,22 +170,30 @@ class PinvNullspace(Method):
             rates.append(rate)
 
         Jo = np.vstack(rows) if rows else None
-        lo, hi = self._position_bounds(s)
-        z = self._secondary(s) / self.w_isqrt
-        # Saturation in the null space (Flacco, De Luca & Khatib 2012): an input that
-        # would leave its bounds is fixed at the bound and the rest re-solved, so one
-        # slow joint does not scale the whole command down.
-        fixed = np.zeros(self.robot.nu, dtype=bool)
-        u_fix = np.zeros(self.robot.nu)
-        for _ in range(self.robot.nu):
-            u = self._solve(Jw, xd - J @ u_fix, Jo, np.asarray(rates), fixed, u_fix, z) + u_fix
-            over = np.maximum(u - hi, lo - u)
-            over[fixed] = 0.0
-            if not self.settings.saturate_in_nullspace or over.max() <= 1e-12:
-                break
-            j = int(np.argmax(over))
-            fixed[j] = True
-            u_fix[j] = min(max(u[j], lo[j]), hi[j])
+        rates_a = np.asarray(rates)
+        z = self._secondary(s)
+        fixed = self._no_fixed
+        u = self._solve(Jw, xd, Jo, rates_a, fixed, self._zeros, z)
+        q_next = s[3:] + u[2:] * self.dt
+        lim = self.robot.limits
+        if st.saturate_in_nullspace and (
+            (q_next < lim.q_lower).any() or (q_next > lim.q_upper).any()
+        ):
+            # Saturation in the null space (Flacco, De Luca & Khatib 2012): a joint that
+            # would cross its position limit within dt is fixed at the limit and the
+            # others re-solved, so the task goes on with the remaining inputs.
+            lo, hi = self._position_bounds(s)
+            fixed = fixed.copy()
+            u_fix = np.zeros(self.robot.nu)
+            for _ in range(self.robot.n_arm):
+                over = np.maximum(u - hi, lo - u)
+                over[fixed] = 0.0
+                if over.max() <= 1e-12:
+                    break
+                j = int(np.argmax(over))
+                fixed[j] = True
+                u_fix[j] = min(max(u[j], lo[j]), hi[j])
+                u = self._solve(Jw, xd - J @ u_fix, Jo, rates_a, fixed, u_fix, z) + u_fix
         scale = 1.0
         if st.scale_to_limits:
             lim = self.robot.limits
@@ -240,14 +254,11 @@ class PinvNullspace(Method):
         return lo, hi
 
     def _secondary(self, s: Array) -> Array:
-        """Desired input of the null-space terms: posture and joint-limit repulsion."""
-        st = self.settings
+        """Null-space preference in weighted coordinates: posture pull and joint-limit
+        repulsion (acting within `limit_margin` of either limit)."""
         q = s[3:]
         z = np.zeros(self.robot.nu)
-        qd = -st.k_posture * (q - self.home)
-        edge = st.limit_margin * self.q_range
-        lo = self.robot.limits.q_lower + edge
-        hi = self.robot.limits.q_upper - edge
-        qd += st.k_limits * (np.maximum(lo - q, 0.0) - np.maximum(q - hi, 0.0)) / edge
-        z[2:] = qd
-        return z
+        z[2:] = self.settings.k_posture * (self.home - q) + self._k_edge * (
+            np.clip(q, self._edge_lo, self._edge_hi) - q
+        )
+        return z / self.w_isqrt
