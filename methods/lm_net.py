@@ -59,6 +59,7 @@ from bench.errors import MethodFailure, OutOfDomain
 from bench.scenario import Scenario
 from bench.trajectory import Reference
 from methods.base import Array, Command, Method, Observation, Settings
+from methods.obstacle_geometry import side_direction_xy, side_sign
 from methods.operation_net import ONES, Inputs, Nodes, OperationNet, Weights
 from robots.model import Robot
 
@@ -371,19 +372,14 @@ class LmNet(Method):
             ex, ey, ez = r[0] - x, r[1] - y, r[2] - z
             if ex * nx + ey * ny + ez * nz >= 0.0:
                 continue  # the reference leads out of the sphere
-            # side direction b = e_z x n (horizontal, left of n), or x if n is vertical
-            bx, by = -ny, nx
-            nb = math.hypot(bx, by)
-            if nb < 1e-9:
-                bx, by, nb = 1.0, 0.0, 1.0
-            bx, by = bx / nb, by / nb
+            bx, by = side_direction_xy(nx, ny)
             along = ex * bx + ey * by
             side = self._side[i]
             if side == 0.0:
                 # the way the reference already leads (the short way round), else +b;
                 # kept until the sphere is left, so the slide does not turn back past
                 # the symmetric point
-                side = self._side[i] = -1.0 if along < -1e-9 else 1.0
+                side = self._side[i] = side_sign(along)
             if side * along < tmin:
                 shift = side * tmin - along
                 r = (r[0] + shift * bx, r[1] + shift * by, r[2])

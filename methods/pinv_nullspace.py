@@ -30,6 +30,7 @@ import numpy as np
 from bench.scenario import Scenario
 from bench.trajectory import Reference
 from methods.base import Array, Command, Method, Observation, Settings
+from methods.obstacle_geometry import signed_side_direction
 from methods.reference_grid import ReferenceGrid
 from robots.model import Robot
 
@@ -103,15 +104,6 @@ def damped_pinv(A: Array, damping: float, sigma_min: float) -> Array:
     return damped_pinv_nullspace(A, damping, sigma_min)[0]
 
 
-def side_direction(n: Array) -> Array:
-    """Deterministic tie-break direction perpendicular to n: left of n seen from above."""
-    b = np.cross([0.0, 0.0, 1.0], n)
-    nb = np.linalg.norm(b)
-    if nb < 1e-9:
-        return np.array([1.0, 0.0, 0.0])
-    return b / nb
-
-
 class PinvNullspace(Method):
     Settings = PinvSettings
 
@@ -162,10 +154,8 @@ class PinvNullspace(Method):
                 continue  # tracking already moves away fast enough
             xt = xd - (n @ xd) * n
             if np.linalg.norm(xt) < st.v_around:
-                b = side_direction(n)
-                sign = -1.0 if xt @ b < -1e-9 else 1.0
-                xt_b = xt @ (sign * b)
-                xd = xd + sign * b * (st.v_around - max(xt_b, 0.0))
+                sb = signed_side_direction(n, xt)
+                xd = xd + sb * (st.v_around - max(xt @ sb, 0.0))
             rows.append(n @ J)
             rates.append(rate)
 

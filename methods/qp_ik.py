@@ -64,7 +64,7 @@ from bench.errors import SolverFailure
 from bench.scenario import Scenario
 from bench.trajectory import Reference
 from methods.base import Array, Command, Method, Observation, Settings
-from methods.pinv_nullspace import side_direction
+from methods.obstacle_geometry import signed_side_direction
 from methods.reference_grid import ReferenceGrid
 from robots.model import Robot
 
@@ -305,9 +305,7 @@ class QpIk(Method):
                 xt = xd - xn * n
                 nt = math.sqrt(xt @ xt)
                 if nt < st.v_tie:
-                    b = side_direction(n)
-                    sign = -1.0 if xt @ b < -1e-9 else 1.0
-                    xd += (sign * (st.v_tie - nt)) * b
+                    xd += signed_side_direction(n, xt) * (st.v_tie - nt)
 
         self._A_J[:] = J
         self._xd_lo[:] = xd
