@@ -32,6 +32,16 @@ def split_names(value: str, universe: Sequence[str], kind: str) -> list[str]:
     return names
 
 
+def seed_type(value: str) -> int:
+    try:
+        seed = int(value)
+    except ValueError:
+        raise UsageError(f"--seed {value!r}: must be a non-negative integer") from None
+    if seed < 0:
+        raise UsageError(f"--seed {value!r}: must be a non-negative integer")
+    return seed
+
+
 def parse_sets(items: Sequence[str]) -> dict[str, str]:
     out: dict[str, str] = {}
     for item in items:
@@ -93,7 +103,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--method", required=True, help="NAME, NAME,NAME or all")
     r.add_argument("--scenario", required=True, help="NAME, NAME,NAME, all, or a path to a .toml")
     r.add_argument("--robot", default=None, help="run on this robot instead of the scenario's")
-    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--seed", type=seed_type, default=0, help="non-negative integer (default 0)")
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a method setting (repeatable)")  # fmt: skip
     r.add_argument("--out", default=str(DEFAULT_OUT), help="results folder (default results/)")

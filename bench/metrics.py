@@ -36,9 +36,15 @@ def obstacle_distances(trace: pd.DataFrame, scenario: Scenario) -> np.ndarray:
     return np.min(np.vstack(d), axis=0)
 
 
-def timing_metrics(step_time_ns: np.ndarray, dt: float, warmup: int) -> dict[str, float]:
-    """Step-time statistics [us] of `method.step` alone, the first `warmup` steps excluded."""
-    t = step_time_ns[warmup:] if step_time_ns.size > warmup else step_time_ns
+WARMUP_STEPS = 5  # the first steps' times (caches, lazy set-up) are not the steady state
+
+
+def timing_metrics(
+    step_time_ns: np.ndarray, dt: float, warmup: int = WARMUP_STEPS
+) -> dict[str, float]:
+    """Step-time statistics [us] of `method.step` alone, the first `warmup` steps excluded
+    (NaN when the run had no more steps than that)."""
+    t = step_time_ns[warmup:]
     if t.size == 0:
         return {
             "step_time_median_us": np.nan,

@@ -22,10 +22,11 @@ import pinocchio as pin
 from tqdm import tqdm
 
 from bench.errors import MethodFailure, UsageError
+from bench.metrics import WARMUP_STEPS
 from bench.provenance import environment_id, git_state, now_utc
 from bench.results import write_meta
 from bench.runner import run, settings_json
-from bench.scenario import load_scenario
+from bench.scenario import initial_state, load_scenario, scenario_for_robot
 from methods.base import Method, Observation
 from methods.registry import make_method
 from robots.model import Robot, load_robot
@@ -81,11 +82,7 @@ def measure(
 ) -> pd.DataFrame:
     sc = load_scenario(scenario_name)
     robot = load_robot(robot_name)
-    if robot.name != sc.robot:
-        import dataclasses
-
-        sc = dataclasses.replace(sc, initial=None)
-    from bench.scenario import initial_state
+    sc = scenario_for_robot(sc, robot.name)
 
     states, times = record_states(driver, sc, robot_name)
     s0 = initial_state(sc, robot)
@@ -119,7 +116,10 @@ def measure(
                     a = time.perf_counter_ns()
                     steppers[n](obs, ref)
                     samples[n].append(time.perf_counter_ns() - a)
-                except Exception as exc:  # stop timing a method that fails; keep its row
+                except MethodFailure as exc:  # stop timing a method that fails; keep its row
+                    status[n] = (exc.status, f"step {k}: {exc.message}")
+                    del steppers[n]
+                except Exception as exc:
                     status[n] = ("error", f"step {k}: {type(exc).__name__}: {exc}")
                     del steppers[n]
             bar.update(1)
@@ -127,7 +127,7 @@ def measure(
     commit, dirty = git_state()
     rows = []
     for n in [FLOOR, *names]:
-        t = np.asarray(samples.get(n, []), dtype=float)[5:] / 1e3  # 5 warm-up steps
+        t = np.asarray(samples.get(n, []), dtype=float)[WARMUP_STEPS:] / 1e3
         st, msg = status[n]
         rows.append(
             {
@@ -168,7 +168,7 @@ def main(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     df.to_csv(out / PERF_FILE, index=False, float_format="%.6g")
-    write_meta(out)
+    write_meta(out, latest="latest_perf")
     show = df[
         [
             "method",

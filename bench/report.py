@@ -35,7 +35,15 @@ from bench.report_doc import (
     to_html,
     to_markdown,
 )
-from bench.results import META_FILE, RUNS_FILE, SCHEMA, load_runs, load_trace, typed
+from bench.results import (
+    CONTRACT_COLUMNS,
+    META_FILE,
+    RUNS_FILE,
+    SCHEMA,
+    load_runs,
+    load_trace,
+    typed,
+)
 from bench.scenario import Scenario, load_scenario, load_scenario_file, scenario_names
 
 REPORT_MD = "report.md"
@@ -74,10 +82,6 @@ def load_meta(folder: Path) -> dict | None:
 
 
 # DESIGN.md's runs.csv contract; the other SCHEMA columns were added over time
-CONTRACT_COLUMNS = ("run_id", "method", "settings", "scenario", "robot", "seed", "status", "success",
-                    "steps", "dt_s", "rms_error_m", "max_error_m", "final_error_m",
-                    "min_obstacle_distance_m", "step_time_median_us", "step_time_p95_us",
-                    "step_time_max_us", "deadline_miss_rate", "saturation_rate")  # fmt: skip
 
 
 @dataclass(frozen=True)

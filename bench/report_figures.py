@@ -30,7 +30,8 @@ from matplotlib.patches import Circle  # noqa: E402
 from bench.scenario import Scenario  # noqa: E402
 
 DPI = 100
-WARMUP_STEPS = 5  # as bench.runner: the first steps' times are not the method's steady state
+from bench.metrics import WARMUP_STEPS  # noqa: E402
+
 _LINESTYLES = ("-", "--", "-.", ":")
 
 

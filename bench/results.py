@@ -3,8 +3,11 @@ provenance file `runs.meta.json` beside it, and per-run traces under `traces/`."
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
+import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +23,13 @@ TRACE_DIR = "traces"
 STATUSES = ("ok", "diverged", "solver_failure", "error")
 KEY = ("method", "settings", "scenario", "robot", "seed")
 
-# column -> dtype; the first block is DESIGN.md's contract, the rest extends it
+# DESIGN.md's contract: outside tools rely on these columns, in this order
+CONTRACT_COLUMNS = ("run_id", "method", "settings", "scenario", "robot", "seed", "status",
+                    "success", "steps", "dt_s", "rms_error_m", "max_error_m", "final_error_m",
+                    "min_obstacle_distance_m", "step_time_median_us", "step_time_p95_us",
+                    "step_time_max_us", "deadline_miss_rate", "saturation_rate")  # fmt: skip
+
+# column -> dtype; the contract columns first, then the extensions
 SCHEMA: dict[str, str] = {
     "run_id": "string",
     "method": "string",
@@ -56,6 +65,10 @@ SCHEMA: dict[str, str] = {
     "env_id": "string",
     "created_utc": "string",
 }
+
+
+if tuple(SCHEMA)[: len(CONTRACT_COLUMNS)] != CONTRACT_COLUMNS:
+    raise ImportError("bench.results: SCHEMA must start with CONTRACT_COLUMNS")
 
 
 def run_id(method: str, settings: str, scenario: str, robot: str, seed: int) -> str:
@@ -117,20 +130,29 @@ def merge_rows(old: pd.DataFrame | None, new: pd.DataFrame) -> pd.DataFrame:
 
 
 def save_runs(out_dir: Path, rows: pd.DataFrame) -> Path:
-    """Merge `rows` into `out_dir/runs.csv` and record provenance in `runs.meta.json`."""
+    """Merge `rows` into `out_dir/runs.csv` and record provenance in `runs.meta.json`.
+
+    The read-merge-write holds an exclusive lock, so two `bench run` into one folder do
+    not lose each other's rows, and the file is replaced atomically.
+    """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / RUNS_FILE
-    old = load_runs(out_dir) if path.exists() else None
-    merged = merge_rows(old, rows)
-    tmp = path.with_suffix(".csv.tmp")
-    merged.to_csv(tmp, index=False, float_format="%.9g")
-    tmp.replace(path)
-    write_meta(out_dir)
+    with open(out_dir / ".runs.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        old = load_runs(out_dir) if path.exists() else None
+        merged = merge_rows(old, rows)
+        fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=".runs.", suffix=".csv")
+        with os.fdopen(fd, "w") as fh:
+            merged.to_csv(fh, index=False, float_format="%.9g")
+        os.replace(tmp, path)
+        write_meta(out_dir)
     return path
 
 
-def write_meta(out_dir: Path) -> None:
+def write_meta(out_dir: Path, latest: str = "latest") -> None:
+    """Record this process's environment in `runs.meta.json`; `latest` names the entry
+    saying who wrote last ("latest" for runs.csv, "latest_perf" for perf.csv)."""
     meta_path = Path(out_dir) / META_FILE
     meta: dict = {}
     if meta_path.exists():
@@ -142,16 +164,16 @@ def write_meta(out_dir: Path) -> None:
     commit, dirty = git_state()
     envs = meta.get("environments", {})
     envs[environment_id(env)] = env
-    meta = {
-        "about": "provenance of runs.csv: each row's env_id keys an entry of environments",
-        "latest": {
-            "commit": commit,
-            "dirty": dirty,
-            "date": now_utc(),
-            "env_id": environment_id(env),
-        },
-        "environments": envs,
+    meta["about"] = (
+        "provenance of runs.csv and perf.csv: each row's env_id keys an entry of environments"
+    )
+    meta[latest] = {
+        "commit": commit,
+        "dirty": dirty,
+        "date": now_utc(),
+        "env_id": environment_id(env),
     }
+    meta["environments"] = envs
     meta_path.write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n")
 
 

@@ -20,13 +20,11 @@ from bench import metrics
 from bench.errors import BenchError, MethodFailure
 from bench.plant import Plant
 from bench.provenance import environment_id, git_state, now_utc
-from bench.results import run_id
-from bench.scenario import Scenario, initial_state
-from methods.base import Method, Observation, settings_dict
+from bench.results import STATUSES, run_id
+from bench.scenario import Scenario, initial_state, scenario_for_robot
+from methods.base import Command, Method, Observation, settings_dict
 from methods.registry import make_settings, method_class
 from robots.model import Robot, load_robot
-
-WARMUP_STEPS = 5
 
 
 @dataclass(frozen=True)
@@ -56,17 +54,9 @@ def run(
     if method is None:
         method = method_class(method_name)(settings)
     robot = load_robot(robot_name or scenario.robot)
-    if robot.name != scenario.robot and scenario.initial is not None:
-        # the explicit start pose belongs to the scenario's own robot
-        scenario = _without_initial(scenario)
+    scenario = scenario_for_robot(scenario, robot.name)
     s = initial_state(scenario, robot)
     return _loop(method_name, method, settings, scenario, robot, s, seed)
-
-
-def _without_initial(scenario: Scenario) -> Scenario:
-    import dataclasses
-
-    return dataclasses.replace(scenario, initial=None)
 
 
 def _loop(
@@ -94,7 +84,7 @@ def _loop(
         setup_ms = (time.perf_counter_ns() - t0) / 1e6
     except MethodFailure as exc:
         setup_ms = (time.perf_counter_ns() - t0) / 1e6
-        status, message = exc.status, exc.message
+        status, message = _failure_status(exc), exc.message
         n = 0
     except Exception as exc:  # a method's bug is its row, not our crash
         setup_ms = (time.perf_counter_ns() - t0) / 1e6
@@ -114,17 +104,18 @@ def _loop(
             cmd = method.step(obs, ref)
             T_NS[k + 1] = time.perf_counter_ns() - a
         except MethodFailure as exc:
-            status, message = exc.status, f"step {k}: {exc.message}"
+            status, message = _failure_status(exc), f"step {k}: {exc.message}"
             if status == "diverged":
                 diverged_step = k
             break
         except Exception as exc:
             status, message = "error", f"step {k}: {_describe(exc)}"
             break
-        u = np.asarray(cmd.u, dtype=float)
-        if u.shape != (nu,):
-            status, message = "error", f"step {k}: command has shape {u.shape}, expected ({nu},)"
+        problem = _check_command(cmd, nu)
+        if problem:
+            status, message = "error", f"step {k}: {problem}"
             break
+        u = np.asarray(cmd.u, dtype=float)
         if not np.all(np.isfinite(u)):
             status, message, diverged_step = "diverged", f"step {k}: non-finite command", k
             break
@@ -145,6 +136,27 @@ def _loop(
     row = _row(name, settings, sc, robot, seed, status, message, trace, T_NS[1 : done + 1],
                SAT[1 : done + 1], diverged_step, setup_ms, infos)  # fmt: skip
     return RunResult(row=row, trace=trace)
+
+
+def _check_command(cmd: object, nu: int) -> str:
+    """What is wrong with a method's return value ("" if nothing)."""
+    if not isinstance(cmd, Command):
+        return f"step returned {type(cmd).__name__}, expected methods.base.Command"
+    try:
+        u = np.asarray(cmd.u, dtype=float)
+    except (TypeError, ValueError) as exc:
+        return f"command u is not numeric: {exc}"
+    if u.shape != (nu,):
+        return f"command has shape {u.shape}, expected ({nu},)"
+    if not isinstance(cmd.info, dict) or not all(
+        isinstance(v, int | float | np.integer | np.floating) for v in cmd.info.values()
+    ):
+        return "command info must be a dict of scalars"
+    return ""
+
+
+def _failure_status(exc: MethodFailure) -> str:
+    return exc.status if exc.status in STATUSES else "error"
 
 
 def _describe(exc: BaseException) -> str:
@@ -201,7 +213,7 @@ def _row(name, settings, sc, robot, seed, status, message, trace, t_ns, sat, div
             if sc.obstacles and len(trace)
             else np.nan
         ),
-        **metrics.timing_metrics(t_ns, sc.dt, WARMUP_STEPS),
+        **metrics.timing_metrics(t_ns, sc.dt),
         "saturation_rate": float(np.mean(sat)) if sat.size else np.nan,
         "message": message,
         "steps_planned": sc.steps,

@@ -8,6 +8,7 @@ a run's `success` column (defaults below).
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import re
@@ -213,6 +214,8 @@ def parse_scenario(text: str, source: str) -> Scenario:
     dt = c.number(doc["dt"], "dt", positive=True)
     if dt > duration:
         raise c.fail("dt", doc["dt"], f"must be <= duration ({duration})")
+    if abs(duration / dt - round(duration / dt)) > 1e-9 * max(1.0, duration / dt):
+        raise c.fail("dt", doc["dt"], f"must divide duration ({duration}) into whole steps")
     reference = _trajectory(c, c.table(doc["trajectory"], "trajectory"), duration)
 
     obstacles = []
@@ -249,7 +252,12 @@ def parse_scenario(text: str, source: str) -> Scenario:
     c.keys(succ, "success.", set(fields), set())
     success = Success(
         **{
-            k: c.number(v, f"success.{k}", nonneg=k != "min_obstacle_distance_m")
+            k: c.number(
+                v,
+                f"success.{k}",
+                nonneg=k != "min_obstacle_distance_m",
+                positive=k == "diverge_error_m",
+            )
             for k, v in succ.items()
         }
     )
@@ -288,7 +296,11 @@ def load_scenario_file(path: Path) -> Scenario:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ScenarioError(
-            str(path), "(file)", str(path), f"cannot read: {exc.strerror}"
+            str(path),
+            "(file)",
+            str(path),
+            f"cannot read: {exc.strerror} (a scenario is a path to a .toml file or one of: "
+            f"{', '.join(scenario_names())})",
         ) from None
     except UnicodeDecodeError:
         raise ScenarioError(str(path), "(file)", str(path), "not UTF-8 text") from None
@@ -317,6 +329,14 @@ def load_scenario(name_or_path: str) -> Scenario:
     return sc
 
 
+def scenario_for_robot(scenario: Scenario, robot_name: str) -> Scenario:
+    """The scenario as run on `robot_name`: an explicit start pose belongs to the
+    scenario's own robot, so on another robot the start is computed."""
+    if robot_name == scenario.robot or scenario.initial is None:
+        return scenario
+    return dataclasses.replace(scenario, initial=None)
+
+
 def initial_state(scenario: Scenario, robot: Robot) -> np.ndarray:  # noqa: F821
     """Start state s0 = [x, y, phi, arm...] of the robot for the scenario.
 
@@ -328,6 +348,16 @@ def initial_state(scenario: Scenario, robot: Robot) -> np.ndarray:  # noqa: F821
     from robots.model import Robot  # noqa: F401  (type only)
 
     if scenario.initial is not None:
+        lim = robot.limits
+        arm = scenario.initial.arm
+        for i, (q, lo, hi) in enumerate(zip(arm, lim.q_lower, lim.q_upper, strict=True)):
+            if not lo <= q <= hi:
+                raise ScenarioError(
+                    scenario.source,
+                    f"initial.arm[{i}]",
+                    q,
+                    f"outside joint {robot.joint_names[i]!r}'s limits [{lo:.4g}, {hi:.4g}]",
+                )
         return robot.state(scenario.initial.base, scenario.initial.arm)
     p0 = scenario.reference.position(0.0)
     d = scenario.reference.initial_direction()

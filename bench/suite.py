@@ -69,6 +69,19 @@ def split_overrides(overrides: dict[str, str], methods: list[str]) -> dict[str, 
     return per
 
 
+def check_out_dir(out_dir: Path) -> None:
+    """Fail before any run if results cannot be written to `out_dir`."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError(f"--out {out_dir}: exists and is not a folder")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        probe = out_dir / ".write_test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise UsageError(f"--out {out_dir}: cannot write there ({exc.strerror})") from None
+
+
 def run_suite(
     methods: str,
     scenarios: str,
@@ -87,10 +100,15 @@ def run_suite(
     if robot is not None:
         get_spec(robot)
     per = split_overrides(overrides or {}, names)
+    check_out_dir(out_dir)
     jobs = [(m, sc) for sc in scs for m in names]
     existing: set[str] = set()
-    if not rerun and (out_dir / "runs.csv").exists():
-        existing = set(load_runs(out_dir)["run_id"])
+    previous: dict[str, str] = {}
+    if (out_dir / "runs.csv").exists():
+        old = load_runs(out_dir)
+        previous = dict(zip(old["run_id"], old["scenario_sha256"], strict=True))
+        if not rerun:
+            existing = set(previous)
     rows = []
     bar = tqdm(jobs, desc="runs", unit="run", disable=quiet or len(jobs) < 2, file=sys.stderr)
     for m, sc in bar:
@@ -99,6 +117,12 @@ def run_suite(
         rid = run_id(m, settings_json(make_settings(m, per[m])), sc.name, rname, seed)
         if rid in existing:
             continue
+        if rid in previous and previous[rid] != sc.sha256:
+            tqdm.write(
+                f"bench: note: replacing the row of {m} on {sc.name!r}, which came from a "
+                f"different scenario file ({sc.source})",
+                file=sys.stderr,
+            )
         result = run(m, sc, overrides=per[m], robot_name=robot, seed=seed)
         row = dict(result.row)
         row["trace"] = save_trace(out_dir, row["run_id"], result.trace)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -116,9 +117,12 @@ def _coerce(cls_name: str, key: str, raw: Any, default: Any) -> Any:
             raise UsageError(f"setting {key}={raw!r} for {cls_name}: must be an integer") from None
     if isinstance(default, float):
         try:
-            return float(raw)
+            value = float(raw)
         except (TypeError, ValueError):
             raise UsageError(f"setting {key}={raw!r} for {cls_name}: must be a number") from None
+        if not math.isfinite(value):
+            raise UsageError(f"setting {key}={raw!r} for {cls_name}: must be a finite number")
+        return value
     return str(raw)
 
 

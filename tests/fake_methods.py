@@ -32,3 +32,22 @@ class NanCommand(Boom):
         if obs.k >= self.settings.fail_at:
             u[0] = np.nan
         return Command(u)
+
+
+class BareArray(Boom):
+    """Returns an ndarray instead of a Command (a common slip in a user's first method)."""
+
+    def step(self, obs, ref):
+        return np.zeros(self.nu)
+
+
+class BadInfo(Boom):
+    def step(self, obs, ref):
+        return Command(np.zeros(self.nu), info=None)
+
+
+class OddStatus(Boom):
+    def step(self, obs, ref):
+        from bench.errors import MethodFailure
+
+        raise MethodFailure("exploded", "not a runs.csv status")

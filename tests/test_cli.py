@@ -38,6 +38,21 @@ def bench(*args: str) -> subprocess.CompletedProcess:
         (["run", "--method", "pinv_nullspace", "--scenario", "missing.toml"], "missing.toml"),
         (["run", "--scenario", "line"], "required: --method"),
         (["frobnicate"], "invalid choice"),
+        (
+            ["run", "--method", "pinv_nullspace", "--scenario", "line", "--seed", "-1"],
+            "non-negative integer",
+        ),
+        (
+            ["run", "--method", "pinv_nullspace", "--scenario", "line", "--set", "kp=nan"],
+            "finite number",
+        ),
+        (
+            ["run", "--method", "pinv_nullspace", "--scenario", "line", "--out", "/dev/null"],
+            "not a folder",
+        ),
+        (["perf", "--methods", "nope"], "unknown method 'nope'"),
+        (["perf", "--repeats", "0"], "must be >= 1"),
+        (["report", "--in", "/nonexistent_dir"], "/nonexistent_dir"),
     ],
 )
 def test_usage_errors_exit_2_with_one_line(args, fragment):

@@ -20,6 +20,8 @@ def fake_methods(monkeypatch):
     monkeypatch.setitem(
         registry.METHODS, "nan_cmd", MethodEntry("nan_cmd", "tests.fake_methods", "NanCommand")
     )
+    for name, cls in [("bare", "BareArray"), ("bad_info", "BadInfo"), ("odd", "OddStatus")]:
+        monkeypatch.setitem(registry.METHODS, name, MethodEntry(name, "tests.fake_methods", cls))
 
 
 def test_a_method_that_raises_is_an_error_row_and_the_others_complete(fake_methods, tmp_path):
@@ -54,16 +56,37 @@ def test_rows_merge_by_key_and_settings_are_recorded(tmp_path):
     assert runs["commit"].iloc[0]
 
 
+def test_malformed_commands_and_odd_statuses_are_error_rows(fake_methods, tmp_path):
+    df = run_suite("bare,bad_info,odd,pinv_nullspace", "line", out_dir=tmp_path, quiet=True)
+    by = df.set_index("method")
+    assert (
+        by.loc["bare", "status"] == "error"
+        and "expected methods.base.Command" in by.loc["bare", "message"]
+    )
+    assert (
+        by.loc["bad_info", "status"] == "error"
+        and "dict of scalars" in by.loc["bad_info", "message"]
+    )
+    assert (
+        by.loc["odd", "status"] == "error" and "not a runs.csv status" in by.loc["odd", "message"]
+    )
+    assert by.loc["pinv_nullspace", "status"] == "ok"
+    assert len(load_runs(tmp_path)) == 4
+
+
 def test_metrics_follow_design_definitions():
     sc = load_scenario("obstacle")
     res = run("pinv_nullspace", sc)
     tr = res.trace
-    e = tr["error_m"].to_numpy()[1:]
+    # recomputed from the end-effector and the reference, not from the runner's error column
+    np.testing.assert_allclose(tr["t_s"], np.arange(len(tr)) * sc.dt)
+    P = tr[["ee_x", "ee_y", "ee_z"]].to_numpy()
+    e = np.linalg.norm(P - sc.reference.position(tr["t_s"].to_numpy()), axis=1)[1:]
     assert res.row["rms_error_m"] == pytest.approx(np.sqrt(np.mean(e**2)))
     assert res.row["final_error_m"] == pytest.approx(e[-1])
     p = tr[["ee_x", "ee_y", "ee_z"]].to_numpy()
     d = np.linalg.norm(p - np.array(sc.obstacles[0].center), axis=1) - sc.obstacles[0].radius
-    assert res.row["min_obstacle_distance_m"] == pytest.approx(d.min())
+    assert res.row["min_obstacle_distance_m"] == pytest.approx(d[1:].min())
     assert res.row["steps"] == 1000 and res.row["dt_s"] == 0.01
     assert 0 <= res.row["deadline_miss_rate"] <= 1
     assert res.row["step_time_median_us"] > 0

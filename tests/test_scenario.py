@@ -137,3 +137,12 @@ def test_trajectory_kinds_and_timings():
         t = 0.37 * sc.duration
         fd = (sc.reference.position(t + 1e-6) - sc.reference.position(t - 1e-6)) / 2e-6
         np.testing.assert_allclose(fd, sc.reference.velocity(t), atol=1e-6)
+
+
+def test_explicit_start_outside_the_joint_limits_is_an_error():
+    text = GOOD + "[initial]\nbase = [0.0, 0.0, 0.0]\narm = [0.2, 9.0, 0.0]\n"
+    sc = parse_scenario(text, "arm.toml")
+    with pytest.raises(
+        ScenarioError, match=r"arm.toml: initial.arm\[1\] = 9.0: outside joint 'theta2'"
+    ):
+        initial_state(sc, load_robot("paper_mm"))
