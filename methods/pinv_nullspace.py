@@ -30,6 +30,7 @@ import numpy as np
 from bench.scenario import Scenario
 from bench.trajectory import Reference
 from methods.base import Array, Command, Method, Observation, Settings
+from methods.null_space_terms import PostureLimitPull
 from methods.obstacle_geometry import signed_side_direction
 from methods.reference_grid import ReferenceGrid
 from robots.model import Robot
@@ -118,17 +119,13 @@ class PinvNullspace(Method):
             (np.asarray(o.center), scenario.detection_radius(o)) for o in scenario.obstacles
         ]
         lim = robot.limits
-        self.q_mid = 0.5 * (lim.q_lower + lim.q_upper)
-        self.q_range = lim.q_upper - lim.q_lower
-        self.home = robot.home
+        self.pull = PostureLimitPull(
+            robot.home, lim.q_lower, lim.q_upper, st.k_posture, st.k_limits, st.limit_margin
+        )
         self.eye3 = np.eye(3)
         self.grid = ReferenceGrid(scenario)
         self._no_fixed = np.zeros(robot.nu, dtype=bool)
         self._zeros = np.zeros(robot.nu)
-        edge = st.limit_margin * self.q_range
-        self._edge_lo = robot.limits.q_lower + edge
-        self._edge_hi = robot.limits.q_upper - edge
-        self._k_edge = st.k_limits / edge
 
     def task_velocity(self, obs: Observation, ref: Reference, p: Array) -> Array:
         """Secant feed-forward of the reference over the next period plus feedback [m/s]."""
@@ -246,9 +243,6 @@ class PinvNullspace(Method):
     def _secondary(self, s: Array) -> Array:
         """Null-space preference in weighted coordinates: posture pull and joint-limit
         repulsion (acting within `limit_margin` of either limit)."""
-        q = s[3:]
         z = np.zeros(self.robot.nu)
-        z[2:] = self.settings.k_posture * (self.home - q) + self._k_edge * (
-            np.clip(q, self._edge_lo, self._edge_hi) - q
-        )
+        self.pull.rate(s[3:], out=z[2:])
         return z / self.w_isqrt

@@ -64,6 +64,7 @@ from bench.errors import SolverFailure
 from bench.scenario import Scenario
 from bench.trajectory import Reference
 from methods.base import Array, Command, Method, Observation, Settings
+from methods.null_space_terms import PostureLimitPull
 from methods.obstacle_geometry import signed_side_direction
 from methods.reference_grid import ReferenceGrid
 from robots.model import Robot
@@ -191,12 +192,17 @@ class QpIk(Method):
         self._u_lo_arm, self._u_hi_arm = self.u_lo[2:].copy(), self.u_hi[2:].copy()
         self._q_lo_dt, self._q_hi_dt = self.q_lo / dt, self.q_hi / dt
         self._q_lin_arm = self.q_lin[2:nu]
-        self._c_posture = st.w_posture * st.k_posture
-        edge = st.limit_margin * (self.q_hi - self.q_lo)
-        self._lo_edge, self._hi_edge = self.q_lo + edge, self.q_hi - edge
-        self._c_limits = st.w_posture * st.k_limits / edge
+        # q_lin's arm part is -w_posture qdot_2
+        self._pull = PostureLimitPull(
+            self.home,
+            self.q_lo,
+            self.q_hi,
+            st.k_posture,
+            st.k_limits,
+            st.limit_margin,
+            scale=-st.w_posture,
+        )
         self._tmp_arm = np.empty(robot.n_arm)
-        self._tmp_arm2 = np.empty(robot.n_arm)
         self._xd = np.empty(3)
         # own Pinocchio data (the shared robot's is not ours to keep state in)
         self._model = robot.model
@@ -318,15 +324,7 @@ class QpIk(Method):
         np.subtract(self._q_hi_dt, q / dt, out=tmp)
         np.minimum(self._u_hi_arm, tmp, out=self._arm_hi)
         if st.w_posture > 0.0:
-            # q_lin = -w_posture qdot_2
-            np.subtract(q, self.home, out=tmp)
-            np.multiply(tmp, self._c_posture, out=self._q_lin_arm)
-            rep = self._tmp_arm2
-            np.maximum(q, self._lo_edge, out=rep)
-            np.minimum(rep, self._hi_edge, out=rep)
-            np.subtract(rep, q, out=rep)
-            np.multiply(rep, self._c_limits, out=rep)
-            np.subtract(self._q_lin_arm, rep, out=self._q_lin_arm)
+            self._pull.rate(q, out=self._q_lin_arm)  # q_lin = -w_posture qdot_2
         return p
 
     # --- solving -------------------------------------------------------------------
