@@ -120,8 +120,7 @@ class PinkIk(Method):
             frames.append((name, scenario.detection_radius(o)))
         self.model = model
         self.data = model.createData()
-        self.q = pin.neutral(model)
-        self._set_q(state)
+        self.q = robot.q_pin(state, out=pin.neutral(model))  # own buffer, own pin.Data
         self.configuration = pink.Configuration(model, self.data, self.q, copy_data=False)
         ee = robot.spec.ee_frame
         self.ee_frame = ee
@@ -157,20 +156,14 @@ class PinkIk(Method):
             if st.obstacles
             else []
         )
-        self.u_cols = np.array([jv, jv + 2, *range(jv + 3, model.nv)])
+        self.u_cols = robot.u_cols  # the obstacle frames add no joints
         self.u_lo, self.u_hi = lim.u_lower, lim.u_upper
         self.failures = 0
         self.grid = ReferenceGrid(scenario)  # as qp_ik: the comparison is then of the IK
 
-    def _set_q(self, s: Array) -> None:
-        q = self.q
-        q[0], q[1] = s[0], s[1]
-        q[2], q[3] = np.cos(s[2]), np.sin(s[2])
-        q[4:] = s[3:]
-
     def step(self, obs: Observation, ref: Reference) -> Command:
         st = self.settings
-        self._set_q(obs.state)
+        self.robot.q_pin(obs.state, out=self.q)
         conf = self.configuration
         conf.update(self.q)
         # the target keeps the frame's current orientation: with orientation cost 0 that

@@ -209,7 +209,8 @@ class QpIk(Method):
         self._data = robot.model.createData()
         self._qp = pin.neutral(robot.model)
         self._fid = robot.ee_frame_id
-        self._u_cols = np.array([0, 2, *range(3, 3 + robot.n_arm)])
+        self._u_cols = robot.u_cols
+        self._q_pin = robot.q_pin  # bound once: the attribute chain costs per step
 
         if st.solver == "osqp":
             self._setup_osqp()
@@ -268,9 +269,7 @@ class QpIk(Method):
         st = self.settings
         s = obs.state
         nu, dt = self.nu, self.dt
-        qp = self._qp  # Pinocchio q = [x, y, cos phi, sin phi, arm...]
-        qp[0], qp[1], qp[2], qp[3] = s[0], s[1], math.cos(s[2]), math.sin(s[2])
-        qp[4:] = s[3:]
+        qp = self._q_pin(s, out=self._qp)
         Jf = pin.computeFrameJacobian(
             self._model, self._data, qp, self._fid, pin.LOCAL_WORLD_ALIGNED
         )

@@ -14,6 +14,7 @@ Input layout (what methods return):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cache
 
@@ -87,8 +88,9 @@ class Robot:
             q_upper=q_hi,
         )
         self._q = pin.neutral(m)
-        # columns of Pinocchio's velocity (vx, vy, wz, arm...) that the input drives
-        self._u_cols = np.array([0, 2, *range(3, 3 + self.n_arm)])
+        # columns of Pinocchio's velocity (vx, vy, wz, arm...) that the input drives: a
+        # Pinocchio velocity or Jacobian indexed by them is one w.r.t. u (vy = 0)
+        self.u_cols = np.array([0, 2, *range(3, 3 + self.n_arm)])
 
     @staticmethod
     def _reduce(full: pin.Model, spec: RobotSpec) -> pin.Model:
@@ -123,13 +125,17 @@ class Robot:
         return pin.buildReducedModel(full, lock_ids, q_ref)
 
     # --- state helpers -------------------------------------------------------------
-    def q_pin(self, s: Array) -> Array:
-        """Pinocchio configuration of state `s`."""
-        q = self._q
+    def q_pin(self, s: Array, out: Array | None = None) -> Array:
+        """Pinocchio configuration of state `s`, written into `out` (shape (model.nq,)).
+
+        Without `out` it is the robot's own buffer, overwritten by the next call; a
+        method keeping its own pin.Data passes its own."""
+        q = self._q if out is None else out
         q[0] = s[0]
         q[1] = s[1]
-        q[2] = np.cos(s[2])
-        q[3] = np.sin(s[2])
+        # math, not numpy: a scalar ufunc call costs ~10x more (same values here)
+        q[2] = math.cos(s[2])
+        q[3] = math.sin(s[2])
         q[4:] = s[3:]
         return q
 
@@ -143,7 +149,7 @@ class Robot:
         J = pin.computeFrameJacobian(
             self.model, self.data, self.q_pin(s), self.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
         )
-        return self.data.oMf[self.ee_frame_id].translation.copy(), J[:3, self._u_cols]
+        return self.data.oMf[self.ee_frame_id].translation.copy(), J[:3, self.u_cols]
 
     def frame_position(self, s: Array, frame: str) -> Array:
         pin.framesForwardKinematics(self.model, self.data, self.q_pin(s))
