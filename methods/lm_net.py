@@ -61,6 +61,7 @@ from bench.trajectory import Reference
 from methods.base import Array, Command, Method, Observation, Settings
 from methods.obstacle_geometry import side_direction_xy, side_sign
 from methods.operation_net import ONES, Inputs, Nodes, OperationNet, Weights
+from methods.reference_grid import ReferenceGrid
 from robots.model import Robot
 
 RULES = ("corrected", "paper")
@@ -263,10 +264,7 @@ class LmNet(Method):
         r0, r1, r2, r3, r4 = self.reach
         self._max_move = 1.5 * (math.hypot(r3, r4) + (g.l2 + g.l3) * (r0 + r1) + g.l3 * r2)
         self._side = [0.0] * len(obs)  # tie-break side chosen per obstacle, 0: none yet
-        # the reference at every step time, read once (it is known in advance)
-        self._ref_obj = scenario.reference
-        times = np.arange(scenario.steps + 2) * scenario.dt
-        self._ref_table = [tuple(map(float, p)) for p in scenario.reference.position(times)]
+        self.grid = ReferenceGrid(scenario)  # the reference at every step time, read once
         self.mu = st.mu0
         self.w = ONES
         q0 = self._inputs(state)
@@ -563,13 +561,8 @@ class LmNet(Method):
     # --- control step ---------------------------------------------------------------
     def step(self, obs: Observation, ref: Reference) -> Command:
         st = self.settings
-        dt = self.dt
         s = obs.state
-        k1 = obs.k + 1
-        if ref is self._ref_obj and k1 < len(self._ref_table):
-            r = self._ref_table[k1]
-        else:
-            r = tuple(map(float, ref.position(obs.t + dt)))
+        r = tuple(self.grid.ahead(obs, ref).tolist())  # plain floats for the scalar code
         q_meas = self._inputs(s)
         n_anchor = self.reanchored
         q_in = q_meas if st.net_input == "measured" else self._anchored(q_meas)
