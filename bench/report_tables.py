@@ -10,6 +10,7 @@ status.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 from dataclasses import dataclass
@@ -68,14 +69,41 @@ def settings_tag(settings: str) -> str:
     return hashlib.sha1(settings.encode()).hexdigest()[:6]
 
 
+@functools.cache
+def _scenario_robot(name: str) -> str | None:
+    """The robot a shipped scenario names, or None if it cannot be loaded."""
+    from bench.errors import BenchError
+    from bench.scenario import load_scenario
+
+    try:
+        return load_scenario(name).robot
+    except BenchError:
+        return None
+
+
 def run_labels(runs: pd.DataFrame) -> pd.Series:
     """The name a run goes by in tables and legends: its method, plus what tells it
     apart from other runs of the same method (robot, seed, settings tag) when needed."""
     labels = pd.Series(runs["method"].astype(str).to_numpy(), index=runs.index, dtype=object)
+    # a run on its scenario's own robot is the method itself; only a `--robot` override is
+    # a variant (tiago_line on tiago and line on paper_mm are both plain `qp_ik`)
+    if "scenario" in runs:
+        native = runs["scenario"].astype(str).map(_scenario_robot)
+        # a scenario that cannot be loaded: its most common robot stands for its own
+        common = runs.groupby("scenario")["robot"].transform(lambda r: r.astype(str).mode().iloc[0])
+        native = native.fillna(common.astype(str))
+    else:
+        native = pd.Series(runs["robot"].astype(str).mode().iloc[0], index=runs.index)
+    robot_tag = np.where(
+        native.isna() | (native == runs["robot"].astype(str)),
+        "",
+        "robot " + runs["robot"].astype(str),
+    )
+    robot_tag = pd.Series(robot_tag, index=runs.index)
     for _, g in runs.groupby("method", sort=False):
         parts: list[pd.Series] = []
-        if g["robot"].nunique() > 1:
-            parts.append("robot " + g["robot"].astype(str))
+        if (robot_tag[g.index] != "").any():
+            parts.append(robot_tag[g.index].replace("", "own robot"))
         if g["seed"].nunique() > 1:
             parts.append("seed " + g["seed"].astype(str))
         if g["settings"].nunique() > 1:
