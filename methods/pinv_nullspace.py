@@ -73,6 +73,9 @@ class PinvSettings(Settings):
         for name in ("kp", "damping", "sigma_min", "w_v", "w_omega", "w_arm", "limit_margin"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} = {getattr(self, name)} must be > 0")
+        for name in ("k_obstacle", "v_around", "k_posture", "k_limits"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} = {getattr(self, name)} must be >= 0")
 
 
 def damping2(smin2: float, damping: float, sigma_min: float) -> float:
