@@ -87,6 +87,15 @@ class Robot:
             q_lower=q_lo,
             q_upper=q_hi,
         )
+        # the robot is cached and shared by every run: its limits must not be written
+        for arr in (
+            self.limits.u_lower,
+            self.limits.u_upper,
+            self.limits.q_lower,
+            self.limits.q_upper,
+        ):
+            arr.setflags(write=False)
+        self.home.setflags(write=False)
         self._q = pin.neutral(m)
         # columns of Pinocchio's velocity (vx, vy, wz, arm...) that the input drives: a
         # Pinocchio velocity or Jacobian indexed by them is one w.r.t. u (vy = 0)

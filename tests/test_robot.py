@@ -72,3 +72,11 @@ def test_paper_robot_limits_and_start_pose():
     np.testing.assert_allclose(robot.limits.u_upper, [1.0, 2.0, 2.0, 2.0, 2.0])
     s = robot.state([0.3458, 0.1211, np.pi / 4], [0.2, 0.9273, -0.9273])
     np.testing.assert_allclose(robot.ee_position(s), [1.0, 1.0, 0.2], atol=1e-4)
+
+
+def test_shared_robot_limits_are_read_only():
+    robot = load_robot("paper_mm")
+    with pytest.raises(ValueError):
+        robot.limits.u_upper[0] = 5.0
+    with pytest.raises(ValueError):
+        robot.home[0] = 1.0
