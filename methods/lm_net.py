@@ -7,7 +7,7 @@ then scale the inputs into the next reference state (eq. 25), which the low-leve
 controllers of Fig. 4 turn into commands u = [v, omega, theta1_dot, theta2_dot,
 theta3_dot] for the shared plant.
 
-`lm_net` (rule = "corrected") is the rule of ERRATA.md:
+`lm_net` (rule = "corrected") is the rule of docs/paper_errata.md:
 - eps3 = dE/dx3 = 2 (x3 - r) (+ the obstacle term), the sign of (12) fixed;
 - diagonal Levenberg-Marquardt w_k <- w_k - (J_k^T e) / ((J^T J)_kk + mu) with the
   full-chain (J^T J)_kk (or, with `full`, the 5 x 5 step (J^T J + mu I)^-1 J^T e);
@@ -80,7 +80,7 @@ class LmNetSettings(Settings):
     """Settings of `lm_net` / `lm_net_paper`.
 
     Attributes:
-        rule: "corrected" (ERRATA.md) or "paper" (the printed equations).
+        rule: "corrected" (docs/paper_errata.md) or "paper" (the printed equations).
         iterations: Training iterations per control step.
         full: Take the 5 x 5 LM step instead of the diagonal one (corrected rule only).
         mu0: Initial LM damping, and its floor in the corrected rule.

@@ -226,10 +226,10 @@ class OperationNet:
         return rows
 
     def jtj_diagonal(self, q: Inputs, w: Weights, n: Nodes) -> Gradient:
-        """(J^T J)_kk, the squared norm of the full-chain column of each weight (ERRATA.md).
+        """(J^T J)_kk, the squared norm of the full-chain column of each weight (docs/paper_errata.md).
 
         theta^2 x22^2, theta2^2 (l2^2 + l3^2 + 2 l2 l3 cos(w33 theta3)), l3^2 theta3^2,
-        xB^2, yB^2.  (ERRATA.md writes cos(theta3): the same at w33 = 1.)
+        xB^2, yB^2.  (docs/paper_errata.md writes cos(theta3): the same at w33 = 1.)
         """
         l2, l3 = self.l2, self.l3
         a = q[0] * n[5]

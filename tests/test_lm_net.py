@@ -115,7 +115,7 @@ def test_jtj_diagonal_is_the_errata_closed_form_and_the_full_chain_column_norm()
         D = np.array(net.jtj_diagonal(q, w, n))
         J = np.array(net.jacobian(q, w, n))
         np.testing.assert_allclose(D, np.sum(J**2, axis=0), rtol=1e-12, atol=1e-12)
-        # ERRATA.md's closed forms, stated at w = 1
+        # docs/paper_errata.md's closed forms, stated at w = 1
         n1 = net.forward(q, ONES)
         closed = [
             q.theta**2 * n1.x22**2,
