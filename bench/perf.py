@@ -1,12 +1,15 @@
 """`bench perf`: every method's step timed in one process, interleaved on the same states.
 
 The states come from one recorded run (a driver method on the scenario), so every method
-is timed on exactly the same sequence of observations.  At every state, each method's
-`step` is timed once, in an order rotated from state to state so that no method always
-runs right after another (cache effects are shared out).  The kinematics floor — the
-Pinocchio forward kinematics plus frame Jacobian that any Jacobian-based method needs —
-is timed in the same loop as the row `floor`.  Ratios are against the floor and against
-`pink_ik` in the same run.  This is a benchmark, not a test: nothing asserts timings.
+is timed on exactly the same sequence of observations, in order.  The sequence is cut
+into blocks (default 50 states); in each block every method steps through those states
+in turn, in an order rotated from block to block, so slow drifts of the machine are
+shared out while each method runs warm, as it would in a control loop (switching method
+at every state measured mostly cache misses: ~2x slower medians for everyone here).
+The kinematics floor — the Pinocchio forward kinematics plus frame Jacobian that any
+Jacobian-based method needs — is timed in the same loop as the row `floor`.  Ratios are
+against the floor and against `pink_ik` in the same run.  This is a benchmark, not a
+test: nothing asserts timings.
 """
 
 from __future__ import annotations
@@ -48,6 +51,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--repeats", type=int, default=3, help="passes over the recorded states (default 3)"
     )
+    p.add_argument(
+        "--block",
+        type=int,
+        default=50,
+        help="consecutive states a method steps through before the next one takes its turn "
+        "(default 50; 1 = switch at every state)",
+    )
     p.add_argument("--out", default="results", help="folder for perf.csv (default results/)")
 
 
@@ -78,6 +88,7 @@ def measure(
     scenario_name: str,
     driver: str,
     repeats: int,
+    block: int = 50,
     quiet: bool = False,
 ) -> pd.DataFrame:
     sc = load_scenario(scenario_name)
@@ -105,24 +116,32 @@ def measure(
     samples: dict[str, list[int]] = {n: [] for n in order}
     total = repeats * len(states)
     bar = tqdm(total=total, desc="perf", unit="state", disable=quiet, file=sys.stderr)
+    observations = [
+        Observation(k=k, t=float(t), state=s)
+        for k, (s, t) in enumerate(zip(states, times, strict=True))
+    ]
     for r in range(repeats):
-        for k, (s, t) in enumerate(zip(states, times, strict=True)):
-            obs = Observation(k=k, t=float(t), state=s.copy())
-            shift = (r * len(states) + k) % len(order)
+        for b, start in enumerate(range(0, len(observations), block)):
+            chunk = observations[start : start + block]
+            shift = (r * len(observations) // block + b) % len(order)
             for n in order[shift:] + order[:shift]:
                 if n not in steppers:
                     continue
-                try:
-                    a = time.perf_counter_ns()
-                    steppers[n](obs, ref)
-                    samples[n].append(time.perf_counter_ns() - a)
-                except MethodFailure as exc:  # stop timing a method that fails; keep its row
-                    status[n] = (exc.status, f"step {k}: {exc.message}")
-                    del steppers[n]
-                except Exception as exc:
-                    status[n] = ("error", f"step {k}: {type(exc).__name__}: {exc}")
-                    del steppers[n]
-            bar.update(1)
+                step, out = steppers[n], samples[n]
+                for obs in chunk:
+                    try:
+                        a = time.perf_counter_ns()
+                        step(Observation(obs.k, obs.t, obs.state.copy()), ref)
+                        out.append(time.perf_counter_ns() - a)
+                    except MethodFailure as exc:  # stop timing a method that fails; keep its row
+                        status[n] = (exc.status, f"step {obs.k}: {exc.message}")
+                        del steppers[n]
+                        break
+                    except Exception as exc:
+                        status[n] = ("error", f"step {obs.k}: {type(exc).__name__}: {exc}")
+                        del steppers[n]
+                        break
+            bar.update(len(chunk))
     bar.close()
     commit, dirty = git_state()
     rows = []
@@ -162,9 +181,11 @@ def main(args: argparse.Namespace) -> int:
 
     if args.repeats < 1:
         raise UsageError(f"--repeats {args.repeats}: must be >= 1")
+    if args.block < 1:
+        raise UsageError(f"--block {args.block}: must be >= 1")
     names = resolve_methods(args.methods)
     load_robot(args.robot) if args.robot else None
-    df = measure(names, args.robot, args.scenario, args.driver, args.repeats)
+    df = measure(names, args.robot, args.scenario, args.driver, args.repeats, args.block)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     df.to_csv(out / PERF_FILE, index=False, float_format="%.6g")
