@@ -257,15 +257,9 @@ def provenance_tables(runs: pd.DataFrame, meta: dict | None) -> tuple[pd.DataFra
 
 # --- compare --------------------------------------------------------------------------
 
-COMPARE_METRICS: tuple[Column, ...] = (
-    Column("rms_error_m", "RMS error [mm]", 1e3),
-    Column("max_error_m", "max error [mm]", 1e3),
-    Column("final_error_m", "final error [mm]", 1e3),
-    Column("min_obstacle_distance_m", "min obstacle distance [m]"),
-    Column("saturation_rate", "saturation rate"),
-    Column("deadline_miss_rate", "deadline-miss rate"),
-    Column("step_time_median_us", "step time median [us]"),
-    Column("step_time_p95_us", "step time p95 [us]"),
+# the same metrics as the scenario tables, timings last (they are the noisy ones)
+COMPARE_METRICS: tuple[Column, ...] = tuple(
+    sorted(SCENARIO_COLUMNS, key=lambda c: c.source.startswith("step_time"))
 )
 # A change below these is not reported.  Wall-clock times differ between any two runs on
 # a shared machine (the p95 more than the median); the other metrics are deterministic and
