@@ -403,6 +403,7 @@ def build_report(
     summary, aggregate = _summary_blocks(x, problems)
     blocks = _intro_blocks(x) + read.note(in_dir) + _provenance_blocks(runs, meta, in_dir) + summary
     blocks += _scenario_blocks(x)
+    blocks += _perf_blocks(in_dir)
     blocks += _run_blocks(x, chosen, explicit=figure_specs is not None)
     blocks += [
         Heading("Settings"),
@@ -414,6 +415,46 @@ def build_report(
     md.write_text(to_markdown(blocks))
     page.write_text(to_html(blocks, f"mmbench report: {in_dir}"))
     return ReportFiles(md, page, tuple(x.written), time.perf_counter() - t0, aggregate)
+
+
+PERF_COLUMNS = {
+    "method": "method",
+    "status": "status",
+    "step_time_median_us": "step time median [us]",
+    "step_time_p95_us": "step time p95 [us]",
+    "ratio_to_floor": "median / floor",
+    "ratio_to_pink_ik": "median / pink_ik",
+    "samples": "samples",
+}
+
+
+def _perf_blocks(folder: Path) -> list[Block]:
+    """The `bench perf` table, when `perf.csv` sits beside runs.csv (every cell from it)."""
+    path = folder / "perf.csv"
+    if not path.exists():
+        return []
+    try:
+        perf = pd.read_csv(path)
+        table = perf[list(PERF_COLUMNS)].copy()
+    except (pd.errors.ParserError, KeyError, UnicodeDecodeError) as exc:
+        return [Heading("Step time, interleaved"), Text(f"`{path.name}` is unreadable: {exc}")]
+    for col in PERF_COLUMNS:
+        if col not in ("method", "status"):
+            table[col] = table[col].map(lambda v: tables.fmt(v) if pd.notna(v) else "n/a")
+    first = perf.iloc[0]
+    title = (
+        f"median and p95 step time of every method in one process, {int(perf['samples'].max())} timed "
+        f"steps each on the same states of scenario {first['scenario']} on robot "
+        f"{first['robot']}, interleaved (from perf.csv, commit {str(first['commit'])[:12]})"
+    )
+    return [
+        Heading("Step time, interleaved (`bench perf`)"),
+        Text(
+            "`floor` is Pinocchio's forward kinematics plus frame Jacobian, the least a "
+            "Jacobian-based method computes; ratios are of medians in the same run."
+        ),
+        Table(title, table.rename(columns=PERF_COLUMNS)),
+    ]
 
 
 def _not_run_blocks(runs: pd.DataFrame) -> list[Block]:

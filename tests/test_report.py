@@ -349,3 +349,31 @@ def test_older_runs_csv_is_still_compared(results: Path, tmp_path: Path) -> None
     runs.drop(columns=["rms_error_m"]).to_csv(old / RUNS_FILE, index=False)
     with pytest.raises(ResultsError, match="rms_error_m"):
         report.read_runs(old)
+
+
+def test_perf_csv_beside_runs_gets_its_table(results: Path, tmp_path: Path) -> None:
+    perf = pd.DataFrame(
+        {
+            "method": ["floor", "pinv_nullspace"],
+            "robot": "paper_mm",
+            "scenario": "line",
+            "step_time_median_us": [2.5, 41.25],
+            "step_time_p95_us": [4.0, 90.0],
+            "ratio_to_floor": [1.0, 16.5],
+            "ratio_to_pink_ik": [float("nan")] * 2,
+            "samples": [995, 995],
+            "status": "ok",
+            "commit": "abc",
+        }
+    )
+    import shutil
+
+    folder = tmp_path / "with_perf"
+    shutil.copytree(results, folder)
+    perf.to_csv(folder / "perf.csv", index=False)
+    built = report.build_report(folder, tmp_path / "out")
+    md = built.markdown.read_text()
+    found = [t for title, t in _tables(md).items() if "interleaved (from perf.csv" in title]
+    assert len(found) == 1
+    row = found[0].set_index("method").loc["pinv_nullspace"]
+    assert row["step time median [us]"] == "41.25" and row["median / pink_ik"] == "n/a"
