@@ -208,9 +208,10 @@ def _row(name, settings, sc, robot, seed, status, message, trace, t_ns, sat, div
         "steps": int(len(trace) - 1),
         "dt_s": sc.dt,
         **metrics.error_metrics(trace),
+        # over the steps, like the errors: the start pose is the scenario's, not the method's
         "min_obstacle_distance_m": (
-            float(np.nanmin(trace["obstacle_distance_m"]))
-            if sc.obstacles and len(trace)
+            float(np.nanmin(trace["obstacle_distance_m"].to_numpy()[1:]))
+            if sc.obstacles and len(trace) > 1
             else np.nan
         ),
         **metrics.timing_metrics(t_ns, sc.dt),

@@ -114,3 +114,11 @@ def test_measurement_noise_is_drawn_from_the_seed():
     assert a.row["run_id"] != c.row["run_id"]
     clean = run("pinv_nullspace", load_scenario("line"), seed=1)
     assert clean.row["rms_error_m"] < a.row["rms_error_m"]
+
+
+def test_a_run_that_makes_no_step_has_no_metrics(fake_methods):
+    res = run("boom", load_scenario("obstacle"), overrides={"fail_at": 0})
+    row = res.row
+    assert row["status"] == "error" and row["steps"] == 0
+    for key in ("rms_error_m", "final_error_m", "min_obstacle_distance_m", "step_time_median_us"):
+        assert np.isnan(row[key]), key
