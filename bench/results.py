@@ -143,6 +143,7 @@ def save_runs(out_dir: Path, rows: pd.DataFrame) -> Path:
         old = load_runs(out_dir) if path.exists() else None
         merged = merge_rows(old, rows)
         fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=".runs.", suffix=".csv")
+        os.chmod(tmp, 0o644)  # mkstemp's 0600 would make runs.csv private
         with os.fdopen(fd, "w") as fh:
             merged.to_csv(fh, index=False, float_format="%.9g")
         os.replace(tmp, path)
