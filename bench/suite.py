@@ -139,5 +139,6 @@ def summary_table(df: pd.DataFrame) -> str:
     t = df[list(SUMMARY_COLUMNS)].copy()
     for c in ("rms_error_m", "max_error_m", "final_error_m"):
         t[c] = t[c] * 1e3
-    t = t.rename(columns=SUMMARY_COLUMNS)
-    return t.to_markdown(index=False, floatfmt=".4g", missingval="—")
+    t = t.astype(object).where(t.notna(), None).rename(columns=SUMMARY_COLUMNS)
+    # a failed run's metrics are not measured: say so rather than print nan
+    return t.to_markdown(index=False, floatfmt=".4g", missingval="n/a")
