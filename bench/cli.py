@@ -32,14 +32,21 @@ def split_names(value: str, universe: Sequence[str], kind: str) -> list[str]:
     return names
 
 
-def seed_type(value: str) -> int:
-    try:
-        seed = int(value)
-    except ValueError:
-        raise UsageError(f"--seed {value!r}: must be a non-negative integer") from None
-    if seed < 0:
-        raise UsageError(f"--seed {value!r}: must be a non-negative integer")
-    return seed
+def seed_type(value: str) -> tuple[int, ...]:
+    """SEEDS: N, a comma-separated list N,M,... or a range A-B (inclusive)."""
+    allowed = "must be a non-negative integer N, a list N,M,... or a range A-B"
+    seeds: list[int] = []
+    for part in value.split(","):
+        lo, sep, hi = part.strip().partition("-")
+        try:
+            a = int(lo)
+            b = int(hi) if sep else a
+        except ValueError:
+            raise UsageError(f"--seed {value!r}: {allowed}") from None
+        if a < 0 or b < a:
+            raise UsageError(f"--seed {value!r}: {allowed}")
+        seeds.extend(range(a, b + 1))
+    return tuple(dict.fromkeys(seeds))
 
 
 def parse_sets(items: Sequence[str]) -> dict[str, str]:
@@ -77,7 +84,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         methods=args.method,
         scenarios=args.scenario,
         robot=args.robot,
-        seed=args.seed,
+        seeds=args.seed,
         overrides=parse_sets(args.set),
         out_dir=Path(args.out),
         rerun=not args.resume,
@@ -103,7 +110,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--method", required=True, help="NAME, NAME,NAME or all")
     r.add_argument("--scenario", required=True, help="NAME, NAME,NAME, all, or a path to a .toml")
     r.add_argument("--robot", default=None, help="run on this robot instead of the scenario's")
-    r.add_argument("--seed", type=seed_type, default=0, help="non-negative integer (default 0)")
+    r.add_argument("--seed", type=seed_type, default=(0,),
+                   help="SEEDS: N, N,M,... or A-B; one run per seed (default 0)")  # fmt: skip
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a method setting (repeatable)")  # fmt: skip
     r.add_argument("--out", default=str(DEFAULT_OUT), help="results folder (default results/)")

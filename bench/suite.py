@@ -20,6 +20,7 @@ from robots import get_spec
 SUMMARY_COLUMNS = {
     "method": "method",
     "scenario": "scenario",
+    "seed": "seed",
     "status": "status",
     "success": "success",
     "rms_error_m": "rms [mm]",
@@ -87,7 +88,7 @@ def run_suite(
     scenarios: str,
     *,
     robot: str | None = None,
-    seed: int = 0,
+    seeds: tuple[int, ...] = (0,),
     overrides: dict[str, str] | None = None,
     out_dir: Path = Path("results"),
     rerun: bool = True,
@@ -101,7 +102,9 @@ def run_suite(
         get_spec(robot)
     per = split_overrides(overrides or {}, names)
     check_out_dir(out_dir)
-    jobs = [(m, sc) for sc in scs for m in names]
+    if not seeds or any(s < 0 for s in seeds):
+        raise UsageError(f"seeds {seeds}: need one or more non-negative integers")
+    jobs = [(m, sc, seed) for sc in scs for seed in seeds for m in names]
     existing: set[str] = set()
     previous: dict[str, str] = {}
     if (out_dir / "runs.csv").exists():
@@ -111,8 +114,8 @@ def run_suite(
             existing = set(previous)
     rows = []
     bar = tqdm(jobs, desc="runs", unit="run", disable=quiet or len(jobs) < 2, file=sys.stderr)
-    for m, sc in bar:
-        bar.set_postfix_str(f"{m} on {sc.name}")
+    for m, sc, seed in bar:
+        bar.set_postfix_str(f"{m} on {sc.name}" + (f" seed {seed}" if len(seeds) > 1 else ""))
         rname = robot or sc.robot
         rid = run_id(m, settings_json(make_settings(m, per[m])), sc.name, rname, seed)
         if rid in existing:
@@ -136,7 +139,8 @@ def run_suite(
 
 
 def summary_table(df: pd.DataFrame) -> str:
-    t = df[list(SUMMARY_COLUMNS)].copy()
+    cols = [c for c in SUMMARY_COLUMNS if c != "seed" or df["seed"].nunique() > 1]
+    t = df[cols].copy()
     for c in ("rms_error_m", "max_error_m", "final_error_m"):
         t[c] = t[c] * 1e3
     t = t.astype(object).where(t.notna(), None).rename(columns=SUMMARY_COLUMNS)

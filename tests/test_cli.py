@@ -38,6 +38,8 @@ def bench(*args: str) -> subprocess.CompletedProcess:
         (["run", "--method", "pinv_nullspace", "--scenario", "missing.toml"], "missing.toml"),
         (["run", "--scenario", "line"], "required: --method"),
         (["frobnicate"], "invalid choice"),
+        (["run", "--method", "pinv_nullspace", "--scenario", "line", "--seed", "3-1"], "range A-B"),
+        (["run", "--method", "pinv_nullspace", "--scenario", "line", "--seed", "x"], "range A-B"),
         (
             ["run", "--method", "pinv_nullspace", "--scenario", "line", "--seed", "-1"],
             "non-negative integer",
@@ -91,3 +93,14 @@ def test_list_and_run(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "| pinv_nullspace | line" in out
     assert (tmp_path / "runs.csv").exists() and (tmp_path / "runs.meta.json").exists()
+
+
+def test_several_seeds_are_several_rows(tmp_path, capsys):
+    args = ["run", "--method", "pinv_nullspace", "--scenario", "line_noisy", "--seed", "0-1,5"]
+    assert main([*args, "--out", str(tmp_path)]) == 0
+    from bench.results import load_runs
+
+    runs = load_runs(tmp_path)
+    assert sorted(runs["seed"]) == [0, 1, 5]
+    assert runs["rms_error_m"].nunique() == 3  # the noise differs from seed to seed
+    assert "| seed" in capsys.readouterr().out.replace("|   seed", "| seed")
