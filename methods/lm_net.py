@@ -242,9 +242,13 @@ class LmNet(Method):
         self.omega_lo, self.omega_hi = float(lim.u_lower[1]), float(lim.u_upper[1])
         dt = scenario.dt
         ub = lim.u_upper
-        # how far each network input can move in one control step (see _limit_reach)
+        # how far each rate-limited coordinate can move in one control step (see
+        # _limit_reach): theta1 (not theta = theta1 + phi), theta2, theta3, B along and
+        # across the heading
         self.reach = tuple(float(x) for x in (ub[2] * dt, ub[3] * dt, ub[4] * dt, ub[0] * dt,
                                                g.d * ub[1] * dt))  # fmt: skip
+        # theta moves with theta1 and the heading: at most theta1_dot_max dt + omega_max dt
+        self._theta_reach = self.reach[0] + self.reach[4] / g.d
         self._cos_phi, self._sin_phi = math.cos(state[2]), math.sin(state[2])
         self.kb = min(st.base_kp, 1.0 / scenario.dt)
         self.ka = min(st.arm_kp, 1.0 / scenario.dt)
@@ -261,7 +265,8 @@ class LmNet(Method):
         self._near = self.obstacles
         # how far the end-effector can move in one period when the steps are reach-limited
         # (B, then theta, theta2, theta3 on their lever arms), with room for curvature
-        r0, r1, r2, r3, r4 = self.reach
+        _, r1, r2, r3, r4 = self.reach
+        r0 = self._theta_reach
         self._max_move = 1.5 * (math.hypot(r3, r4) + (g.l2 + g.l3) * (r0 + r1) + g.l3 * r2)
         self._side = [0.0] * len(obs)  # tie-break side chosen per obstacle, 0: none yet
         self.grid = ReferenceGrid(scenario)  # the reference at every step time, read once
@@ -450,34 +455,48 @@ class LmNet(Method):
 
     def _within_reach(self, q: Inputs, w: Weights, d0: float, d1: float, d2: float, d3: float,
                       d4: float) -> bool:  # fmt: skip
-        """Whether the reference change (w + delta - 1) q is within one step's reach."""
+        """Whether the reference change (w + delta - 1) q is within one step's reach
+        (the bounds of `_limit_reach`)."""
         reach = self.reach
         bx = (w[3] - 1.0 + d3) * q[3]
         by = (w[4] - 1.0 + d4) * q[4]
         c, sn = self._cos_phi, self._sin_phi
+        across = c * by - sn * bx
         return (
-            abs((w[0] - 1.0 + d0) * q[0]) <= reach[0]
+            abs((w[0] - 1.0 + d0) * q[0] - across / self.geometry.d) <= reach[0]
             and abs((w[1] - 1.0 + d1) * q[1]) <= reach[1]
             and abs((w[2] - 1.0 + d2) * q[2]) <= reach[2]
             and abs(c * bx + sn * by) <= reach[3]
-            and abs(c * by - sn * bx) <= reach[4]
+            and abs(across) <= reach[4]
         )
 
     def _limit_reach(self, q: Inputs, w: Weights, delta: list[float]) -> list[float]:
         """The step scaled (direction kept) so the reference moves no further in this
-        control step than the plant's rate limits allow: |d theta| <= theta1_dot_max dt,
-        |d theta_i| <= theta_i_dot_max dt, and B by at most v_max dt along the heading and
-        d omega_max dt across it (weights start at 1, so w - 1 is the step so far)."""
+        control step than the plant's rate limits allow: B by at most v_max dt along the
+        heading and d omega_max dt across it, |d theta_i| <= theta_i_dot_max dt (i = 2, 3),
+        and |d theta - omega dt| <= theta1_dot_max dt (weights start at 1, so w - 1 is the
+        step so far).
+
+        theta = theta1 + phi, and `low_level` commands theta1_dot = d theta / dt - omega:
+        the bound is on theta1's own motion, with omega dt = (B's move across the heading)
+        / d, the first-order off-axle law `low_level` applies (within the omega limits,
+        which the across bound keeps it in).  Like the other bounds it is on the
+        feed-forward: the feedback terms of `low_level` (and, with `exact_base`, the
+        O(dt^2) difference of the exact arc's omega) are not in it, so a robot that lags
+        its reference can still saturate.
+        """
         # the reference change as a + s b, for s in [0, 1]
         a = [(w[k] - 1.0) * q[k] for k in range(5)]
         b = [delta[k] * q[k] for k in range(5)]
         c, sn = self._cos_phi, self._sin_phi
+        across_a, across_b = -sn * a[3] + c * a[4], -sn * b[3] + c * b[4]
+        inv_d = 1.0 / self.geometry.d
         pairs = [
-            (a[0], b[0]),
+            (a[0] - inv_d * across_a, b[0] - inv_d * across_b),  # theta1 = theta - phi
             (a[1], b[1]),
             (a[2], b[2]),
             (c * a[3] + sn * a[4], c * b[3] + sn * b[4]),
-            (-sn * a[3] + c * a[4], -sn * b[3] + c * b[4]),
+            (across_a, across_b),
         ]
         s = 1.0
         for (ak, bk), rk in zip(pairs, self.reach, strict=True):
@@ -613,7 +632,7 @@ class LmNet(Method):
         bx, by = q[3] - q_meas[3], q[4] - q_meas[4]
         lim_b = m * math.hypot(reach[3], reach[4])
         if (
-            abs(q[0] - q_meas[0]) > m * reach[0]
+            abs(q[0] - q_meas[0]) > m * self._theta_reach
             or abs(q[1] - q_meas[1]) > m * reach[1]
             or abs(q[2] - q_meas[2]) > m * reach[2]
             or bx * bx + by * by > lim_b * lim_b

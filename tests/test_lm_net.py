@@ -269,6 +269,27 @@ def test_low_level_controllers_land_the_robot_on_the_reference_state():
         np.testing.assert_allclose(m._inputs(step.state), q_next, atol=1e-10)
 
 
+@pytest.mark.parametrize("scenario", ["line", "obstacle_centered"])
+def test_a_reach_limited_step_is_one_the_plant_does_without_saturating(scenario):
+    # theta = theta1 + phi: a step that turns the base one way and theta the other needs
+    # theta1 to move by the sum, which the bound on theta1 (not on theta) must catch
+    rng = np.random.default_rng(11)
+    m, s0 = make(scenario=scenario, exact_base=False)
+    robot = load_robot("paper_mm")
+    q = m._inputs(s0)
+    limited = 0
+    for _ in range(200):
+        delta = list(rng.normal(scale=0.05, size=5))
+        step = m._limit_reach(q, ONES, delta)
+        limited += step != delta
+        assert m._within_reach(q, ONES, *(x * (1 - 1e-9) for x in step))
+        q_next = Inputs(*(q[k] * (1.0 + step[k]) for k in range(5)))
+        u = m.low_level(s0, q, q_next, q)  # measured = previous reference: feed-forward only
+        # within the rate limits (up to rounding: a limited step sits on one of them)
+        assert np.all(np.abs(u) <= robot.limits.u_upper * (1.0 + 1e-9))
+    assert limited > 100  # the steps drawn are mostly beyond reach: the bound was exercised
+
+
 # --- the domain guard ---------------------------------------------------------------
 @pytest.mark.parametrize("theta", [0.0, -0.3, math.pi, 3.5, DOMAIN_MARGIN / 2])
 def test_domain_guard_fires_outside_0_pi(theta):
