@@ -171,6 +171,11 @@ class PinkIk(Method):
         T = self.data.oMf[self.ee_id]
         self.frame_task.set_target(pin.SE3(T.rotation, self.grid.ahead(obs, ref)))
         try:
+            # safety_break=False: a state beyond a joint limit (the plant clamps onto the
+            # limit, so only a state from outside a run, or rounding, gets there) is not an
+            # error; ConfigurationLimit's q_min - q <= dq <= q_max - q then asks for the way
+            # back in, and when that exceeds one period's rate limit the QP is infeasible:
+            # NoSolutionFound, a counted fallback below
             v = pink.solve_ik(
                 conf,
                 self.tasks,
@@ -179,6 +184,7 @@ class PinkIk(Method):
                 damping=st.damping,
                 limits=self.limits,
                 barriers=self.barriers or None,
+                safety_break=False,
             )
         except NoSolutionFound as exc:
             self.failures += 1

@@ -77,3 +77,22 @@ def test_failed_solves_fall_back_to_zero_then_end_as_solver_failure(monkeypatch)
     assert res.row["status"] == "solver_failure"
     assert res.row["fallback_steps"] == 2
     np.testing.assert_array_equal(res.trace["u_v"].iloc[1:].to_numpy(), 0.0)
+
+
+@pytest.mark.parametrize("beyond", [0.005, 0.1])
+def test_a_state_beyond_a_joint_limit_is_pulled_back_or_a_fallback_not_an_error(beyond):
+    # theta2 past its upper limit: 5 mrad is within one period's rate (2 rad/s x 10 ms),
+    # 0.1 rad is not (Pink's configuration limit then makes the QP infeasible)
+    sc = load_scenario("line")
+    robot = load_robot(sc.robot)
+    method = make_method("pink_ik")
+    s = initial_state(sc, robot)
+    method.reset(robot, sc, s.copy())
+    s[4] = robot.limits.q_upper[1] + beyond
+    cmd = method.step(Observation(0, 0.0, s), sc.reference)
+    if beyond * 1.01 < robot.limits.u_upper[3] * sc.dt:
+        assert cmd.info["fallback"] == 0.0
+        assert cmd.u[3] <= -beyond / sc.dt + 1e-6  # back onto the limit in one period
+    else:
+        assert cmd.info["fallback"] == 1.0
+        np.testing.assert_array_equal(cmd.u, 0.0)
