@@ -28,7 +28,7 @@ def error_metrics(trace: pd.DataFrame) -> dict[str, float]:
 
 
 def obstacle_distances(trace: pd.DataFrame, scenario: Scenario) -> np.ndarray:
-    """Per row, min over obstacles of |p_EE - c| - R_o [m]; empty if no obstacles."""
+    """Per row, min over obstacles of |p_EE - c| - R_o [m]; all NaN if no obstacles."""
     if not scenario.obstacles:
         return np.full(len(trace), np.nan)
     p = trace[["ee_x", "ee_y", "ee_z"]].to_numpy()

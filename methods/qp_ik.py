@@ -317,11 +317,11 @@ class QpIk(Method):
         self._xd_hi[:] = xd
         # joint ranges as rate bounds over dt: exact, the plant integrates the arm exactly
         q = s[3:]
-        tmp = self._tmp_arm
-        np.subtract(self._q_lo_dt, q / dt, out=tmp)
-        np.maximum(self._u_lo_arm, tmp, out=self._arm_lo)
-        np.subtract(self._q_hi_dt, q / dt, out=tmp)
-        np.minimum(self._u_hi_arm, tmp, out=self._arm_hi)
+        q_dt = np.divide(q, dt, out=self._tmp_arm)
+        np.subtract(self._q_lo_dt, q_dt, out=self._arm_lo)
+        np.maximum(self._u_lo_arm, self._arm_lo, out=self._arm_lo)
+        np.subtract(self._q_hi_dt, q_dt, out=self._arm_hi)
+        np.minimum(self._u_hi_arm, self._arm_hi, out=self._arm_hi)
         if st.w_posture > 0.0:
             self._pull.rate(q, out=self._q_lin_arm)  # q_lin = -w_posture qdot_2
         return p
