@@ -218,12 +218,6 @@ def check_domain(q: Inputs, what: str) -> None:
         raise OutOfDomain(why)
 
 
-def _solve5(A: list[list[float]], b: list[float]) -> list[float]:
-    """Solve the 5 x 5 symmetric positive definite system A x = b (LU, np.linalg.solve)."""
-    x = np.linalg.solve(np.asarray(A), np.asarray(b))
-    return [float(v) for v in x]
-
-
 class LmNet(Method):
     """The operation network trained by Levenberg-Marquardt, plus Fig. 4's controllers."""
 
