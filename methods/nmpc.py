@@ -44,9 +44,11 @@ Variants:
   exact Hessian adds the concave curvature of the obstacle rows and makes the QP
   indefinite), at most `max_iter` iterations per control step (default 1: the
   real-time iteration), warm-started from the previous plan shifted by one control
-  period with its multipliers.  A step is kept when it meets `_accepted`; qrqp now and
-  then returns a wrong step without a failure status, and the same step is then retried
-  with proxqp (`backup_qp`).
+  period with its multipliers.  A step is kept when it meets `_accepted`: feasible where
+  the plant goes next, and the solution of its QP (`_qp_solved` checks the QP's
+  optimality conditions, since sqpmethod's status does not say); qrqp now and then
+  returns a wrong step without a failure status, and the same step is then retried with
+  proxqp (`backup_qp`) under the same test.
 - `solver = "ipopt"` (`nmpc_ipopt`): the same problem solved by IPOPT (exact Hessian) to
   convergence (tol), warm-started the same way, the accurate reference.
 
@@ -56,8 +58,8 @@ tens of microseconds per argument).
 
 A failed solve falls back to the previous plan shifted by one period (info fallback = 1);
 `max_failures` consecutive failures end the run as `solver_failure`.  Per-step info:
-iterations, success, status (index in STATUS_CODES, -1 other), fallback, backup_qp,
-slack_max.
+iterations, success, status (index in STATUS_CODES, -1 other), fallback, backup_qp and
+qp_rejects (sqp: retries; steps `_qp_solved` rejected, 0-2), slack_max.
 """
 
 from __future__ import annotations
@@ -114,6 +116,8 @@ class NmpcSettings(Settings):
         tol: Solver tolerance (sqpmethod's tol_pr/tol_du, IPOPT's tol).
         feas_tol: Largest violation [m, rad] of the bounds and of node 1's constraints
             in a plan that is still accepted when the SQP stops at its iteration budget.
+        qp_tol: Such a plan must also solve the SQP step's QP: largest stationarity
+            residual, relative to the warm start's (see `Nmpc._qp_solved`).
         max_failures: Consecutive failed solves that end the run as solver_failure.
         project_reference: Track reference points inside a detection sphere at their
             projection on its surface (see `project_reference`).
@@ -139,6 +143,7 @@ class NmpcSettings(Settings):
     ipopt_max_iter: int = 200
     tol: float = 1.0e-6
     feas_tol: float = 1.0e-4
+    qp_tol: float = 1.0e-4
     max_failures: int = 5
     project_reference: bool = True
     tie_break: float = 0.3
@@ -153,9 +158,12 @@ class NmpcSettings(Settings):
         for name in ("max_iter", "ipopt_max_iter"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} = {getattr(self, name)} must be >= 0")
+        if self.solver == "sqp" and self.max_iter < 1:
+            # zero iterations return the warm start: nothing solved, every step a fallback
+            raise ValueError(f"max_iter = {self.max_iter} must be >= 1 for solver = 'sqp'")
         if self.max_failures < 1:
             raise ValueError(f"max_failures = {self.max_failures} must be >= 1")
-        for name in ("mpc_dt", "tol", "feas_tol", "w_track"):
+        for name in ("mpc_dt", "tol", "feas_tol", "qp_tol", "w_track"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} = {getattr(self, name)} must be > 0")
         for name in ("w_terminal", "w_effort", "w_rate", "w_posture", "w_slack", "hess_reg"):
@@ -215,6 +223,9 @@ class Ocp:
         np_: Length of the parameter vector [s0, p_ref(t + tau_1..N), u_prev, rate0].
         rollout: Function (s0, U (nu x N)) -> S (n_state x N), states of nodes 1..N.
         ee: Function (S (n_state x M)) -> P (3 x M), end-effector positions.
+        qp_kkt: Function (x0, p, lam_x0, lam_g0, x, lam_x, lam_g) -> (dual, primal, step,
+            t): the test that a returned point (x, lam_x, lam_g) came from a solution of
+            the SQP step's QP at the warm start (see `Nmpc._qp_solved`).
     """
 
     nlp: dict[str, ca.SX]
@@ -233,6 +244,26 @@ class Ocp:
     np_: int
     rollout: ca.Function
     ee: ca.Function
+    qp_kkt: ca.Function
+
+
+def _wrong_sign(lam_x: ca.SX, lam_g: ca.SX, ig_obs: np.ndarray, lbx: Array, ubx: Array) -> ca.SX:
+    """Largest multiplier of the wrong sign (0 if none).
+
+    CasADi's convention: negative on an active lower bound, positive on an upper one.
+    The obstacle rows have only a lower bound, so lam_g > 0 there is dual infeasible; so
+    is lam_x < 0 on a variable without a lower bound, > 0 without an upper bound.
+    """
+    parts = [ca.SX.zeros(1)]
+    if ig_obs.size:
+        parts.append(ca.fmax(lam_g[ig_obs.ravel().tolist()], 0.0))
+    no_lo = np.flatnonzero(np.isinf(lbx)).tolist()
+    no_hi = np.flatnonzero(np.isinf(ubx)).tolist()
+    if no_lo:
+        parts.append(ca.fmax(-lam_x[no_lo], 0.0))
+    if no_hi:
+        parts.append(ca.fmax(lam_x[no_hi], 0.0))
+    return ca.norm_inf(ca.vertcat(*parts))
 
 
 def build_ocp(robot: Robot, scenario: Scenario, st: NmpcSettings) -> Ocp:
@@ -346,6 +377,33 @@ def build_ocp(robot: Robot, scenario: Scenario, st: NmpcSettings) -> Ocp:
     Sm = ca.SX.sym("S", nx, 1)
     ee_map = ca.Function("ee_map", [Sm], [ee_fun(Sm)])
 
+    # the SQP step's QP, at the warm start x (see `Nmpc._qp_solved`): with step
+    # v = x1 - x and the returned multipliers, its stationarity residual r1 (Gauss-Newton
+    # H v by two directional derivatives, no matrix) and the warm start's own s0
+    x1 = ca.SX.sym("x1", n_x)
+    lx0_s, lx1_s = ca.SX.sym("lx0", n_x), ca.SX.sym("lx1", n_x)
+    lg0_s, lg1_s = ca.SX.sym("lg0", n_g), ca.SX.sym("lg1", n_g)
+    v = x1 - x
+    # shared sweeps: one forward (r and g along v), one reverse with both multipliers
+    fwd = ca.jtimes(ca.vertcat(r, gg), x, v)
+    jr_v, jg_v = fwd[: r.numel()], fwd[r.numel() :]
+    seeds = ca.horzcat(ca.vertcat(1.0, lg0_s), ca.vertcat(1.0, lg1_s))
+    grad_l = ca.jtimes(ca.vertcat(f, gg), x, seeds, True)
+    hv = ca.jtimes(r, x, jr_v, True) + st.hess_reg * v
+    r1 = hv + grad_l[:, 1] + lx1_s
+    s0 = grad_l[:, 0] + lx0_s
+    glin = gg + jg_v
+    # the line-search step t that fits r1 = (1 - t) s0 best (least squares, in [0, 1])
+    ss = ca.dot(s0, s0)
+    t_ls = ca.if_else(ss > 0.0, ca.fmin(ca.fmax(1.0 - ca.dot(r1, s0) / ss, 0.0), 1.0), 1.0)
+    dual = ca.fmax(
+        ca.norm_inf(r1 - (1.0 - t_ls) * s0), _wrong_sign(lx1_s, lg1_s, ig_obs, lbx, ubx)
+    ) / ca.fmax(ca.norm_inf(s0), 1.0)
+    dyn_rows, obs_rows = ig_dyn.ravel().tolist(), ig_obs.ravel().tolist()
+    primal = ca.norm_inf(glin[dyn_rows] - (1.0 - t_ls) * gg[dyn_rows])
+    if obs_rows:
+        primal = ca.fmax(primal, ca.mmax(ca.fmin(gg[obs_rows], 0.0) - glin[obs_rows]))
+
     return Ocp(
         nlp={"x": x, "p": p, "f": f, "g": gg},
         gn_hessian=gn,
@@ -363,6 +421,14 @@ def build_ocp(robot: Robot, scenario: Scenario, st: NmpcSettings) -> Ocp:
         np_=p.numel(),
         rollout=rollout,
         ee=ee_map,
+        qp_kkt=ca.Function(
+            "qp_kkt",
+            [x, p, lx0_s, lg0_s, x1, lx1_s, lg1_s],
+            [dual, primal, ca.norm_inf(v), t_ls],
+            ["x0", "p", "lam_x0", "lam_g0", "x", "lam_x", "lam_g"],
+            ["dual", "primal", "step", "t"],
+            {"cse": True},  # the sweeps share much of the kinematics
+        ),
     )
 
 
@@ -473,7 +539,8 @@ class _BufferedCall:
 
     Converting numpy arrays to DM and back costs tens of microseconds per argument; the
     buffer interface binds memory once, so a call is only the numeric evaluation.  Write
-    inputs in place (`arg[name][:] = ...`), call, read `res[name]`.
+    inputs in place (`arg[name][:] = ...`), call, read `res[name]`.  `share_args`: read
+    the inputs of another call of the same names; `bind`: read these arrays as inputs.
     """
 
     def __init__(
@@ -481,6 +548,7 @@ class _BufferedCall:
         f: ca.Function,
         outputs: tuple[str, ...] | None = None,
         share_args: _BufferedCall | None = None,
+        bind: dict[str, Array] | None = None,
     ) -> None:
         self.f = f
         self.buf, self._eval = f.buffer()
@@ -488,7 +556,9 @@ class _BufferedCall:
         self.res: dict[str, Array] = {}
         for i, name in enumerate(f.name_in()):
             # sharing: two solvers of the same problem read the same input arrays
-            shared = share_args.arg[name] if share_args is not None else None
+            shared = share_args.arg.get(name) if share_args is not None else None
+            if bind is not None and name in bind:  # e.g. another call's outputs
+                shared = bind[name]
             self.arg[name] = shared if shared is not None else np.zeros(f.nnz_in(i))
             self.buf.set_arg(i, memoryview(self.arg[name]))
         for i, name in enumerate(f.name_out()):
@@ -514,16 +584,25 @@ class Nmpc(Method):
         self.dt = scenario.dt
         self.ocp = ocp = build_ocp(robot, scenario, st)
         self.solver = _solver(ocp, st)
-        self._primary = _BufferedCall(self.solver, ("x", "g", "lam_x", "lam_g"))
+        self._primary = _BufferedCall(self.solver, ("x", "f", "g", "lam_x", "lam_g"))
         for name, value in (("lbx", ocp.lbx), ("ubx", ocp.ubx), ("lbg", ocp.lbg), ("ubg", ocp.ubg)):
             self._primary.arg[name][:] = value
         # qrqp is fast but now and then returns a wrong step without saying so (caught
         # by `_accepted`); the same SQP step with proxqp is the robust second try
         self._backup = (
-            _BufferedCall(_solver(ocp, st, "proxqp"), ("x", "g", "lam_x", "lam_g"), self._primary)
+            _BufferedCall(
+                _solver(ocp, st, "proxqp"), ("x", "f", "g", "lam_x", "lam_g"), self._primary
+            )
             if st.solver == "sqp" and st.backup_qp
             else None
         )
+        # the QP test of `_qp_solved`, reading each solver's own inputs and outputs
+        self._qp_kkt = {
+            id(call): _BufferedCall(ocp.qp_kkt, share_args=self._primary, bind=call.res)
+            for call in (self._primary, self._backup)
+            if call is not None
+        }
+        self._qp_res = (np.nan, np.nan, np.nan, np.nan)
         self._nlp = self._primary
         self._rollout = _BufferedCall(ocp.rollout)
         self.nx, self.nu, self.N = robot.n_state, robot.nu, st.horizon
@@ -613,6 +692,7 @@ class Nmpc(Method):
         return np.array([(np.dot(p - c, p - c) - r**2) / (2.0 * r) for c, r in self._obstacles])
 
     def _accepted(self, stats: dict[str, Any]) -> bool:
+        """Keep the returned plan: converged, or a feasible real-time step that solved its QP."""
         res = self._nlp.res
         x = res["x"]
         if not np.all(np.isfinite(x)):
@@ -626,7 +706,7 @@ class Nmpc(Method):
         # bounds, node 1's dynamics, and node 1 no deeper inside a safety margin than the
         # measured state is (outside: not inside; inside, the escape can be fast enough
         # for the linearisation to leave node 1 short of the surface).  A QP solver that
-        # silently returns a wrong step fails this test.
+        # silently returns a wrong step fails this test or `_qp_solved` after it.
         ocp = self.ocp
         g = res["g"]
         g1 = g[ocp.ig_obs[0]] - x[ocp.isl[0]]  # without the slack
@@ -637,7 +717,34 @@ class Nmpc(Method):
             float(np.max(np.abs(g[ocp.ig_dyn[0]]), initial=0.0)),
             float(np.max(deeper, initial=0.0)),
         )
-        return viol <= self.settings.feas_tol
+        if viol > self.settings.feas_tol:
+            return False
+        if not self._qp_solved():
+            self._qp_rejects += 1
+            return False
+        return True
+
+    def _qp_solved(self) -> bool:
+        """The returned point is the SQP step's QP solution, up to the line search.
+
+        sqpmethod reports the same status after a real-time step whatever its QP did
+        (a QP that stopped early or returned a wrong step, error_on_fail off), and the
+        shifted warm start is feasible, so feasibility alone accepts a step that did
+        nothing or went the wrong way.  This checks the QP's own optimality conditions
+        at the warm start (x0, lam0), where sqpmethod built it.  The returned point is
+        x1 = x0 + t d, lam1 = lam0 + t (lam_QP - lam0) for the QP's solution (d,
+        lam_QP) and a line-search step t in (0, 1], so the QP's stationarity residual
+        at (x1 - x0, lam1) is exactly (1 - t) s0, s0 the warm start's own, and the
+        linearised dynamics defects are (1 - t) those of x0.  t is fitted by least
+        squares; a point that fits neither is not a QP solution.  Multipliers must also
+        have the right signs, and the step must have moved.  One Function call (~40 us).
+        """
+        q = self._qp_kkt[id(self._nlp)]
+        q()
+        dual, primal, step = q.res["dual"][0], q.res["primal"][0], q.res["step"][0]
+        self._qp_res = (float(dual), float(primal), float(step), float(q.res["t"][0]))
+        st = self.settings
+        return step > 0.0 and dual <= st.qp_tol and primal <= st.feas_tol
 
     def step(self, obs: Observation, ref: Reference) -> Command:
         st = self.settings
@@ -652,6 +759,7 @@ class Nmpc(Method):
             x0, lam_x0, lam_g0 = self._shifted(s)
         self._set_params(s, ref, obs.t, first)
         self._nlp = self._primary
+        self._qp_rejects = 0
         stats = self._solve(x0, lam_x0, lam_g0)
         ok = self._accepted(stats)
         retried = False
@@ -685,6 +793,8 @@ class Nmpc(Method):
         }
         if self._backup is not None:
             info["backup_qp"] = float(retried)
+        if st.solver == "sqp":
+            info["qp_rejects"] = float(self._qp_rejects)
         if self.n_obs:
             info["slack_max"] = float(np.max(self._x[self.ocp.isl]))
         return Command(u, info)
