@@ -440,6 +440,15 @@ QP_OPTIONS: dict[str, dict[str, Any]] = {
 }
 
 
+def _qp_options(qpsol: str, st: NmpcSettings) -> dict[str, Any]:
+    """QP_OPTIONS[qpsol], proxqp's tolerance set to the SQP's (its default, ~1e-5
+    absolute, would leave the retried step that far from the QP's solution)."""
+    opts = dict(QP_OPTIONS[qpsol])
+    if qpsol == "proxqp":
+        opts["proxqp"] = {**opts.get("proxqp", {}), "eps_abs": st.tol}
+    return opts
+
+
 def _solver(ocp: Ocp, st: NmpcSettings, qpsol: str = "qrqp") -> ca.Function:
     """The NLP solver of the variant: IPOPT, or sqpmethod with QP solver `qpsol`."""
     # calc_lam_p off: nobody reads the parameter sensitivities, and they cost a gradient
@@ -465,7 +474,7 @@ def _solver(ocp: Ocp, st: NmpcSettings, qpsol: str = "qrqp") -> ca.Function:
     opts = {
         **common,
         "qpsol": qpsol,
-        "qpsol_options": {**QP_OPTIONS[qpsol], "error_on_fail": False},
+        "qpsol_options": {**_qp_options(qpsol, st), "error_on_fail": False},
         "hess_lag": ocp.gn_hessian,
         "max_iter": st.max_iter,
         "tol_pr": st.tol,
