@@ -392,17 +392,25 @@ def build_ocp(robot: Robot, scenario: Scenario, st: NmpcSettings) -> Ocp:
     hv = ca.jtimes(r, x, jr_v, True) + st.hess_reg * v
     r1 = hv + grad_l[:, 1] + lx1_s
     s0 = grad_l[:, 0] + lx0_s
-    glin = gg + jg_v
     # the line-search step t that fits r1 = (1 - t) s0 best (least squares, in [0, 1])
     ss = ca.dot(s0, s0)
     t_ls = ca.if_else(ss > 0.0, ca.fmin(ca.fmax(1.0 - ca.dot(r1, s0) / ss, 0.0), 1.0), 1.0)
     dual = ca.fmax(
         ca.norm_inf(r1 - (1.0 - t_ls) * s0), _wrong_sign(lx1_s, lg1_s, ig_obs, lbx, ubx)
     ) / ca.fmax(ca.norm_inf(s0), 1.0)
+    # the QP's own solution (d, lam_QP), undoing the line search: its feasibility and
+    # complementarity (a multiplier on an inactive row can fake stationarity)
+    t_q = ca.fmax(t_ls, 1e-3)
+    x_q, g_q = x + v / t_q, gg + jg_v / t_q
+    lx_q, lg_q = lx0_s + (lx1_s - lx0_s) / t_q, lg0_s + (lg1_s - lg0_s) / t_q
     dyn_rows, obs_rows = ig_dyn.ravel().tolist(), ig_obs.ravel().tolist()
-    primal = ca.norm_inf(glin[dyn_rows] - (1.0 - t_ls) * gg[dyn_rows])
+    parts = [ca.fabs(g_q[dyn_rows])]
     if obs_rows:
-        primal = ca.fmax(primal, ca.mmax(ca.fmin(gg[obs_rows], 0.0) - glin[obs_rows]))
+        parts += [-g_q[obs_rows], ca.fmin(ca.fmax(-lg_q[obs_rows], 0.0), ca.fabs(g_q[obs_rows]))]
+    lo, hi = np.flatnonzero(np.isfinite(lbx)).tolist(), np.flatnonzero(np.isfinite(ubx)).tolist()
+    parts += [ca.fmin(ca.fmax(-lx_q[lo], 0.0), ca.fabs(x_q[lo] - lbx[lo]))]
+    parts += [ca.fmin(ca.fmax(lx_q[hi], 0.0), ca.fabs(ubx[hi] - x_q[hi]))]
+    primal = ca.mmax(ca.vertcat(*parts))
 
     return Ocp(
         nlp={"x": x, "p": p, "f": f, "g": gg},
