@@ -15,6 +15,7 @@ from bench.errors import UsageError
 from bench.plant import Plant, unicycle_arc
 from bench.runner import run
 from bench.scenario import Obstacle, initial_state, load_scenario
+from methods import nmpc
 from methods.base import Observation
 from methods.nmpc import Nmpc, project_reference, transition
 from methods.registry import make_method, make_settings
@@ -71,6 +72,26 @@ def test_unknown_solver_is_a_usage_error():
     with pytest.raises(UsageError, match="solver"):
         make_settings("nmpc", {"solver": "snopt"})
     assert make_settings("nmpc_ipopt").solver == "ipopt"
+
+
+def test_the_real_time_variant_needs_an_iteration():
+    """Zero SQP iterations would return the warm start as if it were a solution."""
+    with pytest.raises(UsageError, match="max_iter"):
+        make_settings("nmpc", {"max_iter": 0})
+    assert make_settings("nmpc_ipopt", {"max_iter": 0}).max_iter == 0  # unused by IPOPT
+
+
+def test_shift_map_on_the_default_grid():
+    """dt = 0.01, h = 0.05: the new first period and second interval both lie in the old
+    second interval; every later interval moves up by one; the last repeats."""
+    sc = _slice("line", 0.1)
+    assert sc.dt == 0.01
+    method = make_method("nmpc")
+    assert method.settings.mpc_dt == 0.05
+    robot = load_robot(sc.robot)
+    method.reset(robot, sc, initial_state(sc, robot))
+    N = method.settings.horizon
+    assert method._jmap.tolist() == [1, 1, *range(2, N)]
 
 
 @pytest.mark.parametrize("variant", VARIANTS)
@@ -153,8 +174,9 @@ def test_failed_solves_fall_back_to_the_shifted_plan_then_end_the_run(variant, m
     assert type(err.value).__name__ == "SolverFailure"
     assert len(cmds) == fail_from + 4  # four fallbacks, the fifth failure ends it
     assert [c.info["fallback"] for c in cmds[fail_from - 1 :]] == [0.0, 1.0, 1.0, 1.0, 1.0]
-    # a fallback applies the previous plan shifted by one period
-    jmap = method._jmap
+    # a fallback applies the previous plan shifted by one period (grid: see
+    # test_shift_map_on_the_default_grid)
+    jmap = [1, 1, *range(2, method.N)]
     for k in range(fail_from, fail_from + 4):
         np.testing.assert_allclose(plans[k].inputs, plans[k - 1].inputs[jmap], atol=1e-12)
         np.testing.assert_allclose(cmds[k].u, plans[k - 1].inputs[jmap[0]], atol=1e-12)
@@ -173,3 +195,53 @@ def test_tracks_a_line_slice(variant):
     row = run(variant, _slice("line", 1.0)).row
     assert row["status"] == "ok" and row["fallback_steps"] == 0
     assert row["rms_error_m"] < 1e-4
+
+
+def test_wrong_qp_steps_are_retried_not_accepted(monkeypatch):
+    """qrqp allowed one active-set iteration returns wrong steps with sqpmethod's usual
+    real-time status.  Every step whose qrqp result differs from the fully solved QP's is
+    retried with proxqp (or falls back), and what is applied is the right step."""
+    sc = _slice("obstacle", 5.2)
+    robot = load_robot(sc.robot)
+    reference = make_method("nmpc")  # built before qrqp is crippled
+    reference.reset(robot, sc, initial_state(sc, robot))
+    monkeypatch.setitem(nmpc.QP_OPTIONS, "qrqp", {**nmpc.QP_OPTIONS["qrqp"], "max_iter": 1})
+    method = make_method("nmpc")
+    right_u0: list[np.ndarray] = []
+    wrong: list[bool] = []
+    stepping = []  # empty during reset's priming solves
+
+    def step(self, obs, ref, _orig=Nmpc.step):
+        stepping.append(True)
+        return _orig(self, obs, ref)
+
+    def solve(self, x0, lam_x0, lam_g0, _orig=Nmpc._solve):
+        stats = _orig(self, x0, lam_x0, lam_g0)
+        if self is method and self._nlp is self._primary and stepping:
+            ref = reference._primary
+            for name in ("x0", "p", "lam_x0", "lam_g0"):
+                ref.arg[name][:] = self._primary.arg[name]
+            ref()
+            reference._nlp = reference._primary
+            iu0 = self.ocp.iu[0]
+            right_u0.append(ref.res["x"][iu0].copy())
+            # a step is wrong when it differs from a QP solution (qrqp at 100 iterations
+            # is not always one either: then the step is not judged)
+            diff = np.max(np.abs(ref.res["x"][iu0] - self._primary.res["x"][iu0]))
+            wrong.append(bool(diff > 1e-3) and reference._qp_solved())
+        return stats
+
+    monkeypatch.setattr(Nmpc, "_solve", solve)
+    monkeypatch.setattr(Nmpc, "step", step)
+    cmds = [cmd for _k, cmd in _drive(method, sc, sc.steps)]
+    assert len(wrong) == len(cmds)
+    bad = [k for k, w in enumerate(wrong) if w]
+    assert len(bad) >= 10  # the crippled QP really does go wrong
+    for k in bad:
+        info = cmds[k].info
+        assert info["backup_qp"] == 1.0 or info["fallback"] == 1.0, k
+        if info["fallback"] == 0.0:
+            lim = robot.limits
+            want = np.clip(right_u0[k], lim.u_lower, lim.u_upper)
+            np.testing.assert_allclose(cmds[k].u, want, atol=1e-3)
+    assert sum(c.info["qp_rejects"] for c in cmds) >= 0.5 * len(bad)
