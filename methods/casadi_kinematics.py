@@ -14,7 +14,9 @@ an unaligned axis.  Fixed URDF joints are frames in Pinocchio, already folded in
 `frame.placement`.  Any other joint type raises `UnsupportedJoint`.
 
 The expressions are in Pinocchio's configuration layout q; `q_from_state` maps the
-toolkit's state s = [x, y, phi, arm...] to it (cos phi, sin phi for the planar root).
+toolkit's state s = [x, y, phi, arm...] to it (cos phi, sin phi for the planar root),
+after `check_state_layout` confirmed the model has that layout.
+Axes of unaligned joints are read from the joint's motion subspace.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ __all__ = [
     "UnsupportedJoint",
     "frame_position",
     "q_from_state",
+    "check_state_layout",
     "ee_position",
     "ee_position_function",
 ]
@@ -44,13 +47,14 @@ class UnsupportedJoint(ValueError):
         kind: Pinocchio's short name of the joint model.
     """
 
-    def __init__(self, joint: str, kind: str) -> None:
+    def __init__(self, joint: str, kind: str, where: str = "") -> None:
         self.joint = joint
         self.kind = kind
-        super().__init__(
-            f"joint {joint!r} of type {kind} is not supported by the CasADi kinematics "
-            "(planar, revolute, unbounded revolute and prismatic joints are)"
+        detail = where or (
+            "by the CasADi kinematics (planar, revolute, unbounded revolute and prismatic "
+            "joints are)"
         )
+        super().__init__(f"joint {joint!r} of type {kind} is not supported {detail}")
 
 
 def _skew(a: np.ndarray) -> np.ndarray:
@@ -61,6 +65,19 @@ def _rotation(axis: np.ndarray, c: ca.SX, s: ca.SX) -> ca.SX:
     """Rotation about unit `axis` with cosine c and sine s (Rodrigues)."""
     k = _skew(axis)
     return ca.DM(np.eye(3)) + s * ca.DM(k) + (1.0 - c) * ca.DM(k @ k)
+
+
+def _axis(jm: pin.JointModel, angular: bool) -> np.ndarray:
+    """Unit axis of a 1-DoF joint, from its motion subspace S (6 x 1, [linear; angular]).
+
+    Read from S rather than an `axis` attribute: the Python bindings do not expose one for
+    every joint type (JointModelRevoluteUnboundedUnaligned has none).
+    """
+    jd = jm.createData()
+    jm.calc(jd, np.array([1.0, 0.0] if jm.nq == 2 else [0.0]))
+    S = np.asarray(jd.S, dtype=float).reshape(6)
+    a = S[3:] if angular else S[:3]
+    return a / np.linalg.norm(a)
 
 
 def _joint_motion(model: pin.Model, j: int, q: ca.SX) -> tuple[ca.SX, ca.SX]:
@@ -78,18 +95,15 @@ def _joint_motion(model: pin.Model, j: int, q: ca.SX) -> tuple[ca.SX, ca.SX]:
     if name in ("RX", "RY", "RZ"):
         return _rotation(np.array(_AXES[name[1]]), ca.cos(q[i]), ca.sin(q[i])), zero
     if name == "RevoluteUnaligned":
-        axis = np.asarray(jm.extract().axis, dtype=float)
-        return _rotation(axis, ca.cos(q[i]), ca.sin(q[i])), zero
+        return _rotation(_axis(jm, angular=True), ca.cos(q[i]), ca.sin(q[i])), zero
     if name in ("RUBX", "RUBY", "RUBZ"):
         return _rotation(np.array(_AXES[name[3]]), q[i], q[i + 1]), zero
     if name == "RevoluteUnboundedUnaligned":
-        axis = np.asarray(jm.extract().axis, dtype=float)
-        return _rotation(axis, q[i], q[i + 1]), zero
+        return _rotation(_axis(jm, angular=True), q[i], q[i + 1]), zero
     if name in ("PX", "PY", "PZ"):
         return eye, ca.DM(_AXES[name[1]]) * q[i]
     if name == "PrismaticUnaligned":
-        axis = np.asarray(jm.extract().axis, dtype=float)
-        return eye, ca.DM(axis) * q[i]
+        return eye, ca.DM(_axis(jm, angular=False)) * q[i]
     raise UnsupportedJoint(model.names[j], kind)
 
 
@@ -116,8 +130,39 @@ def frame_position(model: pin.Model, frame_id: int, q: ca.SX) -> ca.SX:
     return p + R @ ca.DM(frame.placement.translation)
 
 
+def check_state_layout(model: pin.Model, n_arm: int) -> None:
+    """Raise `UnsupportedJoint` unless q = [x, y, cos phi, sin phi, arm...]: a planar root
+    (joint 1) and `n_arm` joints of one coordinate each (an unbounded revolute joint has
+    two, cos and sin, which the state's one angle per joint does not map to)."""
+    root = model.joints[1] if model.njoints > 1 else None
+    if root is None or root.shortname() != "JointModelPlanar":
+        name = model.names[1] if root is not None else "(none)"
+        kind = root.shortname() if root is not None else "no joint"
+        raise UnsupportedJoint(
+            name, kind, "as the root of the state [x, y, phi, arm...]: it needs a planar base"
+        )
+    for j in range(2, model.njoints):
+        if model.joints[j].nq != 1:
+            raise UnsupportedJoint(
+                model.names[j],
+                model.joints[j].shortname(),
+                "in the state [x, y, phi, arm...]: one coordinate per arm joint",
+            )
+    if model.nq != 4 + n_arm:
+        raise UnsupportedJoint(
+            model.names[-1],
+            model.joints[-1].shortname(),
+            f"in the state [x, y, phi, arm...]: nq = {model.nq} for {n_arm} arm joints",
+        )
+
+
 def q_from_state(robot: Robot, s: ca.SX) -> ca.SX:
-    """Pinocchio configuration [x, y, cos phi, sin phi, arm...] of state s (SX)."""
+    """Pinocchio configuration [x, y, cos phi, sin phi, arm...] of state s (SX).
+
+    Raises:
+        UnsupportedJoint: The model's configuration is not in that layout.
+    """
+    check_state_layout(robot.model, robot.n_arm)
     return ca.vertcat(s[0], s[1], ca.cos(s[2]), ca.sin(s[2]), s[3:])
 
 

@@ -9,6 +9,7 @@ import pytest
 
 from methods.casadi_kinematics import (
     UnsupportedJoint,
+    check_state_layout,
     ee_position_function,
     frame_position,
 )
@@ -68,7 +69,10 @@ def _synthetic_model() -> tuple[pin.Model, int]:
         pin.JointModelRZ(),
         pin.JointModelRevoluteUnaligned(*(rng.normal(size=3) / 1.0)),
         pin.JointModelRUBX(),
+        pin.JointModelRUBY(),
         pin.JointModelRUBZ(),
+        # the bindings take no axis for this one: its default (x), read from S as any
+        pin.JointModelRevoluteUnboundedUnaligned(),
         pin.JointModelPX(),
         pin.JointModelPY(),
         pin.JointModelPZ(),
@@ -98,3 +102,32 @@ def test_unsupported_joint_names_the_joint() -> None:
     fid = m.addFrame(pin.Frame("tip", j, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
     with pytest.raises(UnsupportedJoint, match="ball"):
         frame_position(m, fid, ca.SX.sym("q", m.nq))
+
+
+def test_state_layout_is_checked() -> None:
+    """q_from_state assumes [x, y, cos, sin, one coordinate per arm joint]; a model in
+    another layout is refused, naming the joint, not mapped wrongly."""
+    for name in sorted(ROBOTS):
+        robot = load_robot(name)
+        check_state_layout(robot.model, robot.n_arm)  # every registered robot fits
+
+    m = pin.Model()
+    j = m.addJoint(0, pin.JointModelPlanar(), pin.SE3.Identity(), "base")
+    j = m.addJoint(j, pin.JointModelRZ(), pin.SE3.Identity(), "shoulder")
+    m.addJoint(j, pin.JointModelRUBY(), pin.SE3.Identity(), "wrist")
+    with pytest.raises(UnsupportedJoint, match="wrist.*one coordinate per arm joint"):
+        check_state_layout(m, 2)
+    with pytest.raises(UnsupportedJoint, match="nq = 5 for 3 arm joints"):
+        check_state_layout(_chain(pin.JointModelPlanar(), pin.JointModelRZ()), 3)
+
+    fixed_root = _chain(pin.JointModelRZ(), pin.JointModelRY())
+    with pytest.raises(UnsupportedJoint, match="planar base"):
+        check_state_layout(fixed_root, 1)
+
+
+def _chain(*joints: pin.JointModel) -> pin.Model:
+    m = pin.Model()
+    j = 0
+    for i, jm in enumerate(joints):
+        j = m.addJoint(j, jm, pin.SE3.Identity(), f"j{i}")
+    return m
