@@ -12,6 +12,7 @@ from importlib import metadata
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+SOURCE_PATHS = ("bench", "methods", "robots", "pyproject.toml")
 PACKAGES = (
     "mmbench",
     "numpy",
@@ -38,9 +39,12 @@ def _git(*args: str) -> str | None:
 
 @cache
 def git_state() -> tuple[str, bool]:
-    """(commit, dirty) of the source tree; ("unknown", False) outside a git checkout."""
+    """(commit, dirty) of the source tree (bench/, methods/, robots/, pyproject.toml);
+    ("unknown", False) outside a git checkout."""
     commit = _git("rev-parse", "HEAD") or "unknown"
-    status = _git("status", "--porcelain", "--untracked-files=no")
+    # dirty means the code that makes the numbers differs from the commit; results
+    # folders, notes and tests being rewritten do not change a run
+    status = _git("status", "--porcelain", "--untracked-files=no", "--", *SOURCE_PATHS)
     return commit, bool(status)
 
 
