@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 
+from tests.helpers import started
+
 pytest.importorskip("pink")
 
 from pink.exceptions import NoSolutionFound  # noqa: E402
@@ -24,11 +26,8 @@ def test_tracks_the_line_within_a_millimetre():
 
 def test_the_base_never_slides_sideways_and_u_is_pinks_velocity(monkeypatch):
     # the circle needs the base to turn all the time: a sideways slip would be tempting
-    sc = load_scenario("circle")
-    robot = load_robot(sc.robot)
-    method = make_method("pink_ik")
-    s = initial_state(sc, robot)
-    method.reset(robot, sc, s.copy())
+    st = started("pink_ik", "circle")
+    sc, robot, method, s = st.scenario, st.robot, st.method, st.state.copy()
     seen = []
     real_solve = pink_ik.pink.solve_ik
 
@@ -83,11 +82,8 @@ def test_failed_solves_fall_back_to_zero_then_end_as_solver_failure(monkeypatch)
 def test_a_state_beyond_a_joint_limit_is_pulled_back_or_a_fallback_not_an_error(beyond):
     # theta2 past its upper limit: 5 mrad is within one period's rate (2 rad/s x 10 ms),
     # 0.1 rad is not (Pink's configuration limit then makes the QP infeasible)
-    sc = load_scenario("line")
-    robot = load_robot(sc.robot)
-    method = make_method("pink_ik")
-    s = initial_state(sc, robot)
-    method.reset(robot, sc, s.copy())
+    st = started("pink_ik", "line")
+    sc, robot, method, s = st.scenario, st.robot, st.method, st.state.copy()
     s[4] = robot.limits.q_upper[1] + beyond
     cmd = method.step(Observation(0, 0.0, s), sc.reference)
     if beyond * 1.01 < robot.limits.u_upper[3] * sc.dt:

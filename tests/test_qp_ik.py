@@ -9,11 +9,12 @@ import pytest
 from bench.errors import UsageError
 from bench.plant import Plant
 from bench.runner import run
-from bench.scenario import initial_state, load_scenario
+from bench.scenario import load_scenario
 from methods.base import Observation
 from methods.qp_ik import INF, QpIk
 from methods.registry import make_method, make_settings
 from robots.model import load_robot
+from tests.helpers import started
 
 SOLVERS = ["osqp", "daqp"]
 
@@ -49,12 +50,8 @@ ee_radius = 0.1
 
 
 def reset_method(overrides: dict, scenario_path: Path | str) -> tuple[QpIk, object, np.ndarray]:
-    sc = load_scenario(str(scenario_path))
-    robot = load_robot(sc.robot)
-    method = make_method("qp_ik", overrides)
-    s0 = initial_state(sc, robot)
-    method.reset(robot, sc, s0.copy())
-    return method, sc, s0
+    st = started("qp_ik", scenario_path, overrides)
+    return st.method, st.scenario, st.state
 
 
 def test_obstacle_rows_match_finite_differences_of_the_distance(tmp_path):

@@ -1,0 +1,31 @@
+"""Shared test set-up: a method reset on a scenario, as the runner would do it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from bench.scenario import Scenario, initial_state, load_scenario
+from methods.base import Method
+from methods.registry import make_method
+from robots.model import Robot, load_robot
+
+
+@dataclass(frozen=True)
+class Started:
+    method: Method
+    scenario: Scenario
+    robot: Robot
+    state: np.ndarray  # the start state s0 (the method was reset with a copy)
+
+
+def started(name: str, scenario: str | Path | Scenario, overrides: dict | None = None) -> Started:
+    """Method `name` reset on `scenario` (a name, a .toml path or a Scenario)."""
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(str(scenario))
+    robot = load_robot(sc.robot)
+    method = make_method(name, overrides)
+    s0 = initial_state(sc, robot)
+    method.reset(robot, sc, s0.copy())
+    return Started(method, sc, robot, s0)
