@@ -184,7 +184,6 @@ def main(args: argparse.Namespace) -> int:
     if args.block < 1:
         raise UsageError(f"--block {args.block}: must be >= 1")
     names = resolve_methods(args.methods)
-    load_robot(args.robot) if args.robot else None
     df = measure(names, args.robot, args.scenario, args.driver, args.repeats, args.block)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -103,11 +103,6 @@ def damped_pinv_nullspace(A: Array, damping: float, sigma_min: float) -> tuple[A
     return inv, np.eye(A.shape[1]) - Vr.T @ Vr
 
 
-def damped_pinv(A: Array, damping: float, sigma_min: float) -> Array:
-    """Damped least-squares inverse A^T (A A^T + lambda^2 I)^-1 (see above)."""
-    return damped_pinv_nullspace(A, damping, sigma_min)[0]
-
-
 class PinvNullspace(Method):
     Settings = PinvSettings
 
