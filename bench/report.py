@@ -36,13 +36,10 @@ from bench.report_doc import (
     to_markdown,
 )
 from bench.results import (
-    CONTRACT_COLUMNS,
     META_FILE,
     RUNS_FILE,
-    SCHEMA,
-    load_runs,
     load_trace,
-    typed,
+    read_runs_file,
 )
 from bench.scenario import Scenario, load_scenario, load_scenario_file, scenario_names
 
@@ -81,9 +78,6 @@ def load_meta(folder: Path) -> dict | None:
     return meta
 
 
-# DESIGN.md's runs.csv contract; the other SCHEMA columns were added over time
-
-
 @dataclass(frozen=True)
 class Runs:
     """runs.csv, and the extension columns it lacked (written by an older mmbench)."""
@@ -99,30 +93,8 @@ class Runs:
 
 
 def read_runs(folder: Path) -> Runs:
-    """`load_runs`, except that a file from before a schema extension is still read (its
-    missing extension columns empty), so that old results can be reported and compared.
-    A missing contract column is still a `ResultsError`."""
-    try:
-        return Runs(load_runs(folder), ())
-    except ResultsError as exc:
-        path = Path(folder) / RUNS_FILE
-        if not path.exists():
-            raise
-        try:
-            df = pd.read_csv(path, dtype={"settings": "string", "message": "string"})
-        except (pd.errors.ParserError, UnicodeDecodeError):
-            raise exc from None
-        lacking = tuple(c for c in SCHEMA if c not in df.columns)
-        if not lacking or any(c in CONTRACT_COLUMNS for c in lacking):
-            raise exc from None
-        for c in lacking:
-            dtype = SCHEMA[c]
-            if c == "steps_planned":
-                df[c] = df["steps"]
-            else:
-                df[c] = {"float64": float("nan"), "int64": 0, "bool": False}.get(dtype, "")
-        df["message"] = df["message"].fillna("")
-        return Runs(typed(df, str(path)), lacking)
+    """runs.csv and the extension columns an older file lacked (`read_runs_file`)."""
+    return Runs(*read_runs_file(folder))
 
 
 @dataclass(frozen=True)

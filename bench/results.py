@@ -102,7 +102,13 @@ def typed(df: pd.DataFrame, source: str = "rows") -> pd.DataFrame:
     return out
 
 
-def load_runs(out_dir: Path) -> pd.DataFrame:
+def read_runs_file(out_dir: Path) -> tuple[pd.DataFrame, tuple[str, ...]]:
+    """`runs.csv` as typed rows, and the extension columns it lacked.
+
+    A file written before an extension column was added is still read, that column
+    filled empty (NaN, 0, False or ""; `steps_planned` from `steps`), so old results can
+    be merged into, reported and compared; a missing contract column is a `ResultsError`.
+    """
     path = Path(out_dir) / RUNS_FILE
     if not path.exists():
         raise ResultsError(f"{path}: no such file (run `bench run` first)")
@@ -112,8 +118,19 @@ def load_runs(out_dir: Path) -> pd.DataFrame:
         )
     except (pd.errors.ParserError, UnicodeDecodeError) as exc:
         raise ResultsError(f"{path}: not a readable CSV: {exc}") from None
+    lacking = tuple(c for c in SCHEMA if c not in df.columns and c not in CONTRACT_COLUMNS)
+    for c in lacking:
+        if c == "steps_planned" and "steps" in df.columns:
+            df[c] = df["steps"]
+        else:
+            df[c] = {"float64": np.nan, "int64": 0, "bool": False}.get(SCHEMA[c], "")
     df["message"] = df["message"].fillna("")
-    return typed(df, str(path))
+    return typed(df, str(path)), lacking
+
+
+def load_runs(out_dir: Path) -> pd.DataFrame:
+    """`runs.csv` as typed rows (schema checked; see `read_runs_file`)."""
+    return read_runs_file(out_dir)[0]
 
 
 def merge_rows(old: pd.DataFrame | None, new: pd.DataFrame) -> pd.DataFrame:

@@ -122,3 +122,14 @@ def test_a_run_that_makes_no_step_has_no_metrics(fake_methods):
     assert row["status"] == "error" and row["steps"] == 0
     for key in ("rms_error_m", "final_error_m", "min_obstacle_distance_m", "step_time_median_us"):
         assert np.isnan(row[key]), key
+
+
+def test_rows_merge_into_a_runs_csv_from_before_an_extension_column(tmp_path):
+    run_suite("pinv_nullspace", "line", out_dir=tmp_path, quiet=True)
+    old = pd.read_csv(tmp_path / "runs.csv").drop(columns=["tail_max_error_m"])
+    old.to_csv(tmp_path / "runs.csv", index=False)
+    run_suite("pinv_nullspace", "obstacle", out_dir=tmp_path, quiet=True)
+    runs = load_runs(tmp_path).set_index("scenario")
+    assert sorted(runs.index) == ["line", "obstacle"]
+    assert np.isnan(runs.loc["line", "tail_max_error_m"])
+    assert runs.loc["obstacle", "tail_max_error_m"] >= 0
