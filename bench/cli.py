@@ -12,7 +12,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from bench.errors import BenchError, UsageError
+from mmbench.bench.errors import BenchError, UsageError
 
 DEFAULT_OUT = Path("results")
 
@@ -60,9 +60,9 @@ def parse_sets(items: Sequence[str]) -> dict[str, str]:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    from bench.scenario import load_scenario, scenario_names
-    from methods.registry import METHODS, availability
-    from robots import ROBOTS
+    from mmbench.bench.scenario import load_scenario, scenario_names
+    from mmbench.methods.registry import METHODS, availability
+    from mmbench.robots import ROBOTS
 
     print("methods:")
     for name, why in availability().items():
@@ -78,7 +78,7 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from bench.suite import run_suite
+    from mmbench.bench.suite import run_suite
 
     run_suite(
         methods=args.method,
@@ -94,8 +94,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 # subcommands that live in their own modules register here: name -> (add_arguments, run)
 EXTRA_COMMANDS: dict[str, tuple[str, str]] = {
-    "perf": ("bench.perf", "time every method's step in one process, interleaved"),
-    "report": ("bench.report", "comparison report (Markdown, HTML, PNG) from runs.csv"),
+    "perf": ("mmbench.bench.perf", "time every method's step in one process, interleaved"),
+    "report": ("mmbench.bench.report", "comparison report (Markdown, HTML, PNG) from runs.csv"),
 }
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from bench.scenario import Scenario
+from mmbench.bench.scenario import Scenario
 
 TAIL_FRACTION = 0.2
 

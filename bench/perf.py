@@ -24,15 +24,15 @@ import pandas as pd
 import pinocchio as pin
 from tqdm import tqdm
 
-from bench.errors import MethodFailure, UsageError
-from bench.metrics import WARMUP_STEPS
-from bench.provenance import environment_id, git_state, now_utc
-from bench.results import write_meta
-from bench.runner import run, settings_json
-from bench.scenario import initial_state, load_scenario, scenario_for_robot
-from methods.base import Method, Observation
-from methods.registry import make_method
-from robots.model import Robot, load_robot
+from mmbench.bench.errors import MethodFailure, UsageError
+from mmbench.bench.metrics import WARMUP_STEPS
+from mmbench.bench.provenance import environment_id, git_state, now_utc
+from mmbench.bench.results import write_meta
+from mmbench.bench.runner import run, settings_json
+from mmbench.bench.scenario import initial_state, load_scenario, scenario_for_robot
+from mmbench.methods.base import Method, Observation
+from mmbench.methods.registry import make_method
+from mmbench.robots.model import Robot, load_robot
 
 PERF_FILE = "perf.csv"
 FLOOR = "floor"
@@ -177,7 +177,7 @@ def measure(
 
 
 def main(args: argparse.Namespace) -> int:
-    from bench.suite import resolve_methods
+    from mmbench.bench.suite import resolve_methods
 
     if args.repeats < 1:
         raise UsageError(f"--repeats {args.repeats}: must be >= 1")

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from robots.model import Limits
+from mmbench.robots.model import Limits
 
 Array = npt.NDArray[np.float64]
 

@@ -22,10 +22,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from bench import report_figures as figs
-from bench import report_tables as tables
-from bench.errors import BenchError, ResultsError, UsageError
-from bench.report_doc import (
+from mmbench.bench import report_figures as figs
+from mmbench.bench import report_tables as tables
+from mmbench.bench.errors import BenchError, ResultsError, UsageError
+from mmbench.bench.report_doc import (
     Block,
     Heading,
     Image,
@@ -35,13 +35,13 @@ from bench.report_doc import (
     to_html,
     to_markdown,
 )
-from bench.results import (
+from mmbench.bench.results import (
     META_FILE,
     RUNS_FILE,
     load_trace,
     read_runs_file,
 )
-from bench.scenario import Scenario, load_scenario, load_scenario_file, scenario_names
+from mmbench.bench.scenario import Scenario, load_scenario, load_scenario_file, scenario_names
 
 REPORT_MD = "report.md"
 REPORT_HTML = "report.html"
@@ -430,7 +430,7 @@ def _perf_blocks(folder: Path) -> list[Block]:
 
 
 def _not_run_blocks(runs: pd.DataFrame) -> list[Block]:
-    from methods.registry import METHODS
+    from mmbench.methods.registry import METHODS
 
     absent = sorted(set(METHODS) - set(runs["method"]))
     if not absent:

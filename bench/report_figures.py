@@ -27,10 +27,10 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
-from bench.scenario import Scenario  # noqa: E402
+from mmbench.bench.scenario import Scenario  # noqa: E402
 
 DPI = 100
-from bench.metrics import WARMUP_STEPS  # noqa: E402
+from mmbench.bench.metrics import WARMUP_STEPS  # noqa: E402
 
 _LINESTYLES = ("-", "--", "-.", ":")
 
@@ -38,7 +38,7 @@ _LINESTYLES = ("-", "--", "-.", ":")
 def method_colours(extra: list[str] | None = None) -> dict[str, tuple[float, ...]]:
     """method -> RGBA colour: registry methods by their sorted position in `tab10`,
     other methods (in runs.csv but no longer registered) after them, in sorted order."""
-    from methods.registry import METHODS
+    from mmbench.methods.registry import METHODS
 
     names = sorted(METHODS)
     names += sorted(set(extra or []) - set(names))

@@ -72,8 +72,8 @@ def settings_tag(settings: str) -> str:
 @functools.cache
 def _scenario_robot(name: str) -> str | None:
     """The robot a shipped scenario names, or None if it cannot be loaded."""
-    from bench.errors import BenchError
-    from bench.scenario import load_scenario
+    from mmbench.bench.errors import BenchError
+    from mmbench.bench.scenario import load_scenario
 
     try:
         return load_scenario(name).robot

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from bench.errors import ResultsError
-from bench.provenance import environment, environment_id, git_state, now_utc
+from mmbench.bench.errors import ResultsError
+from mmbench.bench.provenance import environment, environment_id, git_state, now_utc
 
 RUNS_FILE = "runs.csv"
 META_FILE = "runs.meta.json"

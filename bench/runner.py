@@ -16,15 +16,15 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from bench import metrics
-from bench.errors import BenchError, MethodFailure
-from bench.plant import Plant
-from bench.provenance import environment_id, git_state, now_utc
-from bench.results import STATUSES, run_id
-from bench.scenario import Scenario, initial_state, scenario_for_robot
-from methods.base import Command, Method, Observation, settings_dict
-from methods.registry import make_settings, method_class
-from robots.model import Robot, load_robot
+from mmbench.bench import metrics
+from mmbench.bench.errors import BenchError, MethodFailure
+from mmbench.bench.plant import Plant
+from mmbench.bench.provenance import environment_id, git_state, now_utc
+from mmbench.bench.results import STATUSES, run_id
+from mmbench.bench.scenario import Scenario, initial_state, scenario_for_robot
+from mmbench.methods.base import Command, Method, Observation, settings_dict
+from mmbench.methods.registry import make_settings, method_class
+from mmbench.robots.model import Robot, load_robot
 
 
 @dataclass(frozen=True)

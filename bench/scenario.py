@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.errors import ScenarioError, UsageError
-from bench.trajectory import TIMINGS, TRAJECTORY_KINDS, Circle, Line, Reference, Waypoints
+from mmbench.bench.errors import ScenarioError, UsageError
+from mmbench.bench.trajectory import TIMINGS, TRAJECTORY_KINDS, Circle, Line, Reference, Waypoints
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 NAME_RE = re.compile(r"^[a-z0-9_]+$")
@@ -194,7 +194,7 @@ def _trajectory(c: _Checker, t: dict, duration: float) -> Reference:
 
 def parse_scenario(text: str, source: str) -> Scenario:
     """Parse and validate the TOML text of a scenario; `source` names it in errors."""
-    from robots import ROBOTS, robot_names
+    from mmbench.robots import ROBOTS, robot_names
 
     try:
         doc = tomllib.loads(text)
@@ -345,7 +345,7 @@ def initial_state(scenario: Scenario, robot: Robot) -> np.ndarray:  # noqa: F821
     point), heading along the trajectory's first horizontal direction of motion, and the
     base placed so the end-effector is exactly at the trajectory's start.
     """
-    from robots.model import Robot  # noqa: F401  (type only)
+    from mmbench.robots.model import Robot  # noqa: F401  (type only)
 
     if scenario.initial is not None:
         lim = robot.limits

@@ -10,12 +10,18 @@ from typing import Any
 import pandas as pd
 from tqdm import tqdm
 
-from bench.errors import UsageError
-from bench.results import load_runs, run_id, save_runs, save_trace
-from bench.runner import run, settings_json
-from bench.scenario import Scenario, load_scenario, scenario_names
-from methods.registry import METHODS, available_methods, get_entry, make_settings, method_class
-from robots import get_spec
+from mmbench.bench.errors import UsageError
+from mmbench.bench.results import load_runs, run_id, save_runs, save_trace
+from mmbench.bench.runner import run, settings_json
+from mmbench.bench.scenario import Scenario, load_scenario, scenario_names
+from mmbench.methods.registry import (
+    METHODS,
+    available_methods,
+    get_entry,
+    make_settings,
+    method_class,
+)
+from mmbench.robots import get_spec
 
 SUMMARY_COLUMNS = {
     "method": "method",
@@ -33,7 +39,7 @@ SUMMARY_COLUMNS = {
 
 
 def resolve_methods(value: str) -> list[str]:
-    from bench.cli import split_names
+    from mmbench.bench.cli import split_names
 
     if value.strip() == "all":
         return available_methods()
@@ -45,7 +51,7 @@ def resolve_methods(value: str) -> list[str]:
 
 
 def resolve_scenarios(value: str) -> list[Scenario]:
-    from bench.cli import split_names
+    from mmbench.bench.cli import split_names
 
     return [load_scenario(n) for n in split_names(value, scenario_names(), "scenario")]
 

@@ -3,8 +3,8 @@
 The registry (`methods.registry.METHODS`) is data; see there to add a method.
 """
 
-from methods.base import Command, Method, Observation
-from methods.registry import METHODS, MethodEntry, available_methods, make_method
+from mmbench.methods.base import Command, Method, Observation
+from mmbench.methods.registry import METHODS, MethodEntry, available_methods, make_method
 
 __all__ = [
     "Command",

@@ -16,9 +16,9 @@ from typing import Any, ClassVar
 import numpy as np
 import numpy.typing as npt
 
-from bench.scenario import Scenario
-from bench.trajectory import Reference
-from robots.model import Robot
+from mmbench.bench.scenario import Scenario
+from mmbench.bench.trajectory import Reference
+from mmbench.robots.model import Robot
 
 Array = npt.NDArray[np.float64]
 

@@ -25,7 +25,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from robots.model import Robot
+from mmbench.robots.model import Robot
 
 __all__ = [
     "UnsupportedJoint",

@@ -55,14 +55,14 @@ from typing import Any
 
 import numpy as np
 
-from bench.errors import MethodFailure, OutOfDomain
-from bench.scenario import Scenario
-from bench.trajectory import Reference
-from methods.base import Array, Command, Method, Observation, Settings
-from methods.obstacle_geometry import side_direction_xy, side_sign
-from methods.operation_net import ONES, Inputs, Nodes, OperationNet, Weights
-from methods.reference_grid import ReferenceGrid
-from robots.model import Robot
+from mmbench.bench.errors import MethodFailure, OutOfDomain
+from mmbench.bench.scenario import Scenario
+from mmbench.bench.trajectory import Reference
+from mmbench.methods.base import Array, Command, Method, Observation, Settings
+from mmbench.methods.obstacle_geometry import side_direction_xy, side_sign
+from mmbench.methods.operation_net import ONES, Inputs, Nodes, OperationNet, Weights
+from mmbench.methods.reference_grid import ReferenceGrid
+from mmbench.robots.model import Robot
 
 RULES = ("corrected", "paper")
 NET_INPUTS = ("reference", "measured")

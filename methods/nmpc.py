@@ -70,12 +70,12 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from bench.errors import OutOfDomain, SolverFailure
-from bench.scenario import Scenario
-from bench.trajectory import Reference
-from methods.base import Array, Command, Method, Observation, Settings
-from methods.casadi_kinematics import UnsupportedJoint, ee_position
-from robots.model import Robot
+from mmbench.bench.errors import OutOfDomain, SolverFailure
+from mmbench.bench.scenario import Scenario
+from mmbench.bench.trajectory import Reference
+from mmbench.methods.base import Array, Command, Method, Observation, Settings
+from mmbench.methods.casadi_kinematics import UnsupportedJoint, ee_position
+from mmbench.robots.model import Robot
 
 __all__ = ["Nmpc", "NmpcSettings", "Ocp", "Plan", "build_ocp", "STATUS_CODES"]
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from methods.base import Array
+from mmbench.methods.base import Array
 
 
 class PostureLimitPull:

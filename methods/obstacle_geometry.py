@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from methods.base import Array
+from mmbench.methods.base import Array
 
 # offset [m or m/s] along b below which the motion counts as leaning to -b; at or above
 # it (a head-on approach included) the side is +b

@@ -34,12 +34,12 @@ from pink.exceptions import NoSolutionFound
 from pink.limits import ConfigurationLimit, Limit, VelocityLimit
 from pink.tasks import FrameTask, PostureTask
 
-from bench.errors import SolverFailure
-from bench.scenario import Scenario
-from bench.trajectory import Reference
-from methods.base import Array, Command, Method, Observation, Settings
-from methods.reference_grid import ReferenceGrid
-from robots.model import Robot
+from mmbench.bench.errors import SolverFailure
+from mmbench.bench.scenario import Scenario
+from mmbench.bench.trajectory import Reference
+from mmbench.methods.base import Array, Command, Method, Observation, Settings
+from mmbench.methods.reference_grid import ReferenceGrid
+from mmbench.robots.model import Robot
 
 
 @dataclass(frozen=True)

@@ -27,13 +27,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bench.scenario import Scenario
-from bench.trajectory import Reference
-from methods.base import Array, Command, Method, Observation, Settings
-from methods.null_space_terms import PostureLimitPull
-from methods.obstacle_geometry import signed_side_direction
-from methods.reference_grid import ReferenceGrid
-from robots.model import Robot
+from mmbench.bench.scenario import Scenario
+from mmbench.bench.trajectory import Reference
+from mmbench.methods.base import Array, Command, Method, Observation, Settings
+from mmbench.methods.null_space_terms import PostureLimitPull
+from mmbench.methods.obstacle_geometry import signed_side_direction
+from mmbench.methods.reference_grid import ReferenceGrid
+from mmbench.robots.model import Robot
 
 
 @dataclass(frozen=True)

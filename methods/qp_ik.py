@@ -60,14 +60,14 @@ import pinocchio as pin
 import qpsolvers
 import scipy.sparse as sp
 
-from bench.errors import SolverFailure
-from bench.scenario import Scenario
-from bench.trajectory import Reference
-from methods.base import Array, Command, Method, Observation, Settings
-from methods.null_space_terms import PostureLimitPull
-from methods.obstacle_geometry import signed_side_direction
-from methods.reference_grid import ReferenceGrid
-from robots.model import Robot
+from mmbench.bench.errors import SolverFailure
+from mmbench.bench.scenario import Scenario
+from mmbench.bench.trajectory import Reference
+from mmbench.methods.base import Array, Command, Method, Observation, Settings
+from mmbench.methods.null_space_terms import PostureLimitPull
+from mmbench.methods.obstacle_geometry import signed_side_direction
+from mmbench.methods.reference_grid import ReferenceGrid
+from mmbench.robots.model import Robot
 
 INF = 1e30  # OSQP's infinity
 OSQP_SOLVED = 1  # osqp.SolverStatus.OSQP_SOLVED

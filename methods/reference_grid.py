@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from bench.scenario import Scenario
-from bench.trajectory import Reference
-from methods.base import Array, Observation
+from mmbench.bench.scenario import Scenario
+from mmbench.bench.trajectory import Reference
+from mmbench.methods.base import Array, Observation
 
 
 class ReferenceGrid:

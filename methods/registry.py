@@ -14,8 +14,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from bench.errors import UsageError
-from methods.base import Method
+from mmbench.bench.errors import UsageError
+from mmbench.methods.base import Method
 
 
 @dataclass(frozen=True)
@@ -40,22 +40,22 @@ class MethodEntry:
 
 
 _ENTRIES = [
-    MethodEntry("lm_net", "methods.lm_net", "LmNet", {},
+    MethodEntry("lm_net", "mmbench.methods.lm_net", "LmNet", {},
                 "the paper's operation network trained online by Levenberg-Marquardt (corrected rule)"),
-    MethodEntry("lm_net_paper", "methods.lm_net", "LmNet", {"rule": "paper"},
+    MethodEntry("lm_net_paper", "mmbench.methods.lm_net", "LmNet", {"rule": "paper"},
                 "the paper's learning rule exactly as printed (expected to diverge)"),
-    MethodEntry("nmpc", "methods.nmpc", "Nmpc", {},
+    MethodEntry("nmpc", "mmbench.methods.nmpc", "Nmpc", {},
                 "CasADi nonlinear MPC, real-time SQP, warm-started"),
-    MethodEntry("nmpc_ipopt", "methods.nmpc", "Nmpc", {"solver": "ipopt"},
+    MethodEntry("nmpc_ipopt", "mmbench.methods.nmpc", "Nmpc", {"solver": "ipopt"},
                 "CasADi nonlinear MPC solved by IPOPT to convergence"),
-    MethodEntry("pink_ik", "methods.pink_ik", "PinkIk", {},
+    MethodEntry("pink_ik", "mmbench.methods.pink_ik", "PinkIk", {},
                 "Pink (pin-pink) QP differential IK as a peer, base sideways speed forbidden",
                 extra="peers"),
-    MethodEntry("pinv_nullspace", "methods.pinv_nullspace", "PinvNullspace", {},
+    MethodEntry("pinv_nullspace", "mmbench.methods.pinv_nullspace", "PinvNullspace", {},
                 "damped least squares + null-space obstacle, joint-limit and posture terms"),
-    MethodEntry("qp_ik", "methods.qp_ik", "QpIk", {},
+    MethodEntry("qp_ik", "mmbench.methods.qp_ik", "QpIk", {},
                 "QP differential IK with hard obstacle velocity dampers, OSQP via qpsolvers"),
-    MethodEntry("qp_ik_daqp", "methods.qp_ik", "QpIk", {"solver": "daqp"},
+    MethodEntry("qp_ik_daqp", "mmbench.methods.qp_ik", "QpIk", {"solver": "daqp"},
                 "qp_ik solved by DAQP through qpsolvers"),
 ]  # fmt: skip
 

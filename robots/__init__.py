@@ -108,7 +108,7 @@ def robot_names() -> list[str]:
 
 
 def get_spec(name: str) -> RobotSpec:
-    from bench.errors import UsageError
+    from mmbench.bench.errors import UsageError
 
     try:
         return ROBOTS[name]

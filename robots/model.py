@@ -22,8 +22,8 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from bench.errors import RobotError
-from robots import RobotSpec, get_spec
+from mmbench.bench.errors import RobotError
+from mmbench.robots import RobotSpec, get_spec
 
 Array = npt.NDArray[np.float64]
 

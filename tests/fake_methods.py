@@ -4,7 +4,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from methods.base import Command, Method, Settings
+from mmbench.methods.base import Command, Method, Settings
 
 
 @dataclass(frozen=True)
@@ -48,6 +48,6 @@ class BadInfo(Boom):
 
 class OddStatus(Boom):
     def step(self, obs, ref):
-        from bench.errors import MethodFailure
+        from mmbench.bench.errors import MethodFailure
 
         raise MethodFailure("exploded", "not a runs.csv status")

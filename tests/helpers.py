@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.scenario import Scenario, initial_state, load_scenario
-from methods.base import Method
-from methods.registry import make_method
-from robots.model import Robot, load_robot
+from mmbench.bench.scenario import Scenario, initial_state, load_scenario
+from mmbench.methods.base import Method
+from mmbench.methods.registry import make_method
+from mmbench.robots.model import Robot, load_robot
 
 
 @dataclass(frozen=True)

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from bench.runner import run
-from bench.scenario import load_scenario, scenario_names
-from methods.registry import METHODS, availability
+from mmbench.bench.runner import run
+from mmbench.bench.scenario import load_scenario, scenario_names
+from mmbench.methods.registry import METHODS, availability
 
 BASELINES_FILE = Path(__file__).with_name("baselines.toml")
 

@@ -7,14 +7,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from methods.casadi_kinematics import (
+from mmbench.methods.casadi_kinematics import (
     UnsupportedJoint,
     check_state_layout,
     ee_position_function,
     frame_position,
 )
-from robots import ROBOTS
-from robots.model import load_robot
+from mmbench.robots import ROBOTS
+from mmbench.robots.model import load_robot
 
 TOL = 1e-10
 

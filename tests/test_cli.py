@@ -5,12 +5,12 @@ import sys
 
 import pytest
 
-from bench.cli import main
+from mmbench.bench.cli import main
 
 
 def bench(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "bench", *args], capture_output=True, text=True, timeout=120
+        [sys.executable, "-m", "mmbench.bench", *args], capture_output=True, text=True, timeout=120
     )
 
 
@@ -98,7 +98,7 @@ def test_list_and_run(tmp_path, capsys):
 def test_several_seeds_are_several_rows(tmp_path, capsys):
     args = ["run", "--method", "pinv_nullspace", "--scenario", "line_noisy", "--seed", "0-1,5"]
     assert main([*args, "--out", str(tmp_path)]) == 0
-    from bench.results import load_runs
+    from mmbench.bench.results import load_runs
 
     runs = load_runs(tmp_path)
     assert sorted(runs["seed"]) == [0, 1, 5]

@@ -6,19 +6,19 @@ import math
 import numpy as np
 import pytest
 
-from bench.errors import OutOfDomain
-from bench.plant import Plant
-from bench.runner import run
-from bench.scenario import initial_state, load_scenario
-from methods.lm_net import (
+from mmbench.bench.errors import OutOfDomain
+from mmbench.bench.plant import Plant
+from mmbench.bench.runner import run
+from mmbench.bench.scenario import initial_state, load_scenario
+from mmbench.methods.lm_net import (
     DOMAIN_MARGIN,
     LmNet,
     LmNetSettings,
     check_domain,
     paper_geometry,
 )
-from methods.operation_net import ONES, Inputs, OperationNet, Weights
-from robots.model import load_robot
+from mmbench.methods.operation_net import ONES, Inputs, OperationNet, Weights
+from mmbench.robots.model import load_robot
 
 L1, L2, L3 = 0.6, 0.5, 0.5
 H = 1e-6  # central-difference step
@@ -344,7 +344,7 @@ def test_local_frame_lifts_the_theta_domain_limit():
 
 
 def test_reference_recursion_restarts_from_the_measurement_when_the_robot_is_far():
-    from methods.base import Observation
+    from mmbench.methods.base import Observation
 
     m, s0 = make()
     ref = load_scenario("line").reference

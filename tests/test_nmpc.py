@@ -11,15 +11,15 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from bench.errors import UsageError
-from bench.plant import Plant, unicycle_arc
-from bench.runner import run
-from bench.scenario import Obstacle, initial_state, load_scenario
-from methods import nmpc
-from methods.base import Observation
-from methods.nmpc import Nmpc, project_reference, transition
-from methods.registry import make_method, make_settings
-from robots.model import load_robot
+from mmbench.bench.errors import UsageError
+from mmbench.bench.plant import Plant, unicycle_arc
+from mmbench.bench.runner import run
+from mmbench.bench.scenario import Obstacle, initial_state, load_scenario
+from mmbench.methods import nmpc
+from mmbench.methods.base import Observation
+from mmbench.methods.nmpc import Nmpc, project_reference, transition
+from mmbench.methods.registry import make_method, make_settings
+from mmbench.robots.model import load_robot
 
 VARIANTS = ("nmpc", "nmpc_ipopt")
 

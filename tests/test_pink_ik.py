@@ -9,13 +9,13 @@ pytest.importorskip("pink")
 
 from pink.exceptions import NoSolutionFound  # noqa: E402
 
-import methods.pink_ik as pink_ik  # noqa: E402
-from bench.plant import Plant  # noqa: E402
-from bench.runner import run  # noqa: E402
-from bench.scenario import initial_state, load_scenario  # noqa: E402
-from methods.base import Observation  # noqa: E402
-from methods.registry import make_method  # noqa: E402
-from robots.model import load_robot  # noqa: E402
+import mmbench.methods.pink_ik as pink_ik  # noqa: E402
+from mmbench.bench.plant import Plant  # noqa: E402
+from mmbench.bench.runner import run  # noqa: E402
+from mmbench.bench.scenario import initial_state, load_scenario  # noqa: E402
+from mmbench.methods.base import Observation  # noqa: E402
+from mmbench.methods.registry import make_method  # noqa: E402
+from mmbench.robots.model import load_robot  # noqa: E402
 
 
 def test_tracks_the_line_within_a_millimetre():

@@ -5,10 +5,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from bench.scenario import load_scenario
-from methods.base import Observation
-from methods.pinv_nullspace import PinvNullspace, PinvSettings
-from robots.model import load_robot
+from mmbench.bench.scenario import load_scenario
+from mmbench.methods.base import Observation
+from mmbench.methods.pinv_nullspace import PinvNullspace, PinvSettings
+from mmbench.robots.model import load_robot
 
 
 @pytest.mark.parametrize("name", ["k_obstacle", "v_around", "k_posture", "k_limits"])

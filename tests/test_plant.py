@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from bench.plant import Plant, unicycle_arc
-from robots.model import load_robot
+from mmbench.bench.plant import Plant, unicycle_arc
+from mmbench.robots.model import load_robot
 
 
 def rk4_unicycle(pose, v, omega, dt, n=2000):

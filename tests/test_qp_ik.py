@@ -6,14 +6,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bench.errors import UsageError
-from bench.plant import Plant
-from bench.runner import run
-from bench.scenario import load_scenario
-from methods.base import Observation
-from methods.qp_ik import INF, QpIk
-from methods.registry import make_method, make_settings
-from robots.model import load_robot
+from mmbench.bench.errors import UsageError
+from mmbench.bench.plant import Plant
+from mmbench.bench.runner import run
+from mmbench.bench.scenario import load_scenario
+from mmbench.methods.base import Observation
+from mmbench.methods.qp_ik import INF, QpIk
+from mmbench.methods.registry import make_method, make_settings
+from mmbench.robots.model import load_robot
 from tests.helpers import started
 
 SOLVERS = ["osqp", "daqp"]

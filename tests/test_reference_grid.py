@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from bench.scenario import load_scenario
-from methods.base import Observation
-from methods.reference_grid import ReferenceGrid
+from mmbench.bench.scenario import load_scenario
+from mmbench.methods.base import Observation
+from mmbench.methods.reference_grid import ReferenceGrid
 
 
 @pytest.mark.parametrize("name", ["circle", "waypoints", "line_min_jerk"])

@@ -4,9 +4,9 @@ import dataclasses
 
 import pytest
 
-from bench.errors import UsageError
-from methods.base import Method
-from methods.registry import METHODS, availability, make_settings, method_class
+from mmbench.bench.errors import UsageError
+from mmbench.methods.base import Method
+from mmbench.methods.registry import METHODS, availability, make_settings, method_class
 
 
 def test_registry_is_sorted_and_named_consistently():

@@ -13,14 +13,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bench import report, report_tables
-from bench.cli import main as cli_main
-from bench.errors import ResultsError
-from bench.report_figures import method_colours
-from bench.results import RUNS_FILE, load_runs, save_runs, save_trace
-from bench.runner import run
-from bench.scenario import load_scenario_file
-from methods.registry import METHODS
+from mmbench.bench import report, report_tables
+from mmbench.bench.cli import main as cli_main
+from mmbench.bench.errors import ResultsError
+from mmbench.bench.report_figures import method_colours
+from mmbench.bench.results import RUNS_FILE, load_runs, save_runs, save_trace
+from mmbench.bench.runner import run
+from mmbench.bench.scenario import load_scenario_file
+from mmbench.methods.registry import METHODS
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from robots import ROBOTS
-from robots.model import load_robot
+from mmbench.robots import ROBOTS
+from mmbench.robots.model import load_robot
 
 L1, L2, L3, D = 0.6, 0.5, 0.5, 0.3
 
@@ -32,7 +32,7 @@ def test_pinocchio_fk_equals_paper_eq1():
 
 def test_input_jacobian_matches_finite_differences_of_the_plant():
     """J maps u = (v, omega, arm rates) to the end-effector velocity (no-slip base)."""
-    from bench.plant import unicycle_arc
+    from mmbench.bench.plant import unicycle_arc
 
     robot = load_robot("tiago")
     rng = np.random.default_rng(1)

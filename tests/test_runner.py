@@ -6,12 +6,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bench.results import SCHEMA, load_runs, load_trace
-from bench.runner import run
-from bench.scenario import load_scenario
-from bench.suite import run_suite
-from methods import registry
-from methods.registry import MethodEntry
+from mmbench.bench.results import SCHEMA, load_runs, load_trace
+from mmbench.bench.runner import run
+from mmbench.bench.scenario import load_scenario
+from mmbench.bench.suite import run_suite
+from mmbench.methods import registry
+from mmbench.methods.registry import MethodEntry
 
 
 @pytest.fixture

@@ -5,15 +5,15 @@ import math
 import numpy as np
 import pytest
 
-from bench.errors import ScenarioError, UsageError
-from bench.scenario import (
+from mmbench.bench.errors import ScenarioError, UsageError
+from mmbench.bench.scenario import (
     initial_state,
     load_scenario,
     load_scenario_file,
     parse_scenario,
     scenario_names,
 )
-from robots.model import load_robot
+from mmbench.robots.model import load_robot
 
 GOOD = """
 name = "t"
