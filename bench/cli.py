@@ -12,7 +12,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from mmbench.bench.errors import BenchError, UsageError
+from mmbench.bench.errors import USER_ERRORS, UsageError
 
 DEFAULT_OUT = Path("results")
 
@@ -137,7 +137,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         func: Callable[[argparse.Namespace], int] = args.func
         return func(args)
-    except BenchError as exc:
+    except USER_ERRORS as exc:
         print(f"bench: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

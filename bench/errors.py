@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from mmbench.methods.errors import MethodConfigError
+from mmbench.robots.errors import RobotError
+
 
 class BenchError(Exception):
     """A user's mistake or an unusable input: reported in one line, never a traceback."""
@@ -25,37 +28,12 @@ class ScenarioError(BenchError):
         super().__init__(f"{path}: {key} = {value!r}: {allowed}")
 
 
-class RobotError(BenchError):
-    """A robot description that cannot be loaded or is not usable by the toolkit."""
-
-
 class ResultsError(BenchError):
     """A results file whose schema does not match what the toolkit writes."""
 
 
-class MethodFailure(Exception):
-    """Raised by a method to end its run with a recorded status instead of a crash.
-
-    `status` is one of the `runs.csv` statuses (`error`, `diverged`, `solver_failure`);
-    `message` goes into the row.  Not a `BenchError`: it is the method's failure, not the
-    user's, and the runner records it and carries on.
-    """
-
-    def __init__(self, status: str, message: str) -> None:
-        self.status = status
-        self.message = message
-        super().__init__(f"{status}: {message}")
-
-
-class SolverFailure(MethodFailure):
-    """Persistent solver failure: ends the run with status `solver_failure`."""
-
-    def __init__(self, message: str) -> None:
-        super().__init__("solver_failure", message)
-
-
-class OutOfDomain(MethodFailure):
-    """The method's model does not apply to this robot or state (status `error`)."""
-
-    def __init__(self, message: str) -> None:
-        super().__init__("error", f"out of domain: {message}")
+# The layers below raise their own errors for a user's mistake (an unknown robot or a
+# robot file that does not load; an unknown method or a bad setting); the CLI reports
+# these like a `BenchError`.  A method's `MethodFailure` is not here: it is the
+# method's failure, not the user's, and the runner records it as the run's status.
+USER_ERRORS: tuple[type[Exception], ...] = (BenchError, RobotError, MethodConfigError)

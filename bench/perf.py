@@ -24,13 +24,14 @@ import pandas as pd
 import pinocchio as pin
 from tqdm import tqdm
 
-from mmbench.bench.errors import MethodFailure, UsageError
+from mmbench.bench.errors import UsageError
 from mmbench.bench.metrics import WARMUP_STEPS
 from mmbench.bench.provenance import environment_id, git_state, now_utc
 from mmbench.bench.results import write_meta
 from mmbench.bench.runner import run, settings_json
 from mmbench.bench.scenario import initial_state, load_scenario, scenario_for_robot
 from mmbench.methods.base import Method, Observation
+from mmbench.methods.errors import MethodFailure
 from mmbench.methods.registry import make_method
 from mmbench.robots.model import Robot, load_robot
 
@@ -76,7 +77,7 @@ def record_states(driver: str, scenario, robot: str) -> tuple[np.ndarray, np.nda
 def floor_step(robot: Robot):
     model, data, fid = robot.model, robot.data, robot.ee_frame_id
 
-    def step(obs: Observation, ref) -> None:
+    def step(obs: Observation) -> None:
         pin.computeFrameJacobian(model, data, robot.q_pin(obs.state), fid, pin.LOCAL_WORLD_ALIGNED)
 
     return step
@@ -97,13 +98,13 @@ def measure(
 
     states, times = record_states(driver, sc, robot_name)
     s0 = initial_state(sc, robot)
-    ref = sc.reference
+    task = sc.task(0)
     methods: dict[str, Method] = {}
     status: dict[str, tuple[str, str]] = {}
     for n in names:
         m = make_method(n)
         try:
-            m.reset(robot, sc, s0.copy())
+            m.reset(robot, task, s0.copy())
             methods[n] = m
             status[n] = ("ok", "")
         except MethodFailure as exc:
@@ -131,7 +132,7 @@ def measure(
                 for obs in chunk:
                     try:
                         a = time.perf_counter_ns()
-                        step(Observation(obs.k, obs.t, obs.state.copy()), ref)
+                        step(Observation(obs.k, obs.t, obs.state.copy()))
                         out.append(time.perf_counter_ns() - a)
                     except MethodFailure as exc:  # stop timing a method that fails; keep its row
                         status[n] = (exc.status, f"step {obs.k}: {exc.message}")

@@ -11,18 +11,20 @@ import json
 import time
 import traceback
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from mmbench.bench import metrics
-from mmbench.bench.errors import BenchError, MethodFailure
+from mmbench.bench.errors import BenchError
 from mmbench.bench.plant import Plant
 from mmbench.bench.provenance import environment_id, git_state, now_utc
 from mmbench.bench.results import STATUSES, run_id
 from mmbench.bench.scenario import Scenario, initial_state, scenario_for_robot
 from mmbench.methods.base import Command, Method, Observation, settings_dict
+from mmbench.methods.errors import MethodFailure
 from mmbench.methods.registry import make_settings, method_class
 from mmbench.robots.model import Robot, load_robot
 
@@ -39,33 +41,69 @@ def settings_json(settings: Any) -> str:
     return json.dumps(settings_dict(settings), sort_keys=True, separators=(",", ":"))
 
 
+@dataclass(frozen=True)
+class RunSpec:
+    """One run to make: the key of its row.
+
+    Attributes:
+        method: Registry name.
+        settings: The method's settings object (parsed and coerced once, by the caller).
+        scenario: The scenario as given (before it is adapted to the robot).
+        robot: Robot name.
+        seed: The run's seed.
+    """
+
+    method: str
+    settings: Any
+    scenario: Scenario
+    robot: str
+    seed: int = 0
+
+    @cached_property
+    def settings_json(self) -> str:
+        return settings_json(self.settings)
+
+    @cached_property
+    def run_id(self) -> str:
+        return run_id(self.method, self.settings_json, self.scenario.name, self.robot, self.seed)
+
+
 def run(
     method_name: str,
     scenario: Scenario,
     *,
+    settings: Any | None = None,
     overrides: dict[str, Any] | None = None,
     robot_name: str | None = None,
     seed: int = 0,
     method: Method | None = None,
 ) -> RunResult:
-    """Run one method on one scenario.  `BenchError` only for the user's mistakes
+    """Run one method on one scenario, with `settings` (an object) or `overrides` (a
+    dict, coerced here) or the method's own.  `BenchError` only for the user's mistakes
     (unknown names, bad settings); everything the method does wrong becomes the row."""
-    settings = method.settings if method is not None else make_settings(method_name, overrides)
+    if method is not None:
+        settings = method.settings
+    elif settings is None:
+        settings = make_settings(method_name, overrides)
+    spec = RunSpec(method_name, settings, scenario, robot_name or scenario.robot, seed)
+    return execute(spec, method)
+
+
+def execute(spec: RunSpec, method: Method | None = None) -> RunResult:
+    """Make the run `spec` (with `method`, an instance, if given)."""
     if method is None:
-        method = method_class(method_name)(settings)
-    robot = load_robot(robot_name or scenario.robot)
-    scenario = scenario_for_robot(scenario, robot.name)
+        method = method_class(spec.method)(spec.settings)
+    robot = load_robot(spec.robot)
+    scenario = scenario_for_robot(spec.scenario, robot.name)
     s = initial_state(scenario, robot)
-    return _loop(method_name, method, settings, scenario, robot, s, seed)
+    return _loop(spec, method, scenario, robot, s)
 
 
-def _loop(
-    name: str, method: Method, settings: Any, sc: Scenario, robot: Robot, s0: np.ndarray, seed: int
-) -> RunResult:
+def _loop(spec: RunSpec, method: Method, sc: Scenario, robot: Robot, s0: np.ndarray) -> RunResult:
+    seed = spec.seed
     plant = Plant(robot.limits)
     ref = sc.reference
     n, dt = sc.steps, sc.dt
-    method.seed = seed  # type: ignore[attr-defined]
     nu, ns = robot.nu, robot.n_state
     S = np.full((n + 1, ns), np.nan)
     P = np.full((n + 1, 3), np.nan)
@@ -80,7 +118,7 @@ def _loop(
 
     t0 = time.perf_counter_ns()
     try:
-        method.reset(robot, sc, s0.copy())
+        method.reset(robot, sc.task(seed), s0.copy())
         setup_ms = (time.perf_counter_ns() - t0) / 1e6
     except MethodFailure as exc:
         setup_ms = (time.perf_counter_ns() - t0) / 1e6
@@ -101,7 +139,7 @@ def _loop(
         obs = Observation(k=k, t=k * dt, state=measured)
         try:
             a = time.perf_counter_ns()
-            cmd = method.step(obs, ref)
+            cmd = method.step(obs)
             T_NS[k + 1] = time.perf_counter_ns() - a
         except MethodFailure as exc:
             status, message = _failure_status(exc), f"step {k}: {exc.message}"
@@ -133,8 +171,8 @@ def _loop(
 
     trace = _trace(robot, sc, S[: done + 1], P[: done + 1], U[: done + 1], UA[: done + 1],
                    SAT[: done + 1], T_NS[: done + 1], infos, dt)  # fmt: skip
-    row = _row(name, settings, sc, robot, seed, status, message, trace, T_NS[1 : done + 1],
-               SAT[1 : done + 1], diverged_step, setup_ms, infos)  # fmt: skip
+    row = _row(spec, sc, robot, status, message, trace, T_NS[1 : done + 1], SAT[1 : done + 1],
+               diverged_step, setup_ms, infos)  # fmt: skip
     return RunResult(row=row, trace=trace)
 
 
@@ -193,17 +231,16 @@ def _trace(robot, sc, S, P, U, UA, SAT, T_NS, infos, dt) -> pd.DataFrame:
     return trace
 
 
-def _row(name, settings, sc, robot, seed, status, message, trace, t_ns, sat, diverged_step,
-         setup_ms, infos) -> dict[str, Any]:  # fmt: skip
-    sj = settings_json(settings)
+def _row(spec, sc, robot, status, message, trace, t_ns, sat, diverged_step, setup_ms,
+         infos) -> dict[str, Any]:  # fmt: skip
     commit, dirty = git_state()
     row: dict[str, Any] = {
-        "run_id": run_id(name, sj, sc.name, robot.name, seed),
-        "method": name,
-        "settings": sj,
+        "run_id": spec.run_id,
+        "method": spec.method,
+        "settings": spec.settings_json,
         "scenario": sc.name,
         "robot": robot.name,
-        "seed": int(seed),
+        "seed": int(spec.seed),
         "status": status,
         "steps": int(len(trace) - 1),
         "dt_s": sc.dt,

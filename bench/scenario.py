@@ -20,6 +20,7 @@ import numpy as np
 
 from mmbench.bench.errors import ScenarioError, UsageError
 from mmbench.bench.trajectory import TIMINGS, TRAJECTORY_KINDS, Circle, Line, Reference, Waypoints
+from mmbench.methods.task import Task, TaskObstacle
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 NAME_RE = re.compile(r"^[a-z0-9_]+$")
@@ -102,6 +103,19 @@ class Scenario:
     def detection_radius(self, obstacle: Obstacle) -> float:
         """R_d = R_o + R_E [m]."""
         return obstacle.radius + self.ee_radius
+
+    def task(self, seed: int = 0) -> Task:
+        """The narrow task a method is given for a run of this scenario with `seed`."""
+        return Task(
+            dt=self.dt,
+            steps=self.steps,
+            reference=self.reference,
+            obstacles=tuple(
+                TaskObstacle(o.center, o.radius, self.detection_radius(o)) for o in self.obstacles
+            ),
+            ee_radius=self.ee_radius,
+            seed=int(seed),
+        )
 
 
 # --- validation helpers ------------------------------------------------------------

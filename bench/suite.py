@@ -11,8 +11,8 @@ import pandas as pd
 from tqdm import tqdm
 
 from mmbench.bench.errors import UsageError
-from mmbench.bench.results import load_runs, run_id, save_runs, save_trace
-from mmbench.bench.runner import run, settings_json
+from mmbench.bench.results import load_runs, save_runs, save_trace
+from mmbench.bench.runner import RunSpec, execute
 from mmbench.bench.scenario import Scenario, load_scenario, scenario_names
 from mmbench.methods.registry import (
     METHODS,
@@ -56,8 +56,9 @@ def resolve_scenarios(value: str) -> list[Scenario]:
     return [load_scenario(n) for n in split_names(value, scenario_names(), "scenario")]
 
 
-def split_overrides(overrides: dict[str, str], methods: list[str]) -> dict[str, dict[str, Any]]:
-    """`KEY=V` applies to every selected method (and must be valid for each);
+def method_settings(overrides: dict[str, str], methods: list[str]) -> dict[str, Any]:
+    """Each selected method's settings object, parsed and coerced once from the `--set`
+    values: `KEY=V` applies to every selected method (and must be valid for each),
     `METHOD.KEY=V` to that method only."""
     per: dict[str, dict[str, Any]] = {m: {} for m in methods}
     for key, val in overrides.items():
@@ -71,9 +72,8 @@ def split_overrides(overrides: dict[str, str], methods: list[str]) -> dict[str, 
         else:
             for m in methods:
                 per[m][key] = val
-    for m in methods:
-        make_settings(m, per[m])  # validates keys and values before any run starts
-    return per
+    # every key and value is checked here, before any run starts
+    return {m: make_settings(m, per[m]) for m in methods}
 
 
 def check_out_dir(out_dir: Path) -> None:
@@ -106,7 +106,7 @@ def run_suite(
     scs = resolve_scenarios(scenarios)
     if robot is not None:
         get_spec(robot)
-    per = split_overrides(overrides or {}, names)
+    settings = method_settings(overrides or {}, names)
     check_out_dir(out_dir)
     if not seeds or any(s < 0 for s in seeds):
         raise UsageError(f"seeds {seeds}: need one or more non-negative integers")
@@ -122,8 +122,8 @@ def run_suite(
     bar = tqdm(jobs, desc="runs", unit="run", disable=quiet or len(jobs) < 2, file=sys.stderr)
     for m, sc, seed in bar:
         bar.set_postfix_str(f"{m} on {sc.name}" + (f" seed {seed}" if len(seeds) > 1 else ""))
-        rname = robot or sc.robot
-        rid = run_id(m, settings_json(make_settings(m, per[m])), sc.name, rname, seed)
+        spec = RunSpec(m, settings[m], sc, robot or sc.robot, seed)
+        rid = spec.run_id
         if rid in existing:
             continue
         if rid in previous and previous[rid] != sc.sha256:
@@ -132,7 +132,7 @@ def run_suite(
                 f"different scenario file ({sc.source})",
                 file=sys.stderr,
             )
-        result = run(m, sc, overrides=per[m], robot_name=robot, seed=seed)
+        result = execute(spec)
         row = dict(result.row)
         row["trace"] = save_trace(out_dir, row["run_id"], result.trace)
         save_runs(out_dir, pd.DataFrame([row]))

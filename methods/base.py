@@ -1,9 +1,8 @@
 """The method interface: one small abstract base every method implements.
 
-A method is reset once per run with the robot, the scenario and the start state, then
-stepped: from the measured state and the reference (which it may read ahead of now) it
-returns a command in the plant's input space u = [v, omega, arm joint rates].  It never
-touches the plant or any file.
+A method is reset once per run with the robot, its task and the start state, then
+stepped: from the measured state it returns a command in the plant's input space
+u = [v, omega, arm joint rates].  It never touches the plant, any file or the harness.
 """
 
 from __future__ import annotations
@@ -13,15 +12,10 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
-import numpy as np
-import numpy.typing as npt
-
-from mmbench.bench.scenario import Scenario
-from mmbench.bench.trajectory import Reference
+from mmbench.methods.task import Array, Task
 from mmbench.robots.model import Robot
 
-Array = npt.NDArray[np.float64]
-
+__all__ = ["Array", "Command", "Method", "Observation", "Settings", "settings_dict"]
 
 @dataclass(frozen=True)
 class Observation:
@@ -37,7 +31,6 @@ class Observation:
     t: float
     state: Array
 
-
 @dataclass(frozen=True)
 class Command:
     """A method's output for one step.
@@ -50,11 +43,9 @@ class Command:
     u: Array
     info: dict[str, float] = field(default_factory=dict)
 
-
 @dataclass(frozen=True)
 class Settings:
     """Base of every method's settings: a frozen dataclass of scalars with defaults."""
-
 
 class Method(abc.ABC):
     """Base class of every method.
@@ -70,13 +61,13 @@ class Method(abc.ABC):
         self.settings = settings if settings is not None else self.Settings()
 
     @abc.abstractmethod
-    def reset(self, robot: Robot, scenario: Scenario, state: Array) -> None:
-        """Prepare a run of `scenario` on `robot` from start state `state`."""
+    def reset(self, robot: Robot, task: Task, state: Array) -> None:
+        """Prepare a run of `task` on `robot` from start state `state`."""
 
     @abc.abstractmethod
-    def step(self, obs: Observation, ref: Reference) -> Command:
-        """Command for step `obs.k`; `ref.position(t)` may be read at any t."""
-
+    def step(self, obs: Observation) -> Command:
+        """Command for step `obs.k` at time `obs.t`; the task given to `reset` holds
+        the reference (readable at any time) and the obstacles."""
 
 def settings_dict(settings: Any) -> dict[str, Any]:
     return dataclasses.asdict(settings)

@@ -55,13 +55,12 @@ from typing import Any
 
 import numpy as np
 
-from mmbench.bench.errors import MethodFailure, OutOfDomain
-from mmbench.bench.scenario import Scenario
-from mmbench.bench.trajectory import Reference
 from mmbench.methods.base import Array, Command, Method, Observation, Settings
+from mmbench.methods.errors import MethodFailure, OutOfDomain
 from mmbench.methods.obstacle_geometry import side_direction_xy, side_sign
 from mmbench.methods.operation_net import ONES, Inputs, Nodes, OperationNet, Weights
 from mmbench.methods.reference_grid import ReferenceGrid
+from mmbench.methods.task import Task
 from mmbench.robots.model import Robot
 
 RULES = ("corrected", "paper")
@@ -224,17 +223,17 @@ class LmNet(Method):
     Settings = LmNetSettings
 
     # --- setup ----------------------------------------------------------------------
-    def reset(self, robot: Robot, scenario: Scenario, state: Array) -> None:
+    def reset(self, robot: Robot, task: Task, state: Array) -> None:
         st = self.settings
         self.geometry = g = paper_geometry(robot)
         self.net = OperationNet(g.l1, g.l2, g.l3, printed=st.rule == "paper")
         self.paper = st.rule == "paper"
         self._reach_limit = st.reach_limit
         self._local = st.frame == "local"
-        self.dt = scenario.dt
+        self.dt = task.dt
         lim = robot.limits
         self.omega_lo, self.omega_hi = float(lim.u_lower[1]), float(lim.u_upper[1])
-        dt = scenario.dt
+        dt = task.dt
         ub = lim.u_upper
         # how far each rate-limited coordinate can move in one control step (see
         # _limit_reach): theta1 (not theta = theta1 + phi), theta2, theta3, B along and
@@ -244,12 +243,12 @@ class LmNet(Method):
         # theta moves with theta1 and the heading: at most theta1_dot_max dt + omega_max dt
         self._theta_reach = self.reach[0] + self.reach[4] / g.d
         self._cos_phi, self._sin_phi = math.cos(state[2]), math.sin(state[2])
-        self.kb = min(st.base_kp, 1.0 / scenario.dt)
-        self.ka = min(st.arm_kp, 1.0 / scenario.dt)
+        self.kb = min(st.base_kp, 1.0 / task.dt)
+        self.ka = min(st.arm_kp, 1.0 / task.dt)
         # obstacles as plain floats: (ox, oy, oz, R_d, beta, shift)
         obs = []
-        for o in scenario.obstacles:
-            r_d = scenario.detection_radius(o)
+        for o in task.obstacles_at(0.0):
+            r_d = o.detection_radius
             beta = st.beta if st.beta > 0 else 1.0 / o.radius
             shift = 0.0 if self.paper else math.exp(-beta * r_d)
             obs.append((*map(float, o.center), r_d, beta, shift))
@@ -263,7 +262,7 @@ class LmNet(Method):
         r0 = self._theta_reach
         self._max_move = 1.5 * (math.hypot(r3, r4) + (g.l2 + g.l3) * (r0 + r1) + g.l3 * r2)
         self._side = [0.0] * len(obs)  # tie-break side chosen per obstacle, 0: none yet
-        self.grid = ReferenceGrid(scenario)  # the reference at every step time, read once
+        self.grid = ReferenceGrid(task)  # the reference at every step time, read once
         self.mu = st.mu0
         self.w = ONES
         q0 = self._inputs(state)
@@ -572,10 +571,10 @@ class LmNet(Method):
         return w, n, E, E_start
 
     # --- control step ---------------------------------------------------------------
-    def step(self, obs: Observation, ref: Reference) -> Command:
+    def step(self, obs: Observation) -> Command:
         st = self.settings
         s = obs.state
-        r = tuple(self.grid.ahead(obs, ref).tolist())  # plain floats for the scalar code
+        r = tuple(self.grid.ahead(obs).tolist())  # plain floats for the scalar code
         q_meas = self._inputs(s)
         n_anchor = self.reanchored
         q_in = q_meas if st.net_input == "measured" else self._anchored(q_meas)

@@ -70,11 +70,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from mmbench.bench.errors import OutOfDomain, SolverFailure
-from mmbench.bench.scenario import Scenario
-from mmbench.bench.trajectory import Reference
 from mmbench.methods.base import Array, Command, Method, Observation, Settings
 from mmbench.methods.casadi_kinematics import UnsupportedJoint, ee_position
+from mmbench.methods.errors import OutOfDomain
+from mmbench.methods.failures import FailureCounter
+from mmbench.methods.task import ReferenceLike, Task
 from mmbench.robots.model import Robot
 
 __all__ = ["Nmpc", "NmpcSettings", "Ocp", "Plan", "build_ocp", "STATUS_CODES"]
@@ -266,13 +266,13 @@ def _wrong_sign(lam_x: ca.SX, lam_g: ca.SX, ig_obs: np.ndarray, lbx: Array, ubx:
     return ca.norm_inf(ca.vertcat(*parts))
 
 
-def build_ocp(robot: Robot, scenario: Scenario, st: NmpcSettings) -> Ocp:
-    """Transcribe the OCP for `robot` on `scenario` (obstacles, dt) with settings `st`."""
+def build_ocp(robot: Robot, task: Task, st: NmpcSettings) -> Ocp:
+    """Transcribe the OCP for `robot` on `task` (obstacles, dt) with settings `st`."""
     N, nx, nu = st.horizon, robot.n_state, robot.nu
-    obstacles = [(np.asarray(o.center), scenario.detection_radius(o)) for o in scenario.obstacles]
+    obstacles = [(o.center, o.detection_radius) for o in task.obstacles_at(0.0)]
     no = len(obstacles)
     h = np.full(N, st.mpc_dt)
-    h[0] = scenario.dt
+    h[0] = task.dt
     tau = np.concatenate([[0.0], np.cumsum(h)])
     lim = robot.limits
     u_scale = 1.0 / np.maximum(np.abs(lim.u_upper), 1e-9)
@@ -595,11 +595,12 @@ class Nmpc(Method):
 
     Settings = NmpcSettings
 
-    def reset(self, robot: Robot, scenario: Scenario, state: Array) -> None:
+    def reset(self, robot: Robot, task: Task, state: Array) -> None:
         st = self.settings
         self.robot = robot
-        self.dt = scenario.dt
-        self.ocp = ocp = build_ocp(robot, scenario, st)
+        self.dt = task.dt
+        self.ref = task.reference
+        self.ocp = ocp = build_ocp(robot, task, st)
         self.solver = _solver(ocp, st)
         self._primary = _BufferedCall(self.solver, ("x", "f", "g", "lam_x", "lam_g"))
         for name, value in (("lbx", ocp.lbx), ("ubx", ocp.ubx), ("lbg", ocp.lbg), ("ubg", ocp.ubg)):
@@ -623,19 +624,16 @@ class Nmpc(Method):
         self._nlp = self._primary
         self._rollout = _BufferedCall(ocp.rollout)
         self.nx, self.nu, self.N = robot.n_state, robot.nu, st.horizon
-        self.n_obs = len(scenario.obstacles)
-        self._obstacles = [
-            (np.asarray(o.center, dtype=float), scenario.detection_radius(o))
-            for o in scenario.obstacles
-        ]
-        self._jmap, self._xmap, self._gmap = _shift_maps(ocp, scenario.dt)
+        self._obstacles = [(o.center, o.detection_radius) for o in task.obstacles_at(0.0)]
+        self.n_obs = len(self._obstacles)
+        self._jmap, self._xmap, self._gmap = _shift_maps(ocp, task.dt)
         self._p = self._nlp.arg["p"]
         self._i_ref = slice(self.nx, self.nx + 3 * self.N)
         self._i_uprev = slice(self.nx + 3 * self.N, self.nx + 3 * self.N + self.nu)
         self._t_nodes = ocp.tau[1:].copy()
         self._u_lo, self._u_hi = robot.limits.u_lower, robot.limits.u_upper
         self._u_last = np.zeros(self.nu)
-        self._failures = 0
+        self._failures = FailureCounter(st.max_failures)
         self._t = 0.0
         self._s0 = state.copy()
         # the plan (x with multipliers) behind the last command
@@ -643,7 +641,7 @@ class Nmpc(Method):
         self._lam_x = np.zeros(len(ocp.lbx))
         self._lam_g = np.zeros(len(ocp.lbg))
         if st.warm_start:
-            self._prime(state, scenario.reference)
+            self._prime(state, task.reference)
 
     # --- warm starts -----------------------------------------------------------------
     def _assemble(self, s0: Array, U: Array, slack: Array | None = None) -> Array:
@@ -669,7 +667,7 @@ class Nmpc(Method):
         x = self._assemble(s0, U, self._x[ocp.isl][self._jmap])
         return x, self._lam_x[self._xmap], self._lam_g[self._gmap]
 
-    def _prime(self, s0: Array, ref: Reference) -> None:
+    def _prime(self, s0: Array, ref: ReferenceLike) -> None:
         """Converge the plan at t = 0 (setup time, not step time) so step 0 is warm."""
         self._set_params(s0, ref, 0.0, first=True)
         for _ in range(1 if self.settings.solver == "ipopt" else 20):
@@ -684,7 +682,7 @@ class Nmpc(Method):
                 return
 
     # --- one step --------------------------------------------------------------------
-    def _set_params(self, s0: Array, ref: Reference, t: float, first: bool) -> None:
+    def _set_params(self, s0: Array, ref: ReferenceLike, t: float, first: bool) -> None:
         p = self._p
         p[: self.nx] = s0
         R = ref.position(t + self._t_nodes)
@@ -763,7 +761,7 @@ class Nmpc(Method):
         st = self.settings
         return step > 0.0 and dual <= st.qp_tol and primal <= st.feas_tol
 
-    def step(self, obs: Observation, ref: Reference) -> Command:
+    def step(self, obs: Observation) -> Command:
         st = self.settings
         s = obs.state
         first = obs.k == 0
@@ -774,7 +772,7 @@ class Nmpc(Method):
             x0, lam_x0, lam_g0 = self._x, self._lam_x, self._lam_g
         else:
             x0, lam_x0, lam_g0 = self._shifted(s)
-        self._set_params(s, ref, obs.t, first)
+        self._set_params(s, self.ref, obs.t, first)
         self._nlp = self._primary
         self._qp_rejects = 0
         stats = self._solve(x0, lam_x0, lam_g0)
@@ -789,15 +787,10 @@ class Nmpc(Method):
             self._x = res["x"].copy()
             self._lam_x = res["lam_x"].copy()
             self._lam_g = res["lam_g"].copy()
-            self._failures = 0
+            self._failures.succeeded()
         else:
             self._x, self._lam_x, self._lam_g = x0, lam_x0, lam_g0
-            self._failures += 1
-            if self._failures >= st.max_failures:
-                raise SolverFailure(
-                    f"{self._failures} consecutive failed solves "
-                    f"(last status {stats['return_status']})"
-                )
+            self._failures.failed(f"last status {stats['return_status']}")
         self._s0, self._t = s.copy(), obs.t
         u = np.clip(self._x[self.ocp.iu[0]], self._u_lo, self._u_hi)
         self._u_last = u

@@ -34,11 +34,10 @@ from pink.exceptions import NoSolutionFound
 from pink.limits import ConfigurationLimit, Limit, VelocityLimit
 from pink.tasks import FrameTask, PostureTask
 
-from mmbench.bench.errors import SolverFailure
-from mmbench.bench.scenario import Scenario
-from mmbench.bench.trajectory import Reference
 from mmbench.methods.base import Array, Command, Method, Observation, Settings
+from mmbench.methods.failures import FailureCounter
 from mmbench.methods.reference_grid import ReferenceGrid
+from mmbench.methods.task import Task
 from mmbench.robots.model import Robot
 
 
@@ -107,17 +106,17 @@ class NoSidewaysLimit(Limit):
 class PinkIk(Method):
     Settings = PinkIkSettings
 
-    def reset(self, robot: Robot, scenario: Scenario, state: Array) -> None:
+    def reset(self, robot: Robot, task: Task, state: Array) -> None:
         st = self.settings
         self.robot = robot
-        self.dt = dt = scenario.dt
+        self.dt = dt = task.dt
         model = pin.Model(robot.model)  # a copy: obstacle frames must not leak out
         frames = []
-        for i, o in enumerate(scenario.obstacles):
+        for i, o in enumerate(task.obstacles_at(0.0)):
             name = f"obstacle_{i}"
-            placement = pin.SE3(np.eye(3), np.asarray(o.center, dtype=float))
+            placement = pin.SE3(np.eye(3), o.center)
             model.addFrame(pin.Frame(name, 0, 0, placement, pin.FrameType.OP_FRAME))
-            frames.append((name, scenario.detection_radius(o)))
+            frames.append((name, o.detection_radius))
         self.model = model
         self.data = model.createData()
         self.q = robot.q_pin(state, out=pin.neutral(model))  # own buffer, own pin.Data
@@ -158,10 +157,10 @@ class PinkIk(Method):
         )
         self.u_cols = robot.u_cols  # the obstacle frames add no joints
         self.u_lo, self.u_hi = lim.u_lower, lim.u_upper
-        self.failures = 0
-        self.grid = ReferenceGrid(scenario)  # as qp_ik: the comparison is then of the IK
+        self.failures = FailureCounter(st.max_failures, f"pink/{st.solver}")
+        self.grid = ReferenceGrid(task)  # as qp_ik: the comparison is then of the IK
 
-    def step(self, obs: Observation, ref: Reference) -> Command:
+    def step(self, obs: Observation) -> Command:
         st = self.settings
         self.robot.q_pin(obs.state, out=self.q)
         conf = self.configuration
@@ -169,7 +168,7 @@ class PinkIk(Method):
         # the target keeps the frame's current orientation: with orientation cost 0 that
         # part is free anyway, and it makes the log's translation exactly R^T (p_ref - p)
         T = self.data.oMf[self.ee_id]
-        self.frame_task.set_target(pin.SE3(T.rotation, self.grid.ahead(obs, ref)))
+        self.frame_task.set_target(pin.SE3(T.rotation, self.grid.ahead(obs)))
         try:
             # safety_break=False: a state beyond a joint limit (the plant clamps onto the
             # limit, so only a state from outside a run, or rounding, gets there) is not an
@@ -187,12 +186,8 @@ class PinkIk(Method):
                 safety_break=False,
             )
         except NoSolutionFound as exc:
-            self.failures += 1
-            if self.failures >= st.max_failures:
-                raise SolverFailure(
-                    f"pink/{st.solver}: {self.failures} consecutive failed solves ({exc})"
-                ) from None
+            self.failures.failed(str(exc))
             return Command(np.zeros(self.robot.nu), {"fallback": 1.0})
-        self.failures = 0
+        self.failures.succeeded()
         u = np.minimum(np.maximum(v[self.u_cols], self.u_lo), self.u_hi)
         return Command(u, {"fallback": 0.0, "vy": float(v[self.u_cols[0] + 1])})

@@ -27,12 +27,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mmbench.bench.scenario import Scenario
-from mmbench.bench.trajectory import Reference
 from mmbench.methods.base import Array, Command, Method, Observation, Settings
 from mmbench.methods.null_space_terms import PostureLimitPull
 from mmbench.methods.obstacle_geometry import signed_side_direction
 from mmbench.methods.reference_grid import ReferenceGrid
+from mmbench.methods.task import Task
 from mmbench.robots.model import Robot
 
 
@@ -106,35 +105,33 @@ def damped_pinv_nullspace(A: Array, damping: float, sigma_min: float) -> tuple[A
 class PinvNullspace(Method):
     Settings = PinvSettings
 
-    def reset(self, robot: Robot, scenario: Scenario, state: Array) -> None:
+    def reset(self, robot: Robot, task: Task, state: Array) -> None:
         st = self.settings
         self.robot = robot
-        self.dt = scenario.dt
-        self.kp = min(st.kp, 1.0 / scenario.dt)
+        self.dt = task.dt
+        self.kp = min(st.kp, 1.0 / task.dt)
         w = np.concatenate([[st.w_v, st.w_omega], np.full(robot.n_arm, st.w_arm)])
         self.w_isqrt = 1.0 / np.sqrt(w)
-        self.obstacles = [
-            (np.asarray(o.center), scenario.detection_radius(o)) for o in scenario.obstacles
-        ]
+        self.obstacles = [(o.center, o.detection_radius) for o in task.obstacles_at(0.0)]
         lim = robot.limits
         self.pull = PostureLimitPull(
             robot.home, lim.q_lower, lim.q_upper, st.k_posture, st.k_limits, st.limit_margin
         )
         self.eye3 = np.eye(3)
-        self.grid = ReferenceGrid(scenario)
+        self.grid = ReferenceGrid(task)
         self._no_fixed = np.zeros(robot.nu, dtype=bool)
         self._zeros = np.zeros(robot.nu)
 
-    def task_velocity(self, obs: Observation, ref: Reference, p: Array) -> Array:
+    def task_velocity(self, obs: Observation, p: Array) -> Array:
         """Secant feed-forward of the reference over the next period plus feedback [m/s]."""
-        p_ref, ff = self.grid.pair(obs, ref)
+        p_ref, ff = self.grid.pair(obs)
         return ff + self.kp * (p_ref - p)
 
-    def step(self, obs: Observation, ref: Reference) -> Command:
+    def step(self, obs: Observation) -> Command:
         st = self.settings
         s = obs.state
         p, J = self.robot.ee_position_jacobian(s)
-        xd = self.task_velocity(obs, ref, p)
+        xd = self.task_velocity(obs, p)
         Jw = J * self.w_isqrt  # weighted coordinates: u = w_isqrt * u_w
 
         rows, rates = [], []

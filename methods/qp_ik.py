@@ -60,13 +60,12 @@ import pinocchio as pin
 import qpsolvers
 import scipy.sparse as sp
 
-from mmbench.bench.errors import SolverFailure
-from mmbench.bench.scenario import Scenario
-from mmbench.bench.trajectory import Reference
 from mmbench.methods.base import Array, Command, Method, Observation, Settings
+from mmbench.methods.failures import FailureCounter
 from mmbench.methods.null_space_terms import PostureLimitPull
 from mmbench.methods.obstacle_geometry import signed_side_direction
 from mmbench.methods.reference_grid import ReferenceGrid
+from mmbench.methods.task import Task
 from mmbench.robots.model import Robot
 
 INF = 1e30  # OSQP's infinity
@@ -143,20 +142,21 @@ class QpIk(Method):
     Settings = QpIkSettings
 
     # --- setup ---------------------------------------------------------------------
-    def reset(self, robot: Robot, scenario: Scenario, state: Array) -> None:
+    def reset(self, robot: Robot, task: Task, state: Array) -> None:
         st = self.settings
         self.robot = robot
-        self.dt = dt = scenario.dt
+        self.dt = dt = task.dt
         self.kp = min(st.kp, 1.0 / dt)
         nu = self.nu = robot.nu
-        m = self.m = len(scenario.obstacles)
+        centers, r_d = task.obstacle_arrays(0.0)
+        m = self.m = len(r_d)
         self.n = n = nu + 3
         self.rows = rows = 3 + nu + m
         self.r_obs = 3 + nu  # first obstacle row
 
         # obstacles: centres (m, 3), safety and influence distances
-        self.centers = np.array([o.center for o in scenario.obstacles], dtype=float).reshape(m, 3)
-        self.d_s = np.array([scenario.detection_radius(o) + st.margin for o in scenario.obstacles])
+        self.centers = centers
+        self.d_s = r_d + st.margin
         self.d_i = self.d_s + st.influence
         self.k_damper = min(st.xi / st.influence, 0.5 / dt)
         self.d_pred = np.full(m, np.nan)  # last step's linear prediction of each distance
@@ -178,9 +178,9 @@ class QpIk(Method):
         self.l = np.full(rows, -INF)
         self.u = np.full(rows, INF)
         self.active = np.zeros(m, dtype=bool)
-        self.failures = 0
+        self.failures = FailureCounter(st.max_failures, st.solver)
 
-        self.grid = ReferenceGrid(scenario)
+        self.grid = ReferenceGrid(task)
         # the base's input bounds never change; the arm's are set per step
         self.l[3:5], self.u[3:5] = self.u_lo[:2], self.u_hi[:2]
         # views and constants for `build`: slicing and temporaries cost ~0.3 us each
@@ -261,7 +261,7 @@ class QpIk(Method):
         self._solver = self._osqp._solver
 
     # --- the problem ---------------------------------------------------------------
-    def build(self, obs: Observation, ref: Reference) -> Array:
+    def build(self, obs: Observation) -> Array:
         """Fill the dense QP (self.P_diag, q_lin, A, l, u) for this step; return p [m].
 
         The arrays are reused: valid until the next call.
@@ -275,7 +275,7 @@ class QpIk(Method):
         )
         J = Jf[:3, self._u_cols]  # w.r.t. u: vx = v, vy = 0, wz = omega
         p = self._data.oMf[self._fid].translation
-        p_ref, ff = self.grid.pair(obs, ref)
+        p_ref, ff = self.grid.pair(obs)
         xd = self._xd
         np.subtract(p_ref, p, out=xd)
         xd *= self.kp
@@ -364,21 +364,16 @@ class QpIk(Method):
             return self._solve_osqp()
         return self._solve_qpsolvers()
 
-    def step(self, obs: Observation, ref: Reference) -> Command:
-        self.build(obs, ref)
+    def step(self, obs: Observation) -> Command:
+        self.build(obs)
         z, status, iters = self.solve()
         if z is None:
-            self.failures += 1
-            if self.failures >= self.settings.max_failures:
-                raise SolverFailure(
-                    f"{self.settings.solver}: {self.failures} consecutive failed solves "
-                    f"(last status {status:g})"
-                )
+            self.failures.failed(f"last status {status:g}")
             u = np.zeros(self.nu)  # holds still: safe for this plant (module docstring)
             self.pred_k = -2  # no prediction to correct against after a fallback
             return Command(u, {"fallback": 1.0, "solver_status": status, "iterations": iters,
                                "active": 0.0})  # fmt: skip
-        self.failures = 0
+        self.failures.succeeded()
         # the solver meets the bounds to its tolerance; clip so the plant does not record
         # a 1e-7 excess as saturation
         u = np.minimum(np.maximum(z[: self.nu], self._u_box_lo), self._u_box_hi)

@@ -14,8 +14,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from mmbench.bench.errors import UsageError
 from mmbench.methods.base import Method
+from mmbench.methods.errors import MethodConfigError
 
 
 @dataclass(frozen=True)
@@ -65,13 +65,13 @@ _unavailable: dict[str, str] = {}
 
 
 def method_class(name: str) -> type[Method]:
-    """The class of a registered method; `UsageError` if unknown or unavailable."""
+    """The class of a registered method; `MethodConfigError` if unknown or unavailable."""
     entry = get_entry(name)
     try:
         module = importlib.import_module(entry.module)
     except ImportError as exc:
         hint = f"; pip install 'mmbench[{entry.extra}]'" if entry.extra else ""
-        raise UsageError(f"method {name!r} is unavailable: {exc}{hint}") from None
+        raise MethodConfigError(f"method {name!r} is unavailable: {exc}{hint}") from None
     return getattr(module, entry.cls)
 
 
@@ -79,7 +79,7 @@ def get_entry(name: str) -> MethodEntry:
     try:
         return METHODS[name]
     except KeyError:
-        raise UsageError(
+        raise MethodConfigError(
             f"unknown method {name!r} (available: {', '.join(sorted(METHODS))})"
         ) from None
 
@@ -91,7 +91,7 @@ def availability() -> dict[str, str | None]:
         try:
             method_class(name)
             out[name] = None
-        except UsageError as exc:
+        except MethodConfigError as exc:
             out[name] = str(exc)
     return out
 
@@ -109,19 +109,19 @@ def _coerce(cls_name: str, key: str, raw: Any, default: Any) -> Any:
             return True
         if s in ("0", "false", "no", "off"):
             return False
-        raise UsageError(f"setting {key}={raw!r} for {cls_name}: must be true or false")
+        raise MethodConfigError(f"setting {key}={raw!r} for {cls_name}: must be true or false")
     if isinstance(default, int):
         try:
             return int(raw)
         except (TypeError, ValueError):
-            raise UsageError(f"setting {key}={raw!r} for {cls_name}: must be an integer") from None
+            raise MethodConfigError(f"setting {key}={raw!r} for {cls_name}: must be an integer") from None
     if isinstance(default, float):
         try:
             value = float(raw)
         except (TypeError, ValueError):
-            raise UsageError(f"setting {key}={raw!r} for {cls_name}: must be a number") from None
+            raise MethodConfigError(f"setting {key}={raw!r} for {cls_name}: must be a number") from None
         if not math.isfinite(value):
-            raise UsageError(f"setting {key}={raw!r} for {cls_name}: must be a finite number")
+            raise MethodConfigError(f"setting {key}={raw!r} for {cls_name}: must be a finite number")
         return value
     return str(raw)
 
@@ -129,7 +129,7 @@ def _coerce(cls_name: str, key: str, raw: Any, default: Any) -> Any:
 def make_settings(name: str, overrides: dict[str, Any] | None = None) -> Any:
     """Settings of method `name`: class defaults, then the entry's preset, then overrides.
 
-    An unknown key is a `UsageError` listing the valid ones; values are coerced to the
+    An unknown key is a `MethodConfigError` listing the valid ones; values are coerced to the
     type of the default, and the settings class may validate further in __post_init__.
     """
     entry = get_entry(name)
@@ -141,12 +141,12 @@ def make_settings(name: str, overrides: dict[str, Any] | None = None) -> Any:
         for key, raw in source.items():
             if key not in defaults:
                 valid = ", ".join(sorted(defaults)) or "(none)"
-                raise UsageError(f"unknown setting {key!r} for method {name!r} (valid: {valid})")
+                raise MethodConfigError(f"unknown setting {key!r} for method {name!r} (valid: {valid})")
             values[key] = _coerce(name, key, raw, defaults[key])
     try:
         return settings_cls(**values)
     except (ValueError, TypeError) as exc:
-        raise UsageError(f"method {name!r}: {exc}") from None
+        raise MethodConfigError(f"method {name!r}: {exc}") from None
 
 
 def make_method(name: str, overrides: dict[str, Any] | None = None) -> Method:

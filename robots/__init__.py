@@ -11,7 +11,9 @@ import importlib.util
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["ROBOTS", "RobotSpec", "BaseLimits", "robot_names", "get_spec"]
+from mmbench.robots.errors import RobotError
+
+__all__ = ["ROBOTS", "RobotSpec", "BaseLimits", "RobotError", "robot_names", "get_spec"]
 
 HERE = Path(__file__).resolve().parent
 
@@ -108,11 +110,9 @@ def robot_names() -> list[str]:
 
 
 def get_spec(name: str) -> RobotSpec:
-    from mmbench.bench.errors import UsageError
-
     try:
         return ROBOTS[name]
     except KeyError:
-        raise UsageError(
+        raise RobotError(
             f"unknown robot {name!r} (available: {', '.join(robot_names())})"
         ) from None

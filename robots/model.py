@@ -22,8 +22,8 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from mmbench.bench.errors import RobotError
 from mmbench.robots import RobotSpec, get_spec
+from mmbench.robots.errors import RobotError
 
 Array = npt.NDArray[np.float64]
 

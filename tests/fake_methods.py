@@ -17,17 +17,17 @@ class Boom(Method):
 
     Settings = FakeSettings
 
-    def reset(self, robot, scenario, state):
+    def reset(self, robot, task, state):
         self.nu = robot.nu
 
-    def step(self, obs, ref):
+    def step(self, obs):
         if obs.k == self.settings.fail_at:
             raise RuntimeError("boom")
         return Command(np.zeros(self.nu))
 
 
 class NanCommand(Boom):
-    def step(self, obs, ref):
+    def step(self, obs):
         u = np.zeros(self.nu)
         if obs.k >= self.settings.fail_at:
             u[0] = np.nan
@@ -37,17 +37,17 @@ class NanCommand(Boom):
 class BareArray(Boom):
     """Returns an ndarray instead of a Command (a common slip in a user's first method)."""
 
-    def step(self, obs, ref):
+    def step(self, obs):
         return np.zeros(self.nu)
 
 
 class BadInfo(Boom):
-    def step(self, obs, ref):
+    def step(self, obs):
         return Command(np.zeros(self.nu), info=None)
 
 
 class OddStatus(Boom):
-    def step(self, obs, ref):
-        from mmbench.bench.errors import MethodFailure
+    def step(self, obs):
+        from mmbench.methods.errors import MethodFailure
 
         raise MethodFailure("exploded", "not a runs.csv status")

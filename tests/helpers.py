@@ -27,5 +27,5 @@ def started(name: str, scenario: str | Path | Scenario, overrides: dict | None =
     robot = load_robot(sc.robot)
     method = make_method(name, overrides)
     s0 = initial_state(sc, robot)
-    method.reset(robot, sc, s0.copy())
+    method.reset(robot, sc.task(), s0.copy())
     return Started(method, sc, robot, s0)

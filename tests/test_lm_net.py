@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from mmbench.bench.errors import OutOfDomain
 from mmbench.bench.plant import Plant
 from mmbench.bench.runner import run
 from mmbench.bench.scenario import initial_state, load_scenario
+from mmbench.methods.errors import OutOfDomain
 from mmbench.methods.lm_net import (
     DOMAIN_MARGIN,
     LmNet,
@@ -149,7 +149,7 @@ def make(rule: str = "corrected", scenario: str = "line", **kw) -> tuple[LmNet, 
     robot = load_robot("paper_mm")
     s0 = initial_state(sc, robot)
     m = LmNet(LmNetSettings(rule=rule, **kw))
-    m.reset(robot, sc, s0)
+    m.reset(robot, sc.task(), s0)
     return m, s0
 
 
@@ -347,11 +347,10 @@ def test_reference_recursion_restarts_from_the_measurement_when_the_robot_is_far
     from mmbench.methods.base import Observation
 
     m, s0 = make()
-    ref = load_scenario("line").reference
-    assert m.step(Observation(0, 0.0, s0.copy()), ref).info["reanchored"] == 0.0
+    assert m.step(Observation(0, 0.0, s0.copy())).info["reanchored"] == 0.0
     moved = s0.copy()
     moved[0] += 0.5  # the robot is 0.5 m from where the reference put it
-    info = m.step(Observation(1, 0.01, moved), ref).info
+    info = m.step(Observation(1, 0.01, moved)).info
     assert info["reanchored"] == 1.0
     # trained from the measured state (one reach-limited step from it), not from the
     # reference 0.5 m away

@@ -11,12 +11,12 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from mmbench.bench.errors import UsageError
 from mmbench.bench.plant import Plant, unicycle_arc
 from mmbench.bench.runner import run
 from mmbench.bench.scenario import Obstacle, initial_state, load_scenario
 from mmbench.methods import nmpc
 from mmbench.methods.base import Observation
+from mmbench.methods.errors import MethodConfigError
 from mmbench.methods.nmpc import Nmpc, project_reference, transition
 from mmbench.methods.registry import make_method, make_settings
 from mmbench.robots.model import load_robot
@@ -33,9 +33,9 @@ def _drive(method: Nmpc, scenario, steps: int, start: int = 0):
     robot = load_robot(scenario.robot)
     plant = Plant(robot.limits)
     s = initial_state(scenario, robot)
-    method.reset(robot, scenario, s.copy())
+    method.reset(robot, scenario.task(), s.copy())
     for k in range(steps):
-        cmd = method.step(Observation(k, k * scenario.dt, s.copy()), scenario.reference)
+        cmd = method.step(Observation(k, k * scenario.dt, s.copy()))
         if k >= start:
             yield k, cmd
         s = plant.step(s, cmd.u, scenario.dt).state
@@ -69,14 +69,14 @@ def test_reference_projection_moves_only_unreachable_points_and_breaks_ties_left
 
 
 def test_unknown_solver_is_a_usage_error():
-    with pytest.raises(UsageError, match="solver"):
+    with pytest.raises(MethodConfigError, match="solver"):
         make_settings("nmpc", {"solver": "snopt"})
     assert make_settings("nmpc_ipopt").solver == "ipopt"
 
 
 def test_the_real_time_variant_needs_an_iteration():
     """Zero SQP iterations would return the warm start as if it were a solution."""
-    with pytest.raises(UsageError, match="max_iter"):
+    with pytest.raises(MethodConfigError, match="max_iter"):
         make_settings("nmpc", {"max_iter": 0})
     assert make_settings("nmpc_ipopt", {"max_iter": 0}).max_iter == 0  # unused by IPOPT
 
@@ -89,7 +89,7 @@ def test_shift_map_on_the_default_grid():
     method = make_method("nmpc")
     assert method.settings.mpc_dt == 0.05
     robot = load_robot(sc.robot)
-    method.reset(robot, sc, initial_state(sc, robot))
+    method.reset(robot, sc.task(), initial_state(sc, robot))
     N = method.settings.horizon
     assert method._jmap.tolist() == [1, 1, *range(2, N)]
 
@@ -159,9 +159,9 @@ def test_failed_solves_fall_back_to_the_shifted_plan_then_end_the_run(variant, m
     def accepted(self, stats):
         return orig(self, stats) and self._steps_seen < fail_from
 
-    def step(self, obs, ref, _orig=Nmpc.step):
+    def step(self, obs, _orig=Nmpc.step):
         self._steps_seen = obs.k
-        return _orig(self, obs, ref)
+        return _orig(self, obs)
 
     monkeypatch.setattr(Nmpc, "_accepted", accepted)
     monkeypatch.setattr(Nmpc, "step", step)
@@ -204,16 +204,16 @@ def test_wrong_qp_steps_are_retried_not_accepted(monkeypatch):
     sc = _slice("obstacle", 5.2)
     robot = load_robot(sc.robot)
     reference = make_method("nmpc")  # built before qrqp is crippled
-    reference.reset(robot, sc, initial_state(sc, robot))
+    reference.reset(robot, sc.task(), initial_state(sc, robot))
     monkeypatch.setitem(nmpc.QP_OPTIONS, "qrqp", {**nmpc.QP_OPTIONS["qrqp"], "max_iter": 1})
     method = make_method("nmpc")
     right_u0: list[np.ndarray] = []
     wrong: list[bool] = []
     stepping = []  # empty during reset's priming solves
 
-    def step(self, obs, ref, _orig=Nmpc.step):
+    def step(self, obs, _orig=Nmpc.step):
         stepping.append(True)
-        return _orig(self, obs, ref)
+        return _orig(self, obs)
 
     def solve(self, x0, lam_x0, lam_g0, _orig=Nmpc._solve):
         stats = _orig(self, x0, lam_x0, lam_g0)

@@ -40,7 +40,7 @@ def test_the_base_never_slides_sideways_and_u_is_pinks_velocity(monkeypatch):
     lim = robot.limits
     plant = Plant(lim)
     for k in range(50):
-        cmd = method.step(Observation(k, k * sc.dt, s.copy()), sc.reference)
+        cmd = method.step(Observation(k, k * sc.dt, s.copy()))
         v = seen[-1]
         assert abs(v[1]) < 1e-9  # body-frame vy
         np.testing.assert_array_equal(cmd.u, np.clip(v[[0, 2, 3, 4, 5]], lim.u_lower, lim.u_upper))
@@ -52,7 +52,7 @@ def test_reset_does_not_touch_the_shared_robot_model():
     n_frames = robot.model.nframes
     sc = load_scenario("two_obstacles")
     method = make_method("pink_ik")
-    method.reset(robot, sc, initial_state(sc, robot))
+    method.reset(robot, sc.task(), initial_state(sc, robot))
     assert robot.model.nframes == n_frames
     assert method.model.nframes == n_frames + 2
 
@@ -85,7 +85,7 @@ def test_a_state_beyond_a_joint_limit_is_pulled_back_or_a_fallback_not_an_error(
     st = started("pink_ik", "line")
     sc, robot, method, s = st.scenario, st.robot, st.method, st.state.copy()
     s[4] = robot.limits.q_upper[1] + beyond
-    cmd = method.step(Observation(0, 0.0, s), sc.reference)
+    cmd = method.step(Observation(0, 0.0, s))
     if beyond * 1.01 < robot.limits.u_upper[3] * sc.dt:
         assert cmd.info["fallback"] == 0.0
         assert cmd.u[3] <= -beyond / sc.dt + 1e-6  # back onto the limit in one period

@@ -22,9 +22,9 @@ def _solve_at(settings: PinvSettings, s: np.ndarray, xd: np.ndarray):
     """One step of pinv_nullspace on the obstacle-free line at state s, task velocity xd."""
     robot, sc = load_robot("paper_mm"), load_scenario("line")
     method = PinvNullspace(settings)
-    method.reset(robot, sc, s)
-    method.task_velocity = lambda obs, ref, p: xd  # the task under test, not feedback
-    return method.step(Observation(k=0, t=0.0, state=s), sc.reference)
+    method.reset(robot, sc.task(), s)
+    method.task_velocity = lambda obs, p: xd  # the task under test, not feedback
+    return method.step(Observation(k=0, t=0.0, state=s))
 
 
 def test_null_space_terms_do_not_disturb_the_task():

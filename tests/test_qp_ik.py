@@ -6,11 +6,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mmbench.bench.errors import UsageError
 from mmbench.bench.plant import Plant
 from mmbench.bench.runner import run
 from mmbench.bench.scenario import load_scenario
 from mmbench.methods.base import Observation
+from mmbench.methods.errors import MethodConfigError
 from mmbench.methods.qp_ik import INF, QpIk
 from mmbench.methods.registry import make_method, make_settings
 from mmbench.robots.model import load_robot
@@ -65,7 +65,7 @@ def test_obstacle_rows_match_finite_differences_of_the_distance(tmp_path):
     c = np.asarray(near)
     for trial in range(5):
         s = s0 + np.concatenate([rng.normal(0, 0.02, 3), rng.normal(0, 0.05, robot.n_arm)])
-        method.build(Observation(trial, trial * sc.dt, s), sc.reference)
+        method.build(Observation(trial, trial * sc.dt, s))
         r = method.r_obs
         assert method.active.tolist() == [True, False]
         assert method.l[r + 1] == -INF  # the far sphere's row is switched off
@@ -85,7 +85,7 @@ def test_obstacle_rows_match_finite_differences_of_the_distance(tmp_path):
 def test_tracking_rows_are_the_jacobian_and_the_slack():
     method, sc, s0 = reset_method({}, "line")
     robot = load_robot("paper_mm")
-    p = method.build(Observation(0, 0.0, s0), sc.reference)
+    p = method.build(Observation(0, 0.0, s0))
     _, J = robot.ee_position_jacobian(s0)
     nu = robot.nu
     np.testing.assert_array_equal(method.A[0:3, :nu], J)
@@ -107,7 +107,7 @@ def test_without_active_constraints_the_answer_is_damped_least_squares(overrides
         # off the start point by a few mm so the feedback term matters
         s = s0 + np.concatenate([rng.normal(0, 0.003, 3), rng.normal(0, 0.003, robot.n_arm)])
         obs = Observation(0, 0.0, s)
-        p = method.build(obs, sc.reference)
+        p = method.build(obs)
         z, status, _ = method.solve()
         assert z is not None and status == 1.0
         u = z[: robot.nu]
@@ -139,7 +139,7 @@ def test_safety_margin_is_never_entered_when_the_reference_pushes_through(tmp_pa
     tol = 1e-4 if solver == "osqp" else 1e-8
     dmin = np.inf
     for k in range(sc.steps):
-        cmd = method.step(Observation(k, k * sc.dt, s.copy()), sc.reference)
+        cmd = method.step(Observation(k, k * sc.dt, s.copy()))
         assert cmd.info["fallback"] == 0.0
         # the hard rows hold in the answer: no slack on safety
         for o in np.flatnonzero(method.active):
@@ -201,7 +201,7 @@ def test_a_transient_failure_falls_back_to_zero_and_the_run_recovers(monkeypatch
 
 
 def test_unknown_solver_is_a_usage_error_listing_the_backends():
-    with pytest.raises(UsageError, match="solver = 'nope'.*osqp"):
+    with pytest.raises(MethodConfigError, match="solver = 'nope'.*osqp"):
         make_settings("qp_ik", {"solver": "nope"})
     assert make_settings("qp_ik_daqp").solver == "daqp"
 
@@ -217,7 +217,7 @@ def test_the_observer_adds_last_steps_overestimate_and_never_asks_more_than_hold
     c, d_s, r = np.asarray(near), 0.3, method.r_obs
     capped = 0
     for k in range(30):
-        cmd = method.step(Observation(k, k * sc.dt, s.copy()), sc.reference)
+        cmd = method.step(Observation(k, k * sc.dt, s.copy()))
         assert method.active[0]
         # here the real distance always exceeds the linear prediction (convexity beats the
         # path's curvature), so the correction would stay 0: pretend it overestimated
@@ -225,13 +225,13 @@ def test_the_observer_adds_last_steps_overestimate_and_never_asks_more_than_hold
         predicted = method.d_pred[0]
         s = plant.step(s, cmd.u, sc.dt).state
         d = np.linalg.norm(robot.ee_position(s) - c)
-        method.build(Observation(k + 1, (k + 1) * sc.dt, s.copy()), sc.reference)
+        method.build(Observation(k + 1, (k + 1) * sc.dt, s.copy()))
         want = -method.k_damper * (d - d_s) + max(predicted - d, 0.0) / sc.dt
         if d >= d_s and want > 0.0:
             want, capped = 0.0, capped + 1
         assert method.l[r] == pytest.approx(want, rel=1e-9, abs=1e-12)
     assert capped >= 5
     # off the step sequence (a replayed or repeated state) there is nothing to correct
-    method.build(Observation(5, 5 * sc.dt, s.copy()), sc.reference)
+    method.build(Observation(5, 5 * sc.dt, s.copy()))
     d = np.linalg.norm(robot.ee_position(s) - c)
     assert method.l[r] == pytest.approx(-method.k_damper * (d - d_s), rel=1e-9)

@@ -11,18 +11,14 @@ from mmbench.methods.reference_grid import ReferenceGrid
 @pytest.mark.parametrize("name", ["circle", "waypoints", "line_min_jerk"])
 def test_grid_matches_the_reference_on_and_off_the_grid(name):
     sc = load_scenario(name)
-    grid = ReferenceGrid(sc)
+    grid = ReferenceGrid(sc.task())
     ref = sc.reference
     s0 = np.zeros(6)
     for k, t in [(0, 0.0), (7, 7 * sc.dt), (7, 0.0712), (sc.steps, sc.steps * sc.dt)]:
         obs = Observation(k, t, s0)
-        p_ref, ff = grid.pair(obs, ref)
+        p_ref, ff = grid.pair(obs)
         np.testing.assert_allclose(p_ref, ref.position(t), atol=1e-12)
         np.testing.assert_allclose(
             ff, (ref.position(t + sc.dt) - ref.position(t)) / sc.dt, atol=1e-9
         )
-        np.testing.assert_allclose(grid.ahead(obs, ref), ref.position(t + sc.dt), atol=1e-12)
-    other = load_scenario("line").reference  # another reference is never read from the grid
-    np.testing.assert_allclose(
-        grid.ahead(Observation(3, 3 * sc.dt, s0), other), other.position(4 * sc.dt)
-    )
+        np.testing.assert_allclose(grid.ahead(obs), ref.position(t + sc.dt), atol=1e-12)

@@ -4,8 +4,8 @@ import dataclasses
 
 import pytest
 
-from mmbench.bench.errors import UsageError
 from mmbench.methods.base import Method
+from mmbench.methods.errors import MethodConfigError
 from mmbench.methods.registry import METHODS, availability, make_settings, method_class
 
 
@@ -32,5 +32,5 @@ def test_settings_have_defaults_presets_apply_and_unknown_keys_fail(name):
         assert getattr(settings, key) == value
     for f in dataclasses.fields(settings):
         assert isinstance(getattr(settings, f.name), bool | int | float | str)
-    with pytest.raises(UsageError, match="valid: "):
+    with pytest.raises(MethodConfigError, match="valid: "):
         make_settings(name, {"no_such_setting": "1"})
