@@ -1,0 +1,43 @@
+"""What `pip install mmbench` puts into an environment: one import name, with the
+scenarios and URDF it needs."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> zipfile.ZipFile:
+    out = tmp_path_factory.mktemp("wheel")
+    proc = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
+         "-w", str(out), str(ROOT)],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    if proc.returncode != 0:
+        pytest.fail(f"pip wheel failed: {proc.stderr[-2000:]}")
+    (path,) = out.glob("mmbench-*.whl")
+    return zipfile.ZipFile(path)
+
+
+def test_the_wheel_installs_one_top_level_name(wheel):
+    tops = {n.split("/", 1)[0] for n in wheel.namelist()}
+    assert {t for t in tops if not t.endswith(".dist-info")} == {"mmbench"}
+
+
+def test_the_wheel_holds_the_three_layers_and_their_data(wheel):
+    names = set(wheel.namelist())
+    for pkg in ("bench", "methods", "robots"):
+        assert f"mmbench/{pkg}/__init__.py" in names
+    shipped = sorted(p.name for p in (ROOT / "bench" / "scenarios").glob("*.toml"))
+    assert shipped and all(f"mmbench/bench/scenarios/{n}" in names for n in shipped)
+    assert "mmbench/robots/paper_mm.urdf" in names
+    entry = wheel.read(next(n for n in names if n.endswith("entry_points.txt"))).decode()
+    assert "bench = mmbench.bench.cli:main" in entry
