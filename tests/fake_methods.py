@@ -51,3 +51,16 @@ class OddStatus(Boom):
         from mmbench.methods.errors import MethodFailure
 
         raise MethodFailure("exploded", "not a runs.csv status")
+
+
+class Recorder(Boom):
+    """Keeps what the runner handed it, so a test can check the method's view."""
+
+    seen: list = []
+
+    def reset(self, robot, task, state):
+        super().reset(robot, task, state)
+        Recorder.seen.append(task)
+
+    def step(self, obs):
+        return Command(np.zeros(self.nu))
