@@ -15,9 +15,12 @@ from mmbench.methods.lm_net import (
     LmNet,
     LmNetSettings,
     check_domain,
+    network_inputs,
     paper_geometry,
 )
-from mmbench.methods.operation_net import ONES, Inputs, OperationNet, Weights
+from mmbench.methods.lm_net.control import Heading
+from mmbench.methods.lm_net.network import ONES, Inputs, OperationNet, Weights
+from mmbench.methods.lm_net.objective import Sphere, cost, output_error
 from mmbench.robots.model import load_robot
 
 L1, L2, L3 = 0.6, 0.5, 0.5
@@ -153,54 +156,70 @@ def make(rule: str = "corrected", scenario: str = "line", **kw) -> tuple[LmNet, 
     return m, s0
 
 
+def inputs(m: LmNet, s: np.ndarray) -> Inputs:
+    return network_inputs(s, m.geometry.d)
+
+
+def heading(s: np.ndarray) -> Heading:
+    return Heading(math.cos(s[2]), math.sin(s[2]))
+
+
+def error_signals(m: LmNet, n, r) -> tuple[float, float, float]:
+    return output_error(n, r, m.obstacles, m.settings.alpha, m.paper)
+
+
 def test_output_error_signals_corrected_is_dE_dx3_printed_is_its_negative():
     good, s0 = make()
     printed, _ = make("paper")
-    q = good._inputs(s0)
+    q = inputs(good, s0)
     n = good.net.forward(q, ONES)
     r = (1.1, 0.95, 0.3)
     x3 = np.array([n.x31, n.x32, n.x33])
-    np.testing.assert_allclose(good.output_error(n, r), 2.0 * (x3 - np.array(r)), atol=1e-15)
-    np.testing.assert_allclose(printed.output_error(n, r), 2.0 * (np.array(r) - x3), atol=1e-15)
+    np.testing.assert_allclose(error_signals(good, n, r), 2.0 * (x3 - np.array(r)), atol=1e-15)
+    np.testing.assert_allclose(error_signals(printed, n, r), 2.0 * (np.array(r) - x3), atol=1e-15)
 
 
 def test_corrected_diagonal_step_is_lm_with_the_full_chain_denominator():
     m, s0 = make(reach_limit=False)
-    q = m._inputs(s0)
+    q = inputs(m, s0)
     n = m.net.forward(q, ONES)
     r = (n.x31 + 0.01, n.x32 - 0.02, n.x33 + 0.005)
     e = np.array([n.x31, n.x32, n.x33]) - np.array(r)
     J = np.array(m.net.jacobian(q, ONES, n))
-    expected = 1.0 - (J.T @ e) / (np.sum(J**2, axis=0) + m.mu)
-    np.testing.assert_allclose(m.proposal(q, ONES, n, r), expected, rtol=1e-12)
+    expected = 1.0 - (J.T @ e) / (np.sum(J**2, axis=0) + m.rule.mu)
+    np.testing.assert_allclose(
+        m.rule.proposal(q, ONES, n, r, (), heading(s0)), expected, rtol=1e-12
+    )
     # the full option is the 5 x 5 LM step
     f, _ = make(full=True, reach_limit=False)
-    full = 1.0 - np.linalg.solve(J.T @ J + f.mu * np.eye(5), J.T @ e)
-    np.testing.assert_allclose(f.proposal(q, ONES, n, r), full, rtol=1e-9)
+    full = 1.0 - np.linalg.solve(J.T @ J + f.rule.mu * np.eye(5), J.T @ e)
+    np.testing.assert_allclose(f.rule.proposal(q, ONES, n, r, (), heading(s0)), full, rtol=1e-9)
 
 
 def test_printed_step_is_eq_23_with_the_local_j_of_eq_24():
     m, s0 = make("paper")
-    q = m._inputs(s0)
+    q = inputs(m, s0)
     n = m.net.forward(q, ONES)
     r = (n.x31 + 0.01, n.x32 - 0.02, n.x33 + 0.005)
-    e = m.net.backward(n, *m.output_error(n, r))
+    e = m.net.backward(n, *error_signals(m, n, r))
     j = [-q.theta * math.sin(q.theta), -q.theta2 * math.sin(q.theta2), q.theta3, q.xB, q.yB]
     eps = [e.eps11, e.eps12, e.eps14, e.eps31, e.eps32]
-    expected = [1.0 - j[k] / (j[k] ** 2 + m.mu) * eps[k] for k in range(5)]
-    np.testing.assert_allclose(m.proposal(q, ONES, n, r), expected, rtol=1e-12)
+    expected = [1.0 - j[k] / (j[k] ** 2 + m.rule.mu) * eps[k] for k in range(5)]
+    np.testing.assert_allclose(
+        m.rule.proposal(q, ONES, n, r, (), heading(s0)), expected, rtol=1e-12
+    )
 
 
 def test_corrected_training_never_raises_E_p_and_keeps_mu_above_its_floor():
     rng = np.random.default_rng(5)
     m, s0 = make()
-    q0 = m._inputs(s0)
+    q0 = inputs(m, s0)
     for _ in range(30):
         r = tuple(np.array(kinematics(q0)) + rng.normal(scale=0.05, size=3))
-        m.mu = float(rng.uniform(0.05, 2.0))
-        w, n, E, E_start = m.train(q0, r)
+        m.rule.mu = float(rng.uniform(0.05, 2.0))
+        w, n, E, E_start = m.rule.train(q0, r, ONES, m.obstacles, heading(s0))
         assert E <= E_start
-        assert m.mu >= m.settings.mu0
+        assert m.rule.mu >= m.settings.mu0
 
 
 @pytest.mark.parametrize("rule", ["corrected", "paper"])
@@ -209,13 +228,12 @@ def test_mu_rule_per_iteration(rule):
     is rejected.  Printed: improvement -> mu * 1.05, failure -> mu * 0.95, no rejection."""
     rng = np.random.default_rng(7)
     m, s0 = make(rule, iterations=1, **({} if rule == "paper" else {"reach_limit": False}))
-    q0 = m._inputs(s0)
+    q0 = inputs(m, s0)
     seen = set()
     for _ in range(60):
         r = tuple(np.array(kinematics(q0)) + rng.normal(scale=0.3, size=3))
-        mu = m.mu = float(10.0 ** rng.uniform(-3.0, 1.0))
-        m.w = ONES
-        w, n, E, E_start = m.train(q0, r)
+        mu = m.rule.mu = float(10.0 ** rng.uniform(-3.0, 1.0))
+        w, n, E, E_start = m.rule.train(q0, r, ONES, m.obstacles, heading(s0))
         improved = E < E_start
         seen.add(improved)
         if rule == "corrected":
@@ -224,7 +242,7 @@ def test_mu_rule_per_iteration(rule):
                 assert w == ONES and E == E_start
         else:
             want = mu * 1.05 if improved else mu * 0.95
-        assert m.mu == pytest.approx(want, rel=1e-12)
+        assert m.rule.mu == pytest.approx(want, rel=1e-12)
     if rule == "corrected":
         assert seen == {True, False}  # both branches exercised
 
@@ -244,7 +262,7 @@ def test_obstacle_cost_is_continuous_at_the_detection_sphere_only_when_corrected
         for rad in (r_d - 1e-9, r_d + 1e-9):
             target = np.array([ox, oy, oz]) + rad * u
             n = n_at._replace(x31=target[0], x32=target[1], x33=target[2])
-            vals.append(m.cost(n, tuple(target)))  # zero tracking error
+            vals.append(cost(n, tuple(target), m.obstacles, m.settings.alpha))  # no tracking error
         costs[name] = vals
     assert costs["good"][0] == pytest.approx(costs["good"][1], abs=1e-8)
     assert costs["printed"][0] - costs["printed"][1] == pytest.approx(
@@ -260,13 +278,13 @@ def test_low_level_controllers_land_the_robot_on_the_reference_state():
     plant = Plant(robot.limits)
     for _ in range(20):
         s = s0 + np.concatenate([rng.normal(scale=0.05, size=3), rng.normal(scale=0.1, size=3)])
-        q = m._inputs(s)
+        q = inputs(m, s)
         dq = np.array([0.005, -0.005, 0.005, 0.003, -0.002]) * rng.uniform(-1, 1, size=5)
         q_next = Inputs(*(np.array(q) + dq))
-        u = m.low_level(s, q, q_next, q)
+        u = m.control.command(s, q, q_next, q)
         step = plant.step(s, u, m.dt)
         assert not step.saturated
-        np.testing.assert_allclose(m._inputs(step.state), q_next, atol=1e-10)
+        np.testing.assert_allclose(inputs(m, step.state), q_next, atol=1e-10)
 
 
 @pytest.mark.parametrize("scenario", ["line", "obstacle_centered"])
@@ -276,15 +294,15 @@ def test_a_reach_limited_step_is_one_the_plant_does_without_saturating(scenario)
     rng = np.random.default_rng(11)
     m, s0 = make(scenario=scenario, exact_base=False)
     robot = load_robot("paper_mm")
-    q = m._inputs(s0)
+    q = inputs(m, s0)
     limited = 0
     for _ in range(200):
         delta = list(rng.normal(scale=0.05, size=5))
-        step = m._limit_reach(q, ONES, delta)
+        step = m.reach.limit(q, ONES, delta, heading(s0))
         limited += step != delta
-        assert m._within_reach(q, ONES, *(x * (1 - 1e-9) for x in step))
+        assert m.reach.within(q, ONES, heading(s0), *(x * (1 - 1e-9) for x in step))
         q_next = Inputs(*(q[k] * (1.0 + step[k]) for k in range(5)))
-        u = m.low_level(s0, q, q_next, q)  # measured = previous reference: feed-forward only
+        u = m.control.command(s0, q, q_next, q)  # measured = previous reference: feed-forward only
         # within the rate limits (up to rounding: a limited step sits on one of them)
         assert np.all(np.abs(u) <= robot.limits.u_upper * (1.0 + 1e-9))
     assert limited > 100  # the steps drawn are mostly beyond reach: the bound was exercised
@@ -364,7 +382,7 @@ def test_network_with_geometry_from_the_model_equals_pinocchio():
     robot = load_robot("paper_mm")
     for _ in range(30):
         s = s0 + rng.normal(scale=[1.0, 1.0, 0.3, 0.3, 0.3, 0.5])
-        q = m._inputs(s)
+        q = inputs(m, s)
         if not (0.1 < q.theta < 3.0 and 0.1 < q.theta2 < 3.0):
             continue
         np.testing.assert_allclose(outputs(m.net, q, ONES), robot.ee_position(s), atol=1e-12)
@@ -374,7 +392,7 @@ def test_obstacle_step_slides_on_the_detection_sphere_instead_of_entering_it():
     """A reference just behind a sphere: the free Gauss-Newton step would enter it (and
     be rejected for ever); the obstacle step stops on it and lowers E_p."""
     m, s0 = make(scenario="obstacle", reach_limit=False, v_around=0.0)
-    q = m._inputs(s0)
+    q = inputs(m, s0)
     n = m.net.forward(q, ONES)
     x = np.array([n.x31, n.x32, n.x33])
     r_d, beta = 0.3, 5.0
@@ -383,13 +401,33 @@ def test_obstacle_step_slides_on_the_detection_sphere_instead_of_entering_it():
     # centre 1 mm beyond the sphere's reach, a little to the side; the reference behind it
     c = x + (r_d + 1e-3) * (0.995 * ahead - 0.0999 * side)
     r = tuple(x + 0.02 * ahead)
-    m.obstacles = m._near = ((*c, r_d, beta, math.exp(-beta * r_d)),)
-    m._plain = False
-    w = m.proposal(q, ONES, n, r)
+    near = (Sphere(*c, r_d, beta, math.exp(-beta * r_d)),)
+    w = m.rule.proposal(q, ONES, n, r, near, heading(s0))
     x_new = outputs(m.net, q, w)
     assert np.linalg.norm(x_new - c) > r_d - 1e-4  # on the sphere, not in it
-    assert m.cost(m.net.forward(q, w), r) < m.cost(n, r)  # and an improvement
+    alpha = m.settings.alpha
+    assert cost(m.net.forward(q, w), r, near, alpha) < cost(n, r, near, alpha)  # improved
     # the free step goes in
-    m._near = ()
-    free = outputs(m.net, q, m.proposal(q, ONES, n, r))
+    free = outputs(m.net, q, m.rule.proposal(q, ONES, n, r, (), heading(s0)))
     assert np.linalg.norm(free - c) < r_d - 1e-3
+
+
+def test_local_frame_maps_the_network_and_obstacles_rigidly():
+    """The local frame is a rigid motion: the network's output there, turned back, is the
+    world-frame output, distances to obstacles are kept, and unit weights transfer back to
+    the world-frame inputs."""
+    from mmbench.methods.lm_net.frame import LocalFrame
+
+    rng = np.random.default_rng(12)
+    net = OperationNet(L1, L2, L3)
+    for _ in range(20):
+        q, _ = random_point(rng)
+        frame = LocalFrame.at(q, 1.0)
+        n_world = net.forward(q, ONES)
+        n_back = frame.nodes_to_world(net.forward(frame.inputs(q), ONES))
+        np.testing.assert_allclose(n_back[8:11], n_world[8:11], atol=1e-12)
+        np.testing.assert_allclose(frame.inputs_to_world(frame.inputs(q)), q, atol=1e-12)
+        o = Sphere(*rng.uniform(-3.0, 3.0, size=3), 0.3, 5.0, 0.0)
+        (o_loc,) = frame.spheres((o,))
+        x_loc = frame.point(tuple(n_world[8:11]))
+        assert math.dist(x_loc, o_loc[:3]) == pytest.approx(math.dist(n_world[8:11], o[:3]))
