@@ -3,6 +3,7 @@ scenarios and URDF it needs."""
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -13,12 +14,22 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 
 
+LAYERS = ("bench", "methods", "robots")
+
+
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> zipfile.ZipFile:
+    # built from a clean copy: a stale build/ folder in the checkout must not leak in
+    src = tmp_path_factory.mktemp("src")
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
+    for name in LAYERS:
+        shutil.copytree(ROOT / name, src / name, ignore=ignore)
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(ROOT / name, src / name)
     out = tmp_path_factory.mktemp("wheel")
     proc = subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
-         "-w", str(out), str(ROOT)],
+         "-w", str(out), str(src)],
         capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     if proc.returncode != 0:
@@ -34,8 +45,8 @@ def test_the_wheel_installs_one_top_level_name(wheel):
 
 def test_the_wheel_holds_the_three_layers_and_their_data(wheel):
     names = set(wheel.namelist())
-    for pkg in ("bench", "methods", "robots"):
-        assert f"mmbench/{pkg}/__init__.py" in names
+    sources = {f"mmbench/{p.relative_to(ROOT)}" for n in LAYERS for p in (ROOT / n).rglob("*.py")}
+    assert sources and not sources - names, f"not in the wheel: {sorted(sources - names)}"
     shipped = sorted(p.name for p in (ROOT / "bench" / "scenarios").glob("*.toml"))
     assert shipped and all(f"mmbench/bench/scenarios/{n}" in names for n in shipped)
     assert "mmbench/robots/paper_mm.urdf" in names
