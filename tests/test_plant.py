@@ -1,6 +1,7 @@
 """The plant: exact no-slip integration, saturation and clamping, each counted."""
 
 import numpy as np
+import pytest
 
 from mmbench.bench.plant import Plant, unicycle_arc
 from mmbench.robots.model import load_robot
@@ -68,3 +69,25 @@ def test_saturation_and_clamping_are_counted():
     assert clamp.joint_clamped.tolist() == [False, True, False]
     assert clamp.state[4] == robot.limits.q_upper[1]
     assert clamp.saturated
+
+
+def test_a_saturated_step_integrates_the_applied_input_not_the_command():
+    """The state after a clipped step is where the *applied* (saturated) rates take it."""
+    robot = load_robot("paper_mm")
+    plant = Plant(robot.limits)
+    lim = robot.limits
+    s = robot.state([0.3, -0.2, 0.4], robot.home)
+    u = np.array([3.0, -5.0, 4.0, -4.0, 0.05])  # base and two joints beyond their limits
+    dt = 0.01
+    step = plant.step(s, u, dt)
+    u_sat = np.clip(u, lim.u_lower, lim.u_upper)
+    assert step.input_saturated.tolist() == [True, True, True, True, False]
+    np.testing.assert_array_equal(step.u_applied, u_sat)
+    np.testing.assert_allclose(step.state[3:], s[3:] + u_sat[2:] * dt, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(
+        step.state[:3], unicycle_arc(*s[:3], u_sat[0], u_sat[1], dt), rtol=0, atol=1e-15
+    )
+    # and the base moved by the saturated speed: the chord is v_max dt sinc(.)
+    assert np.hypot(*(step.state[:2] - s[:2])) == pytest.approx(
+        lim.u_upper[0] * dt * np.sinc(0.5 * lim.u_lower[1] * dt / np.pi), rel=1e-12
+    )
