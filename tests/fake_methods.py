@@ -1,5 +1,6 @@
 """Methods that misbehave on purpose, for the runner's failure handling tests."""
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,4 +64,23 @@ class Recorder(Boom):
         Recorder.seen.append(task)
 
     def step(self, obs):
+        return Command(np.zeros(self.nu))
+
+
+@dataclass(frozen=True)
+class SleepSettings(Settings):
+    sleep_ms: float = 0.0
+
+
+class Sleeper(Method):
+    """Holds still, taking `sleep_ms` per step: a known step time."""
+
+    Settings = SleepSettings
+
+    def reset(self, robot, task, state):
+        self.nu = robot.nu
+
+    def step(self, obs):
+        if self.settings.sleep_ms:
+            time.sleep(self.settings.sleep_ms / 1e3)
         return Command(np.zeros(self.nu))
