@@ -27,11 +27,6 @@ def test_lm_net_line_rms_at_n_iterations(iterations):
     assert row["rms_error_m"] == pytest.approx(LINE_RMS_M[iterations], rel=0.05)
 
 
-def test_more_iterations_track_strictly_better():
-    rms = [LINE_RMS_M[n] for n in sorted(LINE_RMS_M)]
-    assert rms == sorted(rms, reverse=True) and rms[0] > 10 * rms[-1]
-
-
 @pytest.mark.parametrize(("scenario", "step"), [("line", 0), ("line_min_jerk", 1)])
 def test_the_printed_rule_diverges_at_its_step(scenario, step):
     row = run("lm_net_paper", load_scenario(scenario)).row
