@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from mmbench.bench.scenario import load_scenario
+from mmbench.bench.scenario import initial_state, load_scenario, scenario_names
 from mmbench.methods.base import Observation
 from mmbench.methods.pinv_nullspace import PinvNullspace, PinvSettings
 from mmbench.robots.model import load_robot
@@ -47,3 +47,52 @@ def test_null_space_terms_do_not_disturb_the_task():
     bare = _solve_at(dataclasses.replace(st, k_posture=0.0, k_limits=0.0), s, xd)
     np.testing.assert_allclose(J @ bare.u, xd, rtol=0.0, atol=1e-9)
     assert np.linalg.norm(cmd.u - bare.u) > 1e-2
+
+
+def _inside(sc, robot, o, frac: float, bearing: float):
+    """A state of `sc`'s robot whose end-effector is inside obstacle `o`'s detection
+    sphere, at `frac` of R_d from its centre, approached from `bearing` [rad]."""
+    s = initial_state(sc, robot)
+    p = robot.ee_position(s)
+    c = np.asarray(o.center)
+    r_d = sc.detection_radius(o)
+    dz = p[2] - c[2]
+    rho = np.sqrt(max((frac * r_d) ** 2 - dz**2, 0.0))
+    target = c[:2] + rho * np.array([np.cos(bearing), np.sin(bearing)])
+    s = s.copy()
+    s[:2] += target - p[:2]  # a base translation moves the end-effector rigidly
+    return s, c, r_d
+
+
+OBSTACLE_CASES = [
+    (name, i, bearing)
+    for name in scenario_names()
+    if load_scenario(name).obstacles and load_scenario(name).robot == "paper_mm"
+    for i in range(len(load_scenario(name).obstacles))
+    for bearing in (0.3, 2.0, 4.0)
+]
+
+
+@pytest.mark.parametrize(("name", "i", "bearing"), OBSTACLE_CASES)
+def test_the_obstacle_task_has_priority_over_a_task_pushing_in(name, i, bearing):
+    """Inside R_d the end-effector moves out at least at k_obstacle (R_d - d), even when
+    the tracking task pushes straight in; with a wrong sign it would move in."""
+    sc = load_scenario(name)
+    robot = load_robot(sc.robot)
+    o = sc.obstacles[i]
+    s, c, r_d = _inside(sc, robot, o, 0.8, bearing)
+    p = robot.ee_position(s)
+    n = (p - c) / np.linalg.norm(p - c)
+    others = [q for j, q in enumerate(sc.obstacles) if j != i]
+    if any(np.linalg.norm(p - q.center) < sc.detection_radius(q) for q in others):
+        pytest.skip("inside two detection spheres here")
+    st = PinvSettings(v_around=0.0, scale_to_limits=False)
+    method = PinvNullspace(st)
+    method.reset(robot, sc.task(), s)
+    method.task_velocity = lambda obs, p: -0.2 * n  # the task pushes into the obstacle
+    u = method.step(Observation(k=0, t=0.0, state=s)).u
+    _, J = robot.ee_position_jacobian(s)
+    d = float(np.linalg.norm(p - c))
+    rate = st.k_obstacle * (r_d - d)
+    assert rate > 0.01
+    assert n @ (J @ u) == pytest.approx(rate, rel=1e-6)  # exactly the required rate out
