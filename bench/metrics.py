@@ -1,19 +1,36 @@
-"""Traces -> one row of metrics.  Pure functions, no simulation, no plotting."""
+"""Traces -> the metric columns of a row.  Pure functions, no simulation, no plotting.
+
+Each metric function takes the run's trace and scenario and returns its columns (named
+as in `results.schema.RUNS`); `METRICS` lists them and `metric_columns` merges them.  A
+new metric is one function here, added to `METRICS`, and its schema entry.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
+import numpy.typing as npt
 import pandas as pd
 
+from mmbench.bench.results import traces
 from mmbench.bench.scenario import Scenario
 
 TAIL_FRACTION = 0.2
+WARMUP_STEPS = 5  # the first steps' times (caches, lazy set-up) are not the steady state
+
+Metric = Callable[[pd.DataFrame, Scenario], dict[str, float]]
 
 
-def error_metrics(trace: pd.DataFrame) -> dict[str, float]:
+def _steps(trace: pd.DataFrame, column: str) -> np.ndarray:
+    """A trace column over the steps: row 0 (t = 0, the scenario's start) excluded."""
+    return trace[column].to_numpy()[1:]
+
+
+def error_metrics(trace: pd.DataFrame, scenario: Scenario | None = None) -> dict[str, float]:
     """RMS, max and final tracking error [m] over the steps (the t = 0 row excluded), and
     the max over the last 20 % of the steps (has the method rejoined the reference?)."""
-    e = trace["error_m"].to_numpy()[1:]
+    e = _steps(trace, traces.ERROR)
     if e.size == 0:
         return dict.fromkeys(
             ("rms_error_m", "max_error_m", "final_error_m", "tail_max_error_m"), np.nan
@@ -27,32 +44,45 @@ def error_metrics(trace: pd.DataFrame) -> dict[str, float]:
     }
 
 
-def obstacle_distances(trace: pd.DataFrame, scenario: Scenario) -> np.ndarray:
-    """Per row, min over obstacles of |p_EE - c| - R_o [m]; all NaN if no obstacles."""
-    if not scenario.obstacles:
-        return np.full(len(trace), np.nan)
-    p = trace[["ee_x", "ee_y", "ee_z"]].to_numpy()
-    d = [np.linalg.norm(p - np.asarray(o.center), axis=1) - o.radius for o in scenario.obstacles]
-    return np.min(np.vstack(d), axis=0)
+def steps_metrics(trace: pd.DataFrame, scenario: Scenario) -> dict[str, float]:
+    """Steps made, and the steps the scenario asks for."""
+    return {"steps": int(len(trace) - 1), "steps_planned": scenario.steps}
 
 
-WARMUP_STEPS = 5  # the first steps' times (caches, lazy set-up) are not the steady state
+def obstacle_metrics(trace: pd.DataFrame, scenario: Scenario) -> dict[str, float]:
+    """Min over the steps of the distance to the nearest obstacle surface [m] (the start
+    pose is the scenario's, not the method's); NaN without obstacles or steps."""
+    d = _steps(trace, traces.OBSTACLE_DISTANCE)
+    return {
+        "min_obstacle_distance_m": (
+            float(np.nanmin(d)) if scenario.obstacles and d.size else np.nan
+        )
+    }
+
+
+def obstacle_active_rate(trace: pd.DataFrame, scenario: Scenario) -> dict[str, float]:
+    """Fraction of the steps with the end-effector strictly inside some obstacle's
+    detection sphere R_d = R_o + R_E (|p_EE - c| - R_o < R_E: where an avoidance term can
+    act); NaN without obstacles or steps."""
+    d = _steps(trace, traces.OBSTACLE_DISTANCE)
+    if not scenario.obstacles or d.size == 0:
+        return {"obstacle_active_rate": np.nan}
+    return {"obstacle_active_rate": float(np.mean(d < scenario.ee_radius))}
 
 
 def timing_metrics(
-    step_time_ns: np.ndarray, dt: float, warmup: int = WARMUP_STEPS
+    step_time_us: npt.ArrayLike, dt: float, warmup: int = WARMUP_STEPS
 ) -> dict[str, float]:
-    """Step-time statistics [us] of `method.step` alone, the first `warmup` steps excluded
-    (NaN when the run had no more steps than that)."""
-    t = step_time_ns[warmup:]
-    if t.size == 0:
+    """Step-time statistics [us] of `method.step` alone, from the step times [us], the
+    first `warmup` steps excluded (NaN when the run had no more steps than that)."""
+    us = np.asarray(step_time_us, dtype=float)[warmup:]
+    if us.size == 0:
         return {
             "step_time_median_us": np.nan,
             "step_time_p95_us": np.nan,
             "step_time_max_us": np.nan,
             "deadline_miss_rate": np.nan,
         }
-    us = t / 1e3
     return {
         "step_time_median_us": float(np.median(us)),
         "step_time_p95_us": float(np.percentile(us, 95)),
@@ -61,7 +91,43 @@ def timing_metrics(
     }
 
 
+def step_time_metrics(trace: pd.DataFrame, scenario: Scenario) -> dict[str, float]:
+    """`timing_metrics` of the trace's step times."""
+    return timing_metrics(_steps(trace, traces.STEP_TIME), scenario.dt)
+
+
+def plant_metrics(trace: pd.DataFrame, scenario: Scenario) -> dict[str, float]:
+    """Fraction of the steps whose command the plant saturated, and the steps a method
+    answered with its fallback (its info `fallback` nonzero)."""
+    sat = _steps(trace, traces.SATURATED)
+    col = traces.info_column("fallback")
+    fb = _steps(trace, col).astype(float) if col in trace.columns else np.zeros(0)
+    return {
+        "saturation_rate": float(np.mean(sat)) if sat.size else np.nan,
+        "fallback_steps": int(np.count_nonzero(np.nan_to_num(fb, nan=0.0))),
+    }
+
+
+METRICS: tuple[Metric, ...] = (
+    steps_metrics,
+    error_metrics,
+    obstacle_metrics,
+    step_time_metrics,
+    plant_metrics,
+    obstacle_active_rate,
+)
+
+
+def metric_columns(trace: pd.DataFrame, scenario: Scenario) -> dict[str, float]:
+    """Every metric column of a run, from its trace."""
+    out: dict[str, float] = {}
+    for metric in METRICS:
+        out.update(metric(trace, scenario))
+    return out
+
+
 def is_success(row: dict, scenario: Scenario) -> bool:
+    """Status ok and the scenario's thresholds met (the obstacle one only with obstacles)."""
     s = scenario.success
     if row["status"] != "ok":
         return False

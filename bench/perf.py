@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -27,17 +28,21 @@ from tqdm import tqdm
 from mmbench.bench.errors import UsageError
 from mmbench.bench.metrics import WARMUP_STEPS
 from mmbench.bench.provenance import environment_id, git_state, now_utc
-from mmbench.bench.results import write_meta
+from mmbench.bench.results import traces
+from mmbench.bench.results.perf_file import PERF_FILE, write_perf
+from mmbench.bench.results.schema import FLOOR, PEER, PERF_BY_NAME
 from mmbench.bench.runner import run, settings_json
-from mmbench.bench.scenario import initial_state, load_scenario, scenario_for_robot
+from mmbench.bench.scenario import Scenario, initial_state, load_scenario, scenario_for_robot
 from mmbench.methods.base import Method, Observation
 from mmbench.methods.errors import MethodFailure
 from mmbench.methods.registry import make_method
+from mmbench.methods.task import Task
 from mmbench.robots.model import Robot, load_robot
 
-PERF_FILE = "perf.csv"
-FLOOR = "floor"
-PEER = "pink_ik"
+__all__ = ["FLOOR", "PEER", "PERF_FILE", "add_arguments", "main", "measure"]
+
+Status = dict[str, tuple[str, str]]  # method -> (status, message)
+Stepper = Callable[[Observation], object]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -62,7 +67,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="results", help="folder for perf.csv (default results/)")
 
 
-def record_states(driver: str, scenario, robot: str) -> tuple[np.ndarray, np.ndarray]:
+def record_states(driver: str, scenario: Scenario, robot: str) -> tuple[np.ndarray, np.ndarray]:
     """States and times of the driver's run: the sequence every method is timed on."""
     res = run(driver, scenario, robot_name=robot)
     if res.row["status"] != "ok":
@@ -70,11 +75,10 @@ def record_states(driver: str, scenario, robot: str) -> tuple[np.ndarray, np.nda
             f"perf: driver {driver!r} did not complete {scenario.name!r}: {res.row['message']}"
         )
     tr = res.trace
-    cols = ["base_x", "base_y", "base_phi"] + [c for c in tr.columns if c.startswith("q_")]
-    return tr[cols].to_numpy()[:-1], tr["t_s"].to_numpy()[:-1]
+    return tr[traces.state_columns(tr)].to_numpy()[:-1], tr[traces.TIME].to_numpy()[:-1]
 
 
-def floor_step(robot: Robot):
+def floor_step(robot: Robot) -> Stepper:
     model, data, fid = robot.model, robot.data, robot.ee_frame_id
 
     def step(obs: Observation) -> None:
@@ -83,24 +87,12 @@ def floor_step(robot: Robot):
     return step
 
 
-def measure(
-    names: list[str],
-    robot_name: str,
-    scenario_name: str,
-    driver: str,
-    repeats: int,
-    block: int = 50,
-    quiet: bool = False,
-) -> pd.DataFrame:
-    sc = load_scenario(scenario_name)
-    robot = load_robot(robot_name)
-    sc = scenario_for_robot(sc, robot.name)
-
-    states, times = record_states(driver, sc, robot_name)
-    s0 = initial_state(sc, robot)
-    task = sc.task(0)
+def reset_all(
+    names: list[str], robot: Robot, task: Task, s0: np.ndarray
+) -> tuple[dict[str, Method], Status]:
+    """Each method made and reset on the task; one that fails is kept as its status."""
     methods: dict[str, Method] = {}
-    status: dict[str, tuple[str, str]] = {}
+    status: Status = {}
     for n in names:
         m = make_method(n)
         try:
@@ -111,70 +103,101 @@ def measure(
             status[n] = (exc.status, exc.message)
         except Exception as exc:  # a method's bug is its row
             status[n] = ("error", f"{type(exc).__name__}: {exc}")
-    steppers = {FLOOR: floor_step(robot), **{n: m.step for n, m in methods.items()}}
-    status[FLOOR] = ("ok", "")
+    return methods, status
+
+
+def _time_block(
+    n: str, steppers: dict[str, Stepper], chunk: list[Observation], out: list[int], status: Status
+) -> None:
+    """Method `n` steps through `chunk`, each step timed [ns] into `out`; one that fails
+    stops being timed (it leaves `steppers`) and keeps its status."""
+    step = steppers[n]
+    for obs in chunk:
+        try:
+            a = time.perf_counter_ns()
+            step(Observation(obs.k, obs.t, obs.state.copy()))
+            out.append(time.perf_counter_ns() - a)
+        except MethodFailure as exc:
+            status[n] = (exc.status, f"step {obs.k}: {exc.message}")
+            del steppers[n]
+            return
+        except Exception as exc:
+            status[n] = ("error", f"step {obs.k}: {type(exc).__name__}: {exc}")
+            del steppers[n]
+            return
+
+
+def time_interleaved(steppers: dict[str, Stepper], observations: list[Observation], repeats: int,
+                     block: int, status: Status, quiet: bool = False) -> dict[str, list[int]]:  # fmt: skip
+    """Step times [ns] per method: `repeats` passes over the observations in blocks, each
+    method through a block in turn, the order rotated from block to block."""
     order = list(steppers)
+    steppers = dict(steppers)
     samples: dict[str, list[int]] = {n: [] for n in order}
-    total = repeats * len(states)
+    total = repeats * len(observations)
     bar = tqdm(total=total, desc="perf", unit="state", disable=quiet, file=sys.stderr)
-    observations = [
-        Observation(k=k, t=float(t), state=s)
-        for k, (s, t) in enumerate(zip(states, times, strict=True))
-    ]
     for r in range(repeats):
         for b, start in enumerate(range(0, len(observations), block)):
             chunk = observations[start : start + block]
             shift = (r * len(observations) // block + b) % len(order)
             for n in order[shift:] + order[:shift]:
-                if n not in steppers:
-                    continue
-                step, out = steppers[n], samples[n]
-                for obs in chunk:
-                    try:
-                        a = time.perf_counter_ns()
-                        step(Observation(obs.k, obs.t, obs.state.copy()))
-                        out.append(time.perf_counter_ns() - a)
-                    except MethodFailure as exc:  # stop timing a method that fails; keep its row
-                        status[n] = (exc.status, f"step {obs.k}: {exc.message}")
-                        del steppers[n]
-                        break
-                    except Exception as exc:
-                        status[n] = ("error", f"step {obs.k}: {type(exc).__name__}: {exc}")
-                        del steppers[n]
-                        break
+                if n in steppers:
+                    _time_block(n, steppers, chunk, samples[n], status)
             bar.update(len(chunk))
     bar.close()
+    return samples
+
+
+def step_stats(samples_ns: list[int]) -> dict[str, float]:
+    """The perf.csv step-time columns [us] of one method, warm-up excluded."""
+    t = np.asarray(samples_ns, dtype=float)[WARMUP_STEPS:] / 1e3
+    some = t.size > 0
+    return {
+        "step_time_median_us": float(np.median(t)) if some else np.nan,
+        "step_time_p95_us": float(np.percentile(t, 95)) if some else np.nan,
+        "step_time_p99_us": float(np.percentile(t, 99)) if some else np.nan,
+        "step_time_max_us": float(np.max(t)) if some else np.nan,
+        "step_time_mean_us": float(np.mean(t)) if some else np.nan,
+        "samples": int(t.size),
+    }
+
+
+def perf_rows(names: list[str], samples: dict[str, list[int]], status: Status,
+              methods: dict[str, Method], robot: str, scenario: str) -> pd.DataFrame:  # fmt: skip
+    """One perf.csv row per method, the floor first, with the ratios of the medians."""
     commit, dirty = git_state()
     rows = []
     for n in [FLOOR, *names]:
-        t = np.asarray(samples.get(n, []), dtype=float)[WARMUP_STEPS:] / 1e3
         st, msg = status[n]
-        rows.append(
-            {
-                "method": n,
-                "robot": robot.name,
-                "scenario": sc.name,
-                "step_time_median_us": float(np.median(t)) if t.size else np.nan,
-                "step_time_p95_us": float(np.percentile(t, 95)) if t.size else np.nan,
-                "step_time_mean_us": float(np.mean(t)) if t.size else np.nan,
-                "samples": int(t.size),
-                "status": st,
-                "message": msg,
-                "settings": settings_json(methods[n].settings) if n in methods else "",
-                "commit": commit,
-                "dirty": dirty,
-                "env_id": environment_id(),
-                "created_utc": now_utc(),
-            }
-        )
+        rows.append({"method": n, "robot": robot, "scenario": scenario,
+                     **step_stats(samples.get(n, [])), "status": st, "message": msg,
+                     "settings": settings_json(methods[n].settings) if n in methods else "",
+                     "commit": commit, "dirty": dirty, "env_id": environment_id(),
+                     "created_utc": now_utc()})  # fmt: skip
     df = pd.DataFrame(rows)
-    floor = df.loc[df["method"] == FLOOR, "step_time_median_us"].iloc[0]
-    df.insert(6, "ratio_to_floor", df["step_time_median_us"] / floor)
-    peer = df.loc[df["method"] == PEER, "step_time_median_us"]
-    df.insert(
-        7, f"ratio_to_{PEER}", df["step_time_median_us"] / peer.iloc[0] if len(peer) else np.nan
-    )
+    median = df["step_time_median_us"]
+    df["ratio_to_floor"] = median / median[df["method"] == FLOOR].iloc[0]
+    peer = median[df["method"] == PEER]
+    df[f"ratio_to_{PEER}"] = median / peer.iloc[0] if len(peer) else np.nan
     return df
+
+
+def measure(names: list[str], robot_name: str, scenario_name: str, driver: str, repeats: int,
+            block: int = 50, quiet: bool = False) -> pd.DataFrame:  # fmt: skip
+    """Every method of `names` and the floor timed on the driver's states of the scenario."""
+    robot = load_robot(robot_name)
+    sc = scenario_for_robot(load_scenario(scenario_name), robot.name)
+    states, times = record_states(driver, sc, robot_name)
+    methods, status = reset_all(names, robot, sc.task(0), initial_state(sc, robot))
+    steppers: dict[str, Stepper] = {FLOOR: floor_step(robot)}
+    steppers.update({n: m.step for n, m in methods.items()})
+    status[FLOOR] = ("ok", "")
+    observations = [
+        Observation(k=k, t=float(t), state=s)
+        for k, (s, t) in enumerate(zip(states, times, strict=True))
+    ]
+    samples = time_interleaved(steppers, observations, repeats, block, status, quiet)
+    return perf_rows(names, samples, status, methods, robot.name, sc.name)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -186,21 +209,10 @@ def main(args: argparse.Namespace) -> int:
         raise UsageError(f"--block {args.block}: must be >= 1")
     names = resolve_methods(args.methods)
     df = measure(names, args.robot, args.scenario, args.driver, args.repeats, args.block)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    df.to_csv(out / PERF_FILE, index=False, float_format="%.6g")
-    write_meta(out, latest="latest_perf")
-    show = df[
-        [
-            "method",
-            "status",
-            "step_time_median_us",
-            "step_time_p95_us",
-            "ratio_to_floor",
-            f"ratio_to_{PEER}",
-            "samples",
-        ]
-    ]
+    path = write_perf(Path(args.out), df)
+    shown = ["method", "status", "step_time_median_us", "step_time_p95_us", "step_time_p99_us",
+             "ratio_to_floor", f"ratio_to_{PEER}", "samples"]  # fmt: skip
+    show = df[shown].rename(columns={c: PERF_BY_NAME[c].header() for c in shown})
     print(
         f"step time of every method on robot {args.robot}, states of {args.scenario!r} replayed, interleaved [us]"
     )
@@ -208,5 +220,5 @@ def main(args: argparse.Namespace) -> int:
     failed = df[df["status"] != "ok"]
     for _, r in failed.iterrows():
         print(f"{r['method']}: {r['status']}: {r['message']}")
-    print(f"\nwritten to {out / PERF_FILE}")
+    print(f"\nwritten to {path}")
     return 0

@@ -17,11 +17,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from mmbench.bench import metrics
 from mmbench.bench.errors import BenchError
 from mmbench.bench.plant import Plant
-from mmbench.bench.provenance import environment_id, git_state, now_utc
-from mmbench.bench.results import STATUSES, run_id
+from mmbench.bench.results import rows, traces
+from mmbench.bench.results.runs_file import STATUSES, run_id
 from mmbench.bench.scenario import Scenario, initial_state, scenario_for_robot
 from mmbench.methods.base import Command, Method, Observation, settings_dict
 from mmbench.methods.errors import MethodFailure
@@ -169,10 +168,9 @@ def _loop(spec: RunSpec, method: Method, sc: Scenario, robot: Robot, s0: np.ndar
             message = f"step {k}: tracking error {err:.3g} m exceeds the bound {bound} m"
             break
 
-    trace = _trace(robot, sc, S[: done + 1], P[: done + 1], U[: done + 1], UA[: done + 1],
-                   SAT[: done + 1], T_NS[: done + 1], infos, dt)  # fmt: skip
-    row = _row(spec, sc, robot, status, message, trace, T_NS[1 : done + 1], SAT[1 : done + 1],
-               diverged_step, setup_ms, infos)  # fmt: skip
+    trace = traces.build_trace(robot, sc, S[: done + 1], P[: done + 1], U[: done + 1],
+                               UA[: done + 1], SAT[: done + 1], T_NS[: done + 1], infos)  # fmt: skip
+    row = _row(spec, sc, robot, rows.Outcome(status, message, diverged_step, setup_ms), trace)
     return RunResult(row=row, trace=trace)
 
 
@@ -203,71 +201,11 @@ def _describe(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}{where}"
 
 
-def _trace(robot, sc, S, P, U, UA, SAT, T_NS, infos, dt) -> pd.DataFrame:
-    k = np.arange(len(S))
-    t = k * dt
-    R = sc.reference.position(t)
-    cols: dict[str, Any] = {"k": k, "t_s": t}
-    for i, a in enumerate("xyz"):
-        cols[f"ref_{a}"] = R[:, i]
-    for i, a in enumerate("xyz"):
-        cols[f"ee_{a}"] = P[:, i]
-    cols["error_m"] = np.linalg.norm(P - R, axis=1)
-    cols["base_x"], cols["base_y"], cols["base_phi"] = S[:, 0], S[:, 1], S[:, 2]
-    for i, j in enumerate(robot.joint_names):
-        cols[f"q_{j}"] = S[:, 3 + i]
-    u_names = ["v", "omega", *robot.joint_names]
-    for i, j in enumerate(u_names):
-        cols[f"u_{j}"] = U[:, i]
-    for i, j in enumerate(u_names):
-        cols[f"applied_{j}"] = UA[:, i]
-    cols["saturated"] = SAT
-    cols["step_time_us"] = np.where(k > 0, T_NS / 1e3, np.nan)
-    trace = pd.DataFrame(cols)
-    keys = sorted({key for info in infos for key in info})
-    for key in keys:
-        trace[f"info_{key}"] = [info.get(key, np.nan) for info in infos]
-    trace["obstacle_distance_m"] = metrics.obstacle_distances(trace, sc)
-    return trace
-
-
-def _row(spec, sc, robot, status, message, trace, t_ns, sat, diverged_step, setup_ms,
-         infos) -> dict[str, Any]:  # fmt: skip
-    commit, dirty = git_state()
-    row: dict[str, Any] = {
-        "run_id": spec.run_id,
-        "method": spec.method,
-        "settings": spec.settings_json,
-        "scenario": sc.name,
-        "robot": robot.name,
-        "seed": int(spec.seed),
-        "status": status,
-        "steps": int(len(trace) - 1),
-        "dt_s": sc.dt,
-        **metrics.error_metrics(trace),
-        # over the steps, like the errors: the start pose is the scenario's, not the method's
-        "min_obstacle_distance_m": (
-            float(np.nanmin(trace["obstacle_distance_m"].to_numpy()[1:]))
-            if sc.obstacles and len(trace) > 1
-            else np.nan
-        ),
-        **metrics.timing_metrics(t_ns, sc.dt),
-        "saturation_rate": float(np.mean(sat)) if sat.size else np.nan,
-        "message": message,
-        "steps_planned": sc.steps,
-        "diverged_step": diverged_step,
-        "fallback_steps": int(sum(1 for i in infos if i.get("fallback", 0.0))),
-        "setup_time_ms": setup_ms,
-        "scenario_source": sc.source,
-        "scenario_sha256": sc.sha256,
-        "trace": "",
-        "commit": commit,
-        "dirty": dirty,
-        "env_id": environment_id(),
-        "created_utc": now_utc(),
-    }
-    row["success"] = metrics.is_success(row, sc)
-    return row
+def _row(spec: RunSpec, sc: Scenario, robot: Robot, outcome: rows.Outcome,
+         trace: pd.DataFrame) -> dict[str, Any]:  # fmt: skip
+    who = rows.Identity(spec.run_id, spec.method, spec.settings_json, sc.name, robot.name,
+                        int(spec.seed))  # fmt: skip
+    return rows.build_row(who, outcome, sc, trace)
 
 
 __all__ = ["RunResult", "run", "BenchError"]

@@ -12,6 +12,7 @@ from tqdm import tqdm
 
 from mmbench.bench.errors import UsageError
 from mmbench.bench.results import load_runs, save_runs, save_trace
+from mmbench.bench.results.schema import COLUMNS
 from mmbench.bench.runner import RunSpec, execute
 from mmbench.bench.scenario import Scenario, load_scenario, scenario_names
 from mmbench.methods.registry import (
@@ -23,19 +24,11 @@ from mmbench.methods.registry import (
 )
 from mmbench.robots import get_spec
 
-SUMMARY_COLUMNS = {
-    "method": "method",
-    "scenario": "scenario",
-    "seed": "seed",
-    "status": "status",
-    "success": "success",
-    "rms_error_m": "rms [mm]",
-    "max_error_m": "max [mm]",
-    "final_error_m": "final [mm]",
-    "min_obstacle_distance_m": "min obst. dist [m]",
-    "step_time_median_us": "step median [us]",
-    "saturation_rate": "saturation",
-}
+# `bench run`'s summary: column -> the unit shown (None: as stored); headers from the schema
+SUMMARY_COLUMNS: dict[str, str | None] = dict.fromkeys(
+    ("method", "scenario", "seed", "status", "success", "rms_error_m", "max_error_m",
+     "final_error_m", "min_obstacle_distance_m", "step_time_median_us", "saturation_rate")
+) | {"rms_error_m": "mm", "max_error_m": "mm", "final_error_m": "mm"}  # fmt: skip
 
 
 def resolve_methods(value: str) -> list[str]:
@@ -147,8 +140,11 @@ def run_suite(
 def summary_table(df: pd.DataFrame) -> str:
     cols = [c for c in SUMMARY_COLUMNS if c != "seed" or df["seed"].nunique() > 1]
     t = df[cols].copy()
-    for c in ("rms_error_m", "max_error_m", "final_error_m"):
-        t[c] = t[c] * 1e3
-    t = t.astype(object).where(t.notna(), None).rename(columns=SUMMARY_COLUMNS)
+    shown = {c: u for c, u in SUMMARY_COLUMNS.items() if c in cols}
+    for c, unit in shown.items():
+        if unit is not None:
+            t[c] = t[c] * COLUMNS[c].scale(unit)
+    headers = {c: COLUMNS[c].header(unit) for c, unit in shown.items()}
+    t = t.astype(object).where(t.notna(), None).rename(columns=headers)
     # a failed run's metrics are not measured: say so rather than print nan
     return t.to_markdown(index=False, floatfmt=".4g", missingval="n/a")

@@ -1,0 +1,157 @@
+"""The columns of the results files: one `Column` each, with its dtype, unit and meaning.
+
+`RUNS` is `runs.csv` (DESIGN.md's contract columns first, in the contract's order, then
+the extensions; a new column goes at the end), `PERF` is `perf.csv`.  The readers' dtypes,
+the report's headers, `bench run`'s summary and the README's column table
+(`schema_markdown`) all come from here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+FLOOR = "floor"  # perf.csv's row of the kinematics floor (FK + frame Jacobian)
+PEER = "pink_ik"  # perf.csv's ratios are also taken against this method's median
+_SCALES = {("m", "mm"): 1e3, ("s", "ms"): 1e3, ("s", "us"): 1e6, ("ms", "us"): 1e3}
+
+
+@dataclass(frozen=True)
+class Column:
+    """One column of a results file.
+
+    Attributes:
+        name: The CSV header.
+        dtype: pandas dtype on load: string, int64, float64 or bool.
+        unit: SI unit of the stored value ("" for none: names, counts, fractions).
+        meaning: One line for the README and the report.
+        label: Short human header; tables append the shown unit in brackets.
+    """
+
+    name: str
+    dtype: str
+    unit: str
+    meaning: str
+    label: str = ""
+
+    def scale(self, unit: str) -> float:
+        """Factor from the stored unit to `unit` (1e3 from m to mm); `ValueError` if none."""
+        if unit == self.unit:
+            return 1.0
+        try:
+            return _SCALES[(self.unit, unit)]
+        except KeyError:
+            raise ValueError(
+                f"column {self.name!r} [{self.unit}] cannot be shown in [{unit}]"
+            ) from None
+
+    def header(self, unit: str | None = None) -> str:
+        """`label [unit]` with the stored unit, or `unit` if the table rescales it."""
+        shown = self.unit if unit is None else unit
+        label = self.label or self.name
+        return f"{label} [{shown}]" if shown else label
+
+
+def _c(name: str, dtype: str, unit: str, meaning: str, label: str = "") -> Column:
+    return Column(name, dtype, unit, meaning, label or name.replace("_", " "))
+
+
+# fmt: off
+RUNS: tuple[Column, ...] = (
+    _c("run_id", "string", "", "hash of (method, settings, scenario, robot, seed): the row's key"),
+    _c("method", "string", "", "method registry name"),
+    _c("settings", "string", "", "the method's settings used, compact JSON"),
+    _c("scenario", "string", "", "scenario (or family) name"),
+    _c("robot", "string", "", "robot the run was made on"),
+    _c("seed", "int64", "", "seed of the run (measurement noise, family instance)"),
+    _c("status", "string", "", "ok, diverged, solver_failure or error"),
+    _c("success", "bool", "", "status ok and the scenario's success thresholds met"),
+    _c("steps", "int64", "", "control steps made"),
+    _c("dt_s", "float64", "s", "control period", "dt"),
+    _c("rms_error_m", "float64", "m", "RMS of |p_EE - p_ref| over the steps", "RMS error"),
+    _c("max_error_m", "float64", "m", "largest |p_EE - p_ref| over the steps", "max error"),
+    _c("final_error_m", "float64", "m", "|p_EE - p_ref| after the last step", "final error"),
+    _c("min_obstacle_distance_m", "float64", "m",
+       "min over steps and obstacles of |p_EE - c| - R_o (empty without obstacles)",
+       "min obstacle distance"),
+    _c("step_time_median_us", "float64", "us", "median wall time of method.step, warm-up excluded",
+       "step time median"),
+    _c("step_time_p95_us", "float64", "us", "95th percentile of the step time", "step time p95"),
+    _c("step_time_max_us", "float64", "us", "largest step time", "step time max"),
+    _c("deadline_miss_rate", "float64", "", "fraction of steps slower than dt",
+       "deadline-miss rate"),
+    _c("saturation_rate", "float64", "", "fraction of steps the plant saturated the command",
+       "saturation rate"),
+    # extensions
+    _c("message", "string", "", "why the run ended early (empty when it did not)"),
+    _c("tail_max_error_m", "float64", "m", "largest error over the last 20 % of the steps",
+       "tail max error"),
+    _c("steps_planned", "int64", "", "steps the scenario asks for (duration / dt)"),
+    _c("diverged_step", "float64", "", "step at which the run diverged (empty otherwise)"),
+    _c("fallback_steps", "int64", "", "steps the method answered with its fallback"),
+    _c("setup_time_ms", "float64", "ms", "wall time of method.reset", "setup time"),
+    _c("scenario_source", "string", "", "scenario file the run read"),
+    _c("scenario_sha256", "string", "", "sha256 of that file (of the instance, for a family)"),
+    _c("trace", "string", "", "per-step trace, relative to runs.csv"),
+    _c("commit", "string", "", "git commit of the source"),
+    _c("dirty", "bool", "", "the source differed from the commit"),
+    _c("env_id", "string", "", "key of the environment in runs.meta.json"),
+    _c("created_utc", "string", "", "when the row was written (ISO 8601, UTC)"),
+    _c("obstacle_active_rate", "float64", "",
+       "fraction of steps with the end-effector inside a detection sphere R_d = R_o + R_E "
+       "(empty without obstacles)", "obstacle-active rate"),
+    _c("scenario_doc", "string", "",
+       "the resolved scenario as compact JSON (the scenario-file keys): what the report draws"),
+)
+
+PERF: tuple[Column, ...] = (
+    _c("method", "string", "", f"method registry name, or {FLOOR} (FK + frame Jacobian)"),
+    _c("robot", "string", "", "robot the states belong to"),
+    _c("step_time_median_us", "float64", "us", "median wall time of one step, warm-up excluded",
+       "step time median"),
+    _c("step_time_p95_us", "float64", "us", "95th percentile of the step time", "step time p95"),
+    _c("step_time_p99_us", "float64", "us", "99th percentile of the step time", "step time p99"),
+    _c("step_time_max_us", "float64", "us", "largest step time", "step time max"),
+    # extensions
+    _c("scenario", "string", "", "scenario whose recorded states were replayed"),
+    _c("step_time_mean_us", "float64", "us", "mean step time", "step time mean"),
+    _c("ratio_to_floor", "float64", "", f"median / the {FLOOR}'s median", f"median / {FLOOR}"),
+    _c(f"ratio_to_{PEER}", "float64", "", f"median / {PEER}'s median", f"median / {PEER}"),
+    _c("samples", "int64", "", "timed steps"),
+    _c("status", "string", "", "ok, or how the method failed (timing stopped there)"),
+    _c("message", "string", "", "why it failed (empty when it did not)"),
+    _c("settings", "string", "", "the method's settings, compact JSON"),
+    _c("commit", "string", "", "git commit of the source"),
+    _c("dirty", "bool", "", "the source differed from the commit"),
+    _c("env_id", "string", "", "key of the environment in runs.meta.json"),
+    _c("created_utc", "string", "", "when the file was written (ISO 8601, UTC)"),
+)
+# fmt: on
+
+# DESIGN.md's contracts: outside tools rely on these columns, in this order
+CONTRACT_COLUMNS = ("run_id", "method", "settings", "scenario", "robot", "seed", "status",
+                    "success", "steps", "dt_s", "rms_error_m", "max_error_m", "final_error_m",
+                    "min_obstacle_distance_m", "step_time_median_us", "step_time_p95_us",
+                    "step_time_max_us", "deadline_miss_rate", "saturation_rate")  # fmt: skip
+PERF_CONTRACT_COLUMNS = ("method", "robot", "step_time_median_us", "step_time_p95_us",
+                         "step_time_p99_us", "step_time_max_us")  # fmt: skip
+
+SCHEMA: dict[str, str] = {c.name: c.dtype for c in RUNS}  # runs.csv column -> dtype
+PERF_SCHEMA: dict[str, str] = {c.name: c.dtype for c in PERF}
+COLUMNS: dict[str, Column] = {c.name: c for c in RUNS}
+PERF_BY_NAME: dict[str, Column] = {c.name: c for c in PERF}
+
+for _cols, _contract in ((RUNS, CONTRACT_COLUMNS), (PERF, PERF_CONTRACT_COLUMNS)):
+    _names = tuple(c.name for c in _cols)
+    if _names[: len(_contract)] != _contract or len(set(_names)) != len(_names):
+        raise ImportError("bench.results.schema: a schema must start with its contract columns")
+
+
+def schema_markdown(columns: tuple[Column, ...] = RUNS) -> str:
+    """The columns as a Markdown table (column, type, unit, meaning), contract ones marked."""
+    contract = set(CONTRACT_COLUMNS if columns is RUNS else PERF_CONTRACT_COLUMNS)
+    lines = ["| column | type | unit | meaning |", "|:--|:--|:--|:--|"]
+    for c in columns:
+        name = f"`{c.name}`" + (" (contract)" if c.name in contract else "")
+        meaning = c.meaning.replace("|", "/")
+        lines.append(f"| {name} | {c.dtype} | {c.unit or '-'} | {meaning} |")
+    return "\n".join(lines) + "\n"

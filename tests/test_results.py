@@ -1,0 +1,133 @@
+"""The results files' owners: the schema, the one row builder, the scenario copy each
+row carries, and the readers of older files."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from mmbench.bench import metrics
+from mmbench.bench.errors import ResultsError
+from mmbench.bench.results import perf_file, rows, schema, traces
+from mmbench.bench.results.runs_file import RUNS_FILE, load_runs, read_runs_file, save_runs
+from mmbench.bench.results.scenario_doc import doc_robot, from_doc, legacy_doc, to_doc
+from mmbench.bench.runner import run
+from mmbench.bench.scenario import (
+    SCENARIO_DIR,
+    load_scenario,
+    load_scenario_file,
+    scenario_for_robot,
+    scenario_names,
+)
+
+
+@pytest.fixture(scope="module")
+def obstacle_run():
+    return run("pinv_nullspace", load_scenario("obstacle"))
+
+
+@pytest.mark.parametrize("columns", [schema.RUNS, schema.PERF], ids=["runs", "perf"])
+def test_every_column_has_a_known_dtype_a_meaning_and_a_header(columns):
+    for c in columns:
+        assert c.dtype in ("string", "int64", "float64", "bool"), c.name
+        assert c.meaning and "\n" not in c.meaning, c.name
+        assert c.header() == (f"{c.label} [{c.unit}]" if c.unit else c.label)
+    md = schema.schema_markdown(columns).splitlines()
+    assert len(md) == 2 + len(columns)
+    assert all(line.startswith("| `") and line.count("|") == 5 for line in md[2:])
+
+
+def test_the_schemas_start_with_the_design_contracts():
+    names = [c.name for c in schema.RUNS]
+    assert tuple(names[: len(schema.CONTRACT_COLUMNS)]) == schema.CONTRACT_COLUMNS
+    perf = tuple(c.name for c in schema.PERF)
+    assert perf[:6] == ("method", "robot", "step_time_median_us", "step_time_p95_us",
+                        "step_time_p99_us", "step_time_max_us")  # fmt: skip
+    assert f"ratio_to_{schema.PEER}" in perf
+
+
+def test_a_row_has_exactly_the_schema_columns_in_order(obstacle_run):
+    assert list(obstacle_run.row) == list(schema.SCHEMA)
+
+
+def test_a_metric_without_a_schema_entry_is_refused(obstacle_run, monkeypatch):
+    def extra(trace, scenario):
+        return {"not_in_the_schema": 1.0}
+
+    monkeypatch.setattr(metrics, "METRICS", (*metrics.METRICS, extra))
+    sc = load_scenario("obstacle")
+    who = rows.Identity("x", "m", "{}", sc.name, sc.robot, 0)
+    with pytest.raises(ResultsError, match="not_in_the_schema"):
+        rows.build_row(who, rows.Outcome("ok", "", math.nan, 0.0), sc, obstacle_run.trace)
+
+
+def test_obstacle_active_rate_is_the_fraction_of_steps_inside_a_detection_sphere(obstacle_run):
+    sc = load_scenario("obstacle")
+    p = obstacle_run.trace[list(traces.EE)].to_numpy()[1:]
+    inside = np.zeros(len(p), dtype=bool)
+    for o in sc.obstacles:
+        inside |= np.linalg.norm(p - np.asarray(o.center), axis=1) < sc.detection_radius(o)
+    rate = obstacle_run.row["obstacle_active_rate"]
+    assert rate == pytest.approx(inside.mean()) and 0 < rate < 1
+    assert math.isnan(run("pinv_nullspace", load_scenario("line")).row["obstacle_active_rate"])
+
+
+@pytest.mark.parametrize("name", scenario_names())
+def test_the_scenario_copy_turns_back_into_the_same_scenario(name):
+    sc = load_scenario(name)
+    for resolved in (sc, scenario_for_robot(sc, "tiago" if sc.robot != "tiago" else "paper_mm")):
+        doc = to_doc(resolved)
+        assert from_doc(doc, resolved.source, resolved.sha256) == resolved
+        assert doc_robot(doc) == sc.robot and "\n" not in doc
+
+
+def test_a_row_records_its_resolved_scenario(obstacle_run):
+    doc = json.loads(obstacle_run.row["scenario_doc"])
+    sc = load_scenario("obstacle")
+    assert doc["dt"] == sc.dt and doc["safety"]["ee_radius"] == sc.ee_radius
+    assert [tuple(o["center"]) for o in doc["obstacles"]] == [o.center for o in sc.obstacles]
+
+
+def test_an_old_row_gets_its_scenario_copy_only_from_the_file_it_recorded(tmp_path):
+    sc = load_scenario("obstacle")
+    assert legacy_doc("obstacle", sc.source, sc.sha256, sc.robot) == to_doc(sc)
+    assert legacy_doc("obstacle", sc.source, "0" * 64, sc.robot) == ""  # the file changed since
+    assert legacy_doc("obstacle", sc.source, "", sc.robot) == ""
+    # a file elsewhere with the recorded digest is that scenario (and none other is)
+    edited = tmp_path / "obstacle.toml"
+    text = (SCENARIO_DIR / "obstacle.toml").read_text()
+    edited.write_text(text.replace("radius = 0.2", "radius = 0.3"))
+    doc = legacy_doc("obstacle", str(edited), load_scenario_file(edited).sha256, sc.robot)
+    assert json.loads(doc)["obstacles"][0]["radius"] == 0.3
+
+
+def test_a_runs_csv_from_before_scenario_doc_is_read_and_filled(obstacle_run, tmp_path):
+    row = dict(obstacle_run.row)
+    stale = dict(row, run_id="stale0000000", seed=1, scenario_sha256="f" * 64)
+    save_runs(tmp_path, pd.DataFrame([row, stale]))
+    old = pd.read_csv(tmp_path / RUNS_FILE).drop(columns=["scenario_doc", "obstacle_active_rate"])
+    old.to_csv(tmp_path / RUNS_FILE, index=False)
+    runs, lacking = read_runs_file(tmp_path)
+    assert set(lacking) == {"scenario_doc", "obstacle_active_rate"}
+    by = runs.set_index("run_id")
+    assert by.loc[row["run_id"], "scenario_doc"] == row["scenario_doc"]
+    assert by.loc["stale0000000", "scenario_doc"] == ""
+    assert np.isnan(by["obstacle_active_rate"]).all()
+    assert len(load_runs(tmp_path)) == 2
+
+
+def test_an_old_perf_csv_is_read_with_its_new_columns_empty(tmp_path):
+    assert perf_file.read_perf(tmp_path) is None
+    pd.DataFrame({"method": ["floor"], "robot": ["paper_mm"], "step_time_median_us": [2.5],
+                  "samples": [10]}).to_csv(tmp_path / perf_file.PERF_FILE, index=False)  # fmt: skip
+    read = perf_file.read_perf(tmp_path)
+    assert "step_time_p99_us" in read.lacking and "samples" not in read.lacking
+    assert list(read.frame.columns) == list(schema.PERF_SCHEMA)
+    assert read.frame.loc[0, "samples"] == 10 and np.isnan(read.frame.loc[0, "step_time_p99_us"])
+    pd.DataFrame({"robot": ["x"]}).to_csv(tmp_path / perf_file.PERF_FILE, index=False)
+    with pytest.raises(ResultsError, match="method"):
+        perf_file.read_perf(tmp_path)
