@@ -6,15 +6,17 @@
 The report is generated from `runs.csv` (plus `runs.meta.json` and the traces beside
 it) alone: `report.md` (tables under one-line titles, so two reports diff),
 `report.html` (the same blocks as one page that opens from disk, figures by relative
-path) and the PNG figures in `figures/`.  Tables are built in `report_tables`, figures
-in `report_figures`, rendering in `report_doc`; this module loads the inputs, decides
-what goes in and writes the files.
+path) and the PNG figures in `figures/`.  Every file is read through its owner in
+`bench.results`, and what is said and drawn of a scenario comes from the copy its rows
+recorded (`report_scenario`), never from a scenario file.  Tables are built in
+`report_tables`, figures in `report_figures` and `report_run_figures`, the `bench perf`
+section in `report_perf`, `--compare` in `report_compare`, rendering in `report_doc`;
+this module decides what goes in and writes the files.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import re
 import time
 from dataclasses import dataclass
@@ -24,7 +26,8 @@ import pandas as pd
 
 from mmbench.bench import report_figures as figs
 from mmbench.bench import report_tables as tables
-from mmbench.bench.errors import BenchError, ResultsError, UsageError
+from mmbench.bench.errors import ResultsError, UsageError
+from mmbench.bench.report_compare import write_compare
 from mmbench.bench.report_doc import (
     Block,
     Heading,
@@ -35,17 +38,15 @@ from mmbench.bench.report_doc import (
     to_html,
     to_markdown,
 )
-from mmbench.bench.results import (
-    META_FILE,
-    RUNS_FILE,
-    load_trace,
-    read_runs_file,
-)
-from mmbench.bench.scenario import Scenario, load_scenario, load_scenario_file, scenario_names
+from mmbench.bench.report_perf import perf_blocks
+from mmbench.bench.report_run_figures import run_figures
+from mmbench.bench.report_runs import read_runs, run_trace
+from mmbench.bench.report_scenario import Geometry, scenario_geometry, scenario_text
+from mmbench.bench.results.meta_file import META_FILE, latest, read_meta
+from mmbench.bench.results.runs_file import RUNS_FILE
 
 REPORT_MD = "report.md"
 REPORT_HTML = "report.html"
-COMPARE_MD = "compare.md"
 FIGURE_DIR = "figures"
 DEFAULT_FIGURES = (("lm_net", "line"), ("lm_net", "obstacle"))
 _OUR_FIGURES = ("compare_*.png", "run_*.png", "step_times.png")
@@ -62,120 +63,8 @@ class ReportFiles:
     aggregate: pd.DataFrame
 
 
-# --- inputs -----------------------------------------------------------------------------
-
-
-def load_meta(folder: Path) -> dict | None:
-    path = Path(folder) / META_FILE
-    if not path.exists():
-        return None
-    try:
-        meta = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ResultsError(f"{path}: not valid JSON: {exc}") from None
-    if not isinstance(meta, dict):
-        raise ResultsError(f"{path}: expected a JSON object")
-    return meta
-
-
-@dataclass(frozen=True)
-class Runs:
-    """runs.csv, and the extension columns it lacked (written by an older mmbench)."""
-
-    frame: pd.DataFrame
-    lacking: tuple[str, ...]
-
-    def note(self, folder: Path) -> list[Block]:
-        if not self.lacking:
-            return []
-        return [Text(f"`{folder / RUNS_FILE}` predates the columns {', '.join(self.lacking)}: "
-                     "they are read as empty.")]  # fmt: skip
-
-
-def read_runs(folder: Path) -> Runs:
-    """runs.csv and the extension columns an older file lacked (`read_runs_file`)."""
-    return Runs(*read_runs_file(folder))
-
-
-@dataclass(frozen=True)
-class Geometry:
-    """A scenario as the figures draw it; `scenario` None when it cannot be loaded."""
-
-    scenario: Scenario | None
-    note: str
-
-
-def scenario_geometry(rows: pd.DataFrame) -> Geometry:
-    """The scenario of these runs: from the file the runs recorded, else the shipped
-    scenario of that name; None (with a note saying so) when neither loads."""
-    row = rows.iloc[0]
-    name = str(row["scenario"])
-    source = "" if pd.isna(row["scenario_source"]) else str(row["scenario_source"])
-    sha = "" if pd.isna(row["scenario_sha256"]) else str(row["scenario_sha256"])
-    sc: Scenario | None = None
-    if source and Path(source).is_file():
-        try:
-            sc = load_scenario_file(Path(source))
-        except BenchError:
-            sc = None
-    if sc is None and name in scenario_names():
-        try:
-            sc = load_scenario(name)
-        except BenchError:
-            sc = None
-    if sc is None:
-        return Geometry(None, f"The scenario file of `{name}` could not be loaded "
-                              f"(recorded source: `{source or 'none'}`): figures are drawn without obstacles.")  # fmt: skip
-    note = ""
-    if sha and sc.sha256 != sha:
-        note = (f"The scenario file `{sc.source}` differs from the one the runs used (sha256); "
-                "obstacles are drawn from the current file.")  # fmt: skip
-    return Geometry(sc, note)
-
-
-def scenario_text(name: str, g: Geometry, rows: pd.DataFrame) -> str:
-    sc = g.scenario
-    if sc is None:
-        dt = ", ".join(sorted({f"{d:g}" for d in rows["dt_s"]}))
-        return f"dt = {dt} s. {g.note}"
-    s = sc.success
-    crit = f"RMS error <= {s.rms_error_m * 1e3:g} mm, final error <= {s.final_error_m * 1e3:g} mm"
-    if sc.obstacles:
-        crit += f", min obstacle distance >= {s.min_obstacle_distance_m:g} m"
-    obst = (f"{len(sc.obstacles)} obstacle(s), R_E = {sc.ee_radius:g} m" if sc.obstacles
-            else "no obstacles")  # fmt: skip
-    desc = sc.description.rstrip(".")
-    desc = desc[:1].upper() + desc[1:] + ". " if desc else ""
-    text = (f"{desc}Robot `{sc.robot}`, {sc.duration:g} s at dt = {sc.dt:g} s, {obst}. "
-            f"Success: status ok and {crit}.")  # fmt: skip
-    return f"{text} {g.note}".strip()
-
-
 def _slug(text: str) -> str:
     return re.sub(r"[^a-z0-9_]+", "-", text.lower()).strip("-")
-
-
-# what the figures read from a trace (bench/runner.py _trace writes these and more)
-TRACE_COLUMNS = ("t_s", "ref_x", "ref_y", "ref_z", "ee_x", "ee_y", "ee_z", "error_m",
-                 "base_x", "base_y", "base_phi", "step_time_us")  # fmt: skip
-
-
-def _run_trace(folder: Path, row: pd.Series) -> tuple[figs.RunTrace, str | None]:
-    """The run with its trace, or with None and why (missing, unreadable, old format)."""
-    problem: str | None = None
-    try:
-        trace = load_trace(folder, row)
-        if trace is None:
-            problem = "trace file missing"
-    except (OSError, ValueError, pd.errors.ParserError, EOFError) as exc:
-        trace, problem = None, f"trace unreadable ({type(exc).__name__})"
-    if trace is not None:
-        lacking = [c for c in TRACE_COLUMNS if c not in trace.columns]
-        if lacking:
-            trace, problem = None, f"trace lacks {', '.join(lacking)}"
-    run = figs.RunTrace(label=str(row["label"]), method=str(row["method"]), scenario=str(row["scenario"]),
-                        status=str(row["status"]), dt=float(row["dt_s"]), trace=trace)  # fmt: skip
-    return run, problem
 
 
 def parse_figure_specs(specs: list[str] | None, runs: pd.DataFrame) -> list[pd.Series]:
@@ -215,10 +104,10 @@ def _provenance_blocks(runs: pd.DataFrame, meta: dict | None, folder: Path) -> l
     if meta is None:
         blocks.append(Text(f"`{META_FILE}` is missing from `{folder}`: environments unknown."))
     else:
-        latest = meta.get("latest", {})
-        dirty = " (dirty tree)" if latest.get("dirty") else ""
-        blocks.append(Text(f"Latest write of `{RUNS_FILE}`: {latest.get('date', 'unknown')}, "
-                           f"commit `{latest.get('commit', 'unknown')}`{dirty}."))  # fmt: skip
+        last = latest(meta)
+        dirty = " (dirty tree)" if last.get("dirty") else ""
+        blocks.append(Text(f"Latest write of `{RUNS_FILE}`: {last.get('date', 'unknown')}, "
+                           f"commit `{last.get('commit', 'unknown')}`{dirty}."))  # fmt: skip
     env, commits = tables.provenance_tables(runs, meta)
     blocks.append(
         Table("environments the runs were made in (env_id columns, from runs.meta.json)", env)
@@ -325,7 +214,7 @@ def _run_blocks(x: _Inputs, chosen: list[pd.Series], explicit: bool) -> list[Blo
     for row in chosen:
         r = x.traces[str(row["run_id"])]
         blocks.append(Heading(f"{r.label} on {r.scenario}", 3))
-        made = figs.run_figures(r, x.geometry[r.scenario].scenario, x.colours, x.fig_dir,
+        made = run_figures(r, x.geometry[r.scenario].scenario, x.colours, x.fig_dir,
                                 f"run_{_slug(r.label)}_{_slug(r.scenario)}")  # fmt: skip
         if not made:
             blocks.append(Text("No trace for this run: nothing to draw."))
@@ -345,14 +234,14 @@ def build_report(
     raw = read.frame
     if raw.empty:
         raise ResultsError(f"{in_dir / RUNS_FILE}: no runs")
-    meta = load_meta(in_dir)
+    meta = read_meta(in_dir)
     runs = tables.with_labels(raw)
     chosen = parse_figure_specs(figure_specs, runs)  # a bad spec fails before any drawing
 
     traces: dict[str, figs.RunTrace] = {}
     problems: list[str] = []
     for _, row in runs.iterrows():
-        traces[str(row["run_id"])], problem = _run_trace(in_dir, row)
+        traces[str(row["run_id"])], problem = run_trace(in_dir, row)
         if problem:
             problems.append(f"{row['label']} on {row['scenario']} ({problem})")
     scenarios = sorted(runs["scenario"].unique())
@@ -375,7 +264,7 @@ def build_report(
     summary, aggregate = _summary_blocks(x, problems)
     blocks = _intro_blocks(x) + read.note(in_dir) + _provenance_blocks(runs, meta, in_dir) + summary
     blocks += _scenario_blocks(x)
-    blocks += _perf_blocks(in_dir)
+    blocks += perf_blocks(in_dir)
     blocks += _run_blocks(x, chosen, explicit=figure_specs is not None)
     blocks += [
         Heading("Settings"),
@@ -389,46 +278,6 @@ def build_report(
     return ReportFiles(md, page, tuple(x.written), time.perf_counter() - t0, aggregate)
 
 
-PERF_COLUMNS = {
-    "method": "method",
-    "status": "status",
-    "step_time_median_us": "step time median [us]",
-    "step_time_p95_us": "step time p95 [us]",
-    "ratio_to_floor": "median / floor",
-    "ratio_to_pink_ik": "median / pink_ik",
-    "samples": "samples",
-}
-
-
-def _perf_blocks(folder: Path) -> list[Block]:
-    """The `bench perf` table, when `perf.csv` sits beside runs.csv (every cell from it)."""
-    path = folder / "perf.csv"
-    if not path.exists():
-        return []
-    try:
-        perf = pd.read_csv(path)
-        table = perf[list(PERF_COLUMNS)].copy()
-    except (pd.errors.ParserError, KeyError, UnicodeDecodeError) as exc:
-        return [Heading("Step time, interleaved"), Text(f"`{path.name}` is unreadable: {exc}")]
-    for col in PERF_COLUMNS:
-        if col not in ("method", "status"):
-            table[col] = table[col].map(lambda v: tables.fmt(v) if pd.notna(v) else "n/a")
-    first = perf.iloc[0]
-    title = (
-        f"median and p95 step time of every method in one process, {int(perf['samples'].max())} timed "
-        f"steps each on the same states of scenario {first['scenario']} on robot "
-        f"{first['robot']}, interleaved (from perf.csv, commit {str(first['commit'])[:12]})"
-    )
-    return [
-        Heading("Step time, interleaved (`bench perf`)"),
-        Text(
-            "`floor` is Pinocchio's forward kinematics plus frame Jacobian, the least a "
-            "Jacobian-based method computes; ratios are of medians in the same run."
-        ),
-        Table(title, table.rename(columns=PERF_COLUMNS)),
-    ]
-
-
 def _not_run_blocks(runs: pd.DataFrame) -> list[Block]:
     from mmbench.methods.registry import METHODS
 
@@ -436,54 +285,6 @@ def _not_run_blocks(runs: pd.DataFrame) -> list[Block]:
     if not absent:
         return []
     return [Text("Registered methods with no run in runs.csv: " + ", ".join(absent) + ".")]
-
-
-# --- compare ----------------------------------------------------------------------------
-
-
-def _folder_line(tag: str, folder: Path, runs: pd.DataFrame, meta: dict | None) -> str:
-    commits = ", ".join(f"`{c[:12]}`" + (" (dirty)" if d else "")
-                        for c, d in sorted(set(zip(runs["commit"], runs["dirty"], strict=True))))  # fmt: skip
-    date = (meta or {}).get("latest", {}).get("date", "unknown")
-    return (
-        f"{tag} = `{folder}`: {len(runs)} run(s), commits {commits or 'unknown'}, written {date}."
-    )
-
-
-def compare_blocks(dir_a: Path, dir_b: Path) -> list[Block]:
-    ra, rb = read_runs(dir_a), read_runs(dir_b)
-    a, b = ra.frame, rb.frame
-    cmp = tables.compare_runs(a, b)
-    blocks: list[Block] = [
-        Heading("mmbench compare", 1),
-        Text(_folder_line("A", dir_a, a, load_meta(dir_a))),
-        Text(_folder_line("B", dir_b, b, load_meta(dir_b))),
-        *ra.note(dir_a),
-        *rb.note(dir_b),
-        Table(
-            "per (method, scenario, robot, seed): changed, unchanged, or only in one folder",
-            cmp.summary,
-        ),
-    ]
-    if cmp.changes.empty:
-        blocks.append(Text("No metric changed."))
-    else:
-        blocks.append(Table(
-            f"what changed, B - A (errors, distances and saturation beyond {tables.VALUE_TOLERANCE:g} relative; "
-            f"median step time beyond {tables.TIMING_TOLERANCE['step_time_median_us']:.0%}, p95 beyond "
-            f"{tables.TIMING_TOLERANCE['step_time_p95_us']:.0%}, deadline-miss rate beyond "
-            f"{tables.DEADLINE_MISS_TOLERANCE:g}: smaller timing changes are noise)",
-            cmp.changes))  # fmt: skip
-    return blocks
-
-
-def write_compare(dir_a: Path, dir_b: Path, out_dir: Path) -> tuple[Path, str]:
-    text = to_markdown(compare_blocks(Path(dir_a), Path(dir_b)))
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    path = out_dir / COMPARE_MD
-    path.write_text(text)
-    return path, text
 
 
 # --- CLI --------------------------------------------------------------------------------

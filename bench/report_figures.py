@@ -1,10 +1,9 @@
 """The report's PNG figures (matplotlib, Agg, no pyplot state).
 
-Two kinds: comparison figures (per scenario, every method overlaid: tracking error over
-time, X-Y paths with the obstacles, step-time distribution; and the step-time
-distribution over all scenarios), and the paper's figure set for one run (desired and
-measured x, y, z with the error; the X-Y plot of end-effector and platform; the joint
-angles and the heading over time; a 3-D view with the obstacle spheres).
+Comparison figures (per scenario, every method overlaid: tracking error over time, X-Y
+paths with the obstacles, step-time distribution; and the step-time distribution over
+all scenarios), and the panels the paper's figure set for one run shares with them (in
+`report_run_figures`).
 
 A method keeps one colour in every figure: the colour is fixed by the method's place in
 the sorted registry, not by which methods a report happens to contain.
@@ -27,10 +26,11 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
+from mmbench.bench.metrics import WARMUP_STEPS  # noqa: E402
+from mmbench.bench.results import traces  # noqa: E402
 from mmbench.bench.scenario import Scenario  # noqa: E402
 
 DPI = 100
-from mmbench.bench.metrics import WARMUP_STEPS  # noqa: E402
 
 _LINESTYLES = ("-", "--", "-.", ":")
 
@@ -85,7 +85,7 @@ def _legend_name(r: RunTrace) -> str:
     return r.label if r.status == "ok" else f"{r.label} ({r.status})"
 
 
-def _save(fig: Figure, path: Path) -> Path:
+def save(fig: Figure, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=DPI)
     return path
@@ -104,12 +104,12 @@ def _draw_obstacles_xy(ax: Axes, scenario: Scenario | None) -> None:
 
 def _no_geometry_note(ax: Axes, scenario: Scenario | None) -> None:
     if scenario is None:
-        ax.text(0.02, 0.02, "scenario file not loadable: obstacles not drawn", transform=ax.transAxes,
+        ax.text(0.02, 0.02, "no recorded scenario: obstacles not drawn", transform=ax.transAxes,
                 fontsize=8, color="tab:red")  # fmt: skip
 
 
 def _steps_times(trace: pd.DataFrame) -> np.ndarray:
-    t = trace["step_time_us"].to_numpy(dtype=float)[1:]  # row 0 is t = 0, no command
+    t = trace[traces.STEP_TIME].to_numpy(dtype=float)[1:]  # row 0 is t = 0, no command
     t = t[WARMUP_STEPS:] if t.size > WARMUP_STEPS else t
     return t[np.isfinite(t) & (t > 0)]
 
@@ -121,8 +121,8 @@ def _error_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style]) -> None:
     for r in runs:
         if r.trace is None or len(r.trace) < 2:
             continue
-        t = r.trace["t_s"].to_numpy()[1:]
-        e = r.trace["error_m"].to_numpy()[1:] * 1e3
+        t = r.trace[traces.TIME].to_numpy()[1:]
+        e = r.trace[traces.ERROR].to_numpy()[1:] * 1e3
         e = np.where(e > 0, e, np.nan)  # log axis: an exact zero has no place on it
         s = st[r.label]
         ax.plot(t, e, color=s.colour, ls=s.linestyle, lw=s.width, label=_legend_name(r))
@@ -149,12 +149,14 @@ def _draw_paths_xy(ax: Axes, runs: list[RunTrace], st: dict[str, Style], legend:
             continue
         tr = r.trace
         if not ref_drawn:
-            ax.plot(tr["ref_x"], tr["ref_y"], color="k", ls=":", lw=1.5)
+            ax.plot(tr[traces.REF[0]], tr[traces.REF[1]], color="k", ls=":", lw=1.5)
             ref_drawn = True
         s = st[r.label]
-        ax.plot(tr["ee_x"], tr["ee_y"], color=s.colour, ls="-", lw=s.width,
+        ax.plot(tr[traces.EE[0]], tr[traces.EE[1]], color=s.colour, ls="-", lw=s.width,
                 label=_legend_name(r) if legend else None)  # fmt: skip
-        ax.plot(tr["base_x"], tr["base_y"], color=s.colour, ls="--", lw=0.6 * s.width + 0.3)
+        ax.plot(
+            tr[traces.BASE[0]], tr[traces.BASE[1]], color=s.colour, ls="--", lw=0.6 * s.width + 0.3
+        )
 
 
 def _obstacle_inset(
@@ -190,7 +192,7 @@ def _obstacle_inset(
     ax.indicate_inset_zoom(inset, edgecolor="0.4")
 
 
-def _xy_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style], scenario: Scenario | None,
+def xy_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style], scenario: Scenario | None,
               legend_methods: bool = False) -> None:  # fmt: skip
     _draw_paths_xy(ax, runs, st, legend_methods)
     _draw_obstacles_xy(ax, scenario)
@@ -253,12 +255,12 @@ def comparison_figure(scenario_name: str, runs: list[RunTrace], scenario: Scenar
     fig = Figure(figsize=(17, 5.2), layout="constrained")
     a, b, c = fig.subplots(1, 3, width_ratios=[1.2, 1.0, 0.8])
     _error_panel(a, runs, st)
-    _xy_panel(b, runs, st, scenario)
+    xy_panel(b, runs, st, scenario)
     dts = {r.dt for r in runs}
     deadline = dts.pop() * 1e6 if len(dts) == 1 else None
     _step_time_panel(c, runs, st, deadline, "step time per method (log scale)")
     fig.suptitle(f"scenario {scenario_name}: all methods compared", fontsize=13)
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def step_time_figure(
@@ -273,130 +275,4 @@ def step_time_figure(
     n_sc = len({r.scenario for r in runs})
     _step_time_panel(ax, runs, st, deadline,
                      f"step time per method over {n_sc} scenario(s), warm-up excluded (log scale)")  # fmt: skip
-    return _save(fig, path)
-
-
-# --- the paper's figure set for one run ------------------------------------------------
-
-
-def _need_trace(r: RunTrace) -> pd.DataFrame:
-    if r.trace is None or r.trace.empty:
-        raise ValueError(f"run {r.label} on {r.scenario} has no trace to plot")
-    return r.trace
-
-
-def _title(r: RunTrace, what: str) -> str:
-    status = "" if r.status == "ok" else f" [{r.status}]"
-    return f"{r.label} on {r.scenario}{status}: {what}"
-
-
-def run_xyz_figure(r: RunTrace, path: Path) -> Path:
-    """Desired and measured x, y, z over time and the error per axis (paper figs 7-9, 17-19)."""
-    tr = _need_trace(r)
-    fig = Figure(figsize=(12, 8), layout="constrained")
-    axes = fig.subplots(3, 2, sharex=True)
-    t = tr["t_s"]
-    for i, a in enumerate("xyz"):
-        ax = axes[i, 0]
-        ax.plot(t, tr[f"ref_{a}"], color="k", ls="--", lw=1.3, label=f"desired {a}")
-        ax.plot(t, tr[f"ee_{a}"], color="tab:blue", lw=1.2, label=f"measured {a}")
-        ax.set_ylabel(f"{a} [m]")
-        ax.legend(fontsize=8)
-        ax.grid(True, alpha=0.3)
-        ax.set_title(f"desired and measured {a} (world frame)", fontsize=10)
-        ex = axes[i, 1]
-        ex.plot(t, (tr[f"ee_{a}"] - tr[f"ref_{a}"]) * 1e3, color="tab:red", lw=1.1)
-        ex.axhline(0.0, color="0.5", lw=0.8)
-        ex.set_ylabel(f"error {a} - {a}_d [mm]")
-        ex.grid(True, alpha=0.3)
-        ex.set_title(f"resulting error in {a}", fontsize=10)
-    axes[2, 0].set_xlabel("time t [s]")
-    axes[2, 1].set_xlabel("time t [s]")
-    fig.suptitle(_title(r, "desired vs measured end-effector position"), fontsize=12)
-    return _save(fig, path)
-
-
-def run_xy_figure(r: RunTrace, scenario: Scenario | None, colours: dict[str, tuple[float, ...]],
-                  path: Path) -> Path:  # fmt: skip
-    """X-Y plot of end-effector and platform (paper figs 10, 20, 25)."""
-    fig = Figure(figsize=(6.5, 6), layout="constrained")
-    ax = fig.subplots()
-    st = {r.label: Style(colours.get(r.method, (0.5, 0.5, 0.5, 1.0)), "-", 1.5)}
-    _xy_panel(ax, [r], st, scenario, legend_methods=True)
-    ax.set_title(_title(r, "X-Y paths of end-effector and platform"), fontsize=10)
-    return _save(fig, path)
-
-
-def run_joints_figure(r: RunTrace, path: Path) -> Path:
-    """Arm joint angles and platform heading over time (paper figs 11-14, 21-24)."""
-    tr = _need_trace(r)
-    cols = [c for c in tr.columns if c.startswith("q_")] + ["base_phi"]
-    n = len(cols)
-    ncols = 2
-    nrows = (n + 1) // ncols
-    fig = Figure(figsize=(11, 2.6 * nrows + 0.6), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(nrows, ncols, sharex=True)).ravel()
-    for ax, c in zip(axes, cols, strict=False):
-        name = "phi (platform heading)" if c == "base_phi" else c[2:]
-        ax.plot(tr["t_s"], tr[c], color="tab:blue", lw=1.2)
-        ax.set_ylabel(f"{name} [rad]")
-        ax.set_title(f"angular trajectory {name}", fontsize=10)
-        ax.grid(True, alpha=0.3)
-    for ax in axes[n:]:
-        ax.set_visible(False)
-    for ax in axes[max(0, n - ncols) : n]:
-        ax.set_xlabel("time t [s]")
-    fig.suptitle(_title(r, "joint angles and heading over time"), fontsize=12)
-    return _save(fig, path)
-
-
-def run_3d_figure(r: RunTrace, scenario: Scenario | None, path: Path) -> Path:
-    """3-D view: reference, end-effector and platform paths and the obstacle spheres
-    (paper figs 15-16, 26)."""
-    tr = _need_trace(r)
-    fig = Figure(figsize=(8, 7), layout="constrained")
-    ax = fig.add_subplot(projection="3d")
-    ax.plot(tr["ref_x"], tr["ref_y"], tr["ref_z"], color="k", ls=":", lw=1.5, label="reference")
-    ax.plot(tr["ee_x"], tr["ee_y"], tr["ee_z"], color="tab:blue", lw=1.5, label="end-effector")
-    ax.plot(tr["base_x"], tr["base_y"], np.zeros(len(tr)), color="tab:orange", ls="--", lw=1.2,
-            label="platform (on the ground)")  # fmt: skip
-    if scenario is not None:
-        u, v = np.mgrid[0 : 2 * np.pi : 24j, 0 : np.pi : 12j]
-        for i, o in enumerate(scenario.obstacles):
-            cx, cy, cz = o.center
-            for rad, kw in ((o.radius, {"color": "0.45", "alpha": 0.5}),
-                            (scenario.detection_radius(o), {"color": "0.6", "alpha": 0.12})):  # fmt: skip
-                ax.plot_surface(cx + rad * np.cos(u) * np.sin(v), cy + rad * np.sin(u) * np.sin(v),
-                                cz + rad * np.cos(v), linewidth=0, **kw)  # fmt: skip
-            if i == 0:
-                ax.plot(
-                    [], [], color="0.45", lw=6, alpha=0.5, label="obstacle $R_o$ (and $R_d$, faint)"
-                )
-    else:
-        ax.text2D(0.02, 0.02, "scenario file not loadable: obstacles not drawn", transform=ax.transAxes,
-                  fontsize=8, color="tab:red")  # fmt: skip
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
-    what = "3-D paths" + (" and obstacles" if scenario is not None and scenario.obstacles else "")
-    ax.set_title(_title(r, f"{what} (world frame, z stretched)"), fontsize=10)
-    ax.legend(fontsize=8, loc="upper left")
-    return _save(fig, path)
-
-
-def run_figures(r: RunTrace, scenario: Scenario | None, colours: dict[str, tuple[float, ...]],
-                folder: Path, stem: str) -> list[tuple[Path, str]]:  # fmt: skip
-    """The paper's figure set for one run: [(path, caption)]."""
-    if r.trace is None or r.trace.empty:
-        return []
-    with_obstacles = " with the obstacles" if scenario is not None and scenario.obstacles else ""
-    return [
-        (run_xyz_figure(r, folder / f"{stem}_xyz.png"),
-         f"{r.label} on {r.scenario}: desired and measured x, y, z and the error (paper figs 7-9, 17-19)"),
-        (run_xy_figure(r, scenario, colours, folder / f"{stem}_xy.png"),
-         f"{r.label} on {r.scenario}: X-Y paths of end-effector and platform (paper figs 10, 20, 25)"),
-        (run_joints_figure(r, folder / f"{stem}_joints.png"),
-         f"{r.label} on {r.scenario}: joint angles and platform heading (paper figs 11-14, 21-24)"),
-        (run_3d_figure(r, scenario, folder / f"{stem}_3d.png"),
-         f"{r.label} on {r.scenario}: 3-D view of the paths{with_obstacles} (paper figs 15-16, 26)"),
-    ]  # fmt: skip
+    return save(fig, path)

@@ -10,13 +10,16 @@ status.
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import math
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+
+from mmbench.bench.results.meta_file import environments
+from mmbench.bench.results.scenario_doc import doc_robot
+from mmbench.bench.results.schema import COLUMNS
 
 DIGITS = 4  # significant digits of every printed number
 MISSING = "missing"
@@ -30,23 +33,30 @@ FAILURE_PENALTY_FACTOR = 10.0
 
 @dataclass(frozen=True)
 class Column:
-    """A per-scenario table column: the `runs.csv` column, its header and the scale
-    from the stored unit to the printed one."""
+    """A per-scenario table column: the `runs.csv` column, its header (the schema's label
+    and the shown unit) and the scale from the stored unit to the shown one."""
 
     source: str
     header: str
     scale: float = 1.0
 
 
+def shown(name: str, unit: str | None = None) -> Column:
+    """The `runs.csv` column `name` shown in `unit` (default: its stored unit)."""
+    col = COLUMNS[name]
+    unit = col.unit if unit is None else unit
+    return Column(name, col.header(unit), col.scale(unit))
+
+
 SCENARIO_COLUMNS: tuple[Column, ...] = (
-    Column("rms_error_m", "RMS error [mm]", 1e3),
-    Column("max_error_m", "max error [mm]", 1e3),
-    Column("final_error_m", "final error [mm]", 1e3),
-    Column("min_obstacle_distance_m", "min obstacle distance [m]"),
-    Column("saturation_rate", "saturation rate"),
-    Column("step_time_median_us", "step time median [us]"),
-    Column("step_time_p95_us", "step time p95 [us]"),
-    Column("deadline_miss_rate", "deadline-miss rate"),
+    shown("rms_error_m", "mm"),
+    shown("max_error_m", "mm"),
+    shown("final_error_m", "mm"),
+    shown("min_obstacle_distance_m"),
+    shown("saturation_rate"),
+    shown("step_time_median_us"),
+    shown("step_time_p95_us"),
+    shown("deadline_miss_rate"),
 )
 
 
@@ -69,18 +79,6 @@ def settings_tag(settings: str) -> str:
     return hashlib.sha1(settings.encode()).hexdigest()[:6]
 
 
-@functools.cache
-def _scenario_robot(name: str) -> str | None:
-    """The robot a shipped scenario names, or None if it cannot be loaded."""
-    from mmbench.bench.errors import BenchError
-    from mmbench.bench.scenario import load_scenario
-
-    try:
-        return load_scenario(name).robot
-    except BenchError:
-        return None
-
-
 def run_labels(runs: pd.DataFrame) -> pd.Series:
     """The name a run goes by in tables and legends: its method, plus what tells it
     apart from other runs of the same method (robot, seed, settings tag) when needed."""
@@ -88,8 +86,9 @@ def run_labels(runs: pd.DataFrame) -> pd.Series:
     # a run on its scenario's own robot is the method itself; only a `--robot` override is
     # a variant (tiago_line on tiago and line on paper_mm are both plain `qp_ik`)
     if "scenario" in runs:
-        native = runs["scenario"].astype(str).map(_scenario_robot)
-        # a scenario that cannot be loaded: its most common robot stands for its own
+        docs = runs["scenario_doc"] if "scenario_doc" in runs else pd.Series("", index=runs.index)
+        native = docs.fillna("").astype(str).map(doc_robot)
+        # a run without a recorded scenario: its scenario's most common robot stands for its own
         common = runs.groupby("scenario")["robot"].transform(lambda r: r.astype(str).mode().iloc[0])
         native = native.fillna(common.astype(str))
     else:
@@ -227,7 +226,7 @@ def settings_table(runs: pd.DataFrame) -> pd.DataFrame:
 def provenance_tables(runs: pd.DataFrame, meta: dict | None) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(environments, commits): the software and machine of each environment the runs
     were made in (from `runs.meta.json`), and how many runs each commit produced."""
-    envs = (meta or {}).get("environments", {})
+    envs = environments(meta)
     used = [e for e in sorted(runs["env_id"].astype(str).unique())]
     fields: dict[str, dict[str, str]] = {}
     for env_id in used:

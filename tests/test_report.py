@@ -13,11 +13,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mmbench.bench import report, report_tables
+from mmbench.bench import report, report_compare, report_runs, report_tables
 from mmbench.bench.cli import main as cli_main
 from mmbench.bench.errors import ResultsError
 from mmbench.bench.report_figures import method_colours
 from mmbench.bench.results import RUNS_FILE, load_runs, save_runs, save_trace
+from mmbench.bench.results.schema import PEER
 from mmbench.bench.runner import run
 from mmbench.bench.scenario import load_scenario_file
 from mmbench.methods.registry import METHODS
@@ -84,7 +85,9 @@ def results(tmp_path_factory: pytest.TempPathFactory) -> Path:
                         final_error_m=nan, min_obstacle_distance_m=nan, step_time_median_us=nan,
                         step_time_p95_us=nan, deadline_miss_rate=nan, saturation_rate=nan))  # fmt: skip
     rows.append(_failed(line, "qp_ik", "solver_failure", rms_error_m=0.5))
-    ghost = dict(obs, scenario="ghost", scenario_source=str(root / "gone" / "ghost.toml"))
+    # a row from before scenario_doc, whose scenario file is gone: nothing to draw it from
+    ghost = dict(obs, scenario="ghost", scenario_source=str(root / "gone" / "ghost.toml"),
+                 scenario_doc="")  # fmt: skip
     ghost["run_id"] = "ghost0000000"
     shutil.copy(out / obs["trace"], out / "traces" / "ghost.csv.gz")
     ghost["trace"] = "traces/ghost.csv.gz"
@@ -232,10 +235,28 @@ def test_html_references_real_pngs(built: report.ReportFiles, results: Path) -> 
     assert "<table" in page and page.count('<p class="title">') == page.count("<table")
 
 
-def test_unloadable_scenario_is_drawn_without_obstacles_and_said(built: report.ReportFiles) -> None:
-    md = built.markdown.read_text()
-    ghost = md.split("### ghost", 1)[1].split("###", 1)[0]
-    assert "could not be loaded" in ghost and "without obstacles" in ghost
+def _section(md: str, scenario: str) -> str:
+    return md.split(f"### {scenario}", 1)[1].split("###", 1)[0]
+
+
+def test_unrecorded_scenario_is_drawn_without_obstacles_and_said(built: report.ReportFiles) -> None:
+    ghost = _section(built.markdown.read_text(), "ghost")
+    assert "carry no copy of their scenario" in ghost and "without obstacles" in ghost
+    assert "compare_ghost.png" in ghost  # the runs are still drawn
+
+
+def test_the_report_draws_the_recorded_scenario_not_the_file(results: Path, tmp_path: Path) -> None:
+    folder = tmp_path / "moved"
+    shutil.copytree(results, folder)
+    runs = pd.read_csv(folder / RUNS_FILE, keep_default_na=False)
+    obs = runs["scenario"] == "tiny_obs"
+    # the file the runs read is gone: the report draws from the rows' own copy
+    runs.loc[obs, "scenario_source"] = str(tmp_path / "gone.toml")
+    runs.to_csv(folder / RUNS_FILE, index=False)
+    md = report.build_report(folder, tmp_path / "out", []).markdown.read_text()
+    text = _section(md, "tiny_obs")
+    assert "1 obstacle(s), R_E = 0.1 m" in text and "Short line past a small sphere" in text
+    assert "without obstacles" not in text
 
 
 def test_compare_lists_changed_rows(results: Path, tmp_path: Path) -> None:
@@ -319,7 +340,7 @@ def test_unusable_traces_are_named_not_drawn(built: report.ReportFiles, tmp_path
     )
     row = pd.Series({"trace": "traces/old.csv.gz", "label": "m", "method": "m", "scenario": "s",
                      "status": "ok", "dt_s": 0.01})  # fmt: skip
-    run_trace, problem = report._run_trace(tmp_path, row)
+    run_trace, problem = report_runs.run_trace(tmp_path, row)
     assert run_trace.trace is None and problem is not None and "base_phi" in problem
 
 
@@ -337,18 +358,18 @@ def test_older_runs_csv_is_still_compared(results: Path, tmp_path: Path) -> None
     old.mkdir()
     runs = pd.read_csv(results / RUNS_FILE)
     runs.drop(columns=["tail_max_error_m", "fallback_steps"]).to_csv(old / RUNS_FILE, index=False)
-    read = report.read_runs(old)
+    read = report_runs.read_runs(old)
     assert set(read.lacking) == {"tail_max_error_m", "fallback_steps"} and len(read.frame) == len(
         runs
     )
-    text = report.write_compare(old, results, tmp_path)[1]
+    text = report_compare.write_compare(old, results, tmp_path)[1]
     assert (
         "predates the columns" in text and "only in A (" not in text and "only in B (" not in text
     )
     # a contract column missing is still an error
     runs.drop(columns=["rms_error_m"]).to_csv(old / RUNS_FILE, index=False)
     with pytest.raises(ResultsError, match="rms_error_m"):
-        report.read_runs(old)
+        report_runs.read_runs(old)
 
 
 def test_perf_csv_beside_runs_gets_its_table(results: Path, tmp_path: Path) -> None:
@@ -360,7 +381,7 @@ def test_perf_csv_beside_runs_gets_its_table(results: Path, tmp_path: Path) -> N
             "step_time_median_us": [2.5, 41.25],
             "step_time_p95_us": [4.0, 90.0],
             "ratio_to_floor": [1.0, 16.5],
-            "ratio_to_pink_ik": [float("nan")] * 2,
+            f"ratio_to_{PEER}": [float("nan")] * 2,
             "samples": [995, 995],
             "status": "ok",
             "commit": "abc",
@@ -376,4 +397,4 @@ def test_perf_csv_beside_runs_gets_its_table(results: Path, tmp_path: Path) -> N
     found = [t for title, t in _tables(md).items() if "interleaved (from perf.csv" in title]
     assert len(found) == 1
     row = found[0].set_index("method").loc["pinv_nullspace"]
-    assert row["step time median [us]"] == "41.25" and row["median / pink_ik"] == "n/a"
+    assert row["step time median [us]"] == "41.25" and row[f"median / {PEER}"] == "n/a"
