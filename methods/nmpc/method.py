@@ -1,0 +1,263 @@
+"""`Nmpc`: the Method, solving the OCP once per control step.
+
+`reset` builds the problem and its solvers (setup time, not step time) and primes the
+plan; `step` warm-starts from the previous plan shifted by one period, solves, keeps the
+plan if `_accepted` (the sqp variant retries a rejected step with proxqp), and falls back
+to the shifted plan otherwise.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from mmbench.methods.base import Array, Command, Method, Observation
+from mmbench.methods.failures import FailureCounter
+from mmbench.methods.nmpc.buffered_call import BufferedCall
+from mmbench.methods.nmpc.ocp import build_ocp, shift_maps
+from mmbench.methods.nmpc.plan import Plan
+from mmbench.methods.nmpc.reference import project_reference
+from mmbench.methods.nmpc.settings import NmpcSettings
+from mmbench.methods.nmpc.solver import STATUS_CODES, build_solver
+from mmbench.methods.task import ReferenceLike, Task
+from mmbench.robots.model import Robot
+
+__all__ = ["Nmpc"]
+
+_SOLVER_OUTPUTS = ("x", "f", "g", "lam_x", "lam_g")
+
+
+class Nmpc(Method):
+    """Nonlinear MPC: real-time SQP (`nmpc`) or IPOPT to convergence (`nmpc_ipopt`)."""
+
+    Settings = NmpcSettings
+
+    def reset(self, robot: Robot, task: Task, state: Array) -> None:
+        st = self.settings
+        self.robot = robot
+        self.dt = task.dt
+        self.ref = task.reference
+        self.ocp = ocp = build_ocp(robot, task, st)
+        self._build_solvers()
+        self.nx, self.nu, self.N = robot.n_state, robot.nu, st.horizon
+        self._obstacles = [(o.center, o.detection_radius) for o in task.obstacles_at(0.0)]
+        self.n_obs = len(self._obstacles)
+        shift = shift_maps(ocp, task.dt)
+        self._jmap, self._xmap, self._gmap = shift.intervals, shift.x, shift.g
+        self._p = self._nlp.arg["p"]
+        self._i_ref = slice(self.nx, self.nx + 3 * self.N)
+        self._i_uprev = slice(self.nx + 3 * self.N, self.nx + 3 * self.N + self.nu)
+        self._t_nodes = ocp.tau[1:].copy()
+        self._u_lo, self._u_hi = robot.limits.u_lower, robot.limits.u_upper
+        self._u_last = np.zeros(self.nu)
+        self._failures = FailureCounter(st.max_failures)
+        self._t = 0.0
+        self._s0 = state.copy()
+        # the plan (x with multipliers) behind the last command
+        self._x = self._rest_guess(state)
+        self._lam_x = np.zeros(len(ocp.lbx))
+        self._lam_g = np.zeros(len(ocp.lbg))
+        if st.warm_start:
+            self._prime(state, task.reference)
+
+    def _build_solvers(self) -> None:
+        """The solver calls, bound to buffers; the QP checks read their inputs and outputs."""
+        st, ocp = self.settings, self.ocp
+        self.solver = build_solver(ocp, st)
+        self._primary = BufferedCall(self.solver, _SOLVER_OUTPUTS)
+        for name, value in (("lbx", ocp.lbx), ("ubx", ocp.ubx), ("lbg", ocp.lbg), ("ubg", ocp.ubg)):
+            self._primary.arg[name][:] = value
+        # qrqp is fast but now and then returns a wrong step without saying so (caught
+        # by `_accepted`); the same SQP step with proxqp is the robust second try
+        self._backup = (
+            BufferedCall(build_solver(ocp, st, "proxqp"), _SOLVER_OUTPUTS, self._primary)
+            if st.solver == "sqp" and st.backup_qp
+            else None
+        )
+        # the QP test of `_qp_solved`, reading each solver's own inputs and outputs
+        self._qp_kkt = {
+            id(call): BufferedCall(ocp.qp_kkt, share_args=self._primary, bind=call.res)
+            for call in (self._primary, self._backup)
+            if call is not None
+        }
+        self._qp_res = (np.nan, np.nan, np.nan, np.nan)
+        self._nlp = self._primary
+        self._rollout = BufferedCall(ocp.rollout)
+
+    # --- warm starts -----------------------------------------------------------------
+    def _assemble(self, s0: Array, U: Array, slack: Array | None = None) -> Array:
+        """Decision vector of inputs U (N, nu) with the states rolled out from s0."""
+        ocp, ro = self.ocp, self._rollout
+        ro.arg["i0"][:] = s0
+        ro.arg["i1"][:] = U.ravel()  # row-major (N, nu) = column-major (nu, N)
+        ro()
+        x = np.zeros(len(ocp.lbx))
+        x[ocp.iu] = U
+        x[ocp.is_] = ro.res["o0"].reshape(self.N, self.nx)
+        if slack is not None:
+            x[ocp.isl] = slack
+        return x
+
+    def _rest_guess(self, s0: Array) -> Array:
+        return self._assemble(s0, np.zeros((self.N, self.nu)))
+
+    def _shifted(self, s0: Array) -> tuple[Array, Array, Array]:
+        """The previous plan shifted by one period, re-rolled from the measured state."""
+        ocp = self.ocp
+        U = self._x[ocp.iu][self._jmap]
+        x = self._assemble(s0, U, self._x[ocp.isl][self._jmap])
+        return x, self._lam_x[self._xmap], self._lam_g[self._gmap]
+
+    def _prime(self, s0: Array, ref: ReferenceLike) -> None:
+        """Converge the plan at t = 0 (setup time, not step time) so step 0 is warm."""
+        self._set_params(s0, ref, 0.0, first=True)
+        for _ in range(1 if self.settings.solver == "ipopt" else 20):
+            stats = self._solve(self._x, self._lam_x, self._lam_g)
+            res = self._nlp.res
+            if not np.all(np.isfinite(res["x"])):
+                return
+            self._x = res["x"].copy()
+            self._lam_x = res["lam_x"].copy()
+            self._lam_g = res["lam_g"].copy()
+            if stats["success"]:
+                return
+
+    # --- one step --------------------------------------------------------------------
+    def _set_params(self, s0: Array, ref: ReferenceLike, t: float, first: bool) -> None:
+        p = self._p
+        p[: self.nx] = s0
+        R = ref.position(t + self._t_nodes)
+        if self._obstacles and self.settings.project_reference:
+            R = project_reference(R, self._obstacles, self.settings.tie_break)
+        # vec of the 3 x N matrix of reference points = row-major ravel of (N, 3)
+        p[self._i_ref] = R.ravel()
+        p[self._i_uprev] = self._u_last
+        p[-1] = 0.0 if first else 1.0
+
+    def _solve(self, x0: Array, lam_x0: Array, lam_g0: Array) -> dict[str, Any]:
+        arg = self._nlp.arg
+        arg["x0"][:] = x0
+        arg["lam_x0"][:] = lam_x0
+        arg["lam_g0"][:] = lam_g0
+        self._nlp()
+        return self._nlp.stats()
+
+    def _g_node0(self) -> Array:
+        """Obstacle constraints (|p - c|^2 - R_d^2) / 2 R_d [m] at the measured state."""
+        p = self.robot.ee_position(self._p[: self.nx])
+        return np.array([(np.dot(p - c, p - c) - r**2) / (2.0 * r) for c, r in self._obstacles])
+
+    def _accepted(self, stats: dict[str, Any]) -> bool:
+        """Keep the returned plan: converged, or a feasible real-time step that solved its QP."""
+        res = self._nlp.res
+        x = res["x"]
+        if not np.all(np.isfinite(x)):
+            return False
+        if stats["success"]:
+            return True
+        if self.settings.solver != "sqp" or stats["return_status"] != "Maximum_Iterations_Exceeded":
+            return False
+        # the real-time budget ran out.  Far nodes may keep dynamics defects (later
+        # iterations remove them); what must hold is what the plant will see next:
+        # bounds, node 1's dynamics, and node 1 no deeper inside a safety margin than the
+        # measured state is (outside: not inside; inside, the escape can be fast enough
+        # for the linearisation to leave node 1 short of the surface).  A QP solver that
+        # silently returns a wrong step fails this test or `_qp_solved` after it.
+        ocp = self.ocp
+        g = res["g"]
+        g1 = g[ocp.ig_obs[0]] - x[ocp.isl[0]]  # without the slack
+        deeper = np.maximum(-g1, 0.0) - np.maximum(-self._g_node0(), 0.0)
+        viol = max(
+            float(np.max(ocp.lbx - x, initial=0.0)),
+            float(np.max(x - ocp.ubx, initial=0.0)),
+            float(np.max(np.abs(g[ocp.ig_dyn[0]]), initial=0.0)),
+            float(np.max(deeper, initial=0.0)),
+        )
+        if viol > self.settings.feas_tol:
+            return False
+        if not self._qp_solved():
+            self._qp_rejects += 1
+            return False
+        return True
+
+    def _qp_solved(self) -> bool:
+        """The returned point is the SQP step's QP solution, up to the line search.
+
+        sqpmethod's status does not say whether its QP was solved, and feasibility alone
+        accepts a step that did nothing or went the wrong way; this evaluates the test of
+        the QP's own optimality conditions at the warm start built by
+        `qp_check.build_qp_kkt` (the reasoning is there).  One Function call (~40 us).
+        """
+        q = self._qp_kkt[id(self._nlp)]
+        q()
+        dual, primal, step = q.res["dual"][0], q.res["primal"][0], q.res["step"][0]
+        self._qp_res = (float(dual), float(primal), float(step), float(q.res["t"][0]))
+        st = self.settings
+        return step > 0.0 and dual <= st.qp_tol and primal <= st.feas_tol
+
+    def step(self, obs: Observation) -> Command:
+        st = self.settings
+        s = obs.state
+        first = obs.k == 0
+        if not st.warm_start:
+            x0 = self._rest_guess(s)
+            lam_x0, lam_g0 = np.zeros_like(self._lam_x), np.zeros_like(self._lam_g)
+        elif first:
+            x0, lam_x0, lam_g0 = self._x, self._lam_x, self._lam_g
+        else:
+            x0, lam_x0, lam_g0 = self._shifted(s)
+        self._set_params(s, self.ref, obs.t, first)
+        self._nlp = self._primary
+        self._qp_rejects = 0
+        stats = self._solve(x0, lam_x0, lam_g0)
+        ok = self._accepted(stats)
+        retried = False
+        if not ok and self._backup is not None:
+            self._nlp, retried = self._backup, True
+            stats = self._solve(x0, lam_x0, lam_g0)
+            ok = self._accepted(stats)
+        if ok:
+            res = self._nlp.res
+            self._x = res["x"].copy()
+            self._lam_x = res["lam_x"].copy()
+            self._lam_g = res["lam_g"].copy()
+            self._failures.succeeded()
+        else:
+            self._x, self._lam_x, self._lam_g = x0, lam_x0, lam_g0
+            self._failures.failed(f"last status {stats['return_status']}")
+        self._s0, self._t = s.copy(), obs.t
+        u = np.clip(self._x[self.ocp.iu[0]], self._u_lo, self._u_hi)
+        self._u_last = u
+        return Command(u, self._info(stats, ok, retried))
+
+    def _info(self, stats: dict[str, Any], ok: bool, retried: bool) -> dict[str, float]:
+        """Per-step info: iterations, success, status, fallback, backup_qp, qp_rejects,
+        slack_max (see the package docstring)."""
+        status = stats["return_status"]
+        info = {
+            "iterations": float(stats["iter_count"]),
+            "success": float(stats["success"]),
+            "status": float(STATUS_CODES.index(status) if status in STATUS_CODES else -1),
+            "fallback": 0.0 if ok else 1.0,
+        }
+        if self._backup is not None:
+            info["backup_qp"] = float(retried)
+        if self.settings.solver == "sqp":
+            info["qp_rejects"] = float(self._qp_rejects)
+        if self.n_obs:
+            info["slack_max"] = float(np.max(self._x[self.ocp.isl]))
+        return info
+
+    @property
+    def last_plan(self) -> Plan:
+        """The plan behind the last command (after a fallback: the shifted previous plan)."""
+        ocp = self.ocp
+        S = np.vstack([self._s0, self._x[ocp.is_]])
+        return Plan(
+            t=self._t + ocp.tau,
+            states=S,
+            inputs=self._x[ocp.iu].copy(),
+            ee=np.asarray(ocp.ee.map(len(S))(S.T)).T,
+            slack=self._x[ocp.isl].copy(),
+        )

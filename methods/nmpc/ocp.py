@@ -1,0 +1,329 @@
+"""`build_ocp`: the optimal control problem, transcribed by multiple shooting.
+
+The decision vector is [u_0, s_1, u_1, s_2, ..., u_{N-1}, s_N, slacks], the parameter
+vector [s0, p_ref(t + tau_1..N), u_prev, rate0].  Built once per run in `Nmpc.reset`:
+the time grid, the model's CasADi functions, the least-squares residual of the cost,
+the constraints and bounds, the Gauss-Newton Hessian, the functions behind warm starts
+(`rollout`, `shift_maps`) and the QP-solution check (`qp_check`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from mmbench.methods.base import Array
+from mmbench.methods.errors import OutOfDomain
+from mmbench.methods.nmpc.casadi_kinematics import UnsupportedJoint, ee_position
+from mmbench.methods.nmpc.dynamics import transition
+from mmbench.methods.nmpc.qp_check import build_qp_kkt
+from mmbench.methods.nmpc.settings import NmpcSettings
+from mmbench.methods.task import Task
+from mmbench.robots.model import Robot
+
+__all__ = ["Ocp", "ShiftMaps", "build_ocp", "shift_maps"]
+
+
+@dataclass(frozen=True)
+class Ocp:
+    """The transcribed problem: CasADi NLP, bounds and the layout of its vectors.
+
+    Attributes:
+        nlp: {"x", "p", "f", "g"} for `nlpsol`.
+        gn_hessian: Function (x, p, lam_f, lam_g) -> lam_f J_r^T J_r (Gauss-Newton).
+        lbx, ubx, lbg, ubg: Bounds of the decision vector and the constraints.
+        iu: Indices of u_k in x, shape (N, nu).  is_: of s_{k+1}, shape (N, n_state).
+        isl: Indices of the slacks, shape (N, n_obstacles).
+        ig_dyn: Rows of the dynamics in g, (N, n_state).  ig_obs: obstacle rows, (N, n_obs).
+        tau: Node time offsets [s], shape (N+1,).  h: Interval lengths [s], shape (N,).
+        np_: Length of the parameter vector [s0, p_ref(t + tau_1..N), u_prev, rate0].
+        rollout: Function (s0, U (nu x N)) -> S (n_state x N), states of nodes 1..N.
+        ee: Function (S (n_state x M)) -> P (3 x M), end-effector positions.
+        qp_kkt: Function (x0, p, lam_x0, lam_g0, x, lam_x, lam_g) -> (dual, primal, step,
+            t): the test that a returned point (x, lam_x, lam_g) came from a solution of
+            the SQP step's QP at the warm start (see `Nmpc._qp_solved`).
+    """
+
+    nlp: dict[str, ca.SX]
+    gn_hessian: ca.Function
+    lbx: Array
+    ubx: Array
+    lbg: Array
+    ubg: Array
+    iu: np.ndarray
+    is_: np.ndarray
+    isl: np.ndarray
+    ig_dyn: np.ndarray
+    ig_obs: np.ndarray
+    tau: Array
+    h: Array
+    np_: int
+    rollout: ca.Function
+    ee: ca.Function
+    qp_kkt: ca.Function
+
+
+@dataclass(frozen=True)
+class _Model:
+    """The model in CasADi: ee (s -> p(s) [m]) and F ((s, u, h [s]) -> next state)."""
+
+    ee: ca.Function
+    F: ca.Function
+
+
+@dataclass(frozen=True)
+class _Params:
+    """Parameter symbols; p = [s0, vec(P_ref), u_prev, rate0]."""
+
+    s0: ca.SX
+    P_ref: ca.SX
+    u_prev: ca.SX
+    rate0: ca.SX
+    p: ca.SX
+
+
+@dataclass(frozen=True)
+class _Decision:
+    """Decision symbols per interval (U), node (S: nodes 1..N), slack (SL), stacked into
+    x, and their indices in x."""
+
+    U: list[ca.SX]
+    S: list[ca.SX]
+    SL: list[ca.SX]
+    x: ca.SX
+    iu: np.ndarray
+    is_: np.ndarray
+    isl: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Constraints:
+    """g with its bounds; rows of the dynamics (N, n_state) and obstacles (N, n_obs)."""
+
+    g: ca.SX
+    lbg: Array
+    ubg: Array
+    ig_dyn: np.ndarray
+    ig_obs: np.ndarray
+
+
+def _time_grid(dt: float, st: NmpcSettings) -> tuple[Array, Array]:
+    """Interval lengths h [s] (the first is the control period dt, the others mpc_dt)
+    and node offsets tau [s]."""
+    h = np.full(st.horizon, st.mpc_dt)
+    h[0] = dt
+    tau = np.concatenate([[0.0], np.cumsum(h)])
+    return h, tau
+
+
+def _model(robot: Robot) -> _Model:
+    """p(s) from the robot's Pinocchio model, and the plant's transition."""
+    s_sym = ca.SX.sym("s", robot.n_state)
+    try:
+        p_ee = ee_position(robot, s_sym)
+    except UnsupportedJoint as exc:
+        raise OutOfDomain(str(exc)) from None
+    ee_fun = ca.Function("ee", [s_sym], [p_ee])
+    u_sym = ca.SX.sym("u", robot.nu)
+    h_sym = ca.SX.sym("h")
+    F = ca.Function("F", [s_sym, u_sym, h_sym], [transition(s_sym, u_sym, h_sym)])
+    return _Model(ee=ee_fun, F=F)
+
+
+def _parameters(nx: int, nu: int, N: int) -> _Params:
+    s0 = ca.SX.sym("s0", nx)
+    P_ref = ca.SX.sym("p_ref", 3, N)
+    u_prev = ca.SX.sym("u_prev", nu)
+    rate0 = ca.SX.sym("rate0")  # 0 at the first step: no previous command to smooth against
+    p = ca.vertcat(s0, ca.vec(P_ref), u_prev, rate0)
+    return _Params(s0=s0, P_ref=P_ref, u_prev=u_prev, rate0=rate0, p=p)
+
+
+def _decision(N: int, nx: int, nu: int, no: int) -> _Decision:
+    U = [ca.SX.sym(f"u{k}", nu) for k in range(N)]
+    S = [ca.SX.sym(f"s{k + 1}", nx) for k in range(N)]
+    SL = [ca.SX.sym(f"sl{k + 1}", no) for k in range(N)]
+    x_parts: list[ca.SX] = []
+    for k in range(N):
+        x_parts += [U[k], S[k]]
+    x_parts += SL
+    x = ca.vertcat(*x_parts)
+    idx = np.arange(x.numel())
+    blk = nu + nx
+    iu = np.array([idx[k * blk : k * blk + nu] for k in range(N)])
+    is_ = np.array([idx[k * blk + nu : (k + 1) * blk] for k in range(N)])
+    isl = idx[N * blk :].reshape(N, no)
+    return _Decision(U=U, S=S, SL=SL, x=x, iu=iu, is_=is_, isl=isl)
+
+
+def _residuals(
+    robot: Robot, st: NmpcSettings, h: Array, par: _Params, dec: _Decision, ee: list[ca.SX]
+) -> ca.SX:
+    """The least-squares residual r of the cost (f = r^T r / 2 + the slack's linear
+    term); ee: end-effector positions of nodes 1..N."""
+    N = st.horizon
+    u_scale = 1.0 / np.maximum(np.abs(robot.limits.u_upper), 1e-9)
+    res: list[ca.SX] = []
+    prev_u = par.u_prev
+    for k in range(N):
+        wk = h[k] / st.mpc_dt  # cost as a quadrature over the interval
+        res.append(np.sqrt(st.w_effort * wk) * (dec.U[k] * u_scale))
+        on = par.rate0 if k == 0 else 1.0  # rate0 is 0 or 1
+        res.append(on * np.sqrt(st.w_rate) * ((dec.U[k] - prev_u) * u_scale))
+        # every node at full weight, node 1 included: its error is what the plant realises
+        w_p = st.w_terminal if k == N - 1 else st.w_track
+        res.append(np.sqrt(w_p) * (ee[k] - par.P_ref[:, k]))
+        res.append(np.sqrt(st.w_posture * wk) * (dec.S[k][3:] - robot.home))
+        prev_u = dec.U[k]
+    if dec.isl.shape[1]:  # obstacles
+        # the quadratic term keeps the Gauss-Newton Hessian definite in the slacks (same
+        # weight: a well-scaled QP); the linear term is the exact penalty
+        res.append(np.sqrt(st.w_slack) * ca.vertcat(*dec.SL))
+    return ca.vertcat(*res)
+
+
+def _constraints(
+    model: _Model,
+    h: Array,
+    par: _Params,
+    dec: _Decision,
+    ee: list[ca.SX],
+    obstacles: list[tuple[Array, float]],
+) -> _Constraints:
+    """Per interval: the dynamics defects (= 0), then each obstacle's row (>= 0)."""
+    nx = par.s0.numel()
+    g: list[ca.SX] = []
+    lbg: list[float] = []
+    ubg: list[float] = []
+    prev_s = par.s0
+    for k in range(len(h)):
+        g.append(dec.S[k] - model.F(prev_s, dec.U[k], h[k]))
+        lbg += [0.0] * nx
+        ubg += [0.0] * nx
+        for o, (c, r_d) in enumerate(obstacles):
+            d = ee[k] - c
+            # (|d|^2 - R^2) / 2R: metres near the surface, so the slack's scale matches
+            # the other terms (better-conditioned QPs)
+            g.append((ca.dot(d, d) - r_d**2) / (2.0 * r_d) + dec.SL[k][o])
+            lbg.append(0.0)
+            ubg.append(np.inf)
+        prev_s = dec.S[k]
+    gg = ca.vertcat(*g)
+    rows = np.arange(gg.numel()).reshape(len(h), nx + len(obstacles))
+    return _Constraints(
+        g=gg, lbg=np.asarray(lbg), ubg=np.asarray(ubg), ig_dyn=rows[:, :nx], ig_obs=rows[:, nx:]
+    )
+
+
+def _gn_hessian(r: ca.SX, x: ca.SX, p: ca.SX, n_g: int, hess_reg: float) -> ca.Function:
+    """sqpmethod's hess_lag: lam_f (J_r^T J_r + hess_reg I)."""
+    lam_f = ca.SX.sym("lam_f")
+    lam_g = ca.SX.sym("lam_g", n_g)
+    Jr = ca.jacobian(r, x)
+    # + eps I (Levenberg-Marquardt): the states enter the residual only through the
+    # end-effector and the arm, so J_r^T J_r is singular in them; the QP solver copes
+    # better with a definite Hessian, and the converged point is unchanged
+    H = lam_f * (ca.mtimes(Jr.T, Jr) + hess_reg * ca.SX.eye(x.numel()))
+    return ca.Function("gn_hess", [x, p, lam_f, lam_g], [H], ["x", "p", "lam_f", "lam_g"], ["hess"])
+
+
+def _bounds(robot: Robot, dec: _Decision) -> tuple[Array, Array]:
+    """lbx, ubx: input and joint limits, slacks >= 0, base and others free."""
+    lim = robot.limits
+    n_x = dec.x.numel()
+    lbx = np.full(n_x, -np.inf)
+    ubx = np.full(n_x, np.inf)
+    lbx[dec.iu] = lim.u_lower
+    ubx[dec.iu] = lim.u_upper
+    lbx[dec.is_[:, 3:]] = lim.q_lower
+    ubx[dec.is_[:, 3:]] = lim.q_upper
+    lbx[dec.isl] = 0.0
+    return lbx, ubx
+
+
+def _rollout(model: _Model, s0: ca.SX, h: Array, nu: int) -> ca.Function:
+    """Rollout of an input sequence from s0, for warm starts."""
+    N = len(h)
+    Us = ca.SX.sym("U", nu, N)
+    s_k = s0
+    cols = []
+    for k in range(N):
+        s_k = model.F(s_k, Us[:, k], h[k])
+        cols.append(s_k)
+    return ca.Function("rollout", [s0, Us], [ca.horzcat(*cols)])
+
+
+def build_ocp(robot: Robot, task: Task, st: NmpcSettings) -> Ocp:
+    """Transcribe the OCP for `robot` on `task` (obstacles, dt) with settings `st`."""
+    N, nx, nu = st.horizon, robot.n_state, robot.nu
+    obstacles = [(o.center, o.detection_radius) for o in task.obstacles_at(0.0)]
+    h, tau = _time_grid(task.dt, st)
+    model = _model(robot)
+    par = _parameters(nx, nu, N)
+    dec = _decision(N, nx, nu, len(obstacles))
+    ee = [model.ee(s) for s in dec.S]
+    r = _residuals(robot, st, h, par, dec, ee)
+    slack_all = ca.vertcat(*dec.SL) if obstacles else ca.SX(0, 1)
+    f = 0.5 * ca.dot(r, r) + st.w_slack * ca.sum1(slack_all)
+    con = _constraints(model, h, par, dec, ee, obstacles)
+    gn = _gn_hessian(r, dec.x, par.p, con.g.numel(), st.hess_reg)
+    lbx, ubx = _bounds(robot, dec)
+    rollout = _rollout(model, par.s0, h, nu)
+    Sm = ca.SX.sym("S", nx, 1)
+    ee_map = ca.Function("ee_map", [Sm], [model.ee(Sm)])
+    nlp = {"x": dec.x, "p": par.p, "f": f, "g": con.g}
+    rows = (con.ig_dyn, con.ig_obs)
+    return Ocp(
+        nlp=nlp,
+        gn_hessian=gn,
+        lbx=lbx,
+        ubx=ubx,
+        lbg=con.lbg,
+        ubg=con.ubg,
+        iu=dec.iu,
+        is_=dec.is_,
+        isl=dec.isl,
+        ig_dyn=con.ig_dyn,
+        ig_obs=con.ig_obs,
+        tau=tau,
+        h=h,
+        np_=par.p.numel(),
+        rollout=rollout,
+        ee=ee_map,
+        qp_kkt=build_qp_kkt(nlp, r, rows, lbx, ubx, st.hess_reg),
+    )
+
+
+@dataclass(frozen=True)
+class ShiftMaps:
+    """Index maps that shift a plan by one control period on the (non-uniform) grid.
+
+    Attributes:
+        intervals: Old interval behind each new one, shape (N,).
+        x: Map of the decision vector, for its multipliers, shape (n_x,).
+        g: Map of the constraint rows, for their multipliers, shape (n_g,).
+    """
+
+    intervals: np.ndarray
+    x: np.ndarray
+    g: np.ndarray
+
+
+def shift_maps(ocp: Ocp, dt: float) -> ShiftMaps:
+    """New interval k covers [dt + tau_k, dt + tau_{k+1}] of the old plan's time axis; it
+    takes the old input in effect at its midpoint (the last one past the horizon)."""
+    tau = ocp.tau
+    N = len(ocp.h)
+    mid = dt + 0.5 * (tau[:-1] + tau[1:])
+    j = np.clip(np.searchsorted(tau, mid, side="right") - 1, 0, N - 1)
+    xmap = np.arange(len(ocp.lbx))
+    gmap = np.arange(len(ocp.lbg))
+    for k in range(N):
+        xmap[ocp.iu[k]] = ocp.iu[j[k]]
+        xmap[ocp.is_[k]] = ocp.is_[j[k]]
+        xmap[ocp.isl[k]] = ocp.isl[j[k]]
+        gmap[ocp.ig_dyn[k]] = ocp.ig_dyn[j[k]]
+        gmap[ocp.ig_obs[k]] = ocp.ig_obs[j[k]]
+    return ShiftMaps(intervals=j, x=xmap, g=gmap)

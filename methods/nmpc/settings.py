@@ -1,0 +1,87 @@
+"""`NmpcSettings`: the settings of `nmpc` / `nmpc_ipopt`, checked on construction."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from mmbench.methods.base import Settings
+
+__all__ = ["SOLVERS", "NmpcSettings"]
+
+SOLVERS = ("sqp", "ipopt")
+
+
+@dataclass(frozen=True)
+class NmpcSettings(Settings):
+    """Settings of `nmpc` / `nmpc_ipopt`.
+
+    Attributes:
+        solver: "sqp" (real-time SQP, sqpmethod + qrqp, Gauss-Newton) or "ipopt".
+        horizon: Number of intervals N.
+        mpc_dt: MPC step h [s] of intervals 1..N-1 (interval 0 is the scenario's dt).
+        w_track: Weight of the end-effector error [1/m^2] at each node.
+        w_terminal: Weight of the end-effector error at the last node [1/m^2].
+        w_effort: Weight of the input, normalised by its limit.
+        w_rate: Weight of the input change between intervals, normalised by the limit.
+        w_posture: Weight pulling the arm towards its home posture [1/rad^2].
+        w_slack: Exact-penalty weight of the obstacle slack [1/m] (and w_slack/2 [1/m^2] on
+            its square, which keeps the Gauss-Newton Hessian definite).
+        hess_reg: Multiple of the identity added to the Gauss-Newton Hessian.
+        max_iter: SQP iterations per step: the real-time budget (1: real-time iteration).
+        ipopt_max_iter: IPOPT's iteration limit (reaching it is a failed solve).
+        tol: Solver tolerance (sqpmethod's tol_pr/tol_du, IPOPT's tol).
+        feas_tol: Largest violation [m, rad] of the bounds and of node 1's constraints
+            in a plan that is still accepted when the SQP stops at its iteration budget.
+        qp_tol: Such a plan must also solve the SQP step's QP: largest stationarity
+            residual, relative to the warm start's (see `Nmpc._qp_solved`).
+        max_failures: Consecutive failed solves that end the run as solver_failure.
+        project_reference: Track reference points inside a detection sphere at their
+            projection on its surface (see `project_reference`).
+        tie_break: Core radius, as a fraction of R_d, where that projection is tilted
+            towards the left of the motion (breaks the symmetric case).
+        warm_start: Start each solve from the previous plan shifted by one period
+            (False: from rest, for comparison).
+        backup_qp: When the SQP step with qrqp is rejected, retry it with proxqp
+            before falling back (sqp only).
+    """
+
+    solver: str = "sqp"
+    horizon: int = 20
+    mpc_dt: float = 0.05
+    w_track: float = 1.0e4
+    w_terminal: float = 3.0e4
+    w_effort: float = 1.0e-2
+    w_rate: float = 1.0e-3
+    w_posture: float = 1.0e-1
+    w_slack: float = 1.0e5
+    hess_reg: float = 1.0e-6
+    max_iter: int = 1
+    ipopt_max_iter: int = 200
+    tol: float = 1.0e-6
+    feas_tol: float = 1.0e-4
+    qp_tol: float = 1.0e-4
+    max_failures: int = 5
+    project_reference: bool = True
+    tie_break: float = 0.3
+    warm_start: bool = True
+    backup_qp: bool = True
+
+    def __post_init__(self) -> None:
+        if self.solver not in SOLVERS:
+            raise ValueError(f"solver = {self.solver!r}: allowed: {', '.join(SOLVERS)}")
+        if self.horizon < 1:
+            raise ValueError(f"horizon = {self.horizon} must be >= 1")
+        for name in ("max_iter", "ipopt_max_iter"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} = {getattr(self, name)} must be >= 0")
+        if self.solver == "sqp" and self.max_iter < 1:
+            # zero iterations return the warm start: nothing solved, every step a fallback
+            raise ValueError(f"max_iter = {self.max_iter} must be >= 1 for solver = 'sqp'")
+        if self.max_failures < 1:
+            raise ValueError(f"max_failures = {self.max_failures} must be >= 1")
+        for name in ("mpc_dt", "tol", "feas_tol", "qp_tol", "w_track"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} = {getattr(self, name)} must be > 0")
+        for name in ("w_terminal", "w_effort", "w_rate", "w_posture", "w_slack", "hess_reg"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} = {getattr(self, name)} must be >= 0")

@@ -1,0 +1,86 @@
+"""The NLP solvers of the two variants, their options, and the statuses they return.
+
+- `solver = "sqp"` (`nmpc`): CasADi `sqpmethod` with the `qrqp` QP solver (or `proxqp`
+  for the retry) and the Gauss-Newton Hessian of `Ocp.gn_hessian`, at most `max_iter`
+  iterations per control step.
+- `solver = "ipopt"` (`nmpc_ipopt`): IPOPT (exact Hessian) to convergence (tol).
+
+Both start at the warm start given with its multipliers (see `Nmpc`).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import casadi as ca
+
+from mmbench.methods.nmpc.ocp import Ocp
+from mmbench.methods.nmpc.settings import NmpcSettings
+
+__all__ = ["QP_OPTIONS", "STATUS_CODES", "build_solver"]
+
+# info["status"]: index of the solver's return status in this tuple (-1: another one)
+STATUS_CODES = (
+    "Solve_Succeeded",
+    "Solved_To_Acceptable_Level",
+    "Maximum_Iterations_Exceeded",
+    "Search_Direction_Becomes_Too_Small",
+    "Infeasible_Problem_Detected",
+    "Restoration_Failed",
+    "Error_In_Step_Computation",
+    "Invalid_Number_Detected",
+    "QP_Failed",
+)
+
+QP_OPTIONS: dict[str, dict[str, Any]] = {
+    # a warm-started QP needs a few active-set changes; a QP that needs hundreds is
+    # one qrqp is failing on, and the proxqp retry is cheaper than waiting for it
+    "qrqp": {"print_iter": False, "print_header": False, "print_info": False, "max_iter": 100},
+    "proxqp": {},
+}
+
+
+def _qp_options(qpsol: str, st: NmpcSettings) -> dict[str, Any]:
+    """QP_OPTIONS[qpsol], proxqp's tolerance set to the SQP's (its default, ~1e-5
+    absolute, would leave the retried step that far from the QP's solution)."""
+    opts = dict(QP_OPTIONS[qpsol])
+    if qpsol == "proxqp":
+        opts["proxqp"] = {**opts.get("proxqp", {}), "eps_abs": st.tol}
+    return opts
+
+
+def build_solver(ocp: Ocp, st: NmpcSettings, qpsol: str = "qrqp") -> ca.Function:
+    """The NLP solver of the variant: IPOPT, or sqpmethod with QP solver `qpsol`."""
+    # calc_lam_p off: nobody reads the parameter sensitivities, and they cost a gradient
+    common: dict[str, Any] = {"print_time": False, "error_on_fail": False, "calc_lam_p": False}
+    if st.solver == "ipopt":
+        opts = {
+            **common,
+            "ipopt": {
+                "print_level": 0,
+                "sb": "yes",
+                "max_iter": st.ipopt_max_iter,
+                "tol": st.tol,
+                # MPC warm start: start at the shifted plan with its multipliers instead
+                # of IPOPT's default push into the interior, and a small barrier
+                "warm_start_init_point": "yes" if st.warm_start else "no",
+                "mu_init": 1e-6 if st.warm_start else 0.1,
+                "warm_start_bound_push": 1e-9,
+                "warm_start_mult_bound_push": 1e-9,
+                "warm_start_slack_bound_push": 1e-9,
+            },
+        }
+        return ca.nlpsol("nmpc_ipopt", "ipopt", ocp.nlp, opts)
+    opts = {
+        **common,
+        "qpsol": qpsol,
+        "qpsol_options": {**_qp_options(qpsol, st), "error_on_fail": False},
+        "hess_lag": ocp.gn_hessian,
+        "max_iter": st.max_iter,
+        "tol_pr": st.tol,
+        "tol_du": st.tol,
+        "print_header": False,
+        "print_iteration": False,
+        "print_status": False,
+    }
+    return ca.nlpsol(f"nmpc_sqp_{qpsol}", "sqpmethod", ocp.nlp, opts)
