@@ -1,69 +1,42 @@
-"""The `bench` command: list, run (and the subcommands other modules register).
+"""The `bench` command: list, run, perf and report.
 
 A user's mistake (unknown name, bad option, invalid scenario file) prints one line to
-stderr naming the bad value and the valid choices, and exits 2, with no traceback.
+stderr naming the bad value and the valid choices, and exits 2, with no traceback.  The
+subcommands are imported here directly: they need only the core dependencies, and a
+method that needs an optional extra says which one, with its install hint, when it is
+selected (see `mmbench.methods.registry.method_class`).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import textwrap
 from collections.abc import Callable, Sequence
+from importlib import metadata
 from pathlib import Path
 from typing import NoReturn
 
+from mmbench.bench import perf, report
 from mmbench.bench.errors import USER_ERRORS, UsageError
+from mmbench.bench.options import parse_sets, seed_type
+from mmbench.bench.scenario import load_scenario, scenario_names
+from mmbench.bench.suite import run_suite
+from mmbench.methods.registry import METHODS, availability
+from mmbench.robots import ROBOTS
 
 DEFAULT_OUT = Path("results")
+EXIT_BROKEN_PIPE = 128 + 13  # what a shell reports for a process ended by SIGPIPE
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:  # argparse's own usage errors: one line too
-        raise UsageError(f"{self.prog}: {message}")
-
-
-def split_names(value: str, universe: Sequence[str], kind: str) -> list[str]:
-    """NAMES: a name, a comma-separated list or `all` (all of `universe`)."""
-    if value.strip() == "all":
-        return list(universe)
-    names = [v.strip() for v in value.split(",") if v.strip()]
-    if not names:
-        raise UsageError(f"empty {kind} list {value!r}")
-    return names
-
-
-def seed_type(value: str) -> tuple[int, ...]:
-    """SEEDS: N, a comma-separated list N,M,... or a range A-B (inclusive)."""
-    allowed = "must be a non-negative integer N, a list N,M,... or a range A-B"
-    seeds: list[int] = []
-    for part in value.split(","):
-        lo, sep, hi = part.strip().partition("-")
-        try:
-            a = int(lo)
-            b = int(hi) if sep else a
-        except ValueError:
-            raise UsageError(f"--seed {value!r}: {allowed}") from None
-        if a < 0 or b < a:
-            raise UsageError(f"--seed {value!r}: {allowed}")
-        seeds.extend(range(a, b + 1))
-    return tuple(dict.fromkeys(seeds))
-
-
-def parse_sets(items: Sequence[str]) -> dict[str, str]:
-    out: dict[str, str] = {}
-    for item in items:
-        key, sep, val = item.partition("=")
-        if not sep or not key.strip():
-            raise UsageError(f"--set {item!r}: expected KEY=VALUE")
-        out[key.strip()] = val.strip()
-    return out
+        where = self.prog.removeprefix("bench").strip()  # "bench run" -> "run"
+        raise UsageError(f"{where}: {message}" if where else message)
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    from mmbench.bench.scenario import load_scenario, scenario_names
-    from mmbench.methods.registry import METHODS, availability
-    from mmbench.robots import ROBOTS
-
     print("methods:")
     for name, why in availability().items():
         note = "" if why is None else f"  [unavailable: {why}]"
@@ -78,8 +51,6 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from mmbench.bench.suite import run_suite
-
     run_suite(
         methods=args.method,
         scenarios=args.scenario,
@@ -92,49 +63,117 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-# subcommands that live in their own modules register here: name -> (add_arguments, run)
-EXTRA_COMMANDS: dict[str, tuple[str, str]] = {
-    "perf": ("mmbench.bench.perf", "time every method's step in one process, interleaved"),
-    "report": ("mmbench.bench.report", "comparison report (Markdown, HTML, PNG) from runs.csv"),
-}
+LIST_HELP = (
+    "List the methods (each unavailable one with the reason and its install hint), the "
+    "shipped scenarios and the robots, one per line under a heading each.",
+    """examples:
+  bench list
+  bench list | grep unavailable""",
+)
+
+RUN_HELP = (
+    "Run methods on scenarios: one run per (method, scenario, seed), each a row in "
+    "OUT/runs.csv (merged with the rows already there; a row with the same key is "
+    "replaced) and a trace beside it, then print a summary table.  A method that fails "
+    "or diverges is a row with its status, never a crash.",
+    """NAMES is a name, a comma-separated list or `all` (see `bench list`); a scenario
+may also be a path to a .toml file.
+
+--set scoping (the settings used are recorded in each row's `settings` column):
+  --set KEY=VALUE         applies to every selected method; KEY must be a
+                          setting of each of them, else a usage error lists
+                          the valid keys
+  --set METHOD.KEY=VALUE  applies to METHOD only, which must be selected; it
+                          wins over an unscoped --set KEY=VALUE, whatever
+                          their order
+
+examples:
+  bench run --method pinv_nullspace --scenario line
+  bench run --method all --scenario all --out /tmp/results
+  bench run --method pinv_nullspace,qp_ik --scenario line_noisy --seed 0-4 \\
+      --set kp=10 --set qp_ik.solver=daqp""",
+)
+
+PERF_HELP = (
+    "Time every method's step in one process, interleaved on the same states (those of "
+    "the --driver's run of --scenario), and write OUT/perf.csv, with the kinematics "
+    "floor (forward kinematics + Jacobian) as a row named `floor`.",
+    """examples:
+  bench perf
+  bench perf --method pinv_nullspace,qp_ik --repeats 5
+  bench perf --robot tiago --scenario tiago_line --out /tmp/perf""",
+)
+
+REPORT_HELP = (
+    "Write the comparison report (Markdown, HTML and PNG figures) from IN/runs.csv, or, "
+    "with --compare, what changed per (method, scenario) from one results folder to "
+    "another.",
+    """examples:
+  bench report
+  bench report --in /tmp/results --figures pinv_nullspace:obstacle
+  bench report --compare /tmp/before results""",
+)
+
+
+def _version() -> str:
+    try:
+        return metadata.version("mmbench")
+    except metadata.PackageNotFoundError:  # a source tree that was never installed
+        return "unknown (not installed)"
+
+
+def _add_run_arguments(r: argparse.ArgumentParser) -> None:
+    r.add_argument("--method", "--methods", dest="method", required=True, metavar="NAMES",
+                   help="NAME, NAME,NAME,... or all")  # fmt: skip
+    r.add_argument("--scenario", required=True, metavar="NAMES",
+                   help="NAME, NAME,NAME,..., all, or a path to a .toml file")  # fmt: skip
+    r.add_argument("--robot", default=None, help="run on this robot instead of the scenario's")
+    r.add_argument("--seed", type=seed_type, default=(0,), metavar="SEEDS",
+                   help="N, N,M,... or A-B; one run per seed (default 0)")  # fmt: skip
+    r.add_argument("--set", action="append", default=[], metavar="[METHOD.]KEY=VALUE",
+                   help="override a method setting (repeatable); scoping: see below")  # fmt: skip
+    r.add_argument("--out", default=str(DEFAULT_OUT), help="results folder (default results/)")
+    r.add_argument("--resume", action="store_true",
+                   help="skip runs whose row already exists in runs.csv")  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="bench", description="mmbench: benchmark motion control of mobile manipulators"
     )
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    sub.add_parser("list", help="methods, scenarios and robots").set_defaults(func=cmd_list)
-
-    r = sub.add_parser("run", help="run methods on scenarios, write runs.csv")
-    r.add_argument("--method", required=True, help="NAME, NAME,NAME or all")
-    r.add_argument("--scenario", required=True, help="NAME, NAME,NAME, all, or a path to a .toml")
-    r.add_argument("--robot", default=None, help="run on this robot instead of the scenario's")
-    r.add_argument("--seed", type=seed_type, default=(0,),
-                   help="SEEDS: N, N,M,... or A-B; one run per seed (default 0)")  # fmt: skip
-    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a method setting (repeatable)")  # fmt: skip
-    r.add_argument("--out", default=str(DEFAULT_OUT), help="results folder (default results/)")
-    r.add_argument("--resume", action="store_true",
-                   help="skip runs whose row already exists in runs.csv")  # fmt: skip
-    r.set_defaults(func=cmd_run)
-
-    import importlib
-
-    for name, (module, help_text) in EXTRA_COMMANDS.items():
-        try:
-            mod = importlib.import_module(module)
-        except ImportError:
-            continue
-        sp = sub.add_parser(name, help=help_text)
-        mod.add_arguments(sp)
-        sp.set_defaults(func=mod.main)
+    p.add_argument("--version", action="version", version=f"bench (mmbench) {_version()}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=_Parser)
+    commands: list[tuple[str, str, tuple[str, str], Callable, Callable]] = [
+        ("list", "methods, scenarios and robots", LIST_HELP, lambda _: None, cmd_list),
+        ("run", "run methods on scenarios, write runs.csv", RUN_HELP, _add_run_arguments, cmd_run),
+        ("perf", "time every method's step in one process, interleaved", PERF_HELP,
+         perf.add_arguments, perf.main),
+        ("report", "comparison report (Markdown, HTML, PNG) from runs.csv", REPORT_HELP,
+         report.add_arguments, report.main),
+    ]  # fmt: skip
+    for name, summary, (description, epilog), add_arguments, func in commands:
+        sp = sub.add_parser(
+            name,
+            help=summary,
+            description=textwrap.fill(description, 78),  # raw below: wrap it as argparse would
+            epilog=epilog,
+            formatter_class=argparse.RawDescriptionHelpFormatter,  # keeps the examples' lines
+        )
+        add_arguments(sp)
+        sp.set_defaults(func=func)
     return p
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def _dispatch(argv: Sequence[str] | None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser()
+    if not argv:
+        # pip's convention (git's differs only in exiting 1): a bare `bench` asks what it
+        # can do, so the help goes to stdout and the exit status is 0
+        parser.print_help()
+        return 0
     try:
-        args = build_parser().parse_args(argv)
+        args = parser.parse_args(argv)
         func: Callable[[argparse.Namespace], int] = args.func
         return func(args)
     except USER_ERRORS as exc:
@@ -143,6 +182,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("bench: interrupted", file=sys.stderr)
         return 130
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    try:
+        try:
+            return _dispatch(argv)
+        finally:
+            sys.stdout.flush()  # a reader that has gone shows here, not at interpreter exit
+    except BrokenPipeError:
+        # `bench list | head -3`: stop quietly, as a process ended by SIGPIPE does; stdout
+        # points at devnull so the interpreter's last flush cannot fail again
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
 
 
 if __name__ == "__main__":

@@ -17,15 +17,24 @@ class UsageError(BenchError):
 class ScenarioError(BenchError):
     """A scenario file that cannot be read or does not validate.
 
-    Attributes keep the evidence: the file, the key (dotted path) and the bad value.
+    Attributes keep the evidence: the file, the key (dotted path) and the bad value,
+    shown as `file: key = value: allowed`.  A problem with the file as a whole (it cannot
+    be read, is not UTF-8 or not TOML) has `key` None, keeps the cause in `value`, and
+    is shown as `file: problem`.
     """
 
-    def __init__(self, path: str, key: str, value: object, allowed: str) -> None:
+    def __init__(self, path: str, key: str | None, value: object, allowed: str) -> None:
         self.path = path
         self.key = key
         self.value = value
         self.allowed = allowed
-        super().__init__(f"{path}: {key} = {value!r}: {allowed}")
+        where = f"{path}: " if key is None else f"{path}: {key} = {value!r}: "
+        super().__init__(where + allowed)
+
+    @classmethod
+    def file(cls, path: str, problem: str, cause: object = None) -> ScenarioError:
+        """The file as a whole is unusable: `problem` says why, `cause` is the evidence."""
+        return cls(path, None, cause, problem)
 
 
 class ResultsError(BenchError):

@@ -47,7 +47,8 @@ Stepper = Callable[[Observation], object]
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", default="paper_mm", help="robot (default paper_mm)")
-    p.add_argument("--methods", default="all", help="NAMES: a name, a comma-separated list or all")
+    p.add_argument("--method", "--methods", dest="methods", default="all", metavar="NAMES",
+                   help="NAME, NAME,NAME,... or all (default all)")  # fmt: skip
     p.add_argument(
         "--scenario",
         default="obstacle",

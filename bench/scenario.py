@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import math
 import re
 import tomllib
 from dataclasses import dataclass, field
@@ -18,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mmbench.bench.checker import Checker
 from mmbench.bench.errors import ScenarioError, UsageError
 from mmbench.bench.trajectory import TIMINGS, TRAJECTORY_KINDS, Circle, Line, Reference, Waypoints
 from mmbench.methods.task import Task, TaskObstacle
@@ -118,56 +118,10 @@ class Scenario:
         )
 
 
-# --- validation helpers ------------------------------------------------------------
+# --- parsing, one table at a time ------------------------------------------------
 
 
-class _Checker:
-    def __init__(self, path: str) -> None:
-        self.path = path
-
-    def fail(self, key: str, value: object, allowed: str) -> ScenarioError:
-        return ScenarioError(self.path, key, value, allowed)
-
-    def keys(self, table: dict, prefix: str, allowed: set[str], required: set[str]) -> None:
-        for k in table:
-            if k not in allowed:
-                raise self.fail(
-                    f"{prefix}{k}", table[k], f"unknown key (allowed: {', '.join(sorted(allowed))})"
-                )
-        for k in sorted(required):
-            if k not in table:
-                raise self.fail(f"{prefix}{k}", None, "required key is missing")
-
-    def number(self, v: object, key: str, *, positive: bool = False, nonneg: bool = False) -> float:
-        if isinstance(v, bool) or not isinstance(v, int | float):
-            raise self.fail(key, v, "must be a number")
-        x = float(v)
-        if not math.isfinite(x):
-            raise self.fail(key, v, "must be finite")
-        if positive and x <= 0:
-            raise self.fail(key, v, "must be > 0")
-        if nonneg and x < 0:
-            raise self.fail(key, v, "must be >= 0")
-        return x
-
-    def vector(self, v: object, key: str, n: int | None = 3) -> tuple[float, ...]:
-        if not isinstance(v, list) or (n is not None and len(v) != n):
-            want = f"a list of {n} numbers" if n else "a list of numbers"
-            raise self.fail(key, v, f"must be {want}")
-        return tuple(self.number(x, f"{key}[{i}]") for i, x in enumerate(v))
-
-    def string(self, v: object, key: str) -> str:
-        if not isinstance(v, str):
-            raise self.fail(key, v, "must be a string")
-        return v
-
-    def table(self, v: object, key: str) -> dict:
-        if not isinstance(v, dict):
-            raise self.fail(key, v, "must be a table")
-        return v
-
-
-def _trajectory(c: _Checker, t: dict, duration: float) -> Reference:
+def _trajectory(c: Checker, t: dict, duration: float) -> Reference:
     kind = c.string(t.get("kind"), "trajectory.kind") if "kind" in t else None
     if kind not in TRAJECTORY_KINDS:
         raise c.fail("trajectory.kind", kind, f"allowed: {', '.join(TRAJECTORY_KINDS)}")
@@ -206,15 +160,10 @@ def _trajectory(c: _Checker, t: dict, duration: float) -> Reference:
     return Reference(path=path, duration=duration, timing=timing)
 
 
-def parse_scenario(text: str, source: str) -> Scenario:
-    """Parse and validate the TOML text of a scenario; `source` names it in errors."""
+def _top_level(c: Checker, doc: dict) -> tuple[str, str, float, float]:
+    """The top-level keys: name, robot, duration [s] and dt [s]."""
     from mmbench.robots import ROBOTS, robot_names
 
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(source, "(file)", "(TOML)", f"not valid TOML: {exc}") from None
-    c = _Checker(source)
     top = {"name", "description", "robot", "duration", "dt", "trajectory", "obstacles"}
     top |= {"safety", "initial", "success", "noise"}
     c.keys(doc, "", top, {"name", "robot", "duration", "dt", "trajectory"})
@@ -230,12 +179,14 @@ def parse_scenario(text: str, source: str) -> Scenario:
         raise c.fail("dt", doc["dt"], f"must be <= duration ({duration})")
     if abs(duration / dt - round(duration / dt)) > 1e-9 * max(1.0, duration / dt):
         raise c.fail("dt", doc["dt"], f"must divide duration ({duration}) into whole steps")
-    reference = _trajectory(c, c.table(doc["trajectory"], "trajectory"), duration)
+    return name, robot, duration, dt
 
-    obstacles = []
+
+def _obstacles(c: Checker, doc: dict) -> tuple[Obstacle, ...]:
     raw_obs = doc.get("obstacles", [])
     if not isinstance(raw_obs, list):
         raise c.fail("obstacles", raw_obs, "must be an array of tables ([[obstacles]])")
+    obstacles = []
     for i, o in enumerate(raw_obs):
         key = f"obstacles[{i}]"
         o = c.table(o, key)
@@ -246,25 +197,35 @@ def parse_scenario(text: str, source: str) -> Scenario:
                 c.number(o["radius"], f"{key}.radius", positive=True),
             )
         )
+    return tuple(obstacles)
 
+
+def _ee_radius(c: Checker, doc: dict) -> float:
+    """`[safety]`: the end-effector radius R_E [m]."""
     safety = c.table(doc.get("safety", {}), "safety")
     c.keys(safety, "safety.", {"ee_radius"}, set())
-    ee_radius = c.number(safety.get("ee_radius", 0.1), "safety.ee_radius", nonneg=True)
+    return c.number(safety.get("ee_radius", 0.1), "safety.ee_radius", nonneg=True)
 
-    initial = None
-    if "initial" in doc:
-        ini = c.table(doc["initial"], "initial")
-        c.keys(ini, "initial.", {"base", "arm"}, {"base", "arm"})
-        n_arm = len(ROBOTS[robot].joints)
-        initial = Initial(
-            c.vector(ini["base"], "initial.base"),  # type: ignore[arg-type]
-            c.vector(ini["arm"], "initial.arm", n_arm),
-        )
 
+def _initial(c: Checker, doc: dict, robot: str) -> Initial | None:
+    """`[initial]`, whose arm has one value per joint of the scenario's robot."""
+    from mmbench.robots import ROBOTS
+
+    if "initial" not in doc:
+        return None
+    ini = c.table(doc["initial"], "initial")
+    c.keys(ini, "initial.", {"base", "arm"}, {"base", "arm"})
+    n_arm = len(ROBOTS[robot].joints)
+    return Initial(
+        c.vector(ini["base"], "initial.base"),  # type: ignore[arg-type]
+        c.vector(ini["arm"], "initial.arm", n_arm),
+    )
+
+
+def _success(c: Checker, doc: dict) -> Success:
     succ = c.table(doc.get("success", {}), "success")
-    fields = Success.__dataclass_fields__
-    c.keys(succ, "success.", set(fields), set())
-    success = Success(
+    c.keys(succ, "success.", set(Success.__dataclass_fields__), set())
+    return Success(
         **{
             k: c.number(
                 v,
@@ -275,9 +236,32 @@ def parse_scenario(text: str, source: str) -> Scenario:
             for k, v in succ.items()
         }
     )
+
+
+def _noise(c: Checker, doc: dict) -> Noise:
     raw_noise = c.table(doc.get("noise", {}), "noise")
     c.keys(raw_noise, "noise.", set(Noise.__dataclass_fields__), set())
-    noise = Noise(**{k: c.number(v, f"noise.{k}", nonneg=True) for k, v in raw_noise.items()})
+    return Noise(**{k: c.number(v, f"noise.{k}", nonneg=True) for k, v in raw_noise.items()})
+
+
+def parse_scenario(text: str, source: str) -> Scenario:
+    """Parse and validate the TOML text of a scenario; `source` names it in errors.
+
+    The tables are checked in file order (top level, trajectory, obstacles, safety,
+    initial, success, noise), so a file with several mistakes reports the first.
+    """
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError.file(source, f"not valid TOML: {exc}", exc) from None
+    c = Checker(source)
+    name, robot, duration, dt = _top_level(c, doc)
+    reference = _trajectory(c, c.table(doc["trajectory"], "trajectory"), duration)
+    obstacles = _obstacles(c, doc)
+    ee_radius = _ee_radius(c, doc)
+    initial = _initial(c, doc, robot)
+    success = _success(c, doc)
+    noise = _noise(c, doc)
     description = c.string(doc.get("description", ""), "description")
     return Scenario(
         name=name,
@@ -286,7 +270,7 @@ def parse_scenario(text: str, source: str) -> Scenario:
         duration=duration,
         dt=dt,
         reference=reference,
-        obstacles=tuple(obstacles),
+        obstacles=obstacles,
         ee_radius=ee_radius,
         initial=initial,
         success=success,
@@ -309,15 +293,14 @@ def load_scenario_file(path: Path) -> Scenario:
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise ScenarioError(
-            str(path),
-            "(file)",
+        raise ScenarioError.file(
             str(path),
             f"cannot read: {exc.strerror} (a scenario is a path to a .toml file or one of: "
             f"{', '.join(scenario_names())})",
+            exc,
         ) from None
-    except UnicodeDecodeError:
-        raise ScenarioError(str(path), "(file)", str(path), "not UTF-8 text") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError.file(str(path), "not UTF-8 text", exc) from None
     return parse_scenario(text, display_path(path) if path.is_absolute() else str(path))
 
 

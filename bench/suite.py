@@ -11,17 +11,12 @@ import pandas as pd
 from tqdm import tqdm
 
 from mmbench.bench.errors import UsageError
+from mmbench.bench.options import split_names
 from mmbench.bench.results import load_runs, save_runs, save_trace
 from mmbench.bench.results.schema import COLUMNS
 from mmbench.bench.runner import RunSpec, execute
 from mmbench.bench.scenario import Scenario, load_scenario, scenario_names
-from mmbench.methods.registry import (
-    METHODS,
-    available_methods,
-    get_entry,
-    make_settings,
-    method_class,
-)
+from mmbench.methods.registry import METHODS, availability, get_entry, make_settings, method_class
 from mmbench.robots import get_spec
 
 # `bench run`'s summary: column -> the unit shown (None: as stored); headers from the schema
@@ -32,10 +27,16 @@ SUMMARY_COLUMNS: dict[str, str | None] = dict.fromkeys(
 
 
 def resolve_methods(value: str) -> list[str]:
-    from mmbench.bench.cli import split_names
-
+    """NAMES of methods; `all` is every available one, and each one left out (an optional
+    extra is not installed) is named on stderr with its install hint."""
     if value.strip() == "all":
-        return available_methods()
+        names = []
+        for name, why in availability().items():
+            if why is None:
+                names.append(name)
+            else:
+                print(f"bench: note: skipping {why}", file=sys.stderr)
+        return names
     names = split_names(value, sorted(METHODS), "method")
     for n in names:
         get_entry(n)
@@ -44,27 +45,31 @@ def resolve_methods(value: str) -> list[str]:
 
 
 def resolve_scenarios(value: str) -> list[Scenario]:
-    from mmbench.bench.cli import split_names
-
     return [load_scenario(n) for n in split_names(value, scenario_names(), "scenario")]
 
 
 def method_settings(overrides: dict[str, str], methods: list[str]) -> dict[str, Any]:
     """Each selected method's settings object, parsed and coerced once from the `--set`
-    values: `KEY=V` applies to every selected method (and must be valid for each),
-    `METHOD.KEY=V` to that method only."""
+    values.
+
+    `KEY=V` applies to every selected method, and KEY must be a setting of each of them
+    (else a usage error naming the method and its valid keys).  `METHOD.KEY=V` (split at
+    the first dot) applies to METHOD only, which must be selected; it wins over an
+    unscoped `KEY=V`, whatever their order on the command line.
+    """
     per: dict[str, dict[str, Any]] = {m: {} for m in methods}
+    scoped = [(key, val) for key, val in overrides.items() if "." in key]
     for key, val in overrides.items():
-        if "." in key:
-            m, k = key.split(".", 1)
-            if m not in per:
-                raise UsageError(
-                    f"--set {key}={val}: method {m!r} is not selected ({', '.join(methods)})"
-                )
-            per[m][k] = val
-        else:
+        if "." not in key:
             for m in methods:
                 per[m][key] = val
+    for key, val in scoped:
+        m, k = key.split(".", 1)
+        if m not in per:
+            raise UsageError(
+                f"--set {key}={val}: method {m!r} is not selected ({', '.join(methods)})"
+            )
+        per[m][k] = val
     # every key and value is checked here, before any run starts
     return {m: make_settings(m, per[m]) for m in methods}
 

@@ -1,6 +1,7 @@
 """Scenario files: every shipped one parses; every kind of mistake is a clear error."""
 
 import math
+import tomllib
 
 import numpy as np
 import pytest
@@ -107,12 +108,23 @@ def test_missing_required_key_and_bad_obstacle():
 
 
 def test_unreadable_and_invalid_toml(tmp_path):
-    with pytest.raises(ScenarioError, match="cannot read"):
-        load_scenario_file(tmp_path / "missing.toml")
+    """A problem with the whole file reads `file: problem`, the cause kept as evidence."""
+    missing = tmp_path / "missing.toml"
+    with pytest.raises(ScenarioError) as info:
+        load_scenario_file(missing)
+    assert str(info.value).startswith(f"{missing}: cannot read: No such file or directory (")
+    assert info.value.key is None and isinstance(info.value.value, FileNotFoundError)
     p = tmp_path / "broken.toml"
     p.write_text("name = \n")
-    with pytest.raises(ScenarioError, match="not valid TOML"):
+    with pytest.raises(ScenarioError) as info:
         load_scenario_file(p)
+    assert str(info.value).startswith(f"{p}: not valid TOML: Invalid value (at line 1")
+    assert info.value.key is None and isinstance(info.value.value, tomllib.TOMLDecodeError)
+    p.write_bytes(b"name = '\xff'\n")
+    with pytest.raises(ScenarioError, match=r"broken.toml: not UTF-8 text$"):
+        load_scenario_file(p)
+    for err in ("(file)", "(TOML)"):
+        assert err not in str(info.value)
     with pytest.raises(UsageError, match="unknown scenario 'nope'"):
         load_scenario("nope")
 
@@ -146,3 +158,24 @@ def test_explicit_start_outside_the_joint_limits_is_an_error():
         ScenarioError, match=r"arm.toml: initial.arm\[1\] = 9.0: outside joint 'theta2'"
     ):
         initial_state(sc, load_robot("paper_mm"))
+
+
+def test_parsing_is_checked_in_file_order():
+    """The first mistake in file order is the one reported (the parser is split by
+    table; the order of the checks is part of its behaviour)."""
+    text = GOOD.replace("dt = 0.01", "dt = -1") + "[safety]\nee_radius = -1\n"
+    with pytest.raises(ScenarioError, match="dt = -1: must be > 0"):
+        parse_scenario(text, "x.toml")
+    text = GOOD + "[[obstacles]]\ncenter = [1, 2]\nradius = 0.1\n[noise]\njoints = -1\n"
+    with pytest.raises(
+        ScenarioError, match=r"obstacles\[0\].center = \[1, 2\]: must be a list of 3"
+    ):
+        parse_scenario(text, "x.toml")
+
+
+def test_the_digest_is_of_the_file_text():
+    import hashlib
+
+    sc = parse_scenario(GOOD, "t.toml")
+    assert sc.sha256 == hashlib.sha256(GOOD.encode()).hexdigest()
+    assert parse_scenario(GOOD + "# a comment\n", "t.toml").sha256 != sc.sha256
