@@ -14,12 +14,10 @@ from mmbench.bench import metrics
 from mmbench.bench.errors import ResultsError
 from mmbench.bench.results import perf_file, rows, schema, traces
 from mmbench.bench.results.runs_file import RUNS_FILE, load_runs, read_runs_file, save_runs
-from mmbench.bench.results.scenario_doc import doc_robot, from_doc, legacy_doc, to_doc
+from mmbench.bench.results.scenario_doc import doc_robot, from_doc, to_doc
 from mmbench.bench.runner import run
 from mmbench.bench.scenario import (
-    SCENARIO_DIR,
     load_scenario,
-    load_scenario_file,
     scenario_for_robot,
     scenario_names,
 )
@@ -92,20 +90,7 @@ def test_a_row_records_its_resolved_scenario(obstacle_run):
     assert [tuple(o["center"]) for o in doc["obstacles"]] == [o.center for o in sc.obstacles]
 
 
-def test_an_old_row_gets_its_scenario_copy_only_from_the_file_it_recorded(tmp_path):
-    sc = load_scenario("obstacle")
-    assert legacy_doc("obstacle", sc.source, sc.sha256, sc.robot) == to_doc(sc)
-    assert legacy_doc("obstacle", sc.source, "0" * 64, sc.robot) == ""  # the file changed since
-    assert legacy_doc("obstacle", sc.source, "", sc.robot) == ""
-    # a file elsewhere with the recorded digest is that scenario (and none other is)
-    edited = tmp_path / "obstacle.toml"
-    text = (SCENARIO_DIR / "obstacle.toml").read_text()
-    edited.write_text(text.replace("radius = 0.2", "radius = 0.3"))
-    doc = legacy_doc("obstacle", str(edited), load_scenario_file(edited).sha256, sc.robot)
-    assert json.loads(doc)["obstacles"][0]["radius"] == 0.3
-
-
-def test_a_runs_csv_from_before_scenario_doc_is_read_and_filled(obstacle_run, tmp_path):
+def test_a_runs_csv_from_before_scenario_doc_is_read_with_it_empty(obstacle_run, tmp_path):
     row = dict(obstacle_run.row)
     stale = dict(row, run_id="stale0000000", seed=1, scenario_sha256="f" * 64)
     save_runs(tmp_path, pd.DataFrame([row, stale]))
@@ -114,8 +99,7 @@ def test_a_runs_csv_from_before_scenario_doc_is_read_and_filled(obstacle_run, tm
     runs, lacking = read_runs_file(tmp_path)
     assert set(lacking) == {"scenario_doc", "obstacle_active_rate"}
     by = runs.set_index("run_id")
-    assert by.loc[row["run_id"], "scenario_doc"] == row["scenario_doc"]
-    assert by.loc["stale0000000", "scenario_doc"] == ""
+    assert (by["scenario_doc"] == "").all()  # no scenario file is read to fill it
     assert np.isnan(by["obstacle_active_rate"]).all()
     assert len(load_runs(tmp_path)) == 2
 

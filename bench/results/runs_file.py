@@ -17,7 +17,6 @@ import pandas as pd
 
 from mmbench.bench.errors import ResultsError
 from mmbench.bench.results.meta_file import write_meta
-from mmbench.bench.results.scenario_doc import legacy_doc
 from mmbench.bench.results.schema import CONTRACT_COLUMNS, SCHEMA
 
 RUNS_FILE = "runs.csv"
@@ -60,16 +59,6 @@ def _fill_lacking(df: pd.DataFrame, col: str) -> None:
     """An extension column a file predates, filled as that file's rows would have it."""
     if col == "steps_planned" and "steps" in df.columns:
         df[col] = df["steps"]
-    elif col == "scenario_doc" and "scenario_sha256" in df.columns:
-
-        def cell(r: pd.Series, key: str) -> str:
-            return "" if pd.isna(r.get(key)) else str(r.get(key))
-
-        df[col] = [
-            legacy_doc(cell(r, "scenario"), cell(r, "scenario_source"),
-                       cell(r, "scenario_sha256"), cell(r, "robot"))
-            for _, r in df.iterrows()
-        ]  # fmt: skip
     else:
         df[col] = {"float64": np.nan, "int64": 0, "bool": False}.get(SCHEMA[col], "")
 
@@ -78,8 +67,8 @@ def read_runs_file(out_dir: Path) -> tuple[pd.DataFrame, tuple[str, ...]]:
     """`runs.csv` as typed rows, and the extension columns it lacked.
 
     A file written before an extension column was added is still read, that column
-    filled empty (NaN, 0, False or ""; `steps_planned` from `steps`; `scenario_doc` from
-    the scenario file only if its sha256 is the recorded one), so old results can be
+    filled empty (NaN, 0, False or ""; `steps_planned` from `steps`; `scenario_doc` empty: no
+    scenario file is read, and the report draws no obstacles for such rows), so old results can be
     merged into, reported and compared; a missing contract column is a `ResultsError`.
     """
     path = Path(out_dir) / RUNS_FILE

@@ -3,8 +3,8 @@ with the scenario file's keys, so that the report draws what was run without rea
 scenario file (which may have changed or gone since).
 
 `to_doc(sc)` writes it, `from_doc(text)` turns it back into an equal `Scenario`.
-`legacy_doc` fills the column for a row written before it existed, but only from a file
-whose sha256 is the one the row recorded: the very scenario that was run, or nothing.
+A row written before the column existed has it empty: the report then draws no obstacles
+and says so, and no scenario file is read in its place.
 """
 
 from __future__ import annotations
@@ -12,19 +12,15 @@ from __future__ import annotations
 import dataclasses
 import json
 from functools import cache
-from pathlib import Path
 from typing import Any
 
-from mmbench.bench.errors import BenchError, ResultsError
+from mmbench.bench.errors import ResultsError
 from mmbench.bench.scenario import (
-    SCENARIO_DIR,
     Initial,
     Noise,
     Obstacle,
     Scenario,
     Success,
-    load_scenario_file,
-    scenario_for_robot,
 )
 from mmbench.bench.trajectory import Circle, Line, Reference, Waypoints
 
@@ -83,32 +79,6 @@ def from_doc(text: str, source: str = "", sha256: str = "") -> Scenario:
         )
     except (ValueError, KeyError, TypeError, AttributeError) as exc:
         raise ResultsError(f"scenario_doc is not a scenario: {type(exc).__name__}: {exc}") from None
-
-
-@cache
-def _file_with_sha(name: str, source: str, sha256: str) -> Scenario | None:
-    root = SCENARIO_DIR.parent.parent  # shipped sources are recorded relative to it
-    candidates = [Path(source), root / source] if source else []
-    candidates.append(SCENARIO_DIR / f"{name}.toml")
-    for path in candidates:
-        if not path.is_file():
-            continue
-        try:
-            sc = load_scenario_file(path)
-        except BenchError:
-            continue
-        if sc.sha256 == sha256:
-            return sc
-    return None
-
-
-def legacy_doc(name: str, source: str, sha256: str, robot: str) -> str:
-    """The doc a row from before the column would have recorded, or "" when no file with
-    the recorded sha256 is found (the report then draws no obstacles)."""
-    if not sha256:
-        return ""
-    sc = _file_with_sha(name, source, sha256)
-    return "" if sc is None else to_doc(scenario_for_robot(sc, robot))
 
 
 @cache
