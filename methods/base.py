@@ -17,6 +17,7 @@ from mmbench.robots.model import Robot
 
 __all__ = ["Array", "Command", "Method", "Observation", "Settings", "settings_dict"]
 
+
 @dataclass(frozen=True)
 class Observation:
     """What a method sees at step k.
@@ -31,6 +32,7 @@ class Observation:
     t: float
     state: Array
 
+
 @dataclass(frozen=True)
 class Command:
     """A method's output for one step.
@@ -43,9 +45,11 @@ class Command:
     u: Array
     info: dict[str, float] = field(default_factory=dict)
 
+
 @dataclass(frozen=True)
 class Settings:
     """Base of every method's settings: a frozen dataclass of scalars with defaults."""
+
 
 class Method(abc.ABC):
     """Base class of every method.
@@ -68,6 +72,7 @@ class Method(abc.ABC):
     def step(self, obs: Observation) -> Command:
         """Command for step `obs.k` at time `obs.t`; the task given to `reset` holds
         the reference (readable at any time) and the obstacles."""
+
 
 def settings_dict(settings: Any) -> dict[str, Any]:
     return dataclasses.asdict(settings)

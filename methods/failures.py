@@ -27,9 +27,7 @@ class FailureCounter:
         """Record a failed solve; `detail` (the last status) ends the message."""
         self.count += 1
         if self.count >= self.limit:
-            raise SolverFailure(
-                f"{self.prefix}{self.count} consecutive failed solves ({detail})"
-            )
+            raise SolverFailure(f"{self.prefix}{self.count} consecutive failed solves ({detail})")
 
     def succeeded(self) -> None:
         self.count = 0

@@ -114,14 +114,20 @@ def _coerce(cls_name: str, key: str, raw: Any, default: Any) -> Any:
         try:
             return int(raw)
         except (TypeError, ValueError):
-            raise MethodConfigError(f"setting {key}={raw!r} for {cls_name}: must be an integer") from None
+            raise MethodConfigError(
+                f"setting {key}={raw!r} for {cls_name}: must be an integer"
+            ) from None
     if isinstance(default, float):
         try:
             value = float(raw)
         except (TypeError, ValueError):
-            raise MethodConfigError(f"setting {key}={raw!r} for {cls_name}: must be a number") from None
+            raise MethodConfigError(
+                f"setting {key}={raw!r} for {cls_name}: must be a number"
+            ) from None
         if not math.isfinite(value):
-            raise MethodConfigError(f"setting {key}={raw!r} for {cls_name}: must be a finite number")
+            raise MethodConfigError(
+                f"setting {key}={raw!r} for {cls_name}: must be a finite number"
+            )
         return value
     return str(raw)
 
@@ -141,7 +147,9 @@ def make_settings(name: str, overrides: dict[str, Any] | None = None) -> Any:
         for key, raw in source.items():
             if key not in defaults:
                 valid = ", ".join(sorted(defaults)) or "(none)"
-                raise MethodConfigError(f"unknown setting {key!r} for method {name!r} (valid: {valid})")
+                raise MethodConfigError(
+                    f"unknown setting {key!r} for method {name!r} (valid: {valid})"
+                )
             values[key] = _coerce(name, key, raw, defaults[key])
     try:
         return settings_cls(**values)
