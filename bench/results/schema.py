@@ -2,7 +2,7 @@
 
 `RUNS` is `runs.csv` (DESIGN.md's contract columns first, in the contract's order, then
 the extensions; a new column goes at the end), `PERF` is `perf.csv`.  The readers' dtypes,
-the report's headers, `bench run`'s summary and the README's column table
+the report's headers, `bench run`'s summary and the column table in docs/runs_csv.md
 (`schema_markdown`) all come from here.
 """
 
@@ -23,7 +23,7 @@ class Column:
         name: The CSV header.
         dtype: pandas dtype on load: string, int64, float64 or bool.
         unit: SI unit of the stored value ("" for none: names, counts, fractions).
-        meaning: One line for the README and the report.
+        meaning: One line for docs/runs_csv.md and the report.
         label: Short human header; tables append the shown unit in brackets.
     """
 

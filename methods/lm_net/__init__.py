@@ -16,7 +16,7 @@ shared plant.
 - obstacle cost alpha (exp(-beta d) - exp(-beta R_d)) inside the detection sphere
   R_d = R_o + R_E: shifted so it does not jump where the sphere is entered.
 Three additions the paper does not have, each because the rule above failed without it
-(README.md, "lm_net", has the figures):
+(docs/methods/lm_net.md has the figures):
 - the obstacle term enters the LM step by its first-order model, switched where the
   step crosses the sphere (`learning.LmRule._obstacle_step`): Gauss-Newton alone never
   sees an obstacle from outside, and every step into the sphere was rejected until the
