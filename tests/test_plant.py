@@ -39,19 +39,23 @@ def test_exact_arc_matches_fine_rk4():
     )
 
 
-def test_base_never_slips_sideways():
+def test_plant_base_step_is_the_no_slip_unicycle_integrated_independently():
+    """Each plant step lands where a fine RK4 integration of the no-slip unicycle
+    (x' = v cos phi, y' = v sin phi, phi' = omega) takes the clipped input.  A sideways
+    slip (a chord off the mid-heading, a missing sinc factor) or integrating an unclipped
+    rate moves the pose by >= 1e-6 m here; RK4 over 20 sub-steps agrees to ~1e-15."""
     robot = load_robot("paper_mm")
-    plant = Plant(robot.limits)
+    lim = robot.limits
+    plant = Plant(lim)
     rng = np.random.default_rng(1)
     s = robot.state([0, 0, 0.2], robot.home)
-    for _ in range(500):
+    for _ in range(200):
         u = rng.uniform(-3, 3, robot.nu)
+        v, omega = np.clip(u[:2], lim.u_lower[:2], lim.u_upper[:2])
         nxt = plant.step(s, u, 0.01).state
-        # displacement seen in the mid-heading frame has no lateral component
-        d = nxt[:2] - s[:2]
-        mid = 0.5 * (s[2] + nxt[2])
-        lateral = -np.sin(mid) * d[0] + np.cos(mid) * d[1]
-        assert abs(lateral) < 1e-15
+        np.testing.assert_allclose(
+            nxt[:3], rk4_unicycle(s[:3], v, omega, 0.01, n=20), rtol=0, atol=1e-12
+        )
         s = nxt
 
 
@@ -69,6 +73,8 @@ def test_saturation_and_clamping_are_counted():
     assert clamp.joint_clamped.tolist() == [False, True, False]
     assert clamp.state[4] == robot.limits.q_upper[1]
     assert clamp.saturated
+    # the rate reported as applied is the one that stopped the joint on its limit
+    assert clamp.u_applied[3] == pytest.approx(1e-4 / 0.01, rel=1e-6)
 
 
 def test_a_saturated_step_integrates_the_applied_input_not_the_command():
