@@ -21,7 +21,8 @@ from mmbench.methods.lm_net import (
 from mmbench.methods.lm_net.control import Heading
 from mmbench.methods.lm_net.network import ONES, Inputs, OperationNet, Weights
 from mmbench.methods.lm_net.objective import Sphere, cost, output_error
-from mmbench.robots.model import load_robot
+from mmbench.robots import ROBOTS
+from mmbench.robots.model import Robot, load_robot
 
 L1, L2, L3 = 0.6, 0.5, 0.5
 H = 1e-6  # central-difference step
@@ -318,9 +319,38 @@ def test_domain_guard_fires_outside_0_pi(theta):
     check_domain(Inputs(1.0, 1.0, -1.0, 1.0, 1.0), "test")  # inside: no error
 
 
-def test_geometry_is_read_from_the_model_and_checked_at_reset():
+def _paper_robot_with_upper_arm(l2: float) -> Robot:
+    """A private copy of paper_mm (the shared model stays as it is) whose upper arm, the
+    theta2 -> theta3 offset, is `l2` [m] long."""
+    robot = Robot(ROBOTS["paper_mm"])
+    placement = robot.model.jointPlacements[4]
+    placement.translation = np.array([l2, 0.0, 0.0])
+    robot.model.jointPlacements[4] = placement
+    robot.data = robot.model.createData()
+    return robot
+
+
+def test_geometry_is_read_from_the_model_and_checked_at_reset(monkeypatch):
     g = paper_geometry(load_robot("paper_mm"))
     assert (g.d, g.l1, g.l2, g.l3) == (0.3, 0.6, 0.5, 0.5)
+    # read, not assumed: a longer upper arm in the model is the network's l2, and reset
+    # on that robot passes its own check (the network equals Pinocchio at the start)
+    sc = load_scenario("line")
+    long_arm = _paper_robot_with_upper_arm(0.55)
+    s0 = initial_state(sc, long_arm)
+    m = LmNet(LmNetSettings())
+    m.reset(long_arm, sc.task(), s0.copy())
+    assert m.geometry.l2 == 0.55
+    np.testing.assert_allclose(
+        outputs(m.net, inputs(m, s0), ONES), long_arm.ee_position(s0), atol=1e-12
+    )
+    # checked at reset: a geometry that disagrees with the model (here the paper's
+    # printed l2 = 0.5 on the 0.55 m robot) is refused before the first step
+    import mmbench.methods.lm_net.method as lm_method
+
+    monkeypatch.setattr(lm_method, "paper_geometry", lambda robot: g)
+    with pytest.raises(OutOfDomain, match="differs from the robot's end-effector position"):
+        LmNet(LmNetSettings()).reset(long_arm, sc.task(), s0.copy())
 
 
 @pytest.mark.parametrize("method", ["lm_net", "lm_net_paper"])
