@@ -368,11 +368,14 @@ def test_a_start_state_outside_the_domain_is_an_error_row():
 
 # --- the rules end to end --------------------------------------------------------------
 def test_lm_net_tracks_the_line_and_lm_net_paper_diverges():
+    # bounds 1.25 x the values measured on 2026-12-15 (RMS 0.278 mm, final 0.026 mm):
+    # two iterations per step instead of five track 8 x worse and must not pass
     good = run("lm_net", load_scenario("line")).row
-    assert good["status"] == "ok" and good["rms_error_m"] < 3e-3 and good["final_error_m"] < 2e-3
+    assert good["status"] == "ok"
+    assert good["rms_error_m"] < 3.5e-4 and good["final_error_m"] < 3.3e-5
     bad = run("lm_net_paper", load_scenario("line")).row
     assert bad["status"] == "diverged"
-    assert bad["message"].startswith("step ")
+    assert bad["message"].startswith("step ") and "the learning rule raised E_p" in bad["message"]
 
 
 def test_settings_are_validated():
@@ -388,7 +391,8 @@ def test_local_frame_lifts_the_theta_domain_limit():
     """frame = "local" keeps theta = pi/2 inside the network: the reversed line, out of
     the world-frame domain from its first step, is tracked."""
     row = run("lm_net", load_scenario("line_reversed"), overrides={"frame": "local"}).row
-    assert row["status"] == "ok" and row["rms_error_m"] < 1e-3
+    # 1.25 x the measured RMS 0.191 mm and final 0.055 mm
+    assert row["status"] == "ok" and row["rms_error_m"] < 2.4e-4 and row["final_error_m"] < 7e-5
 
 
 def test_reference_recursion_restarts_from_the_measurement_when_the_robot_is_far():

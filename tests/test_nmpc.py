@@ -194,7 +194,9 @@ def test_forced_failure_through_a_setting_ends_as_solver_failure():
 def test_tracks_a_line_slice(variant):
     row = run(variant, _slice("line", 1.0)).row
     assert row["status"] == "ok" and row["fallback_steps"] == 0
-    assert row["rms_error_m"] < 1e-4
+    # 3 x the measured 0.042 um (solver-noise sized); the old 0.1 mm bound let a tracking
+    # weight ten times too small (0.42 um) pass
+    assert row["rms_error_m"] < 1.25e-7 and row["final_error_m"] < 2.1e-7
 
 
 def test_wrong_qp_steps_are_retried_not_accepted(monkeypatch):

@@ -18,10 +18,12 @@ from mmbench.methods.registry import make_method  # noqa: E402
 from mmbench.robots.model import load_robot  # noqa: E402
 
 
-def test_tracks_the_line_within_a_millimetre():
+def test_tracks_the_line_within_its_measured_error():
+    # 1.25 x the values measured on 2026-12-15 (RMS 3.2 um, final 4.7 um); the old bound
+    # of 1 mm let a damping ten times too large (RMS 6.2 um) pass
     row = run("pink_ik", load_scenario("line")).row
     assert row["status"] == "ok"
-    assert row["rms_error_m"] <= 1e-3
+    assert row["rms_error_m"] <= 4.0e-6 and row["final_error_m"] <= 5.9e-6
 
 
 def test_the_base_never_slides_sideways_and_u_is_pinks_velocity(monkeypatch):
@@ -76,6 +78,22 @@ def test_failed_solves_fall_back_to_zero_then_end_as_solver_failure(monkeypatch)
     assert res.row["status"] == "solver_failure"
     assert res.row["fallback_steps"] == 2
     np.testing.assert_array_equal(res.trace["u_v"].iloc[1:].to_numpy(), 0.0)
+
+
+def test_only_consecutive_failures_end_the_run(monkeypatch):
+    """Four failed solves in pairs, limit 3: a good solve in between resets the count."""
+    real, calls = pink_ik.pink.solve_ik, {"n": 0}
+
+    def flaky(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] in (20, 21, 40, 41):
+            raise NoSolutionFound(None, None)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(pink_ik.pink, "solve_ik", flaky)
+    res = run("pink_ik", load_scenario("line"), overrides={"max_failures": 3})
+    assert res.row["status"] == "ok", res.row["message"]
+    assert res.row["fallback_steps"] == 4
 
 
 @pytest.mark.parametrize("beyond", [0.005, 0.1])

@@ -180,24 +180,26 @@ def test_forced_solver_failure_falls_back_then_ends_as_solver_failure():
 
 def test_a_transient_failure_falls_back_to_zero_and_the_run_recovers(monkeypatch):
     sc = load_scenario("line")
-    method = make_method("qp_ik")
+    method = make_method("qp_ik", {"max_failures": 3})
     real = method.solve
     calls = {"n": 0}
 
     def flaky():
         calls["n"] += 1
-        if calls["n"] in (20, 21):
+        if calls["n"] in (20, 21, 40, 41):
             return None, 3.0, 1.0
         return real()
 
     monkeypatch.setattr(method, "solve", flaky)
+    # four failures in all but never three in a row: a good solve resets the count
     res = run("qp_ik", sc, method=method)
-    assert res.row["status"] == "ok"
-    assert res.row["fallback_steps"] == 2
+    assert res.row["status"] == "ok", res.row["message"]
+    assert res.row["fallback_steps"] == 4
     fb = res.trace[res.trace["info_fallback"] == 1.0]
-    assert fb["k"].tolist() == [20, 21]
+    assert fb["k"].tolist() == [20, 21, 40, 41]
     assert (fb[[c for c in res.trace.columns if c.startswith("u_")]].to_numpy() == 0.0).all()
-    assert res.row["rms_error_m"] < 1e-3
+    # back on the path: the final error is the undisturbed run's (18.0 um) within 1.25 x
+    assert res.row["final_error_m"] < 2.25e-5
 
 
 def test_unknown_solver_is_a_usage_error_listing_the_backends():
