@@ -182,6 +182,24 @@ def test_failed_solves_fall_back_to_the_shifted_plan_then_end_the_run(variant, m
         np.testing.assert_allclose(cmds[k].u, plans[k - 1].inputs[jmap[0]], atol=1e-12)
 
 
+def test_only_consecutive_failures_end_the_run(monkeypatch):
+    """Four failed solves in pairs, limit 3: a good solve in between resets the count."""
+    orig = Nmpc._accepted
+
+    def accepted(self, stats):
+        return orig(self, stats) and self._steps_seen not in (10, 11, 20, 21)
+
+    def step(self, obs, _orig=Nmpc.step):
+        self._steps_seen = obs.k
+        return _orig(self, obs)
+
+    monkeypatch.setattr(Nmpc, "_accepted", accepted)
+    monkeypatch.setattr(Nmpc, "step", step)
+    row = run("nmpc", _slice("line", 0.3), overrides={"max_failures": 3}).row
+    assert row["status"] == "ok", row["message"]
+    assert row["fallback_steps"] == 4
+
+
 def test_forced_failure_through_a_setting_ends_as_solver_failure():
     """IPOPT allowed one iteration cannot converge: fallbacks, then solver_failure."""
     row = run("nmpc_ipopt", _slice("line", 0.5), overrides={"ipopt_max_iter": 1}).row
