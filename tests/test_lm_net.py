@@ -226,13 +226,16 @@ def test_corrected_training_never_raises_E_p_and_keeps_mu_above_its_floor():
 @pytest.mark.parametrize("rule", ["corrected", "paper"])
 def test_mu_rule_per_iteration(rule):
     """Corrected: improvement -> mu * 0.95 (floor mu0), failure -> mu * 1.05 and the step
-    is rejected.  Printed: improvement -> mu * 1.05, failure -> mu * 0.95, no rejection."""
+    is rejected.  Printed: improvement -> mu * 1.05, failure -> mu * 0.95, no rejection.
+    The printed rule climbs E_p from almost any reference a few cm away: only references
+    metres away (scale 3 m) give it improving steps too, so both of its branches run."""
     rng = np.random.default_rng(7)
+    scale = 0.3 if rule == "corrected" else 3.0
     m, s0 = make(rule, iterations=1, **({} if rule == "paper" else {"reach_limit": False}))
     q0 = inputs(m, s0)
     seen = set()
     for _ in range(60):
-        r = tuple(np.array(kinematics(q0)) + rng.normal(scale=0.3, size=3))
+        r = tuple(np.array(kinematics(q0)) + rng.normal(scale=scale, size=3))
         mu = m.rule.mu = float(10.0 ** rng.uniform(-3.0, 1.0))
         w, n, E, E_start = m.rule.train(q0, r, ONES, m.obstacles, heading(s0))
         improved = E < E_start
@@ -244,8 +247,7 @@ def test_mu_rule_per_iteration(rule):
         else:
             want = mu * 1.05 if improved else mu * 0.95
         assert m.rule.mu == pytest.approx(want, rel=1e-12)
-    if rule == "corrected":
-        assert seen == {True, False}  # both branches exercised
+    assert seen == {True, False}  # both branches exercised, for either rule
 
 
 def test_obstacle_cost_is_continuous_at_the_detection_sphere_only_when_corrected():
