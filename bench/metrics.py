@@ -126,12 +126,17 @@ def metric_columns(trace: pd.DataFrame, scenario: Scenario) -> dict[str, float]:
     return out
 
 
-def is_success(row: dict, scenario: Scenario) -> bool:
-    """Status ok and the scenario's thresholds met (the obstacle one only with obstacles)."""
-    s = scenario.success
+def success_columns(row: dict, scenario: Scenario) -> dict[str, object]:
+    """`success` (status ok and every criterion of `Success.criteria` met) and
+    `success_reason`: "" for a success, else what failed, e.g. "clearance 76.3 mm <
+    99 mm (R_E - 1 mm)".  The row's metric columns must be filled already."""
     if row["status"] != "ok":
-        return False
-    ok = row["rms_error_m"] <= s.rms_error_m and row["final_error_m"] <= s.final_error_m
-    if scenario.obstacles:
-        ok = ok and row["min_obstacle_distance_m"] >= s.min_obstacle_distance_m
-    return bool(ok)
+        return {"success": False, "success_reason": f"status {row['status']}"}
+    crits = scenario.success.criteria(bool(scenario.obstacles), scenario.ee_radius)
+    missed = []
+    for c in crits:
+        value = float(row[c.column])
+        ok = value >= c.bound if c.at_least else value <= c.bound
+        if not ok:  # a NaN metric is never a pass
+            missed.append(c.describe(value))
+    return {"success": not missed, "success_reason": "; ".join(missed)}

@@ -54,10 +54,7 @@ def scenario_text(name: str, g: Geometry, rows: pd.DataFrame) -> str:
     if sc is None:
         dt = ", ".join(sorted({f"{d:g}" for d in rows["dt_s"]}))
         return f"dt = {dt} s. {g.note}"
-    s = sc.success
-    crit = f"RMS error <= {s.rms_error_m * 1e3:g} mm, final error <= {s.final_error_m * 1e3:g} mm"
-    if sc.obstacles:
-        crit += f", min obstacle distance >= {s.min_obstacle_distance_m:g} m"
+    crit = ", ".join(c.describe() for c in sc.success.criteria(bool(sc.obstacles), sc.ee_radius))
     obst = (f"{len(sc.obstacles)} obstacle(s), R_E = {sc.ee_radius:g} m" if sc.obstacles
             else "no obstacles")  # fmt: skip
     desc = sc.description.rstrip(".")

@@ -1,6 +1,6 @@
 """A run's `runs.csv` row, assembled in one place: who ran (identity), how it ended
 (outcome), what it ran (scenario), what it measured (`metrics.metric_columns`), the
-verdict (`metrics.is_success`) and where it came from (provenance).
+verdict (`metrics.success_columns`) and where it came from (provenance).
 
 The row must have exactly the schema's columns: a metric without its schema entry, or a
 schema entry nothing fills, is an error here, not a silently empty column.
@@ -87,7 +87,7 @@ def build_row(who: Identity, outcome: Outcome, sc: Scenario, trace: pd.DataFrame
         **metrics.metric_columns(trace, sc),
         **provenance_columns(),
     }
-    row["success"] = metrics.is_success(row, sc)
+    row.update(metrics.success_columns(row, sc))
     unknown, unfilled = set(row) - set(SCHEMA), set(SCHEMA) - set(row)
     if unknown or unfilled:
         raise ResultsError(f"row columns differ from the schema: not in it {sorted(unknown)}, "

@@ -22,7 +22,7 @@ from mmbench.bench.results.schema import CONTRACT_COLUMNS, SCHEMA
 RUNS_FILE = "runs.csv"
 STATUSES = ("ok", "diverged", "solver_failure", "error")
 KEY = ("method", "settings", "scenario", "robot", "seed")
-_STRING_FILLED = ("message", "scenario_doc")  # empty, never NA: "" is their "none"
+_STRING_FILLED = ("message", "scenario_doc", "success_reason")  # empty, never NA: "" is their "none"
 
 
 def run_id(method: str, settings: str, scenario: str, robot: str, seed: int) -> str:

@@ -64,7 +64,9 @@ RUNS: tuple[Column, ...] = (
     _c("robot", "string", "", "robot the run was made on"),
     _c("seed", "int64", "", "seed of the run (measurement noise, family instance)"),
     _c("status", "string", "", "ok, diverged, solver_failure or error"),
-    _c("success", "bool", "", "status ok and the scenario's success thresholds met"),
+    _c("success", "bool", "",
+       "status ok, tail and final error within thresholds and, with obstacles, clearance "
+       ">= R_E - 1 mm (RMS only without obstacles or if the scenario asks)"),
     _c("steps", "int64", "", "control steps made"),
     _c("dt_s", "float64", "s", "control period", "dt"),
     _c("rms_error_m", "float64", "m", "RMS of |p_EE - p_ref| over the steps", "RMS error"),
@@ -101,6 +103,8 @@ RUNS: tuple[Column, ...] = (
        "(empty without obstacles)", "obstacle-active rate"),
     _c("scenario_doc", "string", "",
        "the resolved scenario as compact JSON (the scenario-file keys): what the report draws"),
+    _c("success_reason", "string", "",
+       "why the run is not a success: its status, or each criterion missed (empty if it is)"),
 )
 
 PERF: tuple[Column, ...] = (
