@@ -130,7 +130,8 @@ def test_obstacle_constraint_holds_at_every_node_of_the_returned_plans(variant):
     # method bounds by feas_tol at node 1 (the next plant state)
     tol = 1e-6 if variant == "nmpc_ipopt" else method.settings.feas_tol
     assert worst_node1 > -tol
-    assert worst_node > -(1e-6 if variant == "nmpc_ipopt" else 1e-3)
+    # nmpc's later nodes measured -12 um (2026-12-15): 3 x that, not the 1 mm it was
+    assert worst_node > -(1e-6 if variant == "nmpc_ipopt" else 4e-5)
 
 
 @pytest.mark.parametrize("variant", VARIANTS)
