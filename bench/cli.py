@@ -87,7 +87,7 @@ may also be a path to a .toml file.
                           wins over an unscoped --set KEY=VALUE, whatever
                           their order
 
-success (the summary's `success` column; why not, in the row's `success_reason`):
+success (the summary's `success`; why not: the row's `success_reason`):
   status ok, tail error (last 20 % of the steps) <= 10 mm, final error <= 10 mm,
   and with obstacles a clearance never below R_E - 1 mm (inside R_E the hand
   touches the obstacle); the RMS error (<= 10 mm) counts only without obstacles
