@@ -1,70 +1,68 @@
 """The user's baseline-accuracy test: every registered method x every shipped scenario,
-compared with the thresholds committed in tests/baselines.toml."""
+checked against the bounds committed in tests/baselines.toml (the rule that sets them is
+at the top of that file and in tests/baselines.py)."""
 
 import math
-import tomllib
-from functools import cache
-from pathlib import Path
 
 import pytest
 
 from mmbench.bench.runner import run
 from mmbench.bench.scenario import load_scenario, scenario_names
 from mmbench.methods.registry import METHODS, availability
-
-BASELINES_FILE = Path(__file__).with_name("baselines.toml")
-
-
-@cache
-def baselines() -> dict:
-    return tomllib.loads(BASELINES_FILE.read_text())
-
-
-def check_row(row: dict, expected: dict) -> list[str]:
-    """Differences between a run's row and its baseline (empty when it meets them)."""
-    problems = []
-    for key, want in expected.items():
-        got = row.get(key)
-        if key == "status":
-            if got != want:
-                problems.append(f"status {got!r} != {want!r} ({row.get('message')})")
-        elif key == "success":
-            if bool(got) != want:
-                problems.append(f"success {got} != {want}")
-        elif key == "min_obstacle_distance_m":
-            if not (got is not None and got >= want):
-                problems.append(f"{key} {got} < {want}")
-        elif key.endswith("_error_m"):
-            if got is None or math.isnan(got) or got > want:
-                problems.append(f"{key} {got} > {want}")
-        elif key == "diverged_step_max":
-            step = row.get("diverged_step")
-            if step is None or math.isnan(step) or step > want:
-                problems.append(f"diverged_step {step} > {want}")
-        else:
-            problems.append(f"unknown baseline key {key!r}")
-    return problems
+from tests.baselines import ERRORS, check_row, committed, proposed
 
 
 def test_baselines_file_covers_only_known_names():
     scenarios = set(scenario_names())
-    for method, rows in baselines().items():
+    for method, rows in committed().items():
         assert method in METHODS, f"baselines.toml: unknown method {method!r}"
         for sc in rows:
             assert sc in scenarios, f"baselines.toml: unknown scenario {method}.{sc}"
 
 
-def test_check_row_can_fail():
-    row = {"status": "ok", "rms_error_m": 0.2, "min_obstacle_distance_m": 0.01, "message": ""}
-    assert check_row(row, {"status": "ok", "rms_error_m": 0.3}) == []
-    assert (
-        len(
-            check_row(
-                row, {"status": "diverged", "rms_error_m": 0.1, "min_obstacle_distance_m": 0.05}
-            )
-        )
-        == 3
-    )
+@pytest.mark.parametrize("scenario", scenario_names())
+@pytest.mark.parametrize("method", sorted(METHODS))
+def test_every_row_bounds_what_the_rule_says(method, scenario):
+    """A finished run bounds every error, the saturation and fallbacks (and clearance
+    with obstacles); a failure pins its steps and message."""
+    exp = committed().get(method, {}).get(scenario)
+    assert exp is not None, f"no baseline: add [{method}.{scenario}] to tests/baselines.toml"
+    if exp["status"] == "ok":
+        need = {*ERRORS, "success", "saturation_rate_max", "fallback_steps_max"}
+        if load_scenario(scenario).obstacles:
+            need.add("min_obstacle_distance_m")
+    else:
+        need = {"steps_min", "steps_max", "message"}
+    assert need <= set(exp), f"[{method}.{scenario}] lacks {sorted(need - set(exp))}"
+
+
+OK_ROW = {"status": "ok", "success": True, "rms_error_m": 0.2, "max_error_m": 0.3,
+          "final_error_m": 1e-5, "tail_max_error_m": 0.01, "min_obstacle_distance_m": 0.1,
+          "saturation_rate": 0.0, "fallback_steps": 0, "steps": 1000, "message": ""}  # fmt: skip
+
+
+def test_a_row_meets_the_bounds_the_rule_gives_it_and_fails_just_past_them():
+    bounds = proposed(OK_ROW, has_obstacles=True)
+    assert check_row(OK_ROW, bounds) == []
+    assert bounds["rms_error_m"] == pytest.approx(0.25)  # 1.25 x
+    assert bounds["final_error_m"] == pytest.approx(3e-5)  # 3 x: solver-noise-sized
+    assert 0.1 - 1e-3 <= bounds["min_obstacle_distance_m"] < 0.1
+    for key, worse in [("rms_error_m", 0.26), ("final_error_m", 4e-5), ("max_error_m", math.nan),
+                       ("min_obstacle_distance_m", 0.0989), ("saturation_rate", 0.01),
+                       ("fallback_steps", 1), ("success", False)]:  # fmt: skip
+        assert len(check_row({**OK_ROW, key: worse}, bounds)) == 1, key
+
+
+def test_a_failure_is_pinned_by_its_step_and_message():
+    row = {**OK_ROW, "status": "error", "steps": 1101,
+           "message": "step 1101: out of domain: the reference state's theta = 3.2 rad"}  # fmt: skip
+    bounds = proposed(row, has_obstacles=False)
+    assert bounds == {"status": "error", "steps_min": 1098, "steps_max": 1104,
+                      "message": "out of domain: the reference"}  # fmt: skip
+    assert check_row(row, bounds) == []
+    assert check_row({**row, "steps": 0}, bounds)  # failing at step 0 is a regression
+    assert check_row({**row, "message": "step 1101: RuntimeError: boom"}, bounds)
+    assert check_row({**row, "status": "diverged"}, bounds)
 
 
 @pytest.mark.parametrize("scenario", scenario_names())
@@ -73,7 +71,7 @@ def test_method_meets_its_baseline(method, scenario):
     why = availability()[method]
     if why is not None:
         pytest.skip(why)
-    expected = baselines().get(method, {}).get(scenario)
+    expected = committed().get(method, {}).get(scenario)
     assert expected is not None, f"no baseline: add [{method}.{scenario}] to tests/baselines.toml"
     row = run(method, load_scenario(scenario)).row
     problems = check_row(row, expected)
