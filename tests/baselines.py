@@ -194,21 +194,30 @@ def propose(rows: list[dict[str, Any]]) -> str:
 
 
 def ratios(rows: list[dict[str, Any]], base: dict | None = None) -> str:
-    """Per metric: the largest committed-bound / measured ratio, and where."""
+    """Per metric: the largest committed-bound / measured ratio, and where; bounds at the
+    2 um floor are counted apart (their ratio only says the error is tiny)."""
     worst: dict[str, tuple[float, str]] = {}
+    at_floor: dict[str, int] = {}
     base = committed() if base is None else base
     for r in rows:
         exp = base.get(r["method"], {}).get(r["scenario"], {})
+        where = f"{r['method']}.{r['scenario']}"
         for key in ERRORS:
             if key in exp and r["status"] == "ok" and r[key] > 0:
+                if exp[key] <= FLOOR_M * 1.001:
+                    at_floor[key] = at_floor.get(key, 0) + 1
+                    continue
                 q = exp[key] / r[key]
                 if q > worst.get(key, (0.0, ""))[0]:
-                    worst[key] = (q, f"{r['method']}.{r['scenario']}")
+                    worst[key] = (q, where)
         if "min_obstacle_distance_m" in exp and r["status"] == "ok":
             gap = (r["min_obstacle_distance_m"] - exp["min_obstacle_distance_m"]) * 1e3
             if gap > worst.get("clearance gap [mm]", (-math.inf, ""))[0]:
-                worst["clearance gap [mm]"] = (gap, f"{r['method']}.{r['scenario']}")
-    return "\n".join(f"{k:<22} {v:10.4g}  {where}" for k, (v, where) in sorted(worst.items()))
+                worst["clearance gap [mm]"] = (gap, where)
+    return "\n".join(
+        f"{k:<22} {v:10.4g}  {where:<34} {at_floor.get(k, 0)} bound(s) at the 2 um floor"
+        for k, (v, where) in sorted(worst.items())
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
