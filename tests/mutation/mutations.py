@@ -1,0 +1,430 @@
+"""The mutations: deliberate bugs in the real source, each with the tests that must catch it.
+
+Each `old` is text that occurs exactly once in its file (the engine refuses it otherwise,
+so an edit of the source that moves the text makes the check fail, not pass).  The tests
+are the few that should notice, not the whole suite: a mutation that only the whole suite
+catches is a sign that no test is about that behaviour.
+"""
+
+from __future__ import annotations
+
+from tests.mutation.engine import Mutation
+
+BASELINE = "tests/test_baselines.py::test_method_meets_its_baseline"
+PLANT = "tests/test_plant.py"
+TIMING = "tests/test_timing_window.py"
+TARGETS = "tests/test_mutation_targets.py"
+PINV = "tests/test_pinv_nullspace.py"
+QP = "tests/test_qp_ik.py"
+LM = "tests/test_lm_net.py"
+NMPC = "tests/test_nmpc.py"
+PINK = "tests/test_pink_ik.py"
+
+
+def baseline(method: str, *scenarios: str) -> tuple[str, ...]:
+    """Node ids of the baseline test for `method` on `scenarios`."""
+    return tuple(f"{BASELINE}[{method}-{sc}]" for sc in scenarios)
+
+
+MUTATIONS: tuple[Mutation, ...] = (
+    # --- the plant: integration -----------------------------------------------------
+    Mutation(
+        "plant_euler_chord",
+        "bench/plant.py",
+        "chord = v * dt * (np.sinc(half / np.pi))",
+        "chord = v * dt",
+        (f"{PLANT}::test_exact_arc_matches_fine_rk4",),
+        "the base moves by the Euler chord v dt instead of the arc's v dt sinc(omega dt / 2)",
+    ),
+    Mutation(
+        "plant_heading_at_start",
+        "bench/plant.py",
+        "mid = phi + half",
+        "mid = phi",
+        (
+            f"{PLANT}::test_exact_arc_matches_fine_rk4",
+            f"{PLANT}::test_plant_base_step_is_the_no_slip_unicycle_integrated_independently",
+        ),
+        "the chord is taken along the start heading instead of the mid-arc heading",
+    ),
+    # --- the plant: saturation and clamping -----------------------------------------
+    Mutation(
+        "plant_no_input_clip",
+        "bench/plant.py",
+        "u_sat = np.clip(u, lim.u_lower, lim.u_upper)",
+        "u_sat = u.copy()",
+        (f"{PLANT}::test_saturation_and_clamping_are_counted",),
+        "inputs are not clipped to the robot's rate limits",
+    ),
+    Mutation(
+        "plant_arm_unsaturated_rate",
+        "bench/plant.py",
+        "arm = s[3:] + u_sat[2:] * dt",
+        "arm = s[3:] + u[2:] * dt",
+        (f"{PLANT}::test_a_saturated_step_integrates_the_applied_input_not_the_command",),
+        "the arm integrates the commanded rate u[2:] instead of the saturated u_sat[2:]",
+    ),
+    Mutation(
+        "plant_no_joint_clamp",
+        "bench/plant.py",
+        "arm_c = np.clip(arm, lim.q_lower, lim.q_upper)",
+        "arm_c = arm",
+        (f"{PLANT}::test_saturation_and_clamping_are_counted",),
+        "arm positions are not clamped to the joint limits",
+    ),
+    Mutation(
+        "plant_clamp_keeps_rate",
+        "bench/plant.py",
+        "u_sat[2:] = (arm_c - s[3:]) / dt",
+        "u_sat[2:] = u_sat[2:]",
+        (f"{TARGETS}::test_a_clamped_joint_reports_the_rate_it_actually_moved",),
+        "after a joint clamp the applied rate is not recomputed (records motion that did not happen)",
+    ),
+    # --- metrics: the error's time index ----------------------------------------------
+    Mutation(
+        "trace_error_at_previous_reference",
+        "bench/results/traces.py",
+        "R = sc.reference.position(t)",
+        "R = sc.reference.position(np.maximum(t - sc.dt, 0.0))",
+        ("tests/test_runner.py::test_metrics_follow_design_definitions",),
+        "row k+1's error is against the reference at k dt instead of (k+1) dt",
+    ),
+    Mutation(
+        "runner_divergence_at_previous_reference",
+        "bench/runner.py",
+        "err = float(np.linalg.norm(p - ref.position((k + 1) * dt)))",
+        "err = float(np.linalg.norm(p - ref.position(k * dt)))",
+        (f"{TARGETS}::test_the_divergence_check_uses_the_reference_after_the_step",),
+        "the divergence check compares the state after step k with the reference at k dt",
+    ),
+    Mutation(
+        "metrics_tail_is_the_first_80_percent",
+        "bench/metrics.py",
+        "tail = e[int(np.floor((1 - TAIL_FRACTION) * e.size)) :]",
+        "tail = e[int(np.floor(TAIL_FRACTION * e.size)) :]",
+        (f"{TARGETS}::test_error_metrics_on_a_known_error_sequence",),
+        "the tail error is the max over the last 80 % of the steps instead of the last 20 %",
+    ),
+    # --- metrics: clearance -----------------------------------------------------------
+    Mutation(
+        "clearance_minus_ee_radius",
+        "bench/results/traces.py",
+        "axis=1) - o.radius for o in scenario.obstacles]",
+        "axis=1) - scenario.ee_radius for o in scenario.obstacles]",
+        ("tests/test_runner.py::test_metrics_follow_design_definitions",),
+        "clearance subtracts the end-effector radius R_E instead of the obstacle radius R_o",
+    ),
+    Mutation(
+        "clearance_farthest_obstacle",
+        "bench/results/traces.py",
+        "return np.min(np.vstack(d), axis=0)",
+        "return np.max(np.vstack(d), axis=0)",
+        (f"{TARGETS}::test_clearance_is_to_the_nearest_of_several_obstacles",),
+        "the per-step clearance is to the farthest obstacle instead of the nearest",
+    ),
+    Mutation(
+        "clearance_max_over_steps",
+        "bench/metrics.py",
+        "float(np.nanmin(d)) if scenario.obstacles",
+        "float(np.nanmax(d)) if scenario.obstacles",
+        ("tests/test_runner.py::test_metrics_follow_design_definitions",),
+        "min_obstacle_distance_m is the max over the steps instead of the min",
+    ),
+    # --- metrics: the timing window ---------------------------------------------------
+    Mutation(
+        "timing_window_holds_the_plant",
+        "bench/runner.py",
+        "            cmd = method.step(obs)\n            T_NS[k + 1] = time.perf_counter_ns() - a\n",
+        "            cmd = method.step(obs)\n"
+        "            ps = plant.step(s, np.asarray(cmd.u, dtype=float), dt)\n"
+        "            T_NS[k + 1] = time.perf_counter_ns() - a\n",
+        (f"{TIMING}::test_a_slow_plant_is_not_in_the_step_time",),
+        "the plant step is inside the timed window of method.step",
+    ),
+    Mutation(
+        "timing_window_holds_the_kinematics",
+        "bench/runner.py",
+        "            cmd = method.step(obs)\n            T_NS[k + 1] = time.perf_counter_ns() - a\n",
+        "            cmd = method.step(obs)\n"
+        "            robot.ee_position(s)\n"
+        "            T_NS[k + 1] = time.perf_counter_ns() - a\n",
+        (f"{TIMING}::test_a_slow_forward_kinematics_is_not_in_the_step_time",),
+        "forward kinematics is inside the timed window of method.step",
+    ),
+    Mutation(
+        "timing_in_ms_not_us",
+        "bench/results/traces.py",
+        "np.where(k > 0, T_NS / 1e3, np.nan)",
+        "np.where(k > 0, T_NS / 1e6, np.nan)",
+        (f"{TIMING}::test_a_slow_method_is_in_the_step_time",),
+        "step times are recorded in ms under a column in us",
+    ),
+    Mutation(
+        "timing_warmup_not_excluded",
+        "bench/metrics.py",
+        "us = np.asarray(step_time_us, dtype=float)[warmup:]",
+        "us = np.asarray(step_time_us, dtype=float)",
+        (f"{TARGETS}::test_timing_excludes_the_warm_up_steps",),
+        "the warm-up steps' times are included in the step-time statistics",
+    ),
+    # --- pinv_nullspace ---------------------------------------------------------------
+    Mutation(
+        "pinv_obstacle_row_sign",
+        "methods/pinv_nullspace.py",
+        "rows.append(n @ J)",
+        "rows.append(-(n @ J))",
+        (
+            f"{PINV}::test_the_obstacle_task_has_priority_over_a_task_pushing_in",
+            *baseline("pinv_nullspace", "two_obstacles"),
+        ),
+        "the obstacle row's sign is flipped (the priority task pulls the end-effector in)",
+    ),
+    Mutation(
+        "pinv_obstacle_gain_doubled",
+        "methods/pinv_nullspace.py",
+        "rate = st.k_obstacle * (r_d - d)",
+        "rate = 2.0 * st.k_obstacle * (r_d - d)",
+        (f"{PINV}::test_the_obstacle_task_has_priority_over_a_task_pushing_in",),
+        "the push-out rate is twice k_obstacle (R_d - d)",
+    ),
+    Mutation(
+        "pinv_no_feedback",
+        "methods/pinv_nullspace.py",
+        "return ff + self.kp * (p_ref - p)",
+        "return ff + 0.0 * self.kp * (p_ref - p)",
+        baseline("pinv_nullspace", "line", "line_noisy"),
+        "the task velocity is feed-forward only (no proportional feedback)",
+    ),
+    Mutation(
+        "pinv_tie_break_other_side",
+        "methods/pinv_nullspace.py",
+        "sb = signed_side_direction(n, xt)",
+        "sb = -signed_side_direction(n, xt)",
+        (
+            f"{TARGETS}::test_pinv_nullspace_goes_round_a_head_on_obstacle_on_the_z_cross_n_side",
+            *baseline("pinv_nullspace", "obstacle_centered"),
+        ),
+        "pinv_nullspace's tie-break goes round on the -b side",
+    ),
+    Mutation(
+        "pinv_tie_break_full_speed",
+        "methods/pinv_nullspace.py",
+        "xd = xd + sb * (st.v_around - max(xt @ sb, 0.0))",
+        "xd = xd + sb * st.v_around",
+        (
+            f"{TARGETS}::test_pinv_tie_break_tops_the_tangential_speed_up_to_v_around",
+            *baseline("pinv_nullspace", "obstacle_centered"),
+        ),
+        "the tie-break adds v_around on top of the tangential speed already there",
+    ),
+    # --- qp_ik ------------------------------------------------------------------------
+    Mutation(
+        "qp_obstacle_row_sign",
+        "methods/qp_ik.py",
+        "row = n @ J",
+        "row = -(n @ J)",
+        (
+            f"{QP}::test_obstacle_rows_match_finite_differences_of_the_distance",
+            *baseline("qp_ik", "obstacle"),
+        ),
+        "the QP's obstacle row is -n^T J (the damper bounds the approach the wrong way)",
+    ),
+    Mutation(
+        "qp_damper_at_influence_distance",
+        "methods/qp_ik.py",
+        "bound = -self.k_damper * (d - self.d_s[o])",
+        "bound = -self.k_damper * (d - self.d_i[o])",
+        (
+            f"{QP}::test_obstacle_rows_match_finite_differences_of_the_distance",
+            f"{QP}::test_safety_margin_is_never_entered_when_the_reference_pushes_through",
+        ),
+        "the damper bound is measured from the influence distance instead of the safety distance",
+    ),
+    Mutation(
+        "qp_no_feedback",
+        "methods/qp_ik.py",
+        "xd *= self.kp",
+        "xd *= 0.0",
+        (f"{QP}::test_tracking_rows_are_the_jacobian_and_the_slack",),
+        "qp_ik's task velocity is feed-forward only (no proportional feedback)",
+    ),
+    Mutation(
+        "qp_observer_sign",
+        "methods/qp_ik.py",
+        "bound += max(self.d_pred[o] - d, 0.0) / dt",
+        "bound += max(d - self.d_pred[o], 0.0) / dt",
+        (
+            f"{QP}::test_the_observer_adds_last_steps_overestimate_and_never_asks_more_than_holding_still",
+        ),
+        "the disturbance observer corrects by the underestimate instead of the overestimate",
+    ),
+    Mutation(
+        "qp_arm_lower_bound_ignores_joint_range",
+        "methods/qp_ik.py",
+        "np.maximum(self._u_lo_arm, self._arm_lo, out=self._arm_lo)",
+        "np.copyto(self._arm_lo, self._u_lo_arm)",
+        (f"{TARGETS}::test_qp_ik_arm_rate_bounds_come_from_the_rate_limits_and_the_joint_range",),
+        "the arm's lower rate bound ignores the joint range (only the rate limit)",
+    ),
+    Mutation(
+        "qp_arm_upper_bound_ignores_joint_range",
+        "methods/qp_ik.py",
+        "np.minimum(self._u_hi_arm, self._arm_hi, out=self._arm_hi)",
+        "np.copyto(self._arm_hi, self._u_hi_arm)",
+        (f"{TARGETS}::test_qp_ik_arm_rate_bounds_come_from_the_rate_limits_and_the_joint_range",),
+        "the arm's upper rate bound ignores the joint range (only the rate limit)",
+    ),
+    Mutation(
+        "qp_tie_break_other_side",
+        "methods/qp_ik.py",
+        "xd += signed_side_direction(n, xt) * (st.v_tie - nt)",
+        "xd -= signed_side_direction(n, xt) * (st.v_tie - nt)",
+        (f"{QP}::test_tie_break_is_deterministic_and_goes_round_on_the_z_cross_n_side",),
+        "qp_ik's tie-break bias points to the -b side",
+    ),
+    # --- the shared tie-break geometry --------------------------------------------------
+    Mutation(
+        "tie_break_b_is_n_cross_z",
+        "methods/obstacle_geometry.py",
+        "b = np.cross([0.0, 0.0, 1.0], n)",
+        "b = np.cross(n, [0.0, 0.0, 1.0])",
+        (
+            f"{QP}::test_tie_break_is_deterministic_and_goes_round_on_the_z_cross_n_side",
+            f"{TARGETS}::test_side_sign_of_a_head_on_approach_is_plus_b",
+        ),
+        "the shared side direction is n x e_z (right of n) instead of e_z x n",
+    ),
+    Mutation(
+        "tie_break_xy_is_n_cross_z",
+        "methods/obstacle_geometry.py",
+        "bx, by = -ny, nx",
+        "bx, by = ny, -nx",
+        (f"{TARGETS}::test_lm_net_tie_break_moves_a_head_on_target_to_the_z_cross_n_side",),
+        "the float form of the side direction (lm_net's) points right of n",
+    ),
+    Mutation(
+        "tie_break_head_on_goes_minus_b",
+        "methods/obstacle_geometry.py",
+        "return -1.0 if along < -SIDE_TOL else 1.0",
+        "return -1.0 if along < SIDE_TOL else 1.0",
+        (
+            f"{QP}::test_tie_break_is_deterministic_and_goes_round_on_the_z_cross_n_side",
+            f"{TARGETS}::test_side_sign_of_a_head_on_approach_is_plus_b",
+            f"{TARGETS}::test_lm_net_tie_break_moves_a_head_on_target_to_the_z_cross_n_side",
+        ),
+        "a head-on approach (no lean either way) goes round on -b instead of +b",
+    ),
+    # --- lm_net -----------------------------------------------------------------------
+    Mutation(
+        "lm_step_twice_gauss_newton",
+        "methods/lm_net/learning.py",
+        "d3, d4 = -0.5 * g[3] / (D[3] + mu), -0.5 * g[4] / (D[4] + mu)",
+        "d3, d4 = -g[3] / (D[3] + mu), -g[4] / (D[4] + mu)",
+        (f"{LM}::test_corrected_diagonal_step_is_lm_with_the_full_chain_denominator",),
+        "the LM step of the base weights b1, b2 is twice the Gauss-Newton step",
+    ),
+    Mutation(
+        "lm_accepts_every_step",
+        "methods/lm_net/learning.py",
+        "improved = E_new < E",
+        "improved = math.isfinite(E_new)",
+        (f"{LM}::test_mu_rule_per_iteration",),
+        "the corrected rule accepts every finite trial step, better or worse",
+    ),
+    Mutation(
+        "lm_accepts_against_the_start",
+        "methods/lm_net/learning.py",
+        "improved = E_new < E",
+        "improved = E_new < E_start",
+        (f"{TARGETS}::test_lm_training_accepts_only_steps_that_improve_the_current_iterate",),
+        "a trial step is judged against E_p before the iterations, not the current iterate",
+    ),
+    Mutation(
+        "lm_mu_without_floor",
+        "methods/lm_net/learning.py",
+        "self.mu = max(self.mu * st.mu_dec, st.mu0)",
+        "self.mu = self.mu * st.mu_dec",
+        (
+            f"{LM}::test_corrected_training_never_raises_E_p_and_keeps_mu_above_its_floor",
+            f"{LM}::test_mu_rule_per_iteration[corrected]",
+        ),
+        "the corrected rule's damping mu falls below its floor mu0 on improvement",
+    ),
+    Mutation(
+        "lm_reach_limit_off",
+        "methods/lm_net/learning.py",
+        "self._reach_limit = settings.reach_limit",
+        "self._reach_limit = False",
+        (*baseline("lm_net", "line", "obstacle"),),
+        "lm_net's steps are not scaled into the plant's reach",
+    ),
+    Mutation(
+        "lm_obstacle_numerator_doubled",
+        "methods/lm_net/learning.py",
+        "lam = (r_d - dist - sum(a[k] * delta[k] for k in range(5))) / aha",
+        "lam = 2.0 * (r_d - dist - sum(a[k] * delta[k] for k in range(5))) / aha",
+        (
+            f"{LM}::test_obstacle_step_slides_on_the_detection_sphere_instead_of_entering_it",
+            *baseline("lm_net", "obstacle_centered"),
+        ),
+        "the obstacle step's numerator is doubled (the step overshoots the sphere outwards)",
+    ),
+    # --- nmpc -------------------------------------------------------------------------
+    Mutation(
+        "nmpc_obstacle_radius_shrunk",
+        "methods/nmpc/ocp.py",
+        "g.append((ca.dot(d, d) - r_d**2) / (2.0 * r_d) + dec.SL[k][o])",
+        "g.append((ca.dot(d, d) - (0.9 * r_d) ** 2) / (2.0 * r_d) + dec.SL[k][o])",
+        (
+            f"{NMPC}::test_obstacle_constraint_holds_at_every_node_of_the_returned_plans[nmpc]",
+            *baseline("nmpc", "obstacle"),
+        ),
+        "nmpc's obstacle constraint keeps 0.9 R_d from the centre instead of R_d",
+    ),
+    Mutation(
+        "nmpc_slack_tightens",
+        "methods/nmpc/ocp.py",
+        "+ dec.SL[k][o])",
+        "- dec.SL[k][o])",
+        (f"{NMPC}::test_slack_is_used_only_when_the_start_is_inside_the_margin[nmpc]",),
+        "the obstacle slack tightens the constraint instead of relaxing it",
+    ),
+    Mutation(
+        "nmpc_warm_start_unshifted",
+        "methods/nmpc/method.py",
+        "U = self._x[ocp.iu][self._jmap]",
+        "U = self._x[ocp.iu]",
+        (f"{NMPC}::test_failed_solves_fall_back_to_the_shifted_plan_then_end_the_run[nmpc]",),
+        "the warm start (and the fallback) reuses the last plan without shifting it",
+    ),
+    Mutation(
+        "nmpc_shift_map_by_nothing",
+        "methods/nmpc/ocp.py",
+        "mid = dt + 0.5 * (tau[:-1] + tau[1:])",
+        "mid = 0.5 * (tau[:-1] + tau[1:])",
+        (f"{NMPC}::test_shift_map_on_the_default_grid",),
+        "the shift map does not move the plan by one control period",
+    ),
+    # --- pink_ik ----------------------------------------------------------------------
+    Mutation(
+        "pink_barriers_off",
+        "methods/pink_ik.py",
+        "            if st.obstacles\n",
+        "            if not st.obstacles\n",
+        (
+            f"{PINK}::test_pinks_spherical_barrier_keeps_the_margin_and_without_it_the_margin_is_entered",
+        ),
+        "pink_ik adds its obstacle barriers only when asked not to",
+    ),
+    Mutation(
+        "pink_barrier_at_obstacle_radius",
+        "methods/pink_ik.py",
+        "frames.append((name, o.detection_radius))",
+        "frames.append((name, o.radius))",
+        (
+            f"{PINK}::test_pinks_spherical_barrier_keeps_the_margin_and_without_it_the_margin_is_entered",
+            *baseline("pink_ik", "obstacle"),
+        ),
+        "pink_ik's barrier radius is R_o instead of R_o + R_E",
+    ),
+)
