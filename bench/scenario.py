@@ -1,7 +1,9 @@
 """Scenario files (TOML) -> frozen, validated `Scenario` objects.
 
 The format is DESIGN.md's; every key is checked, and an unknown key, a wrong type or an
-out-of-range value is a `ScenarioError` naming the file, the key and the value.
+out-of-range value is a `ScenarioError` naming the file, the key and the value.  The
+limits (file size and kind, names, every number's range, the number of steps) are
+`bench.limits`.
 Extension beyond DESIGN.md: an optional `[success]` table with the thresholds that decide
 a run's `success` column (defaults below).
 """
@@ -10,21 +12,29 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from mmbench.bench.checker import Checker
+from mmbench.bench.checker import Checker, read_text_file
 from mmbench.bench.errors import ScenarioError, UsageError
+from mmbench.bench.limits import (
+    MAX_DESCRIPTION_CHARS,
+    MAX_OBSTACLES,
+    MAX_POINTS,
+    MAX_SCENARIO_BYTES,
+    MAX_STEPS,
+    NAME_PATTERN,
+    NAME_RE,
+)
+from mmbench.bench.limits import SCENARIO_BOUNDS as B
 from mmbench.bench.success import Success
 from mmbench.bench.trajectory import TIMINGS, TRAJECTORY_KINDS, Circle, Line, Reference, Waypoints
 from mmbench.methods.task import Task, TaskObstacle
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
-NAME_RE = re.compile(r"^[a-z0-9_]+$")
 
 
 @dataclass(frozen=True)
@@ -112,7 +122,8 @@ def _trajectory(c: Checker, t: dict, duration: float) -> Reference:
     path: Line | Circle | Waypoints
     if kind == "line":
         c.keys(t, "trajectory.", common | {"start", "end"}, {"start", "end"})
-        path = Line(c.vector(t["start"], "trajectory.start"), c.vector(t["end"], "trajectory.end"))  # type: ignore[arg-type]
+        start, end = (c.vector(t[k], f"trajectory.{k}", B["coordinate"]) for k in ("start", "end"))
+        path = Line(start, end)  # type: ignore[arg-type]
         if path.length <= 0:
             raise c.fail("trajectory.end", t["end"], "must differ from trajectory.start")
     elif kind == "circle":
@@ -123,17 +134,17 @@ def _trajectory(c: Checker, t: dict, duration: float) -> Reference:
             {"center", "radius"},
         )
         path = Circle(
-            c.vector(t["center"], "trajectory.center"),  # type: ignore[arg-type]
-            c.number(t["radius"], "trajectory.radius", positive=True),
-            c.number(t.get("start_angle", 0.0), "trajectory.start_angle"),
-            c.number(t.get("turns", 1.0), "trajectory.turns", positive=True),
+            c.vector(t["center"], "trajectory.center", B["coordinate"]),  # type: ignore[arg-type]
+            c.number(t["radius"], "trajectory.radius", B["radius"]),
+            c.number(t.get("start_angle", 0.0), "trajectory.start_angle", B["angle"]),
+            c.number(t.get("turns", 1.0), "trajectory.turns", B["turns"]),
         )
     else:
         c.keys(t, "trajectory.", common | {"points"}, {"points"})
-        pts = t["points"]
-        if not isinstance(pts, list) or len(pts) < 2:
-            raise c.fail("trajectory.points", pts, "must be a list of at least 2 [x, y, z] points")
-        points = tuple(c.vector(p, f"trajectory.points[{i}]") for i, p in enumerate(pts))
+        pts = c.items(t["points"], "trajectory.points", 2, MAX_POINTS, "[x, y, z] points")
+        points = tuple(
+            c.vector(p, f"trajectory.points[{i}]", B["coordinate"]) for i, p in enumerate(pts)
+        )
         path = Waypoints(points)  # type: ignore[arg-type]
         if path.length <= 0:
             raise c.fail("trajectory.points", pts, "must not all coincide")
@@ -143,32 +154,25 @@ def _trajectory(c: Checker, t: dict, duration: float) -> Reference:
     return Reference(path=path, duration=duration, timing=timing)
 
 
-def _top_level(c: Checker, doc: dict) -> tuple[str, str, float, float]:
-    """The top-level keys: name, robot, duration [s] and dt [s]."""
+def _top_level(c: Checker, doc: dict, max_steps: int) -> tuple[str, str, float, float]:
+    """The top-level keys: name, robot, duration [s] and dt [s] (at most `max_steps`)."""
     from mmbench.robots import ROBOTS, robot_names
 
     top = {"name", "description", "robot", "duration", "dt", "trajectory", "obstacles"}
     top |= {"safety", "initial", "success", "noise"}
     c.keys(doc, "", top, {"name", "robot", "duration", "dt", "trajectory"})
-    name = c.string(doc["name"], "name")
-    if not NAME_RE.match(name):
-        raise c.fail("name", name, "must match [a-z0-9_]+")
+    name = c.name(doc["name"], "name")
     robot = c.string(doc["robot"], "robot")
-    if robot not in ROBOTS:
+    if not isinstance(robot, str) or robot not in ROBOTS:
         raise c.fail("robot", robot, f"unknown robot (available: {', '.join(robot_names())})")
-    duration = c.number(doc["duration"], "duration", positive=True)
-    dt = c.number(doc["dt"], "dt", positive=True)
-    if dt > duration:
-        raise c.fail("dt", doc["dt"], f"must be <= duration ({duration})")
-    if abs(duration / dt - round(duration / dt)) > 1e-9 * max(1.0, duration / dt):
-        raise c.fail("dt", doc["dt"], f"must divide duration ({duration}) into whole steps")
+    duration = c.number(doc["duration"], "duration", B["duration"])
+    dt = c.number(doc["dt"], "dt", B["dt"])
+    c.steps(duration, dt, max_steps)
     return name, robot, duration, dt
 
 
 def _obstacles(c: Checker, doc: dict) -> tuple[Obstacle, ...]:
-    raw_obs = doc.get("obstacles", [])
-    if not isinstance(raw_obs, list):
-        raise c.fail("obstacles", raw_obs, "must be an array of tables ([[obstacles]])")
+    raw_obs = c.items(doc.get("obstacles", []), "obstacles", 0, MAX_OBSTACLES, "[[obstacles]]")
     obstacles = []
     for i, o in enumerate(raw_obs):
         key = f"obstacles[{i}]"
@@ -176,8 +180,8 @@ def _obstacles(c: Checker, doc: dict) -> tuple[Obstacle, ...]:
         c.keys(o, f"{key}.", {"center", "radius"}, {"center", "radius"})
         obstacles.append(
             Obstacle(
-                c.vector(o["center"], f"{key}.center"),  # type: ignore[arg-type]
-                c.number(o["radius"], f"{key}.radius", positive=True),
+                c.vector(o["center"], f"{key}.center", B["coordinate"]),  # type: ignore[arg-type]
+                c.number(o["radius"], f"{key}.radius", B["radius"]),
             )
         )
     return tuple(obstacles)
@@ -187,7 +191,7 @@ def _ee_radius(c: Checker, doc: dict) -> float:
     """`[safety]`: the end-effector radius R_E [m]."""
     safety = c.table(doc.get("safety", {}), "safety")
     c.keys(safety, "safety.", {"ee_radius"}, set())
-    return c.number(safety.get("ee_radius", 0.1), "safety.ee_radius", nonneg=True)
+    return c.number(safety.get("ee_radius", 0.1), "safety.ee_radius", B["ee_radius"])
 
 
 def _initial(c: Checker, doc: dict, robot: str) -> Initial | None:
@@ -199,10 +203,12 @@ def _initial(c: Checker, doc: dict, robot: str) -> Initial | None:
     ini = c.table(doc["initial"], "initial")
     c.keys(ini, "initial.", {"base", "arm"}, {"base", "arm"})
     n_arm = len(ROBOTS[robot].joints)
-    return Initial(
-        c.vector(ini["base"], "initial.base"),  # type: ignore[arg-type]
-        c.vector(ini["arm"], "initial.arm", n_arm),
-    )
+    base = c.vector(ini["base"], "initial.base", B["coordinate"])
+    c.number(base[2], "initial.base[2]", B["angle"])
+    return Initial(base, c.vector(ini["arm"], "initial.arm", B["joint"], n_arm))  # type: ignore[arg-type]
+
+
+_SUCCESS_BOUND = {"min_obstacle_distance_m": "distance", "diverge_error_m": "diverge"}
 
 
 def _success(c: Checker, doc: dict) -> Success:
@@ -210,12 +216,7 @@ def _success(c: Checker, doc: dict) -> Success:
     c.keys(succ, "success.", set(Success.__dataclass_fields__), set())
     return Success(
         **{
-            k: c.number(
-                v,
-                f"success.{k}",
-                nonneg=k != "min_obstacle_distance_m",
-                positive=k == "diverge_error_m",
-            )
+            k: c.number(v, f"success.{k}", B[_SUCCESS_BOUND.get(k, "threshold")])
             for k, v in succ.items()
         }
     )
@@ -224,10 +225,10 @@ def _success(c: Checker, doc: dict) -> Success:
 def _noise(c: Checker, doc: dict) -> Noise:
     raw_noise = c.table(doc.get("noise", {}), "noise")
     c.keys(raw_noise, "noise.", set(Noise.__dataclass_fields__), set())
-    return Noise(**{k: c.number(v, f"noise.{k}", nonneg=True) for k, v in raw_noise.items()})
+    return Noise(**{k: c.number(v, f"noise.{k}", B["noise"]) for k, v in raw_noise.items()})
 
 
-def parse_scenario(text: str, source: str) -> Scenario:
+def parse_scenario(text: str, source: str, max_steps: int = MAX_STEPS) -> Scenario:
     """Parse and validate the TOML text of a scenario; `source` names it in errors.
 
     The tables are checked in file order (top level, trajectory, obstacles, safety,
@@ -237,15 +238,19 @@ def parse_scenario(text: str, source: str) -> Scenario:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError.file(source, f"not valid TOML: {exc}", exc) from None
+    except RecursionError as exc:
+        raise ScenarioError.file(source, "not valid TOML: nested too deeply", exc) from None
+    except ValueError as exc:  # an integer past Python's digit limit
+        raise ScenarioError.file(source, f"not valid TOML: {exc}".split(";")[0], exc) from None
     c = Checker(source)
-    name, robot, duration, dt = _top_level(c, doc)
+    name, robot, duration, dt = _top_level(c, doc, max_steps)
     reference = _trajectory(c, c.table(doc["trajectory"], "trajectory"), duration)
     obstacles = _obstacles(c, doc)
     ee_radius = _ee_radius(c, doc)
     initial = _initial(c, doc, robot)
     success = _success(c, doc)
     noise = _noise(c, doc)
-    description = c.string(doc.get("description", ""), "description")
+    description = c.string(doc.get("description", ""), "description", MAX_DESCRIPTION_CHARS)
     return Scenario(
         name=name,
         description=description,
@@ -272,36 +277,30 @@ def display_path(path: Path) -> str:
         return str(path)
 
 
-def load_scenario_file(path: Path) -> Scenario:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError.file(
-            str(path),
-            f"cannot read: {exc.strerror} (a scenario is a path to a .toml file or one of: "
-            f"{', '.join(scenario_names())})",
-            exc,
-        ) from None
-    except UnicodeDecodeError as exc:
-        raise ScenarioError.file(str(path), "not UTF-8 text", exc) from None
-    return parse_scenario(text, display_path(path) if path.is_absolute() else str(path))
+def load_scenario_file(path: Path, max_steps: int = MAX_STEPS) -> Scenario:
+    """A scenario file: a regular file within `limits.MAX_SCENARIO_BYTES`, then parsed."""
+    what = f"a scenario is a path to a .toml file or one of: {', '.join(scenario_names())}"
+    text = read_text_file(path, MAX_SCENARIO_BYTES, what)
+    source = display_path(path) if path.is_absolute() else str(path)
+    return parse_scenario(text, source, max_steps)
 
 
 def scenario_names() -> list[str]:
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
 
 
-def load_scenario(name_or_path: str) -> Scenario:
-    """A shipped scenario by name, or a `.toml` file by path."""
+def load_scenario(name_or_path: str, max_steps: int = MAX_STEPS) -> Scenario:
+    """A shipped scenario by name, or a `.toml` file by path; at most `max_steps` steps."""
     if name_or_path.endswith(".toml") or "/" in name_or_path:
-        return load_scenario_file(Path(name_or_path))
+        return load_scenario_file(Path(name_or_path), max_steps)
     path = SCENARIO_DIR / f"{name_or_path}.toml"
-    if not path.exists():
+    if not NAME_RE.match(name_or_path) or not path.exists():
+        shown = name_or_path if len(name_or_path) <= 70 else f"{name_or_path[:60]}..."
         raise UsageError(
-            f"unknown scenario {name_or_path!r} (available: {', '.join(scenario_names())}, "
-            "or a path to a .toml file)"
+            f"unknown scenario {shown!r} (available: {', '.join(scenario_names())}, "
+            f"or a path to a .toml file; a name matches {NAME_PATTERN})"
         )
-    sc = load_scenario_file(path)
+    sc = load_scenario_file(path, max_steps)
     if sc.name != name_or_path:
         raise ScenarioError(
             str(path), "name", sc.name, f"must equal the file's stem {name_or_path!r}"

@@ -94,7 +94,8 @@ class QpIkSettings(Settings):
             obstacle (0 = no tie-break).
         eps: OSQP's absolute and relative tolerances.
         polish: OSQP's solution polishing (an exact active-set refinement, slower).
-        max_iter: OSQP's iteration limit (1 forces failures, for tests).
+        max_iter: OSQP's iteration limit (1 forces failures, for tests), at most 100 000
+            (more would let one failing solve take seconds).
         max_failures: Consecutive failed solves that end the run as `solver_failure`.
     """
 
@@ -132,8 +133,10 @@ class QpIkSettings(Settings):
                 raise ValueError(f"{name} = {getattr(self, name)} must be >= 0")
         if not 0.0 < self.limit_margin < 0.5:
             raise ValueError(f"limit_margin = {self.limit_margin}: must be in (0, 0.5)")
-        if self.max_iter < 1 or self.max_failures < 1:
-            raise ValueError("max_iter and max_failures must be >= 1")
+        if not 1 <= self.max_iter <= 100_000:
+            raise ValueError(f"max_iter = {self.max_iter} must be in [1, 100000]")
+        if self.max_failures < 1:
+            raise ValueError("max_failures must be >= 1")
 
 
 class QpIk(Method):

@@ -100,7 +100,28 @@ def available_methods() -> list[str]:
     return [n for n, why in availability().items() if why is None]
 
 
+# Coercion's own limits, before a settings class checks its ranges: a value is at most
+# MAX_SETTING_CHARS characters (no setting needs more) and an integer fits in int64 (a
+# larger one is no count of anything, and would make every message it is in huge).
+MAX_SETTING_CHARS = 200
+MAX_SETTING_INT = 2**63 - 1
+
+
+def _shown(raw: Any) -> str:
+    """`raw` as a message shows it: its repr, cut short when long."""
+    text = (
+        repr(raw)
+        if not isinstance(raw, int) or abs(raw) < 10**40
+        else f"<{raw.bit_length()}-bit int>"
+    )
+    return text if len(text) <= 40 else f"{text[:30]}... ({len(text)} characters)"
+
+
 def _coerce(cls_name: str, key: str, raw: Any, default: Any) -> Any:
+    if isinstance(raw, str) and len(raw) > MAX_SETTING_CHARS:
+        raise MethodConfigError(
+            f"setting {key}={_shown(raw)} for {cls_name}: at most {MAX_SETTING_CHARS} characters"
+        )
     if isinstance(default, bool):
         if isinstance(raw, bool):
             return raw
@@ -109,24 +130,32 @@ def _coerce(cls_name: str, key: str, raw: Any, default: Any) -> Any:
             return True
         if s in ("0", "false", "no", "off"):
             return False
-        raise MethodConfigError(f"setting {key}={raw!r} for {cls_name}: must be true or false")
+        raise MethodConfigError(
+            f"setting {key}={_shown(raw)} for {cls_name}: must be true or false"
+        )
     if isinstance(default, int):
         try:
-            return int(raw)
-        except (TypeError, ValueError):
+            value = int(raw)
+        except (TypeError, ValueError, OverflowError):  # int(inf) overflows
             raise MethodConfigError(
-                f"setting {key}={raw!r} for {cls_name}: must be an integer"
+                f"setting {key}={_shown(raw)} for {cls_name}: must be an integer"
             ) from None
+        if abs(value) > MAX_SETTING_INT:
+            raise MethodConfigError(
+                f"setting {key}={_shown(raw)} for {cls_name}: must be an integer within "
+                "+-(2**63 - 1)"
+            )
+        return value
     if isinstance(default, float):
         try:
             value = float(raw)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):  # float(10**400) overflows
             raise MethodConfigError(
-                f"setting {key}={raw!r} for {cls_name}: must be a number"
+                f"setting {key}={_shown(raw)} for {cls_name}: must be a number"
             ) from None
         if not math.isfinite(value):
             raise MethodConfigError(
-                f"setting {key}={raw!r} for {cls_name}: must be a finite number"
+                f"setting {key}={_shown(raw)} for {cls_name}: must be a finite number"
             )
         return value
     return str(raw)

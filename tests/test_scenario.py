@@ -70,15 +70,15 @@ def test_computed_start_is_exactly_on_the_start_point_heading_along_the_motion()
             "unknown key",
         ),
         ("dt = 0.01", 'dt = "fast"', "dt", "must be a number"),
-        ("dt = 0.01", "dt = 0.0", "dt", "must be > 0"),
-        ("dt = 0.01", "dt = -0.01", "dt", "must be > 0"),
-        ("duration = 2.0", "duration = 0", "duration", "must be > 0"),
+        ("dt = 0.01", "dt = 0.0", "dt", "in [0.0001, 1] s"),
+        ("dt = 0.01", "dt = -0.01", "dt", "in [0.0001, 1] s"),
+        ("duration = 2.0", "duration = 0", "duration", "in (0, 3600] s"),
         ('robot = "paper_mm"', 'robot = "r2d2"', "robot", "unknown robot"),
         ('kind = "line"', 'kind = "spline"', "trajectory.kind", "allowed: line, circle, waypoints"),
         ("duration = 2.0", "duration = nan", "duration", "must be finite"),
         ("end = [2.0, 1.5, 0.3]", "end = [2.0, inf, 0.3]", "trajectory.end[1]", "must be finite"),
         ("end = [2.0, 1.5, 0.3]", "end = [2.0, 1.5]", "trajectory.end", "list of 3 numbers"),
-        ('name = "t"', 'name = "Bad Name"', "name", "[a-z0-9_]+"),
+        ('name = "t"', 'name = "Bad Name"', "name", "[a-z0-9_]{1,64}"),
         (
             'kind = "line"',
             'kind = "line"\ntiming = "fast"',
@@ -103,7 +103,9 @@ def test_missing_required_key_and_bad_obstacle():
     with pytest.raises(ScenarioError, match="dt = None: required key is missing"):
         parse_scenario(GOOD.replace("dt = 0.01", ""), "x.toml")
     bad = GOOD + "[[obstacles]]\ncenter = [1, 2, 3]\nradius = -1\n"
-    with pytest.raises(ScenarioError, match=r"obstacles\[0\].radius = -1: must be > 0"):
+    with pytest.raises(
+        ScenarioError, match=r"obstacles\[0\].radius = -1: must be a finite number in \(0, 100\] m"
+    ):
         parse_scenario(bad, "x.toml")
 
 
@@ -164,7 +166,7 @@ def test_parsing_is_checked_in_file_order():
     """The first mistake in file order is the one reported (the parser is split by
     table; the order of the checks is part of its behaviour)."""
     text = GOOD.replace("dt = 0.01", "dt = -1") + "[safety]\nee_radius = -1\n"
-    with pytest.raises(ScenarioError, match="dt = -1: must be > 0"):
+    with pytest.raises(ScenarioError, match=r"dt = -1: must be a finite number in \[0.0001, 1\] s"):
         parse_scenario(text, "x.toml")
     text = GOOD + "[[obstacles]]\ncenter = [1, 2]\nradius = 0.1\n[noise]\njoints = -1\n"
     with pytest.raises(

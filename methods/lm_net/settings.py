@@ -14,6 +14,7 @@ __all__ = ["FRAMES", "NET_INPUTS", "RULES", "LmNetSettings"]
 RULES = ("corrected", "paper")
 NET_INPUTS = ("reference", "measured")
 FRAMES = ("world", "local")
+MAX_ITERATIONS = 1000
 
 
 @dataclass(frozen=True)
@@ -22,7 +23,8 @@ class LmNetSettings(Settings):
 
     Attributes:
         rule: "corrected" (docs/paper_errata.md) or "paper" (the printed equations).
-        iterations: Training iterations per control step.
+        iterations: Training iterations per control step, 1 to 1000 (each is a network
+            evaluation and an LM step; more would only hang the run).
         full: Take the 5 x 5 LM step instead of the diagonal one (corrected rule only).
         mu0: Initial LM damping, and its floor in the corrected rule.
         mu_inc: Damping factor on a failed iteration (corrected); on an improved one (paper).
@@ -82,8 +84,8 @@ class LmNetSettings(Settings):
             raise ValueError(f"reanchor = {self.reanchor} must be >= 0")
         if self.frame_offset <= 0:
             raise ValueError(f"frame_offset = {self.frame_offset} must be > 0")
-        if self.iterations < 1:
-            raise ValueError(f"iterations = {self.iterations} must be >= 1")
+        if not 1 <= self.iterations <= MAX_ITERATIONS:
+            raise ValueError(f"iterations = {self.iterations} must be in [1, {MAX_ITERATIONS}]")
         if self.full and self.rule == "paper":
             raise ValueError("full = true is a corrected-rule option (the paper has no 5 x 5 step)")
         if self.mu0 <= 0:

@@ -9,6 +9,9 @@ from mmbench.methods.base import Settings
 __all__ = ["SOLVERS", "NmpcSettings"]
 
 SOLVERS = ("sqp", "ipopt")
+# upper limits where a larger value would only make a step take minutes
+MAX_HORIZON = 200
+MAX_ITERATIONS = {"max_iter": 1000, "ipopt_max_iter": 10_000}
 
 
 @dataclass(frozen=True)
@@ -17,7 +20,8 @@ class NmpcSettings(Settings):
 
     Attributes:
         solver: "sqp" (real-time SQP, sqpmethod + qrqp, Gauss-Newton) or "ipopt".
-        horizon: Number of intervals N.
+        horizon: Number of intervals N, 1 to 200 (the OCP grows with N; building one of
+            thousands of intervals takes minutes).
         mpc_dt: MPC step h [s] of intervals 1..N-1 (interval 0 is the scenario's dt).
         w_track: Weight of the end-effector error [1/m^2] at each node.
         w_terminal: Weight of the end-effector error at the last node [1/m^2].
@@ -27,8 +31,10 @@ class NmpcSettings(Settings):
         w_slack: Exact-penalty weight of the obstacle slack [1/m] (and w_slack/2 [1/m^2] on
             its square, which keeps the Gauss-Newton Hessian definite).
         hess_reg: Multiple of the identity added to the Gauss-Newton Hessian.
-        max_iter: SQP iterations per step: the real-time budget (1: real-time iteration).
-        ipopt_max_iter: IPOPT's iteration limit (reaching it is a failed solve).
+        max_iter: SQP iterations per step: the real-time budget (1: real-time iteration),
+            at most 1000.
+        ipopt_max_iter: IPOPT's iteration limit (reaching it is a failed solve), at most
+            10000.
         tol: Solver tolerance (sqpmethod's tol_pr/tol_du, IPOPT's tol).
         feas_tol: Largest violation [m, rad] of the bounds and of node 1's constraints
             in a plan that is still accepted when the SQP stops at its iteration budget.
@@ -69,11 +75,11 @@ class NmpcSettings(Settings):
     def __post_init__(self) -> None:
         if self.solver not in SOLVERS:
             raise ValueError(f"solver = {self.solver!r}: allowed: {', '.join(SOLVERS)}")
-        if self.horizon < 1:
-            raise ValueError(f"horizon = {self.horizon} must be >= 1")
-        for name in ("max_iter", "ipopt_max_iter"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name} = {getattr(self, name)} must be >= 0")
+        if not 1 <= self.horizon <= MAX_HORIZON:
+            raise ValueError(f"horizon = {self.horizon} must be in [1, {MAX_HORIZON}]")
+        for name, most in MAX_ITERATIONS.items():
+            if not 0 <= getattr(self, name) <= most:
+                raise ValueError(f"{name} = {getattr(self, name)} must be in [0, {most}]")
         if self.solver == "sqp" and self.max_iter < 1:
             # zero iterations return the warm start: nothing solved, every step a fallback
             raise ValueError(f"max_iter = {self.max_iter} must be >= 1 for solver = 'sqp'")

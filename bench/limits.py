@@ -1,0 +1,134 @@
+"""The documented limits on every input of the `bench` command, as data.
+
+A value outside them is a user's mistake, reported in one line (exit 2) before any run
+starts: never an overflow, a hang, a memory error or a silently wrong row.  They are
+generous for real use; each says why it is where it is.
+
+Scenario files (checked by `bench.checker` as `bench.scenario` parses them):
+
+| what | allowed |
+|---|---|
+| the file | a regular file of at most 1 MiB (not a FIFO, device or folder), UTF-8 TOML |
+| `name` | `[a-z0-9_]{1,64}` (it names files of the report and keys the rows) |
+| `description` | one line of at most 300 characters |
+| `duration` | (0, 3600] s |
+| `dt` | [1e-4, 1] s |
+| steps, duration / dt | at most 200 000 (`bench run --max-steps N`, N <= 10 000 000) |
+| every coordinate of a point or centre | [-1000, 1000] m |
+| `trajectory.radius`, `obstacles[i].radius` | (0, 100] m |
+| `safety.ee_radius` | [0, 100] m |
+| `trajectory.start_angle`, `initial.base[2]`, `initial.arm[i]` | [-1000, 1000] rad (or m) |
+| `trajectory.turns` | (0, 1000] |
+| `trajectory.points` | 2 to 10 000 points |
+| `obstacles` | at most 100 |
+| `[success]` thresholds | [0, 1000] m (`diverge_error_m` > 0; `min_obstacle_distance_m` [-1000, 1000] m) |
+| `[noise]` standard deviations | [0, 10] m or rad |
+
+Command line: `--seed` values in [0, 2**32 - 1] (what every seeded generator takes,
+and within the int64 `seed` column), at most 10 000 of them per call; `--set` keys and
+values of at most 200 characters; each method's settings have their own ranges (see
+its settings class).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+__all__ = [
+    "MAX_DESCRIPTION_CHARS",
+    "MAX_OBSTACLES",
+    "MAX_POINTS",
+    "MAX_SCENARIO_BYTES",
+    "MAX_SEED",
+    "MAX_SEEDS",
+    "MAX_SET_CHARS",
+    "MAX_STEPS",
+    "MAX_STEPS_CEILING",
+    "NAME_PATTERN",
+    "NAME_RE",
+    "SCENARIO_BOUNDS",
+    "Bound",
+    "clip",
+]
+
+
+@dataclass(frozen=True)
+class Bound:
+    """A closed range [lo, hi] of a number, or (lo, hi] with `lo_open`.
+
+    Attributes:
+        lo: Smallest allowed value (excluded when `lo_open`).
+        hi: Largest allowed value.
+        lo_open: Whether `lo` itself is refused (a quantity that must be > lo).
+        unit: Shown after the range in messages, e.g. "s" or "m".
+    """
+
+    lo: float
+    hi: float
+    lo_open: bool = False
+    unit: str = ""
+
+    def allows(self, x: float) -> bool:
+        return math.isfinite(x) and (self.lo < x if self.lo_open else self.lo <= x) and x <= self.hi
+
+    def describe(self) -> str:
+        """E.g. "must be a finite number in (0, 3600] s"."""
+        unit = f" {self.unit}" if self.unit else ""
+        return f"must be a finite number in {'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}]{unit}"
+
+
+NAME_PATTERN = "[a-z0-9_]{1,64}"
+# \A and \Z: `$` would also match before a trailing newline ("t\n")
+NAME_RE = re.compile(rf"\A{NAME_PATTERN}\Z")
+
+MAX_SCENARIO_BYTES = 1 << 20
+MAX_DESCRIPTION_CHARS = 300
+MAX_POINTS = 10_000
+MAX_OBSTACLES = 100  # every method's per-step work grows with them (a QP row each)
+
+# duration / dt; each step is a method call and a trace row (~200 bytes)
+MAX_STEPS = 200_000
+MAX_STEPS_CEILING = 10_000_000
+
+SCENARIO_BOUNDS: dict[str, Bound] = {
+    "duration": Bound(0.0, 3600.0, lo_open=True, unit="s"),
+    "dt": Bound(1e-4, 1.0, unit="s"),
+    "coordinate": Bound(-1000.0, 1000.0, unit="m"),
+    "radius": Bound(0.0, 100.0, lo_open=True, unit="m"),
+    "ee_radius": Bound(0.0, 100.0, unit="m"),
+    "angle": Bound(-1000.0, 1000.0, unit="rad"),
+    "joint": Bound(-1000.0, 1000.0, unit="rad or m"),
+    "turns": Bound(0.0, 1000.0, lo_open=True),
+    "threshold": Bound(0.0, 1000.0, unit="m"),
+    "diverge": Bound(0.0, 1000.0, lo_open=True, unit="m"),
+    "distance": Bound(-1000.0, 1000.0, unit="m"),
+    "noise": Bound(0.0, 10.0, unit="m or rad"),
+}
+
+MAX_SEED = 2**32 - 1
+MAX_SEEDS = 10_000
+MAX_SET_CHARS = 200
+
+_SHOWN_CHARS = 60
+
+
+def clip(value: object) -> object:
+    """`value` as a message shows it: itself, or when its repr is long, a stand-in whose
+    repr is the start of it and its length (a 5000-character name stays one short line)."""
+    try:
+        text = repr(value)
+    except (RecursionError, ValueError):  # a very deep list; an int past str()'s digit limit
+        text = f"<{type(value).__name__}>"
+    if len(text) <= _SHOWN_CHARS:
+        return value
+    return _Clipped(f"{text[:_SHOWN_CHARS]}... ({len(text)} characters)")
+
+
+class _Clipped:
+    def __init__(self, shown: str) -> None:
+        self.shown = shown
+
+    def __repr__(self) -> str:
+        return self.shown
