@@ -29,7 +29,8 @@ from mmbench.bench.errors import UsageError
 from mmbench.bench.metrics import WARMUP_STEPS
 from mmbench.bench.provenance import environment_id, git_state, now_utc
 from mmbench.bench.results import traces
-from mmbench.bench.results.perf_file import PERF_FILE, write_perf
+from mmbench.bench.results.folder import check_out_dir, out_folder
+from mmbench.bench.results.perf_file import PERF_FILE, PERF_PARTS, write_perf
 from mmbench.bench.results.schema import FLOOR, PEER, PERF_BY_NAME
 from mmbench.bench.runner import run, settings_json
 from mmbench.bench.scenario import Scenario, initial_state, load_scenario, scenario_for_robot
@@ -65,7 +66,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="consecutive states a method steps through before the next one takes its turn "
         "(default 50; 1 = switch at every state)",
     )
-    p.add_argument("--out", default="results", help="folder for perf.csv (default results/)")
+    p.add_argument("--out", type=out_folder, default="results",
+                   help="folder for perf.csv (default results/)")  # fmt: skip
 
 
 def record_states(driver: str, scenario: Scenario, robot: str) -> tuple[np.ndarray, np.ndarray]:
@@ -208,6 +210,7 @@ def main(args: argparse.Namespace) -> int:
         raise UsageError(f"--repeats {args.repeats}: must be >= 1")
     if args.block < 1:
         raise UsageError(f"--block {args.block}: must be >= 1")
+    check_out_dir(Path(args.out), PERF_PARTS)  # before measuring: nothing timed is lost
     names = resolve_methods(args.methods)
     df = measure(names, args.robot, args.scenario, args.driver, args.repeats, args.block)
     path = write_perf(Path(args.out), df)

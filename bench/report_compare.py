@@ -10,6 +10,7 @@ import pandas as pd
 from mmbench.bench import report_tables as tables
 from mmbench.bench.report_doc import Block, Heading, Table, Text, to_markdown
 from mmbench.bench.report_runs import read_runs
+from mmbench.bench.results.folder import Part, check_out_dir
 from mmbench.bench.results.meta_file import latest, read_meta
 
 COMPARE_MD = "compare.md"
@@ -24,12 +25,23 @@ def _folder_line(tag: str, folder: Path, runs: pd.DataFrame, meta: dict | None) 
     )
 
 
+def _environment_note(a: pd.DataFrame, b: pd.DataFrame) -> list[Block]:
+    """First lines when A's and B's rows do not all come from one environment."""
+    envs = sorted(set(a["env_id"].astype(str)) | set(b["env_id"].astype(str)))
+    if len(envs) < 2:
+        return []
+    return [Text(f"Note: the rows come from {len(envs)} environments (env_id "
+                 f"{', '.join(f'`{e}`' for e in envs)}): a change of step time between "
+                 "them is the machine's as much as the code's.")]  # fmt: skip
+
+
 def compare_blocks(dir_a: Path, dir_b: Path) -> list[Block]:
     ra, rb = read_runs(dir_a), read_runs(dir_b)
     a, b = ra.frame, rb.frame
     cmp = tables.compare_runs(a, b)
     blocks: list[Block] = [
         Heading("mmbench compare", 1),
+        *_environment_note(a, b),
         Text(_folder_line("A", dir_a, a, read_meta(dir_a))),
         Text(_folder_line("B", dir_b, b, read_meta(dir_b))),
         *ra.note(dir_a),
@@ -52,9 +64,10 @@ def compare_blocks(dir_a: Path, dir_b: Path) -> list[Block]:
 
 
 def write_compare(dir_a: Path, dir_b: Path, out_dir: Path) -> tuple[Path, str]:
-    text = to_markdown(compare_blocks(Path(dir_a), Path(dir_b)))
+    blocks = compare_blocks(Path(dir_a), Path(dir_b))  # reads (and checks) both folders
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    check_out_dir(out_dir, (Part(COMPARE_MD),))
+    text = to_markdown(blocks)
     path = out_dir / COMPARE_MD
     path.write_text(text)
     return path, text

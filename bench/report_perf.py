@@ -6,9 +6,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from mmbench.bench import report_tables as tables
-from mmbench.bench.errors import ResultsError
 from mmbench.bench.report_doc import Block, Heading, Table, Text
-from mmbench.bench.results.perf_file import PERF_FILE, read_perf
+from mmbench.bench.results.perf_file import read_perf
 from mmbench.bench.results.schema import FLOOR, PEER, PERF_BY_NAME
 
 # shown, in this order; the header is each column's schema label and unit
@@ -18,11 +17,9 @@ _TEXT = ("method", "status")
 
 
 def perf_blocks(folder: Path) -> list[Block]:
-    """The `bench perf` table, when `perf.csv` sits beside runs.csv."""
-    try:
-        read = read_perf(folder)
-    except ResultsError as exc:
-        return [Heading("Step time, interleaved"), Text(f"`{PERF_FILE}` is unreadable: {exc}")]
+    """The `bench perf` table, when `perf.csv` sits beside runs.csv (a damaged one is a
+    `ResultsError`, as a damaged runs.csv is)."""
+    read = read_perf(folder)
     if read is None:
         return []
     perf = read.frame

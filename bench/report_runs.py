@@ -10,8 +10,9 @@ import pandas as pd
 
 from mmbench.bench.report_doc import Block, Text
 from mmbench.bench.report_figures import RunTrace
+from mmbench.bench.results.folder import LOCK_FILE, Part, check_part
 from mmbench.bench.results.runs_file import RUNS_FILE, read_runs_file
-from mmbench.bench.results.traces import FIGURE_COLUMNS, load_trace
+from mmbench.bench.results.traces import FIGURE_COLUMNS, TRACE_DIR, load_trace
 
 
 @dataclass(frozen=True)
@@ -33,8 +34,13 @@ class Runs:
 
 
 def read_runs(folder: Path) -> Runs:
-    """runs.csv and the extension columns an older file lacked (`read_runs_file`)."""
-    return Runs(*read_runs_file(folder))
+    """runs.csv and the extension columns an older file lacked (`read_runs_file`: every
+    row checked); `ResultsError` too if `traces` beside it is not a folder or the lock
+    file not a file."""
+    runs = Runs(*read_runs_file(folder))
+    for part in (Part(TRACE_DIR, folder=True), Part(LOCK_FILE)):  # as `bench run` needs them
+        check_part(Path(folder), part)
+    return runs
 
 
 def run_trace(folder: Path, row: pd.Series) -> tuple[RunTrace, str | None]:

@@ -10,7 +10,9 @@ import numpy as np
 import pandas as pd
 
 from mmbench.bench.errors import ResultsError
-from mmbench.bench.results.meta_file import LATEST_PERF, write_meta
+from mmbench.bench.results.csv_rows import Layout, read_rows
+from mmbench.bench.results.folder import LOCK_FILE, Part, folder_lock, write_atomically
+from mmbench.bench.results.meta_file import LATEST_PERF, META_FILE, read_meta, write_meta
 from mmbench.bench.results.schema import PERF_SCHEMA
 
 PERF_FILE = "perf.csv"
@@ -43,31 +45,38 @@ def _typed(df: pd.DataFrame, source: str) -> pd.DataFrame:
 
 
 def write_perf(out_dir: Path, rows: pd.DataFrame) -> Path:
-    """Write `out_dir/perf.csv` (schema order) and record provenance in runs.meta.json."""
+    """Write `out_dir/perf.csv` (schema order, replaced atomically) and record provenance
+    in runs.meta.json, under the folder's lock."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     missing = [c for c in PERF_SCHEMA if c not in rows.columns]
     if missing:
         raise ResultsError(f"perf rows: missing columns {', '.join(missing)}")
     path = out_dir / PERF_FILE
-    _typed(rows, "perf rows").to_csv(path, index=False, float_format="%.6g")
-    write_meta(out_dir, LATEST_PERF)
+    text = _typed(rows, "perf rows").to_csv(index=False, float_format="%.6g", lineterminator="\n")
+    with folder_lock(out_dir):
+        meta = read_meta(out_dir)  # an invalid file is refused before perf.csv is written
+        write_atomically(path, text)
+        write_meta(out_dir, LATEST_PERF, meta=meta)
     return path
 
 
+LAYOUT = Layout(schema=PERF_SCHEMA, required=REQUIRED, not_blank=("method",),
+                keys=(("method", "robot"),), minimum={"samples": 0})  # fmt: skip
+
+
 def read_perf(folder: Path) -> PerfFile | None:
-    """perf.csv beside runs.csv, None if there is none; `ResultsError` if unreadable."""
+    """perf.csv beside runs.csv, None if there is none; `ResultsError` naming the line if
+    it is damaged (every row checked, as runs.csv's are: `csv_rows.read_rows`)."""
     path = Path(folder) / PERF_FILE
-    if not path.exists():
+    if not path.exists() and not path.is_symlink():
         return None
-    try:
-        df = pd.read_csv(path, dtype={"settings": "string", "message": "string"})
-    except (pd.errors.ParserError, UnicodeDecodeError) as exc:
-        raise ResultsError(f"{path}: not a readable CSV: {exc}") from None
-    missing = [c for c in REQUIRED if c not in df.columns]
-    if missing:
-        raise ResultsError(f"{path}: missing columns {', '.join(missing)}")
+    df = read_rows(path, LAYOUT)
     lacking = tuple(c for c in PERF_SCHEMA if c not in df.columns)
     for c in lacking:
         df[c] = {"float64": np.nan, "int64": 0, "bool": False}.get(PERF_SCHEMA[c], "")
     return PerfFile(_typed(df, str(path)), lacking)
+
+
+# what `bench perf` writes into its --out folder (perf.csv is replaced whole, unread)
+PERF_PARTS: tuple[Part, ...] = (Part(PERF_FILE), Part(META_FILE, check=read_meta), Part(LOCK_FILE))

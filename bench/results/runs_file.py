@@ -5,24 +5,28 @@ The only module that reads or writes the file; the columns are `schema.RUNS`.
 
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from mmbench.bench.errors import ResultsError
-from mmbench.bench.results.meta_file import write_meta
+from mmbench.bench.results.csv_rows import Layout, read_rows, read_text
+from mmbench.bench.results.folder import LOCK_FILE, Part, folder_lock, write_atomically
+from mmbench.bench.results.meta_file import META_FILE, read_meta, write_meta
 from mmbench.bench.results.schema import CONTRACT_COLUMNS, SCHEMA
+from mmbench.bench.results.traces import TRACE_DIR
 
 RUNS_FILE = "runs.csv"
 STATUSES = ("ok", "diverged", "solver_failure", "error")
 KEY = ("method", "settings", "scenario", "robot", "seed")
-_STRING_FILLED = ("message", "scenario_doc", "success_reason")  # empty, never NA: "" is their "none"
+_STRING_FILLED = (
+    "message",
+    "scenario_doc",
+    "success_reason",
+)  # empty, never NA: "" is their "none"
 
 
 def run_id(method: str, settings: str, scenario: str, robot: str, seed: int) -> str:
@@ -55,6 +59,30 @@ def typed(df: pd.DataFrame, source: str = "rows") -> pd.DataFrame:
     return out
 
 
+def layout() -> Layout:
+    """What every row of runs.csv must be (`csv_rows.read_rows` checks it): the contract
+    columns present, each cell of its schema type, no blank name or provenance, a known
+    status, a seed >= 0, and no two rows with the same run_id or the same key."""
+    return Layout(
+        schema=SCHEMA,
+        required=CONTRACT_COLUMNS,
+        not_blank=(
+            "run_id",
+            "method",
+            "settings",
+            "scenario",
+            "robot",
+            "status",
+            "commit",
+            "env_id",
+            "created_utc",
+        ),  # fmt: skip
+        keys=(("run_id",), KEY),
+        allowed={"status": STATUSES},
+        minimum={"seed": 0, "steps": 0, "steps_planned": 0, "fallback_steps": 0},
+    )
+
+
 def _fill_lacking(df: pd.DataFrame, col: str) -> None:
     """An extension column a file predates, filled as that file's rows would have it."""
     if col == "steps_planned" and "steps" in df.columns:
@@ -66,20 +94,19 @@ def _fill_lacking(df: pd.DataFrame, col: str) -> None:
 def read_runs_file(out_dir: Path) -> tuple[pd.DataFrame, tuple[str, ...]]:
     """`runs.csv` as typed rows, and the extension columns it lacked.
 
-    A file written before an extension column was added is still read, that column
-    filled empty (NaN, 0, False or ""; `steps_planned` from `steps`; `scenario_doc` empty: no
-    scenario file is read, and the report draws no obstacles for such rows), so old results can be
+    Every row is checked (`layout`): a damaged file (cut short, a repeated row, a cell of
+    the wrong type, a blank name, an unknown status, empty, a folder in its place) is a
+    `ResultsError` naming the file and the line, and is left as it is.  A file written
+    before an extension column was added is still read, that column filled empty (NaN,
+    0, False or ""; `steps_planned` from `steps`; `scenario_doc` empty: no scenario file
+    is read, and the report draws no obstacles for such rows), so old results can be
     merged into, reported and compared; a missing contract column is a `ResultsError`.
     """
     path = Path(out_dir) / RUNS_FILE
-    if not path.exists():
+    if not path.exists() and not path.is_symlink():
         raise ResultsError(f"{path}: no such file (run `bench run` first)")
-    strings = {c: "string" for c in ("settings", *_STRING_FILLED)}
-    try:
-        df = pd.read_csv(path, dtype=strings, keep_default_na=True)
-    except (pd.errors.ParserError, UnicodeDecodeError) as exc:
-        raise ResultsError(f"{path}: not a readable CSV: {exc}") from None
-    lacking = tuple(c for c in SCHEMA if c not in df.columns and c not in CONTRACT_COLUMNS)
+    df = read_rows(path, layout())
+    lacking = tuple(c for c in SCHEMA if c not in df.columns)
     for c in lacking:
         _fill_lacking(df, c)
     for c in _STRING_FILLED:
@@ -88,8 +115,15 @@ def read_runs_file(out_dir: Path) -> tuple[pd.DataFrame, tuple[str, ...]]:
 
 
 def load_runs(out_dir: Path) -> pd.DataFrame:
-    """`runs.csv` as typed rows (schema checked; see `read_runs_file`)."""
+    """`runs.csv` as typed rows (every row checked; see `read_runs_file`)."""
     return read_runs_file(out_dir)[0]
+
+
+def check_runs(out_dir: Path) -> None:
+    """`ResultsError` if `out_dir/runs.csv` exists and is damaged (see `read_runs_file`)."""
+    path = Path(out_dir) / RUNS_FILE
+    if path.exists() or path.is_symlink():
+        load_runs(out_dir)
 
 
 def merge_rows(old: pd.DataFrame | None, new: pd.DataFrame) -> pd.DataFrame:
@@ -105,23 +139,38 @@ def merge_rows(old: pd.DataFrame | None, new: pd.DataFrame) -> pd.DataFrame:
     )
 
 
+def _checked_text(out_dir: Path, merged: pd.DataFrame) -> str:
+    """The CSV text of `merged`, read back by the same checks a later reader applies, so
+    that runs.csv is never written in a form it would then be refused in."""
+    text = merged.to_csv(index=False, float_format="%.9g", lineterminator="\n")
+    probe = Path(out_dir) / f"{RUNS_FILE} (to be written)"
+    read_text(probe, text, layout())
+    return text
+
+
 def save_runs(out_dir: Path, rows: pd.DataFrame) -> Path:
     """Merge `rows` into `out_dir/runs.csv` and record provenance in `runs.meta.json`.
 
-    The read-merge-write holds an exclusive lock, so two `bench run` into one folder do
-    not lose each other's rows, and the file is replaced atomically.
+    The read-merge-write holds the folder's lock, so two `bench run` into one folder do
+    not lose each other's rows, and each file is replaced atomically.  A damaged runs.csv
+    or runs.meta.json is refused (`ResultsError`) before either is written.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / RUNS_FILE
-    with open(out_dir / ".runs.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        old = load_runs(out_dir) if path.exists() else None
-        merged = merge_rows(old, rows)
-        fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=".runs.", suffix=".csv")
-        os.chmod(tmp, 0o644)  # mkstemp's 0600 would make runs.csv private
-        with os.fdopen(fd, "w") as fh:
-            merged.to_csv(fh, index=False, float_format="%.9g")
-        os.replace(tmp, path)
-        write_meta(out_dir)
+    with folder_lock(out_dir):
+        meta = read_meta(out_dir)
+        old = load_runs(out_dir) if path.exists() or path.is_symlink() else None
+        text = _checked_text(out_dir, merge_rows(old, rows))
+        write_atomically(path, text)
+        write_meta(out_dir, meta=meta)
     return path
+
+
+# what `bench run` writes into its --out folder, each checked before the first run
+RUN_PARTS: tuple[Part, ...] = (
+    Part(RUNS_FILE, check=check_runs),
+    Part(META_FILE, check=read_meta),
+    Part(TRACE_DIR, folder=True),
+    Part(LOCK_FILE),
+)
