@@ -112,11 +112,12 @@ def read_text_file(path: Path, max_bytes: int, what: str) -> str:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except OSError as exc:
         raise ScenarioError.file(shown, f"cannot read: {exc.strerror} ({what})", exc) from None
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode):
+        os.close(fd)
+        kind = "a folder" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+        raise ScenarioError.file(shown, f"is {kind} ({what})", st.st_mode)
     with os.fdopen(fd, "rb") as fh:
-        st = os.fstat(fd)
-        if not stat.S_ISREG(st.st_mode):
-            kind = "a folder" if stat.S_ISDIR(st.st_mode) else "not a regular file"
-            raise ScenarioError.file(shown, f"is {kind} ({what})", st.st_mode)
         if st.st_size > max_bytes:
             raise ScenarioError.file(
                 shown, f"is {st.st_size} bytes; at most {max_bytes} allowed", st.st_size

@@ -20,7 +20,8 @@ from typing import NoReturn
 
 from mmbench.bench import perf, report
 from mmbench.bench.errors import USER_ERRORS, UsageError
-from mmbench.bench.options import parse_sets, seed_type
+from mmbench.bench.limits import MAX_SEED, MAX_SEEDS, MAX_STEPS
+from mmbench.bench.options import max_steps_type, parse_sets, seed_type
 from mmbench.bench.scenario import load_scenario, scenario_names
 from mmbench.bench.suite import run_suite
 from mmbench.methods.registry import METHODS, availability
@@ -59,6 +60,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         overrides=parse_sets(args.set),
         out_dir=Path(args.out),
         rerun=not args.resume,
+        keep_changed=args.keep_changed,
+        max_steps=args.max_steps,
     )
     return 0
 
@@ -136,12 +139,18 @@ def _add_run_arguments(r: argparse.ArgumentParser) -> None:
                    help="NAME, NAME,NAME,..., all, or a path to a .toml file")  # fmt: skip
     r.add_argument("--robot", default=None, help="run on this robot instead of the scenario's")
     r.add_argument("--seed", type=seed_type, default=(0,), metavar="SEEDS",
-                   help="N, N,M,... or A-B; one run per seed (default 0)")  # fmt: skip
+                   help=f"N, N,M,... or A-B; one run per seed (default 0); each in "
+                        f"[0, {MAX_SEED}], at most {MAX_SEEDS}")  # fmt: skip
     r.add_argument("--set", action="append", default=[], metavar="[METHOD.]KEY=VALUE",
                    help="override a method setting (repeatable); scoping: see below")  # fmt: skip
     r.add_argument("--out", default=str(DEFAULT_OUT), help="results folder (default results/)")
     r.add_argument("--resume", action="store_true",
-                   help="skip runs whose row already exists in runs.csv")  # fmt: skip
+                   help="skip runs whose row already exists in runs.csv (a row whose "
+                        "scenario file has changed since is rerun, with a note)")  # fmt: skip
+    r.add_argument("--keep-changed", action="store_true",
+                   help="with --resume: skip those rows too")  # fmt: skip
+    r.add_argument("--max-steps", type=max_steps_type, default=MAX_STEPS, metavar="N",
+                   help=f"most steps (duration / dt) a scenario may have (default {MAX_STEPS})")  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -14,10 +14,10 @@ Scenario files (checked by `bench.checker` as `bench.scenario` parses them):
 | `duration` | (0, 3600] s |
 | `dt` | [1e-4, 1] s |
 | steps, duration / dt | at most 200 000 (`bench run --max-steps N`, N <= 10 000 000) |
-| every coordinate of a point or centre | [-1000, 1000] m |
+| every coordinate of a point or centre, `initial.base` | [-1000, 1000] m (phi: rad) |
 | `trajectory.radius`, `obstacles[i].radius` | (0, 100] m |
 | `safety.ee_radius` | [0, 100] m |
-| `trajectory.start_angle`, `initial.base[2]`, `initial.arm[i]` | [-1000, 1000] rad (or m) |
+| `trajectory.start_angle`, `initial.arm[i]` | [-1000, 1000] rad (or m) |
 | `trajectory.turns` | (0, 1000] |
 | `trajectory.points` | 2 to 10 000 points |
 | `obstacles` | at most 100 |
@@ -99,6 +99,7 @@ SCENARIO_BOUNDS: dict[str, Bound] = {
     "radius": Bound(0.0, 100.0, lo_open=True, unit="m"),
     "ee_radius": Bound(0.0, 100.0, unit="m"),
     "angle": Bound(-1000.0, 1000.0, unit="rad"),
+    "pose": Bound(-1000.0, 1000.0, unit="m (x, y) or rad (phi)"),
     "joint": Bound(-1000.0, 1000.0, unit="rad or m"),
     "turns": Bound(0.0, 1000.0, lo_open=True),
     "threshold": Bound(0.0, 1000.0, unit="m"),

@@ -203,8 +203,7 @@ def _initial(c: Checker, doc: dict, robot: str) -> Initial | None:
     ini = c.table(doc["initial"], "initial")
     c.keys(ini, "initial.", {"base", "arm"}, {"base", "arm"})
     n_arm = len(ROBOTS[robot].joints)
-    base = c.vector(ini["base"], "initial.base", B["coordinate"])
-    c.number(base[2], "initial.base[2]", B["angle"])
+    base = c.vector(ini["base"], "initial.base", B["pose"])
     return Initial(base, c.vector(ini["arm"], "initial.arm", B["joint"], n_arm))  # type: ignore[arg-type]
 
 

@@ -11,7 +11,8 @@ import pandas as pd
 from tqdm import tqdm
 
 from mmbench.bench.errors import UsageError
-from mmbench.bench.options import split_names
+from mmbench.bench.limits import MAX_STEPS
+from mmbench.bench.options import check_seeds, split_names
 from mmbench.bench.results import load_runs, save_runs, save_trace
 from mmbench.bench.results.schema import COLUMNS
 from mmbench.bench.runner import RunSpec, execute
@@ -44,8 +45,33 @@ def resolve_methods(value: str) -> list[str]:
     return names
 
 
-def resolve_scenarios(value: str) -> list[Scenario]:
-    return [load_scenario(n) for n in split_names(value, scenario_names(), "scenario")]
+def resolve_scenarios(value: str, max_steps: int = MAX_STEPS) -> list[Scenario]:
+    """NAMES of scenarios (or paths), each once, with at most `max_steps` steps.
+
+    Two different files with the same `name` are a usage error: a row's key holds the
+    name, so one file's rows would silently replace the other's.  The same file twice
+    (or two copies of it) runs once.
+    """
+    by_name: dict[str, Scenario] = {}
+    for n in split_names(value, scenario_names(), "scenario"):
+        sc = load_scenario(n, max_steps)
+        first = by_name.setdefault(sc.name, sc)
+        if first.sha256 != sc.sha256:
+            raise UsageError(
+                f"--scenario: {first.source} and {sc.source} both have name = {sc.name!r}; "
+                "rows are keyed by the name, so give each file its own"
+            )
+    return list(by_name.values())
+
+
+def _resumable(previous: dict[str, str], scenarios: list[Scenario], keep_changed: bool) -> set[str]:
+    """The run_ids `--resume` skips: rows made from the scenario file as it is now (a
+    row's `scenario_sha256` is that of its file's text, which holds the unique name), or,
+    with `keep_changed`, every row already there."""
+    if keep_changed:
+        return set(previous)
+    now = {sc.sha256 for sc in scenarios}
+    return {rid for rid, sha in previous.items() if sha in now}
 
 
 def method_settings(overrides: dict[str, str], methods: list[str]) -> dict[str, Any]:
@@ -96,18 +122,25 @@ def run_suite(
     overrides: dict[str, str] | None = None,
     out_dir: Path = Path("results"),
     rerun: bool = True,
+    keep_changed: bool = False,
+    max_steps: int = MAX_STEPS,
     quiet: bool = False,
 ) -> pd.DataFrame:
+    """`bench run`: everything resolved and checked before the first run.
+
+    With `rerun` False (`--resume`), a run whose row exists is skipped, unless its
+    scenario file has changed since (the row's `scenario_sha256` differs): that one is
+    rerun, with a note, unless `keep_changed` (`--keep-changed`).
+    """
+    check_seeds(seeds)
     names = resolve_methods(methods)
     if not names:
         raise UsageError("no method available (see `bench list`)")
-    scs = resolve_scenarios(scenarios)
+    scs = resolve_scenarios(scenarios, max_steps)
     if robot is not None:
         get_spec(robot)
     settings = method_settings(overrides or {}, names)
     check_out_dir(out_dir)
-    if not seeds or any(s < 0 for s in seeds):
-        raise UsageError(f"seeds {seeds}: need one or more non-negative integers")
     jobs = [(m, sc, seed) for sc in scs for seed in seeds for m in names]
     existing: set[str] = set()
     previous: dict[str, str] = {}
@@ -115,7 +148,7 @@ def run_suite(
         old = load_runs(out_dir)
         previous = dict(zip(old["run_id"], old["scenario_sha256"], strict=True))
         if not rerun:
-            existing = set(previous)
+            existing = _resumable(previous, scs, keep_changed)
     rows = []
     bar = tqdm(jobs, desc="runs", unit="run", disable=quiet or len(jobs) < 2, file=sys.stderr)
     for m, sc, seed in bar:
