@@ -17,7 +17,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from mmbench.bench import perf, report, suite
+from mmbench.bench import perf, report, report_compare, suite
 from mmbench.bench.cli import main as cli_main
 from mmbench.bench.errors import ResultsError, UsageError
 from mmbench.bench.report_origin import origins
@@ -359,6 +359,8 @@ def test_a_report_over_two_environments_says_so_and_marks_their_step_times(rows,
     assert built.aggregate["method"].str.endswith("[origin 2]").any()
     html = built.html.read_text()
     assert "these runs come from 2 environment(s)" in html
+    text = report_compare.write_compare(folder, folder, tmp_path / "compare")[1]
+    assert "Note: the rows come from 2 environments" in text.split("A = ")[0]
 
 
 def test_a_report_over_one_origin_marks_nothing(valid: Path, tmp_path: Path) -> None:
