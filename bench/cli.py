@@ -97,6 +97,12 @@ success (the summary's `success`; why not: the row's `success_reason`):
   or where the scenario's [success] table sets rms_error_m.  Being real time is
   the separate `deadline-miss rate`, since it depends on the machine.
 
+limits (each a one-line error, exit 2, before any run; bench/limits.py):
+  a scenario file is a regular file of at most 1 MiB; name [a-z0-9_]{1,64};
+  duration (0, 3600] s, dt [1e-4, 1] s, at most --max-steps steps (default
+  200000); coordinates within +-1000 m, radii (0, 100] m, at most 100
+  obstacles; --seed: at most 10000 seeds, each in [0, 2**32 - 1].
+
 examples:
   bench run --method pinv_nullspace --scenario line
   bench run --method all --scenario all --out /tmp/results

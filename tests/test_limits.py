@@ -374,3 +374,17 @@ def test_every_shipped_scenario_is_within_the_limits():
     for name in scenario_names():
         sc = load_scenario(name)
         assert sc.steps <= limits.MAX_STEPS and limits.NAME_RE.match(sc.name)
+
+
+def test_the_limits_are_documented_in_the_help(capsys):
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    text = capsys.readouterr().out
+    for fragment in (
+        "limits (",
+        "at most 1 MiB",
+        "[a-z0-9_]{1,64}",
+        "--max-steps N",
+        "--keep-changed",
+    ):
+        assert fragment in text, fragment
