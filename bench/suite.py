@@ -14,6 +14,8 @@ from mmbench.bench.errors import UsageError
 from mmbench.bench.limits import MAX_STEPS
 from mmbench.bench.options import check_seeds, split_names
 from mmbench.bench.results import load_runs, save_runs, save_trace
+from mmbench.bench.results.folder import check_out_dir
+from mmbench.bench.results.runs_file import RUN_PARTS
 from mmbench.bench.results.schema import COLUMNS
 from mmbench.bench.runner import RunSpec, execute
 from mmbench.bench.scenario import Scenario, load_scenario, scenario_names
@@ -100,19 +102,6 @@ def method_settings(overrides: dict[str, str], methods: list[str]) -> dict[str, 
     return {m: make_settings(m, per[m]) for m in methods}
 
 
-def check_out_dir(out_dir: Path) -> None:
-    """Fail before any run if results cannot be written to `out_dir`."""
-    if out_dir.exists() and not out_dir.is_dir():
-        raise UsageError(f"--out {out_dir}: exists and is not a folder")
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        probe = out_dir / ".write_test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as exc:
-        raise UsageError(f"--out {out_dir}: cannot write there ({exc.strerror})") from None
-
-
 def run_suite(
     methods: str,
     scenarios: str,
@@ -140,7 +129,7 @@ def run_suite(
     if robot is not None:
         get_spec(robot)
     settings = method_settings(overrides or {}, names)
-    check_out_dir(out_dir)
+    check_out_dir(out_dir, RUN_PARTS)  # writable, and no damaged file to merge into
     jobs = [(m, sc, seed) for sc in scs for seed in seeds for m in names]
     existing: set[str] = set()
     previous: dict[str, str] = {}

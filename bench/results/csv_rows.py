@@ -110,9 +110,12 @@ def _check_header(path: Path, header: list[str], layout: Layout) -> None:
         raise ResultsError(f"{where}: missing columns {', '.join(missing)}")
 
 
+def _short(value: str) -> str:
+    return value if len(value) <= _SHOWN else value[: _SHOWN - 3] + "..."
+
+
 def _bad(path: Path, line: int, col: str, value: str, why: str) -> ResultsError:
-    shown = value if len(value) <= _SHOWN else value[: _SHOWN - 3] + "..."
-    return ResultsError(f"{path}: line {line}: {col} = {shown!r}: {why}")
+    return ResultsError(f"{path}: line {line}: {col} = {_short(value)!r}: {why}")
 
 
 def _first(mask: pd.Series) -> int | None:
@@ -171,7 +174,7 @@ def _check_keys(path: Path, df: pd.DataFrame, lines: list[int], layout: Layout) 
         what = cols[0] if len(cols) == 1 else f"({', '.join(cols)})"
         raise ResultsError(
             f"{path}: line {lines[first_dup]}: the same {what} as line {lines[earlier or 0]} "
-            f"({', '.join(str(v) for v in same)}): each row must have its own"
+            f"({', '.join(_short(str(v)) for v in same)}): each row must have its own"
         )
 
 
