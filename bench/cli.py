@@ -22,6 +22,7 @@ from mmbench.bench import perf, report
 from mmbench.bench.errors import USER_ERRORS, UsageError
 from mmbench.bench.limits import MAX_SEED, MAX_SEEDS, MAX_STEPS
 from mmbench.bench.options import max_steps_type, parse_sets, seed_type
+from mmbench.bench.results.folder import out_folder
 from mmbench.bench.scenario import load_scenario, scenario_names
 from mmbench.bench.suite import run_suite
 from mmbench.methods.registry import METHODS, availability
@@ -149,7 +150,8 @@ def _add_run_arguments(r: argparse.ArgumentParser) -> None:
                         f"[0, {MAX_SEED}], at most {MAX_SEEDS}")  # fmt: skip
     r.add_argument("--set", action="append", default=[], metavar="[METHOD.]KEY=VALUE",
                    help="override a method setting (repeatable); scoping: see below")  # fmt: skip
-    r.add_argument("--out", default=str(DEFAULT_OUT), help="results folder (default results/)")
+    r.add_argument("--out", type=out_folder, default=str(DEFAULT_OUT),
+                   help="results folder (default results/)")  # fmt: skip
     r.add_argument("--resume", action="store_true",
                    help="skip runs whose row already exists in runs.csv (a row whose "
                         "scenario file has changed since is rerun, with a note)")  # fmt: skip
