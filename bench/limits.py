@@ -24,10 +24,29 @@ Scenario files (checked by `bench.checker` as `bench.scenario` parses them):
 | `[success]` thresholds | [0, 1000] m (`diverge_error_m` > 0; `min_obstacle_distance_m` [-1000, 1000] m) |
 | `[noise]` standard deviations | [0, 10] m or rad |
 
+Family files (`bench.family`; the same file rules and name pattern): a distribution
+is a number (fixed), `uniform = [lo, hi]`, `int = [lo, hi]` or `choice = [...]` (1 to
+1000 values), every value within its key's range below (`FAMILY_BOUNDS`, or the
+scenario one of the same name); `family.redraws` in [1, 10 000] (default 100).
+
+| key | allowed |
+|---|---|
+| `draw.start.*`, `draw.end.*`, `draw.line.rise` | [-1000, 1000] m |
+| `draw.line.heading` | [-1000, 1000] rad |
+| `draw.line.length` | (0, 1000] m |
+| `draw.motion.speed` | (0, 100] m/s |
+| `draw.motion.dt` | [1e-4, 1] s |
+| `draw.obstacles.count` | integers in [0, 100] |
+| `draw.obstacles.along` | [0, 1] (fraction of the line from its start) |
+| `draw.obstacles.offset`, `.height` | [-100, 100] m |
+| `draw.obstacles.radius` | (0, 100] m |
+| `draw.noise.*` | [0, 10] m or rad |
+
 Command line: `--seed` values in [0, 2**32 - 1] (what every seeded generator takes,
 and within the int64 `seed` column), at most 10 000 of them per call; `--set` keys and
 values of at most 200 characters; each method's settings have their own ranges (see
-its settings class).
+its settings class); `--grid KEY=V1,V2,...`: at most 100 values a key and 1000
+settings a method (the product of its keys' values).
 """
 
 from __future__ import annotations
@@ -37,9 +56,15 @@ import re
 from dataclasses import dataclass
 
 __all__ = [
+    "DEFAULT_REDRAWS",
+    "FAMILY_BOUNDS",
+    "MAX_CHOICES",
     "MAX_DESCRIPTION_CHARS",
+    "MAX_GRID_POINTS",
+    "MAX_GRID_VALUES",
     "MAX_OBSTACLES",
     "MAX_POINTS",
+    "MAX_REDRAWS",
     "MAX_SCENARIO_BYTES",
     "MAX_SEED",
     "MAX_SEEDS",
@@ -107,6 +132,24 @@ SCENARIO_BOUNDS: dict[str, Bound] = {
     "distance": Bound(-1000.0, 1000.0, unit="m"),
     "noise": Bound(0.0, 10.0, unit="m or rad"),
 }
+
+# family files: draws tried per seed (a family whose draws are rarely valid is a
+# mistake to fix, not to wait for), and values of one `choice`
+DEFAULT_REDRAWS = 100
+MAX_REDRAWS = 10_000
+MAX_CHOICES = 1000
+
+FAMILY_BOUNDS: dict[str, Bound] = {
+    "length": Bound(0.0, 1000.0, lo_open=True, unit="m"),
+    "speed": Bound(0.0, 100.0, lo_open=True, unit="m/s"),
+    "count": Bound(0.0, float(MAX_OBSTACLES)),
+    "along": Bound(0.0, 1.0),
+    "offset": Bound(-100.0, 100.0, unit="m"),
+    "redraws": Bound(1.0, float(MAX_REDRAWS)),
+}
+
+MAX_GRID_VALUES = 100  # values of one --grid key
+MAX_GRID_POINTS = 1000  # settings of one method: the product of its --grid keys' values
 
 MAX_SEED = 2**32 - 1
 MAX_SEEDS = 10_000
