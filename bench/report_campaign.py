@@ -91,12 +91,12 @@ def _cost(rows: pd.DataFrame) -> pd.Series:
 
 
 def ranking(rows: pd.DataFrame) -> list[str]:
-    """Labels best first: most successes, then the lowest median of the charged
+    """Labels best first: highest success rate, then the lowest median of the charged
     PAIRED_METRIC (a run that is not a success is +inf), then by name."""
     keys = []
     for label, g in rows.groupby("label"):
         med = float(np.median(stats.charged(g, PAIRED_METRIC)))
-        keys.append((-int(g["success"].sum()), med, str(label)))
+        keys.append((-float(g["success"].mean()), med, str(label)))
     return [k[2] for k in sorted(keys)]
 
 
@@ -210,7 +210,14 @@ def campaign_blocks(campaign: pd.DataFrame, folder: Path, origins: Origins, fig_
     names = sorted(rows["scenario"].unique())
     fams = [family_stats(n, rows[rows["scenario"] == n], times) for n in names]
     blocks: list[Block] = [Heading("Campaigns"), Text(_intro(fams))]
-    overview = pd.concat([f.table.iloc[:, [1, 3]].assign(family=f.name) for f in fams])
+    parts = []
+    for f in fams:
+        part = f.table.iloc[:, [1, 3]].copy()
+        mark(
+            part, {lb: [str(r) for r in g["run_id"]] for lb, g in f.rows.groupby("label")}, origins
+        )
+        parts.append(part.assign(family=f.name))
+    overview = pd.concat(parts)
     overview = overview[["family", *overview.columns[:2]]]
     for f in fams:
         blocks += _family_blocks(f, origins, fig_dir, image, colours)
@@ -227,7 +234,7 @@ def _intro(fams: list[FamilyStats]) -> str:
     listed = ", ".join(f"{f.name} ({f.rows['seed'].nunique()} seeds)" for f in fams)
     return (
         f"Scenarios run over several seeds: {listed}. Each is summarised per method over its "
-        "seeds, best first (most successes, then the lowest median RMS error with a run that "
+        "seeds, best first (highest success rate, then the lowest median RMS error with a run that "
         "is not a success counted +inf). The success rate's interval is Wilson's at 95 %; "
         "medians and quartiles are over the runs whose status is ok; the CVaR is the mean of "
         "the worst 10 % of the max errors, a run whose status is not ok counted +inf; step times "

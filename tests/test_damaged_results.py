@@ -350,13 +350,12 @@ def test_a_report_over_two_environments_says_so_and_marks_their_step_times(rows,
     top = md.split("## ")[0]
     assert "these runs come from 2 environment(s) and 2 commit(s)" in top
     assert "0ther0env000" in top and "pinv_nullspace on tiny_line seed 2" in top
+    # three seeds of one scenario: its Campaigns table pools them, and says so
     section = md.split("### tiny_line")[1]
-    table = [line for line in section.splitlines() if line.startswith("| pinv_nullspace")]
-    assert any(line.startswith("| pinv_nullspace [seed 0] ") for line in table)
-    assert any(line.startswith("| pinv_nullspace [seed 1] ") for line in table)
-    assert any(line.startswith("| pinv_nullspace [seed 2] [origin 2]") for line in table)
+    table = [line for line in section.splitlines() if "| pinv_nullspace" in line]
+    assert any("| pinv_nullspace [origins 1+2] |" in line for line in table)
     assert "[origin N] marks runs made in another environment" in section.split("![")[0]
-    assert built.aggregate["method"].str.endswith("[origin 2]").any()
+    assert built.aggregate["method"].str.endswith("[origins 1+2]").any()
     html = built.html.read_text()
     assert "these runs come from 2 environment(s)" in html
     text = report_compare.write_compare(folder, folder, tmp_path / "compare")[1]
