@@ -23,12 +23,14 @@ from mmbench.bench.errors import USER_ERRORS, UsageError
 from mmbench.bench.limits import MAX_SEED, MAX_SEEDS, MAX_STEPS
 from mmbench.bench.options import max_steps_type, parse_sets, seed_type
 from mmbench.bench.results.folder import out_folder
+from mmbench.bench.runner import DEFAULT_TIMEOUT_S
 from mmbench.bench.scenario import load_scenario, scenario_names
 from mmbench.bench.suite import run_suite
 from mmbench.methods.registry import METHODS, availability
 from mmbench.robots import ROBOTS
 
 DEFAULT_OUT = Path("results")
+MAX_TIMEOUT_S = 1e6  # `--timeout`: 11.6 days; a longer limit is no limit
 EXIT_BROKEN_PIPE = 128 + 13  # what a shell reports for a process ended by SIGPIPE
 
 
@@ -63,6 +65,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         rerun=not args.resume,
         keep_changed=args.keep_changed,
         max_steps=args.max_steps,
+        timeout_s=args.timeout,
     )
     return 0
 
@@ -79,7 +82,8 @@ RUN_HELP = (
     "Run methods on scenarios: one run per (method, scenario, seed), each a row in "
     "OUT/runs.csv (merged with the rows already there; a row with the same key is "
     "replaced) and a trace beside it, then print a summary table.  A method that fails "
-    "or diverges is a row with its status, never a crash.",
+    "or diverges, or a run past --timeout, is a row with its status, never a crash; "
+    "Ctrl-C stops the command (exit 130) and leaves no row for the run it cut.",
     """NAMES is a name, a comma-separated list or `all` (see `bench list`); a scenario
 may also be a path to a .toml file.
 
@@ -159,6 +163,21 @@ def _add_run_arguments(r: argparse.ArgumentParser) -> None:
                    help="with --resume: skip those rows too")  # fmt: skip
     r.add_argument("--max-steps", type=max_steps_type, default=MAX_STEPS, metavar="N",
                    help=f"most steps (duration / dt) a scenario may have (default {MAX_STEPS})")  # fmt: skip
+    r.add_argument("--timeout", type=timeout_type, default=DEFAULT_TIMEOUT_S, metavar="SECONDS",
+                   help=f"wall time a run may take (setup and steps) before it ends as status "
+                        f"timeout, its row kept, the others going on (default "
+                        f"{DEFAULT_TIMEOUT_S:g}, at most {MAX_TIMEOUT_S:.0f})")  # fmt: skip
+
+
+def timeout_type(text: str) -> float:
+    """`--timeout SECONDS`: a number in (0, MAX_TIMEOUT_S]."""
+    try:
+        seconds = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not 0 < seconds <= MAX_TIMEOUT_S:  # NaN fails it too
+        raise argparse.ArgumentTypeError(f"{text!r}: need seconds in (0, {MAX_TIMEOUT_S:.0f}]")
+    return seconds
 
 
 def build_parser() -> argparse.ArgumentParser:

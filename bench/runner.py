@@ -17,15 +17,19 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from mmbench.bench import interrupts
 from mmbench.bench.errors import BenchError
-from mmbench.bench.plant import Plant
+from mmbench.bench.plant import Plant, PlantStep
 from mmbench.bench.results import rows, traces
 from mmbench.bench.results.runs_file import STATUSES, run_id
 from mmbench.bench.scenario import Scenario, initial_state, scenario_for_robot
 from mmbench.methods.base import Command, Method, Observation, settings_dict
 from mmbench.methods.errors import MethodFailure
 from mmbench.methods.registry import make_settings, method_class
+from mmbench.methods.task import Task
 from mmbench.robots.model import Robot, load_robot
+
+DEFAULT_TIMEOUT_S = 600.0  # `bench run --timeout`: a run's wall time [s], setup and steps
 
 
 @dataclass(frozen=True)
@@ -76,102 +80,182 @@ def run(
     robot_name: str | None = None,
     seed: int = 0,
     method: Method | None = None,
+    timeout_s: float | None = None,
 ) -> RunResult:
     """Run one method on one scenario, with `settings` (an object) or `overrides` (a
-    dict, coerced here) or the method's own.  `BenchError` only for the user's mistakes
-    (unknown names, bad settings); everything the method does wrong becomes the row."""
+    dict, coerced here) or the method's own, for at most `timeout_s` [s] (see `execute`).
+    `BenchError` only for the user's mistakes (unknown names, bad settings); everything
+    the method does wrong becomes the row."""
     if method is not None:
         settings = method.settings
     elif settings is None:
         settings = make_settings(method_name, overrides)
     spec = RunSpec(method_name, settings, scenario, robot_name or scenario.robot, seed)
-    return execute(spec, method)
+    return execute(spec, method, timeout_s=timeout_s)
 
 
-def execute(spec: RunSpec, method: Method | None = None) -> RunResult:
-    """Make the run `spec` (with `method`, an instance, if given)."""
-    if method is None:
-        method = method_class(spec.method)(spec.settings)
-    robot = load_robot(spec.robot)
-    scenario = scenario_for_robot(spec.scenario, robot.name)
-    s = initial_state(scenario, robot)
-    return _loop(spec, method, scenario, robot, s)
+def execute(
+    spec: RunSpec, method: Method | None = None, *, timeout_s: float | None = None
+) -> RunResult:
+    """Make the run `spec` (with `method`, an instance, if given), ending it as `timeout`
+    past `timeout_s` [s] of wall time (setup and steps; `None`: no limit).
+
+    Raises `KeyboardInterrupt`, and makes no row, if the user interrupts it, whatever
+    the method or its libraries turn the interrupt into (see `interrupts`)."""
+    with interrupts.guarded():
+        try:
+            if method is None:
+                method = method_class(spec.method)(spec.settings)
+            robot = load_robot(spec.robot)
+            scenario = scenario_for_robot(spec.scenario, robot.name)
+            s = initial_state(scenario, robot)
+            with interrupts.TimeLimit(timeout_s) as limit:
+                return _loop(spec, method, scenario, robot, s, limit)
+        except BaseException as exc:
+            if interrupts.cause(exc) == interrupts.INTERRUPT:
+                interrupts.raise_as_interrupt(exc)
+            raise
 
 
-def _loop(spec: RunSpec, method: Method, sc: Scenario, robot: Robot, s0: np.ndarray) -> RunResult:
-    seed = spec.seed
-    plant = Plant(robot.limits)
-    ref = sc.reference
-    n, dt = sc.steps, sc.dt
-    nu, ns = robot.nu, robot.n_state
-    S = np.full((n + 1, ns), np.nan)
-    P = np.full((n + 1, 3), np.nan)
-    U = np.full((n + 1, nu), np.nan)
-    UA = np.full((n + 1, nu), np.nan)
-    SAT = np.zeros(n + 1, dtype=bool)
-    T_NS = np.zeros(n + 1, dtype=np.int64)
-    infos: list[dict[str, float]] = [{}]
-    S[0], P[0] = s0, robot.ee_position(s0)
-    status, message, diverged_step, done = "ok", "", np.nan, 0
-    bound = sc.success.diverge_error_m
+@dataclass(frozen=True)
+class _End:
+    """How a run ended: its status, why ("" if it ran to the end) and the step it
+    diverged at (NaN if it did not)."""
 
+    status: str = "ok"
+    message: str = ""
+    diverged_step: float = np.nan
+
+
+class _Record:
+    """The run's arrays, filled step by step; row 0 is the start (t = 0)."""
+
+    def __init__(self, n: int, robot: Robot, s0: np.ndarray) -> None:
+        nu, ns = robot.nu, robot.n_state
+        self.S = np.full((n + 1, ns), np.nan)
+        self.P = np.full((n + 1, 3), np.nan)
+        self.U = np.full((n + 1, nu), np.nan)
+        self.UA = np.full((n + 1, nu), np.nan)
+        self.SAT = np.zeros(n + 1, dtype=bool)
+        self.T_NS = np.zeros(n + 1, dtype=np.int64)
+        self.infos: list[dict[str, float]] = [{}]
+        self.S[0], self.P[0] = s0, robot.ee_position(s0)
+        self.done = 0
+
+    def add(self, s: np.ndarray, p: np.ndarray, u: np.ndarray, ps: PlantStep,
+            info: dict[str, float]) -> None:  # fmt: skip
+        """Step `done` made (its time already in T_NS[done + 1])."""
+        i = self.done + 1
+        self.S[i], self.P[i], self.U[i] = s, p, u
+        self.UA[i], self.SAT[i] = ps.u_applied, ps.saturated
+        self.infos.append(info)
+        self.done = i
+
+    def trace(self, robot: Robot, sc: Scenario) -> pd.DataFrame:
+        m = self.done + 1
+        return traces.build_trace(robot, sc, self.S[:m], self.P[:m], self.U[:m], self.UA[:m],
+                                  self.SAT[:m], self.T_NS[:m], self.infos[:m])  # fmt: skip
+
+
+def _loop(spec: RunSpec, method: Method, sc: Scenario, robot: Robot, s0: np.ndarray,
+          limit: interrupts.TimeLimit) -> RunResult:  # fmt: skip
+    rec = _Record(sc.steps, robot, s0)
+    # RunTimedOut here: the alarm in the instant after method code returned
     t0 = time.perf_counter_ns()
     try:
-        method.reset(robot, sc.task(seed), s0.copy())
-        setup_ms = (time.perf_counter_ns() - t0) / 1e6
-    except MethodFailure as exc:
-        setup_ms = (time.perf_counter_ns() - t0) / 1e6
-        status, message = _failure_status(exc), exc.message
-        n = 0
-    except Exception as exc:  # a method's bug is its row, not our crash
-        setup_ms = (time.perf_counter_ns() - t0) / 1e6
-        status, message, n = "error", _describe(exc), 0
+        end = _reset(method, robot, sc.task(spec.seed), s0, limit)
+    except interrupts.RunTimedOut:
+        end = _timeout(limit, None, sc.steps)
+    setup_ms = (time.perf_counter_ns() - t0) / 1e6
+    if end is None:
+        try:
+            end = _steps(spec.seed, method, sc, robot, rec, limit)
+        except interrupts.RunTimedOut:
+            end = _timeout(limit, rec.done, sc.steps)
+    trace = rec.trace(robot, sc)
+    outcome = rows.Outcome(end.status, end.message, end.diverged_step, setup_ms)
+    return RunResult(row=_row(spec, sc, robot, outcome, trace), trace=trace)
 
-    s = s0
+
+def _reset(method: Method, robot: Robot, task: Task, s0: np.ndarray,
+           limit: interrupts.TimeLimit) -> _End | None:  # fmt: skip
+    """`method.reset`; how the run ended if it failed there (None if it did not)."""
+    interrupts.enter_method()
+    try:
+        method.reset(robot, task, s0.copy())
+    except BaseException as exc:
+        interrupts.leave_method()
+        return _ended_by(exc, limit, None, 0)
+    interrupts.leave_method()
+    return None
+
+
+def _steps(seed: int, method: Method, sc: Scenario, robot: Robot, rec: _Record,
+           limit: interrupts.TimeLimit) -> _End:  # fmt: skip
+    """Step the method and the plant to the end of the scenario, or to how it ended."""
+    plant = Plant(robot.limits)
+    ref, n, dt, nu, ns = sc.reference, sc.steps, sc.dt, robot.nu, robot.n_state
+    bound = sc.success.diverge_error_m
     noise = sc.noise
     rng = np.random.default_rng(seed)
     sigma = np.concatenate(
         [[noise.base_xy_m] * 2, [noise.heading_rad], [noise.joints] * robot.n_arm]
     )
+    s, T_NS = rec.S[0], rec.T_NS
     for k in range(n):
+        if limit.expired():
+            return _timeout(limit, k, n)
         measured = s + sigma * rng.standard_normal(ns) if noise.active else s.copy()
         obs = Observation(k=k, t=k * dt, state=measured)
+        interrupts.enter_method()  # where the alarm may raise
         try:
             a = time.perf_counter_ns()
             cmd = method.step(obs)
             T_NS[k + 1] = time.perf_counter_ns() - a
-        except MethodFailure as exc:
-            status, message = _failure_status(exc), f"step {k}: {exc.message}"
-            if status == "diverged":
-                diverged_step = k
-            break
-        except Exception as exc:
-            status, message = "error", f"step {k}: {_describe(exc)}"
-            break
+        except BaseException as exc:
+            interrupts.leave_method()
+            return _ended_by(exc, limit, k, n)
+        interrupts.leave_method()
+        if interrupts.interrupted():  # a library swallowed it and the method went on
+            raise KeyboardInterrupt
         problem = _check_command(cmd, nu)
         if problem:
-            status, message = "error", f"step {k}: {problem}"
-            break
+            return _End("error", f"step {k}: {problem}")
         u = np.asarray(cmd.u, dtype=float)
         if not np.all(np.isfinite(u)):
-            status, message, diverged_step = "diverged", f"step {k}: non-finite command", k
-            break
+            return _End("diverged", f"step {k}: non-finite command", k)
         ps = plant.step(s, u, dt)
         s = ps.state
         p = robot.ee_position(s)
-        S[k + 1], P[k + 1], U[k + 1], UA[k + 1], SAT[k + 1] = s, p, u, ps.u_applied, ps.saturated
-        infos.append(cmd.info)
-        done = k + 1
+        rec.add(s, p, u, ps, cmd.info)
         err = float(np.linalg.norm(p - ref.position((k + 1) * dt)))
         if not np.isfinite(err) or err > bound:
-            status, diverged_step = "diverged", k
             message = f"step {k}: tracking error {err:.3g} m exceeds the bound {bound} m"
-            break
+            return _End("diverged", message, k)
+    return _End()
 
-    trace = traces.build_trace(robot, sc, S[: done + 1], P[: done + 1], U[: done + 1],
-                               UA[: done + 1], SAT[: done + 1], T_NS[: done + 1], infos)  # fmt: skip
-    row = _row(spec, sc, robot, rows.Outcome(status, message, diverged_step, setup_ms), trace)
-    return RunResult(row=row, trace=trace)
+
+def _ended_by(exc: BaseException, limit: interrupts.TimeLimit, k: int | None, n: int) -> _End:
+    """The end of a run whose method raised `exc` in `reset` (k None) or at step k; a
+    user's interrupt, however wrapped, is raised as KeyboardInterrupt instead."""
+    why = interrupts.cause(exc)
+    if why == interrupts.INTERRUPT:
+        interrupts.raise_as_interrupt(exc)
+    if why == interrupts.TIMEOUT:
+        return _timeout(limit, k, n)
+    if not isinstance(exc, Exception):  # SystemExit and the like are not a method's row
+        raise exc
+    where = "" if k is None else f"step {k}: "
+    if isinstance(exc, MethodFailure):
+        status = _failure_status(exc)
+        diverged = k if status == "diverged" and k is not None else np.nan
+        return _End(status, where + exc.message, diverged)
+    return _End("error", where + _describe(exc))
+
+
+def _timeout(limit: interrupts.TimeLimit, k: int | None, n: int) -> _End:
+    when = "during setup" if k is None else f"at step {k} of {n}"
+    return _End("timeout", f"{when}: past the time limit of {limit.seconds:g} s (--timeout)")
 
 
 def _check_command(cmd: object, nu: int) -> str:
@@ -192,7 +276,8 @@ def _check_command(cmd: object, nu: int) -> str:
 
 
 def _failure_status(exc: MethodFailure) -> str:
-    return exc.status if exc.status in STATUSES else "error"
+    # `timeout` is the runner's verdict on the wall clock, not a method's to claim
+    return exc.status if exc.status in STATUSES and exc.status != "timeout" else "error"
 
 
 def _describe(exc: BaseException) -> str:

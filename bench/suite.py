@@ -10,14 +10,15 @@ from typing import Any
 import pandas as pd
 from tqdm import tqdm
 
+from mmbench.bench import interrupts
 from mmbench.bench.errors import UsageError
 from mmbench.bench.limits import MAX_STEPS
 from mmbench.bench.options import check_seeds, split_names
 from mmbench.bench.results import load_runs, save_runs, save_trace
 from mmbench.bench.results.folder import check_out_dir
-from mmbench.bench.results.runs_file import RUN_PARTS
+from mmbench.bench.results.runs_file import RUN_PARTS, RUNS_FILE
 from mmbench.bench.results.schema import COLUMNS
-from mmbench.bench.runner import RunSpec, execute
+from mmbench.bench.runner import DEFAULT_TIMEOUT_S, RunSpec, execute
 from mmbench.bench.scenario import Scenario, load_scenario, scenario_names
 from mmbench.methods.registry import METHODS, availability, get_entry, make_settings, method_class
 from mmbench.robots import get_spec
@@ -27,6 +28,7 @@ SUMMARY_COLUMNS: dict[str, str | None] = dict.fromkeys(
     ("method", "scenario", "seed", "status", "success", "rms_error_m", "max_error_m",
      "final_error_m", "min_obstacle_distance_m", "step_time_median_us", "saturation_rate")
 ) | {"rms_error_m": "mm", "max_error_m": "mm", "final_error_m": "mm"}  # fmt: skip
+MESSAGE_CHARS = 140  # a failed run's message under the summary (the report's cut, too)
 
 
 def resolve_methods(value: str) -> list[str]:
@@ -113,6 +115,7 @@ def run_suite(
     rerun: bool = True,
     keep_changed: bool = False,
     max_steps: int = MAX_STEPS,
+    timeout_s: float | None = DEFAULT_TIMEOUT_S,
     quiet: bool = False,
 ) -> pd.DataFrame:
     """`bench run`: everything resolved and checked before the first run.
@@ -138,30 +141,101 @@ def run_suite(
         previous = dict(zip(old["run_id"], old["scenario_sha256"], strict=True))
         if not rerun:
             existing = _resumable(previous, scs, keep_changed)
-    rows = []
-    bar = tqdm(jobs, desc="runs", unit="run", disable=quiet or len(jobs) < 2, file=sys.stderr)
-    for m, sc, seed in bar:
-        bar.set_postfix_str(f"{m} on {sc.name}" + (f" seed {seed}" if len(seeds) > 1 else ""))
-        spec = RunSpec(m, settings[m], sc, robot or sc.robot, seed)
-        rid = spec.run_id
-        if rid in existing:
-            continue
-        if rid in previous and previous[rid] != sc.sha256:
-            tqdm.write(
-                f"bench: note: replacing the row of {m} on {sc.name!r}, which came from a "
-                f"different scenario file ({sc.source})",
-                file=sys.stderr,
-            )
-        result = execute(spec)
-        row = dict(result.row)
-        row["trace"] = save_trace(out_dir, row["run_id"], result.trace)
-        save_runs(out_dir, pd.DataFrame([row]))
-        rows.append(row)
-    df = pd.DataFrame(rows)
-    if not quiet and not df.empty:
-        print(summary_table(df))
-        print(f"\n{len(df)} run(s) written to {out_dir / 'runs.csv'}")
+    specs = [RunSpec(m, settings[m], sc, robot or sc.robot, seed) for m, sc, seed in jobs]
+    todo = [spec for spec in specs if spec.run_id not in existing]
+    note_inert_seeds(scs, seeds)
+    df = pd.DataFrame(run_specs(todo, out_dir, previous, timeout_s=timeout_s, quiet=quiet))
+    if not quiet:
+        print(outcome_text(df, out_dir, skipped=len(specs) - len(todo)))
     return df
+
+
+def run_specs(specs: list[RunSpec], out_dir: Path, previous: dict[str, str], *,
+              timeout_s: float | None, quiet: bool) -> list[dict[str, Any]]:  # fmt: skip
+    """Make each run and save its row and trace as soon as it exists; `previous` maps
+    the run_ids already in runs.csv to their scenario_sha256.
+
+    Ctrl-C (however a method's library wraps it) ends the call with KeyboardInterrupt:
+    the interrupted run leaves no row and no trace, the rows saved before it stay.  A
+    row being saved when it arrives is saved whole first."""
+    rows: list[dict[str, Any]] = []
+    several_seeds = len({spec.seed for spec in specs}) > 1
+    # frames of a bar are `\r`-joined: in a redirected log they are one long line of noise
+    draw = not quiet and len(specs) > 1 and sys.stderr.isatty()
+    current: str | None = None
+    saved = False
+    try:
+        with interrupts.guarded(), tqdm(specs, desc="runs", unit="run", disable=not draw,
+                                        file=sys.stderr) as bar:  # fmt: skip
+            for spec in bar:
+                current, saved = _label(spec, several_seeds), False
+                bar.set_postfix_str(current)
+                if previous.get(spec.run_id, spec.scenario.sha256) != spec.scenario.sha256:
+                    tqdm.write(
+                        f"bench: note: replacing the row of {spec.method} on "
+                        f"{spec.scenario.name!r}, which came from a different scenario file "
+                        f"({spec.scenario.source})",
+                        file=sys.stderr,
+                    )
+                result = execute(spec, timeout_s=timeout_s)
+                with interrupts.deferred():  # the row and its trace: both or neither
+                    row = dict(result.row)
+                    row["trace"] = save_trace(out_dir, row["run_id"], result.trace)
+                    save_runs(out_dir, pd.DataFrame([row]))
+                    rows.append(row)
+                    saved = True
+    except KeyboardInterrupt:
+        where = "before the first run" if current is None else (
+            f"after saving the row of {current}" if saved else f"during {current}: no row for it"
+        )  # fmt: skip
+        print(f"bench: note: interrupted {where}; {len(rows)} row(s) of this call saved in "
+              f"{out_dir / RUNS_FILE}", file=sys.stderr)  # fmt: skip
+        raise
+    return rows
+
+
+def _label(spec: RunSpec, with_seed: bool) -> str:
+    return f"{spec.method} on {spec.scenario.name}" + (f" seed {spec.seed}" if with_seed else "")
+
+
+def note_inert_seeds(scenarios: list[Scenario], seeds: tuple[int, ...]) -> None:
+    """One line on stderr naming the scenarios for which several seeds change nothing: the
+    seed only draws the measurement noise, and they have none."""
+    still = [sc.name for sc in scenarios if not sc.noise.active]
+    if len(seeds) < 2 or not still:
+        return
+    more = f" and {len(still) - 5} more" if len(still) > 5 else ""
+    names = ", ".join(repr(n) for n in still[:5]) + more
+    print(f"bench: note: the {len(seeds)} seeds change nothing for {names} (no [noise]; no "
+          "shipped method uses the seed): their runs are repeats, only the timings differ",
+          file=sys.stderr)  # fmt: skip
+
+
+def outcome_text(df: pd.DataFrame, out_dir: Path, *, skipped: int = 0) -> str:
+    """What `bench run` prints on stdout: the summary table, each run that did not end
+    ok with its message (one line; runs.csv has it whole), and the counts."""
+    parts = []
+    if not df.empty:
+        parts.append(summary_table(df))
+        bad = df[df["status"] != "ok"]
+        if not bad.empty:
+            with_seed = df["seed"].nunique() > 1
+            parts.append("runs that did not end ok (whole messages in runs.csv):\n" + "\n".join(
+                f"  {r.method} on {r.scenario}" + (f" seed {r.seed}" if with_seed else "")
+                + f": {r.status}: {one_line(r.message)}"
+                for r in bad.itertuples()
+            ))  # fmt: skip
+    count = f"{len(df)} run(s) written to {out_dir / RUNS_FILE}"
+    if skipped:
+        count += f"; {skipped} skipped, their rows already there (--resume)"
+    parts.append(count)
+    return "\n\n".join(parts)
+
+
+def one_line(text: object, limit: int = MESSAGE_CHARS) -> str:
+    """`text` on one line of at most `limit` characters (as the report's failure table)."""
+    s = " ".join(str(text).split())
+    return s if len(s) <= limit else s[: limit - 3] + "..."
 
 
 def summary_table(df: pd.DataFrame) -> str:
@@ -172,6 +246,7 @@ def summary_table(df: pd.DataFrame) -> str:
         if unit is not None:
             t[c] = t[c] * COLUMNS[c].scale(unit)
     headers = {c: COLUMNS[c].header(unit) for c, unit in shown.items()}
+    t["success"] = t["success"].map({True: "yes", False: "no"})  # the report's words
     t = t.astype(object).where(t.notna(), None).rename(columns=headers)
     # a failed run's metrics are not measured: say so rather than print nan
     return t.to_markdown(index=False, floatfmt=".4g", missingval="n/a")

@@ -20,7 +20,7 @@ from mmbench.bench.results.schema import CONTRACT_COLUMNS, SCHEMA
 from mmbench.bench.results.traces import TRACE_DIR
 
 RUNS_FILE = "runs.csv"
-STATUSES = ("ok", "diverged", "solver_failure", "error")
+STATUSES = ("ok", "diverged", "solver_failure", "timeout", "error")  # timeout: past --timeout
 KEY = ("method", "settings", "scenario", "robot", "seed")
 _STRING_FILLED = (
     "message",

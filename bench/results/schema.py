@@ -63,7 +63,7 @@ RUNS: tuple[Column, ...] = (
     _c("scenario", "string", "", "scenario (or family) name"),
     _c("robot", "string", "", "robot the run was made on"),
     _c("seed", "int64", "", "seed of the run (measurement noise, family instance)"),
-    _c("status", "string", "", "ok, diverged, solver_failure or error"),
+    _c("status", "string", "", "ok, diverged, solver_failure, timeout (past --timeout) or error"),
     _c("success", "bool", "",
        "status ok, tail and final error within thresholds and, with obstacles, clearance "
        ">= R_E - 1 mm (RMS only without obstacles or if the scenario asks)"),

@@ -1,0 +1,95 @@
+"""What `bench run` prints: the report's words (yes/no, n/a, saturation rate), each run
+that did not end ok with its message, how many runs --resume skipped, a note when the
+seeds change nothing, and a progress bar only on a terminal."""
+
+from __future__ import annotations
+
+import io
+import sys
+
+import pytest
+
+from mmbench.bench.report_tables import scenario_table, with_labels
+from mmbench.bench.results import load_runs
+from mmbench.bench.suite import MESSAGE_CHARS, run_suite
+from tests.run_helpers import register, short_line
+
+
+@pytest.fixture
+def fakes(monkeypatch):
+    register(monkeypatch, boom="Boom", chatty="Chatty")
+
+
+@pytest.fixture
+def short(tmp_path):
+    return str(short_line(tmp_path, "short", 0.8))
+
+
+def test_the_summary_uses_the_reports_words(fakes, tmp_path, capsys):
+    run_suite("pinv_nullspace,boom", "line", out_dir=tmp_path / "out")
+    table = capsys.readouterr().out.split("\n\n")[0]
+    header, _, *lines = table.splitlines()
+    cells = [[c.strip() for c in line.strip("|").split("|")] for line in lines]
+    names = [c.strip() for c in header.strip("|").split("|")]
+    success = names.index("success")
+    assert sorted(c[success] for c in cells) == ["no", "yes"]
+    assert "True" not in table and "False" not in table and "nan" not in table
+    report = scenario_table(with_labels(load_runs(tmp_path / "out")), "line", ["boom"])
+    for word in ("saturation rate", "min obstacle distance [m]", "step time median [us]"):
+        assert word in names and word in report.columns
+    assert "n/a" in cells[[c[0] for c in cells].index("boom")]  # no obstacle: not measured
+
+
+def test_each_run_that_did_not_end_ok_is_one_line_under_the_table(fakes, short, tmp_path,
+                                                                  capsys):  # fmt: skip
+    run_suite("boom,chatty,pinv_nullspace", short, out_dir=tmp_path,
+              overrides={"boom.fail_at": "3", "chatty.fail_at": "3"})  # fmt: skip
+    out = capsys.readouterr().out
+    table, failed, count = out.strip().split("\n\n")
+    lines = failed.splitlines()
+    assert lines[0] == "runs that did not end ok (whole messages in runs.csv):"
+    assert lines[1].startswith("  boom on short: error: step 3: RuntimeError: boom at ")
+    chatty = lines[2]
+    assert chatty.startswith("  chatty on short: error: step 3: RuntimeError: first line second")
+    assert chatty.endswith("...") and len(chatty.split(": ", 2)[2]) == MESSAGE_CHARS
+    assert len(lines) == 3  # the ok run is not listed
+    assert count == f"3 run(s) written to {tmp_path / 'runs.csv'}"
+
+
+def test_resume_says_how_many_runs_it_skipped(short, tmp_path, capsys):
+    run_suite("pinv_nullspace,qp_ik", short, out_dir=tmp_path)
+    capsys.readouterr()
+    run_suite("pinv_nullspace,qp_ik", short, out_dir=tmp_path, rerun=False)
+    out = capsys.readouterr().out
+    assert out.strip() == (
+        f"0 run(s) written to {tmp_path / 'runs.csv'}; 2 skipped, their rows already there "
+        "(--resume)"
+    )
+
+
+def test_seeds_on_a_scenario_without_noise_get_one_note(tmp_path, capsys):
+    quiet_line = short_line(tmp_path, "still", 0.1)
+    noisy = short_line(tmp_path, "noisy", 0.1, "line_noisy")
+    run_suite("pinv_nullspace", f"{quiet_line},{noisy}", seeds=(0, 1, 2), out_dir=tmp_path,
+              quiet=True)  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("bench: note: the 3 seeds change nothing for ")
+    assert "'still'" in err[0] and "'noisy'" not in err[0]
+    run_suite("pinv_nullspace", str(quiet_line), out_dir=tmp_path, quiet=True)  # one seed
+    run_suite("pinv_nullspace", str(noisy), seeds=(0, 1), out_dir=tmp_path, quiet=True)
+    assert capsys.readouterr().err == ""
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+@pytest.mark.parametrize("stream, drawn", [(io.StringIO, False), (_Terminal, True)])
+def test_the_progress_bar_is_drawn_only_on_a_terminal(monkeypatch, short, tmp_path, stream,
+                                                      drawn):  # fmt: skip
+    err = stream()
+    monkeypatch.setattr(sys, "stderr", err)
+    run_suite("pinv_nullspace,qp_ik", short, out_dir=tmp_path, quiet=False)
+    assert ("\r" in err.getvalue()) is drawn
+    assert ("runs:" in err.getvalue()) is drawn
