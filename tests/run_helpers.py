@@ -33,8 +33,9 @@ def scenario_copy(folder: Path, base: str, name: str, **values: float) -> Path:
 
 
 def trace_files(out_dir: Path) -> list[str]:
+    """The run_ids of the traces in `out_dir` (whatever the trace file format)."""
     d = out_dir / TRACE_DIR
-    return sorted(p.name for p in d.iterdir()) if d.exists() else []
+    return sorted(p.name.split(".")[0] for p in d.iterdir()) if d.exists() else []
 
 
 def short_line(folder: Path, name: str, duration: float, base: str = "line") -> Path:

@@ -36,7 +36,7 @@ def test_an_interrupt_in_any_form_ends_the_suite_and_is_no_row(interrupter, tmp_
                   overrides={"intr.form": form, "intr.at": str(at)}, quiet=True)  # fmt: skip
     saved = load_runs(tmp_path / "out")
     assert list(saved["method"]) == ["pinv_nullspace"]  # kept; nothing after the interrupt
-    assert trace_files(tmp_path / "out") == [f"{saved['run_id'].iloc[0]}.csv.gz"]
+    assert trace_files(tmp_path / "out") == [saved["run_id"].iloc[0]]
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
 
 
@@ -139,7 +139,7 @@ def test_sigint_to_a_real_bench_run_exits_130_and_writes_no_row(method, tmp_path
     assert f"interrupted during {method} on sig_long: no row for it" in err
     runs = load_runs(out)
     assert runs["scenario"].tolist() == ["sig_quick"]
-    assert trace_files(out) == [f"{runs['run_id'].iloc[0]}.csv.gz"]
+    assert trace_files(out) == [runs["run_id"].iloc[0]]
 
 
 def _interrupt_the_second_run(proc: subprocess.Popen, out) -> None:
