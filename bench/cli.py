@@ -18,8 +18,10 @@ from importlib import metadata
 from pathlib import Path
 from typing import NoReturn
 
-from mmbench.bench import perf, report
+from mmbench.bench import perf, report, scenario_cmd
 from mmbench.bench.errors import USER_ERRORS, UsageError
+from mmbench.bench.family import family_names, load_family
+from mmbench.bench.grid import parse_grid
 from mmbench.bench.limits import MAX_SEED, MAX_SEEDS, MAX_STEPS
 from mmbench.bench.options import max_steps_type, parse_sets, seed_type
 from mmbench.bench.results.folder import out_folder
@@ -48,6 +50,9 @@ def cmd_list(args: argparse.Namespace) -> int:
     print("scenarios:")
     for name in scenario_names():
         print(f"  {name:<18} {load_scenario(name).description}")
+    print("families:")
+    for name in family_names():
+        print(f"  {name:<18} {load_family(name).description}")
     print("robots:")
     for name in sorted(ROBOTS):
         print(f"  {name:<10} {ROBOTS[name].description}")
@@ -61,6 +66,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         robot=args.robot,
         seeds=args.seed,
         overrides=parse_sets(args.set),
+        grid=parse_grid(args.grid),
         out_dir=Path(args.out),
         rerun=not args.resume,
         keep_changed=args.keep_changed,
@@ -72,7 +78,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 LIST_HELP = (
     "List the methods (each unavailable one with the reason and its install hint), the "
-    "shipped scenarios and the robots, one per line under a heading each.",
+    "shipped scenarios, the scenario families and the robots, one per line under a "
+    "heading each.",
     """examples:
   bench list
   bench list | grep unavailable""",
@@ -85,7 +92,10 @@ RUN_HELP = (
     "or diverges, or a run past --timeout, is a row with its status, never a crash; "
     "Ctrl-C stops the command (exit 130) and leaves no row for the run it cut.",
     """NAMES is a name, a comma-separated list or `all` (see `bench list`); a scenario
-may also be a path to a .toml file.
+may also be a path to a .toml file.  A family (`bench list`'s families:, or a
+family file) is expanded once per seed: --seed 0-99 runs its instances 0..99,
+rows with scenario = FAMILY and seed = k (`bench scenario FAMILY --seed k`
+prints one); `all` is the shipped scenarios, without the families.
 
 --set scoping (the settings used are recorded in each row's `settings` column):
   --set KEY=VALUE         applies to every selected method; KEY must be a
@@ -94,6 +104,11 @@ may also be a path to a .toml file.
   --set METHOD.KEY=VALUE  applies to METHOD only, which must be selected; it
                           wins over an unscoped --set KEY=VALUE, whatever
                           their order
+  --grid [METHOD.]KEY=V1,V2,...
+                          runs every combination of the grid's values (the
+                          first --grid varies slowest), each its own rows;
+                          scoped as --set; a key given by --set and --grid
+                          at the same scope is a usage error
 
 success (the summary's `success`; why not: the row's `success_reason`):
   status ok, tail error (last 20 % of the steps) <= 10 mm, final error <= 10 mm,
@@ -109,10 +124,11 @@ limits (each a one-line error, exit 2, before any run; bench/limits.py):
   obstacles; --seed: at most 10000 seeds, each in [0, 2**32 - 1].
 
 examples:
-  bench run --method pinv_nullspace --scenario line
   bench run --method all --scenario all --out /tmp/results
   bench run --method pinv_nullspace,qp_ik --scenario line_noisy --seed 0-4 \\
-      --set kp=10 --set qp_ik.solver=daqp""",
+      --set kp=10 --set qp_ik.solver=daqp
+  bench run --method qp_ik --scenario obstacle_field --seed 0-9 \\
+      --grid kp=5,10,20 --grid solver=osqp,daqp""",
 )
 
 PERF_HELP = (
@@ -154,6 +170,8 @@ def _add_run_arguments(r: argparse.ArgumentParser) -> None:
                         f"[0, {MAX_SEED}], at most {MAX_SEEDS}")  # fmt: skip
     r.add_argument("--set", action="append", default=[], metavar="[METHOD.]KEY=VALUE",
                    help="override a method setting (repeatable); scoping: see below")  # fmt: skip
+    r.add_argument("--grid", action="append", default=[], metavar="[METHOD.]KEY=V1,V2,...",
+                   help="run every combination of these setting values (repeatable)")  # fmt: skip
     r.add_argument("--out", type=out_folder, default=str(DEFAULT_OUT),
                    help="results folder (default results/)")  # fmt: skip
     r.add_argument("--resume", action="store_true",
@@ -187,12 +205,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"bench (mmbench) {_version()}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=_Parser)
     commands: list[tuple[str, str, tuple[str, str], Callable, Callable]] = [
-        ("list", "methods, scenarios and robots", LIST_HELP, lambda _: None, cmd_list),
+        ("list", "methods, scenarios, families and robots", LIST_HELP, lambda _: None, cmd_list),
         ("run", "run methods on scenarios, write runs.csv", RUN_HELP, _add_run_arguments, cmd_run),
         ("perf", "time every method's step in one process, interleaved", PERF_HELP,
          perf.add_arguments, perf.main),
         ("report", "comparison report (Markdown, HTML, PNG) from runs.csv", REPORT_HELP,
          report.add_arguments, report.main),
+        ("scenario", "print a family's instance as a scenario file", scenario_cmd.HELP,
+         scenario_cmd.add_arguments, scenario_cmd.main),
     ]  # fmt: skip
     for name, summary, (description, epilog), add_arguments, func in commands:
         sp = sub.add_parser(

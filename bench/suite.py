@@ -11,7 +11,9 @@ import pandas as pd
 from tqdm import tqdm
 
 from mmbench.bench import interrupts
+from mmbench.bench.cases import resolve_cases, resolve_sources
 from mmbench.bench.errors import UsageError
+from mmbench.bench.grid import per_method, settings_grid
 from mmbench.bench.limits import MAX_STEPS
 from mmbench.bench.options import check_seeds, split_names
 from mmbench.bench.results import load_runs, save_runs, save_trace
@@ -19,7 +21,7 @@ from mmbench.bench.results.folder import check_out_dir
 from mmbench.bench.results.runs_file import RUN_PARTS, RUNS_FILE
 from mmbench.bench.results.schema import COLUMNS
 from mmbench.bench.runner import DEFAULT_TIMEOUT_S, RunSpec, execute
-from mmbench.bench.scenario import Scenario, load_scenario, scenario_names
+from mmbench.bench.scenario import Scenario
 from mmbench.methods.registry import METHODS, availability, get_entry, make_settings, method_class
 from mmbench.robots import get_spec
 
@@ -56,16 +58,12 @@ def resolve_scenarios(value: str, max_steps: int = MAX_STEPS) -> list[Scenario]:
     name, so one file's rows would silently replace the other's.  The same file twice
     (or two copies of it) runs once.
     """
-    by_name: dict[str, Scenario] = {}
-    for n in split_names(value, scenario_names(), "scenario"):
-        sc = load_scenario(n, max_steps)
-        first = by_name.setdefault(sc.name, sc)
-        if first.sha256 != sc.sha256:
-            raise UsageError(
-                f"--scenario: {first.source} and {sc.source} both have name = {sc.name!r}; "
-                "rows are keyed by the name, so give each file its own"
-            )
-    return list(by_name.values())
+    out = []
+    for src in resolve_sources(value, max_steps):
+        if not isinstance(src, Scenario):  # a family has one instance per seed
+            raise UsageError(f"{src.name!r} is a family: expand it per seed (resolve_cases)")
+        out.append(src)
+    return out
 
 
 def _resumable(previous: dict[str, str], scenarios: list[Scenario], keep_changed: bool) -> set[str]:
@@ -87,19 +85,7 @@ def method_settings(overrides: dict[str, str], methods: list[str]) -> dict[str, 
     the first dot) applies to METHOD only, which must be selected; it wins over an
     unscoped `KEY=V`, whatever their order on the command line.
     """
-    per: dict[str, dict[str, Any]] = {m: {} for m in methods}
-    scoped = [(key, val) for key, val in overrides.items() if "." in key]
-    for key, val in overrides.items():
-        if "." not in key:
-            for m in methods:
-                per[m][key] = val
-    for key, val in scoped:
-        m, k = key.split(".", 1)
-        if m not in per:
-            raise UsageError(
-                f"--set {key}={val}: method {m!r} is not selected ({', '.join(methods)})"
-            )
-        per[m][k] = val
+    per = per_method(overrides, methods, "--set")
     # every key and value is checked here, before any run starts
     return {m: make_settings(m, per[m]) for m in methods}
 
@@ -111,6 +97,7 @@ def run_suite(
     robot: str | None = None,
     seeds: tuple[int, ...] = (0,),
     overrides: dict[str, str] | None = None,
+    grid: dict[str, tuple[str, ...]] | None = None,
     out_dir: Path = Path("results"),
     rerun: bool = True,
     keep_changed: bool = False,
@@ -128,12 +115,12 @@ def run_suite(
     names = resolve_methods(methods)
     if not names:
         raise UsageError("no method available (see `bench list`)")
-    scs = resolve_scenarios(scenarios, max_steps)
+    cases = resolve_cases(scenarios, seeds, max_steps)  # a family: one instance per seed
+    scs = [c.scenario for c in cases]
     if robot is not None:
         get_spec(robot)
-    settings = method_settings(overrides or {}, names)
+    variants = settings_grid(overrides or {}, grid or {}, names)  # (method, settings)
     check_out_dir(out_dir, RUN_PARTS)  # writable, and no damaged file to merge into
-    jobs = [(m, sc, seed) for sc in scs for seed in seeds for m in names]
     existing: set[str] = set()
     previous: dict[str, str] = {}
     if (out_dir / "runs.csv").exists():
@@ -141,9 +128,14 @@ def run_suite(
         previous = dict(zip(old["run_id"], old["scenario_sha256"], strict=True))
         if not rerun:
             existing = _resumable(previous, scs, keep_changed)
-    specs = [RunSpec(m, settings[m], sc, robot or sc.robot, seed) for m, sc, seed in jobs]
+    specs = [
+        RunSpec(m, st, c.scenario, robot or c.scenario.robot, c.seed)
+        for c in cases
+        for m, st in variants
+    ]
     todo = [spec for spec in specs if spec.run_id not in existing]
-    note_inert_seeds(scs, seeds)
+    fixed = {c.scenario.name: c.scenario for c in cases if c.family is None}
+    note_inert_seeds(list(fixed.values()), seeds)  # a family's seed is its instance
     df = pd.DataFrame(run_specs(todo, out_dir, previous, timeout_s=timeout_s, quiet=quiet))
     if not quiet:
         print(outcome_text(df, out_dir, skipped=len(specs) - len(todo)))
