@@ -20,9 +20,10 @@ from typing import NoReturn
 
 from mmbench.bench import perf, report, scenario_cmd
 from mmbench.bench.errors import USER_ERRORS, UsageError
+from mmbench.bench.executors import EXECUTORS, TRACE_POLICIES
 from mmbench.bench.family import family_names, load_family
 from mmbench.bench.grid import parse_grid
-from mmbench.bench.limits import MAX_SEED, MAX_SEEDS, MAX_STEPS
+from mmbench.bench.limits import MAX_JOBS, MAX_SEED, MAX_SEEDS, MAX_STEPS
 from mmbench.bench.options import max_steps_type, parse_sets, seed_type
 from mmbench.bench.results.folder import out_folder
 from mmbench.bench.runner import DEFAULT_TIMEOUT_S
@@ -72,6 +73,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         keep_changed=args.keep_changed,
         max_steps=args.max_steps,
         timeout_s=args.timeout,
+        jobs=args.jobs,
+        executor=args.executor,
+        scheduler=args.scheduler,
+        traces=args.traces,
     )
     return 0
 
@@ -185,6 +190,24 @@ def _add_run_arguments(r: argparse.ArgumentParser) -> None:
                    help=f"wall time a run may take (setup and steps) before it ends as status "
                         f"timeout, its row kept, the others going on (default "
                         f"{DEFAULT_TIMEOUT_S:g}, at most {MAX_TIMEOUT_S:.0f})")  # fmt: skip
+    _add_parallel_arguments(r)
+
+
+def _add_parallel_arguments(r: argparse.ArgumentParser) -> None:
+    """`bench run`'s executor options (docs/campaigns.md)."""
+    r.add_argument("--jobs", type=int, default=1, metavar="N",
+                   help=f"runs at once (docs/campaigns.md): local worker processes, or the "
+                        f"LocalCluster's Dask workers (default 1: serial; at most {MAX_JOBS}); "
+                        "each row records it (`jobs`): step times under parallel load differ")  # fmt: skip
+    r.add_argument("--executor", choices=EXECUTORS, default="local",
+                   help="local (this machine) or dask (a dask.distributed cluster: pip "
+                        "install 'mmbench[dask]')")  # fmt: skip
+    r.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="with --executor dask: the scheduler (default $DASK_SCHEDULER_ADDRESS, "
+                        "else a LocalCluster of --jobs workers)")  # fmt: skip
+    r.add_argument("--traces", choices=TRACE_POLICIES, default="all",
+                   help="per-step traces kept: all runs, only those not a success, or none "
+                        "(default all)")  # fmt: skip
 
 
 def timeout_type(text: str) -> float:

@@ -154,6 +154,7 @@ MAX_GRID_POINTS = 1000  # settings of one method: the product of its --grid keys
 MAX_SEED = 2**32 - 1
 MAX_SEEDS = 10_000
 MAX_SET_CHARS = 200
+MAX_JOBS = 256  # --jobs: worker processes (or LocalCluster workers) of one bench run
 
 _SHOWN_CHARS = 60
 

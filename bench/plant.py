@@ -39,12 +39,24 @@ class PlantStep:
         return bool(self.input_saturated.any() or self.joint_clamped.any())
 
 
+_EPS = float(np.finfo(np.float64).eps)
+
+
+def _sinc(x: float) -> float:
+    """`np.sinc(x)` of one float64 by numpy's own operations (sin(pi x) / (pi x), eps for
+    0): the same value, without the array machinery that made it a third of a step."""
+    y = np.pi * x
+    if y == 0:
+        y = _EPS
+    return np.sin(y) / y
+
+
 def unicycle_arc(x: float, y: float, phi: float, v: float, omega: float, dt: float) -> Array:
     """Exact pose after moving at constant (v, omega) for dt [s] from (x, y, phi)."""
     dphi = omega * dt
     # sinc form: exact for all omega, no division blow-up near omega = 0
     half = 0.5 * dphi
-    chord = v * dt * (np.sinc(half / np.pi))
+    chord = v * dt * (_sinc(half / np.pi))
     mid = phi + half
     return np.array([x + chord * np.cos(mid), y + chord * np.sin(mid), phi + dphi])
 
@@ -58,11 +70,12 @@ class Plant:
     def step(self, s: Array, u: Array, dt: float) -> PlantStep:
         lim = self.limits
         u = np.asarray(u, dtype=float)
-        u_sat = np.clip(u, lim.u_lower, lim.u_upper)
+        # the ndarray method: np.clip's values, without its wrapper's cost per call
+        u_sat = u.clip(lim.u_lower, lim.u_upper)
         input_saturated = u_sat != u
         base = unicycle_arc(s[0], s[1], s[2], u_sat[0], u_sat[1], dt)
         arm = s[3:] + u_sat[2:] * dt
-        arm_c = np.clip(arm, lim.q_lower, lim.q_upper)
+        arm_c = arm.clip(lim.q_lower, lim.q_upper)
         joint_clamped = arm_c != arm
         if joint_clamped.any():
             # the joint stopped at its limit: the rate actually applied is smaller

@@ -167,7 +167,22 @@ def _intro_blocks(x: _Inputs) -> list[Block]:
             "runs.csv, `n/a` a metric that does not apply or was not measured (no obstacles, no "
             "steps); a failed run keeps its status, and its metrics cover the steps it made."
         ),
+        *_parallel_note(x),
     ]
+
+
+def _parallel_note(x: _Inputs) -> list[Block]:
+    """One line when some runs ran beside others (`jobs` > 1): their step times are not
+    comparable with those of runs made alone."""
+    frames = [f for f in (x.runs, x.campaign) if f is not None and not f.empty]
+    jobs = pd.concat([f["jobs"] for f in frames]) if frames else pd.Series(dtype="int64")
+    beside = int((jobs > 1).sum())
+    if not beside:
+        return []
+    return [Text(f"Step times: {beside} of the {len(jobs)} runs ran beside others (up to "
+                 f"{int(jobs.max())} at once: `bench run --jobs` or Dask), so their step times "
+                 "were measured under parallel load and are not comparable with those of runs "
+                 "made alone (`jobs` = 1).")]  # fmt: skip
 
 
 def _counts(x: _Inputs) -> str:

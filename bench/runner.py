@@ -8,6 +8,7 @@ the other runs go on.
 from __future__ import annotations
 
 import json
+import math
 import time
 import traceback
 from dataclasses import dataclass
@@ -29,6 +30,7 @@ from mmbench.methods.registry import make_settings, method_class
 from mmbench.methods.task import Task
 from mmbench.robots.model import Robot, load_robot
 
+_SCALARS = (int, float, np.integer, np.floating)  # what a command's info may hold
 DEFAULT_TIMEOUT_S = 600.0  # `bench run --timeout`: a run's wall time [s], setup and steps
 
 
@@ -201,11 +203,13 @@ def _steps(seed: int, method: Method, sc: Scenario, robot: Robot, rec: _Record,
     sigma = np.concatenate(
         [[noise.base_xy_m] * 2, [noise.heading_rad], [noise.joints] * robot.n_arm]
     )
+    # drawn at once: the generator fills the array as it would the steps' draws one by one
+    W = sigma * rng.standard_normal((n, ns)) if noise.active else None
     s, T_NS = rec.S[0], rec.T_NS
     for k in range(n):
         if limit.expired():
             return _timeout(limit, k, n)
-        measured = s + sigma * rng.standard_normal(ns) if noise.active else s.copy()
+        measured = s + W[k] if W is not None else s.copy()
         obs = Observation(k=k, t=k * dt, state=measured)
         interrupts.enter_method()  # where the alarm may raise
         try:
@@ -222,13 +226,14 @@ def _steps(seed: int, method: Method, sc: Scenario, robot: Robot, rec: _Record,
         if problem:
             return _End("error", f"step {k}: {problem}")
         u = np.asarray(cmd.u, dtype=float)
-        if not np.all(np.isfinite(u)):
+        if not np.isfinite(u).all():
             return _End("diverged", f"step {k}: non-finite command", k)
         ps = plant.step(s, u, dt)
         s = ps.state
         p = robot.ee_position(s)
         rec.add(s, p, u, ps, cmd.info)
-        err = float(np.linalg.norm(p - ref.position((k + 1) * dt)))
+        d = p - ref.position((k + 1) * dt)
+        err = math.sqrt(d.dot(d))  # np.linalg.norm's own sum for a vector, without its checks
         if not np.isfinite(err) or err > bound:
             message = f"step {k}: tracking error {err:.3g} m exceeds the bound {bound} m"
             return _End("diverged", message, k)
@@ -268,10 +273,11 @@ def _check_command(cmd: object, nu: int) -> str:
         return f"command u is not numeric: {exc}"
     if u.shape != (nu,):
         return f"command has shape {u.shape}, expected ({nu},)"
-    if not isinstance(cmd.info, dict) or not all(
-        isinstance(v, int | float | np.integer | np.floating) for v in cmd.info.values()
-    ):
+    if not isinstance(cmd.info, dict):
         return "command info must be a dict of scalars"
+    for v in cmd.info.values():
+        if not isinstance(v, _SCALARS):
+            return "command info must be a dict of scalars"
     return ""
 
 

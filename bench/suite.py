@@ -8,19 +8,19 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
-from tqdm import tqdm
 
-from mmbench.bench import interrupts
 from mmbench.bench.cases import resolve_cases, resolve_sources
 from mmbench.bench.errors import UsageError
+from mmbench.bench.executors import check_options, make_executor
 from mmbench.bench.grid import per_method, settings_grid
 from mmbench.bench.limits import MAX_STEPS
 from mmbench.bench.options import check_seeds, split_names
-from mmbench.bench.results import load_runs, save_runs, save_trace
+from mmbench.bench.results import load_runs
 from mmbench.bench.results.folder import check_out_dir
 from mmbench.bench.results.runs_file import RUN_PARTS, RUNS_FILE
 from mmbench.bench.results.schema import COLUMNS
-from mmbench.bench.runner import DEFAULT_TIMEOUT_S, RunSpec, execute
+from mmbench.bench.run_loop import run_specs
+from mmbench.bench.runner import DEFAULT_TIMEOUT_S, RunSpec
 from mmbench.bench.scenario import Scenario
 from mmbench.methods.registry import METHODS, availability, get_entry, make_settings, method_class
 from mmbench.robots import get_spec
@@ -104,14 +104,22 @@ def run_suite(
     max_steps: int = MAX_STEPS,
     timeout_s: float | None = DEFAULT_TIMEOUT_S,
     quiet: bool = False,
+    jobs: int = 1,
+    executor: str = "local",
+    scheduler: str | None = None,
+    traces: str = "all",
 ) -> pd.DataFrame:
     """`bench run`: everything resolved and checked before the first run.
 
     With `rerun` False (`--resume`), a run whose row exists is skipped, unless its
     scenario file has changed since (the row's `scenario_sha256` differs): that one is
-    rerun, with a note, unless `keep_changed` (`--keep-changed`).
+    rerun, with a note, unless `keep_changed` (`--keep-changed`).  The runs are made by
+    `executor` (local: serial, or a pool of `jobs` processes; dask: at `scheduler` or a
+    LocalCluster of `jobs` workers), keeping the traces `traces` asks for (all, failed,
+    none); see docs/campaigns.md.
     """
     check_seeds(seeds)
+    check_options(executor, jobs, scheduler, traces)
     names = resolve_methods(methods)
     if not names:
         raise UsageError("no method available (see `bench list`)")
@@ -136,58 +144,12 @@ def run_suite(
     todo = [spec for spec in specs if spec.run_id not in existing]
     fixed = {c.scenario.name: c.scenario for c in cases if c.family is None}
     note_inert_seeds(list(fixed.values()), seeds)  # a family's seed is its instance
-    df = pd.DataFrame(run_specs(todo, out_dir, previous, timeout_s=timeout_s, quiet=quiet))
+    runner = make_executor(executor, jobs, scheduler) if todo else None
+    df = pd.DataFrame(run_specs(todo, out_dir, previous, timeout_s=timeout_s, quiet=quiet,
+                                executor=runner, traces=traces))  # fmt: skip
     if not quiet:
         print(outcome_text(df, out_dir, skipped=len(specs) - len(todo)))
     return df
-
-
-def run_specs(specs: list[RunSpec], out_dir: Path, previous: dict[str, str], *,
-              timeout_s: float | None, quiet: bool) -> list[dict[str, Any]]:  # fmt: skip
-    """Make each run and save its row and trace as soon as it exists; `previous` maps
-    the run_ids already in runs.csv to their scenario_sha256.
-
-    Ctrl-C (however a method's library wraps it) ends the call with KeyboardInterrupt:
-    the interrupted run leaves no row and no trace, the rows saved before it stay.  A
-    row being saved when it arrives is saved whole first."""
-    rows: list[dict[str, Any]] = []
-    several_seeds = len({spec.seed for spec in specs}) > 1
-    # frames of a bar are `\r`-joined: in a redirected log they are one long line of noise
-    draw = not quiet and len(specs) > 1 and sys.stderr.isatty()
-    current: str | None = None
-    saved = False
-    try:
-        with interrupts.guarded(), tqdm(specs, desc="runs", unit="run", disable=not draw,
-                                        file=sys.stderr) as bar:  # fmt: skip
-            for spec in bar:
-                current, saved = _label(spec, several_seeds), False
-                bar.set_postfix_str(current)
-                if previous.get(spec.run_id, spec.scenario.sha256) != spec.scenario.sha256:
-                    tqdm.write(
-                        f"bench: note: replacing the row of {spec.method} on "
-                        f"{spec.scenario.name!r}, which came from a different scenario file "
-                        f"({spec.scenario.source})",
-                        file=sys.stderr,
-                    )
-                result = execute(spec, timeout_s=timeout_s)
-                with interrupts.deferred():  # the row and its trace: both or neither
-                    row = dict(result.row)
-                    row["trace"] = save_trace(out_dir, row["run_id"], result.trace)
-                    save_runs(out_dir, pd.DataFrame([row]))
-                    rows.append(row)
-                    saved = True
-    except KeyboardInterrupt:
-        where = "before the first run" if current is None else (
-            f"after saving the row of {current}" if saved else f"during {current}: no row for it"
-        )  # fmt: skip
-        print(f"bench: note: interrupted {where}; {len(rows)} row(s) of this call saved in "
-              f"{out_dir / RUNS_FILE}", file=sys.stderr)  # fmt: skip
-        raise
-    return rows
-
-
-def _label(spec: RunSpec, with_seed: bool) -> str:
-    return f"{spec.method} on {spec.scenario.name}" + (f" seed {spec.seed}" if with_seed else "")
 
 
 def note_inert_seeds(scenarios: list[Scenario], seeds: tuple[int, ...]) -> None:

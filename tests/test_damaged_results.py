@@ -17,9 +17,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from mmbench.bench import perf, report, report_compare, suite
+from mmbench.bench import perf, report, report_compare
 from mmbench.bench.cli import main as cli_main
 from mmbench.bench.errors import ResultsError, UsageError
+from mmbench.bench.executors import work
 from mmbench.bench.report_origin import origins
 from mmbench.bench.results import META_FILE, RUNS_FILE, load_runs, read_meta, save_trace
 from mmbench.bench.results.folder import LOCK_FILE, check_out_dir
@@ -233,7 +234,7 @@ def test_bench_run_into_a_damaged_folder_exits_2_before_any_run(
     damaged, monkeypatch, capsys
 ) -> None:
     folder, path, fragment, before = damaged
-    monkeypatch.setattr(suite, "execute", _no_run)
+    monkeypatch.setattr(work, "execute", _no_run)  # where runs are made
     argv = ["run", "--method", "pinv_nullspace", "--scenario", "line", "--out", str(folder)]
     assert cli_main(argv) == 2
     err = capsys.readouterr().err.strip()
@@ -303,7 +304,7 @@ def _bad_outs(tmp_path: Path) -> list[tuple[str, str]]:
 
 @pytest.mark.parametrize("command", ["run", "perf", "report", "compare"])
 def test_out_is_checked_before_any_work(command, valid, tmp_path, monkeypatch, capsys) -> None:
-    monkeypatch.setattr(suite, "execute", _no_run)
+    monkeypatch.setattr(work, "execute", _no_run)  # where runs are made
     monkeypatch.setattr(perf, "measure", _no_run)
     monkeypatch.setattr(report.figs, "step_time_figure", _no_run)
     monkeypatch.setattr(report, "to_markdown", _no_run)

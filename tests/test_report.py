@@ -89,8 +89,8 @@ def results(tmp_path_factory: pytest.TempPathFactory) -> Path:
     ghost = dict(obs, scenario="ghost", scenario_source=str(root / "gone" / "ghost.toml"),
                  scenario_doc="")  # fmt: skip
     ghost["run_id"] = "ghost0000000"
-    shutil.copy(out / obs["trace"], out / "traces" / "ghost.csv.gz")
-    ghost["trace"] = "traces/ghost.csv.gz"
+    ghost["trace"] = "traces/ghost" + "".join(Path(obs["trace"]).suffixes)  # its format's
+    shutil.copy(out / obs["trace"], out / ghost["trace"])
     rows.append(ghost)
     save_runs(out, pd.DataFrame(rows))
     return out

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import io
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -203,3 +204,61 @@ def read_text(path: Path, text: str, layout: Layout) -> pd.DataFrame:
         out[col] = _typed_column(path, col, dtype, raw[col], lines, layout)
     _check_keys(path, out, lines, layout)
     return out
+
+
+def _cell_problem(col: str, dtype: str, value: str, layout: Layout) -> str:
+    """What is wrong with one cell by `layout` ("" if nothing): `_typed_column`'s rules,
+    cell by cell, for a few rows (pandas' cost per column would dominate)."""
+    v = value.strip()
+    if dtype == "int64":
+        if re.fullmatch(_INTEGER, value) is None:
+            return "not an integer" if v else "empty, needs an integer"
+        if abs(int(value)) > INT64_MAX:
+            return "outside the 64-bit integer range"
+        low = layout.minimum.get(col)
+        return f"must be >= {low}" if low is not None and int(value) < low else ""
+    if dtype == "float64":
+        if v.lower() in _FLOAT_NA:
+            return ""
+        try:
+            float(v.replace("_", "x"))  # pandas reads no digit separators
+        except ValueError:
+            return "not a number"
+        return ""
+    if dtype == "bool":
+        return "" if v.lower() in ("true", "false") else "not a boolean (True or False)"
+    if col in layout.not_blank and not v:
+        return "empty"
+    allowed = layout.allowed.get(col)
+    return (
+        f"not one of {', '.join(allowed)}" if allowed is not None and value not in allowed else ""
+    )
+
+
+def check_text(path: Path, text: str, layout: Layout) -> None:
+    """`read_text`'s checks of `text` (a header and a few rows), cell by cell, without
+    building a DataFrame; `ResultsError` naming `path` and the line of the first problem."""
+    header, rows, lines = _records(path, text)
+    _check_header(path, header, layout)
+    seen: dict[tuple[str, ...], dict[tuple[str, ...], int]] = {}
+    for rec, line in zip(rows, lines, strict=True):
+        if len(rec) != len(header):
+            short = "the row is cut short" if len(rec) < len(header) else "too many"
+            raise ResultsError(f"{path}: line {line}: {len(rec)} fields, the header has "
+                               f"{len(header)}: {short}")  # fmt: skip
+        for col, value in zip(header, rec, strict=True):
+            why = _cell_problem(col, layout.schema.get(col, "string"), value, layout)
+            if why:
+                raise _bad(path, line, col, value, why)
+        cells = dict(zip(header, rec, strict=True))
+        for key in layout.keys:
+            cols = tuple(c for c in key if c in cells)
+            if not cols:
+                continue
+            values = tuple(cells[c] for c in cols)
+            earlier = seen.setdefault(cols, {}).setdefault(values, line)
+            if earlier != line:
+                what = cols[0] if len(cols) == 1 else f"({', '.join(cols)})"
+                raise ResultsError(f"{path}: line {line}: the same {what} as line {earlier} "
+                                   f"({', '.join(_short(v) for v in values)}): each row must "
+                                   "have its own")  # fmt: skip

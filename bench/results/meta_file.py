@@ -76,20 +76,23 @@ def environments(meta: dict[str, Any] | None) -> dict[str, dict[str, Any]]:
 _UNREAD = object()
 
 
-def write_meta(out_dir: Path, entry: str = LATEST_RUNS, meta: Any = _UNREAD) -> None:
+def write_meta(out_dir: Path, entry: str = LATEST_RUNS, meta: Any = _UNREAD,
+               others: dict[str, dict[str, Any]] | None = None) -> None:  # fmt: skip
     """Record this process's environment in `runs.meta.json`; `entry` names the entry
     saying who wrote last (`LATEST_RUNS` for runs.csv, `LATEST_PERF` for perf.csv).
 
     `meta` is the file as the caller read it under the folder's lock (None: there was
     none), else it is read here.  An invalid file is a `ResultsError`, never reset: that
     would lose the environments of the rows already written.  The file is replaced
-    atomically.
+    atomically.  `others` (env_id -> environment) are the environments of rows made
+    elsewhere (Dask workers on other hosts), recorded beside this process's own.
     """
     meta_path = Path(out_dir) / META_FILE
     meta = dict(read_meta(out_dir) or {}) if meta is _UNREAD else dict(meta or {})
     env = environment()
     commit, dirty = git_state()
     envs = dict(environments(meta))
+    envs.update(others or {})
     envs[environment_id(env)] = env
     meta["about"] = (
         "provenance of runs.csv and perf.csv: each row's env_id keys an entry of environments"

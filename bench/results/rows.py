@@ -67,6 +67,7 @@ def provenance_columns() -> dict[str, Any]:
         "dirty": dirty,
         "env_id": environment_id(),
         "created_utc": now_utc(),
+        "jobs": 1,  # set by the executor that ran it beside others
     }
 
 

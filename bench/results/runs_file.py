@@ -16,6 +16,9 @@ from mmbench.bench.errors import ResultsError
 from mmbench.bench.results.csv_rows import Layout, read_rows, read_text
 from mmbench.bench.results.folder import LOCK_FILE, Part, folder_lock, write_atomically
 from mmbench.bench.results.meta_file import META_FILE, read_meta, write_meta
+from mmbench.bench.results.runs_append import append as append_rows
+from mmbench.bench.results.runs_append import remember as remember_rows
+from mmbench.bench.results.runs_append import rows_text
 from mmbench.bench.results.schema import CONTRACT_COLUMNS, SCHEMA
 from mmbench.bench.results.traces import TRACE_DIR
 
@@ -87,6 +90,8 @@ def _fill_lacking(df: pd.DataFrame, col: str) -> None:
     """An extension column a file predates, filled as that file's rows would have it."""
     if col == "steps_planned" and "steps" in df.columns:
         df[col] = df["steps"]
+    elif col == "jobs":  # every run before the column ran alone
+        df[col] = 1
     else:
         df[col] = {"float64": np.nan, "int64": 0, "bool": False}.get(SCHEMA[col], "")
 
@@ -98,7 +103,7 @@ def read_runs_file(out_dir: Path) -> tuple[pd.DataFrame, tuple[str, ...]]:
     the wrong type, a blank name, an unknown status, empty, a folder in its place) is a
     `ResultsError` naming the file and the line, and is left as it is.  A file written
     before an extension column was added is still read, that column filled empty (NaN,
-    0, False or ""; `steps_planned` from `steps`; `scenario_doc` empty: no scenario file
+    0, False or ""; `steps_planned` from `steps`; `jobs` 1; `scenario_doc` empty: no scenario file
     is read, and the report draws no obstacles for such rows), so old results can be
     merged into, reported and compared; a missing contract column is a `ResultsError`.
     """
@@ -142,28 +147,40 @@ def merge_rows(old: pd.DataFrame | None, new: pd.DataFrame) -> pd.DataFrame:
 def _checked_text(out_dir: Path, merged: pd.DataFrame) -> str:
     """The CSV text of `merged`, read back by the same checks a later reader applies, so
     that runs.csv is never written in a form it would then be refused in."""
-    text = merged.to_csv(index=False, float_format="%.9g", lineterminator="\n")
+    text = rows_text(merged, header=True)
     probe = Path(out_dir) / f"{RUNS_FILE} (to be written)"
     read_text(probe, text, layout())
     return text
 
 
-def save_runs(out_dir: Path, rows: pd.DataFrame) -> Path:
-    """Merge `rows` into `out_dir/runs.csv` and record provenance in `runs.meta.json`.
+def save_runs(out_dir: Path, rows: pd.DataFrame,
+              environments: dict[str, dict] | None = None) -> Path:  # fmt: skip
+    """Merge `rows` into `out_dir/runs.csv` and record provenance in `runs.meta.json`
+    (this process's environment, and `environments`, env_id -> environment, of rows
+    made in other processes: Dask workers).
 
     The read-merge-write holds the folder's lock, so two `bench run` into one folder do
     not lose each other's rows, and each file is replaced atomically.  A damaged runs.csv
     or runs.meta.json is refused (`ResultsError`) before either is written.
+
+    Rows whose keys are new, saved into a file this process wrote last, are appended
+    instead (`runs_append`): a campaign's save costs the same at its 10 000th row as at
+    its first.  The file is then sorted by key up to its appended tail; row order is not
+    part of the contract.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / RUNS_FILE
     with folder_lock(out_dir):
         meta = read_meta(out_dir)
-        old = load_runs(out_dir) if path.exists() or path.is_symlink() else None
-        text = _checked_text(out_dir, merge_rows(old, rows))
-        write_atomically(path, text)
-        write_meta(out_dir, meta=meta)
+        new = typed(rows)
+        if not append_rows(path, new, layout()):
+            old = load_runs(out_dir) if path.exists() or path.is_symlink() else None
+            merged = merge_rows(old, new)
+            text = _checked_text(out_dir, merged)
+            write_atomically(path, text)
+            remember_rows(path, merged)
+        write_meta(out_dir, meta=meta, others=environments)
     return path
 
 

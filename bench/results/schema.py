@@ -105,6 +105,9 @@ RUNS: tuple[Column, ...] = (
        "the resolved scenario as compact JSON (the scenario-file keys): what the report draws"),
     _c("success_reason", "string", "",
        "why the run is not a success: its status, or each criterion missed (empty if it is)"),
+    _c("jobs", "int64", "",
+       "runs executing at once beside it (--jobs, Dask worker threads); step times of a row "
+       "with jobs > 1 were measured under parallel load (1 in a file written before the column)"),
 )
 
 PERF: tuple[Column, ...] = (

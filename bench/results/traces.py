@@ -1,5 +1,11 @@
-"""Per-run traces (`traces/<run_id>.csv.gz`, one row per step, row 0 the start at t = 0):
+"""Per-run traces (`traces/<run_id>.npz`, one row per step, row 0 the start at t = 0):
 their columns, how the runner's arrays become one, and reading and writing them.
+
+A trace is numpy's own `.npz` (`np.savez_compressed`): one array per column, in the
+column order, with its dtype and full float64 precision, written in ~13 ms where the
+former gzip CSV (`.csv.gz`, still read: results/published holds them) took ~100 ms of
+text formatting.  Chosen over Parquet because it needs nothing beyond numpy, so every
+install reads and writes the same format; `np.load(path)` opens one anywhere.
 
 The only module that knows the trace columns:
 
@@ -18,6 +24,8 @@ The only module that knows the trace columns:
 
 from __future__ import annotations
 
+import os
+import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -31,6 +39,8 @@ if TYPE_CHECKING:
     from mmbench.robots.model import Robot
 
 TRACE_DIR = "traces"
+TRACE_SUFFIX = ".npz"  # what `save_trace` writes; `load_trace` also reads ".csv.gz"
+OLD_TRACE_SUFFIX = ".csv.gz"
 TIME = "t_s"
 STEP_TIME = "step_time_us"
 ERROR = "error_m"
@@ -104,15 +114,35 @@ def build_trace(robot: Robot, sc: Scenario, S: Array, P: Array, U: Array, UA: Ar
 
 
 def trace_path(out_dir: Path, rid: str) -> Path:
-    return Path(out_dir) / TRACE_DIR / f"{rid}.csv.gz"
+    return Path(out_dir) / TRACE_DIR / f"{rid}{TRACE_SUFFIX}"
 
 
 def save_trace(out_dir: Path, rid: str, trace: pd.DataFrame) -> str:
-    """Write the trace of run `rid`; its path relative to `out_dir` (the row's `trace`)."""
+    """Write the trace of run `rid`; its path relative to `out_dir` (the row's `trace`).
+
+    Written to a temporary name and renamed, so a trace file is always whole."""
     path = trace_path(out_dir, rid)
     path.parent.mkdir(parents=True, exist_ok=True)
-    trace.to_csv(path, index=False, float_format="%.9g")
+    columns = {str(c): np.ascontiguousarray(trace[c].to_numpy()) for c in trace.columns}
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{rid}.", suffix=TRACE_SUFFIX)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez_compressed(fh, **columns)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
     return str(path.relative_to(out_dir))
+
+
+def read_trace_file(path: Path) -> pd.DataFrame:
+    """A trace file as a DataFrame: `.npz` (columns in their stored order and dtypes) or
+    the older gzip CSV."""
+    if str(path).endswith(OLD_TRACE_SUFFIX):
+        return pd.read_csv(path)
+    with np.load(path, allow_pickle=False) as data:
+        return pd.DataFrame({name: data[name] for name in data.files})
 
 
 def load_trace(out_dir: Path, row: pd.Series) -> pd.DataFrame | None:
@@ -120,4 +150,4 @@ def load_trace(out_dir: Path, row: pd.Series) -> pd.DataFrame | None:
     path = Path(out_dir) / str(row["trace"])
     if not str(row["trace"]) or not path.exists():
         return None
-    return pd.read_csv(path)
+    return read_trace_file(path)

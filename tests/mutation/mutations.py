@@ -31,7 +31,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "plant_euler_chord",
         "bench/plant.py",
-        "chord = v * dt * (np.sinc(half / np.pi))",
+        "chord = v * dt * (_sinc(half / np.pi))",
         "chord = v * dt",
         (f"{PLANT}::test_exact_arc_matches_fine_rk4",),
         "the base moves by the Euler chord v dt instead of the arc's v dt sinc(omega dt / 2)",
@@ -51,7 +51,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "plant_no_input_clip",
         "bench/plant.py",
-        "u_sat = np.clip(u, lim.u_lower, lim.u_upper)",
+        "u_sat = u.clip(lim.u_lower, lim.u_upper)",
         "u_sat = u.copy()",
         (f"{PLANT}::test_saturation_and_clamping_are_counted",),
         "inputs are not clipped to the robot's rate limits",
@@ -67,7 +67,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "plant_no_joint_clamp",
         "bench/plant.py",
-        "arm_c = np.clip(arm, lim.q_lower, lim.q_upper)",
+        "arm_c = arm.clip(lim.q_lower, lim.q_upper)",
         "arm_c = arm",
         (f"{PLANT}::test_saturation_and_clamping_are_counted",),
         "arm positions are not clamped to the joint limits",
@@ -92,8 +92,8 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "runner_divergence_at_previous_reference",
         "bench/runner.py",
-        "err = float(np.linalg.norm(p - ref.position((k + 1) * dt)))",
-        "err = float(np.linalg.norm(p - ref.position(k * dt)))",
+        "d = p - ref.position((k + 1) * dt)",
+        "d = p - ref.position(k * dt)",
         (f"{TARGETS}::test_the_divergence_check_uses_the_reference_after_the_step",),
         "the divergence check compares the state after step k with the reference at k dt",
     ),

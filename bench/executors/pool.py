@@ -1,0 +1,88 @@
+"""The runs in a local process pool (`bench run --jobs N`, N > 1).
+
+Each run goes to a worker process as its `RunSpec` (small, picklable; CasADi and
+Pinocchio objects are not, so the worker builds the method and loads the robot itself)
+and comes back as its row and trace, which the calling process alone writes.  Workers
+start from a forkserver that has imported the harness already (spawn where there is no
+forkserver), never by forking a process that holds solvers and threads.
+
+Workers ignore SIGINT and sit in their own process group: a Ctrl-C reaches the parent
+only, which cancels what has not started and ends the workers; no row is made for a run
+that did not finish.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import signal
+from collections.abc import Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+
+from mmbench.bench.executors.work import Finished, make_run
+from mmbench.bench.runner import RunSpec
+
+PRELOAD = ["mmbench.bench.executors.work"]  # imported once by the forkserver
+
+
+def _context() -> mp.context.BaseContext:
+    if "forkserver" in mp.get_all_start_methods():
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload(PRELOAD)
+        return ctx
+    return mp.get_context("spawn")
+
+
+def _worker_start() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        os.setpgrp()  # the terminal's Ctrl-C goes to the parent's group only
+    except OSError:
+        pass
+
+
+class PoolExecutor:
+    """`jobs` worker processes; results in the order runs finish."""
+
+    name = "pool"
+
+    def __init__(self, jobs: int) -> None:
+        self.jobs = jobs
+        self._pool: ProcessPoolExecutor | None = None
+        self._pending: set[Future[Finished]] = set()
+
+    def results(self, specs: list[RunSpec], timeout_s: float | None,
+                policy: str) -> Iterator[Finished]:  # fmt: skip
+        if not specs:
+            return
+        self.jobs = max(1, min(self.jobs, len(specs)))
+        self._pool = ProcessPoolExecutor(self.jobs, mp_context=_context(),
+                                         initializer=_worker_start)  # fmt: skip
+        self._pending = {
+            self._pool.submit(make_run, i, spec, timeout_s, policy, self.jobs)
+            for i, spec in enumerate(specs)
+        }
+        while self._pending:
+            done, self._pending = wait(self._pending, return_when=FIRST_COMPLETED)
+            for fut in sorted(done, key=_order):
+                yield fut.result()
+
+    def close(self) -> None:
+        """End the pool: at once, dropping unfinished runs, if any are left (Ctrl-C, an
+        error), else after its workers exit."""
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        if self._pending:
+            for fut in self._pending:
+                fut.cancel()
+            for proc in list(getattr(pool, "_processes", {}).values()):
+                if proc.is_alive():
+                    proc.kill()
+            self._pending = set()
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _order(fut: Future[Finished]) -> int:
+    # several done at once: in submission order, so the file's order is less arbitrary
+    return fut.result().index if fut.exception() is None else -1

@@ -1,0 +1,60 @@
+"""What a worker does with the runs it is sent: make each, keep its trace or not (by the
+`--traces` policy), and hand back small picklable results.  The same code runs in this
+process (serial), in a process pool's workers and on Dask workers, so a run's row is the
+same wherever it ran: everything is built from its `RunSpec` (method name, settings,
+scenario, robot, seed), nothing from the state of the process.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import pandas as pd
+
+from mmbench.bench.provenance import environment
+from mmbench.bench.runner import RunSpec, execute
+
+TracePolicy = Literal["all", "failed", "none"]
+TRACE_POLICIES: tuple[str, ...] = ("all", "failed", "none")
+
+
+@dataclass(frozen=True)
+class Finished:
+    """One finished run, as sent back to the process that writes runs.csv.
+
+    Attributes:
+        index: The run's position in the list of runs the executor was given.
+        row: Its runs.csv row (`trace` still empty; `jobs` as the executor sets it).
+        trace: Its per-step trace, or None when the policy keeps none for it.
+        environment: Where it ran (`provenance.environment()`, keyed by the row's
+            `env_id`), for runs.meta.json: a remote worker's may not be the caller's.
+    """
+
+    index: int
+    row: dict[str, Any]
+    trace: pd.DataFrame | None
+    environment: dict[str, Any] | None = None
+
+
+def keeps_trace(policy: str, row: dict[str, Any]) -> bool:
+    """Whether `--traces policy` keeps the trace of a run with this row: `all`, only
+    those that are not a success (`failed`), or `none`."""
+    return policy == "all" or (policy == "failed" and not bool(row["success"]))
+
+
+def make_run(
+    index: int, spec: RunSpec, timeout_s: float | None, policy: str, jobs: int
+) -> Finished:
+    """Make one run; its row records `jobs`, the runs executing beside it."""
+    result = execute(spec, timeout_s=timeout_s)
+    row = dict(result.row)
+    row["jobs"] = int(jobs)
+    trace = result.trace if keeps_trace(policy, row) else None
+    return Finished(index, row, trace, environment())
+
+
+def make_runs(batch: list[tuple[int, RunSpec]], timeout_s: float | None, policy: str,
+              jobs: int) -> list[Finished]:  # fmt: skip
+    """`make_run` of each (index, spec) of a batch (one Dask task), in order."""
+    return [make_run(i, spec, timeout_s, policy, jobs) for i, spec in batch]

@@ -1,0 +1,115 @@
+"""How fast the harness is around the methods (not a test: it prints numbers).
+
+    python -m tests.harness_speed [--runs 30] [--method qp_ik] [--scenario line_noisy]
+    python -m tests.harness_speed --merge-only
+
+1. Per-run harness overhead: `bench run` (a subprocess, as a user runs it) of `runs`
+   and of 5 seeds; (T_runs - T_5) / (runs - 5) is the wall time a run adds, start-up
+   and imports cancelled out; minus the mean time the method's steps took (from the
+   traces) it is the harness's own time per run.  `--pythonpath DIR` measures another
+   checkout (DIR/mmbench/{bench,methods,robots}: e.g. links to a `git archive` of it).
+2. Merge: the time to save one new row into a runs.csv that holds 1 000 and 10 000
+   rows, by a full read-merge-write (what every save did before) and by the append
+   `runs_file.save_runs` makes now.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from mmbench.bench.results import load_runs, runs_append, save_runs
+from mmbench.bench.results.runs_file import RUNS_FILE, run_id
+from mmbench.bench.results.traces import read_trace_file
+
+PYTHONPATH: str | None = None  # --pythonpath: the checkout `bench run` is measured in
+
+
+def _bench_run(out: Path, method: str, scenario: str, seeds: int) -> float:
+    cmd = [sys.executable, "-m", "mmbench.bench", "run", "--method", method, "--scenario",
+           scenario, "--seed", f"0-{seeds - 1}", "--out", str(out)]  # fmt: skip
+    t0 = time.perf_counter()
+    env = os.environ.copy()
+    if PYTHONPATH:
+        env["PYTHONPATH"] = PYTHONPATH
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env)
+    return time.perf_counter() - t0
+
+
+def _method_time_s(out: Path) -> float:
+    runs = load_runs(out)
+    total = [np.nansum(read_trace_file(out / t)["step_time_us"]) / 1e6 for t in runs["trace"]]
+    return float(np.mean(total))
+
+
+def overhead(method: str, scenario: str, runs: int) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        small, big = Path(tmp) / "small", Path(tmp) / "big"
+        t_small = _bench_run(small, method, scenario, 5)
+        t_big = _bench_run(big, method, scenario, runs)
+        per_run = (t_big - t_small) / (runs - 5)
+        steps = _method_time_s(big)
+    print(f"bench run --method {method} --scenario {scenario}: {runs} runs {t_big:.2f} s, "
+          f"5 runs {t_small:.2f} s")  # fmt: skip
+    print(f"  per run {per_run * 1e3:.1f} ms, of it the method's steps {steps * 1e3:.1f} ms: "
+          f"harness overhead {(per_run - steps) * 1e3:.1f} ms a run")  # fmt: skip
+
+
+def _table(row: pd.Series, n: int) -> pd.DataFrame:
+    df = pd.DataFrame([row] * n).reset_index(drop=True)
+    df["seed"] = np.arange(n, dtype=np.int64) + 1_000_000
+    df["run_id"] = [
+        run_id(r.method, r.settings, r.scenario, r.robot, r.seed) for r in df.itertuples()
+    ]
+    return df
+
+
+def merge(sizes: tuple[int, ...] = (1_000, 10_000), saves: int = 10) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        seed_dir = Path(tmp) / "one"
+        subprocess.run([sys.executable, "-m", "mmbench.bench", "run", "--method", "pinv_nullspace",
+                        "--scenario", "line", "--out", str(seed_dir)], check=True,
+                       stdout=subprocess.DEVNULL)  # fmt: skip
+        row = load_runs(seed_dir).iloc[0]
+        for n in sizes:
+            for how in ("full read-merge-write", "append"):
+                folder = Path(tmp) / f"{n}_{how[0]}"
+                save_runs(folder, _table(row, n))  # n rows, written in full
+                new = _table(row, n + saves).iloc[n:]
+                t0 = time.perf_counter()
+                for i in range(saves):
+                    if how != "append":
+                        runs_append.forget(folder / RUNS_FILE)
+                    save_runs(folder, new.iloc[[i]])
+                ms = (time.perf_counter() - t0) / saves * 1e3
+                assert len(load_runs(folder)) == n + saves
+                print(f"merge one row into {n:>6} rows, {how:>22}: {ms:8.1f} ms")
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--runs", type=int, default=30)
+    p.add_argument("--method", default="qp_ik")
+    p.add_argument("--scenario", default="line_noisy")
+    p.add_argument("--merge-only", action="store_true")
+    p.add_argument("--overhead-only", action="store_true")
+    p.add_argument("--pythonpath", default=None)
+    a = p.parse_args(argv)
+    global PYTHONPATH
+    PYTHONPATH = a.pythonpath
+    if not a.merge_only:
+        overhead(a.method, a.scenario, a.runs)
+    if not a.overhead_only:
+        merge()
+
+
+if __name__ == "__main__":
+    main()

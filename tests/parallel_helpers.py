@@ -1,0 +1,31 @@
+"""Rows of two results folders compared as `--jobs` and Dask must keep them: equal in
+every column but timing and provenance, traces equal but for the step times."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from mmbench.bench.results import load_runs, load_trace
+
+# what differs between two runs of the same key wherever they ran (and `jobs`, by design)
+NOT_COMPARED = ("step_time_median_us", "step_time_p95_us", "step_time_max_us",
+                "deadline_miss_rate", "setup_time_ms", "commit", "dirty", "env_id",
+                "created_utc", "jobs")  # fmt: skip
+METHODS = "pinv_nullspace,qp_ik,lm_net"  # three of the shipped methods, each quick
+SCENARIO = "line_noisy"  # measurement noise drawn from the seed: seeds differ
+
+
+def rows_by_key(out: Path) -> pd.DataFrame:
+    runs = load_runs(out)
+    return runs.drop(columns=list(NOT_COMPARED)).set_index("run_id").sort_index()
+
+
+def assert_same_rows(a: Path, b: Path) -> None:
+    ra, rb = rows_by_key(a), rows_by_key(b)
+    pd.testing.assert_frame_equal(ra.drop(columns="trace"), rb.drop(columns="trace"))
+    for rid in ra.index:
+        ta = load_trace(a, ra.loc[rid]).drop(columns="step_time_us")
+        tb = load_trace(b, rb.loc[rid]).drop(columns="step_time_us")
+        pd.testing.assert_frame_equal(ta, tb)

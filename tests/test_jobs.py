@@ -1,0 +1,112 @@
+"""`bench run --jobs N`: a process pool makes the rows a serial run makes (all but timing
+and provenance), each records the runs beside it, and a kill -9 of the parent loses
+only the runs in progress: `--resume` keeps every row saved before, once each."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from mmbench.bench.cli import main
+from mmbench.bench.results import load_runs
+from mmbench.bench.suite import run_suite
+from tests.parallel_helpers import METHODS, SCENARIO, assert_same_rows
+
+SEEDS = tuple(range(6))
+
+
+def test_jobs_2_rows_equal_jobs_1(tmp_path):
+    run_suite(METHODS, SCENARIO, seeds=SEEDS, out_dir=tmp_path / "j1", quiet=True)
+    run_suite(METHODS, SCENARIO, seeds=SEEDS, out_dir=tmp_path / "j2", jobs=2, quiet=True)
+    assert_same_rows(tmp_path / "j1", tmp_path / "j2")
+    assert set(load_runs(tmp_path / "j1")["jobs"]) == {1}
+    assert set(load_runs(tmp_path / "j2")["jobs"]) == {2}
+    assert len(load_runs(tmp_path / "j2")) == 3 * len(SEEDS)
+
+
+def test_traces_policy(tmp_path):
+    """--traces none keeps no trace file, failed only those of runs not a success."""
+    run_suite("pinv_nullspace", SCENARIO, seeds=(0, 1), out_dir=tmp_path / "n", jobs=2,
+              traces="none", quiet=True)  # fmt: skip
+    runs = load_runs(tmp_path / "n")
+    assert list(runs["trace"]) == ["", ""] and not any((tmp_path / "n" / "traces").glob("*"))
+    run_suite("pinv_nullspace", SCENARIO, seeds=(0,), out_dir=tmp_path / "f", traces="failed",
+              quiet=True)  # fmt: skip
+    row = load_runs(tmp_path / "f").iloc[0]
+    assert bool(row["success"]) == (row["trace"] == "")
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--jobs", "0"], "--jobs 0: must be at least 1"),
+    (["--scheduler", "tcp://h:8786"], "--scheduler needs --executor dask"),
+])  # fmt: skip
+def test_bad_parallel_options_are_one_line(tmp_path, capsys, argv, message):
+    code = main(["run", "--method", "pinv_nullspace", "--scenario", "line", "--out",
+              str(tmp_path), *argv])  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and message in err[0]
+
+
+def _bench(out: Path, *extra: str) -> list[str]:
+    return [sys.executable, "-m", "mmbench.bench", "run", "--method", METHODS, "--scenario",
+            SCENARIO, "--seed", "0-7", "--jobs", "2", "--out", str(out), *extra]  # fmt: skip
+
+
+def _rows_now(out: Path) -> int:
+    try:
+        return len(load_runs(out))
+    except Exception:  # not written yet
+        return 0
+
+
+def test_kill_9_of_jobs_2_then_resume_keeps_every_saved_row(tmp_path):
+    out = tmp_path / "out"
+    proc = subprocess.Popen(_bench(out), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120
+        while _rows_now(out) < 4 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    before = load_runs(out)
+    assert 4 <= len(before) < 24, "the kill came too late to test anything"
+    done = subprocess.run(_bench(out, "--resume"), capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    after = load_runs(out)
+    assert len(after) == 24 and after["run_id"].is_unique
+    kept = after.set_index("run_id").loc[before["run_id"]].reset_index()
+    assert kept[before.columns].equals(before.reset_index(drop=True))
+    assert f"{len(before)} skipped" in done.stdout
+
+
+def test_ctrl_c_of_jobs_2_exits_130_ends_the_workers_and_saves_only_finished_runs(tmp_path):
+    psutil = pytest.importorskip("psutil")
+    out = tmp_path / "out"
+    proc = subprocess.Popen(_bench(out), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 120
+        while _rows_now(out) < 2 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        workers = psutil.Process(proc.pid).children(recursive=True)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "unfinished: no row for them" in err
+    _, alive = psutil.wait_procs(workers, timeout=20)
+    assert not alive, f"workers left running: {alive}"
+    runs = load_runs(out)
+    assert 2 <= len(runs) < 24 and runs["run_id"].is_unique
+    assert (runs["steps"] == runs["steps_planned"]).all()  # each row a whole run
