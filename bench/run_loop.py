@@ -61,11 +61,14 @@ class _Progress:
     def where(self, saved_rows: int) -> str:
         if not self.started:
             return "before the first run"
+        left = len(self.specs) - saved_rows
         if self.saving is not None:  # a deferred interrupt: that row was saved whole
-            return f"after saving the row of {label(self.specs[self.saving], self.with_seed)}"
+            saved = f"after saving the row of {label(self.specs[self.saving], self.with_seed)}"
+            return (
+                saved if self.serial else f"{saved}, with {left} run(s) unfinished: no row for them"
+            )
         if self.serial and saved_rows < len(self.specs):
             return f"during {label(self.specs[saved_rows], self.with_seed)}: no row for it"
-        left = len(self.specs) - saved_rows
         return f"with {left} run(s) unfinished: no row for them"
 
 

@@ -66,17 +66,24 @@ def _rows_now(out: Path) -> int:
 
 
 def test_kill_9_of_jobs_2_then_resume_keeps_every_saved_row(tmp_path):
+    psutil = pytest.importorskip("psutil")
     out = tmp_path / "out"
     proc = subprocess.Popen(_bench(out), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    left: list = []
     try:
         deadline = time.monotonic() + 120
         while _rows_now(out) < 4 and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.05)
+        helpers = psutil.Process(proc.pid).children(recursive=True)  # forkserver, workers
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
+        _, left = psutil.wait_procs(helpers, timeout=20)
     finally:
         if proc.poll() is None:
             proc.kill()
+        for p in left:  # (this test's own processes, ended whatever the verdict)
+            p.kill()
+    assert not left, f"processes left running after the kill: {left}"
     before = load_runs(out)
     assert 4 <= len(before) < 24, "the kill came too late to test anything"
     done = subprocess.run(_bench(out, "--resume"), capture_output=True, text=True, timeout=300)

@@ -8,7 +8,8 @@ forkserver), never by forking a process that holds solvers and threads.
 
 Workers ignore SIGINT and sit in their own process group: a Ctrl-C reaches the parent
 only, which cancels what has not started and ends the workers; no row is made for a run
-that did not finish.
+that did not finish.  A worker whose parent is gone (kill -9) exits within a second: it
+would otherwise wait forever on a queue it holds both ends of.
 """
 
 from __future__ import annotations
@@ -16,13 +17,18 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import signal
+import threading
+import time
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 
+from mmbench.bench import interrupts
 from mmbench.bench.executors.work import Finished, make_run
 from mmbench.bench.runner import RunSpec
 
 PRELOAD = ["mmbench.bench.executors.work"]  # imported once by the forkserver
+WATCH_S = 0.5  # how often a worker looks whether its parent is still there
+POLL_S = 0.2  # the parent's wait for a result, between looks for a Ctrl-C [s]
 
 
 def _context() -> mp.context.BaseContext:
@@ -33,12 +39,25 @@ def _context() -> mp.context.BaseContext:
     return mp.get_context("spawn")
 
 
-def _worker_start() -> None:
+def _worker_start(parent: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         os.setpgrp()  # the terminal's Ctrl-C goes to the parent's group only
     except OSError:
         pass
+    threading.Thread(target=_exit_without, args=(parent,), daemon=True).start()
+
+
+def _exit_without(parent: int) -> None:
+    """End this worker once the process that writes its results is gone."""
+    while True:
+        time.sleep(WATCH_S)
+        try:
+            os.kill(parent, 0)
+        except ProcessLookupError:
+            os._exit(1)
+        except OSError:  # exists, not ours to signal: still there
+            pass
 
 
 class PoolExecutor:
@@ -57,13 +76,17 @@ class PoolExecutor:
             return
         self.jobs = max(1, min(self.jobs, len(specs)))
         self._pool = ProcessPoolExecutor(self.jobs, mp_context=_context(),
-                                         initializer=_worker_start)  # fmt: skip
+                                         initializer=_worker_start,
+                                         initargs=(os.getpid(),))  # fmt: skip
         self._pending = {
             self._pool.submit(make_run, i, spec, timeout_s, policy, self.jobs)
             for i, spec in enumerate(specs)
         }
         while self._pending:
-            done, self._pending = wait(self._pending, return_when=FIRST_COMPLETED)
+            # a Ctrl-C must not land inside `wait`, which holds the futures' locks (cancel
+            # would then wait on them forever): it is raised on leaving, within POLL_S
+            with interrupts.deferred():
+                done, self._pending = wait(self._pending, POLL_S, FIRST_COMPLETED)
             for fut in sorted(done, key=_order):
                 yield fut.result()
 

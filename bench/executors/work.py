@@ -10,9 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Literal
 
-import pandas as pd
-
 from mmbench.bench.provenance import environment
+from mmbench.bench.results.traces import encode_trace
 from mmbench.bench.runner import RunSpec, execute
 
 TracePolicy = Literal["all", "failed", "none"]
@@ -26,14 +25,16 @@ class Finished:
     Attributes:
         index: The run's position in the list of runs the executor was given.
         row: Its runs.csv row (`trace` still empty; `jobs` as the executor sets it).
-        trace: Its per-step trace, or None when the policy keeps none for it.
+        trace: Its per-step trace as trace-file bytes (`traces.encode_trace`: compressed
+            by the worker, not by the one process that writes), or None when the policy
+            keeps none for it.
         environment: Where it ran (`provenance.environment()`, keyed by the row's
             `env_id`), for runs.meta.json: a remote worker's may not be the caller's.
     """
 
     index: int
     row: dict[str, Any]
-    trace: pd.DataFrame | None
+    trace: bytes | None
     environment: dict[str, Any] | None = None
 
 
@@ -50,7 +51,7 @@ def make_run(
     result = execute(spec, timeout_s=timeout_s)
     row = dict(result.row)
     row["jobs"] = int(jobs)
-    trace = result.trace if keeps_trace(policy, row) else None
+    trace = encode_trace(result.trace) if keeps_trace(policy, row) else None
     return Finished(index, row, trace, environment())
 
 

@@ -24,6 +24,7 @@ The only module that knows the trace columns:
 
 from __future__ import annotations
 
+import io
 import os
 import tempfile
 from pathlib import Path
@@ -117,17 +118,26 @@ def trace_path(out_dir: Path, rid: str) -> Path:
     return Path(out_dir) / TRACE_DIR / f"{rid}{TRACE_SUFFIX}"
 
 
-def save_trace(out_dir: Path, rid: str, trace: pd.DataFrame) -> str:
-    """Write the trace of run `rid`; its path relative to `out_dir` (the row's `trace`).
+def encode_trace(trace: pd.DataFrame) -> bytes:
+    """The trace file's bytes (made where the run ran: a worker compresses its own)."""
+    columns = {str(c): np.ascontiguousarray(trace[c].to_numpy()) for c in trace.columns}
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **columns)
+    return buffer.getvalue()
+
+
+def save_trace(out_dir: Path, rid: str, trace: pd.DataFrame | bytes) -> str:
+    """Write the trace of run `rid` (a DataFrame, or `encode_trace`'s bytes of one); its
+    path relative to `out_dir` (the row's `trace`).
 
     Written to a temporary name and renamed, so a trace file is always whole."""
+    data = trace if isinstance(trace, bytes) else encode_trace(trace)
     path = trace_path(out_dir, rid)
     path.parent.mkdir(parents=True, exist_ok=True)
-    columns = {str(c): np.ascontiguousarray(trace[c].to_numpy()) for c in trace.columns}
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{rid}.", suffix=TRACE_SUFFIX)
     try:
         with os.fdopen(fd, "wb") as fh:
-            np.savez_compressed(fh, **columns)
+            fh.write(data)
         os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
