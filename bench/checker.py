@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 import os
 import stat
+import tomllib
 from pathlib import Path
 
 from mmbench.bench.errors import ScenarioError
@@ -132,3 +133,16 @@ def read_text_file(path: Path, max_bytes: int, what: str) -> str:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ScenarioError.file(shown, "not UTF-8 text", exc) from None
+
+
+def load_toml(text: str, source: str) -> dict:
+    """The TOML document of `text`; a `ScenarioError` naming `source` if it is not valid
+    TOML, nests too deeply or holds an integer past Python's digit limit."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError.file(source, f"not valid TOML: {exc}", exc) from None
+    except RecursionError as exc:
+        raise ScenarioError.file(source, "not valid TOML: nested too deeply", exc) from None
+    except ValueError as exc:  # an integer past Python's digit limit
+        raise ScenarioError.file(source, f"not valid TOML: {exc}".split(";")[0], exc) from None

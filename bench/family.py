@@ -53,7 +53,7 @@ from typing import Any
 
 import numpy as np
 
-from mmbench.bench.checker import Checker, read_text_file
+from mmbench.bench.checker import Checker, load_toml, read_text_file
 from mmbench.bench.errors import ScenarioError, UsageError
 from mmbench.bench.limits import (
     DEFAULT_REDRAWS,
@@ -232,14 +232,7 @@ class _Prefixed(Checker):
 
 def parse_family(text: str, source: str) -> Family:
     """Parse and validate the TOML text of a family; `source` names it in errors."""
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError.file(source, f"not valid TOML: {exc}", exc) from None
-    except RecursionError as exc:
-        raise ScenarioError.file(source, "not valid TOML: nested too deeply", exc) from None
-    except ValueError as exc:  # an integer past Python's digit limit
-        raise ScenarioError.file(source, f"not valid TOML: {exc}".split(";")[0], exc) from None
+    doc = load_toml(text, source)
     from mmbench.robots import ROBOTS, robot_names
 
     c = Checker(source)

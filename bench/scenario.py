@@ -12,13 +12,12 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from mmbench.bench.checker import Checker, read_text_file
+from mmbench.bench.checker import Checker, load_toml, read_text_file
 from mmbench.bench.errors import ScenarioError, UsageError
 from mmbench.bench.limits import (
     MAX_DESCRIPTION_CHARS,
@@ -233,14 +232,7 @@ def parse_scenario(text: str, source: str, max_steps: int = MAX_STEPS) -> Scenar
     The tables are checked in file order (top level, trajectory, obstacles, safety,
     initial, success, noise), so a file with several mistakes reports the first.
     """
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError.file(source, f"not valid TOML: {exc}", exc) from None
-    except RecursionError as exc:
-        raise ScenarioError.file(source, "not valid TOML: nested too deeply", exc) from None
-    except ValueError as exc:  # an integer past Python's digit limit
-        raise ScenarioError.file(source, f"not valid TOML: {exc}".split(";")[0], exc) from None
+    doc = load_toml(text, source)
     c = Checker(source)
     name, robot, duration, dt = _top_level(c, doc, max_steps)
     reference = _trajectory(c, c.table(doc["trajectory"], "trajectory"), duration)
