@@ -5,14 +5,13 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Any
 
 import pandas as pd
 
-from mmbench.bench.cases import resolve_cases, resolve_sources
+from mmbench.bench.cases import resolve_cases
 from mmbench.bench.errors import UsageError
 from mmbench.bench.executors import check_options, make_executor
-from mmbench.bench.grid import per_method, settings_grid
+from mmbench.bench.grid import settings_grid
 from mmbench.bench.limits import MAX_STEPS
 from mmbench.bench.options import check_seeds, split_names
 from mmbench.bench.results import load_runs
@@ -22,7 +21,7 @@ from mmbench.bench.results.schema import COLUMNS
 from mmbench.bench.run_loop import run_specs
 from mmbench.bench.runner import DEFAULT_TIMEOUT_S, RunSpec
 from mmbench.bench.scenario import Scenario
-from mmbench.methods.registry import METHODS, availability, get_entry, make_settings, method_class
+from mmbench.methods.registry import METHODS, availability, get_entry, method_class
 from mmbench.robots import get_spec
 
 # `bench run`'s summary: column -> the unit shown (None: as stored); headers from the schema
@@ -51,21 +50,6 @@ def resolve_methods(value: str) -> list[str]:
     return names
 
 
-def resolve_scenarios(value: str, max_steps: int = MAX_STEPS) -> list[Scenario]:
-    """NAMES of scenarios (or paths), each once, with at most `max_steps` steps.
-
-    Two different files with the same `name` are a usage error: a row's key holds the
-    name, so one file's rows would silently replace the other's.  The same file twice
-    (or two copies of it) runs once.
-    """
-    out = []
-    for src in resolve_sources(value, max_steps):
-        if not isinstance(src, Scenario):  # a family has one instance per seed
-            raise UsageError(f"{src.name!r} is a family: expand it per seed (resolve_cases)")
-        out.append(src)
-    return out
-
-
 def _resumable(previous: dict[str, str], scenarios: list[Scenario], keep_changed: bool) -> set[str]:
     """The run_ids `--resume` skips: rows made from the scenario file as it is now (a
     row's `scenario_sha256` is that of its file's text, which holds the unique name), or,
@@ -74,20 +58,6 @@ def _resumable(previous: dict[str, str], scenarios: list[Scenario], keep_changed
         return set(previous)
     now = {sc.sha256 for sc in scenarios}
     return {rid for rid, sha in previous.items() if sha in now}
-
-
-def method_settings(overrides: dict[str, str], methods: list[str]) -> dict[str, Any]:
-    """Each selected method's settings object, parsed and coerced once from the `--set`
-    values.
-
-    `KEY=V` applies to every selected method, and KEY must be a setting of each of them
-    (else a usage error naming the method and its valid keys).  `METHOD.KEY=V` (split at
-    the first dot) applies to METHOD only, which must be selected; it wins over an
-    unscoped `KEY=V`, whatever their order on the command line.
-    """
-    per = per_method(overrides, methods, "--set")
-    # every key and value is checked here, before any run starts
-    return {m: make_settings(m, per[m]) for m in methods}
 
 
 def run_suite(

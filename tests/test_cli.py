@@ -187,8 +187,11 @@ def test_the_documented_examples_parse():
 
 
 def test_set_scoping_is_the_documented_rule():
-    from mmbench.bench.suite import method_settings
+    from mmbench.bench.grid import settings_grid
     from mmbench.methods.errors import MethodConfigError
+
+    def method_settings(overrides, methods):
+        return dict(settings_grid(overrides, {}, methods))
 
     both = ["pinv_nullspace", "qp_ik"]
     for overrides in ({"pinv_nullspace.kp": "7", "kp": "5"}, {"kp": "5", "pinv_nullspace.kp": "7"}):

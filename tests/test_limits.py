@@ -13,12 +13,12 @@ from pathlib import Path
 import pytest
 
 from mmbench.bench import limits
+from mmbench.bench.cases import resolve_sources
 from mmbench.bench.cli import main
 from mmbench.bench.errors import ScenarioError, UsageError
 from mmbench.bench.options import check_seeds, max_steps_type, parse_sets, seed_type
 from mmbench.bench.results import load_runs
 from mmbench.bench.scenario import load_scenario, load_scenario_file, parse_scenario
-from mmbench.bench.suite import resolve_scenarios
 from mmbench.methods.errors import MethodConfigError
 from mmbench.methods.registry import make_settings
 
@@ -77,7 +77,7 @@ def test_two_files_with_one_name_are_a_usage_error_naming_both(tmp_path, capsys)
 def test_the_same_file_twice_runs_once(tmp_path):
     a = tmp_path / "a.toml"
     a.write_text(tiny("same"))
-    assert [sc.name for sc in resolve_scenarios(f"{a},{a},line")] == ["same", "line"]
+    assert [sc.name for sc in resolve_sources(f"{a},{a},line")] == ["same", "line"]
 
 
 @pytest.mark.parametrize(
@@ -244,7 +244,7 @@ def test_the_number_of_steps_is_limited_and_settable(tmp_path, capsys):
     assert parse_scenario(long, "x.toml", max_steps=360_000).steps == 360_000
     p = tmp_path / "long.toml"
     p.write_text(long)
-    assert resolve_scenarios(str(p), max_steps=400_000)[0].steps == 360_000
+    assert resolve_sources(str(p), max_steps=400_000)[0].steps == 360_000
     code, _, err = cli(capsys, *run_args(str(p), tmp_path / "out"))
     assert_one_line_error(code, err, "360000 steps; at most 200000")
     code, _, err = cli(capsys, *run_args(str(p), tmp_path / "out", "--max-steps", "1000"))

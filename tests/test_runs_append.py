@@ -13,11 +13,11 @@ from mmbench.bench.results import load_runs, runs_append, save_runs
 from mmbench.bench.results.runs_file import RUNS_FILE, run_id
 from mmbench.bench.results.traces import load_trace, read_trace_file, save_trace
 from mmbench.bench.runner import run
-from mmbench.bench.suite import resolve_scenarios
+from mmbench.bench.scenario import load_scenario
 
 
 def _rows(n: int, first_seed: int = 0, rms: float = 0.001) -> pd.DataFrame:
-    sc = resolve_scenarios("line")[0]
+    sc = load_scenario("line")
     res = run("pinv_nullspace", sc)
     base = pd.DataFrame([res.row] * n)
     base["seed"] = np.arange(first_seed, first_seed + n)
@@ -79,7 +79,7 @@ def test_a_file_without_the_jobs_column_reads_as_serial_and_gains_it(tmp_path):
 
 
 def test_trace_npz_round_trip_and_old_csv_gz(tmp_path):
-    res = run("pinv_nullspace", resolve_scenarios("line")[0])
+    res = run("pinv_nullspace", load_scenario("line"))
     rel = save_trace(tmp_path, "abc", res.trace)
     assert rel == "traces/abc.npz"
     back = load_trace(tmp_path, pd.Series({"trace": rel}))
