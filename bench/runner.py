@@ -222,10 +222,9 @@ def _steps(seed: int, method: Method, sc: Scenario, robot: Robot, rec: _Record,
         interrupts.leave_method()
         if interrupts.interrupted():  # a library swallowed it and the method went on
             raise KeyboardInterrupt
-        problem = _check_command(cmd, nu)
+        u, problem = _command_input(cmd, nu)
         if problem:
             return _End("error", f"step {k}: {problem}")
-        u = np.asarray(cmd.u, dtype=float)
         if not np.isfinite(u).all():
             return _End("diverged", f"step {k}: non-finite command", k)
         ps = plant.step(s, u, dt)
@@ -263,22 +262,24 @@ def _timeout(limit: interrupts.TimeLimit, k: int | None, n: int) -> _End:
     return _End("timeout", f"{when}: past the time limit of {limit.seconds:g} s (--timeout)")
 
 
-def _check_command(cmd: object, nu: int) -> str:
-    """What is wrong with a method's return value ("" if nothing)."""
+def _command_input(cmd: object, nu: int) -> tuple[np.ndarray, str]:
+    """A method's return value as the input u (float array), and what is wrong with it
+    ("" if nothing; u is then not to be used)."""
+    none = np.empty(0)
     if not isinstance(cmd, Command):
-        return f"step returned {type(cmd).__name__}, expected methods.base.Command"
+        return none, f"step returned {type(cmd).__name__}, expected methods.base.Command"
     try:
         u = np.asarray(cmd.u, dtype=float)
     except (TypeError, ValueError) as exc:
-        return f"command u is not numeric: {exc}"
+        return none, f"command u is not numeric: {exc}"
     if u.shape != (nu,):
-        return f"command has shape {u.shape}, expected ({nu},)"
+        return none, f"command has shape {u.shape}, expected ({nu},)"
     if not isinstance(cmd.info, dict):
-        return "command info must be a dict of scalars"
+        return none, "command info must be a dict of scalars"
     for v in cmd.info.values():
         if not isinstance(v, _SCALARS):
-            return "command info must be a dict of scalars"
-    return ""
+            return none, "command info must be a dict of scalars"
+    return u, ""
 
 
 def _failure_status(exc: MethodFailure) -> str:
