@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -141,13 +142,20 @@ def outcome_text(df: pd.DataFrame, out_dir: Path, *, skipped: int = 0) -> str:
     parts = []
     if not df.empty:
         parts.append(summary_table(df))
+        with_seed = df["seed"].nunique() > 1
+
+        def who(r: Any) -> str:
+            return f"  {r.method} on {r.scenario}" + (f" seed {r.seed}" if with_seed else "")
+
         bad = df[df["status"] != "ok"]
         if not bad.empty:
-            with_seed = df["seed"].nunique() > 1
             parts.append("runs that did not end ok (whole messages in runs.csv):\n" + "\n".join(
-                f"  {r.method} on {r.scenario}" + (f" seed {r.seed}" if with_seed else "")
-                + f": {r.status}: {one_line(r.message)}"
-                for r in bad.itertuples()
+                f"{who(r)}: {r.status}: {one_line(r.message)}" for r in bad.itertuples()
+            ))  # fmt: skip
+        missed = df[(df["status"] == "ok") & ~df["success"].astype(bool)]
+        if not missed.empty:
+            parts.append("runs that ended ok but are not a success:\n" + "\n".join(
+                f"{who(r)}: {one_line(r.success_reason)}" for r in missed.itertuples()
             ))  # fmt: skip
     count = f"{len(df)} run(s) written to {out_dir / RUNS_FILE}"
     if skipped:
