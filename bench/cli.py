@@ -206,8 +206,9 @@ def _add_parallel_arguments(r: argparse.ArgumentParser) -> None:
                    help="with --executor dask: the scheduler (default $DASK_SCHEDULER_ADDRESS, "
                         "else a LocalCluster of --jobs workers)")  # fmt: skip
     r.add_argument("--traces", choices=TRACE_POLICIES, default="all",
-                   help="per-step traces kept: all runs, only those not a success, or none "
-                        "(default all)")  # fmt: skip
+                   help="per-step traces kept: all runs, only those not a success, every "
+                        "run's step times only (timing: ~5 KB a run, for big campaigns), or "
+                        "none (default all)")  # fmt: skip
 
 
 def timeout_type(text: str) -> float:

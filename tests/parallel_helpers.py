@@ -14,7 +14,7 @@ NOT_COMPARED = ("step_time_median_us", "step_time_p95_us", "step_time_max_us",
                 "deadline_miss_rate", "setup_time_ms", "commit", "dirty", "env_id",
                 "created_utc", "jobs")  # fmt: skip
 METHODS = "pinv_nullspace,qp_ik,lm_net"  # three of the shipped methods, each quick
-SCENARIO = "line_noisy"  # measurement noise drawn from the seed: seeds differ
+SCENARIO = "line_noisy"  # measurement noise drawn from the seed: seeds differ (kill test)
 
 
 def rows_by_key(out: Path) -> pd.DataFrame:

@@ -1,28 +1,13 @@
-"""`bench run --executor dask`: a LocalCluster makes the rows a serial run makes; without
-`distributed` installed it is one line with the install hint."""
+"""`bench run --executor dask`: runs go in batches; without `distributed` installed it is
+one line with the install hint (that a LocalCluster's rows equal a serial run's:
+`test_parallel_equal.py`)."""
 
 from __future__ import annotations
 
 import sys
 
-import pytest
-
 from mmbench.bench.cli import main
 from mmbench.bench.executors.dask_ import batch_size
-from mmbench.bench.results import load_runs
-from mmbench.bench.suite import run_suite
-from tests.parallel_helpers import METHODS, SCENARIO, assert_same_rows
-
-SEEDS = tuple(range(4))
-
-
-def test_local_cluster_rows_equal_a_serial_run(tmp_path):
-    pytest.importorskip("distributed")
-    run_suite(METHODS, SCENARIO, seeds=SEEDS, out_dir=tmp_path / "serial", quiet=True)
-    run_suite(METHODS, SCENARIO, seeds=SEEDS, out_dir=tmp_path / "dask", executor="dask",
-              jobs=2, quiet=True)  # fmt: skip
-    assert_same_rows(tmp_path / "serial", tmp_path / "dask")
-    assert set(load_runs(tmp_path / "dask")["jobs"]) == {2}
 
 
 def test_runs_go_in_batches():

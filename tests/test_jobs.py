@@ -1,6 +1,6 @@
-"""`bench run --jobs N`: a process pool makes the rows a serial run makes (all but timing
-and provenance), each records the runs beside it, and a kill -9 of the parent loses
-only the runs in progress: `--resume` keeps every row saved before, once each."""
+"""`bench run --jobs N`: the trace policies, one-line option errors, and a kill -9 of the
+parent loses only the runs in progress: `--resume` keeps every row saved before, once
+each (that its rows equal a serial run's: `test_parallel_equal.py`)."""
 
 from __future__ import annotations
 
@@ -11,23 +11,14 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from mmbench.bench.cli import main
-from mmbench.bench.results import load_runs
+from mmbench.bench.metrics import WARMUP_STEPS
+from mmbench.bench.results import load_runs, load_trace
 from mmbench.bench.suite import run_suite
-from tests.parallel_helpers import METHODS, SCENARIO, assert_same_rows
-
-SEEDS = tuple(range(6))
-
-
-def test_jobs_2_rows_equal_jobs_1(tmp_path):
-    run_suite(METHODS, SCENARIO, seeds=SEEDS, out_dir=tmp_path / "j1", quiet=True)
-    run_suite(METHODS, SCENARIO, seeds=SEEDS, out_dir=tmp_path / "j2", jobs=2, quiet=True)
-    assert_same_rows(tmp_path / "j1", tmp_path / "j2")
-    assert set(load_runs(tmp_path / "j1")["jobs"]) == {1}
-    assert set(load_runs(tmp_path / "j2")["jobs"]) == {2}
-    assert len(load_runs(tmp_path / "j2")) == 3 * len(SEEDS)
+from tests.parallel_helpers import METHODS, SCENARIO
 
 
 def test_traces_policy(tmp_path):
@@ -40,6 +31,19 @@ def test_traces_policy(tmp_path):
               quiet=True)  # fmt: skip
     row = load_runs(tmp_path / "f").iloc[0]
     assert bool(row["success"]) == (row["trace"] == "")
+
+
+def test_timing_traces_keep_the_step_times_only(tmp_path):
+    """--traces timing keeps every run's k, t_s and step_time_us: the same step times
+    the row's step-time columns were computed from, and what the campaign pools."""
+    run_suite("pinv_nullspace", SCENARIO, seeds=(0,), out_dir=tmp_path, traces="timing",
+              quiet=True)  # fmt: skip
+    row = load_runs(tmp_path).iloc[0]
+    trace = load_trace(tmp_path, row)
+    assert list(trace.columns) == ["k", "t_s", "step_time_us"]
+    assert len(trace) == int(row["steps"]) + 1
+    steady = trace["step_time_us"].to_numpy()[1:][WARMUP_STEPS:]
+    assert np.median(steady) == pytest.approx(float(row["step_time_median_us"]), rel=1e-9)
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -11,11 +11,11 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from mmbench.bench.provenance import environment
-from mmbench.bench.results.traces import encode_trace
+from mmbench.bench.results.traces import TIMING_COLUMNS, encode_trace
 from mmbench.bench.runner import RunSpec, execute
 
-TracePolicy = Literal["all", "failed", "none"]
-TRACE_POLICIES: tuple[str, ...] = ("all", "failed", "none")
+TracePolicy = Literal["all", "failed", "timing", "none"]
+TRACE_POLICIES: tuple[str, ...] = ("all", "failed", "timing", "none")
 
 
 @dataclass(frozen=True)
@@ -39,9 +39,17 @@ class Finished:
 
 
 def keeps_trace(policy: str, row: dict[str, Any]) -> bool:
-    """Whether `--traces policy` keeps the trace of a run with this row: `all`, only
-    those that are not a success (`failed`), or `none`."""
-    return policy == "all" or (policy == "failed" and not bool(row["success"]))
+    """Whether `--traces policy` keeps (some of) the trace of a run with this row: `all`
+    and `timing` every run's, `failed` only those that are not a success, `none` no
+    run's."""
+    return policy in ("all", "timing") or (policy == "failed" and not bool(row["success"]))
+
+
+def kept_trace(policy: str, trace: Any) -> Any:
+    """The part of a run's trace `--traces policy` keeps: with `timing` the step, its
+    time and its step time only (`TIMING_COLUMNS`, ~5 KB a 1000-step run, what the
+    campaign statistics pool), else the whole trace."""
+    return trace[list(TIMING_COLUMNS)] if policy == "timing" else trace
 
 
 def make_run(
@@ -51,7 +59,8 @@ def make_run(
     result = execute(spec, timeout_s=timeout_s)
     row = dict(result.row)
     row["jobs"] = int(jobs)
-    trace = encode_trace(result.trace) if keeps_trace(policy, row) else None
+    keep = keeps_trace(policy, row)
+    trace = encode_trace(kept_trace(policy, result.trace)) if keep else None
     return Finished(index, row, trace, environment())
 
 

@@ -52,6 +52,9 @@ REF = ("ref_x", "ref_y", "ref_z")
 BASE = ("base_x", "base_y", "base_phi")
 JOINT_PREFIX = "q_"
 INFO_PREFIX = "info_"
+STEP = "k"
+# what `bench run --traces timing` keeps of every run: enough to pool step times
+TIMING_COLUMNS = (STEP, TIME, STEP_TIME)
 # what the report's figures read; a trace without one of them is not drawn
 FIGURE_COLUMNS = (TIME, *REF, *EE, ERROR, *BASE, STEP_TIME)
 
@@ -90,7 +93,7 @@ def build_trace(robot: Robot, sc: Scenario, S: Array, P: Array, U: Array, UA: Ar
     k = np.arange(len(S))
     t = k * sc.dt
     R = sc.reference.position(t)
-    cols: dict[str, Any] = {"k": k, TIME: t}
+    cols: dict[str, Any] = {STEP: k, TIME: t}
     for i, name in enumerate(REF):
         cols[name] = R[:, i]
     for i, name in enumerate(EE):
