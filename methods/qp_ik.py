@@ -39,15 +39,14 @@ would stop in front of it.  Inside the influence distance, while approaching, th
 velocity gets a tangential bias of (v_tie - |xd_t|) along z x n (or its opposite if xd_t
 already leans that way), so it fades out continuously as the natural tangential speed grows.
 
-Solving.  `solver = "osqp"`: the OSQP problem is set up once in `reset` with a fixed
-sparsity (an obstacle's row is always present, switched off by a lower bound of -inf), and
-each step only updates the matrix values and bounds and warm-starts from the last answer.
-Any other name is a qpsolvers backend called through `qpsolvers.solve_problem` on the dense
-problem.  A solve whose status is not "solved" makes the step fall back to u = 0 (for this
-kinematic plant the one input certain to keep every constraint: nothing moves, so no
-distance shrinks and no joint leaves its range; the previous command scaled down could be
-the very motion that was approaching the obstacle); `max_failures` in a row end the run with
-`solver_failure`.
+Solving (`qp_ik_backends`).  `solver = "osqp"` and `"daqp"` call the solver's own API,
+set up once in `reset` and warm- (OSQP) or hot-started (DAQP's working set) each step;
+DAQP solves the problem condensed to u.  Any other name is a qpsolvers backend called
+through `qpsolvers.solve_problem` on the dense problem.  A solve whose status is not
+"solved" makes the step fall back to u = 0 (for this kinematic plant the one input
+certain to keep every constraint: nothing moves, so no distance shrinks and no joint
+leaves its range; the previous command scaled down could be the very motion that was
+approaching the obstacle); `max_failures` in a row end the run with `solver_failure`.
 """
 
 from __future__ import annotations
@@ -58,18 +57,15 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 import qpsolvers
-import scipy.sparse as sp
 
 from mmbench.methods.base import Array, Command, Method, Observation, Settings
 from mmbench.methods.failures import FailureCounter
 from mmbench.methods.null_space_terms import PostureLimitPull
 from mmbench.methods.obstacle_geometry import signed_side_direction
+from mmbench.methods.qp_ik_backends import INF, make_backend
 from mmbench.methods.reference_grid import ReferenceGrid
 from mmbench.methods.task import Task
 from mmbench.robots.model import Robot
-
-INF = 1e30  # OSQP's infinity
-OSQP_SOLVED = 1  # osqp.SolverStatus.OSQP_SOLVED
 
 
 @dataclass(frozen=True)
@@ -77,7 +73,8 @@ class QpIkSettings(Settings):
     """Settings of `qp_ik`.
 
     Attributes:
-        solver: "osqp" (set up once, updated each step) or an installed qpsolvers backend.
+        solver: "osqp" or "daqp" (their own APIs, set up once, updated each step) or
+            another installed qpsolvers backend.
         kp: Feedback gain [1/s] of the task velocity, capped at 1/dt.
         reg: Weight of the input regularisation relative to tracking [(m/s)^2 per unit^2].
         w_v, w_omega, w_arm: Per-input regularisation weights (larger = that input moves less).
@@ -215,53 +212,7 @@ class QpIk(Method):
         self._u_cols = robot.u_cols
         self._q_pin = robot.q_pin  # bound once: the attribute chain costs per step
 
-        if st.solver == "osqp":
-            self._setup_osqp()
-
-    def _setup_osqp(self) -> None:
-        import osqp
-
-        st = self.settings
-        nu, rows, n = self.nu, self.rows, self.n
-        pattern = np.zeros((rows, n), dtype=bool)
-        pattern[0:3, :nu] = True
-        pattern[0:3, nu:] = np.eye(3, dtype=bool)
-        pattern[3 : 3 + nu, :nu] = np.eye(nu, dtype=bool)
-        pattern[3 + nu :, :nu] = True
-        r, c = np.nonzero(pattern)
-        A_sp = sp.csc_matrix((np.ones(r.size), (r, c)), shape=(rows, n))
-        A_sp.sort_indices()
-        # position of each stored value in the column-major (Fortran) dense A
-        cols = np.repeat(np.arange(n), np.diff(A_sp.indptr))
-        self._ax_idx = cols * rows + A_sp.indices
-        self._A_flat = self.A.ravel(order="K")  # a view: A is Fortran-ordered
-        self._Ax = np.empty(self._ax_idx.size)
-        np.take(self._A_flat, self._ax_idx, out=self._Ax)
-        A_sp.data[:] = self._Ax
-        self._osqp = osqp.OSQP()
-        self._osqp.setup(
-            sp.diags(self.P_diag, format="csc"),
-            self.q_lin,
-            A_sp,
-            np.zeros(rows),
-            np.zeros(rows),
-            eps_abs=st.eps,
-            eps_rel=st.eps,
-            polishing=st.polish,
-            max_iter=st.max_iter,
-            warm_starting=True,
-            verbose=False,
-            # a fixed interval: OSQP's default adapts rho on a wall-clock rule,
-            # which makes iteration counts (and answers, at eps) irreproducible
-            adaptive_rho_interval=25,
-            check_termination=5,
-            # no Ruiz equilibration: the data are O(1) in SI units already, and OSQP
-            # re-runs the equilibration on every matrix update (~4 us of a ~6 us update)
-            scaling=0,
-        )
-        # osqp >= 1.0's extension object: calling it directly skips the wrapper's per-call
-        # clipping, copying and info namespace (~3 us a step)
-        self._solver = self._osqp._solver
+        self._backend = make_backend(self)
 
     # --- the problem ---------------------------------------------------------------
     def build(self, obs: Observation) -> Array:
@@ -330,42 +281,9 @@ class QpIk(Method):
         return p
 
     # --- solving -------------------------------------------------------------------
-    def _solve_osqp(self) -> tuple[Array | None, float, float]:
-        np.take(self._A_flat, self._ax_idx, out=self._Ax)
-        solver = self._solver
-        solver.update_data_vec(q=self.q_lin, l=self.l, u=self.u)
-        solver.update_data_mat(P_x=None, P_i=None, A_x=self._Ax, A_i=None)
-        solver.solve()
-        info = solver.info
-        status = float(info.status_val)
-        if info.status_val != OSQP_SOLVED:
-            return None, status, float(info.iter)
-        return solver.solution.x, status, float(info.iter)
-
-    def _solve_qpsolvers(self) -> tuple[Array | None, float, float]:
-        nu, m = self.nu, self.m
-        act = self.active
-        G = h = None
-        if m and act.any():
-            rows = self.r_obs + np.flatnonzero(act)
-            G = -self.A[rows]
-            h = -self.l[rows]
-        lb = np.concatenate([self.l[3 : 3 + nu], np.full(3, -np.inf)])
-        ub = np.concatenate([self.u[3 : 3 + nu], np.full(3, np.inf)])
-        problem = qpsolvers.Problem(
-            np.diag(self.P_diag), self.q_lin, G, h, self.A[0:3], self.l[0:3], lb, ub
-        )
-        sol = qpsolvers.solve_problem(problem, solver=self.settings.solver)
-        it = float(sol.extras.get("iter", np.nan)) if isinstance(sol.extras, dict) else np.nan
-        if not sol.found or sol.x is None:
-            return None, 0.0, it
-        return sol.x, 1.0, it
-
     def solve(self) -> tuple[Array | None, float, float]:
         """Solve the problem `build` filled: (z or None on failure, status, iterations)."""
-        if self.settings.solver == "osqp":
-            return self._solve_osqp()
-        return self._solve_qpsolvers()
+        return self._backend.solve()
 
     def step(self, obs: Observation) -> Command:
         self.build(obs)

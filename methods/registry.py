@@ -56,7 +56,7 @@ _ENTRIES = [
     MethodEntry("qp_ik", "mmbench.methods.qp_ik", "QpIk", {},
                 "QP differential IK with hard obstacle velocity dampers, OSQP via qpsolvers"),
     MethodEntry("qp_ik_daqp", "mmbench.methods.qp_ik", "QpIk", {"solver": "daqp"},
-                "qp_ik solved by DAQP through qpsolvers"),
+                "qp_ik solved by DAQP through its own API, hot-started"),
 ]  # fmt: skip
 
 METHODS: dict[str, MethodEntry] = {e.name: e for e in _ENTRIES}

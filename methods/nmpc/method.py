@@ -8,6 +8,7 @@ to the shifted plan otherwise.
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import numpy as np
@@ -15,6 +16,7 @@ import numpy as np
 from mmbench.methods.base import Array, Command, Method, Observation
 from mmbench.methods.failures import FailureCounter
 from mmbench.methods.nmpc.buffered_call import BufferedCall
+from mmbench.methods.nmpc.codegen import Codegen, CompileError, note_once
 from mmbench.methods.nmpc.ocp import build_ocp, shift_maps
 from mmbench.methods.nmpc.plan import Plan
 from mmbench.methods.nmpc.reference import project_reference
@@ -39,13 +41,20 @@ class Nmpc(Method):
         self.dt = task.dt
         self.ref = task.reference
         self.ocp = ocp = build_ocp(robot, task, st)
-        self._build_solvers()
+        self._timed_out = False
+        try:
+            self._build_solvers(self._codegen())
+        except CompileError as exc:  # the compiler failed on generated code: rare
+            note_once(f"nmpc: {exc}; running CasADi's virtual machine instead")
+            self._build_solvers(None)
         self.nx, self.nu, self.N = robot.n_state, robot.nu, st.horizon
         self._obstacles = [(o.center, o.detection_radius) for o in task.obstacles_at(0.0)]
         self.n_obs = len(self._obstacles)
         shift = shift_maps(ocp, task.dt)
         self._jmap, self._xmap, self._gmap = shift.intervals, shift.x, shift.g
         self._p = self._nlp.arg["p"]
+        for idx, (c, r_d) in zip(ocp.ip_obs, self._obstacles, strict=True):
+            self._p[idx] = [*c, r_d]
         self._i_ref = slice(self.nx, self.nx + 3 * self.N)
         self._i_uprev = slice(self.nx + 3 * self.N, self.nx + 3 * self.N + self.nu)
         self._t_nodes = ocp.tau[1:].copy()
@@ -61,29 +70,49 @@ class Nmpc(Method):
         if st.warm_start:
             self._prime(state, task.reference)
 
-    def _build_solvers(self) -> None:
-        """The solver calls, bound to buffers; the QP checks read their inputs and outputs."""
+    def _build_solvers(self, cg: Codegen | None) -> None:
+        """The solver calls, bound to buffers; the QP checks read their inputs and outputs.
+        With `cg`, every function a step evaluates is compiled C."""
         st, ocp = self.settings, self.ocp
-        self.solver = build_solver(ocp, st)
+        hess, qp_kkt, rollout = ocp.gn_hessian, ocp.qp_kkt, ocp.rollout
+        if cg is not None:
+            hess, qp_kkt, rollout = cg.compile_functions("nmpc_aux", [hess, qp_kkt, rollout])
+        self.solver = build_solver(ocp, st, self.dt, codegen=cg, hess_lag=hess)
         self._primary = BufferedCall(self.solver, _SOLVER_OUTPUTS)
         for name, value in (("lbx", ocp.lbx), ("ubx", ocp.ubx), ("lbg", ocp.lbg), ("ubg", ocp.ubg)):
             self._primary.arg[name][:] = value
         # qrqp is fast but now and then returns a wrong step without saying so (caught
         # by `_accepted`); the same SQP step with proxqp is the robust second try
         self._backup = (
-            BufferedCall(build_solver(ocp, st, "proxqp"), _SOLVER_OUTPUTS, self._primary)
+            BufferedCall(
+                build_solver(ocp, st, self.dt, "proxqp", codegen=cg, hess_lag=hess),
+                _SOLVER_OUTPUTS,
+                self._primary,
+            )
             if st.solver == "sqp" and st.backup_qp
             else None
         )
         # the QP test of `_qp_solved`, reading each solver's own inputs and outputs
         self._qp_kkt = {
-            id(call): BufferedCall(ocp.qp_kkt, share_args=self._primary, bind=call.res)
+            id(call): BufferedCall(qp_kkt, share_args=self._primary, bind=call.res)
             for call in (self._primary, self._backup)
             if call is not None
         }
         self._qp_res = (np.nan, np.nan, np.nan, np.nan)
         self._nlp = self._primary
-        self._rollout = BufferedCall(ocp.rollout)
+        self._rollout = BufferedCall(rollout)
+        self.codegen = cg
+
+    def _codegen(self) -> Codegen | None:
+        """A `Codegen` when the settings ask for one and a C compiler exists (else None,
+        with a one-line note on stderr, once per process)."""
+        if not self.settings.codegen:
+            return None
+        if Codegen.available() is None:
+            note_once("nmpc: no C compiler found (set CC or install gcc): the problem's "
+                      "functions run in CasADi's virtual machine, slower")  # fmt: skip
+            return None
+        return Codegen()
 
     # --- warm starts -----------------------------------------------------------------
     def _assemble(self, s0: Array, U: Array, slack: Array | None = None) -> Array:
@@ -112,16 +141,30 @@ class Nmpc(Method):
     def _prime(self, s0: Array, ref: ReferenceLike) -> None:
         """Converge the plan at t = 0 (setup time, not step time) so step 0 is warm."""
         self._set_params(s0, ref, 0.0, first=True)
+        solvers = [c for c in (self._primary, self._backup) if c is not None]
         for _ in range(1 if self.settings.solver == "ipopt" else 20):
-            stats = self._solve(self._x, self._lam_x, self._lam_g)
-            res = self._nlp.res
-            if not np.all(np.isfinite(res["x"])):
+            # a QP solver that fails returns a point off its bounds (qrqp does, from a
+            # start inside a safety margin): then the retry's, else stop priming
+            for self._nlp in solvers:
+                stats = self._solve(self._x, self._lam_x, self._lam_g)
+                if self._within_bounds(self._nlp.res["x"]):
+                    break
+            else:
+                self._nlp = self._primary
                 return
+            res = self._nlp.res
+            self._nlp = self._primary
             self._x = res["x"].copy()
             self._lam_x = res["lam_x"].copy()
             self._lam_g = res["lam_g"].copy()
             if stats["success"]:
                 return
+
+    def _within_bounds(self, x: Array) -> bool:
+        """x is finite and within lbx, ubx to feas_tol."""
+        tol, ocp = self.settings.feas_tol, self.ocp
+        return bool(np.all(np.isfinite(x)) and np.all(x >= ocp.lbx - tol)
+                    and np.all(x <= ocp.ubx + tol))  # fmt: skip
 
     # --- one step --------------------------------------------------------------------
     def _set_params(self, s0: Array, ref: ReferenceLike, t: float, first: bool) -> None:
@@ -133,7 +176,7 @@ class Nmpc(Method):
         # vec of the 3 x N matrix of reference points = row-major ravel of (N, 3)
         p[self._i_ref] = R.ravel()
         p[self._i_uprev] = self._u_last
-        p[-1] = 0.0 if first else 1.0
+        p[self.ocp.ip_rate0] = 0.0 if first else 1.0
 
     def _solve(self, x0: Array, lam_x0: Array, lam_g0: Array) -> dict[str, Any]:
         arg = self._nlp.arg
@@ -210,10 +253,15 @@ class Nmpc(Method):
         self._set_params(s, self.ref, obs.t, first)
         self._nlp = self._primary
         self._qp_rejects = 0
+        t0 = time.perf_counter()
         stats = self._solve(x0, lam_x0, lam_g0)
         ok = self._accepted(stats)
         retried = False
-        if not ok and self._backup is not None:
+        # a retry is no use once the step has used its time: fall back, counted
+        self._timed_out = stats["return_status"] == "Maximum_WallTime_Exceeded" or (
+            not ok and time.perf_counter() - t0 > st.step_limit * self.dt
+        )
+        if not ok and self._backup is not None and not self._timed_out:
             self._nlp, retried = self._backup, True
             stats = self._solve(x0, lam_x0, lam_g0)
             ok = self._accepted(stats)
@@ -240,6 +288,7 @@ class Nmpc(Method):
             "success": float(stats["success"]),
             "status": float(STATUS_CODES.index(status) if status in STATUS_CODES else -1),
             "fallback": 0.0 if ok else 1.0,
+            "timed_out": float(self._timed_out),
         }
         if self._backup is not None:
             info["backup_qp"] = float(retried)

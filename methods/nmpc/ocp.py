@@ -1,7 +1,9 @@
 """`build_ocp`: the optimal control problem, transcribed by multiple shooting.
 
 The decision vector is [u_0, s_1, u_1, s_2, ..., u_{N-1}, s_N, slacks], the parameter
-vector [s0, p_ref(t + tau_1..N), u_prev, rate0].  Built once per run in `Nmpc.reset`:
+vector [s0, p_ref(t + tau_1..N), u_prev, rate0, (c_o, R_d,o) per obstacle]: obstacles
+are parameters, not constants, so every instance of a family with as many obstacles
+shares one problem (and one compiled library, `nmpc.codegen`).  Built once per run in `Nmpc.reset`:
 the time grid, the model's CasADi functions, the least-squares residual of the cost,
 the constraints and bounds, the Gauss-Newton Hessian, the functions behind warm starts
 (`rollout`, `shift_maps`) and the QP-solution check (`qp_check`).
@@ -38,7 +40,10 @@ class Ocp:
         isl: Indices of the slacks, shape (N, n_obstacles).
         ig_dyn: Rows of the dynamics in g, (N, n_state).  ig_obs: obstacle rows, (N, n_obs).
         tau: Node time offsets [s], shape (N+1,).  h: Interval lengths [s], shape (N,).
-        np_: Length of the parameter vector [s0, p_ref(t + tau_1..N), u_prev, rate0].
+        np_: Length of the parameter vector [s0, p_ref(t + tau_1..N), u_prev, rate0,
+            obstacles].
+        ip_rate0: Index of rate0 in it.  ip_obs: of (c_x, c_y, c_z, R_d) of each
+            obstacle, shape (n_obs, 4).
         rollout: Function (s0, U (nu x N)) -> S (n_state x N), states of nodes 1..N.
         ee: Function (S (n_state x M)) -> P (3 x M), end-effector positions.
         qp_kkt: Function (x0, p, lam_x0, lam_g0, x, lam_x, lam_g) -> (dual, primal, step,
@@ -60,6 +65,8 @@ class Ocp:
     tau: Array
     h: Array
     np_: int
+    ip_rate0: int
+    ip_obs: np.ndarray
     rollout: ca.Function
     ee: ca.Function
     qp_kkt: ca.Function
@@ -75,12 +82,14 @@ class _Model:
 
 @dataclass(frozen=True)
 class _Params:
-    """Parameter symbols; p = [s0, vec(P_ref), u_prev, rate0]."""
+    """Parameter symbols; p = [s0, vec(P_ref), u_prev, rate0, vec(obs)], obs (4, n_obs):
+    each obstacle's centre and detection radius R_d."""
 
     s0: ca.SX
     P_ref: ca.SX
     u_prev: ca.SX
     rate0: ca.SX
+    obs: ca.SX
     p: ca.SX
 
 
@@ -132,13 +141,14 @@ def _model(robot: Robot) -> _Model:
     return _Model(ee=ee_fun, F=F)
 
 
-def _parameters(nx: int, nu: int, N: int) -> _Params:
+def _parameters(nx: int, nu: int, N: int, no: int) -> _Params:
     s0 = ca.SX.sym("s0", nx)
     P_ref = ca.SX.sym("p_ref", 3, N)
     u_prev = ca.SX.sym("u_prev", nu)
     rate0 = ca.SX.sym("rate0")  # 0 at the first step: no previous command to smooth against
-    p = ca.vertcat(s0, ca.vec(P_ref), u_prev, rate0)
-    return _Params(s0=s0, P_ref=P_ref, u_prev=u_prev, rate0=rate0, p=p)
+    obs = ca.SX.sym("obs", 4, no)
+    p = ca.vertcat(s0, ca.vec(P_ref), u_prev, rate0, ca.vec(obs))
+    return _Params(s0=s0, P_ref=P_ref, u_prev=u_prev, rate0=rate0, obs=obs, p=p)
 
 
 def _decision(N: int, nx: int, nu: int, no: int) -> _Decision:
@@ -190,7 +200,6 @@ def _constraints(
     par: _Params,
     dec: _Decision,
     ee: list[ca.SX],
-    obstacles: list[tuple[Array, float]],
 ) -> _Constraints:
     """Per interval: the dynamics defects (= 0), then each obstacle's row (>= 0)."""
     nx = par.s0.numel()
@@ -202,7 +211,8 @@ def _constraints(
         g.append(dec.S[k] - model.F(prev_s, dec.U[k], h[k]))
         lbg += [0.0] * nx
         ubg += [0.0] * nx
-        for o, (c, r_d) in enumerate(obstacles):
+        for o in range(par.obs.shape[1]):
+            c, r_d = par.obs[:3, o], par.obs[3, o]
             d = ee[k] - c
             # (|d|^2 - R^2) / 2R: metres near the surface, so the slack's scale matches
             # the other terms (better-conditioned QPs)
@@ -211,7 +221,7 @@ def _constraints(
             ubg.append(np.inf)
         prev_s = dec.S[k]
     gg = ca.vertcat(*g)
-    rows = np.arange(gg.numel()).reshape(len(h), nx + len(obstacles))
+    rows = np.arange(gg.numel()).reshape(len(h), nx + par.obs.shape[1])
     return _Constraints(
         g=gg, lbg=np.asarray(lbg), ubg=np.asarray(ubg), ig_dyn=rows[:, :nx], ig_obs=rows[:, nx:]
     )
@@ -258,16 +268,16 @@ def _rollout(model: _Model, s0: ca.SX, h: Array, nu: int) -> ca.Function:
 def build_ocp(robot: Robot, task: Task, st: NmpcSettings) -> Ocp:
     """Transcribe the OCP for `robot` on `task` (obstacles, dt) with settings `st`."""
     N, nx, nu = st.horizon, robot.n_state, robot.nu
-    obstacles = [(o.center, o.detection_radius) for o in task.obstacles_at(0.0)]
+    no = len(task.obstacles_at(0.0))
     h, tau = _time_grid(task.dt, st)
     model = _model(robot)
-    par = _parameters(nx, nu, N)
-    dec = _decision(N, nx, nu, len(obstacles))
+    par = _parameters(nx, nu, N, no)
+    dec = _decision(N, nx, nu, no)
     ee = [model.ee(s) for s in dec.S]
     r = _residuals(robot, st, h, par, dec, ee)
-    slack_all = ca.vertcat(*dec.SL) if obstacles else ca.SX(0, 1)
+    slack_all = ca.vertcat(*dec.SL) if no else ca.SX(0, 1)
     f = 0.5 * ca.dot(r, r) + st.w_slack * ca.sum1(slack_all)
-    con = _constraints(model, h, par, dec, ee, obstacles)
+    con = _constraints(model, h, par, dec, ee)
     gn = _gn_hessian(r, dec.x, par.p, con.g.numel(), st.hess_reg)
     lbx, ubx = _bounds(robot, dec)
     rollout = _rollout(model, par.s0, h, nu)
@@ -290,6 +300,8 @@ def build_ocp(robot: Robot, task: Task, st: NmpcSettings) -> Ocp:
         tau=tau,
         h=h,
         np_=par.p.numel(),
+        ip_rate0=nx + 3 * N + nu,
+        ip_obs=(nx + 3 * N + nu + 1 + np.arange(4 * no)).reshape(no, 4),
         rollout=rollout,
         ee=ee_map,
         qp_kkt=build_qp_kkt(nlp, r, rows, lbx, ubx, st.hess_reg),

@@ -49,6 +49,13 @@ class NmpcSettings(Settings):
             (False: from rest, for comparison).
         backup_qp: When the SQP step with qrqp is rejected, retry it with proxqp
             before falling back (sqp only).
+        step_limit: A step's wall-time limit, in control periods: IPOPT's max_wall_time,
+            and no proxqp retry once the first solve has used it up (the step falls
+            back, counted in info timed_out and fallback).  Every inner solver also has
+            an iteration limit (`solver.QP_OPTIONS`, ipopt_max_iter, max_iter).
+        codegen: Compile the problem's functions to C (CasADi's code generator and the
+            system C compiler, cached on disk: `nmpc.codegen`); False, or no compiler,
+            evaluates them in CasADi's virtual machine.  The same numbers either way.
     """
 
     solver: str = "sqp"
@@ -71,6 +78,8 @@ class NmpcSettings(Settings):
     tie_break: float = 0.3
     warm_start: bool = True
     backup_qp: bool = True
+    step_limit: float = 10.0
+    codegen: bool = True
 
     def __post_init__(self) -> None:
         if self.solver not in SOLVERS:
@@ -85,7 +94,7 @@ class NmpcSettings(Settings):
             raise ValueError(f"max_iter = {self.max_iter} must be >= 1 for solver = 'sqp'")
         if self.max_failures < 1:
             raise ValueError(f"max_failures = {self.max_failures} must be >= 1")
-        for name in ("mpc_dt", "tol", "feas_tol", "qp_tol", "w_track"):
+        for name in ("mpc_dt", "tol", "feas_tol", "qp_tol", "w_track", "step_limit"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} = {getattr(self, name)} must be > 0")
         for name in ("w_terminal", "w_effort", "w_rate", "w_posture", "w_slack", "hess_reg"):

@@ -14,6 +14,7 @@ from typing import Any
 
 import casadi as ca
 
+from mmbench.methods.nmpc.codegen import Codegen
 from mmbench.methods.nmpc.ocp import Ocp
 from mmbench.methods.nmpc.settings import NmpcSettings
 
@@ -30,13 +31,16 @@ STATUS_CODES = (
     "Error_In_Step_Computation",
     "Invalid_Number_Detected",
     "QP_Failed",
+    "Maximum_WallTime_Exceeded",
 )
 
 QP_OPTIONS: dict[str, dict[str, Any]] = {
     # a warm-started QP needs a few active-set changes; a QP that needs hundreds is
     # one qrqp is failing on, and the proxqp retry is cheaper than waiting for it
     "qrqp": {"print_iter": False, "print_header": False, "print_info": False, "max_iter": 100},
-    "proxqp": {},
+    # proxqp's own default is 10 000 outer iterations of up to 1 500 inner ones: on a
+    # TIAGo problem one retried step once ran for over 5 minutes
+    "proxqp": {"proxqp": {"max_iter": 1000}},
 }
 
 
@@ -45,12 +49,32 @@ def _qp_options(qpsol: str, st: NmpcSettings) -> dict[str, Any]:
     absolute, would leave the retried step that far from the QP's solution)."""
     opts = dict(QP_OPTIONS[qpsol])
     if qpsol == "proxqp":
-        opts["proxqp"] = {**opts.get("proxqp", {}), "eps_abs": st.tol}
+        opts["proxqp"] = {**opts["proxqp"], "eps_abs": st.tol}
     return opts
 
 
-def build_solver(ocp: Ocp, st: NmpcSettings, qpsol: str = "qrqp") -> ca.Function:
-    """The NLP solver of the variant: IPOPT, or sqpmethod with QP solver `qpsol`."""
+def build_solver(
+    ocp: Ocp,
+    st: NmpcSettings,
+    dt: float,
+    qpsol: str = "qrqp",
+    codegen: Codegen | None = None,
+    hess_lag: ca.Function | None = None,
+) -> ca.Function:
+    """The NLP solver of the variant: IPOPT, or sqpmethod with QP solver `qpsol` and the
+    Gauss-Newton Hessian `hess_lag` (default `ocp.gn_hessian`); with `codegen`, the one
+    that evaluates the problem's functions compiled to C."""
+    name, plugin, opts = _solver_options(ocp, st, dt, qpsol, hess_lag or ocp.gn_hessian)
+    solver = ca.nlpsol(name, plugin, ocp.nlp, opts)
+    if codegen is None:
+        return solver
+    # the generated functions depend on the Hessian (GN or exact), not on the QP solver
+    return codegen.compile_nlpsol(f"nmpc_nlp_{st.solver}", plugin, solver, opts)
+
+
+def _solver_options(
+    ocp: Ocp, st: NmpcSettings, dt: float, qpsol: str, hess_lag: ca.Function
+) -> tuple[str, str, dict[str, Any]]:
     # calc_lam_p off: nobody reads the parameter sensitivities, and they cost a gradient
     common: dict[str, Any] = {"print_time": False, "error_on_fail": False, "calc_lam_p": False}
     if st.solver == "ipopt":
@@ -60,6 +84,7 @@ def build_solver(ocp: Ocp, st: NmpcSettings, qpsol: str = "qrqp") -> ca.Function
                 "print_level": 0,
                 "sb": "yes",
                 "max_iter": st.ipopt_max_iter,
+                "max_wall_time": st.step_limit * dt,
                 "tol": st.tol,
                 # MPC warm start: start at the shifted plan with its multipliers instead
                 # of IPOPT's default push into the interior, and a small barrier
@@ -70,12 +95,12 @@ def build_solver(ocp: Ocp, st: NmpcSettings, qpsol: str = "qrqp") -> ca.Function
                 "warm_start_slack_bound_push": 1e-9,
             },
         }
-        return ca.nlpsol("nmpc_ipopt", "ipopt", ocp.nlp, opts)
+        return "nmpc_ipopt", "ipopt", opts
     opts = {
         **common,
         "qpsol": qpsol,
         "qpsol_options": {**_qp_options(qpsol, st), "error_on_fail": False},
-        "hess_lag": ocp.gn_hessian,
+        "hess_lag": hess_lag,
         "max_iter": st.max_iter,
         "tol_pr": st.tol,
         "tol_du": st.tol,
@@ -83,4 +108,4 @@ def build_solver(ocp: Ocp, st: NmpcSettings, qpsol: str = "qrqp") -> ca.Function
         "print_iteration": False,
         "print_status": False,
     }
-    return ca.nlpsol(f"nmpc_sqp_{qpsol}", "sqpmethod", ocp.nlp, opts)
+    return f"nmpc_sqp_{qpsol}", "sqpmethod", opts
