@@ -166,8 +166,10 @@ def step_stats(samples_ns: list[int]) -> dict[str, float]:
 
 
 def perf_rows(names: list[str], samples: dict[str, list[int]], status: Status,
-              methods: dict[str, Method], robot: str, scenario: str) -> pd.DataFrame:  # fmt: skip
-    """One perf.csv row per method, the floor first, with the ratios of the medians."""
+              methods: dict[str, Method], robot: str, scenario: str,
+              dt: float) -> pd.DataFrame:  # fmt: skip
+    """One perf.csv row per method, the floor first, with the ratios of the medians and
+    whether the p99 fits in the control period `dt` [s]."""
     commit, dirty = git_state()
     rows = []
     for n in [FLOOR, *names]:
@@ -182,6 +184,8 @@ def perf_rows(names: list[str], samples: dict[str, list[int]], status: Status,
     df["ratio_to_floor"] = median / median[df["method"] == FLOOR].iloc[0]
     peer = median[df["method"] == PEER]
     df[f"ratio_to_{PEER}"] = median / peer.iloc[0] if len(peer) else np.nan
+    df["dt_s"] = dt
+    df["p99_within_period"] = df["step_time_p99_us"] <= dt * 1e6
     return df
 
 
@@ -200,7 +204,7 @@ def measure(names: list[str], robot_name: str, scenario_name: str, driver: str, 
         for k, (s, t) in enumerate(zip(states, times, strict=True))
     ]
     samples = time_interleaved(steppers, observations, repeats, block, status, quiet)
-    return perf_rows(names, samples, status, methods, robot.name, sc.name)
+    return perf_rows(names, samples, status, methods, robot.name, sc.name, sc.dt)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -214,8 +218,9 @@ def main(args: argparse.Namespace) -> int:
     names = resolve_methods(args.methods)
     df = measure(names, args.robot, args.scenario, args.driver, args.repeats, args.block)
     path = write_perf(Path(args.out), df)
-    shown = ["method", "status", "step_time_median_us", "step_time_p95_us", "step_time_p99_us",
-             "ratio_to_floor", f"ratio_to_{PEER}", "samples"]  # fmt: skip
+    shown = ["method", "status", "step_time_median_us", "step_time_p99_us", "step_time_max_us",
+             "step_time_mean_us", "ratio_to_floor", f"ratio_to_{PEER}", "p99_within_period",
+             "samples"]  # fmt: skip
     show = df[shown].rename(columns={c: PERF_BY_NAME[c].header() for c in shown})
     print(
         f"step time of every method on robot {args.robot}, states of {args.scenario!r} replayed, interleaved [us]"

@@ -5,40 +5,76 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pandas as pd
+
 from mmbench.bench import report_tables as tables
 from mmbench.bench.report_doc import Block, Heading, Table, Text
 from mmbench.bench.results.perf_file import read_perf
 from mmbench.bench.results.schema import FLOOR, PEER, PERF_BY_NAME
 
 # shown, in this order; the header is each column's schema label and unit
-SHOWN = ("method", "status", "step_time_median_us", "step_time_p95_us", "ratio_to_floor",
-         f"ratio_to_{PEER}", "samples")  # fmt: skip
+SHOWN = ("method", "status", "step_time_median_us", "step_time_p99_us", "step_time_max_us",
+         "step_time_mean_us", "ratio_to_floor", f"ratio_to_{PEER}", "p99_within_period",
+         "samples")  # fmt: skip
 _TEXT = ("method", "status")
 
 
+def _robot_table(perf: pd.DataFrame) -> Table:
+    table = perf[list(SHOWN)].copy()
+    for col in SHOWN:
+        if col == "p99_within_period":
+            table[col] = [("yes" if v else "no") if dt == dt else "n/a"
+                          for v, dt in zip(perf[col], perf["dt_s"], strict=True)]  # fmt: skip
+        elif col not in _TEXT:
+            table[col] = table[col].map(tables.fmt)
+    first = perf.iloc[0]
+    period = (
+        f", control period {first['dt_s'] * 1e3:g} ms" if first["dt_s"] == first["dt_s"] else ""
+    )
+    title = (
+        f"robot {first['robot']}: step time of every method in one process, "
+        f"{int(perf['samples'].max())} timed steps each on the same states of scenario "
+        f"{first['scenario']}{period}, interleaved; median, worst case and ratios of medians "
+        f"(from perf.csv, commit {str(first['commit'])[:12]})"
+    )
+    return Table(title, table.rename(columns={c: PERF_BY_NAME[c].header() for c in SHOWN}))
+
+
+def _robots_side_by_side(perf: pd.DataFrame) -> Table:
+    """Median and p99 per method, a column pair per robot, and the ratio between robots
+    of the first two (a method's cost of more DOF)."""
+    robots = list(dict.fromkeys(perf["robot"]))
+    wide = perf.pivot_table(index="method", columns="robot", values=["step_time_median_us",
+                            "step_time_p99_us"], aggfunc="first")  # fmt: skip
+    out = pd.DataFrame(index=list(dict.fromkeys(perf["method"])))
+    for r in robots:
+        out[f"median on {r} [us]"] = wide["step_time_median_us"][r].map(tables.fmt)
+        out[f"p99 on {r} [us]"] = wide["step_time_p99_us"][r].map(tables.fmt)
+    a, b = robots[0], robots[1]
+    out[f"median {b} / {a}"] = (wide["step_time_median_us"][b]
+                                / wide["step_time_median_us"][a]).map(tables.fmt)  # fmt: skip
+    out = out.rename_axis("method").reset_index()
+    return Table(f"step time per robot, each robot's own bench perf run: {', '.join(robots)}", out)
+
+
 def perf_blocks(folder: Path) -> list[Block]:
-    """The `bench perf` table, when `perf.csv` sits beside runs.csv (a damaged one is a
-    `ResultsError`, as a damaged runs.csv is)."""
+    """The `bench perf` tables, one per robot (and the robots side by side), when
+    `perf.csv` sits beside runs.csv (a damaged one is a `ResultsError`, as a damaged
+    runs.csv is)."""
     read = read_perf(folder)
     if read is None:
         return []
     perf = read.frame
-    table = perf[list(SHOWN)].copy()
-    for col in SHOWN:
-        if col not in _TEXT:
-            table[col] = table[col].map(tables.fmt)
-    first = perf.iloc[0]
-    title = (
-        f"median and p95 step time of every method in one process, {int(perf['samples'].max())} timed "
-        f"steps each on the same states of scenario {first['scenario']} on robot "
-        f"{first['robot']}, interleaved (from perf.csv, commit {str(first['commit'])[:12]})"
-    )
-    headers = {c: PERF_BY_NAME[c].header() for c in SHOWN}
-    return [
+    blocks: list[Block] = [
         Heading("Step time, interleaved (`bench perf`)"),
         Text(
             f"`{FLOOR}` is Pinocchio's forward kinematics plus frame Jacobian, the least a "
-            "Jacobian-based method computes; ratios are of medians in the same run."
+            "Jacobian-based method computes; ratios are of medians in the same run. A "
+            "controller is real-time only if its worst steps fit in the control period: "
+            "the p99 column says whether they do."
         ),
-        Table(title, table.rename(columns=headers)),
     ]
+    blocks += [_robot_table(g) for _, g in perf.groupby("robot", sort=False)]
+    if perf["robot"].nunique() > 1:
+        blocks.append(_robots_side_by_side(perf))
+    return blocks

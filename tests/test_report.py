@@ -394,7 +394,36 @@ def test_perf_csv_beside_runs_gets_its_table(results: Path, tmp_path: Path) -> N
     perf.to_csv(folder / "perf.csv", index=False)
     built = report.build_report(folder, tmp_path / "out")
     md = built.markdown.read_text()
-    found = [t for title, t in _tables(md).items() if "interleaved (from perf.csv" in title]
+    found = [t for title, t in _tables(md).items() if "ratios of medians (from perf.csv" in title]
     assert len(found) == 1
     row = found[0].set_index("method").loc["pinv_nullspace"]
     assert row["step time median [us]"] == "41.25" and row[f"median / {PEER}"] == "n/a"
+    # an older perf.csv has no control period: whether the p99 fits is not known
+    assert row["p99 <= period"] == "n/a"
+
+
+def test_perf_of_two_robots_side_by_side(results: Path, tmp_path: Path) -> None:
+    """`bench perf` of a second robot keeps the first robot's rows; the report has a
+    table per robot with the worst case and whether it fits the period, then both."""
+    import shutil
+
+    from mmbench.bench.perf import perf_rows
+    from mmbench.bench.results.perf_file import read_perf, write_perf
+
+    folder = tmp_path / "two"
+    shutil.copytree(results, folder)
+    ok = {"floor": ("ok", ""), "qp_ik": ("ok", "")}
+    for robot, slow in (("paper_mm", 20_000), ("tiago", 30_000)):
+        samples = {"floor": [2_000] * 200, "qp_ik": [slow] * 195 + [20_000_000] * 5}
+        write_perf(folder, perf_rows(["qp_ik"], samples, ok, {}, robot, "line", 0.01))
+    perf = read_perf(folder).frame.set_index(["robot", "method"])
+    assert len(perf) == 4 and perf.loc[("tiago", "qp_ik"), "step_time_median_us"] == 30.0
+    assert not perf.loc[("tiago", "qp_ik"), "p99_within_period"]  # 20 s steps at the tail
+    assert perf.loc[("paper_mm", "floor"), "p99_within_period"]
+    md = report.build_report(folder, tmp_path / "out").markdown.read_text()
+    per_robot = [
+        t for title, t in _tables(md).items() if "ratios of medians (from perf.csv" in title
+    ]
+    assert len(per_robot) == 2
+    side = [t for title, t in _tables(md).items() if title.startswith("step time per robot")]
+    assert side[0].set_index("method").loc["qp_ik", "median tiago / paper_mm"] == "1.5"

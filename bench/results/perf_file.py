@@ -45,17 +45,23 @@ def _typed(df: pd.DataFrame, source: str) -> pd.DataFrame:
 
 
 def write_perf(out_dir: Path, rows: pd.DataFrame) -> Path:
-    """Write `out_dir/perf.csv` (schema order, replaced atomically) and record provenance
-    in runs.meta.json, under the folder's lock."""
+    """Write `rows` (one robot's) into `out_dir/perf.csv`: the rows of other robots kept,
+    this robot's replaced; schema order, replaced atomically; provenance recorded in
+    runs.meta.json, under the folder's lock."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     missing = [c for c in PERF_SCHEMA if c not in rows.columns]
     if missing:
         raise ResultsError(f"perf rows: missing columns {', '.join(missing)}")
     path = out_dir / PERF_FILE
-    text = _typed(rows, "perf rows").to_csv(index=False, float_format="%.6g", lineterminator="\n")
     with folder_lock(out_dir):
         meta = read_meta(out_dir)  # an invalid file is refused before perf.csv is written
+        old = read_perf(out_dir)  # a damaged one is refused, never rewritten
+        merged = _typed(rows, "perf rows")
+        if old is not None:  # other robots' rows stay; this robot's are replaced
+            keep = old.frame[~old.frame["robot"].isin(set(merged["robot"]))]
+            merged = pd.concat([keep[list(merged.columns)], merged], ignore_index=True)
+        text = merged.to_csv(index=False, float_format="%.6g", lineterminator="\n")
         write_atomically(path, text)
         write_meta(out_dir, LATEST_PERF, meta=meta)
     return path

@@ -131,6 +131,9 @@ PERF: tuple[Column, ...] = (
     _c("dirty", "bool", "", "the source differed from the commit"),
     _c("env_id", "string", "", "key of the environment in runs.meta.json"),
     _c("created_utc", "string", "", "when the file was written (ISO 8601, UTC)"),
+    _c("dt_s", "float64", "s", "the scenario's control period", "control period"),
+    _c("p99_within_period", "bool", "", "the step time's p99 is at most the control period",
+       "p99 <= period"),
 )
 # fmt: on
 
