@@ -8,9 +8,13 @@ Task velocity: reference feed-forward (the secant of the reference over the next
 period) plus proportional feedback.
 
 Priorities, highest first:
-1. obstacle distance, for each obstacle whose detection sphere R_d = R_o + R_E holds the
-   end-effector and which the tracking task would approach: the distance rate is set to
-   k_obstacle (R_d - d) >= 0.  The control point is the end-effector itself, so the
+1. obstacle distance, for each obstacle within `influence` of its safety sphere
+   (d < d_s + influence, d_s = R_o + R_E + margin) that the tracking task would approach
+   faster than a velocity damper allows: the distance rate is set to k_obstacle (d_s - d)
+   (an approach speed that falls to 0 at the safety sphere, a push out inside it; with
+   k_obstacle dt <= 1/2 the distance converges to d_s without crossing it in discrete
+   time, up to the curvature of the motion over a period).  The control point is the
+   end-effector itself, so the
    avoidance cannot live in the tracking task's null space; tracking lives in its instead
    and goes on tangentially around the sphere.  A deterministic tie-break (go left of the
    obstacle, seen from above) keeps a minimum tangential speed when the reference points
@@ -18,7 +22,12 @@ Priorities, highest first:
 2. end-effector tracking.
 3. in the remaining null space: posture (arm towards home) and joint-limit avoidance.
 
-The command is scaled uniformly into the input limits so its direction is kept.
+Limits (saturation in the null space, Flacco, De Luca & Khatib 2012): an input that
+would leave its bounds (its rate limit, and for an arm joint the position limit reached
+within dt) is fixed at the bound and the task re-solved with the others, one input at a
+time, most violating (relative to its range) first, so where the limits allow a solution it tracks as if
+unconstrained.  Only when the fixed inputs leave none that can help is the command
+scaled uniformly into the limits (its direction kept: the obstacle task's priority).
 """
 
 from __future__ import annotations
@@ -44,14 +53,18 @@ class PinvSettings(Settings):
         damping: Largest damping lambda of the least squares, reached at singularity.
         sigma_min: Singular value [m] below which damping ramps in.
         w_v, w_omega, w_arm: Input weights (larger = that input moves less).
-        k_obstacle: Push-out gain [1/s] inside the detection sphere.
+        k_obstacle: Damper gain [1/s]: allowed approach speed k_obstacle (d - d_s) outside
+            the safety sphere, push-out speed inside; capped at 0.5 / dt.
+        influence: How far outside the safety sphere [m] the obstacle task acts.
+        margin: Extra safety distance [m] added to R_o + R_E.
         v_around: Minimum tangential speed [m/s] round an obstacle (tie-break).
         k_posture: Gain [1/s] pulling the arm towards its home posture (null space).
         k_limits: Gain [1/s] of the joint-limit repulsion (null space).
         limit_margin: Fraction of each joint's range where the repulsion acts.
         scale_to_limits: Scale the command uniformly into the input limits (last resort).
-        saturate_in_nullspace: Fix a joint that would cross its position limit within dt
-            at the limit and re-solve the others.
+        saturate_in_nullspace: Fix an input that would leave its rate limit (or, for an
+            arm joint, cross its position limit within dt) at the bound and re-solve the
+            others (SNS).
     """
 
     kp: float = 20.0
@@ -61,6 +74,8 @@ class PinvSettings(Settings):
     w_omega: float = 0.5
     w_arm: float = 1.0
     k_obstacle: float = 5.0
+    influence: float = 0.1
+    margin: float = 0.002
     v_around: float = 0.3
     k_posture: float = 1.0
     k_limits: float = 2.0
@@ -72,7 +87,7 @@ class PinvSettings(Settings):
         for name in ("kp", "damping", "sigma_min", "w_v", "w_omega", "w_arm", "limit_margin"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} = {getattr(self, name)} must be > 0")
-        for name in ("k_obstacle", "v_around", "k_posture", "k_limits"):
+        for name in ("k_obstacle", "v_around", "k_posture", "k_limits", "influence", "margin"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} = {getattr(self, name)} must be >= 0")
 
@@ -112,7 +127,9 @@ class PinvNullspace(Method):
         self.kp = min(st.kp, 1.0 / task.dt)
         w = np.concatenate([[st.w_v, st.w_omega], np.full(robot.n_arm, st.w_arm)])
         self.w_isqrt = 1.0 / np.sqrt(w)
-        self.obstacles = [(o.center, o.detection_radius) for o in task.obstacles_at(0.0)]
+        self.obstacles = [(o.center, o.detection_radius + st.margin)
+                          for o in task.obstacles_at(0.0)]  # fmt: skip
+        self.k_obstacle = min(st.k_obstacle, 0.5 / task.dt)
         lim = robot.limits
         self.pull = PostureLimitPull(
             robot.home, lim.q_lower, lim.q_upper, st.k_posture, st.k_limits, st.limit_margin
@@ -132,50 +149,22 @@ class PinvNullspace(Method):
         s = obs.state
         p, J = self.robot.ee_position_jacobian(s)
         xd = self.task_velocity(obs, p)
-        Jw = J * self.w_isqrt  # weighted coordinates: u = w_isqrt * u_w
-
-        rows, rates = [], []
-        for c, r_d in self.obstacles:
-            diff = p - c
-            d = float(np.linalg.norm(diff))
-            if d >= r_d or d < 1e-9:
-                continue
-            n = diff / d
-            rate = st.k_obstacle * (r_d - d)
-            if n @ xd >= rate:
-                continue  # tracking already moves away fast enough
-            xt = xd - (n @ xd) * n
-            if np.linalg.norm(xt) < st.v_around:
-                sb = signed_side_direction(n, xt)
-                xd = xd + sb * (st.v_around - max(xt @ sb, 0.0))
-            rows.append(n @ J)
-            rates.append(rate)
-
-        Jo = np.vstack(rows) if rows else None
-        rates_a = np.asarray(rates)
-        z = self._secondary(s)
-        fixed = self._no_fixed
-        u = self._solve(Jw, xd, Jo, rates_a, fixed, self._zeros, z)
-        q_next = s[3:] + u[2:] * self.dt
-        lim = self.robot.limits
-        if st.saturate_in_nullspace and (
-            (q_next < lim.q_lower).any() or (q_next > lim.q_upper).any()
-        ):
-            # Saturation in the null space (Flacco, De Luca & Khatib 2012): a joint that
-            # would cross its position limit within dt is fixed at the limit and the
-            # others re-solved, so the task goes on with the remaining inputs.
-            lo, hi = self._position_bounds(s)
-            fixed = fixed.copy()
-            u_fix = np.zeros(self.robot.nu)
-            for _ in range(self.robot.n_arm):
-                over = np.maximum(u - hi, lo - u)
-                over[fixed] = 0.0
-                if over.max() <= 1e-12:
-                    break
-                j = int(np.argmax(over))
-                fixed[j] = True
-                u_fix[j] = min(max(u[j], lo[j]), hi[j])
-                u = self._solve(Jw, xd - J @ u_fix, Jo, rates_a, fixed, u_fix, z) + u_fix
+        near = self._near(p)  # (n, rate) of every obstacle within its influence distance
+        # an obstacle's task is active when the motion would approach it faster than its
+        # damper allows: first judged on the tracking velocity, then on the command
+        active = [i for i, (n, rate) in enumerate(near) if n @ xd < rate]
+        for _ in range(len(near) + 1):
+            xd_a = self._tie_break(xd, [near[i][0] for i in active])
+            u, u_free, fixed, rows = self._command(s, J, xd_a, near, active)
+            late = [i for i, (n, rate) in enumerate(near)
+                    if i not in active and n @ (J @ u) < rate - 1e-9]  # fmt: skip
+            if not late:
+                break
+            active += late
+        # the damper must hold for what is applied: where the fixed inputs leave too few
+        # to keep it, the prioritised solution scaled uniformly keeps its direction
+        if any(n @ (J @ u) < min(rate, 0.0) - 1e-9 for n, rate in near):
+            u, fixed = u_free, self._no_fixed
         scale = 1.0
         if st.scale_to_limits:
             lim = self.robot.limits
@@ -183,9 +172,60 @@ class PinvNullspace(Method):
             if ratio > 1.0:
                 scale = 1.0 / ratio
                 u = u * scale
-        return Command(
-            u, {"obstacle_active": float(len(rows)), "scale": scale, "fixed": float(fixed.sum())}
-        )
+        return Command(u, {"obstacle_active": float(rows), "scale": scale,
+                           "fixed": float(fixed.sum())})  # fmt: skip
+
+    def _near(self, p: Array) -> list[tuple[Array, float]]:
+        """(n, rate) of each obstacle within `influence` of its safety sphere: the unit
+        vector from its centre, and the damper's distance rate k (d_s - d)."""
+        out = []
+        for c, d_s in self.obstacles:
+            diff = p - c
+            d = float(np.linalg.norm(diff))
+            if d < d_s + self.settings.influence and d >= 1e-9:
+                out.append((diff / d, self.k_obstacle * (d_s - d)))
+        return out
+
+    def _tie_break(self, xd: Array, normals: list[Array]) -> Array:
+        """A minimum tangential speed round each active obstacle (go left of it, seen
+        from above, when the reference points straight at it)."""
+        v = self.settings.v_around
+        for n in normals:
+            xt = xd - (n @ xd) * n
+            if np.linalg.norm(xt) < v:
+                sb = signed_side_direction(n, xt)
+                xd = xd + sb * (v - max(xt @ sb, 0.0))
+        return xd
+
+    def _command(self, s: Array, J: Array, xd: Array, near: list[tuple[Array, float]],
+                 active: list[int]) -> tuple[Array, Array, Array, int]:  # fmt: skip
+        """(u with saturation in the null space, u without, the fixed inputs, the number
+        of obstacle rows)."""
+        st = self.settings
+        Jw = J * self.w_isqrt  # weighted coordinates: u = w_isqrt * u_w
+        Jo = np.vstack([near[i][0] @ J for i in active]) if active else None
+        rates = np.asarray([near[i][1] for i in active])
+        z = self._secondary(s)
+        fixed = self._no_fixed
+        u = u_free = self._solve(Jw, xd, Jo, rates, fixed, self._zeros, z)
+        lo, hi = self._bounds(s)
+        if st.saturate_in_nullspace and ((u < lo).any() or (u > hi).any()):
+            # Saturation in the null space (Flacco, De Luca & Khatib 2012): an input that
+            # would leave its bounds is fixed at the bound and the others re-solved, so
+            # the task goes on with the remaining inputs.
+            fixed = fixed.copy()
+            u_fix = np.zeros(self.robot.nu)
+            span = self.robot.limits.u_upper - self.robot.limits.u_lower
+            for _ in range(self.robot.nu):
+                over = np.maximum(u - hi, lo - u) / span  # most violating, relatively
+                over[fixed] = 0.0
+                if over.max() <= 1e-12:
+                    break
+                j = int(np.argmax(over))
+                fixed[j] = True
+                u_fix[j] = min(max(u[j], lo[j]), hi[j])
+                u = self._solve(Jw, xd - J @ u_fix, Jo, rates, fixed, u_fix, z) + u_fix
+        return u, u_free, fixed, len(active)
 
     def _solve(
         self,
@@ -223,16 +263,14 @@ class PinvNullspace(Method):
         uw = uw + N @ z
         return uw * w
 
-    def _position_bounds(self, s: Array) -> tuple[Array, Array]:
-        """Input bounds from the arm's position limits over one period (the base has none).
-
-        Rate limits are left to the uniform scaling, which keeps the command's direction
-        and so the obstacle task's priority; a joint at its position limit is fixed."""
+    def _bounds(self, s: Array) -> tuple[Array, Array]:
+        """Input bounds: the rate limits, and for the arm the position limits reached over
+        one period (a joint already past one may only move back)."""
         lim = self.robot.limits
-        lo, hi = np.full(self.robot.nu, -np.inf), np.full(self.robot.nu, np.inf)
+        lo, hi = lim.u_lower.copy(), lim.u_upper.copy()
         q = s[3:]
-        lo[2:] = np.minimum((lim.q_lower - q) / self.dt, 0.0)
-        hi[2:] = np.maximum((lim.q_upper - q) / self.dt, 0.0)
+        lo[2:] = np.maximum(lo[2:], np.minimum((lim.q_lower - q) / self.dt, 0.0))
+        hi[2:] = np.minimum(hi[2:], np.maximum((lim.q_upper - q) / self.dt, 0.0))
         return lo, hi
 
     def _secondary(self, s: Array) -> Array:

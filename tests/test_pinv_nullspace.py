@@ -5,6 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from mmbench.bench.runner import run
 from mmbench.bench.scenario import initial_state, load_scenario, scenario_names
 from mmbench.methods.base import Observation
 from mmbench.methods.pinv_nullspace import PinvNullspace, PinvSettings
@@ -75,7 +76,7 @@ OBSTACLE_CASES = [
 
 @pytest.mark.parametrize(("name", "i", "bearing"), OBSTACLE_CASES)
 def test_the_obstacle_task_has_priority_over_a_task_pushing_in(name, i, bearing):
-    """Inside R_d the end-effector moves out at least at k_obstacle (R_d - d), even when
+    """Inside R_d the end-effector moves out at k_obstacle (d_s - d), d_s = R_d + margin, even when
     the tracking task pushes straight in; with a wrong sign it would move in."""
     sc = load_scenario(name)
     robot = load_robot(sc.robot)
@@ -93,6 +94,38 @@ def test_the_obstacle_task_has_priority_over_a_task_pushing_in(name, i, bearing)
     u = method.step(Observation(k=0, t=0.0, state=s)).u
     _, J = robot.ee_position_jacobian(s)
     d = float(np.linalg.norm(p - c))
-    rate = st.k_obstacle * (r_d - d)
+    rate = min(st.k_obstacle, 0.5 / sc.dt) * (r_d + st.margin - d)  # the damper at d_s
     assert rate > 0.01
     assert n @ (J @ u) == pytest.approx(rate, rel=1e-6)  # exactly the required rate out
+
+
+def _obstacle_scenarios():
+    return [n for n in scenario_names() if load_scenario(n).obstacles
+            and load_scenario(n).robot == "paper_mm"]  # fmt: skip
+
+
+@pytest.mark.parametrize("dt", [0.01, 0.05])
+@pytest.mark.parametrize("name", _obstacle_scenarios())
+def test_keeps_the_safety_margin_at_both_control_periods(name, dt):
+    """The damper task keeps the end-effector outside R_o + R_E (to the 1 mm the success
+    rule allows) at the shipped period and at 5x coarser; before it acted only inside
+    the safety sphere and let the end-effector in by up to 82 mm."""
+    sc = dataclasses.replace(load_scenario(name), dt=dt)
+    row = run("pinv_nullspace", sc).row
+    assert row["status"] == "ok"
+    assert row["min_obstacle_distance_m"] >= sc.ee_radius - 1e-3
+
+
+def test_saturation_in_the_null_space_tracks_where_uniform_scaling_lags():
+    """The reversed line with minimum-jerk timing in 10 s needs more than the base's speed
+    at its peak; the arm can make up the rest.  Fixing the saturated input and re-solving
+    with the others tracks it (measured 0.0067 mm RMS); scaling the whole command
+    uniformly lagged by 21.7 mm RMS (64.5 mm at worst)."""
+    rev = load_scenario("line_reversed")
+    sc = dataclasses.replace(rev, duration=10.0,
+                             reference=dataclasses.replace(rev.reference, timing="min_jerk",
+                                                           duration=10.0))  # fmt: skip
+    sns = run("pinv_nullspace", sc).row
+    uniform = run("pinv_nullspace", sc, overrides={"saturate_in_nullspace": "false"}).row
+    assert sns["status"] == "ok" and sns["rms_error_m"] < 1e-4  # 15 x the measured
+    assert uniform["rms_error_m"] > 100 * sns["rms_error_m"]
