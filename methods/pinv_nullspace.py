@@ -78,7 +78,7 @@ class PinvSettings(Settings):
     margin: float = 0.002
     v_around: float = 0.3
     k_posture: float = 1.0
-    k_limits: float = 2.0
+    k_limits: float = 20.0  # as qp_ik: at 2/s TIAGo's arm reached three limits (4.1 mm off)
     limit_margin: float = 0.1
     scale_to_limits: bool = True
     saturate_in_nullspace: bool = True

@@ -52,7 +52,12 @@ class NmpcSettings(Settings):
         step_limit: A step's wall-time limit, in control periods: IPOPT's max_wall_time,
             and no proxqp retry once the first solve has used it up (the step falls
             back, counted in info timed_out and fallback).  Every inner solver also has
-            an iteration limit (`solver.QP_OPTIONS`, ipopt_max_iter, max_iter).
+            an iteration limit (`solver.QP_OPTIONS`, ipopt_max_iter, max_iter), which
+            bounds a step's work on any machine; the default wall-time limit (1 s at
+            dt = 0.01 s) is the safety net behind it, loose enough that a loaded machine
+            does not change a run's rows.  `--set step_limit=1` asks for real time: a
+            step that does not fit in its period falls back (and the rows then depend
+            on the machine).
         codegen: Compile the problem's functions to C (CasADi's code generator and the
             system C compiler, cached on disk: `nmpc.codegen`); False, or no compiler,
             evaluates them in CasADi's virtual machine.  The same numbers either way.
@@ -78,7 +83,7 @@ class NmpcSettings(Settings):
     tie_break: float = 0.3
     warm_start: bool = True
     backup_qp: bool = True
-    step_limit: float = 10.0
+    step_limit: float = 100.0
     codegen: bool = True
 
     def __post_init__(self) -> None:
