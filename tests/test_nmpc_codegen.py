@@ -86,6 +86,17 @@ def test_a_failing_compiler_falls_back_with_its_message(cache, monkeypatch, caps
     assert len(err) == 1 and "failed on" in err[0] and "no-such-flag" in err[0]
 
 
+def test_an_unwritable_cache_falls_back_with_its_message(tmp_path, monkeypatch, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    monkeypatch.setenv(codegen.CACHE_ENV, str(blocker / "cache"))
+    monkeypatch.setattr(codegen, "_NOTED", set())
+    method = _reset("nmpc", _slice("line", 0.1))
+    err = capsys.readouterr().err.strip().splitlines()
+    assert method.codegen is None
+    assert len(err) == 1 and "not compiled into" in err[0]
+
+
 def test_every_inner_solver_has_an_iteration_limit():
     assert QP_OPTIONS["qrqp"]["max_iter"] <= 1000
     assert QP_OPTIONS["proxqp"]["proxqp"]["max_iter"] <= 1000  # its own default: 10 000

@@ -145,21 +145,25 @@ class Codegen:
             if lib.exists():
                 self.loaded.append(lib.name)
                 return lib
-            lib.parent.mkdir(parents=True, exist_ok=True)
             part = lib.with_name(f".{lib.name}.{os.getpid()}.{threading.get_ident()}")
             cmd = [cc, *FLAGS, str(source), "-o", str(part), "-lm"]
             try:
+                lib.parent.mkdir(parents=True, exist_ok=True)
                 out = subprocess.run(cmd, capture_output=True, text=True, timeout=COMPILE_TIMEOUT_S)
+                if out.returncode == 0:
+                    os.replace(part, lib)
             except subprocess.TimeoutExpired:
-                part.unlink(missing_ok=True)
                 raise CompileError(
                     f"{cc} took over {COMPILE_TIMEOUT_S:.0f} s on {name}.c"
                 ) from None
+            except OSError as exc:  # the cache folder cannot be made or written
+                raise CompileError(f"{name}.c not compiled into {lib.parent}: {exc}") from None
+            finally:
+                with contextlib.suppress(OSError):
+                    part.unlink(missing_ok=True)
             if out.returncode != 0:
-                part.unlink(missing_ok=True)
                 tail = " | ".join(out.stderr.strip().splitlines()[-3:])
                 raise CompileError(f"{cc} failed on {name}.c (exit {out.returncode}): {tail}")
-            os.replace(part, lib)
         self.compiled.append(lib.name)
         self.compile_s += time.perf_counter() - t0
         return lib
