@@ -99,7 +99,7 @@ def test_an_unwritable_cache_falls_back_with_its_message(tmp_path, monkeypatch, 
 
 def test_every_inner_solver_has_an_iteration_limit():
     assert QP_OPTIONS["qrqp"]["max_iter"] <= 1000
-    assert QP_OPTIONS["proxqp"]["proxqp"]["max_iter"] <= 1000  # its own default: 10 000
+    assert QP_OPTIONS["proxqp"]["proxqp"]["max_iter"] <= 100  # its own default: 10 000
 
 
 def test_a_step_past_its_wall_time_limit_falls_back_and_is_counted(cache):

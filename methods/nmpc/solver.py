@@ -39,8 +39,9 @@ QP_OPTIONS: dict[str, dict[str, Any]] = {
     # one qrqp is failing on, and the proxqp retry is cheaper than waiting for it
     "qrqp": {"print_iter": False, "print_header": False, "print_info": False, "max_iter": 100},
     # proxqp's own default is 10 000 outer iterations of up to 1 500 inner ones: on a
-    # TIAGo problem one retried step once ran for over 5 minutes
-    "proxqp": {"proxqp": {"max_iter": 1000}},
+    # TIAGo problem one retried step once ran for over 5 minutes; a retry that solves
+    # needs far fewer than 100 (docs/methods/nmpc.md)
+    "proxqp": {"proxqp": {"max_iter": 100}},
 }
 
 
