@@ -42,10 +42,10 @@ class MethodEntry:
 _ENTRIES = [
     MethodEntry("lm_net", "mmbench.methods.lm_net", "LmNet", {},
                 "the paper's operation network trained online by Levenberg-Marquardt (corrected rule)"),
-    MethodEntry("lm_net_paper", "mmbench.methods.lm_net", "LmNet", {"rule": "paper"},
-                "the paper's learning rule exactly as printed (expected to diverge)"),
     MethodEntry("lm_net_local", "mmbench.methods.lm_net", "LmNet", {"frame": "local"},
                 "lm_net with the network in the base's frame: the extension past the paper's domain"),
+    MethodEntry("lm_net_paper", "mmbench.methods.lm_net", "LmNet", {"rule": "paper"},
+                "the paper's learning rule exactly as printed (expected to diverge)"),
     MethodEntry("nmpc", "mmbench.methods.nmpc", "Nmpc", {},
                 "CasADi nonlinear MPC, real-time SQP, warm-started"),
     MethodEntry("nmpc_ipopt", "mmbench.methods.nmpc", "Nmpc", {"solver": "ipopt"},

@@ -96,10 +96,12 @@ def test_the_progress_bar_is_drawn_only_on_a_terminal(monkeypatch, short, tmp_pa
 
 
 def test_a_run_that_ended_ok_but_is_no_success_says_why_under_the_table(tmp_path, capsys):
-    run_suite("pinv_nullspace,qp_ik", "obstacle", out_dir=tmp_path)
+    # pinv_nullspace with its damper acting only inside the safety sphere cuts into it
+    unsafe = {"pinv_nullspace.influence": "0", "pinv_nullspace.margin": "0"}
+    run_suite("pinv_nullspace,qp_ik", "obstacle", out_dir=tmp_path, overrides=unsafe)
     out = capsys.readouterr().out
     table, missed, count = out.strip().split("\n\n")
     assert missed.splitlines() == [
         "runs that ended ok but are not a success:",
-        "  pinv_nullspace on obstacle: clearance 76.28 mm < 99 mm (R_E - 1 mm)",
+        "  pinv_nullspace on obstacle: clearance 64.47 mm < 99 mm (R_E - 1 mm)",
     ]  # qp_ik keeps the margin: not listed

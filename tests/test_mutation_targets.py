@@ -174,7 +174,9 @@ def test_pinv_tie_break_tops_the_tangential_speed_up_to_v_around(bearing):
     u = method.step(Observation(k=0, t=0.0, state=s)).u
     _, J = robot.ee_position_jacobian(s)
     v = J @ u
-    assert v @ n == pytest.approx(st.k_obstacle * (r_d - np.linalg.norm(p - c)), rel=1e-6)
+    d_s = r_d + st.margin  # the damper's safety distance
+    rate = min(st.k_obstacle, 0.5 / sc.dt) * (d_s - np.linalg.norm(p - c))
+    assert v @ n == pytest.approx(rate, rel=1e-6)
     # within 1 %, not exactly: the tracking solve in the obstacle row's null space,
     # A = Jw N, has rank 2 of 3, so its smallest singular value is 0 and the full damping
     # applies (measured 0.2992 to 0.2997 m/s); topping up by v_around instead gives 0.4

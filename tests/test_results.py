@@ -25,7 +25,9 @@ from mmbench.bench.scenario import (
 
 @pytest.fixture(scope="module")
 def obstacle_run():
-    return run("pinv_nullspace", load_scenario("obstacle"))
+    # the damper acting only inside the safety sphere: the end-effector enters it
+    return run("pinv_nullspace", load_scenario("obstacle"), overrides={"influence": "0",
+               "margin": "0"})  # fmt: skip
 
 
 @pytest.mark.parametrize("columns", [schema.RUNS, schema.PERF], ids=["runs", "perf"])

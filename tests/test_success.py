@@ -86,7 +86,10 @@ def test_a_hand_written_obstacle_scenario_separates_safe_and_unsafe_methods(tmp_
     path = tmp_path / "my_obstacle.toml"
     path.write_text(HAND_WRITTEN)
     sc = load_scenario_file(path)
-    rows = {m: run(m, sc).row for m in ("qp_ik", "pinv_nullspace")}
+    # pinv_nullspace with its damper acting only inside the safety sphere cuts into it
+    unsafe = {"influence": "0", "margin": "0"}
+    rows = {"qp_ik": run("qp_ik", sc).row,
+            "pinv_nullspace": run("pinv_nullspace", sc, overrides=unsafe).row}  # fmt: skip
     assert rows["qp_ik"]["success"], rows["qp_ik"]["success_reason"]
     assert rows["qp_ik"]["min_obstacle_distance_m"] >= sc.ee_radius - 1e-3
     bad = rows["pinv_nullspace"]

@@ -171,8 +171,8 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "pinv_obstacle_row_sign",
         "methods/pinv_nullspace.py",
-        "rows.append(n @ J)",
-        "rows.append(-(n @ J))",
+        "Jo = np.vstack([near[i][0] @ J for i in active]) if active else None",
+        "Jo = np.vstack([-(near[i][0] @ J) for i in active]) if active else None",
         (
             f"{PINV}::test_the_obstacle_task_has_priority_over_a_task_pushing_in",
             *baseline("pinv_nullspace", "two_obstacles"),
@@ -182,10 +182,10 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "pinv_obstacle_gain_doubled",
         "methods/pinv_nullspace.py",
-        "rate = st.k_obstacle * (r_d - d)",
-        "rate = 2.0 * st.k_obstacle * (r_d - d)",
+        "out.append((diff / d, self.k_obstacle * (d_s - d)))",
+        "out.append((diff / d, 2.0 * self.k_obstacle * (d_s - d)))",
         (f"{PINV}::test_the_obstacle_task_has_priority_over_a_task_pushing_in",),
-        "the push-out rate is twice k_obstacle (R_d - d)",
+        "the damper's rate is twice k_obstacle (d_s - d)",
     ),
     Mutation(
         "pinv_no_feedback",
@@ -209,8 +209,8 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "pinv_tie_break_full_speed",
         "methods/pinv_nullspace.py",
-        "xd = xd + sb * (st.v_around - max(xt @ sb, 0.0))",
-        "xd = xd + sb * st.v_around",
+        "xd = xd + sb * (v - max(xt @ sb, 0.0))",
+        "xd = xd + sb * v",
         (
             f"{TARGETS}::test_pinv_tie_break_tops_the_tangential_speed_up_to_v_around",
             *baseline("pinv_nullspace", "obstacle_centered"),
