@@ -31,7 +31,7 @@ from mmbench.bench.provenance import environment_id, git_state, now_utc
 from mmbench.bench.results import traces
 from mmbench.bench.results.folder import check_out_dir, out_folder
 from mmbench.bench.results.perf_file import PERF_FILE, PERF_PARTS, write_perf
-from mmbench.bench.results.schema import FLOOR, PEER, PERF_BY_NAME
+from mmbench.bench.results.schema import FLOOR, PEER, PERF_BY_NAME, PERF_SHOWN
 from mmbench.bench.runner import run, settings_json
 from mmbench.bench.scenario import Scenario, initial_state, load_scenario, scenario_for_robot
 from mmbench.methods.base import Method, Observation
@@ -218,9 +218,7 @@ def main(args: argparse.Namespace) -> int:
     names = resolve_methods(args.methods)
     df = measure(names, args.robot, args.scenario, args.driver, args.repeats, args.block)
     path = write_perf(Path(args.out), df)
-    shown = ["method", "status", "step_time_median_us", "step_time_p99_us", "step_time_max_us",
-             "step_time_mean_us", "ratio_to_floor", f"ratio_to_{PEER}", "p99_within_period",
-             "samples"]  # fmt: skip
+    shown = list(PERF_SHOWN)
     show = df[shown].rename(columns={c: PERF_BY_NAME[c].header() for c in shown})
     print(
         f"step time of every method on robot {args.robot}, states of {args.scenario!r} replayed, interleaved [us]"

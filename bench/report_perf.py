@@ -10,12 +10,10 @@ import pandas as pd
 from mmbench.bench import report_tables as tables
 from mmbench.bench.report_doc import Block, Heading, Table, Text
 from mmbench.bench.results.perf_file import read_perf
-from mmbench.bench.results.schema import FLOOR, PEER, PERF_BY_NAME
+from mmbench.bench.results.schema import FLOOR, PERF_BY_NAME, PERF_SHOWN
 
-# shown, in this order; the header is each column's schema label and unit
-SHOWN = ("method", "status", "step_time_median_us", "step_time_p99_us", "step_time_max_us",
-         "step_time_mean_us", "ratio_to_floor", f"ratio_to_{PEER}", "p99_within_period",
-         "samples")  # fmt: skip
+# shown in this order, as `bench perf` prints them; headers: each column's schema label
+SHOWN = PERF_SHOWN
 _TEXT = ("method", "status")
 
 
@@ -23,14 +21,12 @@ def _robot_table(perf: pd.DataFrame) -> Table:
     table = perf[list(SHOWN)].copy()
     for col in SHOWN:
         if col == "p99_within_period":
-            table[col] = [("yes" if v else "no") if dt == dt else "n/a"
+            table[col] = [("yes" if v else "no") if pd.notna(dt) else "n/a"
                           for v, dt in zip(perf[col], perf["dt_s"], strict=True)]  # fmt: skip
         elif col not in _TEXT:
             table[col] = table[col].map(tables.fmt)
     first = perf.iloc[0]
-    period = (
-        f", control period {first['dt_s'] * 1e3:g} ms" if first["dt_s"] == first["dt_s"] else ""
-    )
+    period = f", control period {first['dt_s'] * 1e3:g} ms" if pd.notna(first["dt_s"]) else ""
     title = (
         f"robot {first['robot']}: step time of every method in one process, "
         f"{int(perf['samples'].max())} timed steps each on the same states of scenario "

@@ -25,8 +25,8 @@ Priorities, highest first:
 Limits (saturation in the null space, Flacco, De Luca & Khatib 2012): an input that
 would leave its bounds (its rate limit, and for an arm joint the position limit reached
 within dt) is fixed at the bound and the task re-solved with the others, one input at a
-time, most violating (relative to its range) first, so where the limits allow a solution it tracks as if
-unconstrained.  Only when the fixed inputs leave none that can help is the command
+time, most violating (relative to its range) first, so where the limits allow a solution
+it tracks as if unconstrained.  Only when the fixed inputs leave none that can help is the command
 scaled uniformly into the limits (its direction kept: the obstacle task's priority).
 """
 
@@ -156,14 +156,15 @@ class PinvNullspace(Method):
         for _ in range(len(near) + 1):
             xd_a = self._tie_break(xd, [near[i][0] for i in active])
             u, u_free, fixed, rows = self._command(s, J, xd_a, near, active)
+            v = J @ u  # the end-effector velocity the command gives
             late = [i for i, (n, rate) in enumerate(near)
-                    if i not in active and n @ (J @ u) < rate - 1e-9]  # fmt: skip
+                    if i not in active and n @ v < rate - 1e-9]  # fmt: skip
             if not late:
                 break
             active += late
         # the damper must hold for what is applied: where the fixed inputs leave too few
         # to keep it, the prioritised solution scaled uniformly keeps its direction
-        if any(n @ (J @ u) < min(rate, 0.0) - 1e-9 for n, rate in near):
+        if any(n @ v < min(rate, 0.0) - 1e-9 for n, rate in near):
             u, fixed = u_free, self._no_fixed
         scale = 1.0
         if st.scale_to_limits:

@@ -147,6 +147,10 @@ PERF_CONTRACT_COLUMNS = ("method", "robot", "step_time_median_us", "step_time_p9
 
 SCHEMA: dict[str, str] = {c.name: c.dtype for c in RUNS}  # runs.csv column -> dtype
 PERF_SCHEMA: dict[str, str] = {c.name: c.dtype for c in PERF}
+# what `bench perf` prints and the report's per-robot table shows, in this order
+PERF_SHOWN = ("method", "status", "step_time_median_us", "step_time_p99_us",
+              "step_time_max_us", "step_time_mean_us", "ratio_to_floor", f"ratio_to_{PEER}",
+              "p99_within_period", "samples")  # fmt: skip
 COLUMNS: dict[str, Column] = {c.name: c for c in RUNS}
 PERF_BY_NAME: dict[str, Column] = {c.name: c for c in PERF}
 

@@ -12,7 +12,7 @@ A library's file name is a hash of its C text, the compiler's identity and the f
 so the second run of the same problem loads it from the cache in milliseconds, and any
 change to the problem (robot, obstacle count, dt, weights) or the compiler compiles a
 new one.  Two processes compiling the same library at once both succeed: each writes a
-file of its own and renames it into place.  `Codegen.available()` is None where no C
+file of its own and renames it into place.  `compiler()` is None where no C
 compiler exists (then the functions stay in CasADi's virtual machine, and `note` says
 so in one line).
 """
@@ -98,10 +98,6 @@ class Codegen:
     compiled: list[str] = field(default_factory=list)
     loaded: list[str] = field(default_factory=list)
     compile_s: float = 0.0
-
-    @staticmethod
-    def available() -> tuple[str, str] | None:
-        return compiler()
 
     def compile_functions(self, name: str, functions: Sequence[ca.Function]) -> list[ca.Function]:
         """`functions` compiled into one library `name`, each loaded from it."""

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+import mmbench.methods.nmpc.codegen as codegen
 from mmbench.methods.base import Array, Command, Method, Observation
 from mmbench.methods.failures import FailureCounter
 from mmbench.methods.nmpc.buffered_call import BufferedCall
@@ -108,7 +109,7 @@ class Nmpc(Method):
         with a one-line note on stderr, once per process)."""
         if not self.settings.codegen:
             return None
-        if Codegen.available() is None:
+        if codegen.compiler() is None:
             note_once("nmpc: no C compiler found (set CC or install gcc): the problem's "
                       "functions run in CasADi's virtual machine, slower")  # fmt: skip
             return None
