@@ -11,6 +11,7 @@ with the penetration into that band.
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import numpy.typing as npt
 
@@ -55,3 +56,9 @@ class PostureLimitPull:
         np.multiply(rep, self.c_limits, out=rep)
         np.add(out, rep, out=out)
         return out
+
+    def expr(self, q: ca.SX) -> ca.SX:
+        """`rate` as a CasADi expression of q, the same operations in the same order."""
+        home, lo, hi = (ca.DM(a) for a in (self.home, self.lo_edge, self.hi_edge))
+        rep = ca.fmin(ca.fmax(q, lo), hi) - q
+        return (home - q) * self.c_posture + rep * ca.DM(self.c_limits)

@@ -55,7 +55,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 import qpsolvers
 
 from mmbench.methods.base import Array, Command, Method, Observation, Settings
@@ -63,6 +62,7 @@ from mmbench.methods.failures import FailureCounter
 from mmbench.methods.null_space_terms import PostureLimitPull
 from mmbench.methods.obstacle_geometry import signed_side_direction
 from mmbench.methods.qp_ik_backends import INF, make_backend
+from mmbench.methods.qp_ik_data import StepData
 from mmbench.methods.reference_grid import ReferenceGrid
 from mmbench.methods.task import Task
 from mmbench.robots.model import Robot
@@ -94,6 +94,8 @@ class QpIkSettings(Settings):
         max_iter: OSQP's iteration limit (1 forces failures, for tests), at most 100 000
             (more would let one failing solve take seconds).
         max_failures: Consecutive failed solves that end the run as `solver_failure`.
+        codegen: Compile the step's kinematic data to C (`qp_ik_data`; false, or no C
+            compiler: CasADi's virtual machine, the same values, slower).
     """
 
     solver: str = "osqp"
@@ -115,6 +117,7 @@ class QpIkSettings(Settings):
     polish: bool = False
     max_iter: int = 4000
     max_failures: int = 5
+    codegen: bool = True
 
     def __post_init__(self) -> None:
         if self.solver != "osqp" and self.solver not in qpsolvers.available_solvers:
@@ -181,36 +184,27 @@ class QpIk(Method):
         self.failures = FailureCounter(st.max_failures, st.solver)
 
         self.grid = ReferenceGrid(task)
+        nb = nu - robot.n_arm  # base inputs
         # the base's input bounds never change; the arm's are set per step
-        self.l[3:5], self.u[3:5] = self.u_lo[:2], self.u_hi[:2]
-        # views and constants for `build`: slicing and temporaries cost ~0.3 us each
+        self.l[3 : 3 + nb], self.u[3 : 3 + nb] = self.u_lo[:nb], self.u_hi[:nb]
         self._u_box_lo = self.l[3 : 3 + nu]
         self._u_box_hi = self.u[3 : 3 + nu]
         self._A_J = self.A[0:3, :nu]
         self._xd_lo, self._xd_hi = self.l[0:3], self.u[0:3]
-        self._arm_lo, self._arm_hi = self.l[5 : 3 + nu], self.u[5 : 3 + nu]
-        self._u_lo_arm, self._u_hi_arm = self.u_lo[2:].copy(), self.u_hi[2:].copy()
-        self._q_lo_dt, self._q_hi_dt = self.q_lo / dt, self.q_hi / dt
-        self._q_lin_arm = self.q_lin[2:nu]
-        # q_lin's arm part is -w_posture qdot_2
-        self._pull = PostureLimitPull(
+        self._arm_lo, self._arm_hi = self.l[3 + nb : 3 + nu], self.u[3 + nb : 3 + nu]
+        self._q_lin_arm = self.q_lin[nb:nu]
+        pull = PostureLimitPull(
             self.home,
             self.q_lo,
             self.q_hi,
             st.k_posture,
             st.k_limits,
             st.limit_margin,
-            scale=-st.w_posture,
+            scale=-st.w_posture,  # q_lin's arm part is -w_posture qdot_2
         )
-        self._tmp_arm = np.empty(robot.n_arm)
+        self.data = StepData(robot, self.kp, dt, self.P_diag[:nu], pull, st.codegen)
+        self.xd_changed = False  # the tie-break moved xd away from data.xd this step
         self._xd = np.empty(3)
-        # own Pinocchio data (the shared robot's is not ours to keep state in)
-        self._model = robot.model
-        self._data = robot.model.createData()
-        self._qp = pin.neutral(robot.model)
-        self._fid = robot.ee_frame_id
-        self._u_cols = robot.u_cols
-        self._q_pin = robot.q_pin  # bound once: the attribute chain costs per step
 
         self._backend = make_backend(self)
 
@@ -221,19 +215,14 @@ class QpIk(Method):
         The arrays are reused: valid until the next call.
         """
         st = self.settings
-        s = obs.state
         nu, dt = self.nu, self.dt
-        qp = self._q_pin(s, out=self._qp)
-        Jf = pin.computeFrameJacobian(
-            self._model, self._data, qp, self._fid, pin.LOCAL_WORLD_ALIGNED
-        )
-        J = Jf[:3, self._u_cols]  # w.r.t. u: vx = v, vy = 0, wz = omega
-        p = self._data.oMf[self._fid].translation
+        data = self.data
         p_ref, ff = self.grid.pair(obs)
+        data.eval(obs.state, p_ref, ff)
+        p, J = data.p, data.J
         xd = self._xd
-        np.subtract(p_ref, p, out=xd)
-        xd *= self.kp
-        xd += ff
+        xd[:] = data.xd
+        self.xd_changed = False
 
         A, lo = self.A, self.l
         # the observer needs last step's prediction, made from the previous state
@@ -265,19 +254,14 @@ class QpIk(Method):
                 nt = math.sqrt(xt @ xt)
                 if nt < st.v_tie:
                     xd += signed_side_direction(n, xt) * (st.v_tie - nt)
+                    self.xd_changed = True
 
         self._A_J[:] = J
         self._xd_lo[:] = xd
         self._xd_hi[:] = xd
-        # joint ranges as rate bounds over dt: exact, the plant integrates the arm exactly
-        q = s[3:]
-        q_dt = np.divide(q, dt, out=self._tmp_arm)
-        np.subtract(self._q_lo_dt, q_dt, out=self._arm_lo)
-        np.maximum(self._u_lo_arm, self._arm_lo, out=self._arm_lo)
-        np.subtract(self._q_hi_dt, q_dt, out=self._arm_hi)
-        np.minimum(self._u_hi_arm, self._arm_hi, out=self._arm_hi)
-        if st.w_posture > 0.0:
-            self._pull.rate(q, out=self._q_lin_arm)  # q_lin = -w_posture qdot_2
+        self._arm_lo[:] = data.arm_lo
+        self._arm_hi[:] = data.arm_hi
+        self._q_lin_arm[:] = data.q_arm
         return p
 
     # --- solving -------------------------------------------------------------------

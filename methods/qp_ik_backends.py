@@ -47,6 +47,8 @@ class QpIk(Protocol):
     active: np.ndarray
     _A_J: Array  # view of A[0:3, :nu]: J
     _xd_lo: Array  # view of l[0:3]: the task velocity xd
+    data: Any  # qp_ik_data.StepData: H and f of the condensed problem
+    xd_changed: bool  # xd is no longer data.xd (then f is recomputed)
 
 
 class Backend(Protocol):
@@ -141,17 +143,16 @@ class DaqpBackend:
         self._model.setup(self._H + np.diag(self._P_u), self._f, self._A, self._bu, self._bl,
                           np.zeros(nu + rows, dtype=np.int32))  # fmt: skip
         self._model.settings = {"iter_limit": DAQP_ITER_LIMIT}
-        self._diag = np.diag_indices(nu)
 
     def solve(self) -> Solved:
         ik = self.ik
         nu = ik.nu
         J, xd = ik._A_J, ik._xd_lo
-        H, f = self._H, self._f
-        np.matmul(J.T, J, out=H)
-        H[self._diag] += self._P_u
-        np.matmul(J.T, xd, out=f)
-        np.subtract(ik.q_lin[:nu], f, out=f)
+        H, f = ik.data.H, ik.data.f
+        if ik.xd_changed:  # the tie-break moved xd: f = q_u - J^T xd again
+            f = self._f
+            np.matmul(J.T, xd, out=f)
+            np.subtract(ik.q_lin[:nu], f, out=f)
         self._bl[:nu] = ik.l[3 : 3 + nu]
         self._bu[:nu] = ik.u[3 : 3 + nu]
         if ik.m:

@@ -88,7 +88,8 @@ def test_tracking_rows_are_the_jacobian_and_the_slack():
     p = method.build(Observation(0, 0.0, s0))
     _, J = robot.ee_position_jacobian(s0)
     nu = robot.nu
-    np.testing.assert_array_equal(method.A[0:3, :nu], J)
+    # CasADi's kinematics (compiled) against Pinocchio's: the same to rounding
+    np.testing.assert_allclose(method.A[0:3, :nu], J, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(method.A[0:3, nu:], -np.eye(3))
     xd = (sc.reference.position(sc.dt) - sc.reference.position(0.0)) / sc.dt
     xd = xd + method.kp * (sc.reference.position(0.0) - p)

@@ -1,0 +1,65 @@
+"""A method's per-step kinematic data as one CasADi function, compiled to C when it can be.
+
+The Python hot path of a differential-IK step is dozens of small numpy operations
+(~0.3-1 us each) around one Pinocchio call; here the whole of it is one expression graph:
+the end-effector position p, its Jacobian J with respect to the plant's input u, and
+whatever a method derives from them, evaluated by one call into compiled code through
+buffers bound once (`BufferedCall`).  The kinematics are `casadi_kinematics`, generated
+from the robot's Pinocchio model and tested against Pinocchio's own.
+
+`input_jacobian(robot, s)` maps the state s = [x, y, phi, arm...] to (p, J): Pinocchio's
+planar root has velocity (vx, vy, wz) in the base frame, so sdot = B(s) v with
+B = blockdiag(R(phi), 1, I); the columns of B that the input drives (`robot.u_cols`) give
+J = dp/ds B[:, u_cols].
+
+`compile_or_interpret` compiles a list of functions into one cached library
+(`nmpc.codegen`) when asked and a C compiler exists, else keeps CasADi's virtual machine
+with a one-line note: the same values either way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import casadi as ca
+
+from mmbench.methods.nmpc import codegen
+from mmbench.methods.nmpc.buffered_call import BufferedCall
+from mmbench.methods.nmpc.casadi_kinematics import frame_position, q_from_state
+from mmbench.methods.nmpc.codegen import Codegen, CompileError, note_once
+from mmbench.robots.model import Robot
+
+__all__ = ["BufferedCall", "compile_or_interpret", "input_jacobian"]
+
+
+def input_jacobian(robot: Robot, s: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """End-effector position p (3x1) [m] and its Jacobian (3 x nu) w.r.t. the input u."""
+    p = frame_position(robot.model, robot.ee_frame_id, q_from_state(robot, s))
+    c, sn = ca.cos(s[2]), ca.sin(s[2])
+    n_arm = robot.n_arm
+    B = ca.SX.zeros(robot.n_state, 3 + n_arm)  # Pinocchio's v -> sdot
+    B[0, 0], B[0, 1], B[1, 0], B[1, 1], B[2, 2] = c, -sn, sn, c, 1.0
+    for i in range(n_arm):
+        B[3 + i, 3 + i] = 1.0
+    cols = [int(c) for c in robot.u_cols]
+    return p, ca.jacobian(p, s) @ B[:, cols]
+
+
+def compile_or_interpret(
+    who: str, name: str, functions: Sequence[ca.Function], enabled: bool
+) -> tuple[list[ca.Function], Codegen | None]:
+    """`functions` compiled into the cached library `name` (with the `Codegen` that did
+    it), or as they are when `enabled` is false, no C compiler exists or it fails (then
+    one note on stderr names `who` and why)."""
+    if not enabled:
+        return list(functions), None
+    if codegen.compiler() is None:
+        note_once(f"{who}: no C compiler found (set CC or install gcc): its step functions "
+                  "run in CasADi's virtual machine, slower")  # fmt: skip
+        return list(functions), None
+    cg = Codegen()
+    try:
+        return cg.compile_functions(name, functions), cg
+    except CompileError as exc:
+        note_once(f"{who}: {exc}; running CasADi's virtual machine instead")
+        return list(functions), None

@@ -1,0 +1,84 @@
+"""`qp_ik`'s step data as one compiled CasADi function of (s, p_ref, ff).
+
+Everything `QpIk.build` needs that does not depend on the obstacles' state machine:
+
+    p, J        end-effector position [m] and its Jacobian w.r.t. u
+    xd          task velocity kp (p_ref - p) + ff [m/s]
+    arm_lo/hi   arm-rate bounds: the rate limits and the joint ranges over dt
+    q_arm       the arm part of the linear cost, -w_posture qdot_2
+    H, f        the problem condensed to u (for DAQP): J^T J + diag(P_u), q_u - J^T xd
+
+One call replaces ~25 numpy operations and the Pinocchio call (see
+`compiled_kinematics`).  The obstacle rows stay in Python: they are few, mostly
+inactive, and carry the damper's observer state.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from mmbench.methods.base import Array
+from mmbench.methods.compiled_kinematics import (
+    BufferedCall,
+    compile_or_interpret,
+    input_jacobian,
+)
+from mmbench.methods.nmpc.codegen import Codegen
+from mmbench.methods.null_space_terms import PostureLimitPull
+from mmbench.robots.model import Robot
+
+__all__ = ["OUTPUTS", "StepData", "step_data_function"]
+
+OUTPUTS = ("p", "J", "xd", "arm_lo", "arm_hi", "q_arm", "H", "f")
+
+
+def step_data_function(robot: Robot, kp: float, dt: float, P_u: Array,
+                       pull: PostureLimitPull) -> ca.Function:  # fmt: skip
+    """The CasADi function (s, p_ref, ff) -> OUTPUTS for one robot and setting."""
+    s = ca.SX.sym("s", robot.n_state)
+    p_ref = ca.SX.sym("p_ref", 3)
+    ff = ca.SX.sym("ff", 3)
+    p, J = input_jacobian(robot, s)
+    xd = (p_ref - p) * kp + ff
+    q = s[3:]
+    lim = robot.limits
+    q_dt = q / dt
+    arm_lo = ca.fmax(ca.DM(lim.u_lower[-robot.n_arm :]), ca.DM(lim.q_lower / dt) - q_dt)
+    arm_hi = ca.fmin(ca.DM(lim.u_upper[-robot.n_arm :]), ca.DM(lim.q_upper / dt) - q_dt)
+    q_arm = pull.expr(q)
+    nb = robot.nu - robot.n_arm
+    q_u = ca.vertcat(ca.SX.zeros(nb), q_arm)
+    H = J.T @ J + ca.diag(ca.DM(P_u))
+    f = q_u - J.T @ xd
+    return ca.Function("qp_ik_data", [s, p_ref, ff], [p, J, xd, arm_lo, arm_hi, q_arm, H, f],
+                       ["s", "p_ref", "ff"], list(OUTPUTS))  # fmt: skip
+
+
+class StepData:
+    """The function, compiled or interpreted, called through bound buffers.
+
+    After `eval(s, p_ref, ff)`: `p`, `J` (3 x nu view), `xd`, `arm_lo`, `arm_hi`,
+    `q_arm`, `H` (nu x nu view) and `f` hold this step's values (overwritten next call).
+    """
+
+    def __init__(self, robot: Robot, kp: float, dt: float, P_u: Array,
+                 pull: PostureLimitPull, codegen: bool) -> None:  # fmt: skip
+        f = step_data_function(robot, kp, dt, P_u, pull)
+        (f,), self.codegen = compile_or_interpret("qp_ik", "qp_ik_data", [f], codegen)
+        self.codegen: Codegen | None
+        call = self._call = BufferedCall(f)
+        nu = robot.nu
+        self._s, self._p_ref, self._ff = call.arg["s"], call.arg["p_ref"], call.arg["ff"]
+        r = call.res
+        self.p, self.xd = r["p"], r["xd"]
+        # CasADi's dense matrices are column-major
+        self.J = r["J"].reshape(nu, 3).T
+        self.H = r["H"].reshape(nu, nu)  # symmetric: its own transpose, C-contiguous
+        self.arm_lo, self.arm_hi, self.q_arm, self.f = r["arm_lo"], r["arm_hi"], r["q_arm"], r["f"]
+        self._eval = call.__call__
+
+    def eval(self, s: Array, p_ref: Array, ff: Array) -> None:
+        self._s[:] = s
+        self._p_ref[:] = p_ref
+        self._ff[:] = ff
+        self._eval()

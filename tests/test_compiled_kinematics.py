@@ -1,0 +1,75 @@
+"""The compiled per-step kinematics (`methods.compiled_kinematics`, `qp_ik_data`): the
+input Jacobian equals Pinocchio's on every registered robot, the methods that use it give
+the same rows compiled or interpreted, and no compiler is a one-line note."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import casadi as ca
+import numpy as np
+import pandas as pd
+import pytest
+
+from mmbench.bench.runner import run
+from mmbench.bench.scenario import initial_state, load_scenario
+from mmbench.methods.compiled_kinematics import input_jacobian
+from mmbench.methods.nmpc import codegen
+from mmbench.methods.registry import make_method
+from mmbench.robots import robot_names
+from mmbench.robots.model import load_robot
+
+COMPILED_STEP = ["qp_ik", "qp_ik_daqp"]  # the methods whose step data is one function
+TIMING = ("step_time_median_us", "step_time_p95_us", "step_time_max_us",
+          "deadline_miss_rate", "setup_time_ms")  # fmt: skip
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    monkeypatch.setenv(codegen.CACHE_ENV, str(tmp_path / "cache"))
+    return tmp_path / "cache"
+
+
+@pytest.mark.parametrize("name", robot_names())
+def test_input_jacobian_equals_pinocchio(name):
+    robot = load_robot(name)
+    s = ca.SX.sym("s", robot.n_state)
+    f = ca.Function("pj", [s], list(input_jacobian(robot, s)))
+    rng = np.random.default_rng(3)
+    lo, hi = robot.limits.q_lower, robot.limits.q_upper
+    for _ in range(5):
+        state = np.concatenate([rng.uniform(-3, 3, 2), rng.uniform(-np.pi, np.pi, 1),
+                                rng.uniform(lo, hi)])  # fmt: skip
+        p, J = (np.asarray(v) for v in f(state))
+        p_pin, J_pin = robot.ee_position_jacobian(state)
+        np.testing.assert_allclose(p.ravel(), p_pin, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(J, J_pin, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("method", COMPILED_STEP)
+def test_compiled_rows_equal_the_virtual_machine_rows(method, cache):
+    sc = dataclasses.replace(load_scenario("obstacle"), duration=2.0)
+    compiled = run(method, sc, overrides={"codegen": "true"})
+    vm = run(method, sc, overrides={"codegen": "false"})
+    assert any(cache.glob("qp_ik_data_*.so"))
+    skip = {*TIMING, "run_id", "settings", "created_utc"}
+
+    def cells(row):
+        return {k: str(v) for k, v in row.items() if k not in skip}
+
+    assert cells(compiled.row) == cells(vm.row)
+    pd.testing.assert_frame_equal(compiled.trace.drop(columns="step_time_us"),
+                                  vm.trace.drop(columns="step_time_us"))  # fmt: skip
+
+
+@pytest.mark.parametrize("method", COMPILED_STEP)
+def test_no_compiler_is_one_line_and_the_virtual_machine(method, cache, monkeypatch, capsys):
+    monkeypatch.setattr(codegen, "compiler", lambda: None)
+    monkeypatch.setattr(codegen, "_NOTED", set())
+    sc = load_scenario("line")
+    robot = load_robot(sc.robot)
+    m = make_method(method)
+    m.reset(robot, sc.task(), initial_state(sc, robot))
+    err = capsys.readouterr().err.strip().splitlines()
+    assert m.data.codegen is None and not any(cache.glob("*"))
+    assert len(err) == 1 and "no C compiler found" in err[0]
