@@ -39,6 +39,7 @@ import numpy as np
 from mmbench.methods.base import Array, Command, Method, Observation, Settings
 from mmbench.methods.null_space_terms import PostureLimitPull
 from mmbench.methods.obstacle_geometry import signed_side_direction
+from mmbench.methods.pinv_data import StepData
 from mmbench.methods.reference_grid import ReferenceGrid
 from mmbench.methods.task import Task
 from mmbench.robots.model import Robot
@@ -65,6 +66,8 @@ class PinvSettings(Settings):
         saturate_in_nullspace: Fix an input that would leave its rate limit (or, for an
             arm joint, cross its position limit within dt) at the bound and re-solve the
             others (SNS).
+        codegen: Compile the common step (`pinv_data`) to C (false, or no C compiler:
+            CasADi's virtual machine, the same values, slower).
     """
 
     kp: float = 20.0
@@ -82,6 +85,7 @@ class PinvSettings(Settings):
     limit_margin: float = 0.1
     scale_to_limits: bool = True
     saturate_in_nullspace: bool = True
+    codegen: bool = True
 
     def __post_init__(self) -> None:
         for name in ("kp", "damping", "sigma_min", "w_v", "w_omega", "w_arm", "limit_margin"):
@@ -138,18 +142,23 @@ class PinvNullspace(Method):
         self.grid = ReferenceGrid(task)
         self._no_fixed = np.zeros(robot.nu, dtype=bool)
         self._zeros = np.zeros(robot.nu)
-
-    def task_velocity(self, obs: Observation, p: Array) -> Array:
-        """Secant feed-forward of the reference over the next period plus feedback [m/s]."""
-        p_ref, ff = self.grid.pair(obs)
-        return ff + self.kp * (p_ref - p)
+        self.data = StepData(robot, self.kp, self.dt, self.w_isqrt, st.damping,
+                             st.sigma_min, self.pull, st.codegen)  # fmt: skip
 
     def step(self, obs: Observation) -> Command:
         st = self.settings
         s = obs.state
-        p, J = self.robot.ee_position_jacobian(s)
-        xd = self.task_velocity(obs, p)
+        data = self.data
+        p_ref, ff = self.grid.pair(obs)
+        data.eval(s, p_ref, ff)  # p, J, the task velocity xd and the common step's u
+        p, J = data.p, data.J
         near = self._near(p)  # (n, rate) of every obstacle within its influence distance
+        if not near and data.inside[0]:
+            # no obstacle task and no bound crossed: the common step is the answer (and
+            # inside the bounds it is inside the limits: no scaling)
+            return Command(data.u.copy(), {"obstacle_active": 0.0, "scale": 1.0,
+                                           "fixed": 0.0})  # fmt: skip
+        xd = data.xd.copy()
         # an obstacle's task is active when the motion would approach it faster than its
         # damper allows: first judged on the tracking velocity, then on the command
         active = [i for i, (n, rate) in enumerate(near) if n @ xd < rate]
@@ -270,13 +279,14 @@ class PinvNullspace(Method):
         lim = self.robot.limits
         lo, hi = lim.u_lower.copy(), lim.u_upper.copy()
         q = s[3:]
-        lo[2:] = np.maximum(lo[2:], np.minimum((lim.q_lower - q) / self.dt, 0.0))
-        hi[2:] = np.minimum(hi[2:], np.maximum((lim.q_upper - q) / self.dt, 0.0))
+        a = self.robot.nu - self.robot.n_arm  # the first arm input
+        lo[a:] = np.maximum(lo[a:], np.minimum((lim.q_lower - q) / self.dt, 0.0))
+        hi[a:] = np.minimum(hi[a:], np.maximum((lim.q_upper - q) / self.dt, 0.0))
         return lo, hi
 
     def _secondary(self, s: Array) -> Array:
         """Null-space preference in weighted coordinates: posture pull and joint-limit
         repulsion (acting within `limit_margin` of either limit)."""
         z = np.zeros(self.robot.nu)
-        self.pull.rate(s[3:], out=z[2:])
+        self.pull.rate(s[3:], out=z[self.robot.nu - self.robot.n_arm :])
         return z / self.w_isqrt

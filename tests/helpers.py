@@ -29,3 +29,11 @@ def started(name: str, scenario: str | Path | Scenario, overrides: dict | None =
     s0 = initial_state(sc, robot)
     method.reset(robot, sc.task(), s0.copy())
     return Started(method, sc, robot, s0)
+
+
+def task_velocity(robot: Robot, s: np.ndarray, xd: np.ndarray):
+    """A stand-in for a method's `grid.pair` that makes its task velocity xd at state s:
+    the reference is where the end-effector is (no feedback) and its secant is xd."""
+    p = robot.ee_position(s)
+    xd = np.asarray(xd, dtype=float)
+    return lambda obs: (p, xd)

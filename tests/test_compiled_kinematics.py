@@ -15,11 +15,12 @@ from mmbench.bench.runner import run
 from mmbench.bench.scenario import initial_state, load_scenario
 from mmbench.methods.compiled_kinematics import input_jacobian
 from mmbench.methods.nmpc import codegen
+from mmbench.methods.pinv_data import smallest_eigenvalue_3x3
 from mmbench.methods.registry import make_method
 from mmbench.robots import robot_names
 from mmbench.robots.model import load_robot
 
-COMPILED_STEP = ["qp_ik", "qp_ik_daqp"]  # the methods whose step data is one function
+COMPILED_STEP = ["pinv_nullspace", "qp_ik", "qp_ik_daqp"]  # the methods whose step data is one function
 TIMING = ("step_time_median_us", "step_time_p95_us", "step_time_max_us",
           "deadline_miss_rate", "setup_time_ms")  # fmt: skip
 
@@ -51,7 +52,7 @@ def test_compiled_rows_equal_the_virtual_machine_rows(method, cache):
     sc = dataclasses.replace(load_scenario("obstacle"), duration=2.0)
     compiled = run(method, sc, overrides={"codegen": "true"})
     vm = run(method, sc, overrides={"codegen": "false"})
-    assert any(cache.glob("qp_ik_data_*.so"))
+    assert any(cache.glob("*_data_*.so"))
     skip = {*TIMING, "run_id", "settings", "created_utc"}
 
     def cells(row):
@@ -73,3 +74,17 @@ def test_no_compiler_is_one_line_and_the_virtual_machine(method, cache, monkeypa
     err = capsys.readouterr().err.strip().splitlines()
     assert m.data.codegen is None and not any(cache.glob("*"))
     assert len(err) == 1 and "no C compiler found" in err[0]
+
+
+def test_smallest_eigenvalue_3x3_equals_numpys_down_to_a_singular_matrix():
+    M = ca.SX.sym("M", 3, 3)
+    f = ca.Function("emin", [M], [smallest_eigenvalue_3x3(M)])
+    rng = np.random.default_rng(5)
+    for scale in (1.0, 1e-2, 1e-4, 0.0):  # the smallest singular value of a 3 x 6 J
+        J = rng.normal(size=(3, 6))
+        U, sv, Vt = np.linalg.svd(J, full_matrices=False)
+        sv[-1] *= scale
+        A = (U * sv) @ Vt @ ((U * sv) @ Vt).T
+        want = np.linalg.eigvalsh(A)[0]
+        assert float(f(A)) == pytest.approx(want, abs=1e-12 * np.linalg.norm(A))
+    assert float(f(np.eye(3) * 2.0)) == 2.0  # three equal eigenvalues: p = 0

@@ -30,7 +30,7 @@ from mmbench.methods.obstacle_geometry import (
 from mmbench.methods.pinv_nullspace import PinvNullspace, PinvSettings
 from mmbench.methods.registry import MethodEntry
 from mmbench.robots.model import load_robot
-from tests.helpers import started
+from tests.helpers import started, task_velocity
 
 E_Z = np.array([0.0, 0.0, 1.0])
 
@@ -170,7 +170,7 @@ def test_pinv_tie_break_tops_the_tangential_speed_up_to_v_around(bearing):
     st = PinvSettings(scale_to_limits=False)
     method = PinvNullspace(st)
     method.reset(robot, sc.task(), s)
-    method.task_velocity = lambda obs, p: -0.2 * n + 0.1 * b
+    method.grid.pair = task_velocity(robot, s, -0.2 * n + 0.1 * b)
     u = method.step(Observation(k=0, t=0.0, state=s)).u
     _, J = robot.ee_position_jacobian(s)
     v = J @ u

@@ -10,6 +10,7 @@ from mmbench.bench.scenario import initial_state, load_scenario, scenario_names
 from mmbench.methods.base import Observation
 from mmbench.methods.pinv_nullspace import PinvNullspace, PinvSettings
 from mmbench.robots.model import load_robot
+from tests.helpers import task_velocity
 
 
 @pytest.mark.parametrize("name", ["k_obstacle", "v_around", "k_posture", "k_limits"])
@@ -24,7 +25,7 @@ def _solve_at(settings: PinvSettings, s: np.ndarray, xd: np.ndarray):
     robot, sc = load_robot("paper_mm"), load_scenario("line")
     method = PinvNullspace(settings)
     method.reset(robot, sc.task(), s)
-    method.task_velocity = lambda obs, p: xd  # the task under test, not feedback
+    method.grid.pair = task_velocity(robot, s, xd)  # the task under test, not feedback
     return method.step(Observation(k=0, t=0.0, state=s))
 
 
@@ -90,7 +91,7 @@ def test_the_obstacle_task_has_priority_over_a_task_pushing_in(name, i, bearing)
     st = PinvSettings(v_around=0.0, scale_to_limits=False)
     method = PinvNullspace(st)
     method.reset(robot, sc.task(), s)
-    method.task_velocity = lambda obs, p: -0.2 * n  # the task pushes into the obstacle
+    method.grid.pair = task_velocity(robot, s, -0.2 * n)  # the task pushes into the obstacle
     u = method.step(Observation(k=0, t=0.0, state=s)).u
     _, J = robot.ee_position_jacobian(s)
     d = float(np.linalg.norm(p - c))

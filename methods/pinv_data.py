@@ -1,0 +1,92 @@
+"""`pinv_nullspace`'s common step as one compiled CasADi function of (s, p_ref, ff).
+
+The common step has no obstacle within its influence distance and a command inside the
+input bounds: then the answer is the damped least-squares solution with the null-space
+preference,
+
+    u = w (z + Jw^T (Jw Jw^T + (lambda^2 + 1e-12) I)^-1 (xd - Jw z)),   Jw = J w,
+
+with lambda^2 from the smallest eigenvalue of the 3 x 3 matrix Jw Jw^T (closed form, Smith
+1961), and `inside` says whether u is within the bounds (`PinvNullspace._bounds`).  The
+function also returns p and J, which the other steps (an obstacle near, a bound crossed:
+the task priorities and the saturation in the null space, in Python) start from.
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+
+from mmbench.methods.base import Array
+from mmbench.methods.compiled_kinematics import BufferedCall, compile_or_interpret, input_jacobian
+from mmbench.methods.nmpc.codegen import Codegen
+from mmbench.methods.null_space_terms import PostureLimitPull
+from mmbench.robots.model import Robot
+
+__all__ = ["StepData", "smallest_eigenvalue_3x3", "step_data_function"]
+
+
+def smallest_eigenvalue_3x3(M: ca.SX) -> ca.SX:
+    """Smallest eigenvalue of a symmetric 3 x 3 matrix (Smith 1961, trigonometric form)."""
+    q = (M[0, 0] + M[1, 1] + M[2, 2]) / 3.0
+    p1 = M[0, 1] ** 2 + M[0, 2] ** 2 + M[1, 2] ** 2
+    p2 = (M[0, 0] - q) ** 2 + (M[1, 1] - q) ** 2 + (M[2, 2] - q) ** 2 + 2.0 * p1
+    p = ca.sqrt(p2 / 6.0)
+    safe = ca.fmax(p, 1e-300)
+    B = (M - q * ca.SX.eye(3)) / safe
+    r = ca.fmin(ca.fmax(ca.det(B) / 2.0, -1.0), 1.0)
+    phi = ca.acos(r) / 3.0
+    return ca.if_else(p > 0, q + 2.0 * p * ca.cos(phi + 2.0 * math.pi / 3.0), q)
+
+
+def step_data_function(robot: Robot, kp: float, dt: float, w_isqrt: Array, damping: float,
+                       sigma_min: float, pull: PostureLimitPull) -> ca.Function:  # fmt: skip
+    """(s, p_ref, ff) -> (p, J, xd, u, inside) for one robot and setting."""
+    s = ca.SX.sym("s", robot.n_state)
+    p_ref = ca.SX.sym("p_ref", 3)
+    ff = ca.SX.sym("ff", 3)
+    p, J = input_jacobian(robot, s)
+    xd = ff + (p_ref - p) * kp
+    w = ca.DM(w_isqrt)
+    Jw = J @ ca.diag(w)
+    q = s[3:]
+    nb = robot.nu - robot.n_arm
+    z = ca.vertcat(ca.SX.zeros(nb), pull.expr(q)) / w
+    M = Jw @ Jw.T
+    smin2 = ca.fmax(smallest_eigenvalue_3x3(M), 0.0)
+    lam2 = ca.if_else(smin2 >= sigma_min**2, 0.0, damping**2 * (1.0 - smin2 / sigma_min**2))
+    y = ca.solve(M + (lam2 + 1e-12) * ca.SX.eye(3), xd - Jw @ z)
+    u = (z + Jw.T @ y) * w
+    lim = robot.limits
+    zero = ca.SX.zeros(robot.n_arm)
+    lo = ca.vertcat(ca.DM(lim.u_lower[:nb]), ca.fmax(
+        ca.DM(lim.u_lower[nb:]), ca.fmin((ca.DM(lim.q_lower) - q) / dt, zero)))  # fmt: skip
+    hi = ca.vertcat(ca.DM(lim.u_upper[:nb]), ca.fmin(
+        ca.DM(lim.u_upper[nb:]), ca.fmax((ca.DM(lim.q_upper) - q) / dt, zero)))  # fmt: skip
+    inside = ca.mmin(ca.vertcat(u - lo, hi - u)) >= 0
+    return ca.Function("pinv_data", [s, p_ref, ff], [p, J, xd, u, inside],
+                       ["s", "p_ref", "ff"], ["p", "J", "xd", "u", "inside"])  # fmt: skip
+
+
+class StepData:
+    """The function, compiled or interpreted, called through bound buffers: after
+    `eval`, `p`, `J` (3 x nu view), `xd`, `u` and `inside` (a 1-vector) hold this step's."""
+
+    def __init__(self, robot: Robot, kp: float, dt: float, w_isqrt: Array, damping: float,
+                 sigma_min: float, pull: PostureLimitPull, codegen: bool) -> None:  # fmt: skip
+        f = step_data_function(robot, kp, dt, w_isqrt, damping, sigma_min, pull)
+        (f,), self.codegen = compile_or_interpret("pinv_nullspace", "pinv_data", [f], codegen)
+        self.codegen: Codegen | None
+        call = BufferedCall(f)
+        self._s, self._p_ref, self._ff = call.arg["s"], call.arg["p_ref"], call.arg["ff"]
+        r = call.res
+        self.p, self.xd, self.u, self.inside = r["p"], r["xd"], r["u"], r["inside"]
+        self.J = r["J"].reshape(robot.nu, 3).T  # CasADi's dense matrices are column-major
+        self._eval = call.__call__
+
+    def eval(self, s: Array, p_ref: Array, ff: Array) -> None:
+        self._s[:] = s
+        self._p_ref[:] = p_ref
+        self._ff[:] = ff
+        self._eval()
