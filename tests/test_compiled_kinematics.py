@@ -20,7 +20,8 @@ from mmbench.methods.registry import make_method
 from mmbench.robots import robot_names
 from mmbench.robots.model import load_robot
 
-COMPILED_STEP = ["pinv_nullspace", "qp_ik", "qp_ik_daqp"]  # the methods whose step data is one function
+# the methods whose step data is one compiled function
+COMPILED_STEP = ["pinv_nullspace", "qp_ik", "qp_ik_daqp"]
 TIMING = ("step_time_median_us", "step_time_p95_us", "step_time_max_us",
           "deadline_miss_rate", "setup_time_ms")  # fmt: skip
 
