@@ -21,7 +21,7 @@ from mmbench.robots import robot_names
 from mmbench.robots.model import load_robot
 
 # the methods whose step data is one compiled function
-COMPILED_STEP = ["pinv_nullspace", "qp_ik", "qp_ik_daqp"]
+COMPILED_STEP = ["lm_net", "pinv_nullspace", "qp_ik", "qp_ik_daqp"]
 TIMING = ("step_time_median_us", "step_time_p95_us", "step_time_max_us",
           "deadline_miss_rate", "setup_time_ms")  # fmt: skip
 
@@ -53,7 +53,7 @@ def test_compiled_rows_equal_the_virtual_machine_rows(method, cache):
     sc = dataclasses.replace(load_scenario("obstacle"), duration=2.0)
     compiled = run(method, sc, overrides={"codegen": "true"})
     vm = run(method, sc, overrides={"codegen": "false"})
-    assert any(cache.glob("*_data_*.so"))
+    assert any(cache.glob("*.so"))
     skip = {*TIMING, "run_id", "settings", "created_utc"}
 
     def cells(row):
@@ -73,7 +73,8 @@ def test_no_compiler_is_one_line_and_the_virtual_machine(method, cache, monkeypa
     m = make_method(method)
     m.reset(robot, sc.task(), initial_state(sc, robot))
     err = capsys.readouterr().err.strip().splitlines()
-    assert m.data.codegen is None and not any(cache.glob("*"))
+    compiled = m.rule._compiled if method == "lm_net" else m.data
+    assert compiled.codegen is None and not any(cache.glob("*"))
     assert len(err) == 1 and "no C compiler found" in err[0]
 
 
@@ -89,3 +90,21 @@ def test_smallest_eigenvalue_3x3_equals_numpys_down_to_a_singular_matrix():
         want = np.linalg.eigvalsh(A)[0]
         assert float(f(A)) == pytest.approx(want, abs=1e-12 * np.linalg.norm(A))
     assert float(f(np.eye(3) * 2.0)) == 2.0  # three equal eigenvalues: p = 0
+
+
+@pytest.mark.parametrize("method", ["lm_net", "lm_net_local"])
+@pytest.mark.parametrize("scenario", ["line", "obstacle"])
+def test_lm_net_compiled_loop_gives_the_python_loops_rows(method, scenario, cache, monkeypatch):
+    """The compiled training loop against `LmRule.train`'s Python loop, every step."""
+    from mmbench.methods.lm_net import learning
+
+    sc = dataclasses.replace(load_scenario(scenario), duration=3.0)
+    compiled = run(method, sc)
+    monkeypatch.setattr(learning, "CompiledTraining", lambda *args: None)
+    python = run(method, sc)
+    skip = {*TIMING, "run_id", "created_utc"}
+    assert {k: str(v) for k, v in compiled.row.items() if k not in skip} == {
+        k: str(v) for k, v in python.row.items() if k not in skip
+    }
+    pd.testing.assert_frame_equal(compiled.trace.drop(columns="step_time_us"),
+                                  python.trace.drop(columns="step_time_us"), check_exact=True)  # fmt: skip

@@ -211,9 +211,21 @@ def test_printed_step_is_eq_23_with_the_local_j_of_eq_24():
     )
 
 
-def test_corrected_training_never_raises_E_p_and_keeps_mu_above_its_floor():
+# the corrected rule's loop: compiled (`lm_net.compiled`, where no obstacle is near) or
+# `LmRule.train`'s Python loop; both must follow the rule
+LOOPS = ["compiled", "python"]
+
+
+def use_loop(m, loop: str) -> None:
+    if loop == "python":
+        m.rule._compiled = None
+
+
+@pytest.mark.parametrize("loop", LOOPS)
+def test_corrected_training_never_raises_E_p_and_keeps_mu_above_its_floor(loop):
     rng = np.random.default_rng(5)
     m, s0 = make()
+    use_loop(m, loop)
     q0 = inputs(m, s0)
     for _ in range(30):
         r = tuple(np.array(kinematics(q0)) + rng.normal(scale=0.05, size=3))
@@ -223,8 +235,9 @@ def test_corrected_training_never_raises_E_p_and_keeps_mu_above_its_floor():
         assert m.rule.mu >= m.settings.mu0
 
 
+@pytest.mark.parametrize("loop", LOOPS)
 @pytest.mark.parametrize("rule", ["corrected", "paper"])
-def test_mu_rule_per_iteration(rule):
+def test_mu_rule_per_iteration(rule, loop):
     """Corrected: improvement -> mu * 0.95 (floor mu0), failure -> mu * 1.05 and the step
     is rejected.  Printed: improvement -> mu * 1.05, failure -> mu * 0.95, no rejection.
     The printed rule climbs E_p from almost any reference a few cm away: only references
@@ -232,6 +245,7 @@ def test_mu_rule_per_iteration(rule):
     rng = np.random.default_rng(7)
     scale = 0.3 if rule == "corrected" else 3.0
     m, s0 = make(rule, iterations=1, **({} if rule == "paper" else {"reach_limit": False}))
+    use_loop(m, loop)
     q0 = inputs(m, s0)
     seen = set()
     for _ in range(60):

@@ -218,6 +218,7 @@ def test_lm_training_accepts_only_steps_that_improve_the_current_iterate(monkeyp
     st = started("lm_net", "line", {"iterations": 2})
     method = st.method
     rule = method.rule
+    rule._compiled = None  # the Python loop (the compiled one is held to it elsewhere)
     q = network_inputs(st.state, method.geometry.d)
     trials = iter([Weights(1.01, 1.0, 1.0, 1.0, 1.0), Weights(1.02, 1.0, 1.0, 1.0, 1.0)])
     monkeypatch.setattr(rule, "proposal", lambda *args: next(trials))

@@ -16,6 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from mmbench.methods.errors import MethodFailure
+from mmbench.methods.lm_net.compiled import CompiledTraining
 from mmbench.methods.lm_net.control import Heading, ReachLimit
 from mmbench.methods.lm_net.network import Inputs, Nodes, OperationNet, Weights
 from mmbench.methods.lm_net.objective import (
@@ -74,6 +75,9 @@ class LmRule:
         self.tie = TieBreak(settings.v_around * dt, n_obstacles)
         self._reach_limit = settings.reach_limit
         self._plain_rule = not self.paper and not settings.full
+        # the plain rule's loop as one compiled call, for the steps with no obstacle near
+        self._compiled = (CompiledTraining(net, settings, reach, n_obstacles)
+                          if self._plain_rule else None)  # fmt: skip
 
     def train(self, q: Inputs, r: Point, w: Weights, obstacles: tuple[Sphere, ...],
               heading: Heading) -> Training:  # fmt: skip
@@ -87,6 +91,10 @@ class LmRule:
             r = self.tie.target(n, r, obstacles)
             near = near_obstacles(n, obstacles, self.max_move if st.reach_limit else None)
         E = E_start = cost(n, r, obstacles, st.alpha)
+        if self._compiled is not None and not near:
+            w, n, E, self.mu = self._compiled.train(q, w, n, E, self.mu, r, heading, obstacles)
+            self._check_finite(w, E)
+            return Training(w, n, E, E_start)
         for _ in range(st.iterations):
             try:
                 w_new = self.proposal(q, w, n, r, near, heading)
@@ -105,9 +113,13 @@ class LmRule:
                 self.mu = max(self.mu * st.mu_dec, st.mu0)
             else:
                 self.mu *= st.mu_inc
+        self._check_finite(w, E)
+        return Training(w, n, E, E_start)
+
+    @staticmethod
+    def _check_finite(w: Weights, E: float) -> None:
         if not math.isfinite(E) or not all(map(math.isfinite, w)):
             raise MethodFailure("diverged", f"network not finite (E_p = {E}, weights = {tuple(w)})")
-        return Training(w, n, E, E_start)
 
     def proposal(self, q: Inputs, w: Weights, n: Nodes, r: Point, near: tuple[Sphere, ...],
                  heading: Heading) -> Weights:  # fmt: skip

@@ -30,12 +30,14 @@ sin(w22 theta2)), dE/dw33 = eps14 theta3, dE/db1 = eps31 xB, dE/db2 = eps32 yB.
 The `printed` flag reproduces the paper's sign of (12) (see `lm_net_paper`).
 
 Plain Python floats and `math` throughout: five weights do not pay numpy's call overhead.
+The same code builds CasADi expressions when the net is made with `lib` = a namespace of
+CasADi's cos, sin and acos (`lm_net.compiled`).
 """
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 __all__ = [
     "Inputs",
@@ -123,13 +125,17 @@ class OperationNet:
     Args:
         l1, l2, l3: Link lengths [m].
         printed: Use the printed sign of (12) in the backward pass (the paper's error).
+        lib: Where cos, sin and acos come from: `math` (floats), or CasADi's for
+            symbolic inputs.
     """
 
-    def __init__(self, l1: float, l2: float, l3: float, *, printed: bool = False) -> None:
+    def __init__(self, l1: float, l2: float, l3: float, *, printed: bool = False,
+                 lib: Any = math) -> None:  # fmt: skip
         self.l1 = float(l1)
         self.l2 = float(l2)
         self.l3 = float(l3)
         self.printed = printed
+        self._cos, self._sin, self._acos = lib.cos, lib.sin, lib.acos
         # the sign of eps22 l2 in (12): + is dE/dx12 through x22 = ... + l2 x12
         self._sign12 = -1.0 if printed else 1.0
 
@@ -137,15 +143,16 @@ class OperationNet:
     def forward(self, q: Inputs, w: Weights) -> Nodes:
         """Node outputs for inputs `q` and weights `w` (eq. 3)."""
         l2, l3 = self.l2, self.l3
-        x11 = math.cos(w[0] * q[0])
-        x12 = math.cos(w[1] * q[1])
-        x13 = math.acos(x12)
+        cos, sin, acos = self._cos, self._sin, self._acos
+        x11 = cos(w[0] * q[0])
+        x12 = cos(w[1] * q[1])
+        x13 = acos(x12)
         x14 = x13 + w[2] * q[2]
-        x21 = math.sin(math.acos(x11))
-        c14 = math.cos(x14)
-        s14 = math.sin(x14)
+        x21 = sin(acos(x11))
+        c14 = cos(x14)
+        s14 = sin(x14)
         x22 = l3 * c14 + l2 * x12
-        x23 = l2 * math.sin(x13)
+        x23 = l2 * sin(x13)
         x24 = l3 * s14
         # tuple.__new__ directly: the NamedTuple constructor's keyword handling is a third
         # of the forward pass's time
@@ -192,26 +199,26 @@ class OperationNet:
             (eps11, eps12, eps13, eps14, eps21, eps22, eps23, eps24, eps31, eps32, eps33),
         )
 
-    @staticmethod
-    def local_derivatives(q: Inputs, w: Weights) -> Gradient:
+    def local_derivatives(self, q: Inputs, w: Weights) -> Gradient:
         """df/dw of the node each weight feeds: j11..j55 of (24), at the current weights."""
+        sin = self._sin
         return Gradient(
-            -q[0] * math.sin(w[0] * q[0]),
-            -q[1] * math.sin(w[1] * q[1]),
+            -q[0] * sin(w[0] * q[0]),
+            -q[1] * sin(w[1] * q[1]),
             q[2],
             q[3],
             q[4],
         )
 
-    @staticmethod
-    def gradient(q: Inputs, w: Weights, e: ErrorSignals) -> Gradient:
+    def gradient(self, q: Inputs, w: Weights, e: ErrorSignals) -> Gradient:
         """dE/dw (16): each weight's node error signal times its local derivative, the
         j of (24) (`local_derivatives`, written out here: this is the hot path)."""
+        sin = self._sin
         return _new(
             Gradient,
             (
-                -e[0] * q[0] * math.sin(w[0] * q[0]),
-                -e[1] * q[1] * math.sin(w[1] * q[1]),
+                -e[0] * q[0] * sin(w[0] * q[0]),
+                -e[1] * q[1] * sin(w[1] * q[1]),
                 e[3] * q[2],
                 e[8] * q[3],
                 e[9] * q[4],
@@ -238,7 +245,7 @@ class OperationNet:
             Gradient,
             (
                 a * a,
-                q[1] * q[1] * (l2 * l2 + l3 * l3 + 2.0 * l2 * l3 * math.cos(n[3] - n[2])),
+                q[1] * q[1] * (l2 * l2 + l3 * l3 + 2.0 * l2 * l3 * self._cos(n[3] - n[2])),
                 c * c,
                 q[3] * q[3],
                 q[4] * q[4],

@@ -53,6 +53,9 @@ class LmNetSettings(Settings):
             in (0, pi)); "local": in a frame turned and shifted at every step so that
             theta = pi/2 and B = (frame_offset, frame_offset) (see `frame.LocalFrame`).
         frame_offset: B's coordinates [m] in the local frame (the authority of b1, b2).
+        codegen: Corrected rule: run the steps with no obstacle in reach as one compiled
+            call (`lm_net.compiled`; false, or no C compiler: CasADi's virtual machine,
+            the same values).
     """
 
     rule: str = "corrected"
@@ -72,6 +75,7 @@ class LmNetSettings(Settings):
     reanchor: float = 10.0
     frame: str = "world"
     frame_offset: float = 1.0
+    codegen: bool = True
 
     def __post_init__(self) -> None:
         if self.rule not in RULES:

@@ -17,6 +17,10 @@ TARGETS = "tests/test_mutation_targets.py"
 PINV = "tests/test_pinv_nullspace.py"
 QP = "tests/test_qp_ik.py"
 LM = "tests/test_lm_net.py"
+# the compiled loop against the Python one: a change to either breaks their equality
+LM_LOOPS = (
+    "tests/test_compiled_kinematics.py::test_lm_net_compiled_loop_gives_the_python_loops_rows"
+)
 NMPC = "tests/test_nmpc.py"
 PINK = "tests/test_pink_ik.py"
 
@@ -320,7 +324,10 @@ MUTATIONS: tuple[Mutation, ...] = (
         "methods/lm_net/learning.py",
         "d3, d4 = -0.5 * g[3] / (D[3] + mu), -0.5 * g[4] / (D[4] + mu)",
         "d3, d4 = -g[3] / (D[3] + mu), -g[4] / (D[4] + mu)",
-        (f"{LM}::test_corrected_diagonal_step_is_lm_with_the_full_chain_denominator",),
+        (
+            LM_LOOPS,
+            f"{LM}::test_corrected_diagonal_step_is_lm_with_the_full_chain_denominator",
+        ),
         "the LM step of the base weights b1, b2 is twice the Gauss-Newton step",
     ),
     Mutation(
@@ -328,7 +335,10 @@ MUTATIONS: tuple[Mutation, ...] = (
         "methods/lm_net/learning.py",
         "improved = E_new < E",
         "improved = math.isfinite(E_new)",
-        (f"{LM}::test_mu_rule_per_iteration",),
+        (
+            LM_LOOPS,
+            f"{LM}::test_mu_rule_per_iteration",
+        ),
         "the corrected rule accepts every finite trial step, better or worse",
     ),
     Mutation(
@@ -336,7 +346,10 @@ MUTATIONS: tuple[Mutation, ...] = (
         "methods/lm_net/learning.py",
         "improved = E_new < E",
         "improved = E_new < E_start",
-        (f"{TARGETS}::test_lm_training_accepts_only_steps_that_improve_the_current_iterate",),
+        (
+            LM_LOOPS,
+            f"{TARGETS}::test_lm_training_accepts_only_steps_that_improve_the_current_iterate",
+        ),
         "a trial step is judged against E_p before the iterations, not the current iterate",
     ),
     Mutation(
@@ -345,8 +358,9 @@ MUTATIONS: tuple[Mutation, ...] = (
         "self.mu = max(self.mu * st.mu_dec, st.mu0)",
         "self.mu = self.mu * st.mu_dec",
         (
+            LM_LOOPS,
             f"{LM}::test_corrected_training_never_raises_E_p_and_keeps_mu_above_its_floor",
-            f"{LM}::test_mu_rule_per_iteration[corrected]",
+            f"{LM}::test_mu_rule_per_iteration[corrected-python]",
         ),
         "the corrected rule's damping mu falls below its floor mu0 on improvement",
     ),
@@ -355,8 +369,27 @@ MUTATIONS: tuple[Mutation, ...] = (
         "methods/lm_net/learning.py",
         "self._reach_limit = settings.reach_limit",
         "self._reach_limit = False",
-        (*baseline("lm_net", "line", "obstacle"),),
+        (
+            LM_LOOPS,
+            *baseline("lm_net", "line", "obstacle"),
+        ),
         "lm_net's steps are not scaled into the plant's reach",
+    ),
+    Mutation(
+        "lm_compiled_step_doubled",
+        "methods/lm_net/compiled.py",
+        "d = [-0.5 * g[k] / (D[k] + mu) for k in range(5)]",
+        "d = [-1.0 * g[k] / (D[k] + mu) for k in range(5)]",
+        (LM_LOOPS,),
+        "the compiled loop's LM step is twice the Gauss-Newton step",
+    ),
+    Mutation(
+        "lm_compiled_accepts_worse",
+        "methods/lm_net/compiled.py",
+        "better = E_new < E",
+        "better = E_new > E",
+        (LM_LOOPS,),
+        "the compiled loop accepts only the trial steps that make E_p worse",
     ),
     Mutation(
         "lm_obstacle_numerator_doubled",
