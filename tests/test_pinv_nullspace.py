@@ -118,14 +118,11 @@ def test_keeps_the_safety_margin_at_both_control_periods(name, dt):
 
 
 def test_saturation_in_the_null_space_tracks_where_uniform_scaling_lags():
-    """The reversed line with minimum-jerk timing in 10 s needs more than the base's speed
-    at its peak; the arm can make up the rest.  Fixing the saturated input and re-solving
-    with the others tracks it (measured 0.0067 mm RMS); scaling the whole command
-    uniformly lagged by 21.7 mm RMS (64.5 mm at worst)."""
-    rev = load_scenario("line_reversed")
-    sc = dataclasses.replace(rev, duration=10.0,
-                             reference=dataclasses.replace(rev.reference, timing="min_jerk",
-                                                           duration=10.0))  # fmt: skip
+    """`line_saturating` (the reversed line, minimum-jerk timing in 10 s) needs more than
+    the base's speed at its peak; the arm can make up the rest.  Fixing the saturated input
+    and re-solving with the others tracks it (measured 0.0067 mm RMS); scaling the whole
+    command uniformly lagged by 21.7 mm RMS (64.5 mm at worst)."""
+    sc = load_scenario("line_saturating")
     sns = run("pinv_nullspace", sc).row
     uniform = run("pinv_nullspace", sc, overrides={"saturate_in_nullspace": "false"}).row
     assert sns["status"] == "ok" and sns["rms_error_m"] < 1e-4  # 15 x the measured
