@@ -29,7 +29,7 @@ from mmbench.methods.nmpc.casadi_kinematics import frame_position, q_from_state
 from mmbench.methods.nmpc.codegen import Codegen, CompileError, note_once
 from mmbench.robots.model import Robot
 
-__all__ = ["BufferedCall", "compile_or_interpret", "input_jacobian"]
+__all__ = ["BufferedCall", "StepCall", "compile_or_interpret", "input_jacobian", "step_symbols"]
 
 
 def input_jacobian(robot: Robot, s: ca.SX) -> tuple[ca.SX, ca.SX]:
@@ -43,6 +43,32 @@ def input_jacobian(robot: Robot, s: ca.SX) -> tuple[ca.SX, ca.SX]:
         B[3 + i, 3 + i] = 1.0
     cols = [int(c) for c in robot.u_cols]
     return p, ca.jacobian(p, s) @ B[:, cols]
+
+
+def step_symbols(robot: Robot) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """The inputs of a step function: the state s, the reference p_ref [m] and its
+    secant ff [m/s] over the next period."""
+    return ca.SX.sym("s", robot.n_state), ca.SX.sym("p_ref", 3), ca.SX.sym("ff", 3)
+
+
+class StepCall:
+    """A step function (s, p_ref, ff) -> named outputs, compiled when it can be (the
+    library is named after the function), called through buffers bound once: after
+    `eval`, `out[name]` holds each output, overwritten by the next call."""
+
+    def __init__(self, who: str, f: ca.Function, codegen: bool) -> None:
+        (f,), self.codegen = compile_or_interpret(who, f.name(), [f], codegen)
+        self.codegen: Codegen | None
+        call = BufferedCall(f)
+        self._s, self._p_ref, self._ff = call.arg["s"], call.arg["p_ref"], call.arg["ff"]
+        self.out = call.res
+        self._eval = call.__call__
+
+    def eval(self, s, p_ref, ff) -> None:
+        self._s[:] = s
+        self._p_ref[:] = p_ref
+        self._ff[:] = ff
+        self._eval()
 
 
 def compile_or_interpret(

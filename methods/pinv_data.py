@@ -19,8 +19,7 @@ import math
 import casadi as ca
 
 from mmbench.methods.base import Array
-from mmbench.methods.compiled_kinematics import BufferedCall, compile_or_interpret, input_jacobian
-from mmbench.methods.nmpc.codegen import Codegen
+from mmbench.methods.compiled_kinematics import StepCall, input_jacobian, step_symbols
 from mmbench.methods.null_space_terms import PostureLimitPull
 from mmbench.robots.model import Robot
 
@@ -43,9 +42,7 @@ def smallest_eigenvalue_3x3(M: ca.SX) -> ca.SX:
 def step_data_function(robot: Robot, kp: float, dt: float, w_isqrt: Array, damping: float,
                        sigma_min: float, pull: PostureLimitPull) -> ca.Function:  # fmt: skip
     """(s, p_ref, ff) -> (p, J, xd, u, inside) for one robot and setting."""
-    s = ca.SX.sym("s", robot.n_state)
-    p_ref = ca.SX.sym("p_ref", 3)
-    ff = ca.SX.sym("ff", 3)
+    s, p_ref, ff = step_symbols(robot)
     p, J = input_jacobian(robot, s)
     xd = ff + (p_ref - p) * kp
     w = ca.DM(w_isqrt)
@@ -69,24 +66,14 @@ def step_data_function(robot: Robot, kp: float, dt: float, w_isqrt: Array, dampi
                        ["s", "p_ref", "ff"], ["p", "J", "xd", "u", "inside"])  # fmt: skip
 
 
-class StepData:
-    """The function, compiled or interpreted, called through bound buffers: after
-    `eval`, `p`, `J` (3 x nu view), `xd`, `u` and `inside` (a 1-vector) hold this step's."""
+class StepData(StepCall):
+    """After `eval(s, p_ref, ff)`: `p`, `J` (3 x nu view), `xd`, `u` and `inside` (a
+    1-vector) hold this step's values (overwritten next call)."""
 
     def __init__(self, robot: Robot, kp: float, dt: float, w_isqrt: Array, damping: float,
                  sigma_min: float, pull: PostureLimitPull, codegen: bool) -> None:  # fmt: skip
         f = step_data_function(robot, kp, dt, w_isqrt, damping, sigma_min, pull)
-        (f,), self.codegen = compile_or_interpret("pinv_nullspace", "pinv_data", [f], codegen)
-        self.codegen: Codegen | None
-        call = BufferedCall(f)
-        self._s, self._p_ref, self._ff = call.arg["s"], call.arg["p_ref"], call.arg["ff"]
-        r = call.res
+        super().__init__("pinv_nullspace", f, codegen)
+        r = self.out
         self.p, self.xd, self.u, self.inside = r["p"], r["xd"], r["u"], r["inside"]
         self.J = r["J"].reshape(robot.nu, 3).T  # CasADi's dense matrices are column-major
-        self._eval = call.__call__
-
-    def eval(self, s: Array, p_ref: Array, ff: Array) -> None:
-        self._s[:] = s
-        self._p_ref[:] = p_ref
-        self._ff[:] = ff
-        self._eval()

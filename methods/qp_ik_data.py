@@ -18,12 +18,7 @@ from __future__ import annotations
 import casadi as ca
 
 from mmbench.methods.base import Array
-from mmbench.methods.compiled_kinematics import (
-    BufferedCall,
-    compile_or_interpret,
-    input_jacobian,
-)
-from mmbench.methods.nmpc.codegen import Codegen
+from mmbench.methods.compiled_kinematics import StepCall, input_jacobian, step_symbols
 from mmbench.methods.null_space_terms import PostureLimitPull
 from mmbench.robots.model import Robot
 
@@ -35,9 +30,7 @@ OUTPUTS = ("p", "J", "xd", "arm_lo", "arm_hi", "q_arm", "H", "f")
 def step_data_function(robot: Robot, kp: float, dt: float, P_u: Array,
                        pull: PostureLimitPull) -> ca.Function:  # fmt: skip
     """The CasADi function (s, p_ref, ff) -> OUTPUTS for one robot and setting."""
-    s = ca.SX.sym("s", robot.n_state)
-    p_ref = ca.SX.sym("p_ref", 3)
-    ff = ca.SX.sym("ff", 3)
+    s, p_ref, ff = step_symbols(robot)
     p, J = input_jacobian(robot, s)
     xd = (p_ref - p) * kp + ff
     q = s[3:]
@@ -54,31 +47,15 @@ def step_data_function(robot: Robot, kp: float, dt: float, P_u: Array,
                        ["s", "p_ref", "ff"], list(OUTPUTS))  # fmt: skip
 
 
-class StepData:
-    """The function, compiled or interpreted, called through bound buffers.
-
-    After `eval(s, p_ref, ff)`: `p`, `J` (3 x nu view), `xd`, `arm_lo`, `arm_hi`,
-    `q_arm`, `H` (nu x nu view) and `f` hold this step's values (overwritten next call).
-    """
+class StepData(StepCall):
+    """After `eval(s, p_ref, ff)`: `p`, `J` (3 x nu view), `xd`, `arm_lo`, `arm_hi`,
+    `q_arm`, `H` (nu x nu view) and `f` hold this step's values (overwritten next call)."""
 
     def __init__(self, robot: Robot, kp: float, dt: float, P_u: Array,
                  pull: PostureLimitPull, codegen: bool) -> None:  # fmt: skip
-        f = step_data_function(robot, kp, dt, P_u, pull)
-        (f,), self.codegen = compile_or_interpret("qp_ik", "qp_ik_data", [f], codegen)
-        self.codegen: Codegen | None
-        call = self._call = BufferedCall(f)
-        nu = robot.nu
-        self._s, self._p_ref, self._ff = call.arg["s"], call.arg["p_ref"], call.arg["ff"]
-        r = call.res
+        super().__init__("qp_ik", step_data_function(robot, kp, dt, P_u, pull), codegen)
+        r, nu = self.out, robot.nu
         self.p, self.xd = r["p"], r["xd"]
-        # CasADi's dense matrices are column-major
-        self.J = r["J"].reshape(nu, 3).T
+        self.J = r["J"].reshape(nu, 3).T  # CasADi's dense matrices are column-major
         self.H = r["H"].reshape(nu, nu)  # symmetric: its own transpose, C-contiguous
         self.arm_lo, self.arm_hi, self.q_arm, self.f = r["arm_lo"], r["arm_hi"], r["q_arm"], r["f"]
-        self._eval = call.__call__
-
-    def eval(self, s: Array, p_ref: Array, ff: Array) -> None:
-        self._s[:] = s
-        self._p_ref[:] = p_ref
-        self._ff[:] = ff
-        self._eval()

@@ -39,8 +39,8 @@ import casadi as ca
 __all__ = ["CACHE_ENV", "FLAGS", "Codegen", "CompileError", "cache_dir", "compiler", "note_once"]
 
 CACHE_ENV = "MMBENCH_CACHE_DIR"  # where compiled libraries are kept (else ~/.cache/mmbench)
-# -O1: the generated code is long straight-line arithmetic, where -O2/-O3 take several
-# times longer to compile for the same speed (measured in docs/nmpc_codegen.md)
+# -O1: the generated code is long straight-line arithmetic; higher levels compile it for
+# longer, and the step is dominated by the QP solver, which is compiled code already
 FLAGS = ("-O1", "-fPIC", "-shared")
 COMPILE_TIMEOUT_S = 900.0
 # generate_dependencies writes into the current folder: one generation at a time
