@@ -23,6 +23,12 @@ Scenario files (checked by `bench.checker` as `bench.scenario` parses them):
 | `obstacles` | at most 100 |
 | `[success]` thresholds | [0, 1000] m (`diverge_error_m` > 0; `min_obstacle_distance_m` [-1000, 1000] m) |
 | `[noise]` standard deviations | [0, 10] m or rad |
+| `obstacles[i].velocity` | [-100, 100] m/s a component |
+| `obstacles[i].path` | 2 to 10 000 [t, x, y, z] points, t in [0, 3600] s strictly increasing |
+| `[plant]` `delay_steps` | integers in [0, 1000] |
+| `[plant]` `base_speed_scale`, `yaw_rate_scale` | (0, 10] |
+| `[plant]` `slip_std` | [0, 10] m/s |
+| `[plant]` `substeps` | integers in [1, 1000] |
 
 Family files (`bench.family`; the same file rules and name pattern): a distribution
 is a number (fixed), `uniform = [lo, hi]`, `int = [lo, hi]` or `choice = [...]` (1 to
@@ -40,6 +46,8 @@ scenario one of the same name); `family.redraws` in [1, 10 000] (default 100).
 | `draw.obstacles.along` | [0, 1] (fraction of the line from its start) |
 | `draw.obstacles.offset`, `.height` | [-100, 100] m |
 | `draw.obstacles.radius` | (0, 100] m |
+| `draw.obstacles.speed` | [0, 100] m/s (optional: the obstacle moves) |
+| `draw.obstacles.course` | [-1000, 1000] rad from the line's direction (optional) |
 | `draw.noise.*` | [0, 10] m or rad |
 
 Command line: `--seed` values in [0, 2**32 - 1] (what every seeded generator takes,
@@ -131,6 +139,13 @@ SCENARIO_BOUNDS: dict[str, Bound] = {
     "diverge": Bound(0.0, 1000.0, lo_open=True, unit="m"),
     "distance": Bound(-1000.0, 1000.0, unit="m"),
     "noise": Bound(0.0, 10.0, unit="m or rad"),
+    "velocity": Bound(-100.0, 100.0, unit="m/s"),
+    "path_time": Bound(0.0, 3600.0, unit="s"),
+    "plant.delay_steps": Bound(0.0, 1000.0, unit="control periods"),
+    "plant.base_speed_scale": Bound(0.0, 10.0, lo_open=True),
+    "plant.yaw_rate_scale": Bound(0.0, 10.0, lo_open=True),
+    "plant.slip_std": Bound(0.0, 10.0, unit="m/s"),
+    "plant.substeps": Bound(1.0, 1000.0),
 }
 
 # family files: draws tried per seed (a family whose draws are rarely valid is a
@@ -146,6 +161,7 @@ FAMILY_BOUNDS: dict[str, Bound] = {
     "along": Bound(0.0, 1.0),
     "offset": Bound(-100.0, 100.0, unit="m"),
     "redraws": Bound(1.0, float(MAX_REDRAWS)),
+    "obstacle_speed": Bound(0.0, 100.0, unit="m/s"),
 }
 
 MAX_GRID_VALUES = 100  # values of one --grid key

@@ -20,7 +20,8 @@ import pandas as pd
 
 from mmbench.bench import interrupts
 from mmbench.bench.errors import BenchError
-from mmbench.bench.plant import Plant, PlantStep
+from mmbench.bench.plant import PlantStep
+from mmbench.bench.plant_mismatch import make_plant
 from mmbench.bench.results import rows, traces
 from mmbench.bench.results.runs_file import STATUSES, run_id
 from mmbench.bench.scenario import Scenario, initial_state, scenario_for_robot
@@ -195,7 +196,7 @@ def _reset(method: Method, robot: Robot, task: Task, s0: np.ndarray,
 def _steps(seed: int, method: Method, sc: Scenario, robot: Robot, rec: _Record,
            limit: interrupts.TimeLimit) -> _End:  # fmt: skip
     """Step the method and the plant to the end of the scenario, or to how it ended."""
-    plant = Plant(robot.limits)
+    plant = make_plant(robot.limits, sc.plant, seed)  # `Plant` itself without [plant]
     ref, n, dt, nu, ns = sc.reference, sc.steps, sc.dt, robot.nu, robot.n_state
     bound = sc.success.diverge_error_m
     noise = sc.noise

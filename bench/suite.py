@@ -125,15 +125,15 @@ def run_suite(
 
 def note_inert_seeds(scenarios: list[Scenario], seeds: tuple[int, ...]) -> None:
     """One line on stderr naming the scenarios for which several seeds change nothing: the
-    seed only draws the measurement noise, and they have none."""
-    still = [sc.name for sc in scenarios if not sc.noise.active]
+    seed only draws the measurement noise and the plant's slip, and they have neither."""
+    still = [sc.name for sc in scenarios if not sc.noise.active and not sc.plant.slip_std > 0]
     if len(seeds) < 2 or not still:
         return
     more = f" and {len(still) - 5} more" if len(still) > 5 else ""
     names = ", ".join(repr(n) for n in still[:5]) + more
-    print(f"bench: note: the {len(seeds)} seeds change nothing for {names} (no [noise]; no "
-          "shipped method uses the seed): their runs are repeats, only the timings differ",
-          file=sys.stderr)  # fmt: skip
+    print(f"bench: note: the {len(seeds)} seeds change nothing for {names} (no [noise] or "
+          "slip; no shipped method uses the seed): their runs are repeats, only the timings "
+          "differ", file=sys.stderr)  # fmt: skip
 
 
 def outcome_text(df: pd.DataFrame, out_dir: Path, *, skipped: int = 0) -> str:

@@ -15,7 +15,10 @@ Pinocchio model's tangent space (planar base: body-frame [vx, vy, wz], then the 
   frame added at each obstacle's centre (a copy of the model, not the shared one), with
   d_min = R_o + R_E: a control-barrier inequality on h = |p - c|^2 - d_min^2,
   dh/dt >= -gain h / (1 + |h|).  Pink has no tie-break: on an obstacle dead on the path the
-  end-effector can stall in front of it, and that is recorded, not patched.
+  end-effector can stall in front of it, and that is recorded, not patched.  A moving
+  obstacle's frame is moved to its centre now at each step; the barrier sees a frame
+  fixed to the world, so it ignores the obstacle's velocity (Pink's barrier has no term
+  for a moving target).
 
 The velocity it returns is mapped to the plant's input u = [vx, wz, arm rates]; with vy
 forced to 0 this mapping loses nothing.
@@ -112,11 +115,15 @@ class PinkIk(Method):
         self.dt = dt = task.dt
         model = pin.Model(robot.model)  # a copy: obstacle frames must not leak out
         frames = []
+        self.obstacle_frames: list[int] = []
         for i, o in enumerate(task.obstacles_at(0.0)):
             name = f"obstacle_{i}"
             placement = pin.SE3(np.eye(3), o.center)
-            model.addFrame(pin.Frame(name, 0, 0, placement, pin.FrameType.OP_FRAME))
+            fid = model.addFrame(pin.Frame(name, 0, 0, placement, pin.FrameType.OP_FRAME))
+            self.obstacle_frames.append(fid)
             frames.append((name, o.detection_radius))
+        self.task = task
+        self.moving = task.moving_obstacles  # then their frames move each step
         self.model = model
         self.data = model.createData()
         self.q = robot.q_pin(state, out=pin.neutral(model))  # own buffer, own pin.Data
@@ -163,6 +170,8 @@ class PinkIk(Method):
     def step(self, obs: Observation) -> Command:
         st = self.settings
         self.robot.q_pin(obs.state, out=self.q)
+        if self.moving:
+            self._move_obstacle_frames(obs.t)
         conf = self.configuration
         conf.update(self.q)
         # the target keeps the frame's current orientation: with orientation cost 0 that
@@ -191,3 +200,9 @@ class PinkIk(Method):
         self.failures.succeeded()
         u = np.minimum(np.maximum(v[self.u_cols], self.u_lo), self.u_hi)
         return Command(u, {"fallback": 0.0, "vy": float(v[self.u_cols[0] + 1])})
+
+    def _move_obstacle_frames(self, t: float) -> None:
+        """Place each obstacle's frame at its centre now, at t [s] (before the update
+        that computes the frames' placements)."""
+        for fid, now in zip(self.obstacle_frames, self.task.obstacles_at(t), strict=True):
+            self.model.frames[fid].placement.translation = now.center

@@ -18,7 +18,8 @@ Priorities, highest first:
    avoidance cannot live in the tracking task's null space; tracking lives in its instead
    and goes on tangentially around the sphere.  A deterministic tie-break (go left of the
    obstacle, seen from above) keeps a minimum tangential speed when the reference points
-   straight at the obstacle.
+   straight at the obstacle.  A moving obstacle is read each step (at the step's time)
+   and the rate is relative to it: its own approach speed n^T v_o is added.
 2. end-effector tracking.
 3. in the remaining null space: posture (arm towards home) and joint-limit avoidance.
 
@@ -130,6 +131,9 @@ class PinvNullspace(Method):
         self.obstacles = [(o.center, o.detection_radius + st.margin)
                           for o in task.obstacles_at(0.0)]  # fmt: skip
         self.k_obstacle = min(st.k_obstacle, 0.5 / task.dt)
+        self.task = task
+        self.obstacle_v: list[Array] | None = None  # velocities, when an obstacle moves
+        self.moving = task.moving_obstacles
         lim = robot.limits
         self.pull = PostureLimitPull(
             robot.home, lim.q_lower, lim.q_upper, st.k_posture, st.k_limits, st.limit_margin
@@ -149,6 +153,8 @@ class PinvNullspace(Method):
         s = obs.state
         p, J = self.robot.ee_position_jacobian(s)
         xd = self.task_velocity(obs, p)
+        if self.moving:
+            self._observe_obstacles(obs.t)
         near = self._near(p)  # (n, rate) of every obstacle within its influence distance
         # an obstacle's task is active when the motion would approach it faster than its
         # damper allows: first judged on the tracking velocity, then on the command
@@ -180,12 +186,23 @@ class PinvNullspace(Method):
         """(n, rate) of each obstacle within `influence` of its safety sphere: the unit
         vector from its centre, and the damper's distance rate k (d_s - d)."""
         out = []
-        for c, d_s in self.obstacles:
+        for i, (c, d_s) in enumerate(self.obstacles):
             diff = p - c
             d = float(np.linalg.norm(diff))
             if d < d_s + self.settings.influence and d >= 1e-9:
-                out.append((diff / d, self.k_obstacle * (d_s - d)))
+                n = diff / d
+                rate = self.k_obstacle * (d_s - d)
+                if self.obstacle_v is not None:
+                    rate += float(n @ self.obstacle_v[i])  # relative to the moving obstacle
+                out.append((n, rate))
         return out
+
+    def _observe_obstacles(self, t: float) -> None:
+        """The obstacles as they are now, at t [s]: centres and velocities."""
+        now = self.task.obstacles_at(t)
+        margin = self.settings.margin
+        self.obstacles = [(o.center, o.detection_radius + margin) for o in now]
+        self.obstacle_v = [o.velocity for o in now]
 
     def _tie_break(self, xd: Array, normals: list[Array]) -> Array:
         """A minimum tangential speed round each active obstacle (go left of it, seen

@@ -33,6 +33,12 @@ of accumulating into the safety margin.  Outside the safety sphere the corrected
 capped at 0 (hold the distance): u = 0 then meets every row, so the QP (whose tracking is
 soft) is feasible whenever the end-effector is outside all safety spheres.
 
+A moving obstacle (centre c(t), velocity v_o, read at the step's time: never ahead) is
+read every step, and its damper is on the distance rate relative to it,
+n^T (J u - v_o) >= the bound above: the feed-forward n^T v_o is added to the row's bound
+(after the cap, so the end-effector backs off an obstacle that comes at it) and to the
+observer's prediction.  A standing obstacle has v_o = 0: the rows are as before.
+
 Tie-break: when the reference drives the end-effector straight at an obstacle, the
 projection onto the damper half-space has no tangential component and the end-effector
 would stop in front of it.  Inside the influence distance, while approaching, the task
@@ -160,6 +166,9 @@ class QpIk(Method):
         self.d_i = self.d_s + st.influence
         self.k_damper = min(st.xi / st.influence, 0.5 / dt)
         self.d_pred = np.full(m, np.nan)  # last step's linear prediction of each distance
+        self.task = task
+        self.moving = task.moving_obstacles  # then read the obstacles each step
+        self.v_obs = np.zeros((m, 3))
         self.pred_k = -2  # the step that made d_pred
 
         lim = robot.limits
@@ -236,6 +245,8 @@ class QpIk(Method):
         xd += ff
 
         A, lo = self.A, self.l
+        if self.moving:
+            self._observe_obstacles(obs.t)
         # the observer needs last step's prediction, made from the previous state
         correct = st.correct_linearisation and obs.k == self.pred_k + 1
         for o in range(self.m):
@@ -256,9 +267,13 @@ class QpIk(Method):
                     # outside the safety sphere never demand more than holding still: u = 0
                     # then stays feasible, so the QP can only be infeasible from inside one
                     bound = min(bound, 0.0)
+            self.d_pred[o] = d  # completed with dt * row @ u after the solve
+            if self.moving:
+                ff = n @ self.v_obs[o]  # the obstacle's own approach speed
+                bound += ff
+                self.d_pred[o] -= dt * ff
             lo[r] = bound
             self.active[o] = True
-            self.d_pred[o] = d  # completed with dt * row @ u after the solve
             xn = n @ xd
             if st.v_tie > 0.0 and xn < 0.0:
                 xt = xd - xn * n
@@ -279,6 +294,12 @@ class QpIk(Method):
         if st.w_posture > 0.0:
             self._pull.rate(q, out=self._q_lin_arm)  # q_lin = -w_posture qdot_2
         return p
+
+    def _observe_obstacles(self, t: float) -> None:
+        """The moving obstacles' centres and velocities now, at t [s]."""
+        for o, now in enumerate(self.task.obstacles_at(t)):
+            self.centers[o] = now.center
+            self.v_obs[o] = now.velocity
 
     # --- solving -------------------------------------------------------------------
     def solve(self) -> tuple[Array | None, float, float]:

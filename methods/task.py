@@ -2,12 +2,17 @@
 
 The harness builds a `Task` from its scenario (the control period, the number of steps,
 the reference, the obstacles over time, the seed) and hands it to `Method.reset`.  A
-method never sees the scenario file, its success thresholds or the plant.
+method never sees the scenario file, its success thresholds or the plant (nor its
+`[plant]` mismatch table).
+
+Obstacles may move (`TaskObstacle.velocity` or `.path`).  A method reads them as they are
+now, `obstacles_at(obs.t)`, each step: their position and velocity at the step's time.
+Reading a later time is prediction, which only a method given a prediction setting does.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -17,7 +22,15 @@ from mmbench.methods.failures import FailureCounter
 
 Array = npt.NDArray[np.float64]
 
-__all__ = ["Array", "FailureCounter", "ObstacleState", "ReferenceLike", "Task", "TaskObstacle"]
+__all__ = [
+    "Array",
+    "FailureCounter",
+    "ObstacleState",
+    "ReferenceLike",
+    "Task",
+    "TaskObstacle",
+    "obstacle_motion",
+]
 
 
 class ReferenceLike(Protocol):
@@ -38,11 +51,43 @@ class ObstacleState:
         radius: R_o [m].
         detection_radius: R_d = R_o + R_E [m]; inside it the end-effector's own sphere
             (radius R_E) touches the obstacle.
+        velocity: Velocity of the centre [m/s], world frame, shape (3,); zeros for a
+            standing obstacle.
     """
 
     center: Array
     radius: float
     detection_radius: float
+    velocity: Array = field(default_factory=lambda: np.zeros(3))
+
+
+Path4 = tuple[tuple[float, float, float, float], ...]
+
+
+def obstacle_motion(
+    center: tuple[float, float, float],
+    velocity: tuple[float, float, float] | None,
+    path: Path4 | None,
+    t: npt.ArrayLike,
+) -> tuple[Array, Array]:
+    """Centre [m] and its velocity [m/s] at times t [s] (shape (3,) for a scalar t, (n, 3)
+    for n times) of an obstacle that starts at `center` and moves at constant `velocity`,
+    or along `path`, timed waypoints (t_i, x_i, y_i, z_i) with t_i increasing: linear
+    between them, the first point held before t_0 and the last after the end."""
+    ts = np.asarray(t, dtype=float)
+    if path is not None:
+        P = np.asarray(path, dtype=float)
+        tk = P[:, 0]
+        pos = np.stack([np.interp(ts, tk, P[:, 1 + i]) for i in range(3)], axis=-1)
+        # the segment each t lies on (right-continuous at a waypoint); none outside the path
+        seg = np.clip(np.searchsorted(tk, ts, side="right") - 1, 0, len(tk) - 2)
+        slope = np.diff(P[:, 1:], axis=0) / np.diff(tk)[:, None]
+        inside = (ts >= tk[0]) & (ts < tk[-1])
+        vel = np.where(inside[..., None], slope[seg], 0.0)
+        return pos, vel
+    c = np.asarray(center, dtype=float)
+    v = np.zeros(3) if velocity is None else np.asarray(velocity, dtype=float)
+    return c + ts[..., None] * v, np.broadcast_to(v, ts.shape + (3,)).copy()
 
 
 @dataclass(frozen=True)
@@ -53,16 +98,27 @@ class TaskObstacle:
         center: Centre at t = 0 [m], world frame.
         radius: R_o [m].
         detection_radius: R_d = R_o + R_E [m].
+        velocity: Constant velocity of the centre [m/s] (None: see `path`, else standing).
+        path: Timed waypoints (t [s], x, y, z [m]) the centre follows (`obstacle_motion`).
     """
 
     center: tuple[float, float, float]
     radius: float
     detection_radius: float
+    velocity: tuple[float, float, float] | None = None
+    path: Path4 | None = None
+
+    @property
+    def moving(self) -> bool:
+        return self.path is not None or (self.velocity is not None and any(self.velocity))
 
     def at(self, t: float) -> ObstacleState:
-        """The obstacle as it is at time t [s]."""
-        return ObstacleState(np.asarray(self.center, dtype=float), self.radius,
-                             self.detection_radius)  # fmt: skip
+        """The obstacle as it is at time t [s]: its centre and velocity then."""
+        if not self.moving:
+            return ObstacleState(np.asarray(self.center, dtype=float), self.radius,
+                                 self.detection_radius)  # fmt: skip
+        c, v = obstacle_motion(self.center, self.velocity, self.path, t)
+        return ObstacleState(c, self.radius, self.detection_radius, v)
 
 
 @dataclass(frozen=True)
@@ -85,6 +141,11 @@ class Task:
     ee_radius: float = 0.1
     seed: int = 0
 
+    @property
+    def moving_obstacles(self) -> bool:
+        """Whether any obstacle moves: a method then reads them at every step."""
+        return any(o.moving for o in self.obstacles)
+
     def obstacles_at(self, t: float) -> tuple[ObstacleState, ...]:
         """Every obstacle as it is at time t [s]."""
         return tuple(o.at(t) for o in self.obstacles)
@@ -94,3 +155,8 @@ class Task:
         now = self.obstacles_at(t)
         centers = np.array([o.center for o in now], dtype=float).reshape(len(now), 3)
         return centers, np.array([o.detection_radius for o in now], dtype=float)
+
+    def obstacle_velocities(self, t: float) -> Array:
+        """Velocities (m, 3) [m/s] of the obstacle centres at t (zeros for standing ones)."""
+        now = self.obstacles_at(t)
+        return np.array([o.velocity for o in now], dtype=float).reshape(len(now), 3)

@@ -4,7 +4,9 @@ scenario file (which may have changed or gone since).
 
 `to_doc(sc)` writes it, `from_doc(text)` turns it back into an equal `Scenario`.
 A row written before the column existed has it empty: the report then draws no obstacles
-and says so, and no scenario file is read in its place.
+and says so, and no scenario file is read in its place.  An obstacle's `velocity` or
+`path` and the `[plant]` table appear only when given (so the doc of a scenario without
+them is what it was before they existed).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from functools import cache
 from typing import Any
 
 from mmbench.bench.errors import ResultsError
+from mmbench.bench.plant_mismatch import PlantMismatch
 from mmbench.bench.scenario import (
     Initial,
     Noise,
@@ -38,13 +41,17 @@ def to_doc(sc: Scenario) -> str:
         "duration": sc.duration,
         "dt": sc.dt,
         "trajectory": {"kind": kind, "timing": ref.timing, **dataclasses.asdict(ref.path)},
-        "obstacles": [dataclasses.asdict(o) for o in sc.obstacles],
+        "obstacles": [
+            {k: v for k, v in dataclasses.asdict(o).items() if v is not None} for o in sc.obstacles
+        ],
         "safety": {"ee_radius": sc.ee_radius},
         "success": dataclasses.asdict(sc.success),
         "noise": dataclasses.asdict(sc.noise),
     }
     if sc.initial is not None:
         doc["initial"] = dataclasses.asdict(sc.initial)
+    if not sc.plant.exact:
+        doc["plant"] = dataclasses.asdict(sc.plant)
     return json.dumps(doc, separators=(",", ":"))
 
 
@@ -74,6 +81,7 @@ def from_doc(text: str, source: str = "", sha256: str = "") -> Scenario:
             initial=_make(Initial, doc["initial"]) if "initial" in doc else None,
             success=_make(Success, doc["success"]),
             noise=_make(Noise, doc["noise"]),
+            plant=_make(PlantMismatch, doc.get("plant", {})),
             source=source,
             sha256=sha256,
         )

@@ -19,7 +19,7 @@ The only module that knows the trace columns:
     saturated                   the plant saturated this step's command
     step_time_us                wall time of method.step [us] (NaN in row 0)
     info_<key>                  a method's per-step info scalars (NaN where it gave none)
-    obstacle_distance_m         min over obstacles of |p_EE - c| - R_o [m] (NaN without)
+    obstacle_distance_m         min over obstacles of |p_EE - c(t)| - R_o [m] (NaN without)
 """
 
 from __future__ import annotations
@@ -75,13 +75,23 @@ def info_column(key: str) -> str:
     return f"{INFO_PREFIX}{key}"
 
 
-def obstacle_distances(ee: Array, scenario: Scenario) -> Array:
-    """Per row of `ee` (n, 3) [m], min over obstacles of |p_EE - c| - R_o [m]; all NaN
+def obstacle_distances(ee: Array, scenario: Scenario, t: Array | None = None) -> Array:
+    """Per row of `ee` (n, 3) [m], min over obstacles of |p_EE - c(t)| - R_o [m], a moving
+    obstacle's centre taken at the row's time t [s] (n,) (needed when one moves); all NaN
     without obstacles."""
     if not scenario.obstacles:
         return np.full(len(ee), np.nan)
-    d = [np.linalg.norm(ee - np.asarray(o.center), axis=1) - o.radius for o in scenario.obstacles]
+    d = [np.linalg.norm(ee - _centres(o, t), axis=1) - o.radius for o in scenario.obstacles]
     return np.min(np.vstack(d), axis=0)
+
+
+def _centres(o: Any, t: Array | None) -> Array:
+    """An obstacle's centre [m]: (3,) standing, (n, 3) at the times t of a moving one."""
+    if not o.moving:
+        return np.asarray(o.center)
+    if t is None:
+        raise ValueError("a moving obstacle's distances need the rows' times")
+    return o.positions(t)
 
 
 def build_trace(robot: Robot, sc: Scenario, S: Array, P: Array, U: Array, UA: Array,
@@ -113,7 +123,7 @@ def build_trace(robot: Robot, sc: Scenario, S: Array, P: Array, U: Array, UA: Ar
     trace = pd.DataFrame(cols)
     for key in sorted({key for info in infos for key in info}):
         trace[info_column(key)] = [info.get(key, np.nan) for info in infos]
-    trace[OBSTACLE_DISTANCE] = obstacle_distances(trace[list(EE)].to_numpy(), sc)
+    trace[OBSTACLE_DISTANCE] = obstacle_distances(trace[list(EE)].to_numpy(), sc, t)
     return trace
 
 

@@ -43,6 +43,8 @@ class LmNet(Method):
                                    st.exact_base)  # fmt: skip
         # the obstacles in the world frame, as plain floats
         self.obstacles = spheres(task.obstacles_at(0.0), st.beta, self.paper)
+        self.task = task
+        self.moving = task.moving_obstacles  # then read them each step, where they are now
         self.rule = LmRule(self.net, st, self.reach, self.reach.max_move(g.l2, g.l3), task.dt,
                            len(self.obstacles))  # fmt: skip
         self.grid = ReferenceGrid(task)  # the reference at every step time, read once
@@ -63,6 +65,8 @@ class LmNet(Method):
         st = self.settings
         s = obs.state
         r = tuple(self.grid.ahead(obs).tolist())  # plain floats for the scalar code
+        if self.moving:
+            self.obstacles = spheres(self.task.obstacles_at(obs.t), st.beta, self.paper)
         q_meas = network_inputs(s, self.geometry.d)
         n_anchor = self.reanchored
         q_in = q_meas if st.net_input == "measured" else self._anchored(q_meas)

@@ -56,6 +56,8 @@ class Nmpc(Method):
         self._p = self._nlp.arg["p"]
         for idx, (c, r_d) in zip(ocp.ip_obs, self._obstacles, strict=True):
             self._p[idx] = [*c, r_d]
+        self._task = task
+        self._moving = task.moving_obstacles  # then the parameters follow them each step
         self._i_ref = slice(self.nx, self.nx + 3 * self.N)
         self._i_uprev = slice(self.nx + 3 * self.N, self.nx + 3 * self.N + self.nu)
         self._t_nodes = ocp.tau[1:].copy()
@@ -171,6 +173,8 @@ class Nmpc(Method):
     def _set_params(self, s0: Array, ref: ReferenceLike, t: float, first: bool) -> None:
         p = self._p
         p[: self.nx] = s0
+        if self._moving:
+            self._observe_obstacles(t)
         R = ref.position(t + self._t_nodes)
         if self._obstacles and self.settings.project_reference:
             R = project_reference(R, self._obstacles, self.settings.tie_break)
@@ -178,6 +182,13 @@ class Nmpc(Method):
         p[self._i_ref] = R.ravel()
         p[self._i_uprev] = self._u_last
         p[self.ocp.ip_rate0] = 0.0 if first else 1.0
+
+    def _observe_obstacles(self, t: float) -> None:
+        """The obstacles now, at t [s], as the OCP's parameters: every node of the
+        horizon sees them where they are now (no prediction of their motion)."""
+        self._obstacles = [(o.center, o.detection_radius) for o in self._task.obstacles_at(t)]
+        for idx, (c, r_d) in zip(self.ocp.ip_obs, self._obstacles, strict=True):
+            self._p[idx] = [*c, r_d]
 
     def _solve(self, x0: Array, lam_x0: Array, lam_g0: Array) -> dict[str, Any]:
         arg = self._nlp.arg
