@@ -33,6 +33,9 @@ along = { uniform = [0.25, 0.85] }   # centre's point on the line, fraction from
 offset = { uniform = [-0.15, 0.15] } # [m] horizontal, left of the direction of motion
 height = { uniform = [-0.05, 0.05] } # [m] above that point
 radius = { uniform = [0.1, 0.2] }    # R_o [m]
+speed = { uniform = [0.1, 0.3] }     # optional [m/s]: the sphere moves, and is at the
+course = { choice = [1.5708, -1.5708] }  # point above when the reference passes it;
+                                     # course [rad] from the line's direction, + = left
 [draw.noise]                     # optional: the scenario's [noise] (absent keys: 0)
 joints = { choice = [0.0005, 0.001, 0.002] }
 ```
@@ -82,10 +85,12 @@ DRAW_TABLES: dict[str, dict[str, str]] = {
         "offset": "offset",
         "height": "offset",
         "radius": "radius",
+        "speed": "obstacle_speed",
+        "course": "angle",
     },
     "noise": {"base_xy_m": "noise", "heading_rad": "noise", "joints": "noise"},
 }
-_OPTIONAL_KEYS = {"noise": set(DRAW_TABLES["noise"])}
+_OPTIONAL_KEYS = {"noise": set(DRAW_TABLES["noise"]), "obstacles": {"speed", "course"}}
 _INTEGER_KEYS = {("obstacles", "count")}
 _DIST_KINDS = ("uniform", "int", "choice")
 
@@ -201,6 +206,8 @@ def _draws(c: Checker, raw: object) -> dict[str, dict[str, Dist]]:
             for k, b in keys.items()
             if k in t
         }
+        if table == "obstacles" and "course" in t and "speed" not in t:
+            raise c.fail("draw.obstacles.course", t["course"], "needs draw.obstacles.speed")
     return out
 
 

@@ -4,8 +4,11 @@ The generator is numpy's `Generator(PCG64(SeedSequence([key, seed])))`, `key` th
 16 bytes of sha256(family name) as an integer (never Python's `hash()`, which differs
 from process to process).  One draw takes the parameters in `family.DRAW_TABLES` order
 (start x, y, z; end x, y, z or heading, length, rise; speed, dt; the obstacle count,
-then along, offset, height, radius of each obstacle; the noise), a fixed value taking
-nothing from the generator.  Every written number is rounded (coordinates and radii to
+then along, offset, height, radius (and speed, course when given) of each obstacle; the
+noise), a fixed value taking nothing from the generator.  A moving obstacle (`speed`) is
+at its drawn point at t = along x duration, when a uniform-speed reference passes that
+point, and moves horizontally at `course` [rad] from the line's direction (+: to the
+left) all the while: the instance's `center` is its position at t = 0, and `velocity`.  Every written number is rounded (coordinates and radii to
 0.1 mm, dt to 0.1 ms, noise to 1e-6), so a last-bit difference of a machine's cos or sin
 cannot change the text.
 
@@ -15,8 +18,9 @@ instance is exactly that text (its `sha256` is the rows' `scenario_sha256`, and
   - the text does not validate (a derived value out of a scenario range);
   - the start or the end height is out of the robot's reach from its home posture
     (`bench.scenario.initial_state` refuses it);
-  - an obstacle's centre is within R_d = R_o + R_E of the start or the end;
-  - two obstacles overlap (centres closer than the sum of their radii).
+  - an obstacle's centre is within R_d = R_o + R_E of the start (at t = 0; the scenario
+    parser refuses it) or the end (at t = duration);
+  - two obstacles overlap at t = 0 (centres closer than the sum of their radii).
 A rejected draw is followed by a whole new draw from the same generator, up to the
 family's `redraws` (default 100) draws in all; then a `ScenarioError` names the family,
 the seed and the last reason.  Accepted instances therefore follow the distributions
@@ -74,12 +78,13 @@ def draw(fam: Family, rng: np.random.Generator) -> dict[str, Any]:
     path_length = math.dist(start, end)
     steps = max(1, math.ceil(path_length / d["motion"]["speed"] / dt - 1e-9))
     out = {"start": start, "end": end, "dt": dt, "duration": _r(steps * dt, 9)}
-    out["obstacles"] = _obstacles(fam, rng, start, end)
+    out["obstacles"] = _obstacles(fam, rng, start, end, out["duration"])
     out["noise"] = {k: _r(v, 6) for k, v in d.get("noise", {}).items()}
     return out
 
 
-def _obstacles(fam: Family, rng: np.random.Generator, start: tuple, end: tuple) -> list:
+def _obstacles(fam: Family, rng: np.random.Generator, start: tuple, end: tuple,
+               duration: float) -> list:  # fmt: skip
     keys = fam.draws.get("obstacles")
     if keys is None:
         return []
@@ -98,7 +103,15 @@ def _obstacles(fam: Family, rng: np.random.Generator, start: tuple, end: tuple) 
             keys[k].draw(rng) for k in ("along", "offset", "height", "radius")
         )
         c = p0 + along * (p1 - p0) + offset * left + np.array([0.0, 0.0, height])
-        out.append((tuple(_r(x) for x in c), _r(radius)))
+        velocity = None
+        if "speed" in keys:
+            speed = keys["speed"].draw(rng)
+            course = keys["course"].draw(rng) if "course" in keys else math.pi / 2
+            forward = np.cross(left, [0.0, 0.0, 1.0])  # the line's horizontal direction
+            v = speed * (math.cos(course) * forward + math.sin(course) * left)
+            velocity = tuple(_r(x, 5) for x in v)
+            c = c - along * duration * np.array(velocity)  # where it is at t = 0
+        out.append((tuple(_r(x) for x in c), _r(radius), velocity))
     return out
 
 
@@ -128,8 +141,10 @@ def instance_text(fam: Family, seed: int, attempt: int, d: dict[str, Any]) -> st
         f"end = {_vec(d['end'])}",
         f"timing = {q(fam.timing)}",
     ]
-    for center, radius in d["obstacles"]:
+    for center, radius, velocity in d["obstacles"]:
         lines += ["", "[[obstacles]]", f"center = {_vec(center)}", f"radius = {_num(radius)}"]
+        if velocity is not None:
+            lines.append(f"velocity = {_vec(velocity)}")
     tables = {**fam.template, "noise": d["noise"]}
     for table in ("safety", "success", "noise"):
         if tables.get(table):
@@ -152,11 +167,11 @@ def rejection(sc: Scenario, robot: Any) -> str | None:
         initial_state(reverse, robot)
     except ScenarioError as exc:
         return f"end: {exc.allowed.replace('start height', 'end height')}"
-    ends = {"start": np.array(path.start), "end": np.array(path.end)}
+    ends = {"start": (np.array(path.start), 0.0), "end": (np.array(path.end), sc.duration)}
     for i, o in enumerate(sc.obstacles):
         c = np.array(o.center)
-        for which, p in ends.items():
-            if np.linalg.norm(c - p) <= sc.detection_radius(o):
+        for which, (p, t) in ends.items():
+            if np.linalg.norm(o.positions(t) - p) <= sc.detection_radius(o):
                 return f"obstacles[{i}] is within R_d = R_o + R_E of the {which}"
         for j, other in enumerate(sc.obstacles[:i]):
             if np.linalg.norm(c - np.array(other.center)) < o.radius + other.radius:

@@ -91,14 +91,42 @@ def save(fig: Figure, path: Path) -> Path:
     return path
 
 
-def _draw_obstacles_xy(ax: Axes, scenario: Scenario | None) -> None:
+def _closest_centre(o: object, runs: list[RunTrace] | None) -> tuple[np.ndarray, list]:
+    """Where a moving obstacle's centre [m] is at the first drawn run's closest approach
+    (its start without one), and each run's (label, centre) at its own."""
+    at: list[tuple[str, np.ndarray]] = []
+    for r in runs or []:
+        if r.trace is None or len(r.trace) < 2:
+            continue
+        t = r.trace[traces.TIME].to_numpy()
+        c = o.positions(t)  # type: ignore[attr-defined]
+        k = int(np.argmin(np.linalg.norm(r.trace[list(traces.EE)].to_numpy() - c, axis=1)))
+        at.append((r.label, c[k]))
+    return (at[0][1] if at else np.asarray(o.center)), at  # type: ignore[attr-defined]
+
+
+def _draw_obstacles_xy(ax: Axes, scenario: Scenario | None, runs: list[RunTrace] | None = None,
+                       st: dict[str, Style] | None = None) -> None:  # fmt: skip
+    """The obstacles; a moving one as its swept track, drawn at its position at the
+    closest approach of the first run (of each other run: an x in the run's colour)."""
     if scenario is None:
         return
+    tracked = False
     for i, o in enumerate(scenario.obstacles):
         first = i == 0
-        ax.add_patch(Circle(o.center[:2], o.radius, color="0.55", alpha=0.45, lw=0,
+        centre = np.asarray(o.center)
+        if o.moving:
+            track = o.positions(np.linspace(0.0, scenario.duration, 200))
+            ax.plot(track[:, 0], track[:, 1], color="0.4", ls="-.", lw=1,
+                    label=None if tracked else "obstacle's track (drawn at closest approach)")  # fmt: skip
+            tracked = True
+            centre, at = _closest_centre(o, runs)
+            for label, c in at[1:]:
+                colour = st[label].colour if st and label in st else "0.3"
+                ax.plot(c[0], c[1], "x", color=colour, ms=6)
+        ax.add_patch(Circle(centre[:2], o.radius, color="0.55", alpha=0.45, lw=0,
                             label="obstacle $R_o$" if first else None))  # fmt: skip
-        ax.add_patch(Circle(o.center[:2], scenario.detection_radius(o), fill=False, ls="--",
+        ax.add_patch(Circle(centre[:2], scenario.detection_radius(o), fill=False, ls="--",
                             color="0.3", lw=1, label="detection $R_d = R_o + R_E$" if first else None))  # fmt: skip
 
 
@@ -165,12 +193,20 @@ def _obstacle_inset(
     """A zoom on the obstacles when they are small against the whole path."""
     if scenario is None or not scenario.obstacles:
         return
+    centres = [_closest_centre(o, runs)[0][:2] if o.moving else np.asarray(o.center[:2])
+               for o in scenario.obstacles]  # fmt: skip
     lo = np.min(
-        [np.asarray(o.center[:2]) - scenario.detection_radius(o) for o in scenario.obstacles],
+        [
+            c - scenario.detection_radius(o)
+            for c, o in zip(centres, scenario.obstacles, strict=True)
+        ],
         axis=0,
     )
     hi = np.max(
-        [np.asarray(o.center[:2]) + scenario.detection_radius(o) for o in scenario.obstacles],
+        [
+            c + scenario.detection_radius(o)
+            for c, o in zip(centres, scenario.obstacles, strict=True)
+        ],
         axis=0,
     )
     pad = 0.3 * float(np.max(hi - lo))
@@ -181,7 +217,7 @@ def _obstacle_inset(
         return  # the obstacles fill the plot already
     inset = ax.inset_axes((0.58, 0.03, 0.4, 0.4))
     _draw_paths_xy(inset, runs, st, False)
-    _draw_obstacles_xy(inset, scenario)
+    _draw_obstacles_xy(inset, scenario, runs, st)
     half = 0.5 * float(np.max(hi - lo))
     mid = 0.5 * (lo + hi)
     inset.set_xlim(mid[0] - half, mid[0] + half)
@@ -195,7 +231,7 @@ def _obstacle_inset(
 def xy_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style], scenario: Scenario | None,
               legend_methods: bool = False) -> None:  # fmt: skip
     _draw_paths_xy(ax, runs, st, legend_methods)
-    _draw_obstacles_xy(ax, scenario)
+    _draw_obstacles_xy(ax, scenario, runs, st)
     _no_geometry_note(ax, scenario)
     ax.set_aspect("equal", adjustable="datalim")
     _obstacle_inset(ax, runs, st, scenario)

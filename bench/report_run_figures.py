@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from mmbench.bench.report_figures import RunTrace, Style, save, xy_panel
+from mmbench.bench.report_figures import RunTrace, Style, _closest_centre, save, xy_panel
 from mmbench.bench.results import traces
 from mmbench.bench.scenario import Scenario
 
@@ -100,7 +100,7 @@ def run_3d_figure(r: RunTrace, scenario: Scenario | None, path: Path) -> Path:
     if scenario is not None:
         u, v = np.mgrid[0 : 2 * np.pi : 24j, 0 : np.pi : 12j]
         for i, o in enumerate(scenario.obstacles):
-            cx, cy, cz = o.center
+            cx, cy, cz = _closest_centre(o, [r])[0] if o.moving else o.center  # at closest approach
             for rad, kw in ((o.radius, {"color": "0.45", "alpha": 0.5}),
                             (scenario.detection_radius(o), {"color": "0.6", "alpha": 0.12})):  # fmt: skip
                 ax.plot_surface(cx + rad * np.cos(u) * np.sin(v), cy + rad * np.sin(u) * np.sin(v),

@@ -225,7 +225,9 @@ def _obstacle(c: Checker, o: dict, key: str) -> Obstacle:
         path[0][1:] if path is not None else c.vector(o["center"], f"{key}.center", B["coordinate"])
     )
     radius = c.number(o["radius"], f"{key}.radius", B["radius"])
-    velocity = c.vector(o["velocity"], f"{key}.velocity", B["velocity"]) if "velocity" in o else None
+    velocity = (
+        c.vector(o["velocity"], f"{key}.velocity", B["velocity"]) if "velocity" in o else None
+    )
     return Obstacle(center, radius, velocity, path)  # type: ignore[arg-type]
 
 
