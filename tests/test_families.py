@@ -25,7 +25,7 @@ from mmbench.bench.scenario import initial_state, parse_scenario, scenario_names
 from mmbench.robots.model import load_robot
 
 ROOT = Path(__file__).resolve().parent.parent
-SHIPPED = ("lines", "noisy_lines", "obstacle_field", "tiago_lines")
+SHIPPED = ("crossing_obstacles", "lines", "noisy_lines", "obstacle_field", "tiago_lines")
 # timing and provenance: the only columns two runs of one instance may differ in (and
 # the file it was read from)
 NOT_COMPARED = {"step_time_median_us", "step_time_p95_us", "step_time_max_us",
@@ -102,15 +102,15 @@ def test_every_shipped_family_expands_to_valid_cheap_scenarios(name):
         initial_state(sc, robot)  # reachable
         path = sc.reference.path
         for i, o in enumerate(sc.obstacles):
-            for p in (path.start, path.end):
-                assert np.linalg.norm(np.subtract(o.center, p)) > sc.detection_radius(o)
+            for p, t in ((path.start, 0.0), (path.end, sc.duration)):  # a moving one: then
+                assert np.linalg.norm(o.positions(t) - p) > sc.detection_radius(o)
             for other in sc.obstacles[:i]:
                 assert (
                     np.linalg.norm(np.subtract(o.center, other.center)) >= o.radius + other.radius
                 )
         if "obstacles" in fam.draws:
-            lo, hi = fam.draws["obstacles"]["count"].values
-            assert lo <= len(sc.obstacles) <= hi
+            count = fam.draws["obstacles"]["count"].values  # (n,) fixed, (lo, hi) drawn
+            assert count[0] <= len(sc.obstacles) <= count[-1]
         assert sc.noise.active == ("noise" in fam.draws)
 
 
@@ -157,7 +157,8 @@ radius = 0.15
         ("0.9", "\n[draw.obstacles]\ncount = 2\nalong = 0.5\noffset = 0.0\nheight = 0.0\n"
          "radius = 0.1\n", r"obstacles\[1\] overlaps obstacles\[0\]"),
         ("0.9", "\n[draw.obstacles]\ncount = 1\nalong = 0.0\noffset = 0.0\nheight = 0.0\n"
-         "radius = 0.1\n", r"obstacles\[0\] is within R_d = R_o \+ R_E of the start"),
+         "radius = 0.1\n", r"obstacles\[0\]\.center = .*starts inside the safety sphere of the "
+         r"trajectory's start"),
     ],
 )  # fmt: skip
 def test_a_family_that_never_draws_a_valid_instance_is_a_clear_error(tmp_path, z, extra, reason):
@@ -281,7 +282,7 @@ def test_names_are_resolved_with_families_in_the_message(capsys):
     from mmbench.bench.cases import resolve_cases
 
     with pytest.raises(UsageError, match=r"unknown scenario 'nope' \(scenarios: .*; families: "
-                                         r"lines, noisy_lines, obstacle_field, tiago_lines;"):  # fmt: skip
+                                         r"crossing_obstacles, lines, noisy_lines, obstacle_field, tiago_lines;"):  # fmt: skip
         resolve_cases("nope", (0,))
     assert main(["scenario", "line"]) == 2
     assert "'line' is a scenario, not a family" in capsys.readouterr().err

@@ -77,7 +77,8 @@ OBSTACLE_CASES = [
 @pytest.mark.parametrize(("name", "i", "bearing"), OBSTACLE_CASES)
 def test_the_obstacle_task_has_priority_over_a_task_pushing_in(name, i, bearing):
     """Inside R_d the end-effector moves out at k_obstacle (d_s - d), d_s = R_d + margin, even when
-    the tracking task pushes straight in; with a wrong sign it would move in."""
+    the tracking task pushes straight in; with a wrong sign it would move in.  Relative to a
+    moving obstacle: the obstacle's own approach speed n^T v_o is added."""
     sc = load_scenario(name)
     robot = load_robot(sc.robot)
     o = sc.obstacles[i]
@@ -96,6 +97,7 @@ def test_the_obstacle_task_has_priority_over_a_task_pushing_in(name, i, bearing)
     d = float(np.linalg.norm(p - c))
     rate = min(st.k_obstacle, 0.5 / sc.dt) * (r_d + st.margin - d)  # the damper at d_s
     assert rate > 0.01
+    rate += n @ sc.task().obstacles_at(0.0)[i].velocity  # 0 for a standing obstacle
     assert n @ (J @ u) == pytest.approx(rate, rel=1e-6)  # exactly the required rate out
 
 
