@@ -132,8 +132,7 @@ class PinvNullspace(Method):
                           for o in task.obstacles_at(0.0)]  # fmt: skip
         self.k_obstacle = min(st.k_obstacle, 0.5 / task.dt)
         self.task = task
-        self.obstacle_v: list[Array] | None = None  # velocities, when an obstacle moves
-        self.moving = task.moving_obstacles
+        self.moving = task.moving_obstacles  # then read the obstacles each step
         lim = robot.limits
         self.pull = PostureLimitPull(
             robot.home, lim.q_lower, lim.q_upper, st.k_posture, st.k_limits, st.limit_margin
@@ -153,9 +152,8 @@ class PinvNullspace(Method):
         s = obs.state
         p, J = self.robot.ee_position_jacobian(s)
         xd = self.task_velocity(obs, p)
-        if self.moving:
-            self._observe_obstacles(obs.t)
-        near = self._near(p)  # (n, rate) of every obstacle within its influence distance
+        # (n, rate) of every obstacle within its influence distance
+        near = self._near_moving(p, obs.t) if self.moving else self._near(p)
         # an obstacle's task is active when the motion would approach it faster than its
         # damper allows: first judged on the tracking velocity, then on the command
         active = [i for i, (n, rate) in enumerate(near) if n @ xd < rate]
@@ -186,23 +184,25 @@ class PinvNullspace(Method):
         """(n, rate) of each obstacle within `influence` of its safety sphere: the unit
         vector from its centre, and the damper's distance rate k (d_s - d)."""
         out = []
-        for i, (c, d_s) in enumerate(self.obstacles):
+        for c, d_s in self.obstacles:
             diff = p - c
             d = float(np.linalg.norm(diff))
             if d < d_s + self.settings.influence and d >= 1e-9:
-                n = diff / d
-                rate = self.k_obstacle * (d_s - d)
-                if self.obstacle_v is not None:
-                    rate += float(n @ self.obstacle_v[i])  # relative to the moving obstacle
-                out.append((n, rate))
+                out.append((diff / d, self.k_obstacle * (d_s - d)))
         return out
 
-    def _observe_obstacles(self, t: float) -> None:
-        """The obstacles as they are now, at t [s]: centres and velocities."""
-        now = self.task.obstacles_at(t)
-        margin = self.settings.margin
-        self.obstacles = [(o.center, o.detection_radius + margin) for o in now]
-        self.obstacle_v = [o.velocity for o in now]
+    def _near_moving(self, p: Array, t: float) -> list[tuple[Array, float]]:
+        """`_near` with the obstacles as they are now, at t [s]: the rate is relative to
+        each obstacle, its own approach speed n^T v_o added."""
+        out = []
+        for o in self.task.obstacles_at(t):
+            d_s = o.detection_radius + self.settings.margin
+            diff = p - o.center
+            d = float(np.linalg.norm(diff))
+            if d < d_s + self.settings.influence and d >= 1e-9:
+                n = diff / d
+                out.append((n, self.k_obstacle * (d_s - d) + float(n @ o.velocity)))
+        return out
 
     def _tie_break(self, xd: Array, normals: list[Array]) -> Array:
         """A minimum tangential speed round each active obstacle (go left of it, seen

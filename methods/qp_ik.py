@@ -267,13 +267,11 @@ class QpIk(Method):
                     # outside the safety sphere never demand more than holding still: u = 0
                     # then stays feasible, so the QP can only be infeasible from inside one
                     bound = min(bound, 0.0)
-            self.d_pred[o] = d  # completed with dt * row @ u after the solve
-            if self.moving:
-                ff = n @ self.v_obs[o]  # the obstacle's own approach speed
-                bound += ff
-                self.d_pred[o] -= dt * ff
             lo[r] = bound
             self.active[o] = True
+            self.d_pred[o] = d  # completed with dt * row @ u after the solve
+            if self.moving:
+                self._relative_to_moving(o, r, n)
             xn = n @ xd
             if st.v_tie > 0.0 and xn < 0.0:
                 xt = xd - xn * n
@@ -294,6 +292,13 @@ class QpIk(Method):
         if st.w_posture > 0.0:
             self._pull.rate(q, out=self._q_lin_arm)  # q_lin = -w_posture qdot_2
         return p
+
+    def _relative_to_moving(self, o: int, r: int, n: Array) -> None:
+        """Obstacle o's row r on the distance rate relative to it: its own approach speed
+        n^T v_o added to the bound and taken from the predicted distance."""
+        ff = float(n @ self.v_obs[o])
+        self.l[r] += ff
+        self.d_pred[o] -= self.dt * ff
 
     def _observe_obstacles(self, t: float) -> None:
         """The moving obstacles' centres and velocities now, at t [s]."""
