@@ -73,7 +73,8 @@ RUNS: tuple[Column, ...] = (
     _c("max_error_m", "float64", "m", "largest |p_EE - p_ref| over the steps", "max error"),
     _c("final_error_m", "float64", "m", "|p_EE - p_ref| after the last step", "final error"),
     _c("min_obstacle_distance_m", "float64", "m",
-       "min over steps and obstacles of |p_EE - c| - R_o (empty without obstacles)",
+       "min over steps and obstacles of |p_EE - c(t)| - R_o, c(t) the centre at the step's "
+       "time (empty without obstacles)",
        "min obstacle distance"),
     _c("step_time_median_us", "float64", "us", "median wall time of method.step, warm-up excluded",
        "step time median"),

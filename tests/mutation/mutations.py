@@ -19,6 +19,8 @@ QP = "tests/test_qp_ik.py"
 LM = "tests/test_lm_net.py"
 NMPC = "tests/test_nmpc.py"
 PINK = "tests/test_pink_ik.py"
+MISMATCH = "tests/test_plant_mismatch.py"
+MOVING = "tests/test_moving_obstacles.py"
 
 
 def baseline(method: str, *scenarios: str) -> tuple[str, ...]:
@@ -426,5 +428,65 @@ MUTATIONS: tuple[Mutation, ...] = (
             *baseline("pink_ik", "obstacle"),
         ),
         "pink_ik's barrier radius is R_o instead of R_o + R_E",
+    ),
+    # --- the [plant] table and moving obstacles ------------------------------------------
+    Mutation(
+        "plant_delay_one_period_short",
+        "bench/plant_mismatch.py",
+        "deque(np.zeros(nu) for _ in range(mismatch.delay_steps))",
+        "deque(np.zeros(nu) for _ in range(mismatch.delay_steps - 1))",
+        (f"{MISMATCH}::test_a_delay_of_two_steps_acts_the_command_two_periods_late",),
+        "a command acts delay_steps - 1 periods late",
+    ),
+    Mutation(
+        "plant_scale_before_saturation",
+        "bench/plant_mismatch.py",
+        "v, omega = u_sat[0] * mm.base_speed_scale, u_sat[1] * mm.yaw_rate_scale",
+        "v, omega = u_act[0] * mm.base_speed_scale, u_act[1] * mm.yaw_rate_scale",
+        (f"{MISMATCH}::test_the_speed_scales_act_on_the_saturated_command",),
+        "the speed scales act on the unsaturated command (the limits are bypassed)",
+    ),
+    Mutation(
+        "plant_slip_forward_not_sideways",
+        "bench/plant_mismatch.py",
+        "pose = twist_arc(pose[0], pose[1], pose[2], v, vy, omega, h)",
+        "pose = twist_arc(pose[0], pose[1], pose[2], v + vy, 0.0, omega, h)",
+        (f"{MISMATCH}::test_slip_is_a_seeded_sideways_velocity_drawn_per_substep",),
+        "the slip acts along the heading instead of sideways",
+    ),
+    Mutation(
+        "moving_clearance_at_the_start_position",
+        "bench/results/traces.py",
+        "    return o.positions(t)\n",
+        "    return o.positions(np.zeros_like(t))\n",
+        (f"{MOVING}::test_the_clearance_metric_uses_the_obstacle_where_it_is_at_each_step",),
+        "the clearance of a moving obstacle is measured to where it was at t = 0",
+    ),
+    Mutation(
+        "qp_moving_obstacle_without_feed_forward",
+        "methods/qp_ik.py",
+        "self.l[r] += ff",
+        "self.l[r] += 0.0 * ff",
+        (f"{MOVING}::test_the_dampers_feed_forward_the_obstacles_velocity",),
+        "qp_ik's damper ignores a moving obstacle's own approach speed",
+    ),
+    Mutation(
+        "pinv_moving_obstacle_without_feed_forward",
+        "methods/pinv_nullspace.py",
+        "self.k_obstacle * (d_s - d) + float(n @ o.velocity)",
+        "self.k_obstacle * (d_s - d) + 0.0 * float(n @ o.velocity)",
+        (
+            f"{MOVING}::test_the_dampers_feed_forward_the_obstacles_velocity",
+            f"{PINV}::test_the_obstacle_task_has_priority_over_a_task_pushing_in",
+        ),
+        "pinv_nullspace's damper ignores a moving obstacle's own approach speed",
+    ),
+    Mutation(
+        "nmpc_obstacles_frozen_at_the_start",
+        "methods/nmpc/method.py",
+        "        if self._moving:\n            self._observe_obstacles(t)\n",
+        "",
+        (f"{MOVING}::test_every_method_reads_a_moving_obstacle_now_and_never_ahead",),
+        "nmpc keeps the obstacles where they were at t = 0",
     ),
 )
