@@ -18,7 +18,8 @@ Priorities, highest first:
    avoidance cannot live in the tracking task's null space; tracking lives in its instead
    and goes on tangentially around the sphere.  A deterministic tie-break (go left of the
    obstacle, seen from above) keeps a minimum tangential speed when the reference points
-   straight at the obstacle.
+   straight at the obstacle.  A moving obstacle is read each step (at the step's time)
+   and the rate is relative to it: its own approach speed n^T v_o is added.
 2. end-effector tracking.
 3. in the remaining null space: posture (arm towards home) and joint-limit avoidance.
 
@@ -134,6 +135,8 @@ class PinvNullspace(Method):
         self.obstacles = [(o.center, o.detection_radius + st.margin)
                           for o in task.obstacles_at(0.0)]  # fmt: skip
         self.k_obstacle = min(st.k_obstacle, 0.5 / task.dt)
+        self.task = task
+        self.moving = task.moving_obstacles  # then read the obstacles each step
         lim = robot.limits
         self.pull = PostureLimitPull(
             robot.home, lim.q_lower, lim.q_upper, st.k_posture, st.k_limits, st.limit_margin
@@ -152,7 +155,8 @@ class PinvNullspace(Method):
         p_ref, ff = self.grid.pair(obs)
         data.eval(s, p_ref, ff)  # p, J, the task velocity xd and the common step's u
         p, J = data.p, data.J
-        near = self._near(p)  # (n, rate) of every obstacle within its influence distance
+        # (n, rate) of every obstacle within its influence distance
+        near = self._near_moving(p, obs.t) if self.moving else self._near(p)
         if not near and data.inside[0]:
             # no obstacle task and no bound crossed: the common step is the answer (and
             # inside the bounds it is inside the limits: no scaling)
@@ -194,6 +198,19 @@ class PinvNullspace(Method):
             d = float(np.linalg.norm(diff))
             if d < d_s + self.settings.influence and d >= 1e-9:
                 out.append((diff / d, self.k_obstacle * (d_s - d)))
+        return out
+
+    def _near_moving(self, p: Array, t: float) -> list[tuple[Array, float]]:
+        """`_near` with the obstacles as they are now, at t [s]: the rate is relative to
+        each obstacle, its own approach speed n^T v_o added."""
+        out = []
+        for o in self.task.obstacles_at(t):
+            d_s = o.detection_radius + self.settings.margin
+            diff = p - o.center
+            d = float(np.linalg.norm(diff))
+            if d < d_s + self.settings.influence and d >= 1e-9:
+                n = diff / d
+                out.append((n, self.k_obstacle * (d_s - d) + float(n @ o.velocity)))
         return out
 
     def _tie_break(self, xd: Array, normals: list[Array]) -> Array:
