@@ -30,7 +30,8 @@ from mmbench.bench.runner import DEFAULT_TIMEOUT_S
 from mmbench.bench.scenario import load_scenario, scenario_names
 from mmbench.bench.suite import run_suite
 from mmbench.methods.registry import METHODS, availability
-from mmbench.robots import ROBOTS
+from mmbench.robots import ROBOTS, RobotSpec
+from mmbench.robots.spec import base_inputs
 
 DEFAULT_OUT = Path("results")
 MAX_TIMEOUT_S = 1e6  # `--timeout`: 11.6 days; a longer limit is no limit
@@ -56,8 +57,14 @@ def cmd_list(args: argparse.Namespace) -> int:
         print(f"  {name:<18} {load_family(name).description}")
     print("robots:")
     for name in sorted(ROBOTS):
-        print(f"  {name:<10} {ROBOTS[name].description}")
+        print(f"  {robot_line(ROBOTS[name])}")
     return 0
+
+
+def robot_line(spec: RobotSpec) -> str:
+    """`bench list`'s line for a robot: name, base type, DOF (base inputs + arm joints)."""
+    nb, na = base_inputs(spec.base), len(spec.joints)
+    return f"{spec.name:<18} {spec.base:<10} {nb + na:>2} DOF ({nb} base + {na} arm)  {spec.description}"
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -169,7 +176,9 @@ def _add_run_arguments(r: argparse.ArgumentParser) -> None:
                    help="NAME, NAME,NAME,... or all")  # fmt: skip
     r.add_argument("--scenario", required=True, metavar="NAMES",
                    help="NAME, NAME,NAME,..., all, or a path to a .toml file")  # fmt: skip
-    r.add_argument("--robot", default=None, help="run on this robot instead of the scenario's")
+    r.add_argument("--robot", default=None, metavar="NAME|PATH.toml",
+                   help="run on this robot (a name from `bench list`, or a robot file) "
+                        "instead of the scenario's")  # fmt: skip
     r.add_argument("--seed", type=seed_type, default=(0,), metavar="SEEDS",
                    help=f"N, N,M,... or A-B; one run per seed (default 0); each in "
                         f"[0, {MAX_SEED}], at most {MAX_SEEDS}")  # fmt: skip

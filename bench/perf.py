@@ -47,7 +47,8 @@ Stepper = Callable[[Observation], object]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--robot", default="paper_mm", help="robot (default paper_mm)")
+    p.add_argument("--robot", default="paper_mm", metavar="NAME|PATH.toml",
+                   help="robot: a name or a robot file (default paper_mm)")  # fmt: skip
     p.add_argument("--method", "--methods", dest="methods", default="all", metavar="NAMES",
                    help="NAME, NAME,NAME,... or all (default all)")  # fmt: skip
     p.add_argument(

@@ -1,7 +1,7 @@
 """The one kinematic simulator every method runs on.
 
-Differential-drive base (no sideways slip) integrated exactly over dt for a constant
-input (an arc, not an Euler step), arm joints integrated exactly (constant rate), inputs
+Differential-drive base (no sideways slip) or omnidirectional base (body-frame vx, vy,
+omega) integrated exactly over dt for a constant input (an arc, not an Euler step), arm joints integrated exactly (constant rate), inputs
 saturated to the robot's limits and arm positions clamped to their limits.  Every
 saturation is recorded.  The plant decides nothing.
 """
@@ -61,6 +61,29 @@ def unicycle_arc(x: float, y: float, phi: float, v: float, omega: float, dt: flo
     return np.array([x + chord * np.cos(mid), y + chord * np.sin(mid), phi + dphi])
 
 
+def omni_arc(
+    x: float, y: float, phi: float, vx: float, vy: float, omega: float, dt: float
+) -> Array:
+    """Exact pose after moving at constant body-frame (vx, vy) [m/s] and yaw rate omega
+    [rad/s] for dt [s] from (x, y, phi).
+
+    The world velocity R(phi + omega t) (vx, vy) integrates to R(phi + omega dt / 2)
+    (vx, vy) dt sinc(omega dt / 2): the chord of the arc, turned to its midpoint heading
+    (with vy = 0 it is `unicycle_arc`)."""
+    half = 0.5 * omega * dt
+    k = dt * _sinc(half / np.pi)
+    mid = phi + half
+    c, s = np.cos(mid), np.sin(mid)
+    return np.array([x + k * (c * vx - s * vy), y + k * (s * vx + c * vy), phi + omega * dt])
+
+
+def base_motion(base: str, s: Array, u: Array, dt: float) -> Array:
+    """The base's exact pose after the base inputs at the front of `u` held for dt [s]."""
+    if base == "holonomic":
+        return omni_arc(s[0], s[1], s[2], u[0], u[1], u[2], dt)
+    return unicycle_arc(s[0], s[1], s[2], u[0], u[1], dt)
+
+
 class Plant:
     """Kinematic plant with the limits of one robot."""
 
@@ -73,12 +96,13 @@ class Plant:
         # the ndarray method: np.clip's values, without its wrapper's cost per call
         u_sat = u.clip(lim.u_lower, lim.u_upper)
         input_saturated = u_sat != u
-        base = unicycle_arc(s[0], s[1], s[2], u_sat[0], u_sat[1], dt)
-        arm = s[3:] + u_sat[2:] * dt
+        nb = lim.n_base
+        base = base_motion(lim.base, s, u_sat, dt)
+        arm = s[3:] + u_sat[nb:] * dt
         arm_c = arm.clip(lim.q_lower, lim.q_upper)
         joint_clamped = arm_c != arm
         if joint_clamped.any():
             # the joint stopped at its limit: the rate actually applied is smaller
             u_sat = u_sat.copy()
-            u_sat[2:] = (arm_c - s[3:]) / dt
+            u_sat[nb:] = (arm_c - s[3:]) / dt
         return PlantStep(np.concatenate([base, arm_c]), u_sat, input_saturated, joint_clamped)

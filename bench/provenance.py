@@ -84,3 +84,21 @@ def environment_id(env: dict[str, object] | None = None) -> str:
 
 def now_utc() -> str:
     return datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
+def robot_files() -> dict[str, dict[str, str]]:
+    """name -> the robot file (path, SHA-256) and its URDF of every robot this process
+    knows: a row's `robot` names one, and a file robot is only as good as its file."""
+    from mmbench.robots import known_specs
+
+    return {name: {"file": str(spec.source), "sha256": spec.sha256, "urdf": str(spec.urdf),
+                   "urdf_sha256": _file_sha256(str(spec.urdf))}
+            for name, spec in sorted(known_specs().items())}  # fmt: skip
+
+
+@cache
+def _file_sha256(path: str) -> str:
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return ""

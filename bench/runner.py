@@ -28,6 +28,7 @@ from mmbench.methods.base import Command, Method, Observation, settings_dict
 from mmbench.methods.errors import MethodFailure
 from mmbench.methods.registry import make_settings, method_class
 from mmbench.methods.task import Task
+from mmbench.robots import get_spec, is_robot_file
 from mmbench.robots.model import Robot, load_robot
 
 _SCALARS = (int, float, np.integer, np.floating)  # what a command's info may hold
@@ -54,8 +55,9 @@ class RunSpec:
         method: Registry name.
         settings: The method's settings object (parsed and coerced once, by the caller).
         scenario: The scenario as given (before it is adapted to the robot).
-        robot: Robot name.
+        robot: Robot name (a robot file's `name`).
         seed: The run's seed.
+        robot_file: The robot file the robot is read from, if it is not a registered one.
     """
 
     method: str
@@ -63,6 +65,7 @@ class RunSpec:
     scenario: Scenario
     robot: str
     seed: int = 0
+    robot_file: str | None = None
 
     @cached_property
     def settings_json(self) -> str:
@@ -92,8 +95,18 @@ def run(
         settings = method.settings
     elif settings is None:
         settings = make_settings(method_name, overrides)
-    spec = RunSpec(method_name, settings, scenario, robot_name or scenario.robot, seed)
+    name, robot_file = robot_key(robot_name or scenario.robot)
+    spec = RunSpec(method_name, settings, scenario, name, seed, robot_file)
     return execute(spec, method, timeout_s=timeout_s)
+
+
+def robot_key(ref: str) -> tuple[str, str | None]:
+    """(name, file) of `--robot REF`: a registered name (file None), or a robot file's
+    path, read and checked here (`RobotError`, one line, if it does not load)."""
+    if not is_robot_file(ref):
+        return get_spec(ref).name, None
+    robot = load_robot(ref)
+    return robot.name, ref
 
 
 def execute(
@@ -108,7 +121,7 @@ def execute(
         try:
             if method is None:
                 method = method_class(spec.method)(spec.settings)
-            robot = load_robot(spec.robot)
+            robot = load_robot(spec.robot_file or spec.robot)
             scenario = scenario_for_robot(spec.scenario, robot.name)
             s = initial_state(scenario, robot)
             with interrupts.TimeLimit(timeout_s) as limit:

@@ -343,7 +343,7 @@ def initial_state(scenario: Scenario, robot: Robot) -> np.ndarray:  # noqa: F821
         ez = p0[2] - p[2]
         if abs(ez) < 1e-12:
             break
-        jz = J[2, 2:].copy()
+        jz = J[2, robot.n_base :].copy()
         # joints at a limit that the step would push further out do not take part
         push = jz * ez
         jz[((arm <= lim.q_lower) & (push < 0)) | ((arm >= lim.q_upper) & (push > 0))] = 0.0

@@ -20,10 +20,9 @@ from mmbench.bench.results.folder import check_out_dir
 from mmbench.bench.results.runs_file import RUN_PARTS, RUNS_FILE
 from mmbench.bench.results.schema import COLUMNS
 from mmbench.bench.run_loop import run_specs
-from mmbench.bench.runner import DEFAULT_TIMEOUT_S, RunSpec
+from mmbench.bench.runner import DEFAULT_TIMEOUT_S, RunSpec, robot_key
 from mmbench.bench.scenario import Scenario
 from mmbench.methods.registry import METHODS, availability, get_entry, method_class
-from mmbench.robots import get_spec
 
 # `bench run`'s summary: column -> the unit shown (None: as stored); headers from the schema
 SUMMARY_COLUMNS: dict[str, str | None] = dict.fromkeys(
@@ -96,8 +95,7 @@ def run_suite(
         raise UsageError("no method available (see `bench list`)")
     cases = resolve_cases(scenarios, seeds, max_steps)  # a family: one instance per seed
     scs = [c.scenario for c in cases]
-    if robot is not None:
-        get_spec(robot)
+    robot_name, robot_file = robot_key(robot) if robot is not None else (None, None)
     variants = settings_grid(overrides or {}, grid or {}, names)  # (method, settings)
     check_out_dir(out_dir, RUN_PARTS)  # writable, and no damaged file to merge into
     existing: set[str] = set()
@@ -108,7 +106,7 @@ def run_suite(
         if not rerun:
             existing = _resumable(previous, scs, keep_changed)
     specs = [
-        RunSpec(m, st, c.scenario, robot or c.scenario.robot, c.seed)
+        RunSpec(m, st, c.scenario, robot_name or c.scenario.robot, c.seed, robot_file)
         for c in cases
         for m, st in variants
     ]

@@ -38,7 +38,7 @@ from mmbench.methods.base import Array, Command, Method, Observation, Settings
 from mmbench.methods.failures import FailureCounter
 from mmbench.methods.reference_grid import ReferenceGrid
 from mmbench.methods.task import Task
-from mmbench.robots.model import Robot
+from mmbench.robots.model import Limits, Robot
 
 
 @dataclass(frozen=True)
@@ -103,6 +103,17 @@ class NoSidewaysLimit(Limit):
         return self.G, self.h
 
 
+def root_velocity_bounds(lim: Limits) -> list[float]:
+    """Bounds of the planar root's body velocity (vx, vy, wz) from the input limits.
+
+    A holonomic base's are its own.  For a differential drive vy's is a placeholder:
+    Pink's VelocityLimit skips a joint unless all its coordinates are bounded, and
+    NoSidewaysLimit fixes vy = 0 anyway."""
+    if lim.base == "holonomic":
+        return [float(x) for x in lim.u_upper[:3]]
+    return [lim.u_upper[0], lim.u_upper[0], lim.u_upper[1]]
+
+
 class PinkIk(Method):
     Settings = PinkIkSettings
 
@@ -136,15 +147,14 @@ class PinkIk(Method):
         lim = robot.limits
         jv = model.joints[model.getJointId("root_joint")].idx_v
         vel = np.array(model.velocityLimit, dtype=float)
-        # vy's own bound is a placeholder: Pink's VelocityLimit skips a joint unless all
-        # its coordinates are bounded, and NoSidewaysLimit fixes vy = 0 anyway
-        vel[jv : jv + 3] = [lim.u_upper[0], lim.u_upper[0], lim.u_upper[1]]
-        vel[jv + 3 :] = lim.u_upper[2:]
+        vel[jv : jv + 3] = root_velocity_bounds(lim)
+        vel[jv + 3 :] = lim.u_upper[lim.n_base :]
         self.limits = [
             ConfigurationLimit(model, config_limit_gain=1.0),
             VelocityLimit(model, velocity_limit=vel),
-            NoSidewaysLimit(model),
         ]
+        if lim.base == "diff_drive":
+            self.limits.append(NoSidewaysLimit(model))
         self.barriers = (
             [
                 BodySphericalBarrier(

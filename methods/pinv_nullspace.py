@@ -125,7 +125,8 @@ class PinvNullspace(Method):
         self.robot = robot
         self.dt = task.dt
         self.kp = min(st.kp, 1.0 / task.dt)
-        w = np.concatenate([[st.w_v, st.w_omega], np.full(robot.n_arm, st.w_arm)])
+        self.nb = nb = robot.n_base  # (v, omega) or (vx, vy, omega): w_v weighs vx and vy
+        w = np.concatenate([[st.w_v] * (nb - 1), [st.w_omega], np.full(robot.n_arm, st.w_arm)])
         self.w_isqrt = 1.0 / np.sqrt(w)
         self.obstacles = [(o.center, o.detection_radius + st.margin)
                           for o in task.obstacles_at(0.0)]  # fmt: skip
@@ -270,13 +271,14 @@ class PinvNullspace(Method):
         lim = self.robot.limits
         lo, hi = lim.u_lower.copy(), lim.u_upper.copy()
         q = s[3:]
-        lo[2:] = np.maximum(lo[2:], np.minimum((lim.q_lower - q) / self.dt, 0.0))
-        hi[2:] = np.minimum(hi[2:], np.maximum((lim.q_upper - q) / self.dt, 0.0))
+        nb = self.nb
+        lo[nb:] = np.maximum(lo[nb:], np.minimum((lim.q_lower - q) / self.dt, 0.0))
+        hi[nb:] = np.minimum(hi[nb:], np.maximum((lim.q_upper - q) / self.dt, 0.0))
         return lo, hi
 
     def _secondary(self, s: Array) -> Array:
         """Null-space preference in weighted coordinates: posture pull and joint-limit
         repulsion (acting within `limit_margin` of either limit)."""
         z = np.zeros(self.robot.nu)
-        self.pull.rate(s[3:], out=z[2:])
+        self.pull.rate(s[3:], out=z[self.nb :])
         return z / self.w_isqrt

@@ -168,9 +168,10 @@ class QpIk(Method):
         self.home = robot.home.copy()
 
         # the dense problem, filled in place by `build`
-        w = np.concatenate([[st.w_v, st.w_omega], np.full(robot.n_arm, st.w_arm)])
+        nb = robot.n_base  # base inputs: (v, omega) or (vx, vy, omega); w_v weighs vx, vy
+        w = np.concatenate([[st.w_v] * (nb - 1), [st.w_omega], np.full(robot.n_arm, st.w_arm)])
         self.P_diag = np.concatenate([st.reg * w, np.ones(3)])
-        self.P_diag[2:nu] += st.w_posture
+        self.P_diag[nb:nu] += st.w_posture
         self.q_lin = np.zeros(n)
         self.A = np.zeros((rows, n), order="F")
         self.A[0:3, nu:] = -np.eye(3)
@@ -182,16 +183,16 @@ class QpIk(Method):
 
         self.grid = ReferenceGrid(task)
         # the base's input bounds never change; the arm's are set per step
-        self.l[3:5], self.u[3:5] = self.u_lo[:2], self.u_hi[:2]
+        self.l[3 : 3 + nb], self.u[3 : 3 + nb] = self.u_lo[:nb], self.u_hi[:nb]
         # views and constants for `build`: slicing and temporaries cost ~0.3 us each
         self._u_box_lo = self.l[3 : 3 + nu]
         self._u_box_hi = self.u[3 : 3 + nu]
         self._A_J = self.A[0:3, :nu]
         self._xd_lo, self._xd_hi = self.l[0:3], self.u[0:3]
-        self._arm_lo, self._arm_hi = self.l[5 : 3 + nu], self.u[5 : 3 + nu]
-        self._u_lo_arm, self._u_hi_arm = self.u_lo[2:].copy(), self.u_hi[2:].copy()
+        self._arm_lo, self._arm_hi = self.l[3 + nb : 3 + nu], self.u[3 + nb : 3 + nu]
+        self._u_lo_arm, self._u_hi_arm = self.u_lo[nb:].copy(), self.u_hi[nb:].copy()
         self._q_lo_dt, self._q_hi_dt = self.q_lo / dt, self.q_hi / dt
-        self._q_lin_arm = self.q_lin[2:nu]
+        self._q_lin_arm = self.q_lin[nb:nu]
         # q_lin's arm part is -w_posture qdot_2
         self._pull = PostureLimitPull(
             self.home,
@@ -227,7 +228,7 @@ class QpIk(Method):
         Jf = pin.computeFrameJacobian(
             self._model, self._data, qp, self._fid, pin.LOCAL_WORLD_ALIGNED
         )
-        J = Jf[:3, self._u_cols]  # w.r.t. u: vx = v, vy = 0, wz = omega
+        J = Jf[:3, self._u_cols]  # w.r.t. u (diff drive: vx = v, vy = 0, wz = omega)
         p = self._data.oMf[self._fid].translation
         p_ref, ff = self.grid.pair(obs)
         xd = self._xd

@@ -1,108 +1,45 @@
-"""Robot registry: data, not code.  Add a robot by adding a `RobotSpec` to `ROBOTS`.
+"""Robot registry: data, not code.  Each robot is a TOML file in this folder
+(`robots/*.toml`, format in `robots.spec_file`); add one by adding a file.
 
-A spec names a URDF, the end-effector frame, the base type, the joints the toolkit
-controls (the others are locked at their reference value), limits and a home posture.
-Loading goes through Pinocchio in `robots.model`.
+A file names a URDF, the end-effector frame, the base type, the joints the toolkit
+controls (the others are locked), limits and a home posture.  `--robot PATH.toml` runs
+a robot from any file.  Loading goes through Pinocchio in `robots.model`.
 """
 
 from __future__ import annotations
 
-import importlib.util
-from dataclasses import dataclass, field
 from pathlib import Path
 
-from mmbench.robots.errors import RobotError
+from mmbench.robots.errors import RobotError, RobotFileError
+from mmbench.robots.spec import BASE_TYPES, BaseLimits, RobotSpec
+from mmbench.robots.spec_file import read_robot_file
 
-__all__ = ["ROBOTS", "RobotSpec", "BaseLimits", "RobotError", "robot_names", "get_spec"]
+__all__ = ["ROBOTS", "BASE_TYPES", "RobotSpec", "BaseLimits", "RobotError", "RobotFileError",
+           "robot_names", "get_spec", "resolve_spec", "is_robot_file", "known_specs"]  # fmt: skip
 
 HERE = Path(__file__).resolve().parent
 
 
-def _example_robot_data(relative: str) -> Path:
-    """Path of a URDF inside the example-robot-data wheel (cmeel prefix)."""
-    spec = importlib.util.find_spec("cmeel")
-    roots: list[Path] = []
-    if spec is not None and spec.origin is not None:
-        roots.append(Path(spec.origin).resolve().parent.parent / "cmeel.prefix")
-    import site
-    import sys
-
-    for p in [*site.getsitepackages(), *sys.path]:
-        roots.append(Path(p) / "cmeel.prefix")
-    for root in roots:
-        candidate = root / "share" / "example-robot-data" / "robots" / relative
-        if candidate.exists():
-            return candidate
-    return Path("example-robot-data") / relative
+def _registry() -> dict[str, RobotSpec]:
+    specs: dict[str, RobotSpec] = {}
+    for path in sorted(HERE.glob("*.toml")):
+        spec = read_robot_file(path)
+        if spec.name != path.stem:
+            raise RobotFileError(
+                str(path), "name", spec.name, f"must be the file's name, {path.stem!r}"
+            )
+        specs[spec.name] = spec
+    return specs
 
 
-@dataclass(frozen=True)
-class BaseLimits:
-    """Differential-drive base limits: forward speed in [m/s], yaw rate in [rad/s]."""
-
-    v_max: float = 1.0
-    omega_max: float = 2.0
+ROBOTS: dict[str, RobotSpec] = _registry()
+_FILES: dict[str, RobotSpec] = {}  # robot files read by `resolve_spec` in this process
 
 
-@dataclass(frozen=True)
-class RobotSpec:
-    """A robot the benchmark can run.
-
-    Attributes:
-        name: Registry key, [a-z0-9_]+.
-        urdf: Path of the URDF file.
-        ee_frame: Name of the end-effector frame in the URDF.
-        base: Base type; "diff_drive" (planar root joint, no sideways slip).
-        joints: Controlled arm joints, in order; every other joint is locked.
-        home: Home arm posture [rad or m], one value per controlled joint.
-        base_limits: Forward-speed and yaw-rate limits of the base.
-        locked: Values for locked joints (name -> value); missing ones lock at 0 or the
-            middle of their range when 0 is outside it.
-        package_dirs: Where mesh `package://` paths resolve (unused for kinematics).
-        description: One line for `bench list`.
-    """
-
-    name: str
-    urdf: Path
-    ee_frame: str
-    base: str
-    joints: tuple[str, ...]
-    home: tuple[float, ...]
-    base_limits: BaseLimits = field(default_factory=BaseLimits)
-    locked: tuple[tuple[str, float], ...] = ()
-    description: str = ""
-
-
-ROBOTS: dict[str, RobotSpec] = {
-    "paper_mm": RobotSpec(
-        name="paper_mm",
-        urdf=HERE / "paper_mm.urdf",
-        ee_frame="ee_link",
-        base="diff_drive",
-        joints=("theta1", "theta2", "theta3"),
-        home=(0.2, 0.9273, -0.9273),
-        description="the seed paper's differential-drive platform with a 3-DOF arm",
-    ),
-    "tiago": RobotSpec(
-        name="tiago",
-        urdf=_example_robot_data("tiago_description/robots/tiago_no_hand.urdf"),
-        ee_frame="arm_tool_link",
-        base="diff_drive",
-        joints=(
-            "torso_lift_joint",
-            "arm_1_joint",
-            "arm_2_joint",
-            "arm_3_joint",
-            "arm_4_joint",
-            "arm_5_joint",
-            "arm_6_joint",
-            "arm_7_joint",
-        ),
-        home=(0.15, 0.2, -1.34, -0.2, 1.94, -1.57, 1.37, 0.0),
-        base_limits=BaseLimits(v_max=1.0, omega_max=1.0),
-        description="PAL TIAGo (example-robot-data): diff-drive base, torso and 7-DOF arm",
-    ),
-}
+def known_specs() -> dict[str, RobotSpec]:
+    """Every robot this process knows: the registered ones and the robot files it read
+    (their provenance goes into runs.meta.json)."""
+    return {**ROBOTS, **{n: s for n, s in _FILES.items() if n not in ROBOTS}}
 
 
 def robot_names() -> list[str]:
@@ -114,5 +51,28 @@ def get_spec(name: str) -> RobotSpec:
         return ROBOTS[name]
     except KeyError:
         raise RobotError(
-            f"unknown robot {name!r} (available: {', '.join(robot_names())})"
+            f"unknown robot {name!r} (available: {', '.join(robot_names())}, or a robot "
+            "file PATH.toml)"
         ) from None
+
+
+def is_robot_file(ref: str) -> bool:
+    """Whether `--robot REF` names a file (it ends in .toml) rather than a registered robot."""
+    return ref.endswith(".toml")
+
+
+def resolve_spec(ref: str) -> RobotSpec:
+    """The spec `--robot REF` means: a registered name, or a robot file's path.  A file
+    may not take a registered robot's name unless it is that robot's own file: rows of
+    two robots would share a key."""
+    if not is_robot_file(ref):
+        return get_spec(ref)
+    spec = read_robot_file(ref)
+    _FILES[spec.name] = spec
+    known = ROBOTS.get(spec.name)
+    if known is not None and known.source != spec.source:
+        raise RobotFileError(
+            str(spec.source), "name", spec.name,
+            f"a registered robot's name (robots/{spec.name}.toml); choose another",
+        )  # fmt: skip
+    return spec

@@ -1,15 +1,16 @@
 """Loading a `RobotSpec` with Pinocchio, and the kinematics every method shares.
 
-State layout (what the plant integrates and what methods observe), for a
-differential-drive robot with n arm joints:
+State layout (what the plant integrates and what methods observe), for a robot with n
+arm joints, either base type:
 
-    s = [x, y, phi, q_1, ..., q_n]        (world frame; x, y [m] of the axle midpoint,
-                                          phi [rad] heading, arm joints [rad] or [m])
+    s = [x, y, phi, q_1, ..., q_n]        (world frame; x, y [m] of the base origin (a
+                                          diff drive's axle midpoint), phi [rad] heading,
+                                          arm joints [rad] or [m])
 
-Input layout (what methods return):
+Input layout (what methods return), `n_base` base inputs then the arm rates:
 
-    u = [v, omega, qdot_1, ..., qdot_n]   (v [m/s] forward, omega [rad/s] yaw rate,
-                                          arm joint rates [rad/s] or [m/s])
+    diff_drive: u = [v, omega, qdot_1, ..., qdot_n]       (v [m/s] forward, omega [rad/s])
+    holonomic:  u = [vx, vy, omega, qdot_1, ..., qdot_n]  (vx, vy [m/s] in the base frame)
 """
 
 from __future__ import annotations
@@ -22,71 +23,86 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from mmbench.robots import RobotSpec, get_spec
+from mmbench.robots import RobotSpec, resolve_spec
 from mmbench.robots.errors import RobotError
+from mmbench.robots.spec import BASE_TYPES, base_inputs
 
 Array = npt.NDArray[np.float64]
 
-BASE_TYPES = ("diff_drive",)
+__all__ = ["BASE_TYPES", "Limits", "Robot", "load_robot"]
 
 
 @dataclass(frozen=True)
 class Limits:
-    """Box limits of the input and of the arm positions."""
+    """Box limits of the input and of the arm positions; `base` is the base type, which
+    sets the input's layout (module docstring)."""
 
     u_lower: Array
     u_upper: Array
     q_lower: Array
     q_upper: Array
+    base: str = "diff_drive"
+
+    @property
+    def n_base(self) -> int:
+        """Number of base inputs at the front of u."""
+        return base_inputs(self.base)
 
 
 class Robot:
     """A loaded robot: Pinocchio model of the controlled joints plus the input map.
 
     The Pinocchio model has a planar root joint (q: x, y, cos phi, sin phi; v: body-frame
-    vx, vy, wz) followed by the controlled arm joints.  `ee_jacobian` composes Pinocchio's
-    frame Jacobian with the differential-drive map (vx = v, vy = 0, wz = omega), so it is
-    the Jacobian of the end-effector position with respect to the plant's input.
+    vx, vy, wz) followed by the controlled arm joints.  `ee_position_jacobian` composes
+    Pinocchio's frame Jacobian with the base's input map, so it is the Jacobian of the
+    end-effector position with respect to the plant's input: differential drive vx = v,
+    vy = 0, wz = omega; holonomic (vx, vy, wz) = (vx, vy, omega), Pinocchio's planar
+    velocity itself (its exponential is the plant's exact motion for a constant input).
     """
 
     def __init__(self, spec: RobotSpec) -> None:
+        where = spec.where
         if spec.base not in BASE_TYPES:
-            raise RobotError(
-                f"robot {spec.name!r}: base = {spec.base!r}: allowed: {', '.join(BASE_TYPES)}"
-            )
+            raise RobotError(f"{where}: base = {spec.base!r}: allowed: {', '.join(BASE_TYPES)}")
         if not spec.urdf.exists():
-            raise RobotError(f"robot {spec.name!r}: URDF not found: {spec.urdf}")
+            raise RobotError(f"{where}: URDF not found: {spec.urdf}")
         self.spec = spec
         self.name = spec.name
+        self.base = spec.base
+        self.n_base = base_inputs(spec.base)
         try:
             full = pin.buildModelFromUrdf(str(spec.urdf), pin.JointModelPlanar())
         except Exception as exc:  # pinocchio raises plain ValueError/RuntimeError
-            raise RobotError(f"robot {spec.name!r}: cannot load {spec.urdf}: {exc}") from exc
+            msg = " ".join(str(exc).split())[:200]
+            raise RobotError(f"{where}: urdf: cannot load {spec.urdf}: {msg}") from exc
         self.model = self._reduce(full, spec)
         self.data = self.model.createData()
         if not self.model.existFrame(spec.ee_frame):
-            raise RobotError(f"robot {spec.name!r}: no frame {spec.ee_frame!r} in {spec.urdf}")
+            raise RobotError(f"{where}: ee_frame = {spec.ee_frame!r}: no such frame in {spec.urdf}")
         self.ee_frame_id = self.model.getFrameId(spec.ee_frame)
         self.joint_names = spec.joints
         self.n_arm = len(spec.joints)
         self.n_state = 3 + self.n_arm
-        self.nu = 2 + self.n_arm
+        self.nu = self.n_base + self.n_arm
         if len(spec.home) != self.n_arm:
-            raise RobotError(
-                f"robot {spec.name!r}: home has {len(spec.home)} values for {self.n_arm} joints"
-            )
+            raise RobotError(f"{where}: home has {len(spec.home)} values for {self.n_arm} joints")
         self.home = np.asarray(spec.home, dtype=float)
         m = self.model
         q_lo = np.array(m.lowerPositionLimit[4:], dtype=float)
         q_hi = np.array(m.upperPositionLimit[4:], dtype=float)
         rate = np.array(m.velocityLimit[3:], dtype=float)
-        bl = spec.base_limits
+        base_hi = np.array(spec.base_limits.bounds(spec.base), dtype=float)
         self.limits = Limits(
-            u_lower=np.concatenate([[-bl.v_max, -bl.omega_max], -rate]),
-            u_upper=np.concatenate([[bl.v_max, bl.omega_max], rate]),
+            u_lower=np.concatenate([-base_hi, -rate]),
+            u_upper=np.concatenate([base_hi, rate]),
             q_lower=q_lo,
             q_upper=q_hi,
+            base=spec.base,
         )
+        for i, (q, lo, hi) in enumerate(zip(self.home, q_lo, q_hi, strict=True)):
+            if not lo <= q <= hi:
+                raise RobotError(f"{where}: home[{i}] = {q:g}: outside joint "
+                                 f"{spec.joints[i]!r}'s limits [{lo:.4g}, {hi:.4g}]")  # fmt: skip
         # the robot is cached and shared by every run: its limits must not be written
         for arr in (
             self.limits.u_lower,
@@ -98,21 +114,26 @@ class Robot:
         self.home.setflags(write=False)
         self._q = pin.neutral(m)
         # columns of Pinocchio's velocity (vx, vy, wz, arm...) that the input drives: a
-        # Pinocchio velocity or Jacobian indexed by them is one w.r.t. u (vy = 0)
-        self.u_cols = np.array([0, 2, *range(3, 3 + self.n_arm)])
+        # Pinocchio velocity or Jacobian indexed by them is one w.r.t. u (diff drive: vy = 0)
+        base_cols = [0, 1, 2] if spec.base == "holonomic" else [0, 2]
+        self.u_cols = np.array([*base_cols, *range(3, 3 + self.n_arm)])
 
     @staticmethod
     def _reduce(full: pin.Model, spec: RobotSpec) -> pin.Model:
         names = list(full.names)
-        for j in spec.joints:
+        where = spec.where
+        for i, j in enumerate(spec.joints):
             if j not in names:
-                raise RobotError(f"robot {spec.name!r}: no joint {j!r} in {spec.urdf}")
+                raise RobotError(f"{where}: joints[{i}] = {j!r}: no such joint in {spec.urdf}")
             jm = full.joints[full.getJointId(j)]
             if jm.nq != 1 or jm.nv != 1:
                 raise RobotError(
-                    f"robot {spec.name!r}: joint {j!r} has nq={jm.nq}; controlled joints "
-                    "must be revolute or prismatic"
+                    f"{where}: joints[{i}] = {j!r}: has nq={jm.nq}; controlled joints "
+                    "must be revolute or prismatic (lock a continuous one)"
                 )
+        for j, _ in spec.locked:
+            if j not in names:
+                raise RobotError(f"{where}: lock.{j}: no such joint in {spec.urdf}")
         locked_values = dict(spec.locked)
         q_ref = pin.neutral(full)
         lock_ids = []
@@ -126,7 +147,7 @@ class Robot:
         order_ok = [n for n in names if n in spec.joints] == list(spec.joints)
         if not order_ok:
             raise RobotError(
-                f"robot {spec.name!r}: joints must be listed in the URDF's tree order "
+                f"{where}: joints must be listed in the URDF's tree order "
                 f"({', '.join(n for n in names if n in spec.joints)})"
             )
         if not lock_ids:
@@ -169,10 +190,11 @@ class Robot:
 
 
 @cache
-def load_robot(name: str) -> Robot:
-    """Load a registered robot (cached: Pinocchio parsing is the slow part).
+def load_robot(ref: str) -> Robot:
+    """Load a registered robot by name, or a robot file by its path (`*.toml`) (cached:
+    Pinocchio parsing is the slow part).
 
     Methods must not keep state in the shared `Robot`; those that need their own
     Pinocchio data call `Robot(spec)` or `robot.model.createData()`.
     """
-    return Robot(get_spec(name))
+    return Robot(resolve_spec(ref))

@@ -9,7 +9,13 @@ from pathlib import Path
 from typing import Any
 
 from mmbench.bench.errors import ResultsError
-from mmbench.bench.provenance import environment, environment_id, git_state, now_utc
+from mmbench.bench.provenance import (
+    environment,
+    environment_id,
+    git_state,
+    now_utc,
+    robot_files,
+)
 from mmbench.bench.results.csv_rows import check_regular_file
 from mmbench.bench.results.folder import write_atomically
 
@@ -18,7 +24,7 @@ LATEST_RUNS = "latest"  # the entry saying who wrote runs.csv last
 LATEST_PERF = "latest_perf"  # ... and perf.csv
 
 
-_OBJECTS = ("environments", LATEST_RUNS, LATEST_PERF)  # top-level keys holding an object
+_OBJECTS = ("environments", LATEST_RUNS, LATEST_PERF, "robots")  # top-level keys holding an object
 
 
 def _check_structure(path: Path, meta: object) -> dict[str, Any]:
@@ -104,4 +110,5 @@ def write_meta(out_dir: Path, entry: str = LATEST_RUNS, meta: Any = _UNREAD,
         "env_id": environment_id(env),
     }
     meta["environments"] = envs
+    meta["robots"] = {**(meta.get("robots") or {}), **robot_files()}  # name -> file, SHA-256
     write_atomically(meta_path, json.dumps(meta, indent=2, sort_keys=True) + "\n")

@@ -55,6 +55,9 @@ def paper_geometry(robot: Robot) -> Geometry:
     shaped like the paper's (vertical turret at B, then two parallel horizontal joints)."""
     m = robot.model
     why = f"robot {robot.name!r}: the operation network is the kinematics of the paper's robot"
+    if robot.base != "diff_drive":
+        raise OutOfDomain(f"robot {robot.name!r} has a {robot.base} base: the operation "
+                          "network is the paper's differential drive")  # fmt: skip
     if robot.n_arm != 3:
         raise OutOfDomain(f"{why} (3 arm joints); this one has {robot.n_arm}")
     kinds = [m.joints[j].shortname() for j in range(2, m.njoints)]

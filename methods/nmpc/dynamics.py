@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-__all__ = ["transition"]
+__all__ = ["transition", "transition_holonomic", "transition_for"]
 
 
 def _sinc(x: ca.SX) -> ca.SX:
@@ -28,3 +28,23 @@ def transition(s: ca.SX, u: ca.SX, h: float | ca.SX) -> ca.SX:
     return ca.vertcat(
         s[0] + chord * ca.cos(mid), s[1] + chord * ca.sin(mid), s[2] + dphi, s[3:] + u[2:] * h
     )
+
+
+def transition_holonomic(s: ca.SX, u: ca.SX, h: float | ca.SX) -> ca.SX:
+    """State after u = (vx, vy, omega, arm rates) held for h [s], body-frame velocity: the
+    plant's exact omnidirectional motion, the chord R(mid) (vx, vy) h sinc(omega h / 2)."""
+    half = 0.5 * u[2] * h
+    k = h * _sinc(half)
+    mid = s[2] + half
+    c, sn = ca.cos(mid), ca.sin(mid)
+    return ca.vertcat(
+        s[0] + k * (c * u[0] - sn * u[1]),
+        s[1] + k * (sn * u[0] + c * u[1]),
+        s[2] + 2.0 * half,
+        s[3:] + u[3:] * h,
+    )
+
+
+def transition_for(base: str):  # noqa: ANN201 (one of the two functions above)
+    """The transition of base type `base`."""
+    return transition_holonomic if base == "holonomic" else transition

@@ -19,7 +19,7 @@ import numpy as np
 from mmbench.methods.base import Array
 from mmbench.methods.errors import OutOfDomain
 from mmbench.methods.nmpc.casadi_kinematics import UnsupportedJoint, ee_position
-from mmbench.methods.nmpc.dynamics import transition
+from mmbench.methods.nmpc.dynamics import transition_for
 from mmbench.methods.nmpc.qp_check import build_qp_kkt
 from mmbench.methods.nmpc.settings import NmpcSettings
 from mmbench.methods.task import Task
@@ -137,7 +137,7 @@ def _model(robot: Robot) -> _Model:
     ee_fun = ca.Function("ee", [s_sym], [p_ee])
     u_sym = ca.SX.sym("u", robot.nu)
     h_sym = ca.SX.sym("h")
-    F = ca.Function("F", [s_sym, u_sym, h_sym], [transition(s_sym, u_sym, h_sym)])
+    F = ca.Function("F", [s_sym, u_sym, h_sym], [transition_for(robot.base)(s_sym, u_sym, h_sym)])
     return _Model(ee=ee_fun, F=F)
 
 
