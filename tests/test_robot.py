@@ -61,7 +61,7 @@ def test_registry_is_sorted_and_every_urdf_exists():
 @pytest.mark.parametrize("name", sorted(ROBOTS))
 def test_every_robot_loads_with_its_limits(name):
     robot = load_robot(name)
-    assert robot.nu == 2 + len(ROBOTS[name].joints)
+    assert robot.nu == robot.n_base + len(ROBOTS[name].joints)
     lim = robot.limits
     assert np.all(lim.u_lower < 0) and np.all(lim.u_upper > 0)
     assert np.all(lim.q_lower <= robot.home) and np.all(robot.home <= lim.q_upper)
