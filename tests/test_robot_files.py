@@ -155,7 +155,9 @@ def test_holonomic_plant_moves_sideways_and_saturates_each_base_input(name):
 
 @pytest.mark.parametrize("name", HOLONOMIC)
 def test_lm_net_is_out_of_domain_on_a_holonomic_base(name):
-    with pytest.raises(OutOfDomain, match="holonomic base: the operation network is the paper"):
+    with pytest.raises(
+        OutOfDomain, match="a holonomic base .robot .*: the operation network is the paper"
+    ):
         paper_geometry(load_robot(name))
 
 

@@ -56,7 +56,7 @@ def paper_geometry(robot: Robot) -> Geometry:
     m = robot.model
     why = f"robot {robot.name!r}: the operation network is the kinematics of the paper's robot"
     if robot.base != "diff_drive":
-        raise OutOfDomain(f"robot {robot.name!r} has a {robot.base} base: the operation "
+        raise OutOfDomain(f"a {robot.base} base (robot {robot.name!r}): the operation "
                           "network is the paper's differential drive")  # fmt: skip
     if robot.n_arm != 3:
         raise OutOfDomain(f"{why} (3 arm joints); this one has {robot.n_arm}")
