@@ -25,7 +25,7 @@ import pinocchio as pin
 
 from mmbench.robots import RobotSpec, resolve_spec
 from mmbench.robots.errors import RobotError
-from mmbench.robots.spec import BASE_TYPES, base_inputs
+from mmbench.robots.spec import BASE_INPUTS, BASE_TYPES, base_inputs
 
 Array = npt.NDArray[np.float64]
 
@@ -84,6 +84,8 @@ class Robot:
         self.n_arm = len(spec.joints)
         self.n_state = 3 + self.n_arm
         self.nu = self.n_base + self.n_arm
+        # u's components by name: the base's inputs, then the arm joints' rates
+        self.input_names: tuple[str, ...] = (*BASE_INPUTS[spec.base], *spec.joints)
         if len(spec.home) != self.n_arm:
             raise RobotError(f"{where}: home has {len(spec.home)} values for {self.n_arm} joints")
         self.home = np.asarray(spec.home, dtype=float)

@@ -5,11 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["BASE_TYPES", "BaseLimits", "RobotSpec", "base_inputs"]
+__all__ = ["BASE_INPUTS", "BASE_TYPES", "BaseLimits", "RobotSpec", "base_inputs"]
 
 # the base types and how many base inputs each has in u (the state's base is always
 # x, y, phi): diff_drive u = [v, omega, arm...], holonomic u = [vx, vy, omega, arm...]
 BASE_TYPES: dict[str, int] = {"diff_drive": 2, "holonomic": 3}
+BASE_INPUTS: dict[str, tuple[str, ...]] = {"diff_drive": ("v", "omega"),
+                                           "holonomic": ("vx", "vy", "omega")}  # fmt: skip
 
 
 def base_inputs(base: str) -> int:

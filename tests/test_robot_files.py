@@ -2,6 +2,8 @@
 registry is the files, unchanged in every number; a bad file is one line and exit 2; a
 robot added by a file alone runs; the holonomic plant and input Jacobian are exact."""
 
+import dataclasses
+import hashlib
 import json
 import math
 import os
@@ -11,10 +13,13 @@ import tomllib
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from mmbench.bench.cli import main
 from mmbench.bench.plant import Plant, base_motion, omni_arc, unicycle_arc
+from mmbench.bench.runner import run
+from mmbench.bench.scenario import load_scenario
 from mmbench.methods.errors import OutOfDomain
 from mmbench.methods.lm_net.geometry import paper_geometry
 from mmbench.robots import ROBOTS, RobotFileError, resolve_spec
@@ -194,8 +199,6 @@ def test_a_robot_added_by_a_file_alone_runs(tmp_path):
     r = bench("run", "--method", "qp_ik,lm_net", "--scenario", "line_holonomic", "--robot",
               str(path), "--out", str(out))  # fmt: skip
     assert r.returncode == 0, r.stderr
-    import pandas as pd
-
     rows = pd.read_csv(out / "runs.csv").set_index("method")
     assert set(rows["robot"]) == {"my_omni"}
     assert rows.loc["qp_ik", "status"] == "ok" and bool(rows.loc["qp_ik", "success"])
@@ -203,8 +206,6 @@ def test_a_robot_added_by_a_file_alone_runs(tmp_path):
     assert rows.loc["lm_net", "status"] == "error"
     assert "holonomic base" in rows.loc["lm_net", "message"]
     meta = json.loads((out / "runs.meta.json").read_text())
-    import hashlib
-
     assert meta["robots"]["my_omni"]["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
     spec = resolve_spec(str(path))
     assert spec.base_limits.bounds("holonomic") == (0.8, 0.5, 1.5)
@@ -292,3 +293,22 @@ def test_the_robot_file_format_documented_parses():
     doc = spec_file.__doc__.split("```toml\n")[1].split("```")[0]
     parsed = tomllib.loads(doc)
     assert set(parsed) <= spec_file._TOP and spec_file._REQUIRED <= set(parsed)
+
+
+@pytest.mark.parametrize("name", sorted(ROBOTS))
+def test_traces_name_every_input_of_the_robots_base(name):
+    """One u_ and one applied_ column per input, named for the base type."""
+    short = dataclasses.replace(load_scenario("line_holonomic"), duration=0.05)
+    res = run("pinv_nullspace", short, robot_name=name)
+    robot = load_robot(name)
+    base = ("u_vx", "u_vy", "u_omega") if robot.base == "holonomic" else ("u_v", "u_omega")
+    u_cols = [c for c in res.trace.columns if c.startswith("u_")]
+    assert u_cols == [*base, *(f"u_{j}" for j in robot.joint_names)]
+    assert len([c for c in res.trace.columns if c.startswith("applied_")]) == robot.nu
+
+
+def test_the_holonomic_base_moves_sideways_on_the_paper_line():
+    """line_holonomic is not the diff-drive run again: the methods use vy."""
+    res = run("pinv_nullspace", load_scenario("line_holonomic"))
+    assert res.row["status"] == "ok" and res.row["rms_error_m"] < 1e-3
+    assert res.trace["applied_vy"].abs().max() > 0.01

@@ -15,7 +15,7 @@ The only module that knows the trace columns:
     error_m                     |p_EE - p_ref| [m]
     base_x, base_y, base_phi    base pose [m, m, rad]
     q_<joint>                   arm joints [rad] or [m]
-    u_<input>, applied_<input>  command and the plant's saturated command (v, omega, joints)
+    u_<input>, applied_<input>  command and the saturated one (v, omega | vx, vy, omega; joints)
     saturated                   the plant saturated this step's command
     step_time_us                wall time of method.step [us] (NaN in row 0)
     info_<key>                  a method's per-step info scalars (NaN where it gave none)
@@ -103,7 +103,7 @@ def build_trace(robot: Robot, sc: Scenario, S: Array, P: Array, U: Array, UA: Ar
         cols[name] = S[:, i]
     for i, j in enumerate(robot.joint_names):
         cols[f"{JOINT_PREFIX}{j}"] = S[:, 3 + i]
-    u_names = ["v", "omega", *robot.joint_names]
+    u_names = robot.input_names  # diff drive: v, omega, joints; holonomic: vx, vy, omega, ...
     for i, j in enumerate(u_names):
         cols[f"u_{j}"] = U[:, i]
     for i, j in enumerate(u_names):
