@@ -49,10 +49,15 @@ def test_ee_jacobian_equals_pinocchio(name: str) -> None:
     for _ in range(20):
         s = _random_state(robot, rng)
         Js = np.asarray(jac(s))
-        # ds/du: v drives the axle midpoint along the heading, omega the heading
+        # ds/du: v drives the axle midpoint along the heading, omega the heading; a
+        # holonomic base's (vx, vy) are the base frame's axes turned by the heading
         B = np.zeros((robot.n_state, robot.nu))
-        B[0, 0], B[1, 0], B[2, 1] = np.cos(s[2]), np.sin(s[2]), 1.0
-        B[3:, 2:] = np.eye(robot.n_arm)
+        c, sn, nb = np.cos(s[2]), np.sin(s[2]), robot.n_base
+        if robot.base == "holonomic":
+            B[:3, :3] = [[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]]
+        else:
+            B[0, 0], B[1, 0], B[2, 1] = c, sn, 1.0
+        B[3:, nb:] = np.eye(robot.n_arm)
         _, J = robot.ee_position_jacobian(s)
         np.testing.assert_allclose(Js @ B, J, rtol=0, atol=1e-9)
 
