@@ -307,8 +307,10 @@ def test_traces_name_every_input_of_the_robots_base(name):
     assert len([c for c in res.trace.columns if c.startswith("applied_")]) == robot.nu
 
 
-def test_the_holonomic_base_moves_sideways_on_the_paper_line():
-    """line_holonomic is not the diff-drive run again: the methods use vy."""
-    res = run("pinv_nullspace", load_scenario("line_holonomic"))
-    assert res.row["status"] == "ok" and res.row["rms_error_m"] < 1e-3
+@pytest.mark.parametrize("method", ["nmpc", "pink_ik", "pinv_nullspace", "qp_ik"])
+def test_the_holonomic_robot_tracks_the_paper_line_moving_sideways(method):
+    """Issue 14: these track line_holonomic to <= 1 mm RMS, and it is not the diff-drive
+    run again: they use vy."""
+    res = run(method, load_scenario("line_holonomic"))
+    assert res.row["status"] == "ok" and res.row["rms_error_m"] <= 1e-3
     assert res.trace["applied_vy"].abs().max() > 0.01

@@ -39,8 +39,8 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "plant_heading_at_start",
         "bench/plant.py",
-        "mid = phi + half",
-        "mid = phi",
+        "chord = v * dt * (_sinc(half / np.pi))\n    mid = phi + half",
+        "chord = v * dt * (_sinc(half / np.pi))\n    mid = phi",
         (
             f"{PLANT}::test_exact_arc_matches_fine_rk4",
             f"{PLANT}::test_plant_base_step_is_the_no_slip_unicycle_integrated_independently",
@@ -59,8 +59,8 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "plant_arm_unsaturated_rate",
         "bench/plant.py",
-        "arm = s[3:] + u_sat[2:] * dt",
-        "arm = s[3:] + u[2:] * dt",
+        "arm = s[3:] + u_sat[nb:] * dt",
+        "arm = s[3:] + u[nb:] * dt",
         (f"{PLANT}::test_a_saturated_step_integrates_the_applied_input_not_the_command",),
         "the arm integrates the commanded rate u[2:] instead of the saturated u_sat[2:]",
     ),
@@ -75,10 +75,45 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "plant_clamp_keeps_rate",
         "bench/plant.py",
-        "u_sat[2:] = (arm_c - s[3:]) / dt",
-        "u_sat[2:] = u_sat[2:]",
+        "u_sat[nb:] = (arm_c - s[3:]) / dt",
+        "u_sat[nb:] = u_sat[nb:]",
         (f"{TARGETS}::test_a_clamped_joint_reports_the_rate_it_actually_moved",),
         "after a joint clamp the applied rate is not recomputed (records motion that did not happen)",
+    ),
+    # --- the holonomic base (robot files, issue 14) ----------------------------------
+    Mutation(
+        "plant_omni_euler_chord",
+        "bench/plant.py",
+        "k = dt * _sinc(half / np.pi)",
+        "k = dt",
+        ("tests/test_robot_files.py::test_omni_arc_against_a_hand_computation",),
+        "the omnidirectional base moves by the Euler step instead of the arc's chord",
+    ),
+    Mutation(
+        "plant_omni_vy_sign",
+        "bench/plant.py",
+        "y + k * (s * vx + c * vy)",
+        "y + k * (s * vx - c * vy)",
+        ("tests/test_robot_files.py::test_omni_arc_is_the_integral_of_the_body_velocity",),
+        "the sideways velocity's world y component has the wrong sign",
+    ),
+    Mutation(
+        "model_holonomic_vx_vy_swapped",
+        "robots/model.py",
+        'base_cols = [0, 1, 2] if spec.base == "holonomic"',
+        'base_cols = [1, 0, 2] if spec.base == "holonomic"',
+        ("-k test_input_jacobian_matches_finite_differences_through_the_plant",),
+        "the holonomic input Jacobian takes vy's column for vx and vx's for vy",
+    ),
+    Mutation(
+        "pink_holonomic_keeps_no_sideways",
+        "methods/pink_ik.py",
+        'if lim.base == "diff_drive":\n            self.limits.append(NoSidewaysLimit(model))',
+        "self.limits.append(NoSidewaysLimit(model))",
+        (
+            "tests/test_robot_files.py::test_the_holonomic_robot_tracks_the_paper_line_moving_sideways[pink_ik]",
+        ),
+        "pink_ik forbids a holonomic base's sideways motion",
     ),
     # --- metrics: the error's time index ----------------------------------------------
     Mutation(
