@@ -13,6 +13,7 @@ import time
 import traceback
 from dataclasses import dataclass
 from functools import cached_property
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -105,8 +106,8 @@ def robot_key(ref: str) -> tuple[str, str | None]:
     path, read and checked here (`RobotError`, one line, if it does not load)."""
     if not is_robot_file(ref):
         return get_spec(ref).name, None
-    robot = load_robot(ref)
-    return robot.name, ref
+    path = str(Path(ref).resolve())  # a worker elsewhere in the tree reads the same file
+    return load_robot(path).name, path
 
 
 def execute(
