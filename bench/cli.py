@@ -64,7 +64,8 @@ def cmd_list(args: argparse.Namespace) -> int:
 def robot_line(spec: RobotSpec) -> str:
     """`bench list`'s line for a robot: name, base type, DOF (base inputs + arm joints)."""
     nb, na = base_inputs(spec.base), len(spec.joints)
-    return f"{spec.name:<18} {spec.base:<10} {nb + na:>2} DOF ({nb} base + {na} arm)  {spec.description}"
+    dof = f"{nb + na:>2} DOF ({nb} base + {na} arm)"
+    return f"{spec.name:<18} {spec.base:<10} {dof}  {spec.description}"
 
 
 def cmd_run(args: argparse.Namespace) -> int:

@@ -1,8 +1,9 @@
 """The one kinematic simulator every method runs on.
 
 Differential-drive base (no sideways slip) or omnidirectional base (body-frame vx, vy,
-omega) integrated exactly over dt for a constant input (an arc, not an Euler step), arm joints integrated exactly (constant rate), inputs
-saturated to the robot's limits and arm positions clamped to their limits.  Every
+omega) integrated exactly over dt for a constant input (an arc, not an Euler step), arm
+joints integrated exactly (constant rate), inputs saturated to the robot's limits and arm
+positions clamped to their limits.  Every
 saturation is recorded.  The plant decides nothing.
 """
 

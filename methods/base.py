@@ -2,8 +2,9 @@
 
 A method is reset once per run with the robot, its task and the start state, then
 stepped: from the measured state it returns a command in the plant's input space
-u = [v, omega, arm joint rates] (a holonomic base: [vx, vy, omega, arm joint rates], vx and
-vy in the base frame; `robot.n_base` says how many base inputs).  It never touches the plant, any file or the harness.
+u = [v, omega, arm joint rates] (a holonomic base: [vx, vy, omega, arm joint rates], vx
+and vy in the base frame; `robot.n_base` says how many base inputs).  It never touches
+the plant, any file or the harness.
 """
 
 from __future__ import annotations

@@ -102,8 +102,9 @@ class _Check:
         if allowed:
             for k in v:
                 if k not in allowed:
+                    known = ", ".join(sorted(allowed))
                     raise self.fail(f"{key}.{k}" if key else k, v[k],
-                                    f"unknown key (allowed: {', '.join(sorted(allowed))})")  # fmt: skip
+                                    f"unknown key (allowed: {known})")  # fmt: skip
         for k in sorted(required):
             if k not in v:
                 raise self.fail(f"{key}.{k}" if key else k, None, "required key is missing")
@@ -119,8 +120,8 @@ def _read(path: Path) -> bytes:
     if not stat.S_ISREG(st.st_mode):
         raise RobotFileError(shown, None, None, "is not a regular file (a robot file)")
     if st.st_size > MAX_ROBOT_BYTES:
-        raise RobotFileError(shown, None, None,
-                             f"is {st.st_size} bytes; at most {MAX_ROBOT_BYTES} allowed")  # fmt: skip
+        too_big = f"is {st.st_size} bytes; at most {MAX_ROBOT_BYTES} allowed"
+        raise RobotFileError(shown, None, None, too_big)
     try:
         return path.read_bytes()[: MAX_ROBOT_BYTES + 1]
     except OSError as exc:
@@ -138,7 +139,7 @@ def _urdf(c: _Check, v: object, here: Path) -> Path:
     path = (here / text).resolve()
     if not path.is_file():
         raise c.fail("urdf", text, f"no such file ({path}); a path relative to the robot "
-                                   f"file, or {ERD_PREFIX}<path in example-robot-data>")  # fmt: skip
+                     f"file, or {ERD_PREFIX}<path in example-robot-data>")  # fmt: skip
     return path
 
 

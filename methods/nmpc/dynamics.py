@@ -1,11 +1,13 @@
 """The model's transition F(s, u, h): the plant's own discretisation, in CasADi.
 
-The exact unicycle arc for a constant input, in a sinc form that stays smooth through
-omega = 0; arm joints integrate exactly.  So a plan feasible for the model is feasible
-for the plant.
+The exact unicycle arc for a constant input (a holonomic base: the exact omnidirectional
+motion), in a sinc form that stays smooth through omega = 0; arm joints integrate
+exactly.  So a plan feasible for the model is feasible for the plant.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import casadi as ca
 
@@ -45,6 +47,6 @@ def transition_holonomic(s: ca.SX, u: ca.SX, h: float | ca.SX) -> ca.SX:
     )
 
 
-def transition_for(base: str):  # noqa: ANN201 (one of the two functions above)
-    """The transition of base type `base`."""
+def transition_for(base: str) -> Callable[[ca.SX, ca.SX, float | ca.SX], ca.SX]:
+    """The transition of base type `base` (robots.spec.BASE_TYPES)."""
     return transition_holonomic if base == "holonomic" else transition
