@@ -49,6 +49,18 @@ class Limits:
         return base_inputs(self.base)
 
 
+def _lock_at(q: Array, joint: pin.JointModel, value: float, where: str) -> None:
+    """Write a locked joint's `value` [rad or m] into `q`: one coordinate, or the (cos, sin)
+    of an unbounded revolute (continuous) joint."""
+    if joint.nq == 1:
+        q[joint.idx_q] = value
+    elif joint.nq == 2 and joint.nv == 1:
+        q[joint.idx_q : joint.idx_q + 2] = (math.cos(value), math.sin(value))
+    else:
+        raise RobotError(f"{where} = {value:g}: a joint of {joint.nq} coordinates cannot be "
+                         "locked at one value")  # fmt: skip
+
+
 class Robot:
     """A loaded robot: Pinocchio model of the controlled joints plus the input map.
 
@@ -144,8 +156,8 @@ class Robot:
             if name in spec.joints:
                 continue
             lock_ids.append(jid)
-            if name in locked_values and full.joints[jid].nq == 1:
-                q_ref[full.joints[jid].idx_q] = locked_values[name]
+            if name in locked_values:
+                _lock_at(q_ref, full.joints[jid], locked_values[name], f"{where}: lock.{name}")
         order_ok = [n for n in names if n in spec.joints] == list(spec.joints)
         if not order_ok:
             raise RobotError(

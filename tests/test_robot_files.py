@@ -314,3 +314,14 @@ def test_the_holonomic_robot_tracks_the_paper_line_moving_sideways(method):
     res = run(method, load_scenario("line_holonomic"))
     assert res.row["status"] == "ok" and res.row["rms_error_m"] <= 1e-3
     assert res.trace["applied_vy"].abs().max() > 0.01
+
+
+def test_a_continuous_joint_locks_at_its_angle():
+    """The PR2's forearm roll is continuous (cos, sin in Pinocchio): `[lock]` sets its angle."""
+    spec = ROBOTS["pr2"]
+    robot = Robot(spec)
+    s = robot.state([0.0, 0.0, 0.0], robot.home)
+    at = {v: Robot(dataclasses.replace(spec, locked=(*spec.locked, ("r_forearm_roll_joint", v))))
+          for v in (0.0, 1.0)}  # fmt: skip
+    np.testing.assert_allclose(at[0.0].ee_position(s), robot.ee_position(s), atol=1e-15)
+    assert np.linalg.norm(at[1.0].ee_position(s) - robot.ee_position(s)) > 0.01
