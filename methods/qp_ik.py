@@ -180,9 +180,10 @@ class QpIk(Method):
         self.home = robot.home.copy()
 
         # the dense problem, filled in place by `build`
-        w = np.concatenate([[st.w_v, st.w_omega], np.full(robot.n_arm, st.w_arm)])
+        nb = robot.n_base  # base inputs: (v, omega) or (vx, vy, omega); w_v weighs vx, vy
+        w = np.concatenate([[st.w_v] * (nb - 1), [st.w_omega], np.full(robot.n_arm, st.w_arm)])
         self.P_diag = np.concatenate([st.reg * w, np.ones(3)])
-        self.P_diag[2:nu] += st.w_posture
+        self.P_diag[nb:nu] += st.w_posture
         self.q_lin = np.zeros(n)
         self.A = np.zeros((rows, n), order="F")
         self.A[0:3, nu:] = -np.eye(3)
