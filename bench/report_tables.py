@@ -11,12 +11,14 @@ status.
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
+from mmbench.bench import report_format as rf
 from mmbench.bench.results.meta_file import environments
 from mmbench.bench.results.scenario_doc import doc_robot
 from mmbench.bench.results.schema import COLUMNS
@@ -121,20 +123,94 @@ def with_labels(runs: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-def scenario_table(runs: pd.DataFrame, scenario: str, labels: list[str]) -> pd.DataFrame:
-    """One row per label: status, success and the metrics of its run on `scenario`;
-    a label with no run there is a row of `missing`."""
-    rows = []
-    sub = runs[runs["scenario"] == scenario].set_index("label")
-    for label in labels:
-        if label not in sub.index:
-            rows.append([label, MISSING, MISSING] + [MISSING] * len(SCENARIO_COLUMNS))
-            continue
-        r = sub.loc[label]
-        cells = [fmt(r[c.source], c.scale) for c in SCENARIO_COLUMNS]
-        rows.append([label, str(r["status"]), "yes" if bool(r["success"]) else "no", *cells])
-    header = ["method", "status", "success"] + [c.header for c in SCENARIO_COLUMNS]
-    return pd.DataFrame(rows, columns=header)
+@dataclass(frozen=True)
+class Metric:
+    """A column of the per-scenario tables: the `runs.csv` column, its label, its kind
+    (`report_format`: the unit follows from it) and which end is best (None: none marked)."""
+
+    source: str
+    label: str
+    kind: str
+    better: str | None = "low"
+
+
+SCENARIO_METRICS: tuple[Metric, ...] = (
+    Metric("rms_error_m", "RMS error", rf.LENGTH),
+    Metric("max_error_m", "max error", rf.LENGTH),
+    Metric("tail_max_error_m", "tail max error", rf.LENGTH),
+    Metric("final_error_m", "final error", rf.LENGTH),
+    Metric("min_obstacle_distance_m", "clearance", rf.CLEARANCE, None),
+    Metric("saturation_rate", "saturated steps", rf.RATE, None),
+    Metric("step_time_median_us", "step time median", rf.TIME_US),
+    Metric("step_time_p95_us", "step time p95", rf.TIME_US),
+    Metric("deadline_miss_rate", "deadline misses", rf.RATE),
+)
+
+
+def real_time(status: object, miss: object) -> str:
+    """Whether every step fit the control period: `yes`, `no`, or `n/a` (no steps timed)."""
+    try:
+        m = float(miss)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return NA
+    if not math.isfinite(m):
+        return NA
+    return "yes" if m == 0 else "no"
+
+
+def metric_columns(
+    rows: pd.DataFrame, metrics: tuple[Metric, ...], present: list[bool]
+) -> dict[str, list[str]]:
+    """header -> cells of each metric over `rows` (one unit and decimals per column;
+    `present[i]` False: the row is a missing run)."""
+    out: dict[str, list[str]] = {}
+    for m in metrics:
+        vals = [rows.iloc[i][m.source] if present[i] else MISSING for i in range(len(rows))]
+        f = rf.column(vals, m.kind)
+        cells = f.cells if m.better is None else rf.best(f.cells, m.better == "low")
+        out[m.label + f.unit.suffix()] = cells
+    return out
+
+
+def scenario_table(runs: pd.DataFrame, scenario: str, labels: list[str],
+                   obstacles: bool = True) -> pd.DataFrame:  # fmt: skip
+    """One row per label: status, success, real-time and the metrics of its run on
+    `scenario`, ordered by success, then RMS error; a label with no run there is a row
+    of `missing`, last.  Without obstacles there is no clearance column."""
+    metrics = tuple(m for m in SCENARIO_METRICS
+                    if obstacles or m.source != "min_obstacle_distance_m")  # fmt: skip
+    sub = runs[runs["scenario"] == scenario]
+    have = sub.drop_duplicates("label").set_index("label")
+    ran = [lb for lb in labels if lb in have.index]
+    ran.sort(key=lambda lb: (not bool(have.loc[lb, "success"]), have.loc[lb, "status"] != "ok",
+                             _num(have.loc[lb, "rms_error_m"]), lb))  # fmt: skip
+    order = ran + [lb for lb in labels if lb not in have.index]
+    present = [lb in have.index for lb in order]
+    rows = (
+        pd.DataFrame([have.loc[lb] if lb in have.index else have.iloc[0] for lb in order])
+        if len(have)
+        else pd.DataFrame()
+    )
+    table = pd.DataFrame({"method": order})
+    table["status"] = [
+        str(have.loc[lb, "status"]) if p else MISSING for lb, p in zip(order, present, strict=True)
+    ]
+    table["success"] = [("yes" if bool(have.loc[lb, "success"]) else "no") if p else MISSING
+                        for lb, p in zip(order, present, strict=True)]  # fmt: skip
+    table["real-time"] = [real_time(have.loc[lb, "status"], have.loc[lb, "deadline_miss_rate"]) if p else MISSING
+                          for lb, p in zip(order, present, strict=True)]  # fmt: skip
+    if len(have):
+        for header, cells in metric_columns(rows, metrics, present).items():
+            table[header] = cells
+    return table
+
+
+def _num(x: object) -> float:
+    try:
+        v = float(x)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return math.inf
+    return v if math.isfinite(v) else math.inf
 
 
 @dataclass(frozen=True)
@@ -154,18 +230,20 @@ def shifted_geometric_mean(values: np.ndarray, shift: float = SGM_SHIFT_US) -> f
 
 def aggregate_table(runs: pd.DataFrame, labels: list[str], scenarios: list[str]) -> Aggregate:
     """Per label, over `scenarios`: how many runs are ok / failed / missing, the success
-    rate (missing counts as not a success) and the shifted geometric mean of the median
-    step time, every run that is not a success (failed, thresholds missed or missing)
-    charged the penalty, as qpbenchmark charges a solver's failures."""
+    rate (missing counts as not a success), how many runs kept every deadline, the median
+    of the median step times of its successful runs, and apart from them the penalised
+    score: the shifted geometric mean of the median step time with every run that is not
+    a success (failed, thresholds missed or missing) charged the penalty, as qpbenchmark
+    charges a solver's failures.  Rows by successes, then the median step time."""
     observed = runs["step_time_median_us"].to_numpy(dtype=float)
     observed = observed[np.isfinite(observed)]
     biggest = float(observed.max()) if observed.size else 1.0
     penalty = FAILURE_PENALTY_FACTOR * biggest
-    rows = []
-    means: list[float] = []
+    recs = []
     for label in labels:
         sub = runs[runs["label"] == label].set_index("scenario")
-        times, n_ok, n_fail, n_missing, n_success = [], 0, 0, 0, 0
+        times, n_ok, n_fail, n_missing, n_success, n_rt = [], 0, 0, 0, 0, 0
+        good: list[float] = []
         for sc in scenarios:
             if sc not in sub.index:
                 n_missing += 1
@@ -174,19 +252,34 @@ def aggregate_table(runs: pd.DataFrame, labels: list[str], scenarios: list[str])
             r = sub.loc[sc]
             ok, success = r["status"] == "ok", bool(r["success"])
             n_ok, n_fail, n_success = n_ok + ok, n_fail + (not ok), n_success + success
+            n_rt += real_time(r["status"], r["deadline_miss_rate"]) == "yes" and ok
             t = float(r["step_time_median_us"])
             times.append(t if success and math.isfinite(t) else penalty)
+            if success and math.isfinite(t):
+                good.append(t)
         sgm = shifted_geometric_mean(np.array(times))
-        means.append(sgm)
-        n = len(scenarios)
-        rows.append([label, f"{n_success}/{n}", fmt(100.0 * n_success / n if n else np.nan), str(n_ok),
-                     str(n_fail), str(n_missing), fmt(sgm)])  # fmt: skip
-    best = min(means) if means else np.nan
-    for row, m in zip(rows, means, strict=True):
-        row.append(fmt(m / best if best > 0 else np.nan))
-    header = ["method", "successes", "success rate [%]", "ok", "failed", "missing",
-              "step time shifted geo. mean [us]", "relative to best"]  # fmt: skip
-    return Aggregate(pd.DataFrame(rows, columns=header), penalty)
+        med = float(np.median(good)) if good else np.nan
+        recs.append((label, n_success, n_ok, n_fail, n_missing, n_rt, med, sgm))
+    recs.sort(key=lambda r: (-r[1], r[6] if math.isfinite(r[6]) else math.inf, r[0]))
+    n = len(scenarios)
+    best_sgm = min((r[7] for r in recs), default=np.nan)
+    table = pd.DataFrame({"method": [r[0] for r in recs]})
+    top = max((r[1] for r in recs), default=0)
+    table["successes"] = [rf.bold(f"{r[1]}/{n}") if r[1] == top else f"{r[1]}/{n}" for r in recs]
+    table["success rate [%]"] = rf.column([r[1] / n if n else np.nan for r in recs], rf.RATE).cells
+    table["ok"] = [str(r[2]) for r in recs]
+    table["failed"] = [str(r[3]) for r in recs]
+    table["missing"] = [str(r[4]) for r in recs]
+    top_rt = max((r[5] for r in recs), default=0)
+    table["within every deadline"] = [rf.bold(f"{r[5]}/{n}") if r[5] == top_rt else f"{r[5]}/{n}"
+                                      for r in recs]  # fmt: skip
+    med = rf.column([r[6] for r in recs], rf.TIME_US)
+    table["step time median, successful runs [µs]"] = rf.best(med.cells)
+    sgm = rf.column([r[7] for r in recs], rf.TIME_US)
+    table["penalised score [µs]"] = rf.best(sgm.cells)
+    ratio = rf.column([r[7] / best_sgm if best_sgm > 0 else np.nan for r in recs], rf.RATIO)
+    table["penalised score / best"] = ratio.cells
+    return Aggregate(table, penalty)
 
 
 def failures_table(runs: pd.DataFrame) -> pd.DataFrame:
@@ -200,27 +293,59 @@ def failures_table(runs: pd.DataFrame) -> pd.DataFrame:
             "steps done": [
                 f"{s}/{p}" for s, p in zip(bad["steps"], bad["steps_planned"], strict=True)
             ],
-            "message": [_one_line(m) for m in bad["message"]],
+            "message": [_one_line(m, limit=None) for m in bad["message"]],
         }
     )
 
 
-def _one_line(text: object, limit: int = 140) -> str:
+def _one_line(text: object, limit: int | None = 140) -> str:
     s = "" if text is None or text is pd.NA else str(text)
     s = " ".join(s.split()).replace("|", "/")  # a pipe would end the Markdown cell
-    return s if len(s) <= limit else s[: limit - 3] + "..."
+    return s if limit is None or len(s) <= limit else s[: limit - 3] + "..."
 
 
-def settings_table(runs: pd.DataFrame) -> pd.DataFrame:
-    """The settings of every label (a label's runs share them, see `run_labels`)."""
+def key_values(settings: str) -> str:
+    """A settings JSON object as `key=value` items, space-separated so that they wrap
+    (nested values as compact JSON); the text itself when it is not a JSON object."""
+    try:
+        doc = json.loads(settings)
+    except (TypeError, ValueError):
+        return _one_line(settings, None)
+    if not isinstance(doc, dict):
+        return _one_line(settings, None)
+    if not doc:
+        return "(defaults: none)"
+    items = []
+    for k, v in doc.items():
+        shown = v if isinstance(v, str) else json.dumps(v, separators=(",", ":"))
+        items.append(f"`{k}={shown}`")
+    return " ".join(items).replace("|", "/")
+
+
+@dataclass(frozen=True)
+class SettingsTable:
+    """The settings table and, per row, the full JSON (shown under a <details> in HTML)."""
+
+    frame: pd.DataFrame
+    json: tuple[str, ...]
+
+
+def settings_table(runs: pd.DataFrame) -> SettingsTable:
+    """The settings of every label (a label's runs share them, see `run_labels`), and
+    the robots and scenarios it ran on (every one: no run stands for the others)."""
     first = runs.sort_values("label").drop_duplicates("label")
-    return pd.DataFrame(
+    robots = runs.groupby("label")["robot"].agg(lambda r: ", ".join(sorted(set(map(str, r)))))
+    count = runs.groupby("label")["scenario"].nunique()
+    frame = pd.DataFrame(
         {
             "method": first["label"].astype(str).to_numpy(),
-            "robot": first["robot"].astype(str).to_numpy(),
-            "settings": [str(s).replace("|", "/") for s in first["settings"]],
+            "ran on (robots, scenarios)": [
+                f"{robots[lb]}; {count[lb]} scenario(s)" for lb in first["label"]
+            ],
+            "settings": [key_values(str(s)) for s in first["settings"]],
         }
     )
+    return SettingsTable(frame, tuple(str(s) for s in first["settings"]))
 
 
 def provenance_tables(runs: pd.DataFrame, meta: dict | None) -> tuple[pd.DataFrame, pd.DataFrame]:
