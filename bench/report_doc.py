@@ -124,9 +124,7 @@ def _toc_html(b: Toc, blocks: list[Block], ids: dict[int, str]) -> str:
             links = " · ".join(f'<a href="#{a}">{_inline(t)}</a>' for t, a in subs)
             sub = f'<div class="toc-sub">{links}</div>'
         items.append(f'<li><a href="#{anchor}">{_inline(text)}</a>{sub}</li>')
-    return (
-        f'<nav class="toc"><p class="title">{_inline(b.title)}</p><ul>{"".join(items)}</ul></nav>'
-    )
+    return f'<nav class="toc"><p class="toc-title">{_inline(b.title)}</p><ul>{"".join(items)}</ul></nav>'
 
 
 def table_markdown(t: Table) -> str:
@@ -164,6 +162,7 @@ th { background: #f0f0f0; }
 td.num, th.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
 td.wrap { min-width: 16em; max-width: 40em; }
 p.title { font-weight: 600; margin-bottom: 0.2em; }
+p.toc-title { font-weight: 600; margin: 0.2em 0; }
 nav.toc { background: #f7f7f7; border: 1px solid #ddd; padding: 0.5em 1em; margin: 1em 0; }
 nav.toc ul { margin: 0.2em 0; padding-left: 1.2em; }
 .toc-sub { font-size: 0.9em; margin: 0.1em 0 0.3em; }

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mmbench.bench import report, report_compare, report_runs, report_tables
+from mmbench.bench import report, report_compare, report_format, report_runs, report_tables
 from mmbench.bench.cli import main as cli_main
 from mmbench.bench.errors import ResultsError
 from mmbench.bench.report_figures import method_colours
@@ -149,7 +149,19 @@ def test_every_table_has_a_title_and_no_blank_cell(built: report.ReportFiles) ->
         assert (t != "").all().all(), f"blank cell in table {title!r}"
 
 
+SHOWN_SCALE = {"µm": 1e6, "mm": 1e3, "%": 100.0, "µs": 1.0}
+
+
+def _metric_cell(t: pd.DataFrame, label: str, metric: str) -> tuple[str, float]:
+    """(cell without its best mark, scale of the shown unit) of the column `metric [unit]`."""
+    (header,) = [h for h in t.columns if h.startswith(metric + " [")]
+    unit = header[len(metric) + 2 : -1]
+    return report_format.plain(t.loc[label, header]), SHOWN_SCALE[unit]
+
+
 def test_numbers_equal_runs_csv(built: report.ReportFiles, results: Path) -> None:
+    """Every number is its runs.csv cell in the column's unit, rounded to the column's
+    decimals: within half its last digit, never in scientific notation."""
     runs = load_runs(results)
     tables = _tables(built.markdown.read_text())
     checked = 0
@@ -158,23 +170,25 @@ def test_numbers_equal_runs_csv(built: report.ReportFiles, results: Path) -> Non
         r = runs[(runs["scenario"] == sc) & (runs["method"] == "pinv_nullspace")].iloc[0]
         assert t.loc["pinv_nullspace", "status"] == "ok"
         assert t.loc["pinv_nullspace", "success"] == ("yes" if r["success"] else "no")
-        for col in report_tables.SCENARIO_COLUMNS:
-            cell, value = t.loc["pinv_nullspace", col.header], float(r[col.source])
+        miss = float(r["deadline_miss_rate"])
+        assert t.loc["pinv_nullspace", "real-time"] == ("yes" if miss == 0 else "no")
+        for m in report_tables.SCENARIO_METRICS:
+            if m.source == "min_obstacle_distance_m" and sc == "tiny_line":
+                assert not any(h.startswith(m.label) for h in t.columns)
+                continue
+            cell, scale = _metric_cell(t, "pinv_nullspace", m.label)
+            value = float(r[m.source])
             if math.isnan(value):
                 assert cell == "n/a"
                 continue
-            assert float(cell) == pytest.approx(value * col.scale, rel=1e-3, abs=1e-12), col.header
+            assert "e" not in cell, f"{m.label}: {cell} in scientific notation"
+            decimals = len(cell.split(".")[1]) if "." in cell else 0
+            assert abs(float(cell) - value * scale) <= 0.5 * 10**-decimals + 1e-9, m.label
             checked += 1
     assert checked >= 20
-    # the scenario without obstacles has no obstacle distance, the one with has a number
-    assert (
-        _table(tables, "scenario tiny_line:").loc["pinv_nullspace", "min obstacle distance [m]"]
-        == "n/a"
-    )
-    assert (
-        _table(tables, "scenario tiny_obs:").loc["pinv_nullspace", "min obstacle distance [m]"]
-        != "n/a"
-    )
+    # the scenario with obstacles has a clearance in mm
+    cell, scale = _metric_cell(_table(tables, "scenario tiny_obs:"), "pinv_nullspace", "clearance")
+    assert scale == 1e3 and cell != "n/a"
 
 
 def test_failed_and_missing_runs_shown_as_such(built: report.ReportFiles) -> None:
@@ -182,11 +196,13 @@ def test_failed_and_missing_runs_shown_as_such(built: report.ReportFiles) -> Non
     obs = _table(tables, "scenario tiny_obs:")
     assert obs.loc["lm_net", "status"] == "diverged"
     assert obs.loc["lm_net", "success"] == "no"
-    assert obs.loc["lm_net", "RMS error [mm]"] == "n/a"
+    assert _metric_cell(obs, "lm_net", "RMS error")[0] == "n/a"
     assert (obs.loc["qp_ik"] == "missing").all()
+    assert list(obs.index)[-1] == "qp_ik"  # missing runs last
     line = _table(tables, "scenario tiny_line:")
     assert line.loc["qp_ik", "status"] == "solver_failure"
-    assert float(line.loc["qp_ik", "RMS error [mm]"]) == pytest.approx(500.0)
+    cell, scale = _metric_cell(line, "qp_ik", "RMS error")
+    assert float(cell) / scale == pytest.approx(0.5, rel=1e-3)
     assert (line.loc["lm_net"] == "missing").all()
     fails = _table(tables, "runs whose status is not ok")
     assert set(fails.index) == {"lm_net", "qp_ik"}
@@ -194,26 +210,32 @@ def test_failed_and_missing_runs_shown_as_such(built: report.ReportFiles) -> Non
 
 def test_aggregate_charges_failures(built: report.ReportFiles, results: Path) -> None:
     runs = load_runs(results)
-    tables = _tables(built.markdown.read_text())
-    title = next(t for t in tables if t.startswith("success rate"))
-    agg = _table(tables, "success rate")
-    assert agg.loc["lm_net", "successes"] == "0/3"
+    md = built.markdown.read_text()
+    tables = _tables(md)
+    agg = _table(tables, "success and step time per method")
+    plain = agg.map(report_format.plain)
+    assert plain.loc["lm_net", "successes"] == "0/3"
     assert (agg.loc["lm_net", "failed"], agg.loc["lm_net", "missing"]) == ("1", "2")
     assert (agg.loc["qp_ik", "failed"], agg.loc["qp_ik", "missing"]) == ("1", "2")
     pinv = runs[runs["method"] == "pinv_nullspace"]
-    assert agg.loc["pinv_nullspace", "successes"] == f"{int(pinv['success'].sum())}/3"
+    assert plain.loc["pinv_nullspace", "successes"] == f"{int(pinv['success'].sum())}/3"
+    assert list(agg.index)[0] == "pinv_nullspace"  # most successes first
     penalty = 10.0 * np.nanmax(runs["step_time_median_us"])
-    assert f"{penalty:.4g} us" in title
+    # the penalty is explained below the table, in µs and without scientific notation
+    assert f"= {penalty:.1f} µs" in md or f"= {penalty:.0f} µs" in md
     times = [
         t if s else penalty
         for t, s in zip(pinv["step_time_median_us"], pinv["success"], strict=True)
     ]
     sgm = np.exp(np.mean(np.log(np.array(times) + 10.0))) - 10.0
-    assert float(agg.loc["pinv_nullspace", "step time shifted geo. mean [us]"]) == pytest.approx(
-        sgm, rel=1e-3
-    )
+    assert float(plain.loc["pinv_nullspace", "penalised score [µs]"]) == pytest.approx(sgm, abs=0.5)
+    # the step time of the successes alone is apart from the penalised score
+    good = pinv[pinv["success"].astype(bool)]["step_time_median_us"]
+    cell = plain.loc["pinv_nullspace", "step time median, successful runs [µs]"]
+    assert float(cell) == pytest.approx(float(np.median(good)), abs=0.05)
+    assert plain.loc["lm_net", "step time median, successful runs [µs]"] == "n/a"
     # a method charged the penalty everywhere is slower than one that succeeded somewhere
-    assert float(agg.loc["lm_net", "relative to best"]) > 1.0
+    assert float(plain.loc["lm_net", "penalised score / best"]) > 1.0
 
 
 def test_html_references_real_pngs(built: report.ReportFiles, results: Path) -> None:
@@ -233,6 +255,35 @@ def test_html_references_real_pngs(built: report.ReportFiles, results: Path) -> 
         pixels = imread(path)
         assert pixels.shape[0] > 200 and pixels.std() > 0.05, f"{src} looks blank"
     assert "<table" in page and page.count('<p class="title">') == page.count("<table")
+    # each table scrolls in its own box; each figure links to its full-size PNG
+    assert page.count('<div class="table-box"><table>') == page.count("<table")
+    assert '<meta name="viewport" content="width=device-width' in page
+    assert sorted(re.findall(r'<a href="([^"]+)"><img src="\1"', page)) == sorted(srcs)
+
+
+def test_every_heading_has_an_anchor_and_the_contents_link_them(built: report.ReportFiles) -> None:
+    page = built.html.read_text()
+    heads = re.findall(r"<h([1-3])( id=\"[^\"]+\")?>", page)
+    assert heads and all(anchor for _, anchor in heads), "a heading without an id"
+    ids = re.findall(r'<h[1-3] id="([^"]+)"', page)
+    assert len(ids) == len(set(ids))
+    toc = page.split('<nav class="toc">', 1)[1].split("</nav>", 1)[0]
+    links = re.findall(r'href="#([^"]+)"', toc)
+    assert set(links) == set(ids[1:])  # every section and scenario, nothing else
+    assert {"headline-results", "tiny_obs", "summary", "settings"} <= set(links)
+    # the Markdown report links the same anchors (GitHub's)
+    md = built.markdown.read_text()
+    assert set(re.findall(r"\]\(#([^)]+)\)", md)) == set(links)
+
+
+def test_text_columns_left_numbers_right(built: report.ReportFiles) -> None:
+    page = built.html.read_text()
+    table = page.split("scenario tiny_obs:", 1)[1].split("</table>", 1)[0]
+    head = re.findall(r"<th( class=\"num\")?>([^<]+)</th>", table)
+    align = {name: bool(num) for num, name in head}
+    assert not align["method"] and not align["status"] and not align["real-time"]
+    assert align.get("RMS error [µm]") or align.get("RMS error [mm]")
+    assert "text-align: left" in page.split("th, td {", 1)[1].split("}", 1)[0]
 
 
 def _section(md: str, scenario: str) -> str:
@@ -427,3 +478,52 @@ def test_perf_of_two_robots_side_by_side(results: Path, tmp_path: Path) -> None:
     assert len(per_robot) == 2
     side = [t for title, t in _tables(md).items() if title.startswith("step time per robot")]
     assert side[0].set_index("method").loc["qp_ik", "median tiago / paper_mm"] == "1.5"
+
+
+def test_headline_tables_answer_each_question(built: report.ReportFiles) -> None:
+    md = built.markdown.read_text()
+    # the answer comes first: the headline tables before the summary and the scenarios
+    assert md.index("## Headline results") < md.index("## Summary") < md.index("## Scenarios")
+    tables = _tables(md)
+    track = _table(tables, "tracking:")
+    obst = _table(tables, "obstacle avoidance:")
+    speed = _table(tables, "speed:")
+    assert "tiny_line" in next(t for t in tables if t.startswith("tracking:"))
+    assert "tiny_obs" in next(t for t in tables if t.startswith("obstacle avoidance:"))
+    assert not any(t.startswith("robustness:") for t in tables)  # nothing perturbed here
+    assert {"clearance, worst [mm]", "clearance - R_E, worst [mm]"} <= set(obst.columns)
+    # rows by successes first; the most successes are in bold
+    succ = [int(report_format.plain(c).split("/")[0]) for c in track["successes"]]
+    assert succ == sorted(succ, reverse=True)
+    assert track["successes"].iloc[0].startswith("**")
+    assert {"step time median [µs]", "deadline misses, worst [%]"} <= set(speed.columns)
+
+
+def test_questions_key_on_what_the_scenario_holds_not_its_name() -> None:
+    from types import SimpleNamespace
+
+    from mmbench.bench.report_headline import traits
+    from mmbench.bench.report_scenario import Geometry
+
+    quiet = SimpleNamespace(active=False)
+    still = SimpleNamespace(center=(0, 0, 0), radius=0.1, velocity=(0.0, 0.0, 0.0))
+    moving = SimpleNamespace(center=(0, 0, 0), radius=0.1, velocity=(0.1, 0.0, 0.0))
+    timed = SimpleNamespace(center=(0, 0, 0), radius=0.1, path=[[0, 0, 0, 0], [1, 1, 0, 0]])
+
+    from dataclasses import dataclass
+
+    @dataclass(frozen=True)
+    class Plant:
+        delay_steps: int = 0
+        base_speed_scale: float = 1.0
+
+    def tr(**kw: object):
+        base = {"obstacles": (), "noise": quiet}
+        return traits(Geometry(SimpleNamespace(**{**base, **kw}), ""))  # type: ignore[arg-type]
+
+    assert not tr().perturbed and not tr(obstacles=(still,)).perturbed
+    assert tr(obstacles=(moving,)).moving and tr(obstacles=(timed,)).moving
+    assert tr(noise=SimpleNamespace(active=True)).words() == ["measurement noise"]
+    assert tr(plant=Plant()).plant == ()
+    assert tr(plant=Plant(delay_steps=2)).words() == ["plant delay_steps=2"]
+    assert traits(Geometry(None, "")) is None
