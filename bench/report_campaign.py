@@ -22,13 +22,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from mmbench.bench import report_format as rf
 from mmbench.bench import report_profiles as prof
 from mmbench.bench import stats
 from mmbench.bench.metrics import WARMUP_STEPS
 from mmbench.bench.report_doc import Block, Heading, Image, Table, Text
 from mmbench.bench.report_figures import method_colours
 from mmbench.bench.report_origin import Origins, mark
-from mmbench.bench.report_tables import fmt, settings_tag
+from mmbench.bench.report_tables import key_values, settings_tag
 from mmbench.bench.results import traces
 
 PAIRED_METRIC = "rms_error_m"  # the metric of the paired comparison and the error profile
@@ -80,10 +81,17 @@ def step_times(folder: Path, row: pd.Series) -> np.ndarray | None:
     return trace[traces.STEP_TIME].to_numpy(dtype=float)[1:][WARMUP_STEPS:]
 
 
-def _range(s: stats.Spread, scale: float) -> str:
-    if s.n == 0:
-        return "n/a"
-    return f"{fmt(s.median, scale)} [{fmt(s.q1, scale)}, {fmt(s.q3, scale)}]"
+def _ranges(spreads: list[stats.Spread], kind: str) -> tuple[str, list[str]]:
+    """(unit suffix, "median [q1, q3]" cells) of a column of spreads, one unit and one
+    number of decimals for the column."""
+    f = rf.column(
+        [v for s in spreads for v in ((s.median, s.q1, s.q3) if s.n else (np.nan,) * 3)], kind
+    )
+    cells = []
+    for i, s in enumerate(spreads):
+        m, lo, hi = f.cells[3 * i : 3 * i + 3]
+        cells.append(f"{m} [{lo}, {hi}]" if s.n else rf.NA)
+    return f.unit.suffix(), cells
 
 
 def _cost(rows: pd.DataFrame) -> pd.Series:
@@ -113,30 +121,47 @@ class FamilyStats:
 def family_stats(name: str, rows: pd.DataFrame, times: dict[str, np.ndarray | None]) -> FamilyStats:
     """The per-method table of one family; `times`: step times by run_id."""
     order = ranking(rows)
-    out = []
-    for rank, label in enumerate(order, 1):
+    recs = []
+    for label in order:
         g = rows[rows["label"] == label]
         ok = g[g["status"] == "ok"]
         rate = stats.success_rate(int(g["success"].sum()), len(g))
         pooled = stats.pooled_step_times([times.get(str(r)) for r in g["run_id"]])
-        cells = [str(rank), label, str(len(g)),
-                 f"{fmt(100 * rate.rate)} [{fmt(100 * rate.low)}, {fmt(100 * rate.high)}]",
-                 str(len(ok))]  # fmt: skip
-        cells += [_range(stats.spread(ok[c]), scale) for c, _, scale in SPREAD_COLUMNS]
-        tail = stats.cvar(stats.charged_max_error(g))
-        cells.append("inf" if tail == np.inf else fmt(tail, 1e3))  # inf: failures in the tail
-        skipped = f" ({pooled.skipped} without trace)" if pooled.skipped else ""
-        cells += [fmt(pooled.median), fmt(pooled.p99), f"{pooled.runs}{skipped}"]
-        out.append(cells)
-    header = ["rank", "method", "runs", "success [%] [95 % Wilson CI]", "ok runs"]
-    header += [f"{h} median [q1, q3], ok runs" for _, h, _ in SPREAD_COLUMNS]
-    header += [f"CVaR {100 * stats.CVAR_ALPHA:g} % of max error [mm], failures +inf",
-               "step time median [µs]", f"step time p{stats.STEP_P:g} [µs]", "runs timed"]  # fmt: skip
-    return FamilyStats(name, rows, order, pd.DataFrame(out, columns=header))
+        spreads = [stats.spread(ok[c]) for c, _, _ in SPREAD_COLUMNS]
+        recs.append(
+            (label, len(g), rate, len(ok), spreads, stats.cvar(stats.charged_max_error(g)), pooled)
+        )
+    table = pd.DataFrame({"rank": [str(i) for i in range(1, len(recs) + 1)],
+                          "method": [r[0] for r in recs],
+                          "runs": [str(r[1]) for r in recs]})  # fmt: skip
+    rate = rf.column([v for r in recs for v in (r[2].rate, r[2].low, r[2].high)], rf.RATE).cells
+    table["success [%] [95 % Wilson CI]"] = [f"{rate[3 * i]} [{rate[3 * i + 1]}, {rate[3 * i + 2]}]"
+                                             for i in range(len(recs))]  # fmt: skip
+    table["ok runs"] = [str(r[3]) for r in recs]
+    for j, (_, header, _) in enumerate(SPREAD_COLUMNS):
+        kind = rf.CLEARANCE if "clearance" in header else rf.LENGTH
+        suffix, cells = _ranges([r[4][j] for r in recs], kind)
+        table[f"{header.split(' [')[0]}{suffix} median [q1, q3], ok runs"] = cells
+    tails = [r[5] for r in recs]
+    cv = rf.column([t if np.isfinite(t) else np.nan for t in tails], rf.LENGTH)
+    table[f"CVaR {100 * stats.CVAR_ALPHA:g} % of max error{cv.unit.suffix()}, failures +inf"] = [
+        "inf" if t == np.inf else c
+        for t, c in zip(tails, cv.cells, strict=True)  # inf: failures in the tail
+    ]
+    med = rf.column([r[6].median for r in recs], rf.TIME_US)
+    table["step time median [µs]"] = rf.best(med.cells)
+    p99 = rf.column([r[6].p99 for r in recs], rf.TIME_US)
+    table[f"step time p{stats.STEP_P:g} [µs]"] = rf.best(p99.cells)
+    table["runs timed"] = [f"{r[6].runs}" + (f" ({r[6].skipped} without trace)" if r[6].skipped else "")
+                           for r in recs]  # fmt: skip
+    return FamilyStats(name, rows, order, table)
 
 
 def _p(p: float) -> str:
-    return "n/a" if not np.isfinite(p) else f"{p:.2g}"
+    """A p-value for people: three decimals, `< 0.001` below (no scientific notation)."""
+    if not np.isfinite(p):
+        return "n/a"
+    return "< 0.001" if p < 0.001 else f"{p:.3f}"
 
 
 def paired_blocks(f: FamilyStats) -> list[Block]:
@@ -226,7 +251,8 @@ def campaign_blocks(campaign: pd.DataFrame, folder: Path, origins: Origins, fig_
         first = tags.drop_duplicates("label").sort_values("label")
         blocks.append(Table("settings of the method variants in the families",
                             pd.DataFrame({"method": first["label"].to_numpy(),
-                                          "settings": first["settings"].astype(str).to_numpy()})))  # fmt: skip
+                                          "settings": [key_values(x) for x in first["settings"].astype(str)]}),
+                            tuple(first["settings"].astype(str))))  # fmt: skip
     return blocks, overview.reset_index(drop=True)
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from mmbench.bench import report_tables as tables
+from mmbench.bench import report_format as rf
 from mmbench.bench.report_doc import Block, Heading, Table, Text
 from mmbench.bench.results.perf_file import read_perf
 from mmbench.bench.results.schema import FLOOR, PERF_BY_NAME, PERF_SHOWN
@@ -23,8 +23,12 @@ def _robot_table(perf: pd.DataFrame) -> Table:
         if col == "p99_within_period":
             table[col] = [("yes" if v else "no") if pd.notna(dt) else "n/a"
                           for v, dt in zip(perf[col], perf["dt_s"], strict=True)]  # fmt: skip
+        elif col == "samples":
+            table[col] = [str(int(v)) if pd.notna(v) else rf.NA for v in perf[col]]
         elif col not in _TEXT:
-            table[col] = table[col].map(tables.fmt)
+            kind = rf.TIME_US if col.endswith("_us") else rf.RATIO
+            cells = rf.column(perf[col].tolist(), kind).cells
+            table[col] = rf.best(cells) if kind == rf.TIME_US else cells
     first = perf.iloc[0]
     period = f", control period {first['dt_s'] * 1e3:g} ms" if pd.notna(first["dt_s"]) else ""
     title = (
@@ -33,7 +37,12 @@ def _robot_table(perf: pd.DataFrame) -> Table:
         f"{first['scenario']}{period}, interleaved; median, worst case and ratios of medians "
         f"(from perf.csv, commit {str(first['commit'])[:12]})"
     )
-    return Table(title, table.rename(columns={c: PERF_BY_NAME[c].header() for c in SHOWN}))
+    return Table(title, table.rename(columns={c: _header(c) for c in SHOWN}))
+
+
+def _header(col: str) -> str:
+    """The schema's header, with the µ sign for microseconds."""
+    return PERF_BY_NAME[col].header().replace("[us]", "[µs]")
 
 
 def _robots_side_by_side(perf: pd.DataFrame) -> Table:
@@ -44,11 +53,12 @@ def _robots_side_by_side(perf: pd.DataFrame) -> Table:
                             "step_time_p99_us"], aggfunc="first")  # fmt: skip
     out = pd.DataFrame(index=list(dict.fromkeys(perf["method"])))
     for r in robots:
-        out[f"median on {r} [us]"] = wide["step_time_median_us"][r].map(tables.fmt)
-        out[f"p99 on {r} [us]"] = wide["step_time_p99_us"][r].map(tables.fmt)
+        for col, name in (("step_time_median_us", "median"), ("step_time_p99_us", "p99")):
+            vals = wide[col][r].reindex(out.index).tolist()
+            out[f"{name} on {r} [µs]"] = rf.column(vals, rf.TIME_US).cells
     a, b = robots[0], robots[1]
-    out[f"median {b} / {a}"] = (wide["step_time_median_us"][b]
-                                / wide["step_time_median_us"][a]).map(tables.fmt)  # fmt: skip
+    ratio = (wide["step_time_median_us"][b] / wide["step_time_median_us"][a]).reindex(out.index)
+    out[f"median {b} / {a}"] = rf.column(ratio.tolist(), rf.RATIO).cells
     out = out.rename_axis("method").reset_index()
     return Table(f"step time per robot, each robot's own bench perf run: {', '.join(robots)}", out)
 

@@ -448,7 +448,8 @@ def test_perf_csv_beside_runs_gets_its_table(results: Path, tmp_path: Path) -> N
     found = [t for title, t in _tables(md).items() if "ratios of medians (from perf.csv" in title]
     assert len(found) == 1
     row = found[0].set_index("method").loc["pinv_nullspace"]
-    assert row["step time median [us]"] == "41.25" and row[f"median / {PEER}"] == "n/a"
+    cell = report_format.plain(row["step time median [µs]"])
+    assert float(cell) == pytest.approx(41.25, abs=0.05) and row[f"median / {PEER}"] == "n/a"
     # an older perf.csv has no control period: whether the p99 fits is not known
     assert row["p99 <= period"] == "n/a"
 
@@ -477,7 +478,7 @@ def test_perf_of_two_robots_side_by_side(results: Path, tmp_path: Path) -> None:
     ]
     assert len(per_robot) == 2
     side = [t for title, t in _tables(md).items() if title.startswith("step time per robot")]
-    assert side[0].set_index("method").loc["qp_ik", "median tiago / paper_mm"] == "1.5"
+    assert side[0].set_index("method").loc["qp_ik", "median tiago / paper_mm"] == "1.50"
 
 
 def test_headline_tables_answer_each_question(built: report.ReportFiles) -> None:

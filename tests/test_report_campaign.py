@@ -77,7 +77,7 @@ def test_report_has_the_campaign_section(campaign: Path, tmp_path: Path) -> None
     # lm_net failed once: 7/8 successes, Wilson [0.5291, 0.9776], ranked after the others
     lines = [ln for ln in md.splitlines() if ln.startswith("|") and "lm_net" in ln]
     row = [c.strip() for c in lines[0].strip("|").split("|")]
-    assert row[0] == "3" and row[2] == "8" and row[3] == "87.5 [52.91, 97.76]" and row[4] == "7"
+    assert row[0] == "3" and row[2] == "8" and row[3] == "87.5 [52.9, 97.8]" and row[4] == "7"
     assert row[9] == "inf"  # CVaR: its failure is the worst 10 % (1 of 8)
     assert files.aggregate["method"].tolist()[-1] == "lm_net"
     html = files.html.read_text()
