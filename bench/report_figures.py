@@ -6,7 +6,12 @@ all scenarios), and the panels the paper's figure set for one run shares with th
 `report_run_figures`).
 
 A method keeps one colour in every figure: the colour is fixed by the method's place in
-the sorted registry, not by which methods a report happens to contain.
+the sorted registry, not by which methods a report happens to contain.  The colours are
+Paul Tol's "muted" scheme, nine colours told apart by colour-blind readers; a tenth
+method and on repeats them with another line style.  Methods whose curves are identical
+(within `IDENTICAL_TOL_M`) get distinct line styles and a note saying so; noisy traces
+are drawn as a rolling median with a 10-90 % band; box plots of step times always leave
+out the warm-up steps and show their sample counts.
 """
 
 from __future__ import annotations
@@ -20,7 +25,6 @@ matplotlib.use("Agg")  # before anything imports pyplot; we use Figure objects d
 
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
-from matplotlib import colormaps  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
@@ -33,17 +37,32 @@ from mmbench.bench.scenario import Scenario  # noqa: E402
 DPI = 100
 
 _LINESTYLES = ("-", "--", "-.", ":")
+# Paul Tol's muted scheme: nine qualitative colours distinct under colour-blindness
+TOL_MUTED = ("#CC6677", "#332288", "#DDCC77", "#117733", "#88CCEE", "#882255", "#44AA99",
+             "#999933", "#AA4499")  # fmt: skip
+# error traces this close at every step (absolute [m] or relative) look the same on the
+# log axis: they are drawn with distinct line styles and named as identical
+IDENTICAL_TOL_M = 1e-6
+IDENTICAL_REL = 0.02
+NOISY_WINDOW_S = 0.5  # rolling window of the median and band of a noisy error trace [s]
 
 
 def method_colours(extra: list[str] | None = None) -> dict[str, tuple[float, ...]]:
-    """method -> RGBA colour: registry methods by their sorted position in `tab10`,
-    other methods (in runs.csv but no longer registered) after them, in sorted order."""
+    """method -> RGBA colour: registry methods by their sorted position in `TOL_MUTED`,
+    other methods (in runs.csv but no longer registered) after them, in sorted order;
+    past nine, the colours repeat a shade darker."""
+    from matplotlib.colors import to_rgba
+
     from mmbench.methods.registry import METHODS
 
     names = sorted(METHODS)
     names += sorted(set(extra or []) - set(names))
-    tab = colormaps["tab10"].colors + colormaps["Dark2"].colors  # type: ignore[attr-defined]
-    return {n: tuple(tab[i % len(tab)]) for i, n in enumerate(names)}
+    out = {}
+    for i, n in enumerate(names):
+        r, g, b, a = to_rgba(TOL_MUTED[i % len(TOL_MUTED)])
+        k = 0.65 ** (i // len(TOL_MUTED))
+        out[n] = (r * k, g * k, b * k, a)
+    return out
 
 
 @dataclass(frozen=True)
@@ -109,37 +128,99 @@ def _no_geometry_note(ax: Axes, scenario: Scenario | None) -> None:
 
 
 def _steps_times(trace: pd.DataFrame) -> np.ndarray:
+    """The timed steps after the warm-up: none of a run that ended within its warm-up."""
     t = trace[traces.STEP_TIME].to_numpy(dtype=float)[1:]  # row 0 is t = 0, no command
-    t = t[WARMUP_STEPS:] if t.size > WARMUP_STEPS else t
+    t = t[WARMUP_STEPS:]
     return t[np.isfinite(t) & (t > 0)]
+
+
+def identical_groups(runs: list[RunTrace], tol: float = IDENTICAL_TOL_M,
+                     rel: float = IDENTICAL_REL) -> list[list[str]]:  # fmt: skip
+    """Labels whose error traces agree within `tol` [m] or `rel` at every step (groups of
+    two or more)."""
+    errs = {}
+    for r in runs:
+        if r.trace is not None and len(r.trace) > 1:
+            errs[r.label] = r.trace[traces.ERROR].to_numpy(dtype=float)
+    groups: list[list[str]] = []
+    for label in sorted(errs):
+        for g in groups:
+            ref = errs[g[0]]
+            e = errs[label]
+            if ref.shape == e.shape and np.allclose(ref, e, rtol=rel, atol=tol, equal_nan=True):
+                g.append(label)
+                break
+        else:
+            groups.append([label])
+    return [g for g in groups if len(g) > 1]
+
+
+def distinguish(st: dict[str, Style], groups: list[list[str]]) -> dict[str, Style]:
+    """Styles where each member of a group of identical curves after the first is dashed,
+    dotted, ... and thinner, so that all of them stay visible."""
+    out = dict(st)
+    for g in groups:
+        for i, label in enumerate(g[1:], start=1):
+            s = out[label]
+            out[label] = Style(s.colour, _LINESTYLES[i % len(_LINESTYLES)], max(0.8, s.width * 0.8))
+    return out
+
+
+def _rolling(e: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    s = pd.Series(e)
+    roll = s.rolling(n, center=True, min_periods=1)
+    return (roll.median().to_numpy(), roll.quantile(0.1).to_numpy(),
+            roll.quantile(0.9).to_numpy())  # fmt: skip
 
 
 # --- comparison figures ------------------------------------------------------------
 
 
-def _error_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style]) -> None:
+def _error_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style], noisy: bool = False,
+                 identical: list[list[str]] | None = None) -> None:  # fmt: skip
+    """Error over time (log); a noisy scenario's traces as a rolling median with a
+    10-90 % band; what is not drawn and which curves coincide said in the legend."""
+    ended = False
     for r in runs:
         if r.trace is None or len(r.trace) < 2:
             continue
         t = r.trace[traces.TIME].to_numpy()[1:]
         e = r.trace[traces.ERROR].to_numpy()[1:] * 1e3
-        e = np.where(e > 0, e, np.nan)  # log axis: an exact zero has no place on it
         s = st[r.label]
+        if noisy:
+            n = max(3, int(round(NOISY_WINDOW_S / r.dt)))
+            med, lo, hi = _rolling(e, n)
+            lo = np.where(lo > 0, lo, np.nan)
+            ax.fill_between(t, lo, hi, color=s.colour, alpha=0.15, lw=0)
+            e = med
+        e = np.where(e > 0, e, np.nan)  # log axis: an exact zero has no place on it
         ax.plot(t, e, color=s.colour, ls=s.linestyle, lw=s.width, label=_legend_name(r))
         if r.status != "ok":
             ax.plot(t[-1:], e[-1:], "x", color=s.colour, ms=9, mew=2)
+            ended = True
     undrawn = [_legend_name(r) + (" (no trace)" if r.trace is None else " (no step)")
                for r in runs if r.trace is None or len(r.trace) < 2]  # fmt: skip
-    if undrawn:
-        ax.text(0.01, 0.01, "not drawn: " + ", ".join(undrawn), transform=ax.transAxes,
-                fontsize=7, color="0.3", va="bottom")  # fmt: skip
     ax.set_yscale("log")
     ax.set_xlabel("time t [s]")
     ax.set_ylabel("tracking error |p_EE - p_ref| [mm]")
-    ax.set_title("tracking error over time (x: run ended early)")
+    title = "tracking error over time"
+    if noisy:
+        title += f"\n(noisy: rolling median over {NOISY_WINDOW_S:g} s, band 10-90 %)"
+    if ended:
+        title += " (x: run ended early)"
+    ax.set_title(title, fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
-    if ax.lines:
-        ax.legend(fontsize=8)
+    extra = []
+    if undrawn:
+        extra.append(Line2D([], [], ls="none", label="not drawn: " + ", ".join(undrawn)))
+    for g in identical or []:
+        extra.append(Line2D([], [], ls="none", label="identical within "
+                            f"{IDENTICAL_TOL_M * 1e6:g} µm or {100 * IDENTICAL_REL:g} %: "
+                            + " = ".join(g)))  # fmt: skip
+    if ax.lines or extra:
+        handles, _ = ax.get_legend_handles_labels()
+        ax.legend(handles=handles + extra, fontsize=7, loc="upper left", bbox_to_anchor=(0, -0.14),
+                  ncol=2, frameon=False)  # fmt: skip
 
 
 def _draw_paths_xy(ax: Axes, runs: list[RunTrace], st: dict[str, Style], legend: bool) -> None:
@@ -152,7 +233,7 @@ def _draw_paths_xy(ax: Axes, runs: list[RunTrace], st: dict[str, Style], legend:
             ax.plot(tr[traces.REF[0]], tr[traces.REF[1]], color="k", ls=":", lw=1.5)
             ref_drawn = True
         s = st[r.label]
-        ax.plot(tr[traces.EE[0]], tr[traces.EE[1]], color=s.colour, ls="-", lw=s.width,
+        ax.plot(tr[traces.EE[0]], tr[traces.EE[1]], color=s.colour, ls=s.linestyle, lw=s.width,
                 label=_legend_name(r) if legend else None)  # fmt: skip
         ax.plot(
             tr[traces.BASE[0]], tr[traces.BASE[1]], color=s.colour, ls="--", lw=0.6 * s.width + 0.3
@@ -179,7 +260,9 @@ def _obstacle_inset(
     y0, y1 = ax.dataLim.intervaly
     if float(np.max(hi - lo)) > 0.4 * max(x1 - x0, y1 - y0):
         return  # the obstacles fill the plot already
-    inset = ax.inset_axes((0.58, 0.03, 0.4, 0.4))
+    # lifted off the bottom edge and clear of the left one: its tick labels then fall
+    # inside the main axes, not onto the main axis's own
+    inset = ax.inset_axes((0.56, 0.1, 0.4, 0.4))
     _draw_paths_xy(inset, runs, st, False)
     _draw_obstacles_xy(inset, scenario)
     half = 0.5 * float(np.max(hi - lo))
@@ -221,6 +304,7 @@ def _step_time_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style], deadl
             data[r.label].append(_steps_times(r.trace))
     pooled = {lab: np.concatenate(v) if v else np.array([]) for lab, v in data.items()}
     pos = [i for i, lab in enumerate(labels, start=1) if pooled[lab].size]
+    counts = {lab: pooled[lab].size for lab in labels}
     if pos:
         bp = ax.boxplot([pooled[labels[i - 1]] for i in pos], positions=pos, whis=(5, 95),
                         showfliers=False, patch_artist=True, widths=0.6)  # fmt: skip
@@ -231,19 +315,23 @@ def _step_time_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style], deadl
             line.set_color("k")
     for i, lab in enumerate(labels, start=1):
         if not pooled[lab].size:
-            why = "no steps" if data[lab] else "no trace"
-            ax.text(i, 0.5, why, transform=ax.get_xaxis_transform(), ha="center", fontsize=8)
+            why = "no steps after warm-up" if data[lab] else "no trace"
+            # vertical: neighbouring notes never run into each other
+            ax.text(i, 0.5, why, transform=ax.get_xaxis_transform(), ha="center", va="center",
+                    rotation=90, fontsize=8, color="0.35")  # fmt: skip
     if deadline_us is not None:
         ax.axhline(
-            deadline_us, color="tab:red", ls=":", lw=1.2, label=f"deadline dt = {deadline_us:g} us"
+            deadline_us, color="#BB0000", ls=":", lw=1.2, label=f"deadline dt = {deadline_us:g} µs"
         )
         ax.legend(fontsize=8, loc="upper left")
     ax.set_xticks(range(1, len(labels) + 1))
-    ax.set_xticklabels(labels, rotation=25, ha="right", fontsize=8)
+    ax.set_xticklabels([f"{lab} (n={counts[lab]})" for lab in labels], rotation=25, ha="right",
+                       fontsize=8)  # fmt: skip
     ax.set_xlim(0.4, len(labels) + 0.6)
     ax.set_yscale("log")
-    ax.set_ylabel("method.step wall time [us]")
-    ax.set_title(title + "\nbox 25-75 %, whiskers 5-95 %, line: median", fontsize=10)
+    ax.set_ylabel("method.step wall time [µs]")
+    ax.set_title(title + f"\nwarm-up ({WARMUP_STEPS} steps) excluded, n = steps timed\n"
+                 "box 25-75 %, whiskers 5-95 %, line: median", fontsize=9)  # fmt: skip
     ax.grid(True, axis="y", which="both", alpha=0.3)
 
 
@@ -251,10 +339,12 @@ def comparison_figure(scenario_name: str, runs: list[RunTrace], scenario: Scenar
                       colours: dict[str, tuple[float, ...]], path: Path) -> Path:  # fmt: skip
     """Every method on one scenario: error over time (log), X-Y paths with the obstacles,
     step-time distribution (log)."""
-    st = styles(runs, colours)
-    fig = Figure(figsize=(17, 5.2), layout="constrained")
+    same = identical_groups(runs)
+    st = distinguish(styles(runs, colours), same)
+    fig = Figure(figsize=(17, 6.2), layout="constrained")
     a, b, c = fig.subplots(1, 3, width_ratios=[1.2, 1.0, 0.8])
-    _error_panel(a, runs, st)
+    noisy = scenario is not None and scenario.noise.active
+    _error_panel(a, runs, st, noisy, same)
     xy_panel(b, runs, st, scenario)
     dts = {r.dt for r in runs}
     deadline = dts.pop() * 1e6 if len(dts) == 1 else None
@@ -274,5 +364,5 @@ def step_time_figure(
     deadline = dts.pop() * 1e6 if len(dts) == 1 else None
     n_sc = len({r.scenario for r in runs})
     _step_time_panel(ax, runs, st, deadline,
-                     f"step time per method over {n_sc} scenario(s), warm-up excluded (log scale)")  # fmt: skip
+                     f"step time per method over {n_sc} scenario(s) (log scale)")  # fmt: skip
     return save(fig, path)

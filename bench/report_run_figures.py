@@ -26,29 +26,50 @@ def _title(r: RunTrace, what: str) -> str:
     return f"{r.label} on {r.scenario}{status}: {what}"
 
 
+TAIL_FRACTION = 0.2  # the tail window of the success rule: the last 20 % of the steps
+
+
 def run_xyz_figure(r: RunTrace, path: Path) -> Path:
-    """Desired and measured x, y, z over time and the error per axis (paper figs 7-9, 17-19)."""
+    """Desired and measured x, y, z over time, each beside its residual, and the error's
+    norm on a log scale below (paper figs 7-9, 17-19).  Desired is a thick light line,
+    measured a thin dark one on top: where they coincide the match is the point, and
+    the residual panels show what the eye cannot."""
     tr = _need_trace(r)
-    fig = Figure(figsize=(12, 8), layout="constrained")
-    axes = fig.subplots(3, 2, sharex=True)
-    t = tr[traces.TIME]
+    fig = Figure(figsize=(12, 10), layout="constrained")
+    axes = fig.subplot_mosaic([["x", "ex"], ["y", "ey"], ["z", "ez"], ["n", "n"]],
+                              height_ratios=[1, 1, 1, 1.1])  # fmt: skip
+    t = tr[traces.TIME].to_numpy()
     for i, a in enumerate("xyz"):
-        ax = axes[i, 0]
-        ax.plot(t, tr[traces.REF[i]], color="k", ls="--", lw=1.3, label=f"desired {a}")
-        ax.plot(t, tr[traces.EE[i]], color="tab:blue", lw=1.2, label=f"measured {a}")
+        ax = axes[a]
+        ax.plot(t, tr[traces.REF[i]], color="#BBBBBB", lw=4.0, label=f"desired {a}_d")
+        ax.plot(t, tr[traces.EE[i]], color="#332288", lw=1.1, label=f"measured {a}")
         ax.set_ylabel(f"{a} [m]")
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="best")
         ax.grid(True, alpha=0.3)
         ax.set_title(f"desired and measured {a} (world frame)", fontsize=10)
-        ex = axes[i, 1]
-        ex.plot(t, (tr[traces.EE[i]] - tr[traces.REF[i]]) * 1e3, color="tab:red", lw=1.1)
+        ex = axes[f"e{a}"]
+        ex.plot(t, (tr[traces.EE[i]] - tr[traces.REF[i]]) * 1e3, color="#CC6677", lw=1.1)
         ex.axhline(0.0, color="0.5", lw=0.8)
-        ex.set_ylabel(f"error {a} - {a}_d [mm]")
+        ex.set_ylabel(f"{a} - {a}_d [mm]")
         ex.grid(True, alpha=0.3)
-        ex.set_title(f"resulting error in {a}", fontsize=10)
-    axes[2, 0].set_xlabel("time t [s]")
-    axes[2, 1].set_xlabel("time t [s]")
-    fig.suptitle(_title(r, "desired vs measured end-effector position"), fontsize=12)
+        ex.set_title(f"residual in {a}", fontsize=10)
+    n = axes["n"]
+    e = tr[traces.ERROR].to_numpy(dtype=float) * 1e3
+    n.plot(t[1:], np.where(e[1:] > 0, e[1:], np.nan), color="#117733", lw=1.2,
+           label="|p_EE - p_ref|")  # fmt: skip
+    if len(t) > 2:
+        n.axvspan(t[-1] - TAIL_FRACTION * (t[-1] - t[0]), t[-1], color="0.85", alpha=0.6,
+                  label=f"tail window (last {100 * TAIL_FRACTION:g} %)")  # fmt: skip
+    n.set_yscale("log")
+    n.set_ylabel("error norm [mm] (log)")
+    n.set_xlabel("time t [s]")
+    n.grid(True, which="both", alpha=0.3)
+    n.legend(fontsize=8, loc="upper right")
+    n.set_title("residual norm", fontsize=10)
+    for a in ("x", "y", "ex", "ey"):
+        axes[a].sharex(axes["n"])
+    fig.suptitle(_title(r, "desired vs measured end-effector position, with the residual"),
+                 fontsize=12)  # fmt: skip
     return save(fig, path)
 
 
@@ -129,7 +150,7 @@ def run_figures(r: RunTrace, scenario: Scenario | None, colours: dict[str, tuple
     with_obstacles = " with the obstacles" if scenario is not None and scenario.obstacles else ""
     return [
         (run_xyz_figure(r, folder / f"{stem}_xyz.png"),
-         f"{r.label} on {r.scenario}: desired and measured x, y, z and the error (paper figs 7-9, 17-19)"),
+         f"{r.label} on {r.scenario}: desired and measured x, y, z, their residuals and the error norm (paper figs 7-9, 17-19)"),
         (run_xy_figure(r, scenario, colours, folder / f"{stem}_xy.png"),
          f"{r.label} on {r.scenario}: X-Y paths of end-effector and platform (paper figs 10, 20, 25)"),
         (run_joints_figure(r, folder / f"{stem}_joints.png"),

@@ -14,6 +14,7 @@ import pandas as pd
 import pytest
 
 from mmbench.bench import report, report_compare, report_format, report_runs, report_tables
+from mmbench.bench import report_figures as figs
 from mmbench.bench.cli import main as cli_main
 from mmbench.bench.errors import ResultsError
 from mmbench.bench.report_figures import method_colours
@@ -528,3 +529,37 @@ def test_questions_key_on_what_the_scenario_holds_not_its_name() -> None:
     assert tr(plant=Plant()).plant == ()
     assert tr(plant=Plant(delay_steps=2)).words() == ["plant delay_steps=2"]
     assert traits(Geometry(None, "")) is None
+
+
+def _run(label: str, errors: list[float], steps: list[float] | None = None) -> figs.RunTrace:
+    n = len(errors)
+    trace = pd.DataFrame({"t_s": np.arange(n) * 0.01, "error_m": errors,
+                          "step_time_us": steps if steps is not None else [0.0] * n})  # fmt: skip
+    return figs.RunTrace(label, label, "s", "ok", 0.01, trace)
+
+
+def test_identical_curves_are_found_and_told_apart() -> None:
+    a = _run("a", [0.1, 0.2, 0.3])
+    b = _run("b", [0.1, 0.2005, 0.3])  # within 2 %
+    c = _run("c", [0.1, 0.3, 0.3])
+    assert figs.identical_groups([a, b, c]) == [["a", "b"]]
+    st = figs.distinguish(figs.styles([a, b, c], method_colours(["a", "b", "c"])), [["a", "b"]])
+    assert st["a"].linestyle != st["b"].linestyle
+
+
+def test_box_plots_always_leave_out_the_warm_up() -> None:
+    from mmbench.bench.metrics import WARMUP_STEPS
+
+    short = _run("x", [0.0] * 4, [0.0, 140.0, 150.0, 160.0]).trace  # ended within warm-up
+    assert figs._steps_times(short).size == 0
+    n = WARMUP_STEPS + 4
+    long = _run("y", [0.0] * n, [0.0] + [500.0] * WARMUP_STEPS + [40.0] * 3).trace
+    assert figs._steps_times(long).tolist() == [40.0] * 3
+
+
+def test_palette_is_the_colour_blind_one() -> None:
+    from matplotlib.colors import to_rgba
+
+    colours = method_colours()
+    first = sorted(METHODS)[: len(figs.TOL_MUTED)]
+    assert [colours[m] for m in first] == [to_rgba(c) for c in figs.TOL_MUTED[: len(first)]]
