@@ -57,7 +57,14 @@ REPORT_MD = "report.md"
 REPORT_HTML = "report.html"
 FIGURE_DIR = "figures"
 DEFAULT_FIGURES = (("lm_net", "line"), ("lm_net", "obstacle"))
-_OUR_FIGURES = ("compare_*.png", "run_*.png", "step_times.png", "profile_*.png", "grid_*.png")
+_OUR_FIGURES = (
+    "compare_*.png",
+    "run_*.png",
+    "step_times.png",
+    "profile_*.png",
+    "grid_*.png",
+    "distribution_*.png",
+)
 # what `bench report` writes into its --out folder (each replaced whole, unread)
 REPORT_PARTS = (Part(REPORT_MD), Part(REPORT_HTML), Part(FIGURE_DIR, folder=True))
 

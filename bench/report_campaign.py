@@ -196,9 +196,11 @@ def paired_blocks(f: FamilyStats) -> list[Block]:
 def _family_blocks(f: FamilyStats, origins: Origins, fig_dir: Path, image: ImageFn,
                    colours: Colours) -> list[Block]:  # fmt: skip
     seeds = f.rows["seed"].nunique()
-    title = (f"{f.name}: per method over {seeds} seeds, best first (errors and clearance in mm, "
-             "median and quartiles over the ok runs; step times over all steps of all runs)")  # fmt: skip
+    title = (f"{f.name}: per method over {seeds} seeds, best first (each column in the unit of its "
+             "header; median and quartiles over the ok runs; step times over all steps of all "
+             "runs; fastest in bold)")  # fmt: skip
     table = f.table.copy()
+    table = table[[c for c in table.columns if not (table[c] == "n/a").all()]]
     run_ids = {lb: [str(r) for r in g["run_id"]] for lb, g in f.rows.groupby("label")}
     marked = mark(table, run_ids, origins)
     blocks: list[Block] = [Heading(f.name, 3), Table(title, table)]
@@ -215,6 +217,11 @@ def _family_blocks(f: FamilyStats, origins: Origins, fig_dir: Path, image: Image
                                fig_dir / f"profile_{_slug(f.name)}.png")  # fmt: skip
     blocks.append(image(path, f"{f.name}: performance profiles of {PAIRED_NAME} and of the median "
                               "step time per run (a run that is not a success never reaches 1)"))  # fmt: skip
+    dist = prof.distribution_figure(f.name, f.rows, f.order, colours,
+                                    fig_dir / f"distribution_{_slug(f.name)}.png")  # fmt: skip
+    blocks.append(
+        image(dist, f"{f.name}: distribution of each metric across the seeds, per method")
+    )
     return blocks + paired_blocks(f)
 
 
@@ -244,6 +251,13 @@ def campaign_blocks(campaign: pd.DataFrame, folder: Path, origins: Origins, fig_
         parts.append(part.assign(family=f.name))
     overview = pd.concat(parts)
     overview = overview[["family", *overview.columns[:2]]]
+    wide = overview.pivot_table(index="method", columns="family", values=overview.columns[2],
+                                aggfunc="first").fillna("missing")  # fmt: skip
+    order = sorted(wide.index, key=lambda m: (-_mean_rate(wide.loc[m]), str(m)))
+    wide = wide.loc[order].reset_index()
+    wide.columns = ["method", *[f"{c}: success [%] [95 % CI]" for c in wide.columns[1:]]]
+    blocks.append(Table("campaign overview: success rate per method and family with its 95 % "
+                        "Wilson interval, methods by their mean success rate", wide))  # fmt: skip
     for f in fams:
         blocks += _family_blocks(f, origins, fig_dir, image, colours)
     tags = rows[rows["label"].str.contains(r"\[settings", regex=True)]
@@ -254,6 +268,17 @@ def campaign_blocks(campaign: pd.DataFrame, folder: Path, origins: Origins, fig_
                                           "settings": [key_values(x) for x in first["settings"].astype(str)]}),
                             tuple(first["settings"].astype(str))))  # fmt: skip
     return blocks, overview.reset_index(drop=True)
+
+
+def _mean_rate(cells: pd.Series) -> float:
+    """The mean of the rates leading each "rate [low, high]" cell (missing: 0)."""
+    vals = []
+    for c in cells:
+        try:
+            vals.append(float(str(c).split(" ")[0]))
+        except ValueError:
+            vals.append(0.0)
+    return float(np.mean(vals)) if vals else 0.0
 
 
 def _intro(fams: list[FamilyStats]) -> str:

@@ -122,3 +122,53 @@ def _grid_lines(axes: np.ndarray, rows: pd.DataFrame, key_values: pd.Series, xs:
         ax.errorbar(at, med, yerr=[np.subtract(med, q1), np.subtract(q3, med)], marker="o",
                     capsize=3, label=label)  # fmt: skip
         ax.set_ylabel(name + ", median (q1-q3)")
+
+
+# (runs.csv column, axis label, scale) of the distribution figure's panels
+DISTRIBUTION_METRICS = (
+    ("rms_error_m", "RMS error [mm]", 1e3),
+    ("tail_max_error_m", "tail max error [mm]", 1e3),
+    ("min_obstacle_distance_m", "clearance [mm]", 1e3),
+    ("step_time_median_us", "median step time per run [µs]", 1.0),
+)
+
+
+def distribution_figure(family: str, rows: pd.DataFrame, order: list[str],
+                        colours: dict[str, tuple[float, ...]], path: Path) -> Path:  # fmt: skip
+    """Box plots across the seeds, one box per method (best first, `order`), of each
+    metric of DISTRIBUTION_METRICS that applies: over the runs with status ok, with the
+    count n of each box under it (log scale where the values span more than 100x)."""
+    ok = rows[rows["status"] == "ok"]
+    metrics = [m for m in DISTRIBUTION_METRICS if np.isfinite(ok[m[0]].to_numpy(dtype=float)).any()]
+    fig = Figure(figsize=(4.2 * max(1, len(metrics)), 4.8), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, max(1, len(metrics))))
+    for ax, (col, name, scale) in zip(axes, metrics, strict=False):
+        data, pos, ticks = [], [], []
+        for i, label in enumerate(order, start=1):
+            v = ok[ok["label"] == label][col].to_numpy(dtype=float) * scale
+            v = v[np.isfinite(v)]
+            ticks.append(f"{label} (n={v.size})")
+            if v.size:
+                data.append(v)
+                pos.append(i)
+        if data:
+            bp = ax.boxplot(data, positions=pos, whis=(5, 95), showfliers=False,
+                            patch_artist=True, widths=0.6)  # fmt: skip
+            for patch, i in zip(bp["boxes"], pos, strict=True):
+                method = str(rows[rows["label"] == order[i - 1]]["method"].iloc[0])
+                patch.set_facecolor(colours.get(method, (0.5, 0.5, 0.5, 1.0)))
+                patch.set_alpha(0.75)
+            for line in bp["medians"]:
+                line.set_color("k")
+            allv = np.concatenate(data)
+            pos_v = allv[allv > 0]
+            if pos_v.size == allv.size and pos_v.size and pos_v.max() > 100 * pos_v.min():
+                ax.set_yscale("log")
+        ax.set_xticks(range(1, len(order) + 1), ticks, rotation=30, ha="right", fontsize=7)
+        ax.set_xlim(0.4, len(order) + 0.6)
+        ax.set_ylabel(name)
+        ax.set_title(name.split(" [")[0], fontsize=10)
+        ax.grid(True, axis="y", which="both", alpha=0.3)
+    fig.suptitle(f"{family}: distribution across seeds, runs with status ok (box 25-75 %, "
+                 "whiskers 5-95 %, line: median; n = runs)", fontsize=11)  # fmt: skip
+    return save(fig, path)

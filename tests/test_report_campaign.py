@@ -73,6 +73,9 @@ def test_report_has_the_campaign_section(campaign: Path, tmp_path: Path) -> None
     assert "24 run(s) of 1 scenario(s) over several seeds" in md
     profile = tmp_path / "figures" / "profile_tiny_noisy.png"
     assert profile in files.figures and profile.read_bytes()[:8] == PNG_MAGIC
+    dist = tmp_path / "figures" / "distribution_tiny_noisy.png"
+    assert dist in files.figures and dist.read_bytes()[:8] == PNG_MAGIC
+    assert "campaign overview: success rate per method and family" in md
     assert "Wilson" in md and "CVaR 90 %" in md and "Wilcoxon p" in md
     # lm_net failed once: 7/8 successes, Wilson [0.5291, 0.9776], ranked after the others
     lines = [ln for ln in md.splitlines() if ln.startswith("|") and "lm_net" in ln]
@@ -144,3 +147,9 @@ def test_campaign_labels_tell_settings_apart() -> None:
                          "robot": ["r", "r", "r"]})  # fmt: skip
     labels = report_campaign.campaign_labels(rows).tolist()
     assert labels[0].startswith("a [settings ") and labels[0] != labels[1] and labels[2] == "b"
+
+
+def test_p_values_are_printed_for_people() -> None:
+    from mmbench.bench.report_campaign import _p
+
+    assert _p(2.4e-05) == "< 0.001" and _p(0.0183) == "0.018" and _p(float("nan")) == "n/a"
