@@ -78,10 +78,14 @@ def test_report_has_the_campaign_section(campaign: Path, tmp_path: Path) -> None
     assert "campaign overview: success rate per method and family" in md
     assert "Wilson" in md and "CVaR 90 %" in md and "Wilcoxon p" in md
     # lm_net failed once: 7/8 successes, Wilson [0.5291, 0.9776], ranked after the others
-    lines = [ln for ln in md.splitlines() if ln.startswith("|") and "lm_net" in ln]
-    row = [c.strip() for c in lines[0].strip("|").split("|")]
+    family = md.split("Table: tiny_noisy: per method over 8 seeds", 1)[1].split("\n\n")[1]
+    lines = family.splitlines()
+    head = [c.strip() for c in lines[0].strip("|").split("|")]
+    row = [c.strip() for c in next(ln for ln in lines if "lm_net" in ln).strip("|").split("|")]
     assert row[0] == "3" and row[2] == "8" and row[3] == "87.5 [52.9, 97.8]" and row[4] == "7"
-    assert row[9] == "inf"  # CVaR: its failure is the worst 10 % (1 of 8)
+    cvar = next(i for i, h in enumerate(head) if h.startswith("CVaR"))
+    assert row[cvar] == "inf"  # CVaR: its failure is the worst 10 % (1 of 8)
+    assert not any(h.startswith("clearance") for h in head)  # no obstacles: never applies
     assert files.aggregate["method"].tolist()[-1] == "lm_net"
     html = files.html.read_text()
     assert "profile_tiny_noisy.png" in html
