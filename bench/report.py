@@ -215,7 +215,11 @@ def _reading_blocks(x: _Inputs) -> list[Block]:
             "position errors |p_EE - p_ref| over the steps; step times are the wall time of "
             "`method.step` alone, warm-up excluded. In the tables `missing` means no such run in "
             "runs.csv, `n/a` a metric that does not apply or was not measured (no obstacles, no "
-            "steps); a failed run keeps its status, and its metrics cover the steps it made."
+            "steps); a failed run keeps its status, and its metrics cover the steps it made. "
+            "Clearance is the distance of the end-effector point to the obstacle surface; "
+            "`real-time` says whether every step fit the control period; the best value of a "
+            "column is in bold, and each column has one unit (in its header) and one number "
+            "of decimals."
         ),
         *_parallel_note(x),
     ]
@@ -252,9 +256,9 @@ def _headline_blocks(x: _Inputs) -> list[Block]:
     blocks: list[Block] = [
         Heading("Headline results"),
         Text("One table per question, a row per method, ordered by successes, then by the "
-             "question's error; the best value of each column is in bold. `within every "
-             "deadline`: runs with status ok whose every step fit the control period "
-             "(real-time feasible). The per-scenario tables are under Scenarios."),
+             "question's error; the best value of each column is in bold. `real-time`: "
+             "how many runs (status ok) had every step within the control period, i.e. were "
+             "real-time feasible. The per-scenario tables are under Scenarios."),
     ]  # fmt: skip
     for q in qs:
         table = q.table.copy()
@@ -275,9 +279,8 @@ def _headline_blocks(x: _Inputs) -> list[Block]:
 def _summary_blocks(x: _Inputs, problems: list[str]) -> tuple[list[Block], pd.DataFrame]:
     agg = tables.aggregate_table(x.runs, x.labels, x.scenarios)
     title = (
-        f"success and step time per method over {len(x.scenarios)} scenario(s): the median "
-        "step time over the runs that succeeded, and apart from it the penalised score "
-        "(explained below the table)"
+        f"success and step time per method over {len(x.scenarios)} scenario(s); penalised "
+        "score: see below"
     )
     marked = mark(agg.table, x.label_runs(x.runs), x.origins)
     explain = Text(
@@ -315,9 +318,7 @@ def _scenario_blocks(x: _Inputs) -> list[Block]:
         rows = x.runs[x.runs["scenario"] == sc]
         g = x.geometry[sc].scenario
         obstacles = g is None or bool(g.obstacles)
-        title = (f"scenario {sc}: one row per method, by success then RMS error (clearance: "
-                 "end-effector point to the obstacle surface; real-time: every step within the "
-                 "control period); best in bold")  # fmt: skip
+        title = f"scenario {sc}: one row per method, by success then RMS error; best in bold"
         table = tables.scenario_table(x.runs, sc, x.labels, obstacles)
         marked = mark(table, x.label_runs(rows), x.origins)
         blocks += [

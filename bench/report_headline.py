@@ -160,7 +160,7 @@ def question_table(runs: pd.DataFrame, labels: list[str], scenarios: list[str], 
     ks = [r[3] for r in recs]
     out["successes"] = [rf.bold(r[1]) if r[3] == max(ks) else r[1] for r in recs]
     rts = [r[4] for r in recs]
-    out["within every deadline"] = [rf.bold(r[2]) if r[4] == max(rts) else r[2] for r in recs]
+    out["real-time"] = [rf.bold(r[2]) if r[4] == max(rts) else r[2] for r in recs]
     for j, c in enumerate(cols):
         f = rf.column([r[5][j] for r in recs], c.kind)
         cells = f.cells

@@ -229,7 +229,7 @@ def shifted_geometric_mean(values: np.ndarray, shift: float = SGM_SHIFT_US) -> f
 
 
 def aggregate_table(runs: pd.DataFrame, labels: list[str], scenarios: list[str]) -> Aggregate:
-    """Per label, over `scenarios`: how many runs are ok / failed / missing, the success
+    """Per label, over `scenarios`: how many runs failed or are missing, the success
     rate (missing counts as not a success), how many runs kept every deadline, the median
     of the median step times of its successful runs, and apart from them the penalised
     score: the shifted geometric mean of the median step time with every run that is not
@@ -262,23 +262,19 @@ def aggregate_table(runs: pd.DataFrame, labels: list[str], scenarios: list[str])
         recs.append((label, n_success, n_ok, n_fail, n_missing, n_rt, med, sgm))
     recs.sort(key=lambda r: (-r[1], r[6] if math.isfinite(r[6]) else math.inf, r[0]))
     n = len(scenarios)
-    best_sgm = min((r[7] for r in recs), default=np.nan)
     table = pd.DataFrame({"method": [r[0] for r in recs]})
     top = max((r[1] for r in recs), default=0)
     table["successes"] = [rf.bold(f"{r[1]}/{n}") if r[1] == top else f"{r[1]}/{n}" for r in recs]
     table["success rate [%]"] = rf.column([r[1] / n if n else np.nan for r in recs], rf.RATE).cells
-    table["ok"] = [str(r[2]) for r in recs]
     table["failed"] = [str(r[3]) for r in recs]
     table["missing"] = [str(r[4]) for r in recs]
     top_rt = max((r[5] for r in recs), default=0)
-    table["within every deadline"] = [rf.bold(f"{r[5]}/{n}") if r[5] == top_rt else f"{r[5]}/{n}"
+    table["real-time"] = [rf.bold(f"{r[5]}/{n}") if r[5] == top_rt else f"{r[5]}/{n}"
                                       for r in recs]  # fmt: skip
     med = rf.column([r[6] for r in recs], rf.TIME_US)
     table["step time median, successful runs [µs]"] = rf.best(med.cells)
     sgm = rf.column([r[7] for r in recs], rf.TIME_US)
     table["penalised score [µs]"] = rf.best(sgm.cells)
-    ratio = rf.column([r[7] / best_sgm if best_sgm > 0 else np.nan for r in recs], rf.RATIO)
-    table["penalised score / best"] = ratio.cells
     return Aggregate(table, penalty)
 
 

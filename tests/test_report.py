@@ -236,7 +236,9 @@ def test_aggregate_charges_failures(built: report.ReportFiles, results: Path) ->
     assert float(cell) == pytest.approx(float(np.median(good)), abs=0.05)
     assert plain.loc["lm_net", "step time median, successful runs [µs]"] == "n/a"
     # a method charged the penalty everywhere is slower than one that succeeded somewhere
-    assert float(plain.loc["lm_net", "penalised score / best"]) > 1.0
+    assert float(plain.loc["lm_net", "penalised score [µs]"]) > float(
+        plain.loc["pinv_nullspace", "penalised score [µs]"]
+    )
 
 
 def test_html_references_real_pngs(built: report.ReportFiles, results: Path) -> None:
