@@ -164,7 +164,8 @@ td.wrap { min-width: 16em; max-width: 40em; }
 p.title { font-weight: 600; margin-bottom: 0.2em; }
 p.toc-title { font-weight: 600; margin: 0.2em 0; }
 nav.toc { background: #f7f7f7; border: 1px solid #ddd; padding: 0.5em 1em; margin: 1em 0; }
-nav.toc ul { margin: 0.2em 0; padding-left: 1.2em; }
+nav.toc ul { margin: 0.2em 0; padding-left: 1.2em; columns: 2 22em; column-gap: 2em; }
+nav.toc li { break-inside: avoid; }
 .toc-sub { font-size: 0.9em; margin: 0.1em 0 0.3em; }
 figure { margin: 0.5em 0 1.5em; max-width: 100%; }
 figure img { max-width: 100%; height: auto; border: 1px solid #ddd; }
