@@ -18,18 +18,16 @@ from mmbench.bench.options import check_seeds, split_names
 from mmbench.bench.results import load_runs
 from mmbench.bench.results.folder import check_out_dir
 from mmbench.bench.results.runs_file import RUN_PARTS, RUNS_FILE
-from mmbench.bench.results.schema import COLUMNS
 from mmbench.bench.run_loop import run_specs
 from mmbench.bench.runner import DEFAULT_TIMEOUT_S, RunSpec
 from mmbench.bench.scenario import Scenario
 from mmbench.methods.registry import METHODS, availability, get_entry, method_class
 from mmbench.robots import get_spec
 
-# `bench run`'s summary: column -> the unit shown (None: as stored); headers from the schema
-SUMMARY_COLUMNS: dict[str, str | None] = dict.fromkeys(
-    ("method", "scenario", "seed", "status", "success", "rms_error_m", "max_error_m",
-     "final_error_m", "min_obstacle_distance_m", "step_time_median_us", "saturation_rate")
-) | {"rms_error_m": "mm", "max_error_m": "mm", "final_error_m": "mm"}  # fmt: skip
+# `bench run`'s summary: the report's columns (report_tables.SCENARIO_METRICS), in its
+# units and decimals (report_format), by their runs.csv column
+SUMMARY_METRICS = ("rms_error_m", "max_error_m", "final_error_m", "min_obstacle_distance_m",
+                   "step_time_median_us", "saturation_rate")  # fmt: skip
 MESSAGE_CHARS = 140  # a failed run's message under the summary (the report's cut, too)
 
 
@@ -171,14 +169,20 @@ def one_line(text: object, limit: int = MESSAGE_CHARS) -> str:
 
 
 def summary_table(df: pd.DataFrame) -> str:
-    cols = [c for c in SUMMARY_COLUMNS if c != "seed" or df["seed"].nunique() > 1]
-    t = df[cols].copy()
-    shown = {c: u for c, u in SUMMARY_COLUMNS.items() if c in cols}
-    for c, unit in shown.items():
-        if unit is not None:
-            t[c] = t[c] * COLUMNS[c].scale(unit)
-    headers = {c: COLUMNS[c].header(unit) for c, unit in shown.items()}
-    t["success"] = t["success"].map({True: "yes", False: "no"})  # the report's words
-    t = t.astype(object).where(t.notna(), None).rename(columns=headers)
-    # a failed run's metrics are not measured: say so rather than print nan
-    return t.to_markdown(index=False, floatfmt=".4g", missingval="n/a")
+    """The runs as the report shows them: its words (yes/no, n/a), its units and decimals."""
+    from mmbench.bench import report_format as rf
+    from mmbench.bench.report_tables import SCENARIO_METRICS, real_time
+
+    text = ["method", "scenario", "seed", "status"]
+    text = [c for c in text if c != "seed" or df["seed"].nunique() > 1]
+    t = df[text].astype(str).reset_index(drop=True)
+    t["success"] = ["yes" if bool(v) else "no" for v in df["success"]]  # the report's words
+    t["real-time"] = [real_time(s, m) for s, m in zip(df["status"], df["deadline_miss_rate"],
+                                                      strict=True)]  # fmt: skip
+    by_source = {m.source: m for m in SCENARIO_METRICS}
+    for col in SUMMARY_METRICS:
+        m = by_source[col]
+        f = rf.column(df[col].tolist(), m.kind)
+        t[m.label + f.unit.suffix()] = f.cells
+    # a failed run's metrics are not measured: `n/a`, never nan
+    return t.to_markdown(index=False, disable_numparse=True)

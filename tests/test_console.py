@@ -1,6 +1,6 @@
-"""What `bench run` prints: the report's words (yes/no, n/a, saturation rate), each run
-that did not end ok with its message, how many runs --resume skipped, a note when the
-seeds change nothing, and a progress bar only on a terminal."""
+"""What `bench run` prints: the report's words and units (yes/no, n/a, saturated steps
+[%]), each run that did not end ok with its message, how many runs --resume skipped, a
+note when the seeds change nothing, and a progress bar only on a terminal."""
 
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ def test_the_summary_uses_the_reports_words(fakes, tmp_path, capsys):
     assert sorted(c[success] for c in cells) == ["no", "yes"]
     assert "True" not in table and "False" not in table and "nan" not in table
     report = scenario_table(with_labels(load_runs(tmp_path / "out")), "line", ["boom"])
-    for word in ("saturation rate", "min obstacle distance [m]", "step time median [us]"):
+    for word in ("saturated steps [%]", "clearance [mm]", "step time median [µs]", "real-time"):
         assert word in names and word in report.columns
     assert "n/a" in cells[[c[0] for c in cells].index("boom")]  # no obstacle: not measured
 
