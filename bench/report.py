@@ -8,10 +8,12 @@ it) alone: `report.md` (tables under one-line titles, so two reports diff),
 `report.html` (the same blocks as one page that opens from disk, figures by relative
 path) and the PNG figures in `figures/`.  Every file is read through its owner in
 `bench.results`, and what is said and drawn of a scenario comes from the copy its rows
-recorded (`report_scenario`), never from a scenario file.  Tables are built in
-`report_tables`, figures in `report_figures` and `report_run_figures`, the `bench perf`
-section in `report_perf`, `--compare` in `report_compare`, rendering in `report_doc`;
-this module decides what goes in and writes the files.
+recorded (`report_scenario`), never from a scenario file.  The header, contents and
+reading notes are built in `report_intro`, the headline tables (one per question) in
+`report_headline`, the other tables in `report_tables` and `report_settings`, every
+number through `report_format`, figures in `report_figures` and `report_run_figures`,
+the `bench perf` section in `report_perf`, `--compare` in `report_compare`, rendering
+in `report_doc`; this module decides what goes in, in which order, and writes the files.
 """
 
 from __future__ import annotations
@@ -28,7 +30,6 @@ from mmbench.bench import report_figures as figs
 from mmbench.bench import report_format as rf
 from mmbench.bench import report_tables as tables
 from mmbench.bench.errors import ResultsError, UsageError
-from mmbench.bench.provenance import git_state, now_utc
 from mmbench.bench.report_campaign import campaign_blocks, grid_blocks, split_campaign
 from mmbench.bench.report_compare import write_compare
 from mmbench.bench.report_doc import (
@@ -37,19 +38,20 @@ from mmbench.bench.report_doc import (
     Image,
     Table,
     Text,
-    Toc,
     table_markdown,
     to_html,
     to_markdown,
 )
 from mmbench.bench.report_headline import perf_speed, questions
+from mmbench.bench.report_intro import header_blocks, provenance_blocks, reading_blocks
 from mmbench.bench.report_origin import Origins, mark, origins
 from mmbench.bench.report_perf import perf_blocks
 from mmbench.bench.report_run_figures import run_figures
 from mmbench.bench.report_runs import read_runs, run_trace
 from mmbench.bench.report_scenario import Geometry, scenario_geometry, scenario_text
+from mmbench.bench.report_settings import settings_table
 from mmbench.bench.results.folder import Part, check_out_dir, out_folder
-from mmbench.bench.results.meta_file import META_FILE, latest, read_meta
+from mmbench.bench.results.meta_file import read_meta
 from mmbench.bench.results.perf_file import read_perf
 from mmbench.bench.results.runs_file import RUNS_FILE
 
@@ -117,27 +119,6 @@ def parse_figure_specs(specs: list[str] | None, runs: pd.DataFrame) -> list[pd.S
 # --- the report -------------------------------------------------------------------------
 
 
-def _provenance_blocks(runs: pd.DataFrame, meta: dict | None, folder: Path) -> list[Block]:
-    blocks: list[Block] = [Heading("Provenance")]
-    if meta is None:
-        blocks.append(Text(f"`{META_FILE}` is missing from `{folder}`: environments unknown."))
-    else:
-        last = latest(meta)
-        dirty = " (dirty tree)" if last.get("dirty") else ""
-        blocks.append(Text(f"Latest write of `{RUNS_FILE}`: {last.get('date', 'unknown')}, "
-                           f"commit `{last.get('commit', 'unknown')}`{dirty}."))  # fmt: skip
-    env, commits = tables.provenance_tables(runs, meta)
-    blocks.append(
-        Table("environments the runs were made in (env_id columns, from runs.meta.json)", env)
-    )
-    blocks.append(
-        Table(
-            "commits the runs were made at, and whether the tree was dirty (from runs.csv)", commits
-        )
-    )
-    return blocks
-
-
 @dataclass
 class _Inputs:
     """What every section of a report reads (built once in `build_report`)."""
@@ -165,87 +146,6 @@ class _Inputs:
     def label_runs(self, rows: pd.DataFrame) -> dict[str, list[str]]:
         """label -> the run_ids of `rows` it stands for."""
         return {str(k): [str(r) for r in g] for k, g in rows.groupby("label")["run_id"]}
-
-
-def _header_text(raw: pd.DataFrame, meta: dict | None) -> str:
-    """When, at which commit and in which environment(s) the report and its runs were made."""
-    commit, dirty = git_state()
-    made = (f"Report made {now_utc()} by `bench report` at commit `{commit[:12]}`"
-            f"{' (dirty tree)' if dirty else ''}.")  # fmt: skip
-    created = raw["created_utc"].astype(str)
-    commits = sorted(set(raw["commit"].astype(str)))
-    envs = sorted(set(raw["env_id"].astype(str)))
-    from mmbench.bench.results.meta_file import environments
-
-    known = environments(meta)
-    env_words = []
-    for e in envs:
-        env = known.get(e)
-        if env is None:
-            env_words.append(f"`{e}`")
-        else:
-            env_words.append(f"`{e}` (Python {env.get('python', '?')}, {env.get('cpu', '?')}, "
-                             f"{env.get('cpu_count', '?')} CPUs)")  # fmt: skip
-    runs = (f"Its {len(raw)} run(s) were made from {created.min()} to {created.max()} at "
-            f"{len(commits)} commit(s) ({', '.join(f'`{c[:12]}`' for c in commits)}) in "
-            f"{len(envs)} environment(s): {'; '.join(env_words)}.")  # fmt: skip
-    return f"{made} {runs}"
-
-
-def _intro_blocks(x: _Inputs, raw: pd.DataFrame, meta: dict | None) -> list[Block]:
-    envs, commits = raw["env_id"].nunique(), raw["commit"].nunique()
-    warn: list[Block] = []
-    if envs > 1 or commits > 1:
-        warn = [Text(f"**Warning: the rows come from {envs} environment(s) and {commits} "
-                     "commit(s).** Step times are comparable only within one origin (below).")]  # fmt: skip
-    return [
-        Heading("mmbench report", 1),
-        Text(_header_text(raw, meta)),
-        *warn,
-        *x.origins.blocks(),  # runs of several environments or commits: said first
-        Toc(),
-    ]
-
-
-def _reading_blocks(x: _Inputs) -> list[Block]:
-    return [
-        Heading("How to read this report"),
-        Text(
-            f"Generated by `bench report` from `{RUNS_FILE}` alone: {_counts(x)}. Errors are end-effector "
-            "position errors |p_EE - p_ref| over the steps; step times are the wall time of "
-            "`method.step` alone, warm-up excluded. In the tables `missing` means no such run in "
-            "runs.csv, `n/a` a metric that does not apply or was not measured (no obstacles, no "
-            "steps); a failed run keeps its status, and its metrics cover the steps it made. "
-            "Clearance is the distance of the end-effector point to the obstacle surface; "
-            "`real-time` says whether every step fit the control period; the best value of a "
-            "column is in bold, and each column has one unit (in its header) and one number "
-            "of decimals."
-        ),
-        *_parallel_note(x),
-    ]
-
-
-def _parallel_note(x: _Inputs) -> list[Block]:
-    """One line when some runs ran beside others (`jobs` > 1): their step times are not
-    comparable with those of runs made alone."""
-    frames = [f for f in (x.runs, x.campaign) if f is not None and not f.empty]
-    jobs = pd.concat([f["jobs"] for f in frames]) if frames else pd.Series(dtype="int64")
-    beside = int((jobs > 1).sum())
-    if not beside:
-        return []
-    return [Text(f"Step times: {beside} of the {len(jobs)} runs ran beside others (up to "
-                 f"{int(jobs.max())} at once: `bench run --jobs` or Dask), so their step times "
-                 "were measured under parallel load and are not comparable with those of runs "
-                 "made alone (`jobs` = 1).")]  # fmt: skip
-
-
-def _counts(x: _Inputs) -> str:
-    single = f"{len(x.runs)} run(s), {len(x.labels)} method(s), {len(x.scenarios)} scenario(s)"
-    if x.campaign is None or x.campaign.empty:
-        return single
-    fams = x.campaign["scenario"].nunique()
-    many = f"{len(x.campaign)} run(s) of {fams} scenario(s) over several seeds (see Campaigns)"
-    return f"{many} and {single} of one seed" if len(x.runs) else many
 
 
 def _headline_blocks(x: _Inputs) -> list[Block]:
@@ -406,14 +306,14 @@ def build_report(
 
     summary, aggregate = _summary_blocks(x, problems) if len(runs) else ([], pd.DataFrame())
     camp, overview = campaign_blocks(campaign, in_dir, origin, x.fig_dir, x.image)
-    blocks = _intro_blocks(x, raw, meta) + read.note(in_dir)
+    blocks = header_blocks(raw, meta, origin) + read.note(in_dir)
     blocks += _headline_blocks(x) if len(runs) else []
-    blocks += _reading_blocks(x) + camp + summary + (_scenario_blocks(x) if len(runs) else [])
+    blocks += reading_blocks(x) + camp + summary + (_scenario_blocks(x) if len(runs) else [])
     blocks += perf_blocks(in_dir)
     blocks += _run_blocks(x, chosen, explicit=figure_specs is not None or not len(runs))
     blocks += grid_blocks(raw, x.fig_dir, x.image)
     if len(runs):
-        st = tables.settings_table(runs)
+        st = settings_table(runs)
         blocks += [
             Heading("Settings"),
             Table(
@@ -422,7 +322,7 @@ def build_report(
                 st.json,
             ),
         ]
-    blocks += _provenance_blocks(raw, meta, in_dir)
+    blocks += provenance_blocks(raw, meta, in_dir)
     blocks += _not_run_blocks(raw)
 
     md, page = out_dir / REPORT_MD, out_dir / REPORT_HTML

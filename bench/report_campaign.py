@@ -29,7 +29,8 @@ from mmbench.bench.metrics import WARMUP_STEPS
 from mmbench.bench.report_doc import Block, Heading, Image, Table, Text
 from mmbench.bench.report_figures import method_colours
 from mmbench.bench.report_origin import Origins, mark
-from mmbench.bench.report_tables import key_values, settings_tag
+from mmbench.bench.report_settings import key_values
+from mmbench.bench.report_tables import settings_tag
 from mmbench.bench.results import traces
 
 PAIRED_METRIC = "rms_error_m"  # the metric of the paired comparison and the error profile

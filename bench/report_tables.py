@@ -11,7 +11,6 @@ status.
 from __future__ import annotations
 
 import hashlib
-import json
 import math
 from dataclasses import dataclass
 
@@ -19,7 +18,6 @@ import numpy as np
 import pandas as pd
 
 from mmbench.bench import report_format as rf
-from mmbench.bench.results.meta_file import environments
 from mmbench.bench.results.scenario_doc import doc_robot
 from mmbench.bench.results.schema import COLUMNS
 
@@ -289,90 +287,15 @@ def failures_table(runs: pd.DataFrame) -> pd.DataFrame:
             "steps done": [
                 f"{s}/{p}" for s, p in zip(bad["steps"], bad["steps_planned"], strict=True)
             ],
-            "message": [_one_line(m, limit=None) for m in bad["message"]],
+            "message": [one_line(m, limit=None) for m in bad["message"]],
         }
     )
 
 
-def _one_line(text: object, limit: int | None = 140) -> str:
+def one_line(text: object, limit: int | None = 140) -> str:
     s = "" if text is None or text is pd.NA else str(text)
     s = " ".join(s.split()).replace("|", "/")  # a pipe would end the Markdown cell
     return s if limit is None or len(s) <= limit else s[: limit - 3] + "..."
-
-
-def key_values(settings: str) -> str:
-    """A settings JSON object as `key=value` items, space-separated so that they wrap
-    (nested values as compact JSON); the text itself when it is not a JSON object."""
-    try:
-        doc = json.loads(settings)
-    except (TypeError, ValueError):
-        return _one_line(settings, None)
-    if not isinstance(doc, dict):
-        return _one_line(settings, None)
-    if not doc:
-        return "(defaults: none)"
-    items = []
-    for k, v in doc.items():
-        shown = v if isinstance(v, str) else json.dumps(v, separators=(",", ":"))
-        items.append(f"`{k}={shown}`")
-    return " ".join(items).replace("|", "/")
-
-
-@dataclass(frozen=True)
-class SettingsTable:
-    """The settings table and, per row, the full JSON (shown under a <details> in HTML)."""
-
-    frame: pd.DataFrame
-    json: tuple[str, ...]
-
-
-def settings_table(runs: pd.DataFrame) -> SettingsTable:
-    """The settings of every label (a label's runs share them, see `run_labels`), and
-    the robots and scenarios it ran on (every one: no run stands for the others)."""
-    first = runs.sort_values("label").drop_duplicates("label")
-    robots = runs.groupby("label")["robot"].agg(lambda r: ", ".join(sorted(set(map(str, r)))))
-    count = runs.groupby("label")["scenario"].nunique()
-    frame = pd.DataFrame(
-        {
-            "method": first["label"].astype(str).to_numpy(),
-            "ran on (robots, scenarios)": [
-                f"{robots[lb]}; {count[lb]} scenario(s)" for lb in first["label"]
-            ],
-            "settings": [key_values(str(s)) for s in first["settings"]],
-        }
-    )
-    return SettingsTable(frame, tuple(str(s) for s in first["settings"]))
-
-
-def provenance_tables(runs: pd.DataFrame, meta: dict | None) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """(environments, commits): the software and machine of each environment the runs
-    were made in (from `runs.meta.json`), and how many runs each commit produced."""
-    envs = environments(meta)
-    used = [e for e in sorted(runs["env_id"].astype(str).unique())]
-    fields: dict[str, dict[str, str]] = {}
-    for env_id in used:
-        env = envs.get(env_id)
-        col: dict[str, str] = {}
-        if env is None:
-            col["python"] = "(not in runs.meta.json)"
-        else:
-            for key in ("python", "platform", "cpu", "cpu_count"):
-                col[key] = str(env.get(key, NA))
-            for pkg, ver in sorted(env.get("packages", {}).items()):
-                col[pkg] = "not installed" if ver is None else str(ver)
-        fields[env_id] = col
-    keys: list[str] = []
-    for col in fields.values():
-        keys += [k for k in col if k not in keys]
-    env_df = pd.DataFrame({"item": keys, **{e: [fields[e].get(k, NA) for k in keys] for e in used}})
-    commits = (
-        runs.groupby(["commit", "dirty"], sort=True)
-        .agg(runs=("run_id", "size"), first=("created_utc", "min"), last=("created_utc", "max"))
-        .reset_index()
-        .astype(str)
-        .rename(columns={"first": "first run (UTC)", "last": "last run (UTC)"})
-    )
-    return env_df, commits
 
 
 # --- compare --------------------------------------------------------------------------
@@ -463,8 +386,8 @@ def compare_runs(a: pd.DataFrame, b: pd.DataFrame) -> Comparison:
             changed.insert(0, "status / success")
         if str(r["settings_a"]) != str(r["settings_b"]):
             changed.append("settings")
-            change_rows.append([*ident, "settings", _one_line(r["settings_a"]),
-                                _one_line(r["settings_b"]), "changed"])  # fmt: skip
+            change_rows.append([*ident, "settings", one_line(r["settings_a"]),
+                                one_line(r["settings_b"]), "changed"])  # fmt: skip
         what = "changed" if changed else "unchanged"
         summary_rows.append([*ident, what, status, ", ".join(changed) or "nothing"])
     ident_cols = ["method", "scenario", "robot", "seed"]
