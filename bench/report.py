@@ -36,6 +36,7 @@ from mmbench.bench.report_doc import (
     Block,
     Heading,
     Image,
+    Row,
     Table,
     Text,
     table_markdown,
@@ -230,10 +231,10 @@ def _scenario_blocks(x: _Inputs) -> list[Block]:
             blocks.append(Text(x.origins.note()))
         sc_runs = [x.traces[str(rid)] for rid in rows.sort_values("label")["run_id"]]
         if any(r.trace is not None for r in sc_runs):
-            p = figs.comparison_figure(sc, sc_runs, x.geometry[sc].scenario, x.colours,
-                                       x.fig_dir / f"compare_{_slug(sc)}.png")  # fmt: skip
-            caption = f"{sc}: tracking error, X-Y paths and step times, all methods"
-            blocks.append(x.image(p, caption + (" ([origin N]: see above)" if marked else "")))
+            made = figs.comparison_figures(sc, sc_runs, x.geometry[sc].scenario, x.colours,
+                                           x.fig_dir / f"compare_{_slug(sc)}")  # fmt: skip
+            tag = " ([origin N]: see above)" if marked else ""
+            blocks.append(Row(tuple(x.image(p, cap + tag) for p, cap in made)))
     return blocks
 
 
@@ -251,7 +252,8 @@ def _run_blocks(x: _Inputs, chosen: list[pd.Series], explicit: bool) -> list[Blo
                                 f"run_{_slug(r.label)}_{_slug(r.scenario)}")  # fmt: skip
         if not made:
             blocks.append(Text("No trace for this run: nothing to draw."))
-        blocks += [x.image(p, caption) for p, caption in made]
+        if made:
+            blocks.append(Row(tuple(x.image(p, caption) for p, caption in made)))
     return blocks
 
 

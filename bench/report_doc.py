@@ -54,7 +54,14 @@ class Image:
     caption: str
 
 
-Block = Heading | Text | Table | Image | Toc
+@dataclass(frozen=True)
+class Row:
+    """Figures that sit side by side on a wide page and stack on a narrow one."""
+
+    images: tuple[Image, ...]
+
+
+Block = Heading | Text | Table | Image | Toc | Row
 
 
 _NOT_NUMBERS = {"n/a", "missing", ""}
@@ -146,6 +153,8 @@ def to_markdown(blocks: list[Block]) -> str:
             parts.append(b.text)
         elif isinstance(b, Table):
             parts.append(table_markdown(b))
+        elif isinstance(b, Row):
+            parts.append("\n\n".join(f"[![{i.caption}]({i.path})]({i.path})" for i in b.images))
         else:
             parts.append(f"[![{b.caption}]({b.path})]({b.path})")
     return "\n\n".join(parts) + "\n"
@@ -168,6 +177,8 @@ nav.toc ul { margin: 0.2em 0; padding-left: 1.2em; columns: 2 22em; column-gap: 
 nav.toc li { break-inside: avoid; }
 .toc-sub { font-size: 0.9em; margin: 0.1em 0 0.3em; }
 figure { margin: 0.5em 0 1.5em; max-width: 100%; }
+.fig-row { display: flex; flex-wrap: wrap; gap: 1em; margin: 0.5em 0 1.5em; }
+.fig-row figure { flex: 1 1 440px; min-width: 0; margin: 0; }
 figure img { max-width: 100%; height: auto; border: 1px solid #ddd; }
 figcaption { font-size: 0.9em; color: #555; }
 code { background: #f4f4f4; padding: 0 0.2em; overflow-wrap: anywhere; }
@@ -214,6 +225,13 @@ def _table_html(t: Table) -> str:
             f"<tbody>{''.join(rows)}</tbody></table></div>")  # fmt: skip
 
 
+def _figure(b: Image) -> str:
+    cap = html.escape(b.caption)
+    src = html.escape(b.path)
+    return (f'<figure><a href="{src}"><img src="{src}" alt="{cap}"></a>'
+            f"<figcaption>{cap} (click for full size)</figcaption></figure>")  # fmt: skip
+
+
 def to_html(blocks: list[Block], title: str) -> str:
     parts = [
         "<!DOCTYPE html>",
@@ -233,12 +251,9 @@ def to_html(blocks: list[Block], title: str) -> str:
         elif isinstance(b, Table):
             parts.append(f'<p class="title">{_inline(b.title)}</p>')
             parts.append(_table_html(b))
+        elif isinstance(b, Row):
+            parts.append(f'<div class="fig-row">{"".join(_figure(i) for i in b.images)}</div>')
         else:
-            cap = html.escape(b.caption)
-            src = html.escape(b.path)
-            parts.append(
-                f'<figure><a href="{src}"><img src="{src}" alt="{cap}"></a>'
-                f"<figcaption>{cap} (click for full size)</figcaption></figure>"
-            )
+            parts.append(_figure(b))
     parts.append("</body></html>")
     return "\n".join(parts) + "\n"

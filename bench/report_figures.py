@@ -233,7 +233,7 @@ def _draw_paths_xy(ax: Axes, runs: list[RunTrace], st: dict[str, Style], legend:
             ax.plot(tr[traces.REF[0]], tr[traces.REF[1]], color="k", ls=":", lw=1.5)
             ref_drawn = True
         s = st[r.label]
-        ax.plot(tr[traces.EE[0]], tr[traces.EE[1]], color=s.colour, ls=s.linestyle, lw=s.width,
+        ax.plot(tr[traces.EE[0]], tr[traces.EE[1]], color=s.colour, ls="-", lw=s.width,
                 label=_legend_name(r) if legend else None)  # fmt: skip
         ax.plot(
             tr[traces.BASE[0]], tr[traces.BASE[1]], color=s.colour, ls="--", lw=0.6 * s.width + 0.3
@@ -335,22 +335,36 @@ def _step_time_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style], deadl
     ax.grid(True, axis="y", which="both", alpha=0.3)
 
 
-def comparison_figure(scenario_name: str, runs: list[RunTrace], scenario: Scenario | None,
-                      colours: dict[str, tuple[float, ...]], path: Path) -> Path:  # fmt: skip
-    """Every method on one scenario: error over time (log), X-Y paths with the obstacles,
-    step-time distribution (log)."""
+def comparison_figures(scenario_name: str, runs: list[RunTrace], scenario: Scenario | None,
+                       colours: dict[str, tuple[float, ...]], stem: Path) -> list[tuple[Path, str]]:  # fmt: skip
+    """Every method on one scenario, one PNG per panel (`stem`_error, _xy, _steps.png), so
+    that a narrow page stacks them and a wide one sets them side by side: error over
+    time (log), X-Y paths with the obstacles, step-time distribution (log)."""
     same = identical_groups(runs)
     st = distinguish(styles(runs, colours), same)
-    fig = Figure(figsize=(17, 6.2), layout="constrained")
-    a, b, c = fig.subplots(1, 3, width_ratios=[1.2, 1.0, 0.8])
     noisy = scenario is not None and scenario.noise.active
-    _error_panel(a, runs, st, noisy, same)
-    xy_panel(b, runs, st, scenario)
+    out: list[tuple[Path, str]] = []
+
+    fig = Figure(figsize=(7.6, 6.4), layout="constrained")
+    _error_panel(fig.subplots(), runs, st, noisy, same)
+    fig.suptitle(f"{scenario_name}: tracking error, all methods", fontsize=12)
+    out.append((save(fig, stem.with_name(stem.name + "_error.png")),
+                f"{scenario_name}: tracking error over time, all methods"))  # fmt: skip
+
+    fig = Figure(figsize=(6.6, 6.4), layout="constrained")
+    xy_panel(fig.subplots(), runs, st, scenario)
+    fig.suptitle(f"{scenario_name}: X-Y paths, all methods", fontsize=12)
+    out.append((save(fig, stem.with_name(stem.name + "_xy.png")),
+                f"{scenario_name}: X-Y paths of end-effector and platform, all methods"))  # fmt: skip
+
+    fig = Figure(figsize=(6.6, 6.4), layout="constrained")
     dts = {r.dt for r in runs}
     deadline = dts.pop() * 1e6 if len(dts) == 1 else None
-    _step_time_panel(c, runs, st, deadline, "step time per method (log scale)")
-    fig.suptitle(f"scenario {scenario_name}: all methods compared", fontsize=13)
-    return save(fig, path)
+    _step_time_panel(fig.subplots(), runs, st, deadline, "step time per method (log scale)")
+    fig.suptitle(f"{scenario_name}: step times, all methods", fontsize=12)
+    out.append((save(fig, stem.with_name(stem.name + "_steps.png")),
+                f"{scenario_name}: step-time distribution per method"))  # fmt: skip
+    return out
 
 
 def step_time_figure(

@@ -134,9 +134,11 @@ def test_all_files_written(built: report.ReportFiles, results: Path) -> None:
     names = {p.name for p in built.figures}
     assert {
         "step_times.png",
-        "compare_tiny_obs.png",
-        "compare_tiny_line.png",
-        "compare_ghost.png",
+        *(
+            f"compare_{sc}_{panel}.png"
+            for sc in ("tiny_obs", "tiny_line", "ghost")
+            for panel in ("error", "xy", "steps")
+        ),
     } <= names
     for kind in ("xyz", "xy", "joints", "3d"):
         assert f"run_pinv_nullspace_tiny_obs_{kind}.png" in names
@@ -296,7 +298,7 @@ def _section(md: str, scenario: str) -> str:
 def test_unrecorded_scenario_is_drawn_without_obstacles_and_said(built: report.ReportFiles) -> None:
     ghost = _section(built.markdown.read_text(), "ghost")
     assert "carry no copy of their scenario" in ghost and "without obstacles" in ghost
-    assert "compare_ghost.png" in ghost  # the runs are still drawn
+    assert "compare_ghost_error.png" in ghost  # the runs are still drawn
 
 
 def test_the_report_draws_the_recorded_scenario_not_the_file(results: Path, tmp_path: Path) -> None:
@@ -565,3 +567,13 @@ def test_palette_is_the_colour_blind_one() -> None:
     colours = method_colours()
     first = sorted(METHODS)[: len(figs.TOL_MUTED)]
     assert [colours[m] for m in first] == [to_rgba(c) for c in figs.TOL_MUTED[: len(first)]]
+
+
+def test_comparison_panels_sit_in_a_row_that_wraps(built: report.ReportFiles) -> None:
+    page = built.html.read_text()
+    rows = re.findall(r'<div class="fig-row">(.*?)</div>', page, flags=re.S)
+    assert any(
+        "compare_tiny_obs_error.png" in r and "compare_tiny_obs_steps.png" in r for r in rows
+    )
+    css = page.split(".fig-row {", 1)[1].split("}", 1)[0]
+    assert "flex-wrap: wrap" in css
