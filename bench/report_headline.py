@@ -80,11 +80,13 @@ def traits(g: Geometry) -> Traits | None:
 
 @dataclass(frozen=True)
 class Question:
+    """One question the report answers: its table, the table's title, its heading and
+    the scenarios it covers."""
+
     title: str
     heading: str
     scenarios: list[str]
     table: pd.DataFrame
-    note: str = ""
 
 
 @dataclass(frozen=True)

@@ -144,6 +144,12 @@ def test_origins_are_marked_in_the_family_table(campaign: Path, tmp_path: Path) 
     md = report.build_report(folder, tmp_path / "out").markdown.read_text()
     assert "| qp_ik [origins 1+2]" in md
     assert "Their step times are not comparable" in md
+    # the header says it first, in bold, before the contents
+    warning = "**Warning: the rows come from 1 environment(s) and 2 commit(s).**"
+    assert md.index(warning) < md.index("**Contents**")
+    plain = report.build_report(campaign / "results", tmp_path / "plain").markdown.read_text()
+    assert "Warning: the rows come from" not in plain
+    assert "Report made " in plain and " in 1 environment(s): " in plain
 
 
 def test_campaign_labels_tell_settings_apart() -> None:
