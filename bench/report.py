@@ -55,6 +55,7 @@ from mmbench.bench.results.folder import Part, check_out_dir, out_folder
 from mmbench.bench.results.meta_file import read_meta
 from mmbench.bench.results.perf_file import read_perf
 from mmbench.bench.results.runs_file import RUNS_FILE
+from mmbench.bench.results.traces import STEP_TIME
 
 REPORT_MD = "report.md"
 REPORT_HTML = "report.html"
@@ -151,7 +152,9 @@ class _Inputs:
 
 def _headline_blocks(x: _Inputs) -> list[Block]:
     """The answer first: a table per question (report_headline)."""
-    qs = questions(x.runs, x.labels, x.scenarios, x.geometry)
+    times = {rid: figs.steps_times(r.trace) for rid, r in x.traces.items()
+             if r.trace is not None and STEP_TIME in r.trace.columns}  # fmt: skip
+    qs = questions(x.runs, x.labels, x.scenarios, x.geometry, times)
     if not qs:
         return []
     blocks: list[Block] = [

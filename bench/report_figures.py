@@ -127,7 +127,7 @@ def _no_geometry_note(ax: Axes, scenario: Scenario | None) -> None:
                 fontsize=8, color="tab:red")  # fmt: skip
 
 
-def _steps_times(trace: pd.DataFrame) -> np.ndarray:
+def steps_times(trace: pd.DataFrame) -> np.ndarray:
     """The timed steps after the warm-up: none of a run that ended within its warm-up."""
     t = trace[traces.STEP_TIME].to_numpy(dtype=float)[1:]  # row 0 is t = 0, no command
     t = t[WARMUP_STEPS:]
@@ -301,7 +301,7 @@ def _step_time_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style], deadl
     data: dict[str, list[np.ndarray]] = {lab: [] for lab in labels}
     for r in runs:
         if r.trace is not None:
-            data[r.label].append(_steps_times(r.trace))
+            data[r.label].append(steps_times(r.trace))
     pooled = {lab: np.concatenate(v) if v else np.array([]) for lab, v in data.items()}
     pos = [i for i, lab in enumerate(labels, start=1) if pooled[lab].size]
     counts = {lab: pooled[lab].size for lab in labels}

@@ -180,9 +180,23 @@ def _listing(names: list[str], tr: dict[str, Traits]) -> str:
     return ", ".join(parts)
 
 
+def _pooled_p99(times: dict[str, np.ndarray]) -> Callable[[pd.DataFrame], float]:
+    """The p99 of every step (warm-up excluded) of a label's successful runs with a trace."""
+
+    def f(rows: pd.DataFrame) -> float:
+        good = rows[rows["success"].astype(bool)]
+        parts = [times[str(r)] for r in good["run_id"] if str(r) in times]
+        v = np.concatenate(parts) if parts else np.array([])
+        return float(np.percentile(v, 99.0)) if v.size else np.nan
+
+    return f
+
+
 def questions(runs: pd.DataFrame, labels: list[str], scenarios: list[str],
-              geometry: dict[str, Geometry]) -> list[Question]:  # fmt: skip
-    """The headline questions this report's scenarios can answer."""
+              geometry: dict[str, Geometry],
+              step_times: dict[str, np.ndarray] | None = None) -> list[Question]:  # fmt: skip
+    """The headline questions this report's scenarios can answer; `step_times`: each
+    run's timed steps [µs] by run_id (from its trace), for the speed question's p99."""
     tr = {s: t for s in scenarios if (t := traits(geometry[s])) is not None}
     tracking = [s for s in scenarios if s in tr and not tr[s].obstacles and not tr[s].perturbed]
     obstacle = [s for s in scenarios if s in tr and tr[s].obstacles]
@@ -225,13 +239,15 @@ def questions(runs: pd.DataFrame, labels: list[str], scenarios: list[str],
             question_table(runs, labels, robust, cols, 0)))  # fmt: skip
     if scenarios:
         cols = [Col("step time median", rf.TIME_US, _median("step_time_median_us", True)),
+                Col("step time p99, all steps", rf.TIME_US, _pooled_p99(step_times or {})),
                 Col("step time p95, worst", rf.TIME_US, _worst("step_time_p95_us", success_only=True)),
                 Col("step time max, worst", rf.TIME_US, _worst("step_time_max_us", success_only=True)),
                 Col("deadline misses, worst", rf.RATE, _worst("deadline_miss_rate"))]  # fmt: skip
         out.append(Question(
-            f"speed: over all {len(scenarios)} scenario(s), median of the runs' median step times "
-            "and the worst p95 and max, over the successful runs; deadline misses = steps slower "
-            "than the control period (worst run with status ok); best in bold", "Speed", list(scenarios),
+            f"speed: over all {len(scenarios)} scenario(s) and the successful runs, the median "
+            "of the runs' median step times, the p99 of all their steps (from the traces, warm-up "
+            "excluded), the worst p95 and max; deadline misses = steps slower than the control "
+            "period (worst run with status ok); best in bold", "Speed", list(scenarios),
             question_table(runs, labels, list(scenarios), cols, 0)))  # fmt: skip
     return out
 
@@ -258,7 +274,8 @@ def perf_speed(perf: pd.DataFrame) -> pd.DataFrame:
         if "p99_within_period" in sub.columns:
             out[f"p99 within period on {r}"] = [
                 ("yes" if bool(sub.loc[m, "p99_within_period"]) else "no")
-                if m in sub.index and pd.notna(sub.loc[m, "dt_s"]) else rf.NA
+                if m in sub.index and pd.notna(sub.loc[m, "dt_s"])
+                and pd.notna(sub.loc[m, "step_time_p99_us"]) else rf.NA
                 for m in out["method"]
             ]  # fmt: skip
     return out

@@ -503,6 +503,7 @@ def test_headline_tables_answer_each_question(built: report.ReportFiles) -> None
     assert succ == sorted(succ, reverse=True)
     assert track["successes"].iloc[0].startswith("**")
     assert {"step time median [µs]", "deadline misses, worst [%]"} <= set(speed.columns)
+    assert "step time p99, all steps [µs]" in speed.columns
 
 
 def test_questions_key_on_what_the_scenario_holds_not_its_name() -> None:
@@ -555,10 +556,10 @@ def test_box_plots_always_leave_out_the_warm_up() -> None:
     from mmbench.bench.metrics import WARMUP_STEPS
 
     short = _run("x", [0.0] * 4, [0.0, 140.0, 150.0, 160.0]).trace  # ended within warm-up
-    assert figs._steps_times(short).size == 0
+    assert figs.steps_times(short).size == 0
     n = WARMUP_STEPS + 4
     long = _run("y", [0.0] * n, [0.0] + [500.0] * WARMUP_STEPS + [40.0] * 3).trace
-    assert figs._steps_times(long).tolist() == [40.0] * 3
+    assert figs.steps_times(long).tolist() == [40.0] * 3
 
 
 def test_palette_is_the_colour_blind_one() -> None:
