@@ -578,3 +578,15 @@ def test_comparison_panels_sit_in_a_row_that_wraps(built: report.ReportFiles) ->
     )
     css = page.split(".fig-row {", 1)[1].split("}", 1)[0]
     assert "flex-wrap: wrap" in css
+
+
+def test_anchors_are_githubs_and_unique() -> None:
+    from mmbench.bench.report_doc import Heading, Toc, anchors, slug, to_html, to_markdown
+
+    assert slug("Step time, interleaved (`bench perf`)") == "step-time-interleaved-bench-perf"
+    assert slug("line_min_jerk") == "line_min_jerk"
+    blocks = [Heading("report", 1), Toc(), Heading("Speed"), Heading("speed", 3), Heading("Speed")]
+    assert list(anchors(blocks).values()) == ["report", "speed", "speed-1", "speed-2"]
+    page, md = to_html(blocks, "t"), to_markdown(blocks)
+    for a in ("speed", "speed-1", "speed-2"):
+        assert f'id="{a}"' in page and f'href="#{a}"' in page and f"(#{a})" in md
