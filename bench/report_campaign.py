@@ -22,13 +22,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from mmbench.bench import report_format as rf
 from mmbench.bench import report_profiles as prof
 from mmbench.bench import stats
 from mmbench.bench.metrics import WARMUP_STEPS
 from mmbench.bench.report_doc import Block, Heading, Image, Table, Text
 from mmbench.bench.report_figures import method_colours
 from mmbench.bench.report_origin import Origins, mark
-from mmbench.bench.report_tables import fmt, settings_tag
+from mmbench.bench.report_settings import key_values
+from mmbench.bench.report_tables import settings_tag
 from mmbench.bench.results import traces
 
 PAIRED_METRIC = "rms_error_m"  # the metric of the paired comparison and the error profile
@@ -80,10 +82,17 @@ def step_times(folder: Path, row: pd.Series) -> np.ndarray | None:
     return trace[traces.STEP_TIME].to_numpy(dtype=float)[1:][WARMUP_STEPS:]
 
 
-def _range(s: stats.Spread, scale: float) -> str:
-    if s.n == 0:
-        return "n/a"
-    return f"{fmt(s.median, scale)} [{fmt(s.q1, scale)}, {fmt(s.q3, scale)}]"
+def _ranges(spreads: list[stats.Spread], kind: str) -> tuple[str, list[str]]:
+    """(unit suffix, "median [q1, q3]" cells) of a column of spreads, one unit and one
+    number of decimals for the column."""
+    f = rf.column(
+        [v for s in spreads for v in ((s.median, s.q1, s.q3) if s.n else (np.nan,) * 3)], kind
+    )
+    cells = []
+    for i, s in enumerate(spreads):
+        m, lo, hi = f.cells[3 * i : 3 * i + 3]
+        cells.append(f"{m} [{lo}, {hi}]" if s.n else rf.NA)
+    return f.unit.suffix(), cells
 
 
 def _cost(rows: pd.DataFrame) -> pd.Series:
@@ -113,30 +122,47 @@ class FamilyStats:
 def family_stats(name: str, rows: pd.DataFrame, times: dict[str, np.ndarray | None]) -> FamilyStats:
     """The per-method table of one family; `times`: step times by run_id."""
     order = ranking(rows)
-    out = []
-    for rank, label in enumerate(order, 1):
+    recs = []
+    for label in order:
         g = rows[rows["label"] == label]
         ok = g[g["status"] == "ok"]
         rate = stats.success_rate(int(g["success"].sum()), len(g))
         pooled = stats.pooled_step_times([times.get(str(r)) for r in g["run_id"]])
-        cells = [str(rank), label, str(len(g)),
-                 f"{fmt(100 * rate.rate)} [{fmt(100 * rate.low)}, {fmt(100 * rate.high)}]",
-                 str(len(ok))]  # fmt: skip
-        cells += [_range(stats.spread(ok[c]), scale) for c, _, scale in SPREAD_COLUMNS]
-        tail = stats.cvar(stats.charged_max_error(g))
-        cells.append("inf" if tail == np.inf else fmt(tail, 1e3))  # inf: failures in the tail
-        skipped = f" ({pooled.skipped} without trace)" if pooled.skipped else ""
-        cells += [fmt(pooled.median), fmt(pooled.p99), f"{pooled.runs}{skipped}"]
-        out.append(cells)
-    header = ["rank", "method", "runs", "success [%] [95 % Wilson CI]", "ok runs"]
-    header += [f"{h} median [q1, q3], ok runs" for _, h, _ in SPREAD_COLUMNS]
-    header += [f"CVaR {100 * stats.CVAR_ALPHA:g} % of max error [mm], failures +inf",
-               "step time median [µs]", f"step time p{stats.STEP_P:g} [µs]", "runs timed"]  # fmt: skip
-    return FamilyStats(name, rows, order, pd.DataFrame(out, columns=header))
+        spreads = [stats.spread(ok[c]) for c, _, _ in SPREAD_COLUMNS]
+        recs.append(
+            (label, len(g), rate, len(ok), spreads, stats.cvar(stats.charged_max_error(g)), pooled)
+        )
+    table = pd.DataFrame({"rank": [str(i) for i in range(1, len(recs) + 1)],
+                          "method": [r[0] for r in recs],
+                          "runs": [str(r[1]) for r in recs]})  # fmt: skip
+    rate = rf.column([v for r in recs for v in (r[2].rate, r[2].low, r[2].high)], rf.RATE).cells
+    table["success [%] [95 % Wilson CI]"] = [f"{rate[3 * i]} [{rate[3 * i + 1]}, {rate[3 * i + 2]}]"
+                                             for i in range(len(recs))]  # fmt: skip
+    table["ok runs"] = [str(r[3]) for r in recs]
+    for j, (_, header, _) in enumerate(SPREAD_COLUMNS):
+        kind = rf.CLEARANCE if "clearance" in header else rf.LENGTH
+        suffix, cells = _ranges([r[4][j] for r in recs], kind)
+        table[f"{header.split(' [')[0]}{suffix} median [q1, q3], ok runs"] = cells
+    tails = [r[5] for r in recs]
+    cv = rf.column([t if np.isfinite(t) else np.nan for t in tails], rf.LENGTH)
+    table[f"CVaR {100 * stats.CVAR_ALPHA:g} % of max error{cv.unit.suffix()}, failures +inf"] = [
+        "inf" if t == np.inf else c
+        for t, c in zip(tails, cv.cells, strict=True)  # inf: failures in the tail
+    ]
+    med = rf.column([r[6].median for r in recs], rf.TIME_US)
+    table["step time median [µs]"] = rf.best(med.cells)
+    p99 = rf.column([r[6].p99 for r in recs], rf.TIME_US)
+    table[f"step time p{stats.STEP_P:g} [µs]"] = rf.best(p99.cells)
+    table["runs timed"] = [f"{r[6].runs}" + (f" ({r[6].skipped} without trace)" if r[6].skipped else "")
+                           for r in recs]  # fmt: skip
+    return FamilyStats(name, rows, order, table)
 
 
 def _p(p: float) -> str:
-    return "n/a" if not np.isfinite(p) else f"{p:.2g}"
+    """A p-value for people: three decimals, `< 0.001` below (no scientific notation)."""
+    if not np.isfinite(p):
+        return "n/a"
+    return "< 0.001" if p < 0.001 else f"{p:.3f}"
 
 
 def paired_blocks(f: FamilyStats) -> list[Block]:
@@ -171,9 +197,11 @@ def paired_blocks(f: FamilyStats) -> list[Block]:
 def _family_blocks(f: FamilyStats, origins: Origins, fig_dir: Path, image: ImageFn,
                    colours: Colours) -> list[Block]:  # fmt: skip
     seeds = f.rows["seed"].nunique()
-    title = (f"{f.name}: per method over {seeds} seeds, best first (errors and clearance in mm, "
-             "median and quartiles over the ok runs; step times over all steps of all runs)")  # fmt: skip
+    title = (f"{f.name}: per method over {seeds} seeds, best first (each column in the unit of its "
+             "header; median and quartiles over the ok runs; step times over all steps of all "
+             "runs; fastest in bold)")  # fmt: skip
     table = f.table.copy()
+    table = table[[c for c in table.columns if not (table[c] == "n/a").all()]]
     run_ids = {lb: [str(r) for r in g["run_id"]] for lb, g in f.rows.groupby("label")}
     marked = mark(table, run_ids, origins)
     blocks: list[Block] = [Heading(f.name, 3), Table(title, table)]
@@ -190,6 +218,11 @@ def _family_blocks(f: FamilyStats, origins: Origins, fig_dir: Path, image: Image
                                fig_dir / f"profile_{_slug(f.name)}.png")  # fmt: skip
     blocks.append(image(path, f"{f.name}: performance profiles of {PAIRED_NAME} and of the median "
                               "step time per run (a run that is not a success never reaches 1)"))  # fmt: skip
+    dist = prof.distribution_figure(f.name, f.rows, f.order, colours,
+                                    fig_dir / f"distribution_{_slug(f.name)}.png")  # fmt: skip
+    blocks.append(
+        image(dist, f"{f.name}: distribution of each metric across the seeds, per method")
+    )
     return blocks + paired_blocks(f)
 
 
@@ -219,6 +252,13 @@ def campaign_blocks(campaign: pd.DataFrame, folder: Path, origins: Origins, fig_
         parts.append(part.assign(family=f.name))
     overview = pd.concat(parts)
     overview = overview[["family", *overview.columns[:2]]]
+    wide = overview.pivot_table(index="method", columns="family", values=overview.columns[2],
+                                aggfunc="first").fillna("missing")  # fmt: skip
+    order = sorted(wide.index, key=lambda m: (-_mean_rate(wide.loc[m]), str(m)))
+    wide = wide.loc[order].reset_index()
+    wide.columns = ["method", *[f"{c}: success [%] [95 % CI]" for c in wide.columns[1:]]]
+    blocks.append(Table("campaign overview: success rate per method and family with its 95 % "
+                        "Wilson interval, methods by their mean success rate", wide))  # fmt: skip
     for f in fams:
         blocks += _family_blocks(f, origins, fig_dir, image, colours)
     tags = rows[rows["label"].str.contains(r"\[settings", regex=True)]
@@ -226,8 +266,20 @@ def campaign_blocks(campaign: pd.DataFrame, folder: Path, origins: Origins, fig_
         first = tags.drop_duplicates("label").sort_values("label")
         blocks.append(Table("settings of the method variants in the families",
                             pd.DataFrame({"method": first["label"].to_numpy(),
-                                          "settings": first["settings"].astype(str).to_numpy()})))  # fmt: skip
+                                          "settings": [key_values(x) for x in first["settings"].astype(str)]}),
+                            tuple(first["settings"].astype(str))))  # fmt: skip
     return blocks, overview.reset_index(drop=True)
+
+
+def _mean_rate(cells: pd.Series) -> float:
+    """The mean of the rates leading each "rate [low, high]" cell (missing: 0)."""
+    vals = []
+    for c in cells:
+        try:
+            vals.append(float(str(c).split(" ")[0]))
+        except ValueError:
+            vals.append(0.0)
+    return float(np.mean(vals)) if vals else 0.0
 
 
 def _intro(fams: list[FamilyStats]) -> str:

@@ -73,12 +73,19 @@ def test_report_has_the_campaign_section(campaign: Path, tmp_path: Path) -> None
     assert "24 run(s) of 1 scenario(s) over several seeds" in md
     profile = tmp_path / "figures" / "profile_tiny_noisy.png"
     assert profile in files.figures and profile.read_bytes()[:8] == PNG_MAGIC
+    dist = tmp_path / "figures" / "distribution_tiny_noisy.png"
+    assert dist in files.figures and dist.read_bytes()[:8] == PNG_MAGIC
+    assert "campaign overview: success rate per method and family" in md
     assert "Wilson" in md and "CVaR 90 %" in md and "Wilcoxon p" in md
     # lm_net failed once: 7/8 successes, Wilson [0.5291, 0.9776], ranked after the others
-    lines = [ln for ln in md.splitlines() if ln.startswith("|") and "lm_net" in ln]
-    row = [c.strip() for c in lines[0].strip("|").split("|")]
-    assert row[0] == "3" and row[2] == "8" and row[3] == "87.5 [52.91, 97.76]" and row[4] == "7"
-    assert row[9] == "inf"  # CVaR: its failure is the worst 10 % (1 of 8)
+    family = md.split("Table: tiny_noisy: per method over 8 seeds", 1)[1].split("\n\n")[1]
+    lines = family.splitlines()
+    head = [c.strip() for c in lines[0].strip("|").split("|")]
+    row = [c.strip() for c in next(ln for ln in lines if "lm_net" in ln).strip("|").split("|")]
+    assert row[0] == "3" and row[2] == "8" and row[3] == "87.5 [52.9, 97.8]" and row[4] == "7"
+    cvar = next(i for i, h in enumerate(head) if h.startswith("CVaR"))
+    assert row[cvar] == "inf"  # CVaR: its failure is the worst 10 % (1 of 8)
+    assert not any(h.startswith("clearance") for h in head)  # no obstacles: never applies
     assert files.aggregate["method"].tolist()[-1] == "lm_net"
     html = files.html.read_text()
     assert "profile_tiny_noisy.png" in html
@@ -137,6 +144,12 @@ def test_origins_are_marked_in_the_family_table(campaign: Path, tmp_path: Path) 
     md = report.build_report(folder, tmp_path / "out").markdown.read_text()
     assert "| qp_ik [origins 1+2]" in md
     assert "Their step times are not comparable" in md
+    # the header says it first, in bold, before the contents
+    warning = "**Warning: the rows come from 1 environment(s) and 2 commit(s).**"
+    assert md.index(warning) < md.index("**Contents**")
+    plain = report.build_report(campaign / "results", tmp_path / "plain").markdown.read_text()
+    assert "Warning: the rows come from" not in plain
+    assert "Report made " in plain and " in 1 environment(s): " in plain
 
 
 def test_campaign_labels_tell_settings_apart() -> None:
@@ -144,3 +157,9 @@ def test_campaign_labels_tell_settings_apart() -> None:
                          "robot": ["r", "r", "r"]})  # fmt: skip
     labels = report_campaign.campaign_labels(rows).tolist()
     assert labels[0].startswith("a [settings ") and labels[0] != labels[1] and labels[2] == "b"
+
+
+def test_p_values_are_printed_for_people() -> None:
+    from mmbench.bench.report_campaign import _p
+
+    assert _p(2.4e-05) == "< 0.001" and _p(0.0183) == "0.018" and _p(float("nan")) == "n/a"
