@@ -59,6 +59,12 @@ def bound_of(path: Path) -> Bound | None:
         return SCENARIO_BOUNDS[_SUCCESS_BOUND.get(last, "threshold")]
     if table == "noise":
         return SCENARIO_BOUNDS["noise"]
+    if table == "plant" and len(path) == 2:
+        return SCENARIO_BOUNDS[f"plant.{last}"]
+    if last == "velocity" and isinstance(path[-1], int):
+        return SCENARIO_BOUNDS["velocity"]
+    if last == "path" and isinstance(path[-1], int) and isinstance(path[-2], int):
+        return SCENARIO_BOUNDS["path_time" if path[-1] == 0 else "coordinate"]
     return None
 
 
@@ -115,8 +121,10 @@ def required_paths(doc: dict) -> list[Path]:
     traj = doc["trajectory"]
     out += [("trajectory", "kind")]
     out += [("trajectory", k) for k in REQUIRED[("trajectory", traj["kind"])]]
-    for i, _ in enumerate(doc.get("obstacles", [])):
-        out += [("obstacles", i, k) for k in REQUIRED[("obstacles",)]]
+    for i, o in enumerate(doc.get("obstacles", [])):
+        # a path gives the centre: removing the path is an error at `center` instead
+        keys = ("radius",) if "path" in o else REQUIRED[("obstacles",)]
+        out += [("obstacles", i, k) for k in keys]
     if "initial" in doc:
         out += [("initial", k) for k in REQUIRED[("initial",)]]
     return out
@@ -181,6 +189,49 @@ radius = _num(SCENARIO_BOUNDS["radius"], lo=1e-3)
 
 
 @st.composite
+def obstacles(draw: st.DrawFn) -> dict:
+    """A sphere: standing, moving at a velocity, or along a timed path."""
+    kind = draw(st.sampled_from(("standing", "velocity", "path")))
+    if kind == "path":
+        times = draw(st.lists(_num(SCENARIO_BOUNDS["path_time"]), min_size=2, max_size=4,
+                              unique=True).map(sorted))  # fmt: skip
+        return {"radius": draw(radius), "path": [[t, *draw(point)] for t in times]}
+    o = {"center": draw(point), "radius": draw(radius)}
+    if kind == "velocity":
+        o["velocity"] = draw(st.lists(_num(SCENARIO_BOUNDS["velocity"]), min_size=3, max_size=3))
+    return o
+
+
+def _starts(doc: dict) -> list[list[float]]:
+    """Where the start pose puts the end-effector: the trajectory's start, and with
+    [initial] that pose's end-effector (by the robot's kinematics)."""
+    t = doc["trajectory"]
+    if t["kind"] == "line":
+        out = [t["start"]]
+    elif t["kind"] == "circle":
+        a, (cx, cy, cz) = t.get("start_angle", 0.0), t["center"]
+        out = [[cx + t["radius"] * math.cos(a), cy + t["radius"] * math.sin(a), cz]]
+    else:
+        out = [t["points"][0]]
+    if "initial" in doc:
+        from mmbench.robots.model import load_robot
+
+        robot = load_robot(doc["robot"])
+        ini = doc["initial"]
+        out.append(list(robot.ee_position(robot.state(ini["base"], ini["arm"]))))
+    return out
+
+
+def clear_of_the_start(doc: dict, o: dict) -> bool:
+    """The sphere at t = 0 leaves the start's end-effector outside R_o + R_E (with a
+    margin for rounding): a valid document's obstacles do."""
+    c = o["path"][0][1:] if "path" in o else o["center"]
+    r_e = doc.get("safety", {}).get("ee_radius", 0.1)
+    return all(math.dist(p, c) - o["radius"] > r_e + 1e-6 * (1 + max(map(abs, c)))
+               for p in _starts(doc))  # fmt: skip
+
+
+@st.composite
 def trajectories(draw: st.DrawFn) -> dict:
     kind = draw(st.sampled_from(("line", "circle", "waypoints")))
     t: dict[str, Any] = {"kind": kind}
@@ -217,11 +268,7 @@ def scenario_docs(draw: st.DrawFn) -> dict:
     if draw(st.booleans()):
         doc["description"] = draw(st.from_regex(r"\A[ -~]{0,80}\Z"))
     doc["trajectory"] = draw(trajectories())
-    obstacles = draw(
-        st.lists(st.fixed_dictionaries({"center": point, "radius": radius}), max_size=3)
-    )
-    if obstacles:
-        doc["obstacles"] = obstacles
+    spheres = draw(st.lists(obstacles(), max_size=3))
     if draw(st.booleans()):
         doc["safety"] = {"ee_radius": draw(_num(SCENARIO_BOUNDS["ee_radius"]))}
     if draw(st.booleans()):
@@ -249,7 +296,24 @@ def scenario_docs(draw: st.DrawFn) -> dict:
     )
     if noise:
         doc["noise"] = {k: draw(_num(SCENARIO_BOUNDS["noise"])) for k in noise}
+    plant = draw(st.lists(st.sampled_from(PLANT_KEYS), unique=True, max_size=3))
+    if plant:
+        doc["plant"] = {k: draw(_plant_value(k)) for k in plant}
+    # the obstacles last: those that would start on the end-effector are not valid
+    spheres = [o for o in spheres if clear_of_the_start(doc, o)]
+    if spheres:
+        doc["obstacles"] = spheres
     return doc
+
+
+PLANT_KEYS = ("base_speed_scale", "delay_steps", "slip_std", "substeps", "yaw_rate_scale")
+
+
+def _plant_value(key: str) -> st.SearchStrategy[Any]:
+    b = SCENARIO_BOUNDS[f"plant.{key}"]
+    if key in ("delay_steps", "substeps"):
+        return st.integers(int(b.lo), int(b.hi))
+    return _num(b, lo=1e-3 if b.lo_open else None)
 
 
 def outside(b: Bound) -> st.SearchStrategy[Any]:
