@@ -30,10 +30,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mmbench.bench.checker import Checker
+from mmbench.bench.limits import SCENARIO_BOUNDS as B
 from mmbench.bench.plant import Array, Plant, PlantStep, _sinc
 from mmbench.robots.model import Limits
 
-__all__ = ["SLIP_STREAM", "MismatchedPlant", "PlantMismatch", "make_plant", "twist_arc"]
+__all__ = [
+    "SLIP_STREAM",
+    "MismatchedPlant",
+    "PlantMismatch",
+    "make_plant",
+    "parse_plant",
+    "twist_arc",
+]
 
 # the slip generator is SeedSequence([seed, SLIP_STREAM]): a stream of its own, so slip
 # never shifts the measurement noise that `default_rng(seed)` draws for the same run
@@ -114,3 +123,19 @@ class MismatchedPlant(Plant):
 def make_plant(limits: Limits, mismatch: PlantMismatch, seed: int) -> Plant:
     """The plant of one run: the exact `Plant` unless the table asks for a mismatch."""
     return Plant(limits) if mismatch.exact else MismatchedPlant(limits, mismatch, seed)
+
+
+_PLANT_INTEGERS = {"delay_steps", "substeps"}
+
+
+def parse_plant(c: Checker, doc: dict) -> PlantMismatch:
+    """`[plant]`: how the simulated plant differs from the model (`bench.plant_mismatch`)."""
+    raw = c.table(doc.get("plant", {}), "plant")
+    c.keys(raw, "plant.", set(PlantMismatch.__dataclass_fields__), set())
+    out: dict[str, float | int] = {}
+    for k, v in raw.items():
+        if k in _PLANT_INTEGERS and (isinstance(v, bool) or not isinstance(v, int)):
+            raise c.fail(f"plant.{k}", v, f"must be an integer; {B['plant.' + k].describe()}")
+        x = c.number(v, f"plant.{k}", B[f"plant.{k}"])
+        out[k] = int(x) if k in _PLANT_INTEGERS else x
+    return PlantMismatch(**out)  # type: ignore[arg-type]

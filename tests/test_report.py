@@ -38,7 +38,7 @@ start = [1.0, 1.0, 0.2]
 end = [1.16, 1.16, 0.212]
 
 [[obstacles]]
-center = [1.12, 1.04, 0.2]
+center = [1.13, 1.04, 0.2]  # clear of the start: R_o + R_E = 0.13 m, 0.136 m away
 radius = 0.03
 
 [initial]
