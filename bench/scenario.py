@@ -47,7 +47,7 @@ SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
 @dataclass(frozen=True)
 class Noise:
-    """Gaussian measurement noise on what a method observes (the plant stays exact).
+    """Gaussian measurement noise on what a method observes (the plant is not changed).
 
     Drawn from a generator seeded by the run's seed, so a seed reproduces a run and
     several seeds measure robustness.  Standard deviations:
