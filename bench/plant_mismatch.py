@@ -32,7 +32,7 @@ import numpy as np
 
 from mmbench.bench.checker import Checker
 from mmbench.bench.limits import SCENARIO_BOUNDS as B
-from mmbench.bench.plant import Array, Plant, PlantStep, _sinc
+from mmbench.bench.plant import Array, Plant, PlantStep, omni_arc
 from mmbench.robots.model import Limits
 
 __all__ = [
@@ -41,7 +41,6 @@ __all__ = [
     "PlantMismatch",
     "make_plant",
     "parse_plant",
-    "twist_arc",
 ]
 
 # the slip generator is SeedSequence([seed, SLIP_STREAM]): a stream of its own, so slip
@@ -73,18 +72,6 @@ class PlantMismatch:
         return self == PlantMismatch()
 
 
-def twist_arc(x: float, y: float, phi: float, vx: float, vy: float, omega: float,
-              dt: float) -> Array:  # fmt: skip
-    """Exact pose after a constant body-frame twist (vx, vy [m/s], omega [rad/s]) for dt
-    [s] from (x, y, phi): the displacement is dt sinc(omega dt / 2) times (vx, vy) rotated
-    to the mid-heading phi + omega dt / 2 (with vy = 0, `plant.unicycle_arc`)."""
-    half = 0.5 * omega * dt
-    k = dt * _sinc(half / np.pi)
-    mid = phi + half
-    c, s = np.cos(mid), np.sin(mid)
-    return np.array([x + k * (c * vx - s * vy), y + k * (s * vx + c * vy), phi + 2.0 * half])
-
-
 class MismatchedPlant(Plant):
     """`Plant` with a `[plant]` table: delay, speed scales, seeded slip, substeps.
 
@@ -105,18 +92,25 @@ class MismatchedPlant(Plant):
         u_act = self.queue.popleft()  # the command of delay_steps periods ago
         u_sat = u_act.clip(lim.u_lower, lim.u_upper)
         input_saturated = u_sat != u_act
-        v, omega = u_sat[0] * mm.base_speed_scale, u_sat[1] * mm.yaw_rate_scale
+        nb = lim.n_base
+        # the real base: forward (and, holonomic, sideways) speed and yaw rate scaled
+        if lim.base == "holonomic":
+            vx, vy0, omega = u_sat[0], u_sat[1], u_sat[2]
+        else:
+            vx, vy0, omega = u_sat[0], 0.0, u_sat[1]
+        vx, vy0 = vx * mm.base_speed_scale, vy0 * mm.base_speed_scale
+        omega = omega * mm.yaw_rate_scale
         h = dt / mm.substeps
         pose = np.asarray(s[:3], dtype=float)
         for _ in range(mm.substeps):
-            vy = mm.slip_std * self.rng.standard_normal() if mm.slip_std > 0 else 0.0
-            pose = twist_arc(pose[0], pose[1], pose[2], v, vy, omega, h)
-        arm = s[3:] + u_sat[2:] * dt
+            slip = mm.slip_std * self.rng.standard_normal() if mm.slip_std > 0 else 0.0
+            pose = omni_arc(pose[0], pose[1], pose[2], vx, vy0 + slip, omega, h)
+        arm = s[3:] + u_sat[nb:] * dt
         arm_c = arm.clip(lim.q_lower, lim.q_upper)
         joint_clamped = arm_c != arm
         if joint_clamped.any():
             u_sat = u_sat.copy()
-            u_sat[2:] = (arm_c - s[3:]) / dt
+            u_sat[nb:] = (arm_c - s[3:]) / dt
         return PlantStep(np.concatenate([pose, arm_c]), u_sat, input_saturated, joint_clamped)
 
 

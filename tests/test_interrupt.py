@@ -116,8 +116,10 @@ def test_sigint_to_a_real_bench_run_exits_130_and_writes_no_row(method, tmp_path
     """`bench run` in its own process: SIGINT during `method`'s run of a long scenario,
     after its run of a short one is saved: exit 130, no traceback, only the short row."""
     quick = scenario_copy(tmp_path, "obstacle", "sig_quick", duration=0.05)
-    # the paper's speed and obstacle, 10 times as far: minutes for the slowest method
-    long = scenario_copy(tmp_path, "obstacle", "sig_long", duration=100.0, end=[41.0, 41.0, 0.5])
+    # the paper's speed and obstacle, 100 times as far: 100 000 steps, seconds for the
+    # fastest method (a compiled step of a few us), minutes for the slowest
+    long = scenario_copy(tmp_path, "obstacle", "sig_long", duration=1000.0,
+                         end=[401.0, 401.0, 0.5])  # fmt: skip
     out = tmp_path / "out"
     args = ["run", "--method", method, "--scenario", f"{quick},{long}", "--out", str(out)]
     if method in ENDS_AT_ONCE:

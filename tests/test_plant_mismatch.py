@@ -7,13 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from mmbench.bench.plant import Plant, unicycle_arc
+from mmbench.bench.plant import Plant
 from mmbench.bench.plant_mismatch import (
     SLIP_STREAM,
     MismatchedPlant,
     PlantMismatch,
     make_plant,
-    twist_arc,
 )
 from mmbench.bench.runner import run
 from mmbench.bench.scenario import load_scenario, parse_scenario, scenario_names
@@ -27,28 +26,6 @@ DT = 0.01
 @pytest.fixture(scope="module")
 def robot():
     return load_robot("paper_mm")
-
-
-def test_the_body_twist_arc_is_exact_and_the_unicycle_without_slip():
-    """Against a fine RK4 of x' = vx cos phi - vy sin phi, y' = vx sin phi + vy cos phi."""
-
-    def f(p, vx, vy, w):
-        return np.array([vx * np.cos(p[2]) - vy * np.sin(p[2]),
-                         vx * np.sin(p[2]) + vy * np.cos(p[2]), w])  # fmt: skip
-
-    rng = np.random.default_rng(3)
-    for _ in range(10):
-        pose, (vx, vy, w), dt = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3) * [1, 0.3, 2], 0.2
-        p, h = pose.copy(), dt / 2000
-        for _ in range(2000):
-            k1 = f(p, vx, vy, w)
-            k2 = f(p + h / 2 * k1, vx, vy, w)
-            k3 = f(p + h / 2 * k2, vx, vy, w)
-            k4 = f(p + h * k3, vx, vy, w)
-            p = p + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        np.testing.assert_allclose(twist_arc(*pose, vx, vy, w, dt), p, atol=1e-10)
-        np.testing.assert_allclose(twist_arc(*pose, vx, 0.0, w, dt),
-                                   unicycle_arc(*pose, vx, w, dt), atol=1e-15)  # fmt: skip
 
 
 def test_a_delay_of_two_steps_acts_the_command_two_periods_late(robot):
@@ -173,3 +150,21 @@ def test_the_method_never_sees_the_plant_table(name):
     bare = dataclasses.replace(sc, plant=PlantMismatch())
     assert "plant" not in {f.name for f in dataclasses.fields(Task)}
     assert sc.task(4) == bare.task(4)
+
+
+def test_a_holonomic_base_scales_both_speeds_and_slips_sideways():
+    """paper_mm_holonomic: u = [vx, vy, omega, arm]; the speed scale acts on vx and vy,
+    the yaw-rate scale on omega, the slip adds to vy; the arm is the exact plant's."""
+    holo = load_robot("paper_mm_holonomic")
+    s0 = holo.state([1.0, 2.0, 0.5], holo.home)
+    u = np.array([0.4, -0.2, 0.3, 0.1, -0.2, 0.05])
+    mm = PlantMismatch(base_speed_scale=0.5, yaw_rate_scale=2.0)
+    got = MismatchedPlant(holo.limits, mm, seed=0).step(s0, u, DT)
+    want = Plant(holo.limits).step(s0, np.array([0.2, -0.1, 0.6, 0.1, -0.2, 0.05]), DT)
+    np.testing.assert_allclose(got.state, want.state, rtol=0, atol=1e-15)
+    slip = MismatchedPlant(holo.limits, PlantMismatch(slip_std=0.05), seed=3).step(s0, u, DT)
+    vy = 0.05 * np.random.default_rng([3, SLIP_STREAM]).standard_normal()
+    u_slip = u.copy()
+    u_slip[1] += vy
+    np.testing.assert_allclose(slip.state, Plant(holo.limits).step(s0, u_slip, DT).state,
+                               rtol=0, atol=1e-15)  # fmt: skip
