@@ -51,6 +51,7 @@ from mmbench.bench.report_run_figures import run_figures
 from mmbench.bench.report_runs import read_runs, run_trace
 from mmbench.bench.report_scenario import Geometry, scenario_geometry, scenario_text
 from mmbench.bench.report_settings import settings_table
+from mmbench.bench.report_styles import method_colours
 from mmbench.bench.results.folder import Part, check_out_dir, out_folder
 from mmbench.bench.results.meta_file import read_meta
 from mmbench.bench.results.perf_file import read_perf
@@ -299,7 +300,7 @@ def build_report(
         scenarios=scenarios,
         traces=traces,
         geometry={sc: scenario_geometry(runs[runs["scenario"] == sc]) for sc in scenarios},
-        colours=figs.method_colours(sorted(runs["method"].unique())),
+        colours=method_colours(sorted(runs["method"].unique())),
         origins=origin,
         written=[],
         campaign=campaign,

@@ -27,9 +27,9 @@ from mmbench.bench import report_profiles as prof
 from mmbench.bench import stats
 from mmbench.bench.metrics import WARMUP_STEPS
 from mmbench.bench.report_doc import Block, Heading, Image, Table, Text
-from mmbench.bench.report_figures import method_colours
 from mmbench.bench.report_origin import Origins, mark
 from mmbench.bench.report_settings import key_values
+from mmbench.bench.report_styles import method_colours
 from mmbench.bench.report_tables import settings_tag
 from mmbench.bench.results import traces
 

@@ -13,11 +13,18 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mmbench.bench import report, report_compare, report_format, report_runs, report_tables
+from mmbench.bench import (
+    report,
+    report_compare,
+    report_format,
+    report_runs,
+    report_styles,
+    report_tables,
+)
 from mmbench.bench import report_figures as figs
 from mmbench.bench.cli import main as cli_main
 from mmbench.bench.errors import ResultsError
-from mmbench.bench.report_figures import method_colours
+from mmbench.bench.report_styles import method_colours
 from mmbench.bench.results import RUNS_FILE, load_runs, save_runs, save_trace
 from mmbench.bench.results.schema import PEER
 from mmbench.bench.runner import run
@@ -547,8 +554,10 @@ def test_identical_curves_are_found_and_told_apart() -> None:
     a = _run("a", [0.1, 0.2, 0.3])
     b = _run("b", [0.1, 0.2005, 0.3])  # within 2 %
     c = _run("c", [0.1, 0.3, 0.3])
-    assert figs.identical_groups([a, b, c]) == [["a", "b"]]
-    st = figs.distinguish(figs.styles([a, b, c], method_colours(["a", "b", "c"])), [["a", "b"]])
+    assert report_styles.identical_groups([a, b, c]) == [["a", "b"]]
+    st = report_styles.distinguish(
+        report_styles.styles([a, b, c], method_colours(["a", "b", "c"])), [["a", "b"]]
+    )
     assert st["a"].linestyle != st["b"].linestyle
 
 
@@ -566,8 +575,10 @@ def test_palette_is_the_colour_blind_one() -> None:
     from matplotlib.colors import to_rgba
 
     colours = method_colours()
-    first = sorted(METHODS)[: len(figs.TOL_MUTED)]
-    assert [colours[m] for m in first] == [to_rgba(c) for c in figs.TOL_MUTED[: len(first)]]
+    first = sorted(METHODS)[: len(report_styles.TOL_MUTED)]
+    assert [colours[m] for m in first] == [
+        to_rgba(c) for c in report_styles.TOL_MUTED[: len(first)]
+    ]
 
 
 def test_comparison_panels_sit_in_a_row_that_wraps(built: report.ReportFiles) -> None:
