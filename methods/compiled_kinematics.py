@@ -54,12 +54,14 @@ def step_symbols(robot: Robot) -> tuple[ca.SX, ca.SX, ca.SX]:
 class StepCall:
     """A step function (s, p_ref, ff) -> named outputs, compiled when it can be (the
     library is named after the function), called through buffers bound once: after
-    `eval`, `out[name]` holds each output, overwritten by the next call."""
+    `eval`, `out[name]` holds each output, overwritten by the next call (`into`: outputs
+    written straight into the caller's arrays)."""
 
-    def __init__(self, who: str, f: ca.Function, codegen: bool) -> None:
+    def __init__(self, who: str, f: ca.Function, codegen: bool,
+                 into: dict | None = None) -> None:  # fmt: skip
         (f,), self.codegen = compile_or_interpret(who, f.name(), [f], codegen)
         self.codegen: Codegen | None
-        call = BufferedCall(f)
+        call = BufferedCall(f, into=into)
         self._s, self._p_ref, self._ff = call.arg["s"], call.arg["p_ref"], call.arg["ff"]
         self.out = call.res
         self._eval = call.__call__

@@ -212,9 +212,11 @@ class QpIk(Method):
             st.limit_margin,
             scale=-st.w_posture,  # q_lin's arm part is -w_posture qdot_2
         )
-        self.data = StepData(robot, self.kp, dt, self.P_diag[:nu], pull, st.codegen)
-        self.xd_changed = False  # the tie-break moved xd away from data.xd this step
-        self._xd = np.empty(3)
+        # xd, the arm's rate bounds and the posture term land in the QP's own arrays
+        into = {"xd": self._xd_lo, "xd_u": self._xd_hi, "arm_lo": self._arm_lo,
+                "arm_hi": self._arm_hi, "q_arm": self._q_lin_arm}  # fmt: skip
+        self.data = StepData(robot, self.kp, dt, self.P_diag[:nu], pull, st.codegen, into)
+        self.xd_changed = False  # the tie-break moved xd (l[0:3]) this step
 
         self._backend = make_backend(self)
 
@@ -230,8 +232,7 @@ class QpIk(Method):
         p_ref, ff = self.grid.pair(obs)
         data.eval(obs.state, p_ref, ff)
         p, J = data.p, data.J
-        xd = self._xd
-        xd[:] = data.xd
+        xd = self._xd_lo  # data.xd: the tracking rows' lower bound, the task velocity
         self.xd_changed = False
 
         A, lo = self.A, self.l
@@ -271,11 +272,8 @@ class QpIk(Method):
                     self.xd_changed = True
 
         self._A_J[:] = J
-        self._xd_lo[:] = xd
-        self._xd_hi[:] = xd
-        self._arm_lo[:] = data.arm_lo
-        self._arm_hi[:] = data.arm_hi
-        self._q_lin_arm[:] = data.q_arm
+        if self.xd_changed:
+            self._xd_hi[:] = xd
         return p
 
     def _relative_to_moving(self, o: int, r: int, n: Array) -> None:

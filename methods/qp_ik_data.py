@@ -3,7 +3,8 @@
 Everything `QpIk.build` needs that does not depend on the obstacles' state machine:
 
     p, J        end-effector position [m] and its Jacobian w.r.t. u
-    xd          task velocity kp (p_ref - p) + ff [m/s]
+    xd, xd_u    task velocity kp (p_ref - p) + ff [m/s] (twice: the tracking rows'
+                lower and upper bounds)
     arm_lo/hi   arm-rate bounds: the rate limits and the joint ranges over dt
     q_arm       the arm part of the linear cost, -w_posture qdot_2
     H, f        the problem condensed to u (for DAQP): J^T J + diag(P_u), q_u - J^T xd
@@ -24,7 +25,7 @@ from mmbench.robots.model import Robot
 
 __all__ = ["OUTPUTS", "StepData", "step_data_function"]
 
-OUTPUTS = ("p", "J", "xd", "arm_lo", "arm_hi", "q_arm", "H", "f")
+OUTPUTS = ("p", "J", "xd", "xd_u", "arm_lo", "arm_hi", "q_arm", "H", "f")
 
 
 def step_data_function(robot: Robot, kp: float, dt: float, P_u: Array,
@@ -43,17 +44,20 @@ def step_data_function(robot: Robot, kp: float, dt: float, P_u: Array,
     q_u = ca.vertcat(ca.SX.zeros(nb), q_arm)
     H = J.T @ J + ca.diag(ca.DM(P_u))
     f = q_u - J.T @ xd
-    return ca.Function("qp_ik_data", [s, p_ref, ff], [p, J, xd, arm_lo, arm_hi, q_arm, H, f],
+    return ca.Function("qp_ik_data", [s, p_ref, ff], [p, J, xd, xd, arm_lo, arm_hi, q_arm, H, f],
                        ["s", "p_ref", "ff"], list(OUTPUTS))  # fmt: skip
 
 
 class StepData(StepCall):
     """After `eval(s, p_ref, ff)`: `p`, `J` (3 x nu view), `xd`, `arm_lo`, `arm_hi`,
-    `q_arm`, `H` (nu x nu view) and `f` hold this step's values (overwritten next call)."""
+    `q_arm`, `H` (nu x nu view) and `f` hold this step's values (overwritten next call);
+    `into` names the QP's own arrays that outputs go straight into."""
 
     def __init__(self, robot: Robot, kp: float, dt: float, P_u: Array,
-                 pull: PostureLimitPull, codegen: bool) -> None:  # fmt: skip
-        super().__init__("qp_ik", step_data_function(robot, kp, dt, P_u, pull), codegen)
+                 pull: PostureLimitPull, codegen: bool,
+                 into: dict[str, Array] | None = None) -> None:  # fmt: skip
+        f = step_data_function(robot, kp, dt, P_u, pull)
+        super().__init__("qp_ik", f, codegen, into)
         r, nu = self.out, robot.nu
         self.p, self.xd = r["p"], r["xd"]
         self.J = r["J"].reshape(nu, 3).T  # CasADi's dense matrices are column-major

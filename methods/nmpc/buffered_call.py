@@ -23,7 +23,8 @@ class BufferedCall:
     Converting numpy arrays to DM and back costs tens of microseconds per argument; the
     buffer interface binds memory once, so a call is only the numeric evaluation.  Write
     inputs in place (`arg[name][:] = ...`), call, read `res[name]`.  `share_args`: read
-    the inputs of another call of the same names; `bind`: read these arrays as inputs.
+    the inputs of another call of the same names; `bind`: read these arrays as inputs;
+    `into`: write these outputs into these arrays (each contiguous, of the output's size).
     """
 
     def __init__(
@@ -32,6 +33,7 @@ class BufferedCall:
         outputs: tuple[str, ...] | None = None,
         share_args: BufferedCall | None = None,
         bind: dict[str, Array] | None = None,
+        into: dict[str, Array] | None = None,
     ) -> None:
         self.f = f
         self.buf, self._eval = f.buffer()
@@ -46,7 +48,9 @@ class BufferedCall:
             self.buf.set_arg(i, memoryview(self.arg[name]))
         for i, name in enumerate(f.name_out()):
             if outputs is None or name in outputs:
-                self.res[name] = np.zeros(f.nnz_out(i))
+                # `into`: write this output straight into the caller's (contiguous) array
+                out = into.get(name) if into is not None else None
+                self.res[name] = out if out is not None else np.zeros(f.nnz_out(i))
                 self.buf.set_res(i, memoryview(self.res[name]))
 
     def __call__(self) -> None:
