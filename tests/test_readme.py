@@ -85,7 +85,7 @@ def test_relative_links_resolve(doc: Path) -> None:
 def prose_sections(doc: Path) -> list[str]:
     """The doc's sections (split at headings) without code blocks or generated blocks."""
     text = re.sub(r"```.*?```", "", doc.read_text(), flags=re.S)
-    for begin, end in (readme_block.RESULTS, readme_block.COLUMNS):
+    for begin, end in (readme_block.RESULTS, readme_block.COLUMNS, readme_block.SCENARIOS):
         text = re.sub(re.escape(begin) + ".*?" + re.escape(end), "", text, flags=re.S)
     return re.split(r"\n(?=#+ )", text)
 
