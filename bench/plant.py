@@ -85,6 +85,21 @@ def base_motion(base: str, s: Array, u: Array, dt: float) -> Array:
     return unicycle_arc(s[0], s[1], s[2], u[0], u[1], dt)
 
 
+def arm_step(lim: Limits, s: Array, base: Array, u_sat: Array,
+             input_saturated: npt.NDArray[np.bool_], dt: float) -> PlantStep:  # fmt: skip
+    """The step with the base at `base`: the arm integrated exactly at its (saturated)
+    rates and clamped to its range, the rate a clamped joint actually got recorded."""
+    nb = lim.n_base
+    arm = s[3:] + u_sat[nb:] * dt
+    arm_c = arm.clip(lim.q_lower, lim.q_upper)
+    joint_clamped = arm_c != arm
+    if joint_clamped.any():
+        # the joint stopped at its limit: the rate actually applied is smaller
+        u_sat = u_sat.copy()
+        u_sat[nb:] = (arm_c - s[3:]) / dt
+    return PlantStep(np.concatenate([base, arm_c]), u_sat, input_saturated, joint_clamped)
+
+
 class Plant:
     """Kinematic plant with the limits of one robot."""
 
@@ -97,13 +112,5 @@ class Plant:
         # the ndarray method: np.clip's values, without its wrapper's cost per call
         u_sat = u.clip(lim.u_lower, lim.u_upper)
         input_saturated = u_sat != u
-        nb = lim.n_base
         base = base_motion(lim.base, s, u_sat, dt)
-        arm = s[3:] + u_sat[nb:] * dt
-        arm_c = arm.clip(lim.q_lower, lim.q_upper)
-        joint_clamped = arm_c != arm
-        if joint_clamped.any():
-            # the joint stopped at its limit: the rate actually applied is smaller
-            u_sat = u_sat.copy()
-            u_sat[nb:] = (arm_c - s[3:]) / dt
-        return PlantStep(np.concatenate([base, arm_c]), u_sat, input_saturated, joint_clamped)
+        return arm_step(lim, s, base, u_sat, input_saturated, dt)

@@ -32,7 +32,7 @@ import numpy as np
 
 from mmbench.bench.checker import Checker
 from mmbench.bench.limits import SCENARIO_BOUNDS as B
-from mmbench.bench.plant import Array, Plant, PlantStep, omni_arc
+from mmbench.bench.plant import Array, Plant, PlantStep, arm_step, omni_arc
 from mmbench.robots.model import Limits
 
 __all__ = [
@@ -92,7 +92,6 @@ class MismatchedPlant(Plant):
         u_act = self.queue.popleft()  # the command of delay_steps periods ago
         u_sat = u_act.clip(lim.u_lower, lim.u_upper)
         input_saturated = u_sat != u_act
-        nb = lim.n_base
         # the real base: forward (and, holonomic, sideways) speed and yaw rate scaled
         if lim.base == "holonomic":
             vx, vy0, omega = u_sat[0], u_sat[1], u_sat[2]
@@ -105,13 +104,7 @@ class MismatchedPlant(Plant):
         for _ in range(mm.substeps):
             slip = mm.slip_std * self.rng.standard_normal() if mm.slip_std > 0 else 0.0
             pose = omni_arc(pose[0], pose[1], pose[2], vx, vy0 + slip, omega, h)
-        arm = s[3:] + u_sat[nb:] * dt
-        arm_c = arm.clip(lim.q_lower, lim.q_upper)
-        joint_clamped = arm_c != arm
-        if joint_clamped.any():
-            u_sat = u_sat.copy()
-            u_sat[nb:] = (arm_c - s[3:]) / dt
-        return PlantStep(np.concatenate([pose, arm_c]), u_sat, input_saturated, joint_clamped)
+        return arm_step(lim, s, pose, u_sat, input_saturated, dt)
 
 
 def make_plant(limits: Limits, mismatch: PlantMismatch, seed: int) -> Plant:
