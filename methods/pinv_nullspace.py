@@ -133,7 +133,9 @@ class PinvNullspace(Method):
         self.nb = nb = robot.n_base  # (v, omega) or (vx, vy, omega): w_v weighs vx and vy
         w = np.concatenate([[st.w_v] * (nb - 1), [st.w_omega], np.full(robot.n_arm, st.w_arm)])
         self.w_isqrt = 1.0 / np.sqrt(w)
-        self.obstacles = [(o.center, o.detection_radius + st.margin)
+        # (centre, safety distance d_s, velocity or None) of each obstacle: standing ones
+        # once here, moving ones read again each step (`_obstacles_now`)
+        self.obstacles = [(o.center, o.detection_radius + st.margin, None)
                           for o in task.obstacles_at(0.0)]  # fmt: skip
         self.k_obstacle = min(st.k_obstacle, 0.5 / task.dt)
         self.task = task
@@ -157,7 +159,7 @@ class PinvNullspace(Method):
         data.eval(s, p_ref, ff)  # p, J, the task velocity xd and the common step's u
         p, J = data.p, data.J
         # (n, rate) of every obstacle within its influence distance
-        near = self._near_moving(p, obs.t) if self.moving else self._near(p)
+        near = self._near(p, self._obstacles_now(obs.t) if self.moving else self.obstacles)
         if not near and data.inside[0]:
             # no obstacle task and no bound crossed: the common step is the answer (and
             # inside the bounds it is inside the limits: no scaling)
@@ -190,28 +192,27 @@ class PinvNullspace(Method):
         return Command(u, {"obstacle_active": float(rows), "scale": scale,
                            "fixed": float(fixed.sum())})  # fmt: skip
 
-    def _near(self, p: Array) -> list[tuple[Array, float]]:
+    def _obstacles_now(self, t: float) -> list[tuple[Array, float, Array | None]]:
+        """The obstacles as they are at t [s]: centre, d_s and velocity."""
+        margin = self.settings.margin
+        return [(o.center, o.detection_radius + margin, o.velocity)
+                for o in self.task.obstacles_at(t)]  # fmt: skip
+
+    def _near(self, p: Array, obstacles: list[tuple[Array, float, Array | None]]
+              ) -> list[tuple[Array, float]]:  # fmt: skip
         """(n, rate) of each obstacle within `influence` of its safety sphere: the unit
-        vector from its centre, and the damper's distance rate k (d_s - d)."""
+        vector from its centre, and the damper's distance rate k (d_s - d), relative to a
+        moving obstacle (its own approach speed n^T v_o added)."""
         out = []
-        for c, d_s in self.obstacles:
+        for c, d_s, v_o in obstacles:
             diff = p - c
             d = float(np.linalg.norm(diff))
             if d < d_s + self.settings.influence and d >= 1e-9:
-                out.append((diff / d, self.k_obstacle * (d_s - d)))
-        return out
-
-    def _near_moving(self, p: Array, t: float) -> list[tuple[Array, float]]:
-        """`_near` with the obstacles as they are now, at t [s]: the rate is relative to
-        each obstacle, its own approach speed n^T v_o added."""
-        out = []
-        for o in self.task.obstacles_at(t):
-            d_s = o.detection_radius + self.settings.margin
-            diff = p - o.center
-            d = float(np.linalg.norm(diff))
-            if d < d_s + self.settings.influence and d >= 1e-9:
                 n = diff / d
-                out.append((n, self.k_obstacle * (d_s - d) + float(n @ o.velocity)))
+                rate = self.k_obstacle * (d_s - d)
+                if v_o is not None:
+                    rate += float(n @ v_o)
+                out.append((n, rate))
         return out
 
     def _tie_break(self, xd: Array, normals: list[Array]) -> Array:

@@ -223,8 +223,8 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "pinv_obstacle_gain_doubled",
         "methods/pinv_nullspace.py",
-        "out.append((diff / d, self.k_obstacle * (d_s - d)))",
-        "out.append((diff / d, 2.0 * self.k_obstacle * (d_s - d)))",
+        "rate = self.k_obstacle * (d_s - d)",
+        "rate = 2.0 * self.k_obstacle * (d_s - d)",
         (f"{PINV}::test_the_obstacle_task_has_priority_over_a_task_pushing_in",),
         "the damper's rate is twice k_obstacle (d_s - d)",
     ),
@@ -541,8 +541,8 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "pinv_moving_obstacle_without_feed_forward",
         "methods/pinv_nullspace.py",
-        "self.k_obstacle * (d_s - d) + float(n @ o.velocity)",
-        "self.k_obstacle * (d_s - d) + 0.0 * float(n @ o.velocity)",
+        "rate += float(n @ v_o)",
+        "rate += 0.0 * float(n @ v_o)",
         (
             f"{MOVING}::test_the_dampers_feed_forward_the_obstacles_velocity",
             f"{PINV}::test_the_obstacle_task_has_priority_over_a_task_pushing_in",
