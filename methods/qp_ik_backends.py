@@ -130,9 +130,7 @@ class DaqpBackend:
 
         self.ik = ik
         nu, m = ik.nu, ik.m
-        self._P_u = ik.P_diag[:nu].copy()
-        self._H = np.zeros((nu, nu))
-        self._f = np.zeros(nu)
+        self._f = np.zeros(nu)  # f when the tie-break moved xd (else the step data's)
         # DAQP's Python API needs a row: without obstacles, one of zeros, never active
         rows = max(m, 1)
         self._A = np.zeros((rows, nu))
@@ -140,7 +138,8 @@ class DaqpBackend:
         self._bl = np.full(nu + rows, -INF)
         self._z = np.zeros(ik.n)
         self._model = daqp.Model()
-        self._model.setup(self._H + np.diag(self._P_u), self._f, self._A, self._bu, self._bl,
+        # set up on diag(P_u) (J = 0): each solve passes the step's H, f and bounds
+        self._model.setup(np.diag(ik.P_diag[:nu]), self._f, self._A, self._bu, self._bl,
                           np.zeros(nu + rows, dtype=np.int32))  # fmt: skip
         self._model.settings = {"iter_limit": DAQP_ITER_LIMIT}
 

@@ -133,7 +133,6 @@ class CompiledTraining:
         self.codegen: Codegen | None
         call = self._call = BufferedCall(f)
         self._x0, self._p, self._x = call.arg["x0"], call.arg["p"], call.res["x"]
-        self._m = m
 
     def train(self, q, w: Weights, n: Nodes, E: float, mu: float, r, heading,
               obstacles) -> tuple[Weights, Nodes, float, float]:  # fmt: skip

@@ -49,14 +49,12 @@ class Nmpc(Method):
             note_once(f"nmpc: {exc}; running CasADi's virtual machine instead")
             self._build_solvers(None)
         self.nx, self.nu, self.N = robot.n_state, robot.nu, st.horizon
-        self._obstacles = [(o.center, o.detection_radius) for o in task.obstacles_at(0.0)]
-        self.n_obs = len(self._obstacles)
         shift = shift_maps(ocp, task.dt)
         self._jmap, self._xmap, self._gmap = shift.intervals, shift.x, shift.g
         self._p = self._nlp.arg["p"]
-        for idx, (c, r_d) in zip(ocp.ip_obs, self._obstacles, strict=True):
-            self._p[idx] = [*c, r_d]
         self._task = task
+        self._observe_obstacles(0.0)
+        self.n_obs = len(self._obstacles)
         self._moving = task.moving_obstacles  # then the parameters follow them each step
         self._i_ref = slice(self.nx, self.nx + 3 * self.N)
         self._i_uprev = slice(self.nx + 3 * self.N, self.nx + 3 * self.N + self.nu)
