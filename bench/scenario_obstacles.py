@@ -18,7 +18,7 @@ from mmbench.bench.checker import Checker
 from mmbench.bench.limits import MAX_OBSTACLES, MAX_POINTS
 from mmbench.bench.limits import SCENARIO_BOUNDS as B
 from mmbench.bench.trajectory import Reference
-from mmbench.methods.task import Path4, obstacle_motion
+from mmbench.methods.task import Path4, is_moving, obstacle_motion
 
 __all__ = ["Obstacle", "check_start_clear", "parse_obstacles"]
 
@@ -36,7 +36,7 @@ class Obstacle:
 
     @property
     def moving(self) -> bool:
-        return self.path is not None or (self.velocity is not None and any(self.velocity))
+        return is_moving(self.velocity, self.path)
 
     def positions(self, t: np.ndarray | float) -> np.ndarray:
         """Centre [m] at times t [s]: (3,) for a scalar, (n, 3) for n times."""

@@ -29,6 +29,7 @@ __all__ = [
     "ReferenceLike",
     "Task",
     "TaskObstacle",
+    "is_moving",
     "obstacle_motion",
 ]
 
@@ -62,6 +63,11 @@ class ObstacleState:
 
 
 Path4 = tuple[tuple[float, float, float, float], ...]
+
+
+def is_moving(velocity: tuple[float, float, float] | None, path: Path4 | None) -> bool:
+    """Whether an obstacle with this `velocity` or `path` moves at all."""
+    return path is not None or (velocity is not None and any(velocity))
 
 
 def obstacle_motion(
@@ -110,7 +116,7 @@ class TaskObstacle:
 
     @property
     def moving(self) -> bool:
-        return self.path is not None or (self.velocity is not None and any(self.velocity))
+        return is_moving(self.velocity, self.path)
 
     def at(self, t: float) -> ObstacleState:
         """The obstacle as it is at time t [s]: its centre and velocity then."""
