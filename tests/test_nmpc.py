@@ -221,20 +221,28 @@ def test_tracks_a_line_slice(variant):
 def test_wrong_qp_steps_are_retried_not_accepted(monkeypatch):
     """qrqp allowed one active-set iteration returns wrong steps with sqpmethod's usual
     real-time status.  Every step whose qrqp result differs from the fully solved QP's is
-    retried with proxqp (or falls back), and what is applied is the right step."""
+    retried with PIQP (or falls back), and what is applied is the right step: the QP's,
+    up to the retry's backtracking (`piqp_step`)."""
     sc = _slice("obstacle", 5.2)
     robot = load_robot(sc.robot)
-    reference = make_method("nmpc")  # built before qrqp is crippled
+    # the reference solves each QP fully (qrqp to 100 iterations), built before qrqp is crippled
+    monkeypatch.setitem(nmpc.QP_OPTIONS, "qrqp", {**nmpc.QP_OPTIONS["qrqp"], "max_iter": 100})
+    reference = make_method("nmpc")
     reference.reset(robot, sc.task(), initial_state(sc, robot))
     monkeypatch.setitem(nmpc.QP_OPTIONS, "qrqp", {**nmpc.QP_OPTIONS["qrqp"], "max_iter": 1})
     method = make_method("nmpc")
     right_u0: list[np.ndarray] = []
+    start_u0: list[np.ndarray] = []
     wrong: list[bool] = []
+    t_applied: list[float] = []  # the step length the QP test fitted
+    t_ref: list[float] = []
     stepping = []  # empty during reset's priming solves
 
     def step(self, obs, _orig=Nmpc.step):
         stepping.append(True)
-        return _orig(self, obs)
+        cmd = _orig(self, obs)
+        t_applied.append(self._qp_res[3])
+        return cmd
 
     def solve(self, x0, lam_x0, lam_g0, _orig=Nmpc._solve):
         stats = _orig(self, x0, lam_x0, lam_g0)
@@ -246,10 +254,17 @@ def test_wrong_qp_steps_are_retried_not_accepted(monkeypatch):
             reference._nlp = reference._primary
             iu0 = self.ocp.iu[0]
             right_u0.append(ref.res["x"][iu0].copy())
-            # a step is wrong when it differs from a QP solution (qrqp at 100 iterations
-            # is not always one either: then the step is not judged)
-            diff = np.max(np.abs(ref.res["x"][iu0] - self._primary.res["x"][iu0]))
-            wrong.append(bool(diff > 1e-3) and reference._qp_solved())
+            start_u0.append(self._primary.arg["x0"][iu0].copy())
+            # a step is wrong when it is not the QP's solution up to a line search (the
+            # reference's step, undone of its own line search; qrqp at 100 iterations
+            # is not always a solution either: then the step is not judged)
+            solved = reference._qp_solved()
+            x0_u = self._primary.arg["x0"][iu0]
+            d = (ref.res["x"][iu0] - x0_u) / max(reference._qp_res[3], 1e-3)
+            v = self._primary.res["x"][iu0] - x0_u
+            t = float(np.dot(v, d) / np.dot(d, d)) if np.dot(d, d) > 0 else 0.0
+            wrong.append(bool(np.max(np.abs(v - t * d)) > 1e-3) and solved)
+            t_ref.append(reference._qp_res[3])  # sqpmethod's line search
         return stats
 
     monkeypatch.setattr(Nmpc, "_solve", solve)
@@ -263,6 +278,36 @@ def test_wrong_qp_steps_are_retried_not_accepted(monkeypatch):
         assert info["backup_qp"] == 1.0 or info["fallback"] == 1.0, k
         if info["fallback"] == 0.0:
             lim = robot.limits
-            want = np.clip(right_u0[k], lim.u_lower, lim.u_upper)
+            t = t_applied[k]
+            d_qp = (right_u0[k] - start_u0[k]) / t_ref[k]
+            want = np.clip(start_u0[k] + t * d_qp, lim.u_lower, lim.u_upper)
             np.testing.assert_allclose(cmds[k].u, want, atol=1e-3)
     assert sum(c.info["qp_rejects"] for c in cmds) >= 0.5 * len(bad)
+
+
+def test_the_piqp_retry_is_the_qp_solution_with_multipliers_that_pass_the_qp_test(monkeypatch):
+    """On the steps of a run next to the obstacle, the PIQP step (no backtracking needed
+    there) is the fully solved qrqp step, and its cleaned multipliers pass the QP test:
+    a sign error or a multiplier left on an inactive row fails it."""
+    monkeypatch.setitem(nmpc.QP_OPTIONS, "qrqp", {**nmpc.QP_OPTIONS["qrqp"], "max_iter": 100})
+    sc = _slice("obstacle", 5.0)
+    method = make_method("nmpc")
+    compared = []
+
+    def solve(self, x0, lam_x0, lam_g0, _orig=Nmpc._solve):
+        stats = _orig(self, x0, lam_x0, lam_g0)
+        if self._nlp is self._primary and stats["iter_count"] == 1 and self._qp_solved():
+            t_qrqp = self._qp_res[3]
+            u_qrqp = self._primary.res["x"].copy()
+            self._nlp = self._backup
+            self._backup()
+            assert self._qp_solved(), self._qp_res
+            if self._qp_res[3] == 1.0 and t_qrqp == 1.0:
+                compared.append(np.max(np.abs(self._backup.res["x"] - u_qrqp)))
+            self._nlp = self._primary
+        return stats
+
+    monkeypatch.setattr(Nmpc, "_solve", solve)
+    list(_drive(method, sc, sc.steps, start=0))
+    assert len(compared) >= 50
+    assert max(compared) < 1e-6

@@ -11,7 +11,7 @@ import pytest
 
 from mmbench.bench.runner import run
 from mmbench.bench.scenario import initial_state, load_scenario
-from mmbench.methods.nmpc import codegen
+from mmbench.methods.nmpc import codegen, piqp_step
 from mmbench.methods.nmpc.solver import QP_OPTIONS
 from mmbench.methods.registry import make_method
 from mmbench.robots.model import load_robot
@@ -55,9 +55,9 @@ def test_compiled_rows_equal_the_virtual_machine_rows(variant, cache):
 
 def test_second_reset_loads_from_the_cache_and_instances_share_a_library(cache):
     first = _reset("nmpc", _slice("obstacle", 0.2))
-    # qrqp and the proxqp retry evaluate the same functions: one library for both, the
-    # retry's loaded from what the first solver compiled
-    assert len(first.codegen.compiled) == 2 and first.codegen.loaded == first.codegen.compiled[1:]
+    # two libraries: sqpmethod's functions, and the step's own (the PIQP retry's QP
+    # data among them)
+    assert len(first.codegen.compiled) == 2 and not first.codegen.loaded
     assert len(list(cache.glob("nmpc_nlp_sqp_*.so"))) == 1
     # the obstacle is a parameter: another obstacle, the same compiled problem
     sc = _slice("obstacle", 0.2)
@@ -98,8 +98,8 @@ def test_an_unwritable_cache_falls_back_with_its_message(tmp_path, monkeypatch, 
 
 
 def test_every_inner_solver_has_an_iteration_limit():
-    assert QP_OPTIONS["qrqp"]["max_iter"] <= 1000
-    assert QP_OPTIONS["proxqp"]["proxqp"]["max_iter"] <= 100  # its own default: 10 000
+    assert QP_OPTIONS["qrqp"]["max_iter"] <= 100
+    assert piqp_step.MAX_ITER <= 100  # PIQP's own default: 250
 
 
 def test_a_step_past_its_wall_time_limit_falls_back_and_is_counted(cache):

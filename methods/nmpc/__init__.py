@@ -47,8 +47,9 @@ Variants:
   period with its multipliers.  A step is kept when it meets `_accepted`: feasible where
   the plant goes next, and the solution of its QP (`_qp_solved` checks the QP's
   optimality conditions, since sqpmethod's status does not say); qrqp now and then
-  returns a wrong step without a failure status, and the same step is then retried with
-  proxqp (`backup_qp`) under the same test.
+  returns a wrong step without a failure status, or runs to its 5 active-set
+  iterations, and the same step is then retried with PIQP (`backup_qp`, `piqp_step`:
+  an interior-point method, bounded at ~1.5 ms) under the same test.
 - `solver = "ipopt"` (`nmpc_ipopt`): the same problem solved by IPOPT (exact Hessian) to
   convergence (tol), warm-started the same way, the accurate reference.
 

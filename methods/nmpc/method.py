@@ -2,7 +2,7 @@
 
 `reset` builds the problem and its solvers (setup time, not step time) and primes the
 plan; `step` warm-starts from the previous plan shifted by one period, solves, keeps the
-plan if `_accepted` (the sqp variant retries a rejected step with proxqp), and falls back
+plan if `_accepted` (the sqp variant retries a rejected step with PIQP), and falls back
 to the shifted plan otherwise.
 """
 
@@ -19,6 +19,7 @@ from mmbench.methods.failures import FailureCounter
 from mmbench.methods.nmpc.buffered_call import BufferedCall
 from mmbench.methods.nmpc.codegen import Codegen, CompileError, note_once
 from mmbench.methods.nmpc.ocp import build_ocp, shift_maps
+from mmbench.methods.nmpc.piqp_step import PiqpStep, qp_data_function
 from mmbench.methods.nmpc.plan import Plan
 from mmbench.methods.nmpc.reference import project_reference
 from mmbench.methods.nmpc.settings import NmpcSettings
@@ -75,21 +76,19 @@ class Nmpc(Method):
         """The solver calls, bound to buffers; the QP checks read their inputs and outputs.
         With `cg`, every function a step evaluates is compiled C."""
         st, ocp = self.settings, self.ocp
-        hess, qp_kkt, rollout = ocp.gn_hessian, ocp.qp_kkt, ocp.rollout
+        aux = [ocp.gn_hessian, ocp.qp_kkt, ocp.rollout, qp_data_function(ocp), ocp.g_fun]
         if cg is not None:
-            hess, qp_kkt, rollout = cg.compile_functions("nmpc_aux", [hess, qp_kkt, rollout])
+            aux = cg.compile_functions("nmpc_aux", aux)
+        hess, qp_kkt, rollout, qp_data, g_fun = aux
         self.solver = build_solver(ocp, st, self.dt, codegen=cg, hess_lag=hess)
         self._primary = BufferedCall(self.solver, _SOLVER_OUTPUTS)
         for name, value in (("lbx", ocp.lbx), ("ubx", ocp.ubx), ("lbg", ocp.lbg), ("ubg", ocp.ubg)):
             self._primary.arg[name][:] = value
-        # qrqp is fast but now and then returns a wrong step without saying so (caught
-        # by `_accepted`); the same SQP step with proxqp is the robust second try
+        # qrqp is fast but now and then returns a wrong step without saying so, or runs
+        # to its iteration limit (caught by `_accepted`); the same SQP step with PIQP
+        # is the bounded second try
         self._backup = (
-            BufferedCall(
-                build_solver(ocp, st, self.dt, "proxqp", codegen=cg, hess_lag=hess),
-                _SOLVER_OUTPUTS,
-                self._primary,
-            )
+            PiqpStep(ocp, qp_data, g_fun, self._primary, st.feas_tol)
             if st.solver == "sqp" and st.backup_qp
             else None
         )

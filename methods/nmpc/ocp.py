@@ -46,6 +46,7 @@ class Ocp:
             obstacle, shape (n_obs, 4).
         rollout: Function (s0, U (nu x N)) -> S (n_state x N), states of nodes 1..N.
         ee: Function (S (n_state x M)) -> P (3 x M), end-effector positions.
+        g_fun: Function (x, p) -> g, the constraints.
         qp_kkt: Function (x0, p, lam_x0, lam_g0, x, lam_x, lam_g) -> (dual, primal, step,
             t): the test that a returned point (x, lam_x, lam_g) came from a solution of
             the SQP step's QP at the warm start (see `Nmpc._qp_solved`).
@@ -69,6 +70,7 @@ class Ocp:
     ip_obs: np.ndarray
     rollout: ca.Function
     ee: ca.Function
+    g_fun: ca.Function
     qp_kkt: ca.Function
 
 
@@ -304,6 +306,7 @@ def build_ocp(robot: Robot, task: Task, st: NmpcSettings) -> Ocp:
         ip_obs=(nx + 3 * N + nu + 1 + np.arange(4 * no)).reshape(no, 4),
         rollout=rollout,
         ee=ee_map,
+        g_fun=ca.Function("nmpc_g", [dec.x, par.p], [con.g], ["x", "p"], ["g"]),
         qp_kkt=build_qp_kkt(nlp, r, rows, lbx, ubx, st.hess_reg),
     )
 

@@ -79,6 +79,9 @@ def _qp_feasibility(
     if obs_rows:
         parts += [-g_q[obs_rows], ca.fmin(ca.fmax(-lg_q[obs_rows], 0.0), ca.fabs(g_q[obs_rows]))]
     lo, hi = np.flatnonzero(np.isfinite(lbx)).tolist(), np.flatnonzero(np.isfinite(ubx)).tolist()
+    # the QP's solution within the bounds (a line search can bring a step that left
+    # them back inside)
+    parts += [lbx[lo] - x_q[lo], x_q[hi] - ubx[hi]]
     parts += [ca.fmin(ca.fmax(-lx_q[lo], 0.0), ca.fabs(x_q[lo] - lbx[lo]))]
     parts += [ca.fmin(ca.fmax(lx_q[hi], 0.0), ca.fabs(ubx[hi] - x_q[hi]))]
     return ca.mmax(ca.vertcat(*parts))

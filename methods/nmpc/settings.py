@@ -47,10 +47,10 @@ class NmpcSettings(Settings):
             towards the left of the motion (breaks the symmetric case).
         warm_start: Start each solve from the previous plan shifted by one period
             (False: from rest, for comparison).
-        backup_qp: When the SQP step with qrqp is rejected, retry it with proxqp
-            before falling back (sqp only).
+        backup_qp: When the SQP step with qrqp is rejected, retry it with PIQP
+            (`piqp_step`) before falling back (sqp only).
         step_limit: A step's wall-time limit, in control periods: IPOPT's max_wall_time,
-            and no proxqp retry once the first solve has used it up (the step falls
+            and no PIQP retry once the first solve has used it up (the step falls
             back, counted in info timed_out and fallback).  Every inner solver also has
             an iteration limit (`solver.QP_OPTIONS`, ipopt_max_iter, max_iter), which
             bounds a step's work on any machine; the default wall-time limit (1 s at
@@ -77,7 +77,7 @@ class NmpcSettings(Settings):
     ipopt_max_iter: int = 200
     tol: float = 1.0e-6
     feas_tol: float = 1.0e-4
-    qp_tol: float = 1.0e-4
+    qp_tol: float = 1.0e-6
     max_failures: int = 5
     project_reference: bool = True
     tie_break: float = 0.3

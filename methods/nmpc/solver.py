@@ -1,8 +1,8 @@
 """The NLP solvers of the two variants, their options, and the statuses they return.
 
-- `solver = "sqp"` (`nmpc`): CasADi `sqpmethod` with the `qrqp` QP solver (or `proxqp`
-  for the retry) and the Gauss-Newton Hessian of `Ocp.gn_hessian`, at most `max_iter`
-  iterations per control step.
+- `solver = "sqp"` (`nmpc`): CasADi `sqpmethod` with the `qrqp` QP solver (at most 5
+  active-set iterations; the retry is `piqp_step`'s) and the Gauss-Newton Hessian of
+  `Ocp.gn_hessian`, at most `max_iter` iterations per control step.
 - `solver = "ipopt"` (`nmpc_ipopt`): IPOPT (exact Hessian) to convergence (tol).
 
 Both start at the warm start given with its multipliers (see `Nmpc`).
@@ -35,23 +35,11 @@ STATUS_CODES = (
 )
 
 QP_OPTIONS: dict[str, dict[str, Any]] = {
-    # a warm-started QP needs a few active-set changes; a QP that needs hundreds is
-    # one qrqp is failing on, and the proxqp retry is cheaper than waiting for it
-    "qrqp": {"print_iter": False, "print_header": False, "print_info": False, "max_iter": 100},
-    # proxqp's own default is 10 000 outer iterations of up to 1 500 inner ones: on a
-    # TIAGo problem one retried step once ran for over 5 minutes; a retry that solves
-    # needs far fewer than 100 (docs/methods/nmpc.md)
-    "proxqp": {"proxqp": {"max_iter": 100}},
+    # a warm-started QP needs a few active-set changes, and each costs a factorisation
+    # (0.45 ms on the paper's robot); a QP that needs more than 5 is one qrqp is
+    # failing on, and the PIQP retry (`piqp_step`, ~1.5 ms) is cheaper than waiting
+    "qrqp": {"print_iter": False, "print_header": False, "print_info": False, "max_iter": 5},
 }
-
-
-def _qp_options(qpsol: str, st: NmpcSettings) -> dict[str, Any]:
-    """QP_OPTIONS[qpsol], proxqp's tolerance set to the SQP's (its default, ~1e-5
-    absolute, would leave the retried step that far from the QP's solution)."""
-    opts = dict(QP_OPTIONS[qpsol])
-    if qpsol == "proxqp":
-        opts["proxqp"] = {**opts["proxqp"], "eps_abs": st.tol}
-    return opts
 
 
 def build_solver(
@@ -100,7 +88,7 @@ def _solver_options(
     opts = {
         **common,
         "qpsol": qpsol,
-        "qpsol_options": {**_qp_options(qpsol, st), "error_on_fail": False},
+        "qpsol_options": {**QP_OPTIONS[qpsol], "error_on_fail": False},
         "hess_lag": hess_lag,
         "max_iter": st.max_iter,
         "tol_pr": st.tol,
