@@ -452,6 +452,22 @@ MUTATIONS: tuple[Mutation, ...] = (
         "nmpc's obstacle constraint keeps 0.9 R_d from the centre instead of R_d",
     ),
     Mutation(
+        "nmpc_piqp_bound_multipliers_flipped",
+        "methods/nmpc/piqp_step.py",
+        "lam_x[:] = np.where(out.z_bu > gap_hi, out.z_bu, 0.0) - np.where(",
+        "lam_x[:] = -np.where(out.z_bu > gap_hi, out.z_bu, 0.0) + np.where(",
+        (f"{NMPC}::test_the_piqp_retry_is_the_qp_solution_with_multipliers_that_pass_the_qp_test",),
+        "the PIQP retry maps its bound multipliers to CasADi's with the wrong sign",
+    ),
+    Mutation(
+        "nmpc_qp_check_ignores_the_bounds",
+        "methods/nmpc/qp_check.py",
+        "parts += [lbx[lo] - x_q[lo], x_q[hi] - ubx[hi]]",
+        "parts += []",
+        (f"{NMPC}::test_wrong_qp_steps_are_retried_not_accepted",),
+        "the QP test no longer checks that the QP's solution is within the bounds",
+    ),
+    Mutation(
         "nmpc_slack_tightens",
         "methods/nmpc/ocp.py",
         "+ dec.SL[k][o])",
