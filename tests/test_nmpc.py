@@ -230,7 +230,7 @@ def test_wrong_qp_steps_are_retried_not_accepted(monkeypatch):
     reference = make_method("nmpc")
     reference.reset(robot, sc.task(), initial_state(sc, robot))
     monkeypatch.setitem(nmpc.QP_OPTIONS, "qrqp", {**nmpc.QP_OPTIONS["qrqp"], "max_iter": 1})
-    method = make_method("nmpc")
+    method = make_method("nmpc", {"piqp_first": 0})  # every step tries qrqp first
     right_u0: list[np.ndarray] = []
     start_u0: list[np.ndarray] = []
     wrong: list[bool] = []
@@ -311,3 +311,24 @@ def test_the_piqp_retry_is_the_qp_solution_with_multipliers_that_pass_the_qp_tes
     list(_drive(method, sc, sc.steps, start=0))
     assert len(compared) >= 50
     assert max(compared) < 1e-6
+
+
+def test_after_a_step_qrqp_failed_on_the_next_steps_start_with_piqp(monkeypatch):
+    """qrqp crippled to one active-set iteration fails often next to the obstacle: each
+    step PIQP rescues is followed by `piqp_first` steps that PIQP solves first, then the
+    order returns to qrqp."""
+    monkeypatch.setitem(nmpc.QP_OPTIONS, "qrqp", {**nmpc.QP_OPTIONS["qrqp"], "max_iter": 1})
+    sc = _slice("obstacle", 5.2)
+    method = make_method("nmpc", {"piqp_first": 3})
+    infos = [cmd.info for _k, cmd in _drive(method, sc, sc.steps)]
+    rescued = [k for k, i in enumerate(infos) if i["backup_qp"] == 1.0 and i["piqp"] == 1.0]
+    assert len(rescued) >= 5
+    for k in rescued:
+        after = infos[k + 1 : k + 4]
+        for j, i in enumerate(after):
+            if i["backup_qp"] == 1.0:  # a rejected PIQP-first step: qrqp first again
+                break
+            assert i["piqp"] == 1.0, (k, j)
+    # and qrqp gets its turn again: steps it solves first follow the PIQP runs
+    first_by_qrqp = [k for k, i in enumerate(infos) if i["piqp"] == 0.0 and i["backup_qp"] == 0.0]
+    assert any(k > rescued[0] + 3 for k in first_by_qrqp)

@@ -59,8 +59,9 @@ tens of microseconds per argument).
 
 A failed solve falls back to the previous plan shifted by one period (info fallback = 1);
 `max_failures` consecutive failures end the run as `solver_failure`.  Per-step info:
-iterations, success, status (index in STATUS_CODES, -1 other), fallback, backup_qp and
-qp_rejects (sqp: retries; steps `_qp_solved` rejected, 0-2), slack_max.
+iterations, success, status (index in STATUS_CODES, -1 other), fallback, backup_qp, piqp
+and qp_rejects (sqp: the step needed its second solver; PIQP solved it; solves
+`_qp_solved` rejected, 0-2), slack_max.
 
 Modules, one concept each:
 - `settings`: `NmpcSettings` and its validation.
@@ -68,6 +69,7 @@ Modules, one concept each:
 - `ocp`: `build_ocp` (the transcription above: variables, parameters, cost residual,
   constraints, bounds, Gauss-Newton Hessian, rollout) and `shift_maps` (warm starts).
 - `qp_check`: the QP-solution test behind `_qp_solved`.
+- `piqp_step`: the real-time step solved by PIQP, the bounded retry.
 - `solver`: the NLP solvers and their options (`QP_OPTIONS`), `STATUS_CODES`.
 - `buffered_call`: `BufferedCall`, a CasADi Function called through numpy buffers.
 - `reference`: `project_reference`.

@@ -63,6 +63,7 @@ class Nmpc(Method):
         self._u_lo, self._u_hi = robot.limits.u_lower, robot.limits.u_upper
         self._u_last = np.zeros(self.nu)
         self._failures = FailureCounter(st.max_failures)
+        self._piqp_first = 0  # steps left that start with the PIQP step
         self._t = 0.0
         self._s0 = state.copy()
         # the plan (x with multipliers) behind the last command
@@ -260,7 +261,10 @@ class Nmpc(Method):
         else:
             x0, lam_x0, lam_g0 = self._shifted(s)
         self._set_params(s, self.ref, obs.t, first)
-        self._nlp = self._primary
+        calls = [self._primary, self._backup]
+        if self._piqp_first:  # qrqp failed on a step just before: likely again
+            calls.reverse()
+        self._nlp = calls[0]
         self._qp_rejects = 0
         t0 = time.perf_counter()
         stats = self._solve(x0, lam_x0, lam_g0)
@@ -270,10 +274,11 @@ class Nmpc(Method):
         self._timed_out = stats["return_status"] == "Maximum_WallTime_Exceeded" or (
             not ok and time.perf_counter() - t0 > st.step_limit * self.dt
         )
-        if not ok and self._backup is not None and not self._timed_out:
-            self._nlp, retried = self._backup, True
+        if not ok and calls[1] is not None and not self._timed_out:
+            self._nlp, retried = calls[1], True
             stats = self._solve(x0, lam_x0, lam_g0)
             ok = self._accepted(stats)
+        self._order_next(ok, retried)
         if ok:
             res = self._nlp.res
             self._x = res["x"].copy()
@@ -288,6 +293,21 @@ class Nmpc(Method):
         self._u_last = u
         return Command(u, self._info(stats, ok, retried))
 
+    def _order_next(self, ok: bool, retried: bool) -> None:
+        """After a step qrqp failed on and PIQP solved, the next `piqp_first` steps
+        start with PIQP (the active set keeps changing for a while next to an obstacle,
+        and each failed qrqp attempt costs its 5 iterations); a PIQP-first step that is
+        rejected hands the order back to qrqp."""
+        if self._backup is None:
+            return
+        by_piqp = ok and self._nlp is self._backup
+        if by_piqp and retried:
+            self._piqp_first = self.settings.piqp_first
+        elif by_piqp:
+            self._piqp_first -= 1
+        elif retried:
+            self._piqp_first = 0
+
     def _info(self, stats: dict[str, Any], ok: bool, retried: bool) -> dict[str, float]:
         """Per-step info: iterations, success, status, fallback, backup_qp, qp_rejects,
         slack_max (see the package docstring)."""
@@ -301,6 +321,7 @@ class Nmpc(Method):
         }
         if self._backup is not None:
             info["backup_qp"] = float(retried)
+            info["piqp"] = float(self._nlp is self._backup)
         if self.settings.solver == "sqp":
             info["qp_rejects"] = float(self._qp_rejects)
         if self.n_obs:

@@ -49,6 +49,8 @@ class NmpcSettings(Settings):
             (False: from rest, for comparison).
         backup_qp: When the SQP step with qrqp is rejected, retry it with PIQP
             (`piqp_step`) before falling back (sqp only).
+        piqp_first: After a step qrqp failed on and PIQP solved, this many steps start
+            with PIQP, qrqp their retry (0: qrqp always first).
         step_limit: A step's wall-time limit, in control periods: IPOPT's max_wall_time,
             and no PIQP retry once the first solve has used it up (the step falls
             back, counted in info timed_out and fallback).  Every inner solver also has
@@ -83,6 +85,7 @@ class NmpcSettings(Settings):
     tie_break: float = 0.3
     warm_start: bool = True
     backup_qp: bool = True
+    piqp_first: int = 10
     step_limit: float = 100.0
     codegen: bool = True
 
@@ -97,6 +100,8 @@ class NmpcSettings(Settings):
         if self.solver == "sqp" and self.max_iter < 1:
             # zero iterations return the warm start: nothing solved, every step a fallback
             raise ValueError(f"max_iter = {self.max_iter} must be >= 1 for solver = 'sqp'")
+        if not 0 <= self.piqp_first <= 1000:
+            raise ValueError(f"piqp_first = {self.piqp_first} must be in [0, 1000]")
         if self.max_failures < 1:
             raise ValueError(f"max_failures = {self.max_failures} must be >= 1")
         for name in ("mpc_dt", "tol", "feas_tol", "qp_tol", "w_track", "step_limit"):

@@ -460,6 +460,14 @@ MUTATIONS: tuple[Mutation, ...] = (
         "the PIQP retry maps its bound multipliers to CasADi's with the wrong sign",
     ),
     Mutation(
+        "nmpc_piqp_first_never_ends",
+        "methods/nmpc/method.py",
+        "self._piqp_first -= 1",
+        "self._piqp_first -= 0",
+        (f"{NMPC}::test_after_a_step_qrqp_failed_on_the_next_steps_start_with_piqp",),
+        "once PIQP has rescued a step, qrqp never goes first again",
+    ),
+    Mutation(
         "nmpc_qp_check_ignores_the_bounds",
         "methods/nmpc/qp_check.py",
         "parts += [lbx[lo] - x_q[lo], x_q[hi] - ubx[hi]]",
