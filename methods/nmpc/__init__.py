@@ -6,7 +6,8 @@ The optimal control problem (multiple shooting, built once per run in `reset`):
     input  u = [v, omega, arm rates...]
     min    sum_k  w_track    |p(s_k) - r_k|^2                           k = 1..N-1
              +    w_terminal |p(s_N) - r_N|^2
-             +    sum_k h_k/h (w_effort |u_k / u_max|^2 + w_posture |q_k - q_home|^2)
+             +    sum_k h_k/h (w_effort |u_k / u_max|^2 + w_posture |q_k - q_home|^2
+                                 + w_limits sum_j b_j(q_k)^4)
              +    w_rate sum_k |(u_k - u_{k-1}) / u_max|^2              (u_{-1}: last command)
              +    w_slack sum (slack + slack^2 / 2)
     s.t.   s_0 = measured state,  s_{k+1} = F(s_k, u_k, h_k)
@@ -14,6 +15,9 @@ The optimal control problem (multiple shooting, built once per run in `reset`):
            (|p(s_k) - c_o|^2 - R_d^2) / (2 R_d) + slack_{k,o} >= 0,  slack >= 0
                                               every node k = 1..N, obstacle o, R_d = R_o + R_E
 
+b_j(q) is joint j's penetration into the band of `limit_margin` of its range next to
+either limit, in units of the band (0 outside it): with the home pull, the IK methods'
+secondary objective (home posture plus joint-limit repulsion) as a cost.
 r_k is the reference at the node's time t + tau_k, read ahead through `Reference`.  F is
 the plant's own discretisation (exact unicycle arc for a constant input, in a sinc form
 that stays smooth through omega = 0; arm joints integrate exactly), so a plan feasible

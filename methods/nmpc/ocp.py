@@ -187,13 +187,30 @@ def _residuals(
         # every node at full weight, node 1 included: its error is what the plant realises
         w_p = st.w_terminal if k == N - 1 else st.w_track
         res.append(np.sqrt(w_p) * (ee[k] - par.P_ref[:, k]))
-        res.append(np.sqrt(st.w_posture * wk) * (dec.S[k][3:] - robot.home))
+        q = dec.S[k][3:]
+        res.append(np.sqrt(st.w_posture * wk) * (q - robot.home))
+        if st.w_limits > 0.0:
+            res.append(np.sqrt(st.w_limits * wk) * _limit_penetration(robot, st, q))
         prev_u = dec.U[k]
     if dec.isl.shape[1]:  # obstacles
         # the quadratic term keeps the Gauss-Newton Hessian definite in the slacks (same
         # weight: a well-scaled QP); the linear term is the exact penalty
         res.append(np.sqrt(st.w_slack) * ca.vertcat(*dec.SL))
     return ca.vertcat(*res)
+
+
+def _limit_penetration(robot: Robot, st: NmpcSettings, q: ca.SX) -> ca.SX:
+    """How far each arm joint is inside the band of `limit_margin` of its range next to
+    either limit, in units of that band (0 outside it): the joint-limit repulsion of the
+    IK methods' secondary objective (`null_space_terms.PostureLimitPull`) as a cost."""
+    lo, hi = robot.limits.q_lower, robot.limits.q_upper
+    j = np.flatnonzero(np.isfinite(hi - lo))  # a joint without limits has no band
+    lo, hi, qj = lo[j], hi[j], q[j.tolist()]
+    edge = st.limit_margin * (hi - lo)
+    pen = (qj - ca.fmin(ca.fmax(qj, lo + edge), hi - edge)) / edge
+    # residual pen^2, cost pen^4: smooth through the band's edge (a cost pen^2 has a
+    # kink in its second derivative there, which IPOPT's exact Hessian trips on)
+    return pen * pen
 
 
 def _constraints(

@@ -28,6 +28,13 @@ class NmpcSettings(Settings):
         w_effort: Weight of the input, normalised by its limit.
         w_rate: Weight of the input change between intervals, normalised by the limit.
         w_posture: Weight pulling the arm towards its home posture [1/rad^2].
+        w_limits: Weight keeping the arm off its joint limits: the cost of a joint's
+            penetration into the band of `limit_margin` of its range next to either
+            limit, in units of that band (0 outside the band).  With `w_posture` this
+            is the IK methods' secondary objective (home pull plus limit repulsion) as
+            a cost.
+        limit_margin: Fraction of each joint's range, next to either limit, where the
+            repulsion acts (in (0, 0.5)).
         w_slack: Exact-penalty weight of the obstacle slack [1/m] (and w_slack/2 [1/m^2] on
             its square, which keeps the Gauss-Newton Hessian definite).
         hess_reg: Multiple of the identity added to the Gauss-Newton Hessian.
@@ -72,14 +79,16 @@ class NmpcSettings(Settings):
     w_terminal: float = 3.0e4
     w_effort: float = 1.0e-2
     w_rate: float = 1.0e-3
-    w_posture: float = 1.0e-1
+    w_posture: float = 3.0e-2
+    w_limits: float = 0.1
+    limit_margin: float = 0.1
     w_slack: float = 1.0e5
     hess_reg: float = 1.0e-6
     max_iter: int = 1
     ipopt_max_iter: int = 200
     tol: float = 1.0e-6
     feas_tol: float = 1.0e-4
-    qp_tol: float = 1.0e-6
+    qp_tol: float = 1.0e-7
     max_failures: int = 5
     project_reference: bool = True
     tie_break: float = 0.3
@@ -107,6 +116,9 @@ class NmpcSettings(Settings):
         for name in ("mpc_dt", "tol", "feas_tol", "qp_tol", "w_track", "step_limit"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} = {getattr(self, name)} must be > 0")
-        for name in ("w_terminal", "w_effort", "w_rate", "w_posture", "w_slack", "hess_reg"):
+        if not 0.0 < self.limit_margin < 0.5:
+            raise ValueError(f"limit_margin = {self.limit_margin} must be in (0, 0.5)")
+        for name in ("w_terminal", "w_effort", "w_rate", "w_posture", "w_limits", "w_slack",
+                     "hess_reg"):  # fmt: skip
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} = {getattr(self, name)} must be >= 0")

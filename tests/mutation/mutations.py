@@ -468,6 +468,16 @@ MUTATIONS: tuple[Mutation, ...] = (
         "once PIQP has rescued a step, qrqp never goes first again",
     ),
     Mutation(
+        "nmpc_limit_repulsion_off",
+        "methods/nmpc/ocp.py",
+        "    return pen * pen\n",
+        "    return pen * 0.0\n",
+        (
+            f"{NMPC}::test_the_limit_repulsion_is_zero_inside_the_band_edges_and_counts_in_band_units",
+        ),
+        "nmpc's joint-limit repulsion is zero everywhere",
+    ),
+    Mutation(
         "nmpc_qp_check_ignores_the_bounds",
         "methods/nmpc/qp_check.py",
         "parts += [lbx[lo] - x_q[lo], x_q[hi] - ubx[hi]]",
