@@ -117,8 +117,8 @@ class Codegen:
     ) -> ca.Function:
         """The solver `nlpsol(solver.name(), plugin, <library>, opts)` evaluating the
         compiled functions of `solver` (an nlpsol of the same problem, built from its
-        expressions).  Solvers that evaluate the same functions (sqpmethod with two QP
-        solvers) given the same `library` name share one library."""
+        expressions).  Solvers that evaluate the same functions, given the same `library`
+        name, share one library."""
 
         def write(folder: Path) -> Path:
             with _CWD_LOCK, contextlib.chdir(folder):

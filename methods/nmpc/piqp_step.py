@@ -50,9 +50,9 @@ def qp_data_function(ocp: Ocp) -> ca.Function:
     )
 
 
-def _csc(s: ca.Sparsity, data: Array) -> sp.csc_matrix:
-    """A scipy CSC matrix of CasADi sparsity `s` over `data` (the same CCS order)."""
-    return sp.csc_matrix((data, np.array(s.row()), np.array(s.colind())), shape=s.shape)
+def _pattern(s: ca.Sparsity) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+    """(indices, indptr, shape) of CasADi sparsity `s` as scipy's CSC (the same order)."""
+    return np.array(s.row()), np.array(s.colind()), s.shape
 
 
 class PiqpStep:
@@ -69,7 +69,7 @@ class PiqpStep:
         self._feas_tol = feas_tol
         self._dyn0 = ocp.ig_dyn[0]
         self._data = BufferedCall(data, bind={"x0": self.arg["x0"], "p": self.arg["p"]})
-        self._sp = {k: data.sparsity_out(k) for k in ("P", "A", "G")}
+        self._sp = {k: _pattern(data.sparsity_out(k)) for k in ("P", "A", "G")}
         self._dyn, self._obs = ocp.ig_dyn.ravel(), ocp.ig_obs.ravel()
         self._lbx, self._ubx = ocp.lbx, ocp.ubx
         self._lbg_obs = ocp.lbg[self._obs]
@@ -87,10 +87,15 @@ class PiqpStep:
     def _problem(self) -> dict[str, Any]:
         r = self._data.res
         x0 = self.arg["x0"]
+
+        def csc(k: str) -> sp.csc_matrix:
+            indices, indptr, shape = self._sp[k]
+            return sp.csc_matrix((r[k], indices, indptr), shape=shape)
+
         return {
-            "P": _csc(self._sp["P"], r["P"]), "c": r["c"],
-            "A": _csc(self._sp["A"], r["A"]), "b": -r["g"][self._dyn],
-            "G": _csc(self._sp["G"], r["G"]), "h_l": self._lbg_obs - r["g"][self._obs],
+            "P": csc("P"), "c": r["c"],
+            "A": csc("A"), "b": -r["g"][self._dyn],
+            "G": csc("G"), "h_l": self._lbg_obs - r["g"][self._obs],
             "x_l": self._lbx - x0, "x_u": self._ubx - x0,
         }  # fmt: skip
 

@@ -46,23 +46,22 @@ def build_solver(
     ocp: Ocp,
     st: NmpcSettings,
     dt: float,
-    qpsol: str = "qrqp",
     codegen: Codegen | None = None,
     hess_lag: ca.Function | None = None,
 ) -> ca.Function:
-    """The NLP solver of the variant: IPOPT, or sqpmethod with QP solver `qpsol` and the
+    """The NLP solver of the variant: IPOPT, or sqpmethod with qrqp and the
     Gauss-Newton Hessian `hess_lag` (default `ocp.gn_hessian`); with `codegen`, the one
     that evaluates the problem's functions compiled to C."""
-    name, plugin, opts = _solver_options(ocp, st, dt, qpsol, hess_lag or ocp.gn_hessian)
+    name, plugin, opts = _solver_options(ocp, st, dt, hess_lag or ocp.gn_hessian)
     solver = ca.nlpsol(name, plugin, ocp.nlp, opts)
     if codegen is None:
         return solver
-    # the generated functions depend on the Hessian (GN or exact), not on the QP solver
+    # the generated functions depend on the Hessian (GN or exact)
     return codegen.compile_nlpsol(f"nmpc_nlp_{st.solver}", plugin, solver, opts)
 
 
 def _solver_options(
-    ocp: Ocp, st: NmpcSettings, dt: float, qpsol: str, hess_lag: ca.Function
+    ocp: Ocp, st: NmpcSettings, dt: float, hess_lag: ca.Function
 ) -> tuple[str, str, dict[str, Any]]:
     # calc_lam_p off: nobody reads the parameter sensitivities, and they cost a gradient
     common: dict[str, Any] = {"print_time": False, "error_on_fail": False, "calc_lam_p": False}
@@ -87,8 +86,8 @@ def _solver_options(
         return "nmpc_ipopt", "ipopt", opts
     opts = {
         **common,
-        "qpsol": qpsol,
-        "qpsol_options": {**QP_OPTIONS[qpsol], "error_on_fail": False},
+        "qpsol": "qrqp",
+        "qpsol_options": {**QP_OPTIONS["qrqp"], "error_on_fail": False},
         "hess_lag": hess_lag,
         "max_iter": st.max_iter,
         "tol_pr": st.tol,
@@ -97,4 +96,4 @@ def _solver_options(
         "print_iteration": False,
         "print_status": False,
     }
-    return f"nmpc_sqp_{qpsol}", "sqpmethod", opts
+    return "nmpc_sqp_qrqp", "sqpmethod", opts
