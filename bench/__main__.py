@@ -1,5 +1,5 @@
 import sys
 
-from mmbench.bench.cli import main
+from mmbench.bench.console import main
 
 sys.exit(main())

@@ -263,13 +263,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _dispatch(argv: Sequence[str] | None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    parser = build_parser()
-    if not argv:
-        # pip's convention (git's differs only in exiting 1): a bare `bench` asks what it
-        # can do, so the help goes to stdout and the exit status is 0
-        parser.print_help()
-        return 0
     try:
+        parser = build_parser()
+        if not argv:
+            # pip's convention (git's differs only in exiting 1): a bare `bench` asks what
+            # it can do, so the help goes to stdout and the exit status is 0
+            parser.print_help()
+            return 0
         args = parser.parse_args(argv)
         func: Callable[[argparse.Namespace], int] = args.func
         return func(args)

@@ -57,9 +57,9 @@ def test_bad_parallel_options_are_one_line(tmp_path, capsys, argv, message):
     assert code == 2 and len(err) == 1 and message in err[0]
 
 
-def _bench(out: Path, *extra: str) -> list[str]:
+def _bench(out: Path, *extra: str, seeds: str = "0-7") -> list[str]:
     return [sys.executable, "-m", "mmbench.bench", "run", "--method", METHODS, "--scenario",
-            SCENARIO, "--seed", "0-7", "--jobs", "2", "--out", str(out), *extra]  # fmt: skip
+            SCENARIO, "--seed", seeds, "--jobs", "2", "--out", str(out), *extra]  # fmt: skip
 
 
 def _rows_now(out: Path) -> int:
@@ -121,3 +121,31 @@ def test_ctrl_c_of_jobs_2_exits_130_ends_the_workers_and_saves_only_finished_run
     runs = load_runs(out)
     assert 2 <= len(runs) < 24 and runs["run_id"].is_unique
     assert (runs["steps"] == runs["steps_planned"]).all()  # each row a whole run
+
+
+@pytest.mark.parametrize("after_s", [0.2, 0.7, 1.2, 1.8, 2.5, 3.5])
+def test_ctrl_c_at_any_moment_of_jobs_2_exits_130_with_one_line(tmp_path, after_s):
+    """SIGINT `after_s` into a 96-run `bench run --jobs 2` (its imports take ~1.5 s here,
+    its runs ~10 s): in the imports, while the pool starts, while workers send their
+    results.  Each time: exit 130 within 30 s, `bench: interrupted` last and no
+    traceback, no worker left, and only whole rows.  (A worker killed while it sent a
+    result through the pool's pipe once left the pool's result thread waiting for ever.)"""
+    psutil = pytest.importorskip("psutil")
+    out = tmp_path / "out"
+    proc = subprocess.Popen(_bench(out, seeds="0-31"), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+    try:
+        time.sleep(after_s)
+        workers = psutil.Process(proc.pid).children(recursive=True)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and err.strip().splitlines()[-1] == "bench: interrupted", err
+    _, alive = psutil.wait_procs(workers, timeout=20)
+    assert not alive, f"processes left running: {alive}"
+    if _rows_now(out):
+        runs = load_runs(out)
+        assert runs["run_id"].is_unique and (runs["steps"] == runs["steps_planned"]).all()

@@ -2,7 +2,12 @@
 
 Each run goes to a worker process as its `RunSpec` (small, picklable; CasADi and
 Pinocchio objects are not, so the worker builds the method and loads the robot itself)
-and comes back as its row and trace, which the calling process alone writes.  Workers
+and comes back as its row and trace, which the calling process alone writes.  The row
+and trace come back in a file of the pool's temporary folder; only its path goes
+through the pool's pipe.  A trace is hundreds of KB, many writes to a pipe: a worker
+killed in the middle of one (Ctrl-C) left half a message, and the pool's result thread
+waited for the rest of it for ever, so `bench run --jobs 2` hung after a Ctrl-C.  A path
+is one write, which a pipe makes atomic.  Workers
 start from a forkserver that has imported the harness already (spawn where there is no
 forkserver), never by forking a process that holds solvers and threads.
 
@@ -16,11 +21,15 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import pickle
+import shutil
 import signal
+import tempfile
 import threading
 import time
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from pathlib import Path
 
 from mmbench.bench import interrupts
 from mmbench.bench.executors.work import Finished, make_run
@@ -60,6 +69,26 @@ def _exit_without(parent: int) -> None:
             pass
 
 
+def _make_run_file(folder: str, index: int, spec: RunSpec, timeout_s: float | None,
+                   policy: str, jobs: int) -> str:  # fmt: skip
+    """`make_run` in a worker; its `Finished` is written to a file of `folder`, whose path
+    is what the worker returns."""
+    done = make_run(index, spec, timeout_s, policy, jobs)
+    path = os.path.join(folder, f"{index}.pickle")
+    with open(path + ".part", "wb") as f:
+        pickle.dump(done, f, protocol=pickle.HIGHEST_PROTOCOL)
+    os.replace(path + ".part", path)  # whole or absent
+    return path
+
+
+def _load(fut: Future[str]) -> Finished:
+    path = fut.result()
+    with open(path, "rb") as f:
+        done: Finished = pickle.load(f)
+    os.remove(path)
+    return done
+
+
 class PoolExecutor:
     """`jobs` worker processes; results in the order runs finish."""
 
@@ -68,34 +97,46 @@ class PoolExecutor:
     def __init__(self, jobs: int) -> None:
         self.jobs = jobs
         self._pool: ProcessPoolExecutor | None = None
-        self._pending: set[Future[Finished]] = set()
+        self._pending: set[Future[str]] = set()
+        self._folder: str | None = None
 
     def results(self, specs: list[RunSpec], timeout_s: float | None,
                 policy: str) -> Iterator[Finished]:  # fmt: skip
         if not specs:
             return
         self.jobs = max(1, min(self.jobs, len(specs)))
-        self._pool = ProcessPoolExecutor(self.jobs, mp_context=_context(),
-                                         initializer=_worker_start,
-                                         initargs=(os.getpid(),))  # fmt: skip
-        self._pending = {
-            self._pool.submit(make_run, i, spec, timeout_s, policy, self.jobs)
-            for i, spec in enumerate(specs)
-        }
+        self._folder = tempfile.mkdtemp(prefix="mmbench-pool-")
+        # the workers start in `submit`: a Ctrl-C there could leave one started and not
+        # yet known to the pool (not ended by `close`); it is raised once all are known
+        with interrupts.deferred():
+            self._pool = ProcessPoolExecutor(self.jobs, mp_context=_context(),
+                                             initializer=_worker_start,
+                                             initargs=(os.getpid(),))  # fmt: skip
+            self._pending = {
+                self._pool.submit(
+                    _make_run_file, self._folder, i, spec, timeout_s, policy, self.jobs
+                )
+                for i, spec in enumerate(specs)
+            }
         while self._pending:
             # a Ctrl-C must not land inside `wait`, which holds the futures' locks (cancel
             # would then wait on them forever): it is raised on leaving, within POLL_S
             with interrupts.deferred():
                 done, self._pending = wait(self._pending, POLL_S, FIRST_COMPLETED)
             for fut in sorted(done, key=_order):
-                yield fut.result()
+                yield _load(fut)
 
     def close(self) -> None:
         """End the pool: at once, dropping unfinished runs, if any are left (Ctrl-C, an
         error), else after its workers exit."""
         pool, self._pool = self._pool, None
-        if pool is None:
-            return
+        folder, self._folder = self._folder, None
+        if pool is not None:
+            self._end(pool)
+        if folder is not None:
+            shutil.rmtree(folder, ignore_errors=True)
+
+    def _end(self, pool: ProcessPoolExecutor) -> None:
         if self._pending:
             for fut in self._pending:
                 fut.cancel()
@@ -106,6 +147,6 @@ class PoolExecutor:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _order(fut: Future[Finished]) -> int:
+def _order(fut: Future[str]) -> int:
     # several done at once: in submission order, so the file's order is less arbitrary
-    return fut.result().index if fut.exception() is None else -1
+    return int(Path(fut.result()).stem) if fut.exception() is None else -1
