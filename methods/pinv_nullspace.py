@@ -33,6 +33,7 @@ scaled uniformly into the limits (its direction kept: the obstacle task's priori
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -206,7 +207,7 @@ class PinvNullspace(Method):
         out = []
         for c, d_s, v_o in obstacles:
             diff = p - c
-            d = float(np.linalg.norm(diff))
+            d = math.sqrt(diff @ diff)  # np.linalg.norm's value, ~1 us sooner
             if d < d_s + self.settings.influence and d >= 1e-9:
                 n = diff / d
                 rate = self.k_obstacle * (d_s - d)

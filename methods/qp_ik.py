@@ -45,6 +45,14 @@ would stop in front of it.  Inside the influence distance, while approaching, th
 velocity gets a tangential bias of (v_tie - |xd_t|) along z x n (or its opposite if xd_t
 already leans that way), so it fades out continuously as the natural tangential speed grows.
 
+Unconstrained first (`unconstrained_first`).  With the slack substituted, the QP is
+min 1/2 u^T H u + f^T u over u (`qp_ik_data`), and H u = -f (solved in the compiled step
+data, exactly) is its optimum whenever that point meets every bound and obstacle row: the
+step returns it without calling the solver, which it would have returned too, to its
+tolerance.  That is the common step far from obstacles and limits; the solver is called
+when a constraint is active (or the tie-break moved xd), and an OSQP call after such
+steps is warm-started from the last of them.
+
 Solving (`qp_ik_backends`).  `solver = "osqp"` and `"daqp"` call the solver's own API,
 set up once in `reset` and warm- (OSQP) or hot-started (DAQP's working set) each step;
 DAQP solves the problem condensed to u.  Any other name is a qpsolvers backend called
@@ -102,6 +110,9 @@ class QpIkSettings(Settings):
         max_failures: Consecutive failed solves that end the run as `solver_failure`.
         codegen: Compile the step's kinematic data to C (`qp_ik_data`; false, or no C
             compiler: CasADi's virtual machine, the same values, slower).
+        unconstrained_first: Return the QP's unconstrained optimum, without calling the
+            solver, when it meets every constraint (module docstring); false calls the
+            solver every step.
     """
 
     solver: str = "osqp"
@@ -124,6 +135,7 @@ class QpIkSettings(Settings):
     max_iter: int = 4000
     max_failures: int = 5
     codegen: bool = True
+    unconstrained_first: bool = True
 
     def __post_init__(self) -> None:
         if self.solver != "osqp" and self.solver not in qpsolvers.available_solvers:
@@ -191,6 +203,7 @@ class QpIk(Method):
         self.l = np.full(rows, -INF)
         self.u = np.full(rows, INF)
         self.active = np.zeros(m, dtype=bool)
+        self.n_active = 0  # active.sum(), kept by `build` (numpy's any() costs ~1 us)
         self.failures = FailureCounter(st.max_failures, st.solver)
 
         self.grid = ReferenceGrid(task)
@@ -217,6 +230,8 @@ class QpIk(Method):
                 "arm_hi": self._arm_hi, "q_arm": self._q_lin_arm}  # fmt: skip
         self.data = StepData(robot, self.kp, dt, self.P_diag[:nu], pull, st.codegen, into)
         self.xd_changed = False  # the tie-break moved xd (l[0:3]) this step
+        self._z = np.zeros(n)  # [u, sigma] of an unconstrained-first step
+        self.free_step = False  # this step's answer is that (`solve`)
 
         self._backend = make_backend(self)
 
@@ -240,6 +255,7 @@ class QpIk(Method):
             self._observe_obstacles(obs.t)
         # the observer needs last step's prediction, made from the previous state
         correct = st.correct_linearisation and obs.k == self.pred_k + 1
+        self.n_active = 0
         for o in range(self.m):
             r = self.r_obs + o
             diff = p - self.centers[o]
@@ -260,6 +276,7 @@ class QpIk(Method):
                     bound = min(bound, 0.0)
             lo[r] = bound
             self.active[o] = True
+            self.n_active += 1
             self.d_pred[o] = d  # completed with dt * row @ u after the solve
             if self.moving:
                 self._relative_to_moving(o, r, n)
@@ -291,8 +308,26 @@ class QpIk(Method):
 
     # --- solving -------------------------------------------------------------------
     def solve(self) -> tuple[Array | None, float, float]:
-        """Solve the problem `build` filled: (z or None on failure, status, iterations)."""
+        """Solve the problem `build` filled: (z or None on failure, status, iterations;
+        0 iterations: the unconstrained optimum, no solver call)."""
+        self.free_step = self.settings.unconstrained_first and self._free_is_feasible()
+        if self.free_step:
+            z, nu = self._z, self.nu
+            z[:nu] = self.data.u_free
+            np.matmul(self._A_J, z[:nu], out=z[nu:])
+            z[nu:] -= self._xd_lo  # sigma = J u - xd
+            self._backend.skipped(z)
+            return z, 1.0, 0.0
         return self._backend.solve()
+
+    def _free_is_feasible(self) -> bool:
+        """Whether the unconstrained optimum of this step's QP meets all its rows."""
+        if self.xd_changed or not self.data.inside[0]:
+            return False  # (the tie-break moved xd: u_free is another problem's)
+        if self.n_active:
+            rows = self.r_obs + np.flatnonzero(self.active)
+            return bool((self.A[rows, : self.nu] @ self.data.u_free >= self.l[rows]).all())
+        return True
 
     def step(self, obs: Observation) -> Command:
         self.build(obs)
@@ -304,16 +339,17 @@ class QpIk(Method):
             return Command(u, {"fallback": 1.0, "solver_status": status, "iterations": iters,
                                "active": 0.0})  # fmt: skip
         self.failures.succeeded()
-        # the solver meets the bounds to its tolerance; clip so the plant does not record
-        # a 1e-7 excess as saturation
-        u = np.minimum(np.maximum(z[: self.nu], self._u_box_lo), self._u_box_hi)
-        n_active = 0.0
-        if self.m:
+        if self.free_step:  # the unconstrained optimum: inside the bounds already
+            u = z[: self.nu].copy()
+        else:
+            # the solver meets the bounds to its tolerance; clip so the plant does not
+            # record a 1e-7 excess as saturation
+            u = np.minimum(np.maximum(z[: self.nu], self._u_box_lo), self._u_box_hi)
+        n_active = float(self.n_active)
+        if self.n_active:
+            # complete the prediction d(t + dt) ~ d + dt n^T J u for the observer
             act = self.active
-            if act.any():
-                # complete the prediction d(t + dt) ~ d + dt n^T J u for the observer
-                self.d_pred[act] += self.dt * (self.A[self.r_obs :][act, : self.nu] @ u)
-                self.pred_k = obs.k
-                n_active = float(act.sum())
+            self.d_pred[act] += self.dt * (self.A[self.r_obs :][act, : self.nu] @ u)
+            self.pred_k = obs.k
         return Command(u, {"fallback": 0.0, "solver_status": status, "iterations": iters,
                            "active": n_active})  # fmt: skip

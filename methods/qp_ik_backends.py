@@ -54,6 +54,9 @@ class QpIk(Protocol):
 class Backend(Protocol):
     def solve(self) -> Solved: ...
 
+    def skipped(self, z: Array) -> None:
+        """This step's answer z = [u, sigma] came without the solver (`QpIk.solve`)."""
+
 
 class OsqpBackend:
     """OSQP, set up once in `reset`, updated and warm-started each step."""
@@ -103,11 +106,22 @@ class OsqpBackend:
         # osqp >= 1.0's extension object: calling it directly skips the wrapper's per-call
         # clipping, copying and info namespace (~3 us a step)
         self._solver = solver._solver
+        self._start: Array | None = None  # where to warm-start after skipped steps
+        self._y = np.zeros(rows)
+
+    def skipped(self, z: Array) -> None:
+        self._start = z
 
     def solve(self) -> Solved:
         ik = self.ik
         np.take(self._A_flat, self._ax_idx, out=self._Ax)
         solver = self._solver
+        if self._start is not None:
+            # the last step's optimum, no constraint active: the tracking rows' multipliers
+            # are the slack itself (P x + q + A^T y = 0 in sigma's columns), the others 0
+            self._y[:3] = self._start[ik.nu :]
+            solver.warm_start(self._start, self._y)
+            self._start = None
         solver.update_data_vec(q=ik.q_lin, l=ik.l, u=ik.u)
         solver.update_data_mat(P_x=None, P_i=None, A_x=self._Ax, A_i=None)
         solver.solve()
@@ -143,6 +157,9 @@ class DaqpBackend:
                           np.zeros(nu + rows, dtype=np.int32))  # fmt: skip
         self._model.settings = {"iter_limit": DAQP_ITER_LIMIT}
 
+    def skipped(self, z: Array) -> None:
+        pass  # the working set stays the last solve's, as good a hot start as any
+
     def solve(self) -> Solved:
         ik = self.ik
         nu = ik.nu
@@ -174,6 +191,9 @@ class QpsolversBackend:
 
     def __init__(self, ik: QpIk) -> None:
         self.ik = ik
+
+    def skipped(self, z: Array) -> None:
+        pass
 
     def solve(self) -> Solved:
         ik = self.ik

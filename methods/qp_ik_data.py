@@ -8,6 +8,10 @@ Everything `QpIk.build` needs that does not depend on the obstacles' state machi
     arm_lo/hi   arm-rate bounds: the rate limits and the joint ranges over dt
     q_arm       the arm part of the linear cost, -w_posture qdot_2
     H, f        the problem condensed to u (for DAQP): J^T J + diag(P_u), q_u - J^T xd
+    u_free      the condensed problem's unconstrained optimum, H u = -f
+    inside      whether u_free is within the input bounds (the base's rate limits,
+                arm_lo and arm_hi) by INSIDE_BY: then, with no obstacle row against it, it is the QP's
+                solution (`QpIk.solve`)
 
 One call replaces ~25 numpy operations and the Pinocchio call (see
 `compiled_kinematics`).  The obstacle rows stay in Python: they are few, mostly
@@ -25,7 +29,11 @@ from mmbench.robots.model import Robot
 
 __all__ = ["OUTPUTS", "StepData", "step_data_function"]
 
-OUTPUTS = ("p", "J", "xd", "xd_u", "arm_lo", "arm_hi", "q_arm", "H", "f")
+# how far inside its bounds u_free must be [input units]: a joint a rounding error from
+# its limit (q + u dt past it by an ulp) is the solver's case, clipped to the bound there
+INSIDE_BY = 1e-9
+
+OUTPUTS = ("p", "J", "xd", "xd_u", "arm_lo", "arm_hi", "q_arm", "H", "f", "u_free", "inside")
 
 
 def step_data_function(robot: Robot, kp: float, dt: float, P_u: Array,
@@ -44,13 +52,18 @@ def step_data_function(robot: Robot, kp: float, dt: float, P_u: Array,
     q_u = ca.vertcat(ca.SX.zeros(nb), q_arm)
     H = J.T @ J + ca.diag(ca.DM(P_u))
     f = q_u - J.T @ xd
-    return ca.Function("qp_ik_data", [s, p_ref, ff], [p, J, xd, xd, arm_lo, arm_hi, q_arm, H, f],
-                       ["s", "p_ref", "ff"], list(OUTPUTS))  # fmt: skip
+    u_free = ca.solve(H, -f)
+    lo = ca.vertcat(ca.DM(lim.u_lower[:nb]), arm_lo)
+    hi = ca.vertcat(ca.DM(lim.u_upper[:nb]), arm_hi)
+    inside = ca.mmin(ca.vertcat(u_free - lo, hi - u_free)) >= INSIDE_BY
+    outputs = [p, J, xd, xd, arm_lo, arm_hi, q_arm, H, f, u_free, inside]
+    return ca.Function("qp_ik_data", [s, p_ref, ff], outputs, ["s", "p_ref", "ff"],
+                       list(OUTPUTS))  # fmt: skip
 
 
 class StepData(StepCall):
     """After `eval(s, p_ref, ff)`: `p`, `J` (3 x nu view), `xd`, `arm_lo`, `arm_hi`,
-    `q_arm`, `H` (nu x nu view) and `f` hold this step's values (overwritten next call);
+    `q_arm`, `H` (nu x nu view), `f`, `u_free` and `inside` (a 1-vector) hold this step's values (overwritten next call);
     `into` names the QP's own arrays that outputs go straight into."""
 
     def __init__(self, robot: Robot, kp: float, dt: float, P_u: Array,
@@ -63,3 +76,4 @@ class StepData(StepCall):
         self.J = r["J"].reshape(nu, 3).T  # CasADi's dense matrices are column-major
         self.H = r["H"].reshape(nu, nu)  # symmetric: its own transpose, C-contiguous
         self.arm_lo, self.arm_hi, self.q_arm, self.f = r["arm_lo"], r["arm_hi"], r["q_arm"], r["f"]
+        self.u_free, self.inside = r["u_free"], r["inside"]

@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mmbench.bench.perf import record_states
 from mmbench.bench.plant import Plant
 from mmbench.bench.runner import run
 from mmbench.bench.scenario import load_scenario
@@ -124,6 +125,29 @@ def test_without_active_constraints_the_answer_is_damped_least_squares(overrides
 
 
 @pytest.mark.parametrize("solver", SOLVERS)
+@pytest.mark.parametrize("scenario", ["obstacle", "tiago_line"])
+def test_the_unconstrained_first_answer_is_the_solvers_and_the_solver_takes_the_rest(
+    solver, scenario
+):
+    """On the same states, each step's answer with `unconstrained_first` equals the
+    solver's own (OSQP's to its tolerance, DAQP's to rounding); the solver is skipped on
+    the steps with no constraint active and called on those with one."""
+    base = {"solver": solver, "polish": True, "eps": 1e-9}
+    first = started("qp_ik", scenario, base)
+    only = started("qp_ik", scenario, {**base, "unconstrained_first": False})
+    skipped = called = 0
+    states, times = record_states("qp_ik", first.scenario, first.robot.name)
+    for k, (t, s) in enumerate(zip(times, states, strict=True)):
+        a = first.method.step(Observation(k, t, s.copy()))
+        b = only.method.step(Observation(k, t, s.copy()))
+        np.testing.assert_allclose(a.u, b.u, rtol=0, atol=1e-7)
+        skipped += first.method.free_step
+        called += not first.method.free_step
+        assert not only.method.free_step
+    assert skipped > called > 20  # both kinds, the solver's near the obstacle
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
 @pytest.mark.parametrize("dt", [0.01, 0.05])
 def test_safety_margin_is_never_entered_when_the_reference_pushes_through(tmp_path, solver, dt):
     # a big sphere dead on the line: the reference runs 1.3 m through its safety sphere
@@ -168,7 +192,8 @@ def test_tie_break_is_deterministic_and_goes_round_on_the_z_cross_n_side():
 
 
 def test_forced_solver_failure_falls_back_then_ends_as_solver_failure():
-    res = run("qp_ik", load_scenario("line"), overrides={"max_iter": 1, "max_failures": 4})
+    over = {"max_iter": 1, "max_failures": 4, "unconstrained_first": False}
+    res = run("qp_ik", load_scenario("line"), overrides=over)
     row, trace = res.row, res.trace
     assert row["status"] == "solver_failure"
     assert "4 consecutive failed solves" in row["message"]

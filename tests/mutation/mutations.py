@@ -316,6 +316,26 @@ MUTATIONS: tuple[Mutation, ...] = (
         "the arm's upper rate bound ignores the joint range (only the rate limit)",
     ),
     Mutation(
+        "qp_unconstrained_first_ignores_obstacle_rows",
+        "methods/qp_ik.py",
+        "return bool((self.A[rows, : self.nu] @ self.data.u_free >= self.l[rows]).all())",
+        "return True",
+        (
+            f"{QP}::test_the_unconstrained_first_answer_is_the_solvers_and_the_solver_takes_the_rest",
+        ),
+        "qp_ik returns the unconstrained optimum even where it violates an obstacle row",
+    ),
+    Mutation(
+        "qp_unconstrained_first_ignores_bounds",
+        "methods/qp_ik_data.py",
+        "inside = ca.mmin(ca.vertcat(u_free - lo, hi - u_free)) >= INSIDE_BY",
+        "inside = ca.mmin(ca.vertcat(u_free - lo, hi - u_free)) >= -1e9",
+        (
+            f"{QP}::test_the_unconstrained_first_answer_is_the_solvers_and_the_solver_takes_the_rest",
+        ),
+        "qp_ik returns the unconstrained optimum even where it leaves the input bounds",
+    ),
+    Mutation(
         "qp_tie_break_other_side",
         "methods/qp_ik.py",
         "xd += signed_side_direction(n, xt) * (st.v_tie - nt)",
