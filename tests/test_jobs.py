@@ -99,25 +99,41 @@ def test_kill_9_of_jobs_2_then_resume_keeps_every_saved_row(tmp_path):
     assert f"{len(before)} skipped" in done.stdout
 
 
-def test_ctrl_c_of_jobs_2_exits_130_ends_the_workers_and_saves_only_finished_runs(tmp_path):
+def _sigint(cmd: list[str], wait, timeout_s: float) -> tuple[int, str, list]:
+    """Start `cmd`, call `wait(proc)`, send SIGINT: (exit status, stderr, the processes it
+    had started by then)."""
     psutil = pytest.importorskip("psutil")
-    out = tmp_path / "out"
-    proc = subprocess.Popen(_bench(out), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True)  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 120
-        while _rows_now(out) < 2 and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.05)
+        wait(proc)
         workers = psutil.Process(proc.pid).children(recursive=True)
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
+        _, err = proc.communicate(timeout=timeout_s)
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 130, err
-    assert "unfinished: no row for them" in err
+    return proc.returncode, err, workers
+
+
+def _none_left(workers: list) -> None:
+    import psutil
+
     _, alive = psutil.wait_procs(workers, timeout=20)
-    assert not alive, f"workers left running: {alive}"
+    assert not alive, f"processes left running: {alive}"
+
+
+def test_ctrl_c_of_jobs_2_exits_130_ends_the_workers_and_saves_only_finished_runs(tmp_path):
+    out = tmp_path / "out"
+
+    def two_rows(proc):
+        deadline = time.monotonic() + 120
+        while _rows_now(out) < 2 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+
+    code, err, workers = _sigint(_bench(out), two_rows, 60)
+    assert code == 130, err
+    assert "unfinished: no row for them" in err
+    _none_left(workers)
     runs = load_runs(out)
     assert 2 <= len(runs) < 24 and runs["run_id"].is_unique
     assert (runs["steps"] == runs["steps_planned"]).all()  # each row a whole run
@@ -130,22 +146,11 @@ def test_ctrl_c_at_any_moment_of_jobs_2_exits_130_with_one_line(tmp_path, after_
     results.  Each time: exit 130 within 30 s, `bench: interrupted` last and no
     traceback, no worker left, and only whole rows.  (A worker killed while it sent a
     result through the pool's pipe once left the pool's result thread waiting for ever.)"""
-    psutil = pytest.importorskip("psutil")
     out = tmp_path / "out"
-    proc = subprocess.Popen(_bench(out, seeds="0-31"), stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)  # fmt: skip
-    try:
-        time.sleep(after_s)
-        workers = psutil.Process(proc.pid).children(recursive=True)
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 130, err
+    code, err, workers = _sigint(_bench(out, seeds="0-31"), lambda _: time.sleep(after_s), 30)
+    assert code == 130, err
     assert "Traceback" not in err and err.strip().splitlines()[-1] == "bench: interrupted", err
-    _, alive = psutil.wait_procs(workers, timeout=20)
-    assert not alive, f"processes left running: {alive}"
+    _none_left(workers)
     if _rows_now(out):
         runs = load_runs(out)
         assert runs["run_id"].is_unique and (runs["steps"] == runs["steps_planned"]).all()
