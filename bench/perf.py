@@ -139,7 +139,9 @@ def time_interleaved(steppers: dict[str, Stepper], observations: list[Observatio
     steppers = dict(steppers)
     samples: dict[str, list[int]] = {n: [] for n in order}
     total = repeats * len(observations)
-    bar = tqdm(total=total, desc="perf", unit="state", disable=quiet, file=sys.stderr)
+    # on a terminal only: in a redirected log the bar's frames are one long line of noise
+    draw = not quiet and sys.stderr.isatty()
+    bar = tqdm(total=total, desc="perf", unit="state", disable=not draw, file=sys.stderr)
     for r in range(repeats):
         for b, start in enumerate(range(0, len(observations), block)):
             chunk = observations[start : start + block]

@@ -29,7 +29,15 @@ from mmbench.methods.nmpc.casadi_kinematics import frame_position, q_from_state
 from mmbench.methods.nmpc.codegen import Codegen, CompileError, note_once
 from mmbench.robots.model import Robot
 
-__all__ = ["BufferedCall", "StepCall", "compile_or_interpret", "input_jacobian", "step_symbols"]
+__all__ = [
+    "BufferedCall",
+    "StepCall",
+    "all_far",
+    "compile_or_interpret",
+    "input_jacobian",
+    "obstacle_symbols",
+    "step_symbols",
+]
 
 
 def input_jacobian(robot: Robot, s: ca.SX) -> tuple[ca.SX, ca.SX]:
@@ -51,17 +59,38 @@ def step_symbols(robot: Robot) -> tuple[ca.SX, ca.SX, ca.SX]:
     return ca.SX.sym("s", robot.n_state), ca.SX.sym("p_ref", 3), ca.SX.sym("ff", 3)
 
 
+def obstacle_symbols(m: int) -> tuple[ca.SX, ca.SX]:
+    """The obstacle inputs of a step function: `c`, the m centres [m] one after another
+    (an (m, 3) C-ordered array's memory), and `r`, the distance [m] within which each
+    obstacle needs the method's attention."""
+    return ca.SX.sym("c", 3 * m), ca.SX.sym("r", m)
+
+
+def all_far(p: ca.SX, c: ca.SX, r: ca.SX) -> ca.SX:
+    """1 when no obstacle needs attention: each end-effector-centre distance d is at
+    least its r, or below 1e-9 (the centre itself, where no direction exists; the
+    methods skip that obstacle too).  The methods' own loops, in Python, then have
+    nothing to do."""
+    far = ca.SX(1)
+    for o in range(r.numel()):
+        diff = p - c[3 * o : 3 * o + 3]
+        d = ca.sqrt(ca.dot(diff, diff))
+        far = ca.logic_and(far, ca.logic_or(d >= r[o], d < 1e-9))
+    return far
+
+
 class StepCall:
     """A step function (s, p_ref, ff) -> named outputs, compiled when it can be (the
     library is named after the function), called through buffers bound once: after
     `eval`, `out[name]` holds each output, overwritten by the next call (`into`: outputs
-    written straight into the caller's arrays)."""
+    written straight into the caller's arrays; `bind`: further inputs read from the
+    caller's arrays, e.g. the obstacle centres, which it updates in place)."""
 
-    def __init__(self, who: str, f: ca.Function, codegen: bool,
-                 into: dict | None = None) -> None:  # fmt: skip
+    def __init__(self, who: str, f: ca.Function, codegen: bool, into: dict | None = None,
+                 bind: dict | None = None) -> None:  # fmt: skip
         (f,), self.codegen = compile_or_interpret(who, f.name(), [f], codegen)
         self.codegen: Codegen | None
-        call = BufferedCall(f, into=into)
+        call = BufferedCall(f, into=into, bind=bind)
         self._s, self._p_ref, self._ff = call.arg["s"], call.arg["p_ref"], call.arg["ff"]
         self.out = call.res
         self._eval = call.__call__

@@ -9,7 +9,9 @@ preference,
 with lambda^2 from the smallest eigenvalue of the 3 x 3 matrix Jw Jw^T (closed form, Smith
 1961), and `inside` says whether u is within the bounds (`PinvNullspace._bounds`).  The
 function also returns p and J, which the other steps (an obstacle near, a bound crossed:
-the task priorities and the saturation in the null space, in Python) start from.
+the task priorities and the saturation in the null space, in Python) start from, and
+`far`: no obstacle within its influence distance (`compiled_kinematics.all_far`), so a
+step with `far` and `inside` needs no Python beyond the call.
 """
 
 from __future__ import annotations
@@ -19,7 +21,13 @@ import math
 import casadi as ca
 
 from mmbench.methods.base import Array
-from mmbench.methods.compiled_kinematics import StepCall, input_jacobian, step_symbols
+from mmbench.methods.compiled_kinematics import (
+    StepCall,
+    all_far,
+    input_jacobian,
+    obstacle_symbols,
+    step_symbols,
+)
 from mmbench.methods.null_space_terms import PostureLimitPull
 from mmbench.robots.model import Robot
 
@@ -40,9 +48,11 @@ def smallest_eigenvalue_3x3(M: ca.SX) -> ca.SX:
 
 
 def step_data_function(robot: Robot, kp: float, dt: float, w_isqrt: Array, damping: float,
-                       sigma_min: float, pull: PostureLimitPull) -> ca.Function:  # fmt: skip
-    """(s, p_ref, ff) -> (p, J, xd, u, inside) for one robot and setting."""
+                       sigma_min: float, pull: PostureLimitPull, m: int) -> ca.Function:  # fmt: skip
+    """(s, p_ref, ff, c, r) -> (p, J, xd, u, inside, far) for one robot and setting, with
+    m obstacles."""
     s, p_ref, ff = step_symbols(robot)
+    c, r = obstacle_symbols(m)
     p, J = input_jacobian(robot, s)
     xd = ff + (p_ref - p) * kp
     w = ca.DM(w_isqrt)
@@ -62,18 +72,23 @@ def step_data_function(robot: Robot, kp: float, dt: float, w_isqrt: Array, dampi
     hi = ca.vertcat(ca.DM(lim.u_upper[:nb]), ca.fmin(
         ca.DM(lim.u_upper[nb:]), ca.fmax((ca.DM(lim.q_upper) - q) / dt, zero)))  # fmt: skip
     inside = ca.mmin(ca.vertcat(u - lo, hi - u)) >= 0
-    return ca.Function("pinv_data", [s, p_ref, ff], [p, J, xd, u, inside],
-                       ["s", "p_ref", "ff"], ["p", "J", "xd", "u", "inside"])  # fmt: skip
+    return ca.Function("pinv_data", [s, p_ref, ff, c, r], [p, J, xd, u, inside, all_far(p, c, r)],
+                       ["s", "p_ref", "ff", "c", "r"],
+                       ["p", "J", "xd", "u", "inside", "far"])  # fmt: skip
 
 
 class StepData(StepCall):
-    """After `eval(s, p_ref, ff)`: `p`, `J` (3 x nu view), `xd`, `u` and `inside` (a
-    1-vector) hold this step's values (overwritten next call)."""
+    """After `eval(s, p_ref, ff)`: `p`, `J` (3 x nu view), `xd`, `u`, `inside` and `far`
+    (1-vectors) hold this step's values (overwritten next call).  `centres` ((m, 3),
+    C-ordered) and `attend` (m: d_s + influence) are read at each call: the caller
+    updates a moving obstacle's centre in place."""
 
     def __init__(self, robot: Robot, kp: float, dt: float, w_isqrt: Array, damping: float,
-                 sigma_min: float, pull: PostureLimitPull, codegen: bool) -> None:  # fmt: skip
-        f = step_data_function(robot, kp, dt, w_isqrt, damping, sigma_min, pull)
-        super().__init__("pinv_nullspace", f, codegen)
+                 sigma_min: float, pull: PostureLimitPull, codegen: bool, centres: Array,
+                 attend: Array) -> None:  # fmt: skip
+        f = step_data_function(robot, kp, dt, w_isqrt, damping, sigma_min, pull, len(attend))
+        super().__init__("pinv_nullspace", f, codegen, bind={"c": centres, "r": attend})
         r = self.out
         self.p, self.xd, self.u, self.inside = r["p"], r["xd"], r["u"], r["inside"]
+        self.far = r["far"]
         self.J = r["J"].reshape(robot.nu, 3).T  # CasADi's dense matrices are column-major

@@ -149,18 +149,27 @@ class PinvNullspace(Method):
         self.grid = ReferenceGrid(task)
         self._no_fixed = np.zeros(robot.nu, dtype=bool)
         self._zeros = np.zeros(robot.nu)
+        # the compiled step reads these: where the obstacles are, and how near is near
+        self._centres = np.array([c for c, _, _ in self.obstacles], dtype=float).reshape(-1, 3)
+        attend = np.array([d_s + st.influence for _, d_s, _ in self.obstacles], dtype=float)
         self.data = StepData(robot, self.kp, self.dt, self.w_isqrt, st.damping,
-                             st.sigma_min, self.pull, st.codegen)  # fmt: skip
+                             st.sigma_min, self.pull, st.codegen, self._centres,
+                             attend)  # fmt: skip
 
     def step(self, obs: Observation) -> Command:
         st = self.settings
         s = obs.state
         data = self.data
         p_ref, ff = self.grid.pair(obs)
+        obstacles = self.obstacles
+        if self.moving:
+            obstacles = self._obstacles_now(obs.t)
+            for o, (c, _, _) in enumerate(obstacles):
+                self._centres[o] = c  # what the compiled step reads
         data.eval(s, p_ref, ff)  # p, J, the task velocity xd and the common step's u
         p, J = data.p, data.J
-        # (n, rate) of every obstacle within its influence distance
-        near = self._near(p, self._obstacles_now(obs.t) if self.moving else self.obstacles)
+        # (n, rate) of every obstacle within its influence distance (none when `far`)
+        near = [] if data.far[0] else self._near(p, obstacles)
         if not near and data.inside[0]:
             # no obstacle task and no bound crossed: the common step is the answer (and
             # inside the bounds it is inside the limits: no scaling)

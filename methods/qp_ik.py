@@ -228,7 +228,8 @@ class QpIk(Method):
         # xd, the arm's rate bounds and the posture term land in the QP's own arrays
         into = {"xd": self._xd_lo, "xd_u": self._xd_hi, "arm_lo": self._arm_lo,
                 "arm_hi": self._arm_hi, "q_arm": self._q_lin_arm}  # fmt: skip
-        self.data = StepData(robot, self.kp, dt, self.P_diag[:nu], pull, st.codegen, into)
+        self.data = StepData(robot, self.kp, dt, self.P_diag[:nu], pull, st.codegen, into,
+                             bind={"c": self.centers, "r": self.d_i})  # fmt: skip
         self.xd_changed = False  # the tie-break moved xd (l[0:3]) this step
         self._z = np.zeros(n)  # [u, sigma] of an unconstrained-first step
         self.free_step = False  # this step's answer is that (`solve`)
@@ -245,18 +246,22 @@ class QpIk(Method):
         nu, dt = self.nu, self.dt
         data = self.data
         p_ref, ff = self.grid.pair(obs)
+        if self.moving:
+            self._observe_obstacles(obs.t)  # (self.centers: the compiled step reads them)
         data.eval(obs.state, p_ref, ff)
         p, J = data.p, data.J
         xd = self._xd_lo  # data.xd: the tracking rows' lower bound, the task velocity
         self.xd_changed = False
 
         A, lo = self.A, self.l
-        if self.moving:
-            self._observe_obstacles(obs.t)
         # the observer needs last step's prediction, made from the previous state
         correct = st.correct_linearisation and obs.k == self.pred_k + 1
+        if data.far[0]:  # no obstacle within its influence distance: every row off
+            if self.n_active:
+                self.active[:] = False
+                lo[self.r_obs :] = -INF
         self.n_active = 0
-        for o in range(self.m):
+        for o in range(0 if data.far[0] else self.m):
             r = self.r_obs + o
             diff = p - self.centers[o]
             d = math.sqrt(diff @ diff)

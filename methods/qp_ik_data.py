@@ -13,6 +13,10 @@ Everything `QpIk.build` needs that does not depend on the obstacles' state machi
                 arm_lo and arm_hi) by INSIDE_BY: then, with no obstacle row against it, it is the QP's
                 solution (`QpIk.solve`)
 
+    far         no obstacle within its influence distance (`compiled_kinematics.all_far`,
+                inputs c and r: the centres and d_i): `QpIk.build`'s obstacle loop is
+                then skipped
+
 One call replaces ~25 numpy operations and the Pinocchio call (see
 `compiled_kinematics`).  The obstacle rows stay in Python: they are few, mostly
 inactive, and carry the damper's observer state.
@@ -23,7 +27,13 @@ from __future__ import annotations
 import casadi as ca
 
 from mmbench.methods.base import Array
-from mmbench.methods.compiled_kinematics import StepCall, input_jacobian, step_symbols
+from mmbench.methods.compiled_kinematics import (
+    StepCall,
+    all_far,
+    input_jacobian,
+    obstacle_symbols,
+    step_symbols,
+)
 from mmbench.methods.null_space_terms import PostureLimitPull
 from mmbench.robots.model import Robot
 
@@ -33,13 +43,16 @@ __all__ = ["OUTPUTS", "StepData", "step_data_function"]
 # its limit (q + u dt past it by an ulp) is the solver's case, clipped to the bound there
 INSIDE_BY = 1e-9
 
-OUTPUTS = ("p", "J", "xd", "xd_u", "arm_lo", "arm_hi", "q_arm", "H", "f", "u_free", "inside")
+OUTPUTS = ("p", "J", "xd", "xd_u", "arm_lo", "arm_hi", "q_arm", "H", "f", "u_free", "inside",
+           "far")  # fmt: skip
 
 
 def step_data_function(robot: Robot, kp: float, dt: float, P_u: Array,
-                       pull: PostureLimitPull) -> ca.Function:  # fmt: skip
-    """The CasADi function (s, p_ref, ff) -> OUTPUTS for one robot and setting."""
+                       pull: PostureLimitPull, m: int = 0) -> ca.Function:  # fmt: skip
+    """The CasADi function (s, p_ref, ff, c, r) -> OUTPUTS for one robot and setting,
+    with m obstacles."""
     s, p_ref, ff = step_symbols(robot)
+    c, r = obstacle_symbols(m)
     p, J = input_jacobian(robot, s)
     xd = (p_ref - p) * kp + ff
     q = s[3:]
@@ -56,9 +69,9 @@ def step_data_function(robot: Robot, kp: float, dt: float, P_u: Array,
     lo = ca.vertcat(ca.DM(lim.u_lower[:nb]), arm_lo)
     hi = ca.vertcat(ca.DM(lim.u_upper[:nb]), arm_hi)
     inside = ca.mmin(ca.vertcat(u_free - lo, hi - u_free)) >= INSIDE_BY
-    outputs = [p, J, xd, xd, arm_lo, arm_hi, q_arm, H, f, u_free, inside]
-    return ca.Function("qp_ik_data", [s, p_ref, ff], outputs, ["s", "p_ref", "ff"],
-                       list(OUTPUTS))  # fmt: skip
+    outputs = [p, J, xd, xd, arm_lo, arm_hi, q_arm, H, f, u_free, inside, all_far(p, c, r)]
+    return ca.Function("qp_ik_data", [s, p_ref, ff, c, r], outputs,
+                       ["s", "p_ref", "ff", "c", "r"], list(OUTPUTS))  # fmt: skip
 
 
 class StepData(StepCall):
@@ -68,12 +81,15 @@ class StepData(StepCall):
 
     def __init__(self, robot: Robot, kp: float, dt: float, P_u: Array,
                  pull: PostureLimitPull, codegen: bool,
-                 into: dict[str, Array] | None = None) -> None:  # fmt: skip
-        f = step_data_function(robot, kp, dt, P_u, pull)
-        super().__init__("qp_ik", f, codegen, into)
+                 into: dict[str, Array] | None = None,
+                 bind: dict[str, Array] | None = None) -> None:  # fmt: skip
+        # bind: the obstacle centres c ((m, 3), C-ordered) and distances r, read each call
+        m = 0 if bind is None else len(bind["r"])
+        f = step_data_function(robot, kp, dt, P_u, pull, m)
+        super().__init__("qp_ik", f, codegen, into, bind)
         r, nu = self.out, robot.nu
         self.p, self.xd = r["p"], r["xd"]
         self.J = r["J"].reshape(nu, 3).T  # CasADi's dense matrices are column-major
         self.H = r["H"].reshape(nu, nu)  # symmetric: its own transpose, C-contiguous
         self.arm_lo, self.arm_hi, self.q_arm, self.f = r["arm_lo"], r["arm_hi"], r["q_arm"], r["f"]
-        self.u_free, self.inside = r["u_free"], r["inside"]
+        self.u_free, self.inside, self.far = r["u_free"], r["inside"], r["far"]

@@ -9,6 +9,7 @@ import sys
 
 import pytest
 
+from mmbench.bench.cli import main
 from mmbench.bench.report_tables import scenario_table, with_labels
 from mmbench.bench.results import load_runs
 from mmbench.bench.suite import MESSAGE_CHARS, run_suite
@@ -93,6 +94,16 @@ def test_the_progress_bar_is_drawn_only_on_a_terminal(monkeypatch, short, tmp_pa
     run_suite("pinv_nullspace,qp_ik", short, out_dir=tmp_path, quiet=False)
     assert ("\r" in err.getvalue()) is drawn
     assert ("runs:" in err.getvalue()) is drawn
+
+
+@pytest.mark.parametrize("stream, drawn", [(io.StringIO, False), (_Terminal, True)])
+def test_the_perf_bar_is_drawn_only_on_a_terminal(monkeypatch, short, tmp_path, stream, drawn):
+    err = stream()
+    monkeypatch.setattr(sys, "stderr", err)
+    argv = ["perf", "--method", "pinv_nullspace", "--scenario", short, "--repeats", "1",
+            "--out", str(tmp_path)]  # fmt: skip
+    assert main(argv) == 0
+    assert ("perf:" in err.getvalue()) is drawn
 
 
 def test_a_run_that_ended_ok_but_is_no_success_says_why_under_the_table(tmp_path, capsys):

@@ -336,6 +336,17 @@ MUTATIONS: tuple[Mutation, ...] = (
         "qp_ik returns the unconstrained optimum even where it leaves the input bounds",
     ),
     Mutation(
+        "far_ignores_the_obstacles",
+        "methods/compiled_kinematics.py",
+        "far = ca.logic_and(far, ca.logic_or(d >= r[o], d < 1e-9))",
+        "far = ca.logic_and(far, ca.logic_or(d >= 0 * r[o], d < 1e-9))",
+        (
+            f"{QP}::test_safety_margin_is_never_entered_when_the_reference_pushes_through",
+            f"{PINV}::test_keeps_the_safety_margin_at_both_control_periods",
+        ),
+        "the compiled step says every obstacle is far: qp_ik and pinv_nullspace skip them",
+    ),
+    Mutation(
         "qp_tie_break_other_side",
         "methods/qp_ik.py",
         "xd += signed_side_direction(n, xt) * (st.v_tie - nt)",
