@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -88,6 +89,7 @@ def test_kill_9_of_jobs_2_then_resume_keeps_every_saved_row(tmp_path):
         for p in left:  # (this test's own processes, ended whatever the verdict)
             p.kill()
     assert not left, f"processes left running after the kill: {left}"
+    killed = proc.pid
     before = load_runs(out)
     assert 4 <= len(before) < 24, "the kill came too late to test anything"
     done = subprocess.run(_bench(out, "--resume"), capture_output=True, text=True, timeout=300)
@@ -97,6 +99,8 @@ def test_kill_9_of_jobs_2_then_resume_keeps_every_saved_row(tmp_path):
     kept = after.set_index("run_id").loc[before["run_id"]].reset_index()
     assert kept[before.columns].equals(before.reset_index(drop=True))
     assert f"{len(before)} skipped" in done.stdout
+    # the killed call's pool folder (its finished, unsaved runs) went with the next pool
+    assert not list(Path(tempfile.gettempdir()).glob(f"mmbench-pool-{killed}-*"))
 
 
 def _sigint(cmd: list[str], wait, timeout_s: float) -> tuple[int, str, list]:

@@ -69,6 +69,28 @@ def _exit_without(parent: int) -> None:
             pass
 
 
+FOLDER_PREFIX = "mmbench-pool-"  # then the pid of the `bench` that made the folder
+
+
+def _sweep_orphans() -> None:
+    """Remove the pool folders of `bench` processes that are gone (a kill -9 leaves its
+    folder, with the finished runs it had not saved yet: `--resume` makes them again)."""
+    for folder in Path(tempfile.gettempdir()).glob(f"{FOLDER_PREFIX}*-*"):
+        pid = folder.name[len(FOLDER_PREFIX) :].split("-", 1)[0]
+        if pid.isdigit() and not _alive(int(pid)):
+            shutil.rmtree(folder, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # exists, not ours to signal
+        return True
+    return True
+
+
 def _make_run_file(folder: str, index: int, spec: RunSpec, timeout_s: float | None,
                    policy: str, jobs: int) -> str:  # fmt: skip
     """`make_run` in a worker; its `Finished` is written to a file of `folder`, whose path
@@ -105,7 +127,8 @@ class PoolExecutor:
         if not specs:
             return
         self.jobs = max(1, min(self.jobs, len(specs)))
-        self._folder = tempfile.mkdtemp(prefix="mmbench-pool-")
+        _sweep_orphans()
+        self._folder = tempfile.mkdtemp(prefix=f"{FOLDER_PREFIX}{os.getpid()}-")
         # the workers start in `submit`: a Ctrl-C there could leave one started and not
         # yet known to the pool (not ended by `close`); it is raised once all are known
         with interrupts.deferred():
