@@ -229,7 +229,7 @@ class QpIk(Method):
         into = {"xd": self._xd_lo, "xd_u": self._xd_hi, "arm_lo": self._arm_lo,
                 "arm_hi": self._arm_hi, "q_arm": self._q_lin_arm}  # fmt: skip
         self.data = StepData(robot, self.kp, dt, self.P_diag[:nu], pull, st.codegen, into,
-                             bind={"c": self.centers, "r": self.d_i})  # fmt: skip
+                             self.centers, self.d_i)  # fmt: skip
         self.xd_changed = False  # the tie-break moved xd (l[0:3]) this step
         self._z = np.zeros(n)  # [u, sigma] of an unconstrained-first step
         self.free_step = False  # this step's answer is that (`solve`)
@@ -256,12 +256,12 @@ class QpIk(Method):
         A, lo = self.A, self.l
         # the observer needs last step's prediction, made from the previous state
         correct = st.correct_linearisation and obs.k == self.pred_k + 1
-        if data.far[0]:  # no obstacle within its influence distance: every row off
-            if self.n_active:
-                self.active[:] = False
-                lo[self.r_obs :] = -INF
+        far = data.far[0]  # no obstacle within its influence distance: every row off
+        if far and self.n_active:
+            self.active[:] = False
+            lo[self.r_obs :] = -INF
         self.n_active = 0
-        for o in range(0 if data.far[0] else self.m):
+        for o in range(0 if far else self.m):
             r = self.r_obs + o
             diff = p - self.centers[o]
             d = math.sqrt(diff @ diff)

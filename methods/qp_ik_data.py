@@ -10,9 +10,8 @@ Everything `QpIk.build` needs that does not depend on the obstacles' state machi
     H, f        the problem condensed to u (for DAQP): J^T J + diag(P_u), q_u - J^T xd
     u_free      the condensed problem's unconstrained optimum, H u = -f
     inside      whether u_free is within the input bounds (the base's rate limits,
-                arm_lo and arm_hi) by INSIDE_BY: then, with no obstacle row against it, it is the QP's
-                solution (`QpIk.solve`)
-
+                arm_lo and arm_hi) by INSIDE_BY: then, with no obstacle row against
+                it, it is the QP's solution (`QpIk.solve`)
     far         no obstacle within its influence distance (`compiled_kinematics.all_far`,
                 inputs c and r: the centres and d_i): `QpIk.build`'s obstacle loop is
                 then skipped
@@ -48,7 +47,7 @@ OUTPUTS = ("p", "J", "xd", "xd_u", "arm_lo", "arm_hi", "q_arm", "H", "f", "u_fre
 
 
 def step_data_function(robot: Robot, kp: float, dt: float, P_u: Array,
-                       pull: PostureLimitPull, m: int = 0) -> ca.Function:  # fmt: skip
+                       pull: PostureLimitPull, m: int) -> ca.Function:  # fmt: skip
     """The CasADi function (s, p_ref, ff, c, r) -> OUTPUTS for one robot and setting,
     with m obstacles."""
     s, p_ref, ff = step_symbols(robot)
@@ -76,17 +75,16 @@ def step_data_function(robot: Robot, kp: float, dt: float, P_u: Array,
 
 class StepData(StepCall):
     """After `eval(s, p_ref, ff)`: `p`, `J` (3 x nu view), `xd`, `arm_lo`, `arm_hi`,
-    `q_arm`, `H` (nu x nu view), `f`, `u_free` and `inside` (a 1-vector) hold this step's values (overwritten next call);
-    `into` names the QP's own arrays that outputs go straight into."""
+    `q_arm`, `H` (nu x nu view), `f`, `u_free`, `inside` and `far` (1-vectors) hold this
+    step's values (overwritten next call); `into` names the QP's own arrays that outputs
+    go straight into.  `centres` ((m, 3), C-ordered) and `attend` (m: d_i) are read at
+    each call: the caller updates a moving obstacle's centre in place."""
 
     def __init__(self, robot: Robot, kp: float, dt: float, P_u: Array,
-                 pull: PostureLimitPull, codegen: bool,
-                 into: dict[str, Array] | None = None,
-                 bind: dict[str, Array] | None = None) -> None:  # fmt: skip
-        # bind: the obstacle centres c ((m, 3), C-ordered) and distances r, read each call
-        m = 0 if bind is None else len(bind["r"])
-        f = step_data_function(robot, kp, dt, P_u, pull, m)
-        super().__init__("qp_ik", f, codegen, into, bind)
+                 pull: PostureLimitPull, codegen: bool, into: dict[str, Array],
+                 centres: Array, attend: Array) -> None:  # fmt: skip
+        f = step_data_function(robot, kp, dt, P_u, pull, len(attend))
+        super().__init__("qp_ik", f, codegen, into, bind={"c": centres, "r": attend})
         r, nu = self.out, robot.nu
         self.p, self.xd = r["p"], r["xd"]
         self.J = r["J"].reshape(nu, 3).T  # CasADi's dense matrices are column-major

@@ -146,8 +146,9 @@ class PoolExecutor:
             # would then wait on them forever): it is raised on leaving, within POLL_S
             with interrupts.deferred():
                 done, self._pending = wait(self._pending, POLL_S, FIRST_COMPLETED)
-            for fut in sorted(done, key=_order):
-                yield _load(fut)
+            # several done at once: in submission order, so the file's order is less
+            # arbitrary (a failed future raises here, before any is yielded)
+            yield from sorted(map(_load, done), key=lambda finished: finished.index)
 
     def close(self) -> None:
         """End the pool: at once, dropping unfinished runs, if any are left (Ctrl-C, an
@@ -168,8 +169,3 @@ class PoolExecutor:
                     proc.kill()
             self._pending = set()
         pool.shutdown(wait=True, cancel_futures=True)
-
-
-def _order(fut: Future[str]) -> int:
-    # several done at once: in submission order, so the file's order is less arbitrary
-    return int(Path(fut.result()).stem) if fut.exception() is None else -1
