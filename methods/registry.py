@@ -50,6 +50,8 @@ _ENTRIES = [
                 "CasADi nonlinear MPC, real-time SQP, warm-started"),
     MethodEntry("nmpc_ipopt", "mmbench.methods.nmpc", "Nmpc", {"solver": "ipopt"},
                 "CasADi nonlinear MPC solved by IPOPT to convergence"),
+    MethodEntry("nmpc_rti", "mmbench.methods.nmpc.rti", "NmpcRti", {},
+                "nmpc's real-time iteration condensed: single shooting, move blocking, DAQP"),
     MethodEntry("pink_ik", "mmbench.methods.pink_ik", "PinkIk", {},
                 "Pink (pin-pink) QP differential IK as a peer, base sideways speed forbidden",
                 extra="peers"),

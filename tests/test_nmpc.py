@@ -341,14 +341,14 @@ def test_the_limit_repulsion_is_zero_inside_the_band_edges_and_counts_in_band_un
     """b_j(q): 0 away from the limits, the penetration into the band of limit_margin x
     range next to a limit in units of that band (1 at the limit itself), squared as the
     residual (the cost is its fourth power)."""
-    from mmbench.methods.nmpc.ocp import _limit_penetration
+    from mmbench.methods.nmpc.ocp import limit_penetration
 
     robot = load_robot("paper_mm")
     st = make_settings("nmpc", {"limit_margin": 0.1})
     lo, hi = robot.limits.q_lower, robot.limits.q_upper
     edge = 0.1 * (hi - lo)
     q = ca.SX.sym("q", robot.n_arm)
-    f = ca.Function("b", [q], [_limit_penetration(robot, st, q)])
+    f = ca.Function("b", [q], [limit_penetration(robot, st, q)])
     np.testing.assert_allclose(np.asarray(f(0.5 * (lo + hi))).ravel(), 0.0, atol=0.0)
     np.testing.assert_allclose(np.asarray(f(lo + edge)).ravel(), 0.0, atol=1e-15)
     np.testing.assert_allclose(np.asarray(f(lo)).ravel(), 1.0, rtol=1e-12)  # (-1)^2

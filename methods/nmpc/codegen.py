@@ -36,7 +36,9 @@ from typing import Any
 
 import casadi as ca
 
-__all__ = ["CACHE_ENV", "FLAGS", "Codegen", "CompileError", "cache_dir", "compiler", "note_once"]
+__all__ = [
+    "CACHE_ENV", "FLAGS", "Codegen", "CompileError", "cache_dir", "codegen_for", "compiler", "note_once",
+]  # fmt: skip
 
 CACHE_ENV = "MMBENCH_CACHE_DIR"  # where compiled libraries are kept (else ~/.cache/mmbench)
 # -O1: the generated code is long straight-line arithmetic; higher levels compile it for
@@ -79,6 +81,18 @@ def note_once(text: str) -> None:
     if text not in _NOTED:
         _NOTED.add(text)
         print(text, file=sys.stderr)
+
+
+def codegen_for(enabled: bool, method: str) -> Codegen | None:
+    """A `Codegen` when the settings ask for one (`enabled`) and a C compiler exists;
+    else None, with a one-line note on stderr (once per process) when it is missing."""
+    if not enabled:
+        return None
+    if compiler() is None:
+        note_once(f"{method}: no C compiler found (set CC or install gcc): the problem's "
+                  "functions run in CasADi's virtual machine, slower")  # fmt: skip
+        return None
+    return Codegen()
 
 
 class CompileError(RuntimeError):

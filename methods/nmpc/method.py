@@ -13,15 +13,14 @@ from typing import Any
 
 import numpy as np
 
-import mmbench.methods.nmpc.codegen as codegen
 from mmbench.methods.base import Array, Command, Method, Observation
 from mmbench.methods.failures import FailureCounter
 from mmbench.methods.nmpc.buffered_call import BufferedCall
-from mmbench.methods.nmpc.codegen import Codegen, CompileError, note_once
+from mmbench.methods.nmpc.codegen import Codegen, CompileError, codegen_for, note_once
 from mmbench.methods.nmpc.ocp import build_ocp, shift_maps
+from mmbench.methods.nmpc.params import ParamWriter
 from mmbench.methods.nmpc.piqp_step import PiqpStep, qp_data_function
 from mmbench.methods.nmpc.plan import Plan
-from mmbench.methods.nmpc.reference import project_reference
 from mmbench.methods.nmpc.settings import NmpcSettings
 from mmbench.methods.nmpc.solver import STATUS_CODES, build_solver
 from mmbench.methods.task import ReferenceLike, Task
@@ -45,7 +44,7 @@ class Nmpc(Method):
         self.ocp = ocp = build_ocp(robot, task, st)
         self._timed_out = False
         try:
-            self._build_solvers(self._codegen())
+            self._build_solvers(codegen_for(st.codegen, "nmpc"))
         except CompileError as exc:  # the compiler failed on generated code: rare
             note_once(f"nmpc: {exc}; running CasADi's virtual machine instead")
             self._build_solvers(None)
@@ -53,13 +52,9 @@ class Nmpc(Method):
         shift = shift_maps(ocp, task.dt)
         self._jmap, self._xmap, self._gmap = shift.intervals, shift.x, shift.g
         self._p = self._nlp.arg["p"]
-        self._task = task
-        self._observe_obstacles(0.0)
-        self.n_obs = len(self._obstacles)
-        self._moving = task.moving_obstacles  # then the parameters follow them each step
-        self._i_ref = slice(self.nx, self.nx + 3 * self.N)
-        self._i_uprev = slice(self.nx + 3 * self.N, self.nx + 3 * self.N + self.nu)
-        self._t_nodes = ocp.tau[1:].copy()
+        self._params = ParamWriter(self._p, task, st, self.nx, self.nu, ocp.tau, ocp.ip_rate0,
+                                   ocp.ip_obs)  # fmt: skip
+        self.n_obs = len(self._params.obstacles)
         self._u_lo, self._u_hi = robot.limits.u_lower, robot.limits.u_upper
         self._u_last = np.zeros(self.nu)
         self._failures = FailureCounter(st.max_failures)
@@ -103,17 +98,6 @@ class Nmpc(Method):
         self._nlp = self._primary
         self._rollout = BufferedCall(rollout)
         self.codegen = cg
-
-    def _codegen(self) -> Codegen | None:
-        """A `Codegen` when the settings ask for one and a C compiler exists (else None,
-        with a one-line note on stderr, once per process)."""
-        if not self.settings.codegen:
-            return None
-        if codegen.compiler() is None:
-            note_once("nmpc: no C compiler found (set CC or install gcc): the problem's "
-                      "functions run in CasADi's virtual machine, slower")  # fmt: skip
-            return None
-        return Codegen()
 
     # --- warm starts -----------------------------------------------------------------
     def _assemble(self, s0: Array, U: Array, slack: Array | None = None) -> Array:
@@ -169,24 +153,7 @@ class Nmpc(Method):
 
     # --- one step --------------------------------------------------------------------
     def _set_params(self, s0: Array, ref: ReferenceLike, t: float, first: bool) -> None:
-        p = self._p
-        p[: self.nx] = s0
-        if self._moving:
-            self._observe_obstacles(t)
-        R = ref.position(t + self._t_nodes)
-        if self._obstacles and self.settings.project_reference:
-            R = project_reference(R, self._obstacles, self.settings.tie_break)
-        # vec of the 3 x N matrix of reference points = row-major ravel of (N, 3)
-        p[self._i_ref] = R.ravel()
-        p[self._i_uprev] = self._u_last
-        p[self.ocp.ip_rate0] = 0.0 if first else 1.0
-
-    def _observe_obstacles(self, t: float) -> None:
-        """The obstacles now, at t [s], as the OCP's parameters: every node of the
-        horizon sees them where they are now (no prediction of their motion)."""
-        self._obstacles = [(o.center, o.detection_radius) for o in self._task.obstacles_at(t)]
-        for idx, (c, r_d) in zip(self.ocp.ip_obs, self._obstacles, strict=True):
-            self._p[idx] = [*c, r_d]
+        self._params.write(s0, ref, t, self._u_last, first)
 
     def _solve(self, x0: Array, lam_x0: Array, lam_g0: Array) -> dict[str, Any]:
         arg = self._nlp.arg
@@ -199,7 +166,9 @@ class Nmpc(Method):
     def _g_node0(self) -> Array:
         """Obstacle constraints (|p - c|^2 - R_d^2) / 2 R_d [m] at the measured state."""
         p = self.robot.ee_position(self._p[: self.nx])
-        return np.array([(np.dot(p - c, p - c) - r**2) / (2.0 * r) for c, r in self._obstacles])
+        return np.array(
+            [(np.dot(p - c, p - c) - r**2) / (2.0 * r) for c, r in self._params.obstacles]
+        )
 
     def _accepted(self, stats: dict[str, Any]) -> bool:
         """Keep the returned plan: converged, or a feasible real-time step that solved its QP."""

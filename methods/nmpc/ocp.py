@@ -21,11 +21,14 @@ from mmbench.methods.errors import OutOfDomain
 from mmbench.methods.nmpc.casadi_kinematics import UnsupportedJoint, ee_position
 from mmbench.methods.nmpc.dynamics import transition_for
 from mmbench.methods.nmpc.qp_check import build_qp_kkt
-from mmbench.methods.nmpc.settings import NmpcSettings
+from mmbench.methods.nmpc.settings import NmpcSettings, OcpSettings
 from mmbench.methods.task import Task
 from mmbench.robots.model import Robot
 
-__all__ = ["Ocp", "ShiftMaps", "build_ocp", "shift_maps"]
+__all__ = [
+    "Ocp", "ShiftMaps", "build_ocp", "limit_penetration", "model_functions", "obstacle_row",
+    "parameters", "residuals", "shift_maps", "time_grid",
+]  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -120,7 +123,7 @@ class _Constraints:
     ig_obs: np.ndarray
 
 
-def _time_grid(dt: float, st: NmpcSettings) -> tuple[Array, Array]:
+def time_grid(dt: float, st: OcpSettings) -> tuple[Array, Array]:
     """Interval lengths h [s] (the first is the control period dt, the others mpc_dt)
     and node offsets tau [s]."""
     h = np.full(st.horizon, st.mpc_dt)
@@ -129,7 +132,7 @@ def _time_grid(dt: float, st: NmpcSettings) -> tuple[Array, Array]:
     return h, tau
 
 
-def _model(robot: Robot) -> _Model:
+def model_functions(robot: Robot) -> _Model:
     """p(s) from the robot's Pinocchio model, and the plant's transition."""
     s_sym = ca.SX.sym("s", robot.n_state)
     try:
@@ -143,7 +146,7 @@ def _model(robot: Robot) -> _Model:
     return _Model(ee=ee_fun, F=F)
 
 
-def _parameters(nx: int, nu: int, N: int, no: int) -> _Params:
+def parameters(nx: int, nu: int, N: int, no: int) -> _Params:
     s0 = ca.SX.sym("s0", nx)
     P_ref = ca.SX.sym("p_ref", 3, N)
     u_prev = ca.SX.sym("u_prev", nu)
@@ -170,36 +173,51 @@ def _decision(N: int, nx: int, nu: int, no: int) -> _Decision:
     return _Decision(U=U, S=S, SL=SL, x=x, iu=iu, is_=is_, isl=isl)
 
 
-def _residuals(
-    robot: Robot, st: NmpcSettings, h: Array, par: _Params, dec: _Decision, ee: list[ca.SX]
+def residuals(
+    robot: Robot,
+    st: OcpSettings,
+    h: Array,
+    par: _Params,
+    U: list[ca.SX],
+    S: list[ca.SX],
+    ee: list[ca.SX],
+    slacks: ca.SX | None,
 ) -> ca.SX:
     """The least-squares residual r of the cost (f = r^T r / 2 + the slack's linear
-    term); ee: end-effector positions of nodes 1..N."""
+    term): inputs U of intervals 0..N-1, states S and end-effector positions ee of nodes
+    1..N, the slacks (None: no obstacle)."""
     N = st.horizon
     u_scale = 1.0 / np.maximum(np.abs(robot.limits.u_upper), 1e-9)
     res: list[ca.SX] = []
     prev_u = par.u_prev
     for k in range(N):
         wk = h[k] / st.mpc_dt  # cost as a quadrature over the interval
-        res.append(np.sqrt(st.w_effort * wk) * (dec.U[k] * u_scale))
+        res.append(np.sqrt(st.w_effort * wk) * (U[k] * u_scale))
         on = par.rate0 if k == 0 else 1.0  # rate0 is 0 or 1
-        res.append(on * np.sqrt(st.w_rate) * ((dec.U[k] - prev_u) * u_scale))
+        res.append(on * np.sqrt(st.w_rate) * ((U[k] - prev_u) * u_scale))
         # every node at full weight, node 1 included: its error is what the plant realises
         w_p = st.w_terminal if k == N - 1 else st.w_track
         res.append(np.sqrt(w_p) * (ee[k] - par.P_ref[:, k]))
-        q = dec.S[k][3:]
+        q = S[k][3:]
         res.append(np.sqrt(st.w_posture * wk) * (q - robot.home))
         if st.w_limits > 0.0:
-            res.append(np.sqrt(st.w_limits * wk) * _limit_penetration(robot, st, q))
-        prev_u = dec.U[k]
-    if dec.isl.shape[1]:  # obstacles
+            res.append(np.sqrt(st.w_limits * wk) * limit_penetration(robot, st, q))
+        prev_u = U[k]
+    if slacks is not None:  # obstacles
         # the quadratic term keeps the Gauss-Newton Hessian definite in the slacks (same
         # weight: a well-scaled QP); the linear term is the exact penalty
-        res.append(np.sqrt(st.w_slack) * ca.vertcat(*dec.SL))
+        res.append(np.sqrt(st.w_slack) * slacks)
     return ca.vertcat(*res)
 
 
-def _limit_penetration(robot: Robot, st: NmpcSettings, q: ca.SX) -> ca.SX:
+def obstacle_row(ee: ca.SX, c: ca.SX, r_d: ca.SX) -> ca.SX:
+    """(|ee - c|^2 - R_d^2) / (2 R_d) [m], >= 0 outside the detection sphere: metres near
+    the surface, so the slack's scale matches the other terms (better-conditioned QPs)."""
+    d = ee - c
+    return (ca.dot(d, d) - r_d**2) / (2.0 * r_d)
+
+
+def limit_penetration(robot: Robot, st: OcpSettings, q: ca.SX) -> ca.SX:
     """How far each arm joint is inside the band of `limit_margin` of its range next to
     either limit, in units of that band (0 outside it): the joint-limit repulsion of the
     IK methods' secondary objective (`null_space_terms.PostureLimitPull`) as a cost."""
@@ -231,11 +249,7 @@ def _constraints(
         lbg += [0.0] * nx
         ubg += [0.0] * nx
         for o in range(par.obs.shape[1]):
-            c, r_d = par.obs[:3, o], par.obs[3, o]
-            d = ee[k] - c
-            # (|d|^2 - R^2) / 2R: metres near the surface, so the slack's scale matches
-            # the other terms (better-conditioned QPs)
-            g.append((ca.dot(d, d) - r_d**2) / (2.0 * r_d) + dec.SL[k][o])
+            g.append(obstacle_row(ee[k], par.obs[:3, o], par.obs[3, o]) + dec.SL[k][o])
             lbg.append(0.0)
             ubg.append(np.inf)
         prev_s = dec.S[k]
@@ -288,13 +302,13 @@ def build_ocp(robot: Robot, task: Task, st: NmpcSettings) -> Ocp:
     """Transcribe the OCP for `robot` on `task` (obstacles, dt) with settings `st`."""
     N, nx, nu = st.horizon, robot.n_state, robot.nu
     no = len(task.obstacles_at(0.0))
-    h, tau = _time_grid(task.dt, st)
-    model = _model(robot)
-    par = _parameters(nx, nu, N, no)
+    h, tau = time_grid(task.dt, st)
+    model = model_functions(robot)
+    par = parameters(nx, nu, N, no)
     dec = _decision(N, nx, nu, no)
     ee = [model.ee(s) for s in dec.S]
-    r = _residuals(robot, st, h, par, dec, ee)
     slack_all = ca.vertcat(*dec.SL) if no else ca.SX(0, 1)
+    r = residuals(robot, st, h, par, dec.U, dec.S, ee, slack_all if no else None)
     f = 0.5 * ca.dot(r, r) + st.w_slack * ca.sum1(slack_all)
     con = _constraints(model, h, par, dec, ee)
     gn = _gn_hessian(r, dec.x, par.p, con.g.numel(), st.hess_reg)

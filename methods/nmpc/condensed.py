@@ -1,0 +1,183 @@
+"""`build_condensed`: the OCP by single shooting with move blocking, its Gauss-Newton QP
+condensed to a few dozen dense variables (the real-time iteration of `nmpc_rti`).
+
+The same horizon, time grid, model, cost and constraints as `ocp.build_ocp`, with two
+changes that shrink the QP from ~250 sparse variables to ~30 dense ones:
+
+- **single shooting**: the states are the rollout of the inputs from the measured state
+  (s_{k+1} = F(s_k, u_k, h_k)), not decision variables, so the dynamics hold exactly and
+  need no rows;
+- **move blocking**: the N inputs take `blocks` values, u_k = v_{b(k)}.  The first
+  interval (the one the plant applies) is a block of its own; the others are grouped in
+  blocks that grow along the horizon (`block_lengths`).
+
+Decision vector z = [vec(V) (nu x blocks, column-major), slacks (one per obstacle)].  The
+QP of a real-time iteration at z, in the step dz:
+
+    min 1/2 dz^T H dz + f^T dz,  H = J_r^T J_r + hess_reg I,  f = J_r^T r + w_slack e_slack
+    s.t.  z_lo - z <= dz <= z_hi - z                 (input bounds, slacks >= 0)
+          g_lo - g(z) <= J_g dz <= g_hi - g(z)       (joint limits, obstacle rows)
+
+The joints integrate their rates exactly, so within a block each joint moves
+monotonically: its limits are rows at the block ends only.  Every obstacle row
+(|p(s_k) - c|^2 - R_d^2) / (2 R_d) + slack_o >= 0 holds at every node k = 1..N; a
+slack is shared by the nodes of its obstacle (an exact L-infinity penalty: zero whenever
+the hard rows can be met).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from mmbench.methods.base import Array
+from mmbench.methods.nmpc.ocp import model_functions, obstacle_row, parameters, residuals, time_grid
+from mmbench.methods.nmpc.settings import RtiSettings
+from mmbench.methods.task import Task
+from mmbench.robots.model import Robot
+
+__all__ = ["INF", "Condensed", "block_lengths", "build_condensed", "block_shift"]
+
+INF = 1e30  # DAQP's infinity
+
+
+@dataclass(frozen=True)
+class Condensed:
+    """The condensed real-time QP and the layout of its vectors.
+
+    Attributes:
+        qp: Function (z, p) -> (H (n x n), f, At (n x m: A^T, so that its column-major
+            buffer is A row-major), lb, ub (n + m: simple bounds, then rows, relative to
+            z), S (n_state x N: the states of nodes 1..N), g_obs (N x n_obs)).
+        n, m: Variables and rows of the QP.
+        nb: Blocks.  block: The block of each interval, shape (N,).
+        iv: Indices of v_b in z, shape (nb, nu).  isl: of the slacks, shape (n_obs,).
+        tau, h: Node time offsets and interval lengths [s], as in `Ocp`.
+        np_, ip_rate0, ip_obs: The parameter vector's layout, as in `Ocp`.
+        z_lo, z_hi: Bounds of z.
+    """
+
+    qp: ca.Function
+    n: int
+    m: int
+    nb: int
+    block: np.ndarray
+    iv: np.ndarray
+    isl: np.ndarray
+    tau: Array
+    h: Array
+    np_: int
+    ip_rate0: int
+    ip_obs: np.ndarray
+    z_lo: Array
+    z_hi: Array
+
+
+def block_lengths(N: int, nb: int) -> np.ndarray:
+    """Intervals per block: the first interval alone, the other N - 1 in nb - 1 blocks
+    whose lengths grow in proportion to 1, 2, ..., nb - 1 (largest remainders rounded
+    up, each >= 1, nondecreasing)."""
+    nb = min(nb, N)
+    if nb == 1:
+        return np.array([N])
+    rest = N - 1
+    ideal = np.arange(1, nb) / (nb * (nb - 1) / 2) * rest
+    lengths = np.maximum(np.floor(ideal).astype(int), 1)
+    for i in np.argsort(np.floor(ideal) - ideal)[: max(rest - lengths.sum(), 0)]:
+        lengths[i] += 1  # the largest remainders, up
+    while lengths.sum() > rest:  # the minimum of 1 took too many: off the longest
+        lengths[np.argmax(lengths)] -= 1
+    return np.concatenate([[1], np.sort(lengths)])
+
+
+def block_shift(tau: Array, block: np.ndarray, dt: float) -> np.ndarray:
+    """Old block behind each new one after a shift by one period dt: the block in
+    effect at the new block's midpoint on the old time axis (the last past the horizon)."""
+    nb = int(block.max()) + 1
+    N = len(block)
+    first = np.searchsorted(block, np.arange(nb), side="left")
+    last = np.searchsorted(block, np.arange(nb), side="right")
+    mid = dt + 0.5 * (tau[first] + tau[last])
+    j = np.clip(np.searchsorted(tau, mid, side="right") - 1, 0, N - 1)
+    return block[j]
+
+
+def build_condensed(robot: Robot, task: Task, st: RtiSettings) -> Condensed:
+    """The condensed QP of `robot` on `task` with settings `st` (see the module docstring)."""
+    N, nx, nu = st.horizon, robot.n_state, robot.nu
+    no = len(task.obstacles_at(0.0))
+    h, tau = time_grid(task.dt, st)
+    model = model_functions(robot)
+    par = parameters(nx, nu, N, no)
+    lengths = block_lengths(N, st.blocks)
+    nb = len(lengths)
+    block = np.repeat(np.arange(nb), lengths)
+    V = ca.SX.sym("v", nu, nb)
+    SL = ca.SX.sym("sl", no)
+    z = ca.vertcat(ca.vec(V), SL)
+    n = z.numel()
+    lim = robot.limits
+    finite = np.flatnonzero(np.isfinite(lim.q_upper - lim.q_lower))
+    U = [V[:, int(block[k])] for k in range(N)]
+    S: list[ca.SX] = []
+    s_k = par.s0
+    for k in range(N):  # single shooting: the states are the rollout
+        s_k = model.F(s_k, U[k], h[k])
+        S.append(s_k)
+    ee = [model.ee(s) for s in S]
+    r = residuals(robot, st, h, par, U, S, ee, SL if no else None)
+    g: list[ca.SX] = []
+    g_lo: list[Array] = []
+    g_hi: list[Array] = []
+    g_obs: list[ca.SX] = []
+    for k in range(N):
+        if k == N - 1 or block[k + 1] != block[k]:  # a block's end: its joint rows
+            g.append(S[k][3:][finite.tolist()])
+            g_lo.append(lim.q_lower[finite])
+            g_hi.append(lim.q_upper[finite])
+        for o in range(no):
+            row = obstacle_row(ee[k], par.obs[:3, o], par.obs[3, o])
+            g_obs.append(row)
+            g.append(row + SL[o])
+            g_lo.append(np.zeros(1))
+            g_hi.append(np.full(1, INF))
+    gg = ca.vertcat(*g)
+    m = gg.numel()
+    Jr = ca.jacobian(r, z)
+    H = ca.mtimes(Jr.T, Jr) + st.hess_reg * ca.SX.eye(n)
+    e_sl = np.concatenate([np.zeros(nu * nb), np.ones(no)])
+    f = ca.mtimes(Jr.T, r) + st.w_slack * e_sl
+    Jg = ca.jacobian(gg, z)
+    z_lo = np.concatenate([np.tile(lim.u_lower, nb), np.zeros(no)])
+    z_hi = np.concatenate([np.tile(lim.u_upper, nb), np.full(no, INF)])
+    glo = np.concatenate(g_lo) if g_lo else np.zeros(0)
+    ghi = np.concatenate(g_hi) if g_hi else np.zeros(0)
+    lb = ca.vertcat(z_lo - z, glo - gg)
+    ub = ca.vertcat(ca.fmin(z_hi - z, INF), ca.fmin(ghi - gg, INF))
+    qp = ca.Function(
+        "nmpc_rti_qp",
+        [z, par.p],
+        [ca.densify(H), ca.densify(f), ca.densify(Jg.T), ca.densify(lb), ca.densify(ub),
+         ca.horzcat(*S), ca.densify(ca.vertcat(*g_obs)) if no else ca.DM(0, 1)],
+        ["z", "p"],
+        ["H", "f", "At", "lb", "ub", "S", "g_obs"],
+    )  # fmt: skip
+    iv = np.arange(nu * nb).reshape(nb, nu)
+    return Condensed(
+        qp=qp,
+        n=n,
+        m=m,
+        nb=nb,
+        block=block,
+        iv=iv,
+        isl=nu * nb + np.arange(no),
+        tau=tau,
+        h=h,
+        np_=par.p.numel(),
+        ip_rate0=nx + 3 * N + nu,
+        ip_obs=(nx + 3 * N + nu + 1 + np.arange(4 * no)).reshape(no, 4),
+        z_lo=z_lo,
+        z_hi=z_hi,
+    )

@@ -1,0 +1,136 @@
+"""`NmpcRti`: the real-time iteration on the condensed, move-blocked QP (`nmpc_rti`).
+
+One Gauss-Newton SQP iteration per control step, like `nmpc`, on the problem of
+`nmpc.condensed`: one compiled call builds the dense QP at the warm start (the previous
+plan shifted by one period), DAQP solves it hot-started from the last working set, and
+the full step is taken.  Single shooting keeps every plan dynamically consistent, and
+DAQP's exit flag says whether the QP was solved, so no QP-solution test is needed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mmbench.methods.base import Array, Command, Method, Observation
+from mmbench.methods.failures import FailureCounter
+from mmbench.methods.nmpc.buffered_call import BufferedCall
+from mmbench.methods.nmpc.codegen import CompileError, codegen_for, note_once
+from mmbench.methods.nmpc.condensed import block_shift, build_condensed
+from mmbench.methods.nmpc.params import ParamWriter
+from mmbench.methods.nmpc.plan import Plan
+from mmbench.methods.nmpc.settings import RtiSettings
+from mmbench.methods.task import ReferenceLike, Task
+from mmbench.robots.model import Robot
+
+__all__ = ["NmpcRti"]
+
+PRIME_ITERATIONS = 30  # real-time iterations at t = 0 before step 0 (setup time)
+PRIME_TOL = 1e-9  # priming stops once a step moves z by less than this (inf-norm)
+
+
+class NmpcRti(Method):
+    """Nonlinear MPC, real-time iteration on the condensed QP, DAQP hot-started."""
+
+    Settings = RtiSettings
+
+    def reset(self, robot: Robot, task: Task, state: Array) -> None:
+        import daqp
+
+        st = self.settings
+        self.robot, self.dt, self.ref = robot, task.dt, task.reference
+        self.cq = cq = build_condensed(robot, task, st)
+        self.nx, self.nu, self.N = robot.n_state, robot.nu, st.horizon
+        fun = cq.qp
+        self.codegen = codegen_for(st.codegen, "nmpc_rti")
+        if self.codegen is not None:
+            try:
+                (fun,) = self.codegen.compile_functions("nmpc_rti", [fun])
+            except CompileError as exc:
+                note_once(f"nmpc_rti: {exc}; running CasADi's virtual machine instead")
+                self.codegen = None
+        self._qp = BufferedCall(fun)
+        self._p = self._qp.arg["p"]
+        self._z = self._qp.arg["z"]
+        res = self._qp.res
+        n, m = cq.n, cq.m
+        self._H = res["H"].reshape(n, n)  # symmetric: either order
+        self._A = res["At"].reshape(m, n)  # A^T column-major = A row-major
+        self._lb, self._ub = res["lb"], res["ub"]
+        self._f = res["f"]
+        self._model = daqp.Model()
+        self._model.setup(np.eye(n), np.zeros(n), np.zeros((m, n)), np.full(n + m, 1e30),
+                          np.full(n + m, -1e30), np.zeros(n + m, dtype=np.int32))  # fmt: skip
+        self._model.settings = {"iter_limit": st.qp_max_iter, "time_limit": st.step_limit * task.dt}
+        self._shift = block_shift(cq.tau, cq.block, task.dt)
+        self._params = ParamWriter(self._p, task, st, self.nx, self.nu, cq.tau, cq.ip_rate0,
+                                   cq.ip_obs)  # fmt: skip
+        self.n_obs = len(self._params.obstacles)
+        self._u_lo, self._u_hi = robot.limits.u_lower, robot.limits.u_upper
+        self._u_last = np.zeros(self.nu)
+        self._failures = FailureCounter(st.max_failures)
+        self._t = 0.0
+        self._s0 = state.copy()
+        self._z[:] = 0.0
+        self._iters = 0.0
+        if st.warm_start:
+            self._prime(state, task.reference)
+
+    def _prime(self, s0: Array, ref: ReferenceLike) -> None:
+        """Converge the plan at t = 0 (setup time, not step time) so step 0 is warm."""
+        self._params.write(s0, ref, 0.0, self._u_last, first=True)
+        for _ in range(PRIME_ITERATIONS):
+            dz = self._iterate()
+            if dz is None or float(np.max(np.abs(dz))) < PRIME_TOL:
+                return
+
+    def _iterate(self) -> Array | None:
+        """One real-time iteration at z: build the QP, solve, take the step (None: the QP
+        was not solved, z unchanged)."""
+        self._qp()
+        self._model.update(H=self._H, f=self._f, A=self._A, bupper=self._ub, blower=self._lb)
+        dz, _, exitflag, info = self._model.solve()
+        self._iters = float(info["iterations"])
+        self._exitflag = float(exitflag)
+        if exitflag <= 0 or not np.all(np.isfinite(dz)):
+            return None
+        self._z += dz
+        return dz
+
+    def step(self, obs: Observation) -> Command:
+        st, cq = self.settings, self.cq
+        s = obs.state
+        first = obs.k == 0
+        z = self._z
+        if not st.warm_start:
+            z[:] = 0.0
+        elif not first:
+            V = z[cq.iv][self._shift]
+            z[: cq.iv.size] = V.ravel()
+        z_before = z.copy()
+        self._params.write(s, self.ref, obs.t, self._u_last, first)
+        ok = self._iterate() is not None
+        if ok:
+            np.clip(z, cq.z_lo, cq.z_hi, out=z)
+            self._failures.succeeded()
+        else:
+            z[:] = z_before
+            self._failures.failed(f"DAQP exit flag {self._exitflag:.0f}")
+        self._s0, self._t = s.copy(), obs.t
+        u = np.clip(z[cq.iv[0]], self._u_lo, self._u_hi)
+        self._u_last = u
+        info = {"iterations": self._iters, "success": float(ok), "fallback": float(not ok),
+                "exitflag": self._exitflag}  # fmt: skip
+        if self.n_obs:
+            info["slack_max"] = float(np.max(z[cq.isl]))
+        return Command(u, info)
+
+    @property
+    def last_plan(self) -> Plan:
+        """The plan behind the last command, on the node grid."""
+        cq = self.cq
+        self._qp()
+        S = np.vstack([self._s0, self._qp.res["S"].reshape(self.N, self.nx)])
+        U = self._z[cq.iv][cq.block]
+        ee = np.array([self.robot.ee_position(s) for s in S])
+        slack = np.tile(self._z[cq.isl], (self.N, 1))
+        return Plan(t=self._t + cq.tau, states=S, inputs=U, ee=ee, slack=slack)
