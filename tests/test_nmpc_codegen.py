@@ -37,7 +37,7 @@ def _reset(name: str, sc, **settings):
     return method
 
 
-@pytest.mark.parametrize("variant", ["nmpc", "nmpc_ipopt"])
+@pytest.mark.parametrize("variant", ["nmpc", "nmpc_ipopt", "nmpc_rti"])
 def test_compiled_rows_equal_the_virtual_machine_rows(variant, cache):
     sc = _slice("obstacle", 1.5)
     compiled = run(variant, sc, overrides={"codegen": "true"})

@@ -56,6 +56,10 @@ Variants:
   an interior-point method, bounded at ~1.5 ms) under the same test.
 - `solver = "ipopt"` (`nmpc_ipopt`): the same problem solved by IPOPT (exact Hessian) to
   convergence (tol), warm-started the same way, the accurate reference.
+- `nmpc_rti` (`rti.NmpcRti`, `RtiSettings`): the same cost and constraints by single
+  shooting with move blocking (`condensed`): a dense QP of a few dozen variables, built
+  by one compiled function and solved by DAQP hot-started, one to `max_iter` real-time
+  iterations per step with a trust region on the far blocks.
 
 Numerics per step are buffer calls only: the solvers are built in `reset`, inputs and
 outputs are numpy arrays bound once to CasADi's function buffers (a DM conversion costs
@@ -68,10 +72,12 @@ and qp_rejects (sqp: the step needed its second solver; PIQP solved it; solves
 `_qp_solved` rejected, 0-2), slack_max.
 
 Modules, one concept each:
-- `settings`: `NmpcSettings` and its validation.
+- `settings`: `OcpSettings` (the problem), `NmpcSettings`, `RtiSettings`, their validation.
 - `dynamics`: the transition F (`transition`).
 - `ocp`: `build_ocp` (the transcription above: variables, parameters, cost residual,
   constraints, bounds, Gauss-Newton Hessian, rollout) and `shift_maps` (warm starts).
+- `condensed`: `build_condensed`, the single-shooting, move-blocked QP of `nmpc_rti`.
+- `params`: `ParamWriter`, one step's values in the parameter vector of either.
 - `qp_check`: the QP-solution test behind `_qp_solved`.
 - `piqp_step`: the real-time step solved by PIQP, the bounded retry.
 - `solver`: the NLP solvers and their options (`QP_OPTIONS`), `STATUS_CODES`.
@@ -80,6 +86,7 @@ Modules, one concept each:
 - `casadi_kinematics`: p(s) in CasADi from the Pinocchio model.
 - `plan`: `Plan`, one step's solution.
 - `method`: `Nmpc`, the Method (reset, warm starts, step).
+- `rti`: `NmpcRti`, the Method of `nmpc_rti`.
 """
 
 from mmbench.methods.nmpc.dynamics import transition
@@ -87,15 +94,17 @@ from mmbench.methods.nmpc.method import Nmpc
 from mmbench.methods.nmpc.ocp import Ocp, build_ocp
 from mmbench.methods.nmpc.plan import Plan
 from mmbench.methods.nmpc.reference import project_reference
-from mmbench.methods.nmpc.settings import SOLVERS, NmpcSettings
+from mmbench.methods.nmpc.settings import SOLVERS, NmpcSettings, OcpSettings, RtiSettings
 from mmbench.methods.nmpc.solver import QP_OPTIONS, STATUS_CODES
 
 __all__ = [
     "Nmpc",
     "NmpcSettings",
+    "OcpSettings",
     "Ocp",
     "Plan",
     "QP_OPTIONS",
+    "RtiSettings",
     "SOLVERS",
     "STATUS_CODES",
     "build_ocp",

@@ -33,7 +33,15 @@ import casadi as ca
 import numpy as np
 
 from mmbench.methods.base import Array
-from mmbench.methods.nmpc.ocp import model_functions, obstacle_row, parameters, residuals, time_grid
+from mmbench.methods.nmpc.ocp import (
+    Params,
+    model_functions,
+    obstacle_row,
+    param_indices,
+    parameters,
+    residuals,
+    time_grid,
+)
 from mmbench.methods.nmpc.settings import RtiSettings
 from mmbench.methods.task import Task
 from mmbench.robots.model import Robot
@@ -50,7 +58,9 @@ class Condensed:
     Attributes:
         qp: Function (z, p) -> (H (n x n), f, At (n x m: A^T, so that its column-major
             buffer is A row-major), lb, ub (n + m: simple bounds, then rows, relative to
-            z), S (n_state x N: the states of nodes 1..N), g_obs (N x n_obs)).
+            z).
+        plan: Function (z, p) -> (S (n_state x N: the states of nodes 1..N), viol: the
+            largest violation of a row [m, rad]).
         n, m: Variables and rows of the QP.
         nb: Blocks.  block: The block of each interval, shape (N,).
         iv: Indices of v_b in z, shape (nb, nu).  isl: of the slacks, shape (n_obs,).
@@ -60,6 +70,7 @@ class Condensed:
     """
 
     qp: ca.Function
+    plan: ca.Function
     n: int
     m: int
     nb: int
@@ -104,6 +115,43 @@ def block_shift(tau: Array, block: np.ndarray, dt: float) -> np.ndarray:
     return block[j]
 
 
+def _rows(
+    robot: Robot, par: Params, block: np.ndarray, S: list[ca.SX], ee: list[ca.SX], SL: ca.SX
+) -> tuple[ca.SX, Array, Array]:
+    """g with its bounds: the joint limits at each block's end, then each obstacle's row at
+    every node (with the obstacle's slack)."""
+    lim = robot.limits
+    finite = np.flatnonzero(np.isfinite(lim.q_upper - lim.q_lower))
+    N, no = len(block), SL.numel()
+    g: list[ca.SX] = []
+    g_lo: list[Array] = []
+    g_hi: list[Array] = []
+    for k in range(N):
+        if k == N - 1 or block[k + 1] != block[k]:  # a block's end: its joint rows
+            g.append(S[k][3:][finite.tolist()])
+            g_lo.append(lim.q_lower[finite])
+            g_hi.append(lim.q_upper[finite])
+        for o in range(no):
+            g.append(obstacle_row(ee[k], par.obs[:3, o], par.obs[3, o]) + SL[o])
+            g_lo.append(np.zeros(1))
+            g_hi.append(np.full(1, INF))
+    return ca.vertcat(*g), np.concatenate(g_lo), np.concatenate(g_hi)
+
+
+def _step_bounds(
+    st: RtiSettings, robot: Robot, z: ca.SX, z_lo: Array, z_hi: Array, nb: int
+) -> tuple[ca.SX, ca.SX]:
+    """Bounds of the step dz: z's own bounds, and the trust region on the later blocks."""
+    lim, nu = robot.limits, robot.nu
+    step_lo, step_hi = z_lo - z, ca.fmin(z_hi - z, INF)
+    if st.trust_region > 0 and nb > 1:  # the later blocks' step: within the trust region
+        reach = st.trust_region * np.tile(lim.u_upper - lim.u_lower, nb - 1)
+        far = slice(nu, nu * nb)
+        step_lo[far] = ca.fmax(step_lo[far], -reach)
+        step_hi[far] = ca.fmin(step_hi[far], reach)
+    return step_lo, step_hi
+
+
 def build_condensed(robot: Robot, task: Task, st: RtiSettings) -> Condensed:
     """The condensed QP of `robot` on `task` with settings `st` (see the module docstring)."""
     N, nx, nu = st.horizon, robot.n_state, robot.nu
@@ -119,7 +167,6 @@ def build_condensed(robot: Robot, task: Task, st: RtiSettings) -> Condensed:
     z = ca.vertcat(ca.vec(V), SL)
     n = z.numel()
     lim = robot.limits
-    finite = np.flatnonzero(np.isfinite(lim.q_upper - lim.q_lower))
     U = [V[:, int(block[k])] for k in range(N)]
     S: list[ca.SX] = []
     s_k = par.s0
@@ -128,22 +175,7 @@ def build_condensed(robot: Robot, task: Task, st: RtiSettings) -> Condensed:
         S.append(s_k)
     ee = [model.ee(s) for s in S]
     r = residuals(robot, st, h, par, U, S, ee, SL if no else None)
-    g: list[ca.SX] = []
-    g_lo: list[Array] = []
-    g_hi: list[Array] = []
-    g_obs: list[ca.SX] = []
-    for k in range(N):
-        if k == N - 1 or block[k + 1] != block[k]:  # a block's end: its joint rows
-            g.append(S[k][3:][finite.tolist()])
-            g_lo.append(lim.q_lower[finite])
-            g_hi.append(lim.q_upper[finite])
-        for o in range(no):
-            row = obstacle_row(ee[k], par.obs[:3, o], par.obs[3, o])
-            g_obs.append(row)
-            g.append(row + SL[o])
-            g_lo.append(np.zeros(1))
-            g_hi.append(np.full(1, INF))
-    gg = ca.vertcat(*g)
+    gg, glo, ghi = _rows(robot, par, block, S, ee, SL)
     m = gg.numel()
     Jr = ca.jacobian(r, z)
     H = ca.mtimes(Jr.T, Jr) + st.hess_reg * ca.SX.eye(n)
@@ -152,21 +184,24 @@ def build_condensed(robot: Robot, task: Task, st: RtiSettings) -> Condensed:
     Jg = ca.jacobian(gg, z)
     z_lo = np.concatenate([np.tile(lim.u_lower, nb), np.zeros(no)])
     z_hi = np.concatenate([np.tile(lim.u_upper, nb), np.full(no, INF)])
-    glo = np.concatenate(g_lo) if g_lo else np.zeros(0)
-    ghi = np.concatenate(g_hi) if g_hi else np.zeros(0)
-    lb = ca.vertcat(z_lo - z, glo - gg)
-    ub = ca.vertcat(ca.fmin(z_hi - z, INF), ca.fmin(ghi - gg, INF))
+    step_lo, step_hi = _step_bounds(st, robot, z, z_lo, z_hi, nb)
+    lb = ca.vertcat(step_lo, glo - gg)
+    ub = ca.vertcat(step_hi, ca.fmin(ghi - gg, INF))
     qp = ca.Function(
         "nmpc_rti_qp",
         [z, par.p],
-        [ca.densify(H), ca.densify(f), ca.densify(Jg.T), ca.densify(lb), ca.densify(ub),
-         ca.horzcat(*S), ca.densify(ca.vertcat(*g_obs)) if no else ca.DM(0, 1)],
+        [ca.densify(H), ca.densify(f), ca.densify(Jg.T), ca.densify(lb), ca.densify(ub)],
         ["z", "p"],
-        ["H", "f", "At", "lb", "ub", "S", "g_obs"],
+        ["H", "f", "At", "lb", "ub"],
     )  # fmt: skip
+    # the largest violation of a row (the bounds of z are kept by clipping)
+    viol = ca.mmax(ca.vertcat(0.0, glo - gg, gg - ghi))
+    plan = ca.Function("nmpc_rti_plan", [z, par.p], [ca.horzcat(*S), viol], ["z", "p"],
+                       ["S", "viol"])  # fmt: skip
     iv = np.arange(nu * nb).reshape(nb, nu)
     return Condensed(
         qp=qp,
+        plan=plan,
         n=n,
         m=m,
         nb=nb,
@@ -176,8 +211,8 @@ def build_condensed(robot: Robot, task: Task, st: RtiSettings) -> Condensed:
         tau=tau,
         h=h,
         np_=par.p.numel(),
-        ip_rate0=nx + 3 * N + nu,
-        ip_obs=(nx + 3 * N + nu + 1 + np.arange(4 * no)).reshape(no, 4),
+        ip_rate0=param_indices(nx, nu, N, no)[0],
+        ip_obs=param_indices(nx, nu, N, no)[1],
         z_lo=z_lo,
         z_hi=z_hi,
     )

@@ -27,7 +27,7 @@ from mmbench.robots.model import Robot
 
 __all__ = [
     "Ocp", "ShiftMaps", "build_ocp", "limit_penetration", "model_functions", "obstacle_row",
-    "parameters", "residuals", "shift_maps", "time_grid",
+    "Params", "param_indices", "parameters", "residuals", "shift_maps", "time_grid",
 ]  # fmt: skip
 
 
@@ -86,7 +86,7 @@ class _Model:
 
 
 @dataclass(frozen=True)
-class _Params:
+class Params:
     """Parameter symbols; p = [s0, vec(P_ref), u_prev, rate0, vec(obs)], obs (4, n_obs):
     each obstacle's centre and detection radius R_d."""
 
@@ -146,14 +146,21 @@ def model_functions(robot: Robot) -> _Model:
     return _Model(ee=ee_fun, F=F)
 
 
-def parameters(nx: int, nu: int, N: int, no: int) -> _Params:
+def parameters(nx: int, nu: int, N: int, no: int) -> Params:
     s0 = ca.SX.sym("s0", nx)
     P_ref = ca.SX.sym("p_ref", 3, N)
     u_prev = ca.SX.sym("u_prev", nu)
     rate0 = ca.SX.sym("rate0")  # 0 at the first step: no previous command to smooth against
     obs = ca.SX.sym("obs", 4, no)
     p = ca.vertcat(s0, ca.vec(P_ref), u_prev, rate0, ca.vec(obs))
-    return _Params(s0=s0, P_ref=P_ref, u_prev=u_prev, rate0=rate0, obs=obs, p=p)
+    return Params(s0=s0, P_ref=P_ref, u_prev=u_prev, rate0=rate0, obs=obs, p=p)
+
+
+def param_indices(nx: int, nu: int, N: int, no: int) -> tuple[int, np.ndarray]:
+    """Index of rate0 in the parameter vector, and of (c_x, c_y, c_z, R_d) of each
+    obstacle, shape (no, 4)."""
+    i_rate0 = nx + 3 * N + nu
+    return i_rate0, (i_rate0 + 1 + np.arange(4 * no)).reshape(no, 4)
 
 
 def _decision(N: int, nx: int, nu: int, no: int) -> _Decision:
@@ -177,7 +184,7 @@ def residuals(
     robot: Robot,
     st: OcpSettings,
     h: Array,
-    par: _Params,
+    par: Params,
     U: list[ca.SX],
     S: list[ca.SX],
     ee: list[ca.SX],
@@ -234,7 +241,7 @@ def limit_penetration(robot: Robot, st: OcpSettings, q: ca.SX) -> ca.SX:
 def _constraints(
     model: _Model,
     h: Array,
-    par: _Params,
+    par: Params,
     dec: _Decision,
     ee: list[ca.SX],
 ) -> _Constraints:
@@ -333,8 +340,8 @@ def build_ocp(robot: Robot, task: Task, st: NmpcSettings) -> Ocp:
         tau=tau,
         h=h,
         np_=par.p.numel(),
-        ip_rate0=nx + 3 * N + nu,
-        ip_obs=(nx + 3 * N + nu + 1 + np.arange(4 * no)).reshape(no, 4),
+        ip_rate0=param_indices(nx, nu, N, no)[0],
+        ip_obs=param_indices(nx, nu, N, no)[1],
         rollout=rollout,
         ee=ee_map,
         g_fun=ca.Function("nmpc_g", [dec.x, par.p], [con.g], ["x", "p"], ["g"]),

@@ -40,15 +40,16 @@ class NmpcRti(Method):
         self.robot, self.dt, self.ref = robot, task.dt, task.reference
         self.cq = cq = build_condensed(robot, task, st)
         self.nx, self.nu, self.N = robot.n_state, robot.nu, st.horizon
-        fun = cq.qp
+        funs = [cq.qp, cq.plan]
         self.codegen = codegen_for(st.codegen, "nmpc_rti")
         if self.codegen is not None:
             try:
-                (fun,) = self.codegen.compile_functions("nmpc_rti", [fun])
+                funs = self.codegen.compile_functions("nmpc_rti", funs)
             except CompileError as exc:
                 note_once(f"nmpc_rti: {exc}; running CasADi's virtual machine instead")
                 self.codegen = None
-        self._qp = BufferedCall(fun)
+        self._qp = BufferedCall(funs[0])
+        self._plan = BufferedCall(funs[1], share_args=self._qp)
         self._p = self._qp.arg["p"]
         self._z = self._qp.arg["z"]
         res = self._qp.res
@@ -72,6 +73,7 @@ class NmpcRti(Method):
         self._s0 = state.copy()
         self._z[:] = 0.0
         self._iters = 0.0
+        self._n_iter = 0
         if st.warm_start:
             self._prime(state, task.reference)
 
@@ -79,21 +81,51 @@ class NmpcRti(Method):
         """Converge the plan at t = 0 (setup time, not step time) so step 0 is warm."""
         self._params.write(s0, ref, 0.0, self._u_last, first=True)
         for _ in range(PRIME_ITERATIONS):
+            self._qp()
+            self._iters = 0.0
             dz = self._iterate()
             if dz is None or float(np.max(np.abs(dz))) < PRIME_TOL:
                 return
 
-    def _iterate(self) -> Array | None:
-        """One real-time iteration at z: build the QP, solve, take the step (None: the QP
-        was not solved, z unchanged)."""
+    def _iterations(self) -> bool:
+        """Real-time iterations: the first always; another while the plan violates a
+        row by more than feas_tol, kept only if it violates less (else the plan before
+        it stays), at most max_iter.  False: the first QP was not solved (z unchanged)."""
+        st = self.settings
+        self._n_iter, self._iters = 0, 0.0
         self._qp()
+        if self._iterate() is None:
+            return False
+        self._n_iter = 1
+        if st.max_iter == 1:
+            return True
+        self._plan()
+        viol = self._plan.res["viol"][0]
+        while viol > st.feas_tol and self._n_iter < st.max_iter:
+            before = self._z.copy()
+            self._qp()
+            if self._iterate() is None:
+                self._z[:] = before
+                break
+            self._plan()
+            if self._plan.res["viol"][0] >= viol:  # no better: the plan before it
+                self._z[:] = before
+                break
+            viol = self._plan.res["viol"][0]
+            self._n_iter += 1
+        return True
+
+    def _iterate(self) -> Array | None:
+        """One real-time iteration on the QP built at z: solve, take the step, clipped
+        into the bounds (None: the QP was not solved, z unchanged)."""
         self._model.update(H=self._H, f=self._f, A=self._A, bupper=self._ub, blower=self._lb)
         dz, _, exitflag, info = self._model.solve()
-        self._iters = float(info["iterations"])
+        self._iters += float(info["iterations"])
         self._exitflag = float(exitflag)
         if exitflag <= 0 or not np.all(np.isfinite(dz)):
             return None
         self._z += dz
+        np.clip(self._z, self.cq.z_lo, self.cq.z_hi, out=self._z)
         return dz
 
     def step(self, obs: Observation) -> Command:
@@ -108,9 +140,8 @@ class NmpcRti(Method):
             z[: cq.iv.size] = V.ravel()
         z_before = z.copy()
         self._params.write(s, self.ref, obs.t, self._u_last, first)
-        ok = self._iterate() is not None
+        ok = self._iterations()
         if ok:
-            np.clip(z, cq.z_lo, cq.z_hi, out=z)
             self._failures.succeeded()
         else:
             z[:] = z_before
@@ -118,8 +149,9 @@ class NmpcRti(Method):
         self._s0, self._t = s.copy(), obs.t
         u = np.clip(z[cq.iv[0]], self._u_lo, self._u_hi)
         self._u_last = u
-        info = {"iterations": self._iters, "success": float(ok), "fallback": float(not ok),
-                "exitflag": self._exitflag}  # fmt: skip
+        # iterations: real-time iterations kept; qp_iterations: DAQP's, over all of them
+        info = {"iterations": float(self._n_iter), "qp_iterations": self._iters,
+                "success": float(ok), "fallback": float(not ok), "exitflag": self._exitflag}  # fmt: skip
         if self.n_obs:
             info["slack_max"] = float(np.max(z[cq.isl]))
         return Command(u, info)
@@ -128,8 +160,8 @@ class NmpcRti(Method):
     def last_plan(self) -> Plan:
         """The plan behind the last command, on the node grid."""
         cq = self.cq
-        self._qp()
-        S = np.vstack([self._s0, self._qp.res["S"].reshape(self.N, self.nx)])
+        self._plan()
+        S = np.vstack([self._s0, self._plan.res["S"].reshape(self.N, self.nx)])
         U = self._z[cq.iv][cq.block]
         ee = np.array([self.robot.ee_position(s) for s in S])
         slack = np.tile(self._z[cq.isl], (self.N, 1))

@@ -149,8 +149,18 @@ class RtiSettings(OcpSettings):
         blocks: Distinct input values over the horizon (move blocking, `condensed`):
             the first interval alone, the rest in blocks growing along the horizon; 1 to
             `horizon` (= horizon: no blocking).
-        qp_max_iter: DAQP's active-set iteration limit for one step's QP (reaching it
-            is a failed solve: the step falls back).
+        qp_max_iter: DAQP's active-set iteration limit for one QP (reaching it is a
+            failed solve: the step falls back).
+        max_iter: Real-time iterations per step, at most 1000: the first always, another
+            while the plan's rollout violates a row (joint limit, obstacle) by more than
+            `feas_tol` (a Gauss-Newton step is a linearisation: after a large one the far
+            nodes can miss their rows).
+        feas_tol: That tolerance [m, rad].
+        trust_region: How far one iteration may move the inputs of the blocks after the
+            first, as a fraction of each input's range (0: no limit).  A Gauss-Newton
+            step is a linearisation; a large one on the far blocks leaves the rollout
+            of the far nodes inside an obstacle.  The first block, the command the plant
+            applies, is not limited.
 
     `step_limit` is DAQP's time limit; a QP past it is a failed solve, the step falls
     back (counted in fallback).
@@ -158,10 +168,21 @@ class RtiSettings(OcpSettings):
 
     blocks: int = 6
     qp_max_iter: int = 1000
+    max_iter: int = 3
+    feas_tol: float = 1.0e-4
+    trust_region: float = 0.05
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if not 1 <= self.blocks <= self.horizon:
             raise ValueError(f"blocks = {self.blocks} must be in [1, horizon = {self.horizon}]")
+        if not 1 <= self.max_iter <= MAX_ITERATIONS["max_iter"]:
+            raise ValueError(
+                f"max_iter = {self.max_iter} must be in [1, {MAX_ITERATIONS['max_iter']}]"
+            )
+        if not 0 <= self.trust_region <= 1:
+            raise ValueError(f"trust_region = {self.trust_region} must be in [0, 1]")
+        if self.feas_tol <= 0:
+            raise ValueError(f"feas_tol = {self.feas_tol} must be > 0")
         if not 1 <= self.qp_max_iter <= MAX_QP_ITER:
             raise ValueError(f"qp_max_iter = {self.qp_max_iter} must be in [1, {MAX_QP_ITER}]")

@@ -22,6 +22,7 @@ LM_LOOPS = (
     "tests/test_compiled_kinematics.py::test_lm_net_compiled_loop_gives_the_python_loops_rows"
 )
 NMPC = "tests/test_nmpc.py"
+RTI = "tests/test_nmpc_rti.py"
 PINK = "tests/test_pink_ik.py"
 MISMATCH = "tests/test_plant_mismatch.py"
 MOVING = "tests/test_moving_obstacles.py"
@@ -474,13 +475,38 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "nmpc_obstacle_radius_shrunk",
         "methods/nmpc/ocp.py",
-        "g.append((ca.dot(d, d) - r_d**2) / (2.0 * r_d) + dec.SL[k][o])",
-        "g.append((ca.dot(d, d) - (0.9 * r_d) ** 2) / (2.0 * r_d) + dec.SL[k][o])",
+        "return (ca.dot(d, d) - r_d**2) / (2.0 * r_d)",
+        "return (ca.dot(d, d) - (0.9 * r_d) ** 2) / (2.0 * r_d)",
         (
             f"{NMPC}::test_obstacle_constraint_holds_at_every_node_of_the_returned_plans[nmpc]",
+            f"{RTI}::test_obstacle_rows_hold_at_every_node_of_the_returned_plans",
             *baseline("nmpc", "obstacle"),
         ),
-        "nmpc's obstacle constraint keeps 0.9 R_d from the centre instead of R_d",
+        "the obstacle row of nmpc and nmpc_rti keeps 0.9 R_d from the centre instead of R_d",
+    ),
+    Mutation(
+        "rti_joint_rows_dropped",
+        "methods/nmpc/condensed.py",
+        "if k == N - 1 or block[k + 1] != block[k]:  # a block's end: its joint rows",
+        "if False:",
+        (f"{RTI}::test_joint_limits_hold_at_every_node_though_rows_are_at_block_ends_only",),
+        "nmpc_rti's plans have no joint-limit rows",
+    ),
+    Mutation(
+        "rti_shift_ignores_the_period",
+        "methods/nmpc/condensed.py",
+        "mid = dt + 0.5 * (tau[first] + tau[last])",
+        "mid = 0.5 * (tau[first] + tau[last])",
+        (f"{RTI}::test_unblocked_shift_is_the_multiple_shooting_shift",),
+        "nmpc_rti's warm start is the previous plan unshifted",
+    ),
+    Mutation(
+        "rti_no_trust_region",
+        "methods/nmpc/condensed.py",
+        "if st.trust_region > 0 and nb > 1:",
+        "if False:",
+        (f"{RTI}::test_obstacle_rows_hold_at_every_node_of_the_returned_plans",),
+        "nmpc_rti's far blocks move without a trust region (their rollout enters the obstacle)",
     ),
     Mutation(
         "nmpc_piqp_bound_multipliers_flipped",
@@ -616,10 +642,10 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "nmpc_obstacles_frozen_at_the_start",
-        "methods/nmpc/method.py",
-        "        if self._moving:\n            self._observe_obstacles(t)\n",
+        "methods/nmpc/params.py",
+        "        if self._moving:\n            self.observe_obstacles(t)\n",
         "",
         (f"{MOVING}::test_every_method_reads_a_moving_obstacle_now_and_never_ahead",),
-        "nmpc keeps the obstacles where they were at t = 0",
+        "nmpc and nmpc_rti keep the obstacles where they were at t = 0",
     ),
 )
