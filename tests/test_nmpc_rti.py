@@ -68,7 +68,9 @@ def test_unblocked_condensed_problem_has_the_multiple_shooting_optimum(scenario,
     sc = load_scenario(scenario)
     robot = load_robot(sc.robot)
     plans = []
-    for name, settings in (("nmpc_rti", {"blocks": 20}), ("nmpc_ipopt", {"tol": 1e-10})):
+    # the virtual machine: a compile of the unblocked TIAGo problem is not worth a test
+    for name, settings in (("nmpc_rti", {"blocks": 20, "codegen": False}),
+                           ("nmpc_ipopt", {"tol": 1e-10})):  # fmt: skip
         method = make_method(name, settings)
         method.reset(robot, sc.task(), initial_state(sc, robot))
         plans.append(method.last_plan)
@@ -85,7 +87,7 @@ def test_joint_limits_hold_at_every_node_though_rows_are_at_block_ends_only():
     sc = load_scenario("tiago_line")
     robot = load_robot(sc.robot)
     lo, hi = robot.limits.q_lower, robot.limits.q_upper
-    method = make_method("nmpc_rti", {"w_posture": 0.0, "w_limits": 0.0})
+    method = make_method("nmpc_rti", {"w_posture": 0.0, "w_limits": 0.0, "codegen": False})
     worst, closest = -np.inf, np.inf
     for _k, _cmd in _drive(method, sc, 600, start=300):
         q = method.last_plan.states[1:, 3:]
