@@ -1,14 +1,18 @@
-"""Shared test set-up: a method reset on a scenario, as the runner would do it."""
+"""Shared test set-up: a method reset on a scenario, as the runner would do it; a scenario cut
+short; a method stepped on the plant."""
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from mmbench.bench.plant import Plant
 from mmbench.bench.scenario import Scenario, initial_state, load_scenario
-from mmbench.methods.base import Method
+from mmbench.methods.base import Command, Method, Observation
 from mmbench.methods.registry import make_method
 from mmbench.robots.model import Robot, load_robot
 
@@ -37,3 +41,24 @@ def task_velocity(robot: Robot, s: np.ndarray, xd: np.ndarray):
     p = robot.ee_position(s)
     xd = np.asarray(xd, dtype=float)
     return lambda obs: (p, xd)
+
+
+def scenario_slice(name: str, duration: float) -> Scenario:
+    """Shipped scenario `name` cut to its first `duration` seconds."""
+    return dataclasses.replace(load_scenario(name), duration=duration)
+
+
+def drive(
+    method: Method, scenario: Scenario, steps: int, start: int = 0
+) -> Iterator[tuple[int, Command]]:
+    """Reset `method` on `scenario` and step it on the plant; yields (k, command) from
+    step `start` on."""
+    robot = load_robot(scenario.robot)
+    plant = Plant(robot.limits)
+    s = initial_state(scenario, robot)
+    method.reset(robot, scenario.task(), s.copy())
+    for k in range(steps):
+        cmd = method.step(Observation(k, k * scenario.dt, s.copy()))
+        if k >= start:
+            yield k, cmd
+        s = plant.step(s, cmd.u, scenario.dt).state

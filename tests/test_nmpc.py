@@ -11,34 +11,17 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from mmbench.bench.plant import Plant, unicycle_arc
+from mmbench.bench.plant import unicycle_arc
 from mmbench.bench.runner import run
 from mmbench.bench.scenario import Obstacle, initial_state, load_scenario
 from mmbench.methods import nmpc
-from mmbench.methods.base import Observation
 from mmbench.methods.errors import MethodConfigError
 from mmbench.methods.nmpc import Nmpc, project_reference, transition
 from mmbench.methods.registry import make_method, make_settings
 from mmbench.robots.model import load_robot
+from tests.helpers import drive, scenario_slice
 
 VARIANTS = ("nmpc", "nmpc_ipopt")
-
-
-def _slice(name: str, duration: float):
-    return dataclasses.replace(load_scenario(name), duration=duration)
-
-
-def _drive(method: Nmpc, scenario, steps: int, start: int = 0):
-    """Step `method` on the plant; yields (k, command) from step `start` on."""
-    robot = load_robot(scenario.robot)
-    plant = Plant(robot.limits)
-    s = initial_state(scenario, robot)
-    method.reset(robot, scenario.task(), s.copy())
-    for k in range(steps):
-        cmd = method.step(Observation(k, k * scenario.dt, s.copy()))
-        if k >= start:
-            yield k, cmd
-        s = plant.step(s, cmd.u, scenario.dt).state
 
 
 def test_transition_is_the_plant_exactly_and_smooth_through_omega_zero():
@@ -84,7 +67,7 @@ def test_the_real_time_variant_needs_an_iteration():
 def test_shift_map_on_the_default_grid():
     """dt = 0.01, h = 0.05: the new first period and second interval both lie in the old
     second interval; every later interval moves up by one; the last repeats."""
-    sc = _slice("line", 0.1)
+    sc = scenario_slice("line", 0.1)
     assert sc.dt == 0.01
     method = make_method("nmpc")
     assert method.settings.mpc_dt == 0.05
@@ -96,7 +79,7 @@ def test_shift_map_on_the_default_grid():
 
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_shifted_warm_start_takes_fewer_iterations_than_a_cold_start(variant):
-    sc = _slice("line", 0.3)
+    sc = scenario_slice("line", 0.3)
     # the SQP to convergence (not the real-time budget) so iteration counts can differ
     extra = {"max_iter": 30} if variant == "nmpc" else {}
     warm = run(variant, sc, overrides={**extra, "warm_start": True}).trace
@@ -117,7 +100,7 @@ def test_obstacle_constraint_holds_at_every_node_of_the_returned_plans(variant):
     method = make_method(variant)
     worst_node, worst_node1, active = np.inf, np.inf, 0
     # steps 420..520 pass the obstacle (the reference crosses its detection sphere)
-    for _k, cmd in _drive(method, sc, 520, start=420):
+    for _k, cmd in drive(method, sc, 520, start=420):
         plan = method.last_plan
         assert plan.ee.shape == (method.N + 1, 3) and plan.states.shape[0] == method.N + 1
         d = np.linalg.norm(plan.ee[1:] - c, axis=1) - r_d
@@ -139,7 +122,7 @@ def test_obstacle_constraint_holds_at_every_node_of_the_returned_plans(variant):
 
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_slack_is_used_only_when_the_start_is_inside_the_margin(variant):
-    base = _slice("line", 0.4)
+    base = scenario_slice("line", 0.4)
     robot = load_robot(base.robot)
     p0 = robot.ee_position(initial_state(base, robot))
     # an obstacle whose safety margin holds the start: 0.05 m from its surface
@@ -156,7 +139,7 @@ def test_slack_is_used_only_when_the_start_is_inside_the_margin(variant):
 
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_failed_solves_fall_back_to_the_shifted_plan_then_end_the_run(variant, monkeypatch):
-    sc = _slice("line", 0.5)
+    sc = scenario_slice("line", 0.5)
     fail_from = 10
     orig = Nmpc._accepted
 
@@ -172,7 +155,7 @@ def test_failed_solves_fall_back_to_the_shifted_plan_then_end_the_run(variant, m
     method = make_method(variant, {"max_failures": 5})
     plans, cmds = [], []
     with pytest.raises(Exception) as err:
-        for _k, cmd in _drive(method, sc, sc.steps):
+        for _k, cmd in drive(method, sc, sc.steps):
             plans.append(method.last_plan)
             cmds.append(cmd)
     assert type(err.value).__name__ == "SolverFailure"
@@ -199,22 +182,22 @@ def test_only_consecutive_failures_end_the_run(monkeypatch):
 
     monkeypatch.setattr(Nmpc, "_accepted", accepted)
     monkeypatch.setattr(Nmpc, "step", step)
-    row = run("nmpc", _slice("line", 0.3), overrides={"max_failures": 3}).row
+    row = run("nmpc", scenario_slice("line", 0.3), overrides={"max_failures": 3}).row
     assert row["status"] == "ok", row["message"]
     assert row["fallback_steps"] == 4
 
 
 def test_forced_failure_through_a_setting_ends_as_solver_failure():
     """IPOPT allowed one iteration cannot converge: fallbacks, then solver_failure."""
-    row = run("nmpc_ipopt", _slice("line", 0.5), overrides={"ipopt_max_iter": 1}).row
+    row = run("nmpc_ipopt", scenario_slice("line", 0.5), overrides={"ipopt_max_iter": 1}).row
     assert row["status"] == "solver_failure"
     assert row["fallback_steps"] == 4 and row["steps"] == 4
     assert "consecutive failed solves" in row["message"]
 
 
 @pytest.mark.parametrize("variant", VARIANTS)
-def test_tracks_a_line_slice(variant):
-    row = run(variant, _slice("line", 1.0)).row
+def test_tracks_a_linescenario_slice(variant):
+    row = run(variant, scenario_slice("line", 1.0)).row
     assert row["status"] == "ok" and row["fallback_steps"] == 0
     # 3 x the measured 0.042 um (solver-noise sized); the old 0.1 mm bound let a tracking
     # weight ten times too small (0.42 um) pass
@@ -226,7 +209,7 @@ def test_wrong_qp_steps_are_retried_not_accepted(monkeypatch):
     real-time status.  Every step whose qrqp result differs from the fully solved QP's is
     retried with PIQP (or falls back), and what is applied is the right step: the QP's,
     up to the retry's backtracking (`piqp_step`)."""
-    sc = _slice("obstacle", 5.2)
+    sc = scenario_slice("obstacle", 5.2)
     robot = load_robot(sc.robot)
     # the reference solves each QP fully (qrqp to 100 iterations), built before qrqp is crippled
     monkeypatch.setitem(nmpc.QP_OPTIONS, "qrqp", {**nmpc.QP_OPTIONS["qrqp"], "max_iter": 100})
@@ -272,7 +255,7 @@ def test_wrong_qp_steps_are_retried_not_accepted(monkeypatch):
 
     monkeypatch.setattr(Nmpc, "_solve", solve)
     monkeypatch.setattr(Nmpc, "step", step)
-    cmds = [cmd for _k, cmd in _drive(method, sc, sc.steps)]
+    cmds = [cmd for _k, cmd in drive(method, sc, sc.steps)]
     assert len(wrong) == len(cmds)
     bad = [k for k, w in enumerate(wrong) if w]
     assert len(bad) >= 10  # the crippled QP really does go wrong
@@ -293,7 +276,7 @@ def test_the_piqp_retry_is_the_qp_solution_with_multipliers_that_pass_the_qp_tes
     there) is the fully solved qrqp step, and its cleaned multipliers pass the QP test:
     a sign error or a multiplier left on an inactive row fails it."""
     monkeypatch.setitem(nmpc.QP_OPTIONS, "qrqp", {**nmpc.QP_OPTIONS["qrqp"], "max_iter": 100})
-    sc = _slice("obstacle", 5.0)
+    sc = scenario_slice("obstacle", 5.0)
     method = make_method("nmpc")
     compared = []
 
@@ -311,7 +294,7 @@ def test_the_piqp_retry_is_the_qp_solution_with_multipliers_that_pass_the_qp_tes
         return stats
 
     monkeypatch.setattr(Nmpc, "_solve", solve)
-    list(_drive(method, sc, sc.steps, start=0))
+    list(drive(method, sc, sc.steps, start=0))
     assert len(compared) >= 50
     assert max(compared) < 1e-6
 
@@ -321,9 +304,9 @@ def test_after_a_step_qrqp_failed_on_the_next_steps_start_with_piqp(monkeypatch)
     step PIQP rescues is followed by `piqp_first` steps that PIQP solves first, then the
     order returns to qrqp."""
     monkeypatch.setitem(nmpc.QP_OPTIONS, "qrqp", {**nmpc.QP_OPTIONS["qrqp"], "max_iter": 1})
-    sc = _slice("obstacle", 5.2)
+    sc = scenario_slice("obstacle", 5.2)
     method = make_method("nmpc", {"piqp_first": 3})
-    infos = [cmd.info for _k, cmd in _drive(method, sc, sc.steps)]
+    infos = [cmd.info for _k, cmd in drive(method, sc, sc.steps)]
     rescued = [k for k, i in enumerate(infos) if i["backup_qp"] == 1.0 and i["piqp"] == 1.0]
     assert len(rescued) >= 5
     for k in rescued:

@@ -10,18 +10,15 @@ import pandas as pd
 import pytest
 
 from mmbench.bench.runner import run
-from mmbench.bench.scenario import initial_state, load_scenario
+from mmbench.bench.scenario import initial_state
 from mmbench.methods.nmpc import codegen, piqp_step
 from mmbench.methods.nmpc.solver import QP_OPTIONS
 from mmbench.methods.registry import make_method
 from mmbench.robots.model import load_robot
+from tests.helpers import scenario_slice
 
 TIMING = ("step_time_median_us", "step_time_p95_us", "step_time_max_us",
           "deadline_miss_rate", "setup_time_ms")  # fmt: skip
-
-
-def _slice(name: str, duration: float):
-    return dataclasses.replace(load_scenario(name), duration=duration)
 
 
 @pytest.fixture
@@ -39,7 +36,7 @@ def _reset(name: str, sc, **settings):
 
 @pytest.mark.parametrize("variant", ["nmpc", "nmpc_ipopt", "nmpc_rti"])
 def test_compiled_rows_equal_the_virtual_machine_rows(variant, cache):
-    sc = _slice("obstacle", 1.5)
+    sc = scenario_slice("obstacle", 1.5)
     compiled = run(variant, sc, overrides={"codegen": "true"})
     vm = run(variant, sc, overrides={"codegen": "false"})
     assert any(cache.glob("*.so"))
@@ -54,13 +51,13 @@ def test_compiled_rows_equal_the_virtual_machine_rows(variant, cache):
 
 
 def test_second_reset_loads_from_the_cache_and_instances_share_a_library(cache):
-    first = _reset("nmpc", _slice("obstacle", 0.2))
+    first = _reset("nmpc", scenario_slice("obstacle", 0.2))
     # two libraries: sqpmethod's functions, and the step's own (the PIQP retry's QP
     # data among them)
     assert len(first.codegen.compiled) == 2 and not first.codegen.loaded
     assert len(list(cache.glob("nmpc_nlp_sqp_*.so"))) == 1
     # the obstacle is a parameter: another obstacle, the same compiled problem
-    sc = _slice("obstacle", 0.2)
+    sc = scenario_slice("obstacle", 0.2)
     moved = dataclasses.replace(
         sc.obstacles[0], center=tuple(c + 0.05 for c in sc.obstacles[0].center)
     )
@@ -71,7 +68,7 @@ def test_second_reset_loads_from_the_cache_and_instances_share_a_library(cache):
 def test_no_compiler_is_one_line_and_the_virtual_machine(cache, monkeypatch, capsys):
     monkeypatch.setattr(codegen, "compiler", lambda: None)
     monkeypatch.setattr(codegen, "_NOTED", set())
-    method = _reset("nmpc", _slice("line", 0.1))
+    method = _reset("nmpc", scenario_slice("line", 0.1))
     err = capsys.readouterr().err.strip().splitlines()
     assert method.codegen is None and not any(cache.glob("*"))
     assert len(err) == 1 and "no C compiler found" in err[0]
@@ -80,7 +77,7 @@ def test_no_compiler_is_one_line_and_the_virtual_machine(cache, monkeypatch, cap
 def test_a_failing_compiler_falls_back_with_its_message(cache, monkeypatch, capsys):
     monkeypatch.setattr(codegen, "FLAGS", ("-fno-such-flag-mmbench", "-shared"))
     monkeypatch.setattr(codegen, "_NOTED", set())
-    method = _reset("nmpc", _slice("line", 0.1))
+    method = _reset("nmpc", scenario_slice("line", 0.1))
     err = capsys.readouterr().err.strip().splitlines()
     assert method.codegen is None
     assert len(err) == 1 and "failed on" in err[0] and "no-such-flag" in err[0]
@@ -91,7 +88,7 @@ def test_an_unwritable_cache_falls_back_with_its_message(tmp_path, monkeypatch, 
     blocker.write_text("not a folder")
     monkeypatch.setenv(codegen.CACHE_ENV, str(blocker / "cache"))
     monkeypatch.setattr(codegen, "_NOTED", set())
-    method = _reset("nmpc", _slice("line", 0.1))
+    method = _reset("nmpc", scenario_slice("line", 0.1))
     err = capsys.readouterr().err.strip().splitlines()
     assert method.codegen is None
     assert len(err) == 1 and "not compiled into" in err[0]
@@ -105,7 +102,7 @@ def test_every_inner_solver_has_an_iteration_limit():
 def test_a_step_past_its_wall_time_limit_falls_back_and_is_counted(cache):
     """IPOPT given 1e-9 control periods stops at its max_wall_time: every step falls back
     (the shifted plan), counted, and max_failures of them end the run."""
-    result = run("nmpc_ipopt", _slice("line", 0.5), overrides={"step_limit": "1e-9"})
+    result = run("nmpc_ipopt", scenario_slice("line", 0.5), overrides={"step_limit": "1e-9"})
     row, trace = result.row, result.trace
     assert row["status"] == "solver_failure" and row["fallback_steps"] == row["steps"]
     assert (trace["info_timed_out"].dropna() == 1.0).all()

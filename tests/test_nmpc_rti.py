@@ -13,33 +13,15 @@ import dataclasses
 import numpy as np
 import pytest
 
-from mmbench.bench.plant import Plant
 from mmbench.bench.runner import run
 from mmbench.bench.scenario import initial_state, load_scenario
-from mmbench.methods.base import Observation
 from mmbench.methods.errors import MethodConfigError
 from mmbench.methods.nmpc.condensed import block_lengths, block_shift
 from mmbench.methods.nmpc.ocp import build_ocp, shift_maps
 from mmbench.methods.nmpc.settings import NmpcSettings
 from mmbench.methods.registry import make_method, make_settings
 from mmbench.robots.model import load_robot
-
-
-def _slice(name: str, duration: float):
-    return dataclasses.replace(load_scenario(name), duration=duration)
-
-
-def _drive(method, scenario, steps: int, start: int = 0):
-    """Step `method` on the plant; yields (k, command) from step `start` on."""
-    robot = load_robot(scenario.robot)
-    plant = Plant(robot.limits)
-    s = initial_state(scenario, robot)
-    method.reset(robot, scenario.task(), s.copy())
-    for k in range(steps):
-        cmd = method.step(Observation(k, k * scenario.dt, s.copy()))
-        if k >= start:
-            yield k, cmd
-        s = plant.step(s, cmd.u, scenario.dt).state
+from tests.helpers import drive, scenario_slice
 
 
 def test_blocks_cover_the_horizon_first_interval_alone_then_growing():
@@ -89,7 +71,7 @@ def test_joint_limits_hold_at_every_node_though_rows_are_at_block_ends_only():
     lo, hi = robot.limits.q_lower, robot.limits.q_upper
     method = make_method("nmpc_rti", {"w_posture": 0.0, "w_limits": 0.0, "codegen": False})
     worst, closest = -np.inf, np.inf
-    for _k, _cmd in _drive(method, sc, 600, start=300):
+    for _k, _cmd in drive(method, sc, 600, start=300):
         q = method.last_plan.states[1:, 3:]
         worst = max(worst, float(np.max(np.maximum(q - hi, lo - q))))
         closest = min(closest, float(np.min(np.minimum(hi - q, q - lo))))
@@ -103,7 +85,7 @@ def test_obstacle_rows_hold_at_every_node_of_the_returned_plans():
     c, r_d = np.asarray(o.center), sc.detection_radius(o)
     method = make_method("nmpc_rti")
     worst_node, worst_node1, active = np.inf, np.inf, 0
-    for _k, cmd in _drive(method, sc, 520, start=420):  # passing the obstacle
+    for _k, cmd in drive(method, sc, 520, start=420):  # passing the obstacle
         plan = method.last_plan
         assert plan.ee.shape == (method.N + 1, 3) and plan.inputs.shape == (method.N, method.nu)
         d = np.linalg.norm(plan.ee[1:] - c, axis=1) - r_d
@@ -122,7 +104,7 @@ def test_obstacle_rows_hold_at_every_node_of_the_returned_plans():
 def test_slack_is_used_only_when_the_start_is_inside_the_margin():
     from mmbench.bench.scenario import Obstacle
 
-    base = _slice("line", 0.4)
+    base = scenario_slice("line", 0.4)
     robot = load_robot(base.robot)
     p0 = robot.ee_position(initial_state(base, robot))
     inside = Obstacle(center=tuple(p0 + [0.0, 0.0, 0.25]), radius=0.2)  # 0.05 m inside
@@ -138,14 +120,14 @@ def test_slack_is_used_only_when_the_start_is_inside_the_margin():
 def test_an_unsolved_qp_falls_back_to_the_shifted_plan_then_ends_the_run():
     """DAQP allowed one active-set iteration cannot solve a step's QP: each step falls
     back to the shifted plan, and the fifth failure in a row ends the run."""
-    row = run("nmpc_rti", _slice("line", 0.5), overrides={"qp_max_iter": 1}).row
+    row = run("nmpc_rti", scenario_slice("line", 0.5), overrides={"qp_max_iter": 1}).row
     assert row["status"] == "solver_failure"
     assert row["fallback_steps"] == 4 and row["steps"] == 4
     assert "consecutive failed solves" in row["message"] and "DAQP" in row["message"]
 
 
-def test_tracks_a_line_slice():
-    row = run("nmpc_rti", _slice("line", 1.0)).row
+def test_tracks_a_linescenario_slice():
+    row = run("nmpc_rti", scenario_slice("line", 1.0)).row
     assert row["status"] == "ok" and row["fallback_steps"] == 0
     assert row["rms_error_m"] < 1e-6 and row["final_error_m"] < 1e-6
 

@@ -35,12 +35,10 @@ import numpy as np
 from mmbench.methods.base import Array
 from mmbench.methods.nmpc.ocp import (
     Params,
-    model_functions,
     obstacle_row,
     param_indices,
-    parameters,
     residuals,
-    time_grid,
+    shared_parts,
 )
 from mmbench.methods.nmpc.settings import RtiSettings
 from mmbench.methods.task import Task
@@ -154,11 +152,7 @@ def _step_bounds(
 
 def build_condensed(robot: Robot, task: Task, st: RtiSettings) -> Condensed:
     """The condensed QP of `robot` on `task` with settings `st` (see the module docstring)."""
-    N, nx, nu = st.horizon, robot.n_state, robot.nu
-    no = len(task.obstacles_at(0.0))
-    h, tau = time_grid(task.dt, st)
-    model = model_functions(robot)
-    par = parameters(nx, nu, N, no)
+    N, nx, nu, no, h, tau, model, par = shared_parts(robot, task, st)
     lengths = block_lengths(N, st.blocks)
     nb = len(lengths)
     block = np.repeat(np.arange(nb), lengths)

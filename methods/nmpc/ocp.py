@@ -26,8 +26,9 @@ from mmbench.methods.task import Task
 from mmbench.robots.model import Robot
 
 __all__ = [
-    "Ocp", "ShiftMaps", "build_ocp", "limit_penetration", "model_functions", "obstacle_row",
-    "Params", "param_indices", "parameters", "residuals", "shift_maps", "time_grid",
+    "Ocp", "Params", "ShiftMaps", "build_ocp", "limit_penetration", "model_functions",
+    "obstacle_row", "param_indices", "parameters", "residuals", "shared_parts", "shift_maps",
+    "time_grid",
 ]  # fmt: skip
 
 
@@ -305,13 +306,20 @@ def _rollout(model: _Model, s0: ca.SX, h: Array, nu: int) -> ca.Function:
     return ca.Function("rollout", [s0, Us], [ca.horzcat(*cols)])
 
 
-def build_ocp(robot: Robot, task: Task, st: NmpcSettings) -> Ocp:
-    """Transcribe the OCP for `robot` on `task` (obstacles, dt) with settings `st`."""
+def shared_parts(
+    robot: Robot, task: Task, st: OcpSettings
+) -> tuple[int, int, int, int, Array, Array, _Model, Params]:
+    """What every transcription starts from: N, n_state, nu, the obstacle count, the time
+    grid (h, tau), the model's functions and the parameter symbols."""
     N, nx, nu = st.horizon, robot.n_state, robot.nu
     no = len(task.obstacles_at(0.0))
     h, tau = time_grid(task.dt, st)
-    model = model_functions(robot)
-    par = parameters(nx, nu, N, no)
+    return N, nx, nu, no, h, tau, model_functions(robot), parameters(nx, nu, N, no)
+
+
+def build_ocp(robot: Robot, task: Task, st: NmpcSettings) -> Ocp:
+    """Transcribe the OCP for `robot` on `task` (obstacles, dt) with settings `st`."""
+    N, nx, nu, no, h, tau, model, par = shared_parts(robot, task, st)
     dec = _decision(N, nx, nu, no)
     ee = [model.ee(s) for s in dec.S]
     slack_all = ca.vertcat(*dec.SL) if no else ca.SX(0, 1)
