@@ -8,16 +8,20 @@ shifted plan, and enough of them in a row end the run.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 
 import numpy as np
 import pytest
 
+from mmbench.bench.plant import Plant
 from mmbench.bench.runner import run
 from mmbench.bench.scenario import initial_state, load_scenario
-from mmbench.methods.errors import MethodConfigError
+from mmbench.methods.base import Observation
+from mmbench.methods.errors import MethodConfigError, SolverFailure
 from mmbench.methods.nmpc.condensed import block_lengths, block_shift
 from mmbench.methods.nmpc.ocp import build_ocp, shift_maps
+from mmbench.methods.nmpc.rti import NmpcRti
 from mmbench.methods.nmpc.settings import NmpcSettings
 from mmbench.methods.registry import make_method, make_settings
 from mmbench.robots.model import load_robot
@@ -40,6 +44,10 @@ def test_unblocked_shift_is_the_multiple_shooting_shift():
     ocp = build_ocp(load_robot(sc.robot), sc.task(), st)
     blocks = np.arange(st.horizon)
     assert block_shift(ocp.tau, blocks, sc.dt).tolist() == shift_maps(ocp, sc.dt).intervals.tolist()
+    # the default blocks [1, 1, 3, 4, 5, 6] on tau = 0, 0.01, 0.06, ...: each new block's
+    # midpoint one period later falls in the old block after it, but the first's
+    default = np.repeat(np.arange(6), block_lengths(20, 6))
+    assert block_shift(ocp.tau, default, sc.dt).tolist() == [1, 1, 2, 3, 4, 5]
 
 
 @pytest.mark.parametrize(("scenario", "tol"), [("line", 1e-5), ("tiago_line", 2e-4)])
@@ -117,13 +125,70 @@ def test_slack_is_used_only_when_the_start_is_inside_the_margin():
     assert d[-1] >= base.ee_radius - 1e-4 and d[-1] > d[0]
 
 
-def test_an_unsolved_qp_falls_back_to_the_shifted_plan_then_ends_the_run():
-    """DAQP allowed one active-set iteration cannot solve a step's QP: each step falls
-    back to the shifted plan, and the fifth failure in a row ends the run."""
+def test_an_unsolved_qp_falls_back_to_the_shifted_plan_then_ends_the_run(monkeypatch):
+    """From step 10 on every QP fails: each step applies the previous plan shifted by one
+    period (here: its second block, see the shift test), and the fifth failure in a row
+    ends the run."""
+    fail_from = 10
+    orig = NmpcRti._iterate
+
+    def iterate(self):
+        return None if getattr(self, "_k", 0) >= fail_from else orig(self)  # priming: k = 0
+
+    def step(self, obs, _orig=NmpcRti.step):
+        self._k = obs.k
+        return _orig(self, obs)
+
+    monkeypatch.setattr(NmpcRti, "_iterate", iterate)
+    monkeypatch.setattr(NmpcRti, "step", step)
+    method = make_method("nmpc_rti", {"max_failures": 5})
+    sc = scenario_slice("line", 0.5)
+    plans, cmds = [], []
+    with pytest.raises(SolverFailure, match="5 consecutive failed solves"):
+        for _k, cmd in drive(method, sc, sc.steps):
+            plans.append(method.last_plan)
+            cmds.append(cmd)
+    assert len(cmds) == fail_from + 4  # four fallbacks, the fifth failure ends it
+    assert [c.info["fallback"] for c in cmds[fail_from - 1 :]] == [0.0, 1.0, 1.0, 1.0, 1.0]
+    shift = np.repeat([1, 1, 2, 3, 4, 5], block_lengths(20, 6))  # old block per interval
+    first = np.repeat(np.arange(6), block_lengths(20, 6))
+    for k in range(fail_from, fail_from + 4):
+        old_blocks = plans[k - 1].inputs[np.searchsorted(first, np.arange(6))]
+        np.testing.assert_allclose(plans[k].inputs, old_blocks[shift], atol=1e-12)
+        np.testing.assert_allclose(cmds[k].u, old_blocks[1], atol=1e-12)
+    assert np.abs(cmds[fail_from].u).max() > 0.1  # a plan that moves, not rest
+
+
+def test_a_qp_past_its_iteration_limit_is_a_failed_solve():
+    """DAQP allowed one active-set iteration solves no QP: priming fails, every step
+    falls back, and the fifth failure ends the run with DAQP's exit flag."""
     row = run("nmpc_rti", scenario_slice("line", 0.5), overrides={"qp_max_iter": 1}).row
     assert row["status"] == "solver_failure"
     assert row["fallback_steps"] == 4 and row["steps"] == 4
-    assert "consecutive failed solves" in row["message"] and "DAQP" in row["message"]
+    assert "consecutive failed solves" in row["message"] and "DAQP exit flag" in row["message"]
+
+
+def test_a_problem_without_rows_runs():
+    """No obstacle and no finite joint limit: no QP row (DAQP gets a row of zeros)."""
+    sc = scenario_slice("line", 0.3)
+    robot = load_robot(sc.robot)
+    inf = np.full_like(robot.limits.q_lower, np.inf)
+    free = copy.copy(robot)
+    free.limits = dataclasses.replace(robot.limits, q_lower=-inf, q_upper=inf)
+    method = make_method("nmpc_rti")
+    s = initial_state(sc, robot)
+    method.reset(free, sc.task(), s.copy())
+    plant = Plant(free.limits)
+    for k in range(sc.steps):
+        cmd = method.step(Observation(k, k * sc.dt, s.copy()))
+        assert cmd.info["fallback"] == 0.0
+        s = plant.step(s, cmd.u, sc.dt).state
+    assert (
+        np.linalg.norm(
+            free.ee_position(s) - sc.task().reference.position(np.array([sc.duration]))[0]
+        )
+        < 1e-3
+    )
 
 
 def test_tracks_a_linescenario_slice():
@@ -132,8 +197,9 @@ def test_tracks_a_linescenario_slice():
     assert row["rms_error_m"] < 1e-6 and row["final_error_m"] < 1e-6
 
 
-@pytest.mark.parametrize(("field", "value"), [("blocks", "0"), ("blocks", "21"),
-                                              ("qp_max_iter", "0"), ("max_iter", "0"), ("feas_tol", "0")])  # fmt: skip
+@pytest.mark.parametrize(("field", "value"), [("blocks", "0"), ("blocks", "201"),
+                                              ("qp_max_iter", "0"), ("max_iter", "0"),
+                                              ("feas_tol", "0"), ("trust_region_first", "2")])  # fmt: skip
 def test_bad_settings_are_settings_errors(field, value):
     with pytest.raises(MethodConfigError, match=field):
         make_settings("nmpc_rti", {field: value})

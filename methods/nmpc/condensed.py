@@ -16,6 +16,7 @@ QP of a real-time iteration at z, in the step dz:
 
     min 1/2 dz^T H dz + f^T dz,  H = J_r^T J_r + hess_reg I,  f = J_r^T r + w_slack e_slack
     s.t.  z_lo - z <= dz <= z_hi - z                 (input bounds, slacks >= 0)
+          |dz_v| <= trust region x input range       (first block; later blocks)
           g_lo - g(z) <= J_g dz <= g_hi - g(z)       (joint limits, obstacle rows)
 
 The joints integrate their rates exactly, so within a block each joint moves
@@ -57,8 +58,9 @@ class Condensed:
         qp: Function (z, p) -> (H (n x n), f, At (n x m: A^T, so that its column-major
             buffer is A row-major), lb, ub (n + m: simple bounds, then rows, relative to
             z).
-        plan: Function (z, p) -> (S (n_state x N: the states of nodes 1..N), viol: the
-            largest violation of a row [m, rad]).
+        plan: Function (z, p) -> (S (n_state x N: the states of nodes 1..N), viol1 and
+            viol: the largest violation of a row of node 1 (the next plant state) and of
+            any row [m, rad]).
         n, m: Variables and rows of the QP.
         nb: Blocks.  block: The block of each interval, shape (N,).
         iv: Indices of v_b in z, shape (nb, nu).  isl: of the slacks, shape (n_obs,).
@@ -115,9 +117,9 @@ def block_shift(tau: Array, block: np.ndarray, dt: float) -> np.ndarray:
 
 def _rows(
     robot: Robot, par: Params, block: np.ndarray, S: list[ca.SX], ee: list[ca.SX], SL: ca.SX
-) -> tuple[ca.SX, Array, Array]:
+) -> tuple[ca.SX, Array, Array, int]:
     """g with its bounds: the joint limits at each block's end, then each obstacle's row at
-    every node (with the obstacle's slack)."""
+    every node (with the obstacle's slack); and how many of the rows are node 1's (first)."""
     lim = robot.limits
     finite = np.flatnonzero(np.isfinite(lim.q_upper - lim.q_lower))
     N, no = len(block), SL.numel()
@@ -125,7 +127,7 @@ def _rows(
     g_lo: list[Array] = []
     g_hi: list[Array] = []
     for k in range(N):
-        if k == N - 1 or block[k + 1] != block[k]:  # a block's end: its joint rows
+        if finite.size and (k == N - 1 or block[k + 1] != block[k]):  # a block's end
             g.append(S[k][3:][finite.tolist()])
             g_lo.append(lim.q_lower[finite])
             g_hi.append(lim.q_upper[finite])
@@ -133,20 +135,29 @@ def _rows(
             g.append(obstacle_row(ee[k], par.obs[:3, o], par.obs[3, o]) + SL[o])
             g_lo.append(np.zeros(1))
             g_hi.append(np.full(1, INF))
-    return ca.vertcat(*g), np.concatenate(g_lo), np.concatenate(g_hi)
+        if k == 0:
+            n1 = sum(len(b) for b in g_lo)
+    if not g:  # DAQP's Python API needs a row: one of zeros, never active
+        g, g_lo, g_hi = [ca.SX.zeros(1)], [np.full(1, -INF)], [np.full(1, INF)]
+    return ca.vertcat(*g), np.concatenate(g_lo), np.concatenate(g_hi), n1
 
 
 def _step_bounds(
     st: RtiSettings, robot: Robot, z: ca.SX, z_lo: Array, z_hi: Array, nb: int
 ) -> tuple[ca.SX, ca.SX]:
-    """Bounds of the step dz: z's own bounds, and the trust region on the later blocks."""
-    lim, nu = robot.limits, robot.nu
+    """Bounds of the step dz: z's own bounds, within the trust regions of the first block
+    (`trust_region_first`) and of the later ones (`trust_region`), fractions of each
+    input's range."""
+    nu = robot.nu
     step_lo, step_hi = z_lo - z, ca.fmin(z_hi - z, INF)
-    if st.trust_region > 0 and nb > 1:  # the later blocks' step: within the trust region
-        reach = st.trust_region * np.tile(lim.u_upper - lim.u_lower, nb - 1)
-        far = slice(nu, nu * nb)
-        step_lo[far] = ca.fmax(step_lo[far], -reach)
-        step_hi[far] = ca.fmin(step_hi[far], reach)
+    span = robot.limits.u_upper - robot.limits.u_lower
+    parts = ((slice(0, nu), st.trust_region_first, 1),
+             (slice(nu, nu * nb), st.trust_region, nb - 1))  # fmt: skip
+    for part, fraction, count in parts:
+        if fraction > 0 and count > 0:
+            reach = fraction * np.tile(span, count)
+            step_lo[part] = ca.fmax(step_lo[part], -reach)
+            step_hi[part] = ca.fmin(step_hi[part], reach)
     return step_lo, step_hi
 
 
@@ -169,7 +180,7 @@ def build_condensed(robot: Robot, task: Task, st: RtiSettings) -> Condensed:
         S.append(s_k)
     ee = [model.ee(s) for s in S]
     r = residuals(robot, st, h, par, U, S, ee, SL if no else None)
-    gg, glo, ghi = _rows(robot, par, block, S, ee, SL)
+    gg, glo, ghi, n1 = _rows(robot, par, block, S, ee, SL)
     m = gg.numel()
     Jr = ca.jacobian(r, z)
     H = ca.mtimes(Jr.T, Jr) + st.hess_reg * ca.SX.eye(n)
@@ -188,10 +199,13 @@ def build_condensed(robot: Robot, task: Task, st: RtiSettings) -> Condensed:
         ["z", "p"],
         ["H", "f", "At", "lb", "ub"],
     )  # fmt: skip
-    # the largest violation of a row (the bounds of z are kept by clipping)
+    # the largest violation of a row, of node 1's and of any (the bounds of z are kept
+    # by clipping)
+    g1, lo1, hi1 = gg[:n1], glo[:n1], ghi[:n1]
+    viol1 = ca.mmax(ca.vertcat(0.0, lo1 - g1, g1 - hi1)) if n1 else ca.SX(0.0)
     viol = ca.mmax(ca.vertcat(0.0, glo - gg, gg - ghi))
-    plan = ca.Function("nmpc_rti_plan", [z, par.p], [ca.horzcat(*S), viol], ["z", "p"],
-                       ["S", "viol"])  # fmt: skip
+    plan = ca.Function("nmpc_rti_plan", [z, par.p], [ca.horzcat(*S), viol1, viol], ["z", "p"],
+                       ["S", "viol1", "viol"])  # fmt: skip
     iv = np.arange(nu * nb).reshape(nb, nu)
     return Condensed(
         qp=qp,

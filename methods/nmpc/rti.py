@@ -1,9 +1,10 @@
 """`NmpcRti`: the real-time iteration on the condensed, move-blocked QP (`nmpc_rti`).
 
-One Gauss-Newton SQP iteration per control step, like `nmpc`, on the problem of
-`nmpc.condensed`: one compiled call builds the dense QP at the warm start (the previous
-plan shifted by one period), DAQP solves it hot-started from the last working set, and
-the full step is taken.  Single shooting keeps every plan dynamically consistent, and
+Gauss-Newton SQP iterations on the problem of `nmpc.condensed`, one per control step
+and at most `max_iter` while the plan violates a row: one compiled call builds the dense
+QP at the warm start (the previous plan shifted by one period), DAQP solves it
+hot-started from its last working set, and the step, within the trust regions, is
+taken.  Single shooting keeps every plan dynamically consistent, and
 DAQP's exit flag says whether the QP was solved, so no QP-solution test is needed.
 """
 
@@ -89,8 +90,10 @@ class NmpcRti(Method):
 
     def _iterations(self) -> bool:
         """Real-time iterations: the first always; another while the plan violates a
-        row by more than feas_tol, kept only if it violates less (else the plan before
-        it stays), at most max_iter.  False: the first QP was not solved (z unchanged)."""
+        row by more than feas_tol, at most max_iter.  One is kept only if it is better:
+        node 1's rows (the next plant state) violated less, or, with those met, any row
+        violated less; else the plan before it stays.  False: the first QP was not
+        solved (z unchanged)."""
         st = self.settings
         self._n_iter, self._iters = 0, 0.0
         self._qp()
@@ -99,19 +102,21 @@ class NmpcRti(Method):
         self._n_iter = 1
         if st.max_iter == 1:
             return True
+        res, tol = self._plan.res, st.feas_tol
         self._plan()
-        viol = self._plan.res["viol"][0]
-        while viol > st.feas_tol and self._n_iter < st.max_iter:
-            before = self._z.copy()
+        viol1, viol = res["viol1"][0], res["viol"][0]
+        while viol > tol and self._n_iter < st.max_iter:
+            before, flag = self._z.copy(), self._exitflag
             self._qp()
-            if self._iterate() is None:
-                self._z[:] = before
+            if self._iterate() is None:  # dropped: the kept plan's exit flag stays
+                self._z[:], self._exitflag = before, flag
                 break
             self._plan()
-            if self._plan.res["viol"][0] >= viol:  # no better: the plan before it
-                self._z[:] = before
+            new1, new = res["viol1"][0], res["viol"][0]
+            if not (new1 < viol1 if viol1 > tol else new1 <= tol and new < viol):
+                self._z[:], self._exitflag = before, flag  # no better: the plan before it
                 break
-            viol = self._plan.res["viol"][0]
+            viol1, viol = new1, new
             self._n_iter += 1
         return True
 

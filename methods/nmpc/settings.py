@@ -147,8 +147,8 @@ class RtiSettings(OcpSettings):
 
     Attributes:
         blocks: Distinct input values over the horizon (move blocking, `condensed`):
-            the first interval alone, the rest in blocks growing along the horizon; 1 to
-            `horizon` (= horizon: no blocking).
+            the first interval alone, the rest in blocks growing along the horizon; at
+            least 1, at most `horizon` (more count as `horizon`: no blocking).
         qp_max_iter: DAQP's active-set iteration limit for one QP (reaching it is a
             failed solve: the step falls back).
         max_iter: Real-time iterations per step, at most 1000: the first always, another
@@ -159,11 +159,13 @@ class RtiSettings(OcpSettings):
         trust_region: How far one iteration may move the inputs of the blocks after the
             first, as a fraction of each input's range (0: no limit).  A Gauss-Newton
             step is a linearisation; a large one on the far blocks leaves the rollout
-            of the far nodes inside an obstacle.  The first block, the command the plant
-            applies, is not limited.
+            of the far nodes inside an obstacle.
+        trust_region_first: The same for the first block, the command the plant applies
+            (looser: it must react within a period).  At dt = 0.05 s a full step on it
+            can leave node 1, the next plant state, inside the margin.
 
-    `step_limit` is DAQP's time limit; a QP past it is a failed solve, the step falls
-    back (counted in fallback).
+    `step_limit` is DAQP's time limit: a step whose first QP runs past it falls back
+    (counted in fallback); a later iteration past it is dropped, its plan not kept.
     """
 
     blocks: int = 6
@@ -171,17 +173,19 @@ class RtiSettings(OcpSettings):
     max_iter: int = 3
     feas_tol: float = 1.0e-4
     trust_region: float = 0.05
+    trust_region_first: float = 0.25
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if not 1 <= self.blocks <= self.horizon:
-            raise ValueError(f"blocks = {self.blocks} must be in [1, horizon = {self.horizon}]")
+        if not 1 <= self.blocks <= MAX_HORIZON:
+            raise ValueError(f"blocks = {self.blocks} must be in [1, {MAX_HORIZON}]")
         if not 1 <= self.max_iter <= MAX_ITERATIONS["max_iter"]:
             raise ValueError(
                 f"max_iter = {self.max_iter} must be in [1, {MAX_ITERATIONS['max_iter']}]"
             )
-        if not 0 <= self.trust_region <= 1:
-            raise ValueError(f"trust_region = {self.trust_region} must be in [0, 1]")
+        for name in ("trust_region", "trust_region_first"):
+            if not 0 <= getattr(self, name) <= 1:
+                raise ValueError(f"{name} = {getattr(self, name)} must be in [0, 1]")
         if self.feas_tol <= 0:
             raise ValueError(f"feas_tol = {self.feas_tol} must be > 0")
         if not 1 <= self.qp_max_iter <= MAX_QP_ITER:

@@ -487,7 +487,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "rti_joint_rows_dropped",
         "methods/nmpc/condensed.py",
-        "if k == N - 1 or block[k + 1] != block[k]:  # a block's end: its joint rows",
+        "if finite.size and (k == N - 1 or block[k + 1] != block[k]):  # a block's end",
         "if False:",
         (f"{RTI}::test_joint_limits_hold_at_every_node_though_rows_are_at_block_ends_only",),
         "nmpc_rti's plans have no joint-limit rows",
