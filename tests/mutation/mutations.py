@@ -503,10 +503,10 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "rti_no_trust_region",
         "methods/nmpc/condensed.py",
-        "if st.trust_region > 0 and nb > 1:",
+        "if fraction > 0 and count > 0:",
         "if False:",
         (f"{RTI}::test_obstacle_rows_hold_at_every_node_of_the_returned_plans",),
-        "nmpc_rti's far blocks move without a trust region (their rollout enters the obstacle)",
+        "nmpc_rti's blocks move without trust regions (the far nodes' rollout enters the obstacle)",
     ),
     Mutation(
         "nmpc_piqp_bound_multipliers_flipped",
