@@ -37,7 +37,6 @@ from mmbench.methods.base import Array
 from mmbench.methods.nmpc.ocp import (
     Params,
     obstacle_row,
-    param_indices,
     residuals,
     shared_parts,
 )
@@ -62,10 +61,9 @@ class Condensed:
             viol: the largest violation of a row of node 1 (the next plant state) and of
             any row [m, rad]).
         n, m: Variables and rows of the QP.
-        nb: Blocks.  block: The block of each interval, shape (N,).
-        iv: Indices of v_b in z, shape (nb, nu).  isl: of the slacks, shape (n_obs,).
-        tau, h: Node time offsets and interval lengths [s], as in `Ocp`.
-        np_, ip_rate0, ip_obs: The parameter vector's layout, as in `Ocp`.
+        block: The block of each interval, shape (N,).
+        iv: Indices of v_b in z, shape (blocks, nu).  isl: of the slacks, shape (n_obs,).
+        tau: Node time offsets [s], as in `Ocp`.
         z_lo, z_hi: Bounds of z.
     """
 
@@ -73,15 +71,10 @@ class Condensed:
     plan: ca.Function
     n: int
     m: int
-    nb: int
     block: np.ndarray
     iv: np.ndarray
     isl: np.ndarray
     tau: Array
-    h: Array
-    np_: int
-    ip_rate0: int
-    ip_obs: np.ndarray
     z_lo: Array
     z_hi: Array
 
@@ -212,15 +205,10 @@ def build_condensed(robot: Robot, task: Task, st: RtiSettings) -> Condensed:
         plan=plan,
         n=n,
         m=m,
-        nb=nb,
         block=block,
         iv=iv,
         isl=nu * nb + np.arange(no),
         tau=tau,
-        h=h,
-        np_=par.p.numel(),
-        ip_rate0=param_indices(nx, nu, N, no)[0],
-        ip_obs=param_indices(nx, nu, N, no)[1],
         z_lo=z_lo,
         z_hi=z_hi,
     )

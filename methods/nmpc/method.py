@@ -52,8 +52,7 @@ class Nmpc(Method):
         shift = shift_maps(ocp, task.dt)
         self._jmap, self._xmap, self._gmap = shift.intervals, shift.x, shift.g
         self._p = self._nlp.arg["p"]
-        self._params = ParamWriter(self._p, task, st, self.nx, self.nu, ocp.tau, ocp.ip_rate0,
-                                   ocp.ip_obs)  # fmt: skip
+        self._params = ParamWriter(self._p, task, st, self.nx, self.nu, ocp.tau)
         self.n_obs = len(self._params.obstacles)
         self._u_lo, self._u_hi = robot.limits.u_lower, robot.limits.u_upper
         self._u_last = np.zeros(self.nu)

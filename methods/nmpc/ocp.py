@@ -44,10 +44,6 @@ class Ocp:
         isl: Indices of the slacks, shape (N, n_obstacles).
         ig_dyn: Rows of the dynamics in g, (N, n_state).  ig_obs: obstacle rows, (N, n_obs).
         tau: Node time offsets [s], shape (N+1,).  h: Interval lengths [s], shape (N,).
-        np_: Length of the parameter vector [s0, p_ref(t + tau_1..N), u_prev, rate0,
-            obstacles].
-        ip_rate0: Index of rate0 in it.  ip_obs: of (c_x, c_y, c_z, R_d) of each
-            obstacle, shape (n_obs, 4).
         rollout: Function (s0, U (nu x N)) -> S (n_state x N), states of nodes 1..N.
         ee: Function (S (n_state x M)) -> P (3 x M), end-effector positions.
         g_fun: Function (x, p) -> g, the constraints.
@@ -69,9 +65,6 @@ class Ocp:
     ig_obs: np.ndarray
     tau: Array
     h: Array
-    np_: int
-    ip_rate0: int
-    ip_obs: np.ndarray
     rollout: ca.Function
     ee: ca.Function
     g_fun: ca.Function
@@ -347,9 +340,6 @@ def build_ocp(robot: Robot, task: Task, st: NmpcSettings) -> Ocp:
         ig_obs=con.ig_obs,
         tau=tau,
         h=h,
-        np_=par.p.numel(),
-        ip_rate0=param_indices(nx, nu, N, no)[0],
-        ip_obs=param_indices(nx, nu, N, no)[1],
         rollout=rollout,
         ee=ee_map,
         g_fun=ca.Function("nmpc_g", [dec.x, par.p], [con.g], ["x", "p"], ["g"]),

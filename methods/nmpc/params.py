@@ -7,9 +7,8 @@ so the compiled functions bound to it see the new values without a copy.
 
 from __future__ import annotations
 
-import numpy as np
-
 from mmbench.methods.base import Array
+from mmbench.methods.nmpc.ocp import param_indices
 from mmbench.methods.nmpc.reference import project_reference
 from mmbench.methods.nmpc.settings import OcpSettings
 from mmbench.methods.task import ReferenceLike, Task
@@ -25,14 +24,13 @@ class ParamWriter:
         obstacles: The obstacles now, [(centre, R_d)], as the last write saw them.
     """
 
-    def __init__(self, p: Array, task: Task, st: OcpSettings, nx: int, nu: int,
-                 tau: Array, ip_rate0: int, ip_obs: np.ndarray) -> None:  # fmt: skip
+    def __init__(self, p: Array, task: Task, st: OcpSettings, nx: int, nu: int, tau: Array) -> None:
         N = len(tau) - 1
         self.p, self._task, self._st = p, task, st
         self._nx = nx
         self._i_ref = slice(nx, nx + 3 * N)
         self._i_uprev = slice(nx + 3 * N, nx + 3 * N + nu)
-        self._ip_rate0, self._ip_obs = ip_rate0, ip_obs
+        self._ip_rate0, self._ip_obs = param_indices(nx, nu, N, len(task.obstacles_at(0.0)))
         self._t_nodes = tau[1:].copy()
         self._moving = task.moving_obstacles  # then the parameters follow them each step
         self.observe_obstacles(0.0)

@@ -16,7 +16,7 @@ from mmbench.methods.base import Array, Command, Method, Observation
 from mmbench.methods.failures import FailureCounter
 from mmbench.methods.nmpc.buffered_call import BufferedCall
 from mmbench.methods.nmpc.codegen import CompileError, codegen_for, note_once
-from mmbench.methods.nmpc.condensed import block_shift, build_condensed
+from mmbench.methods.nmpc.condensed import INF, block_shift, build_condensed
 from mmbench.methods.nmpc.params import ParamWriter
 from mmbench.methods.nmpc.plan import Plan
 from mmbench.methods.nmpc.settings import RtiSettings
@@ -60,12 +60,11 @@ class NmpcRti(Method):
         self._lb, self._ub = res["lb"], res["ub"]
         self._f = res["f"]
         self._model = daqp.Model()
-        self._model.setup(np.eye(n), np.zeros(n), np.zeros((m, n)), np.full(n + m, 1e30),
-                          np.full(n + m, -1e30), np.zeros(n + m, dtype=np.int32))  # fmt: skip
+        self._model.setup(np.eye(n), np.zeros(n), np.zeros((m, n)), np.full(n + m, INF),
+                          np.full(n + m, -INF), np.zeros(n + m, dtype=np.int32))  # fmt: skip
         self._model.settings = {"iter_limit": st.qp_max_iter, "time_limit": st.step_limit * task.dt}
         self._shift = block_shift(cq.tau, cq.block, task.dt)
-        self._params = ParamWriter(self._p, task, st, self.nx, self.nu, cq.tau, cq.ip_rate0,
-                                   cq.ip_obs)  # fmt: skip
+        self._params = ParamWriter(self._p, task, st, self.nx, self.nu, cq.tau)
         self.n_obs = len(self._params.obstacles)
         self._u_lo, self._u_hi = robot.limits.u_lower, robot.limits.u_upper
         self._u_last = np.zeros(self.nu)
@@ -73,8 +72,7 @@ class NmpcRti(Method):
         self._t = 0.0
         self._s0 = state.copy()
         self._z[:] = 0.0
-        self._iters = 0.0
-        self._n_iter = 0
+        self._iters = 0.0  # DAQP's iterations, summed by `_iterate` (reset per step)
         if st.warm_start:
             self._prime(state, task.reference)
 
@@ -83,7 +81,6 @@ class NmpcRti(Method):
         self._params.write(s0, ref, 0.0, self._u_last, first=True)
         for _ in range(PRIME_ITERATIONS):
             self._qp()
-            self._iters = 0.0
             dz = self._iterate()
             if dz is None or float(np.max(np.abs(dz))) < PRIME_TOL:
                 return
