@@ -13,6 +13,7 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
+from mmbench.bench import tolerances
 from mmbench.bench.results import traces
 from mmbench.bench.scenario import Scenario
 
@@ -61,13 +62,15 @@ def obstacle_metrics(trace: pd.DataFrame, scenario: Scenario) -> dict[str, float
 
 
 def obstacle_active_rate(trace: pd.DataFrame, scenario: Scenario) -> dict[str, float]:
-    """Fraction of the steps with the end-effector strictly inside some obstacle's
-    detection sphere R_d = R_o + R_E (|p_EE - c| - R_o < R_E: where an avoidance term can
-    act); NaN without obstacles or steps."""
+    """Fraction of the steps with the end-effector inside some obstacle's detection sphere
+    R_d = R_o + R_E by more than `tolerances.DISTANCE_TOL_M` (|p_EE - c| - R_o < R_E -
+    1 um: where an avoidance term acts; a method holding its margin sits on R_E to about
+    0.1 um, from either side); NaN without obstacles or steps."""
     d = _steps(trace, traces.OBSTACLE_DISTANCE)
     if not scenario.obstacles or d.size == 0:
         return {"obstacle_active_rate": np.nan}
-    return {"obstacle_active_rate": float(np.mean(d < scenario.ee_radius))}
+    inside = d < scenario.ee_radius - tolerances.DISTANCE_TOL_M
+    return {"obstacle_active_rate": float(np.mean(inside))}
 
 
 def timing_metrics(
@@ -136,7 +139,6 @@ def success_columns(row: dict, scenario: Scenario) -> dict[str, object]:
     missed = []
     for c in crits:
         value = float(row[c.column])
-        ok = value >= c.bound if c.at_least else value <= c.bound
-        if not ok:  # a NaN metric is never a pass
+        if not tolerances.meets(value, c.bound, c.at_least):  # a NaN is never a pass
             missed.append(c.describe(value))
     return {"success": not missed, "success_reason": "; ".join(missed)}

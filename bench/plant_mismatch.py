@@ -33,6 +33,7 @@ import numpy as np
 from mmbench.bench.checker import Checker
 from mmbench.bench.limits import SCENARIO_BOUNDS as B
 from mmbench.bench.plant import Array, Plant, PlantStep, arm_step, omni_arc
+from mmbench.bench.tolerances import changed
 from mmbench.robots.model import Limits
 
 __all__ = [
@@ -91,7 +92,7 @@ class MismatchedPlant(Plant):
         self.queue.append(np.asarray(u, dtype=float))
         u_act = self.queue.popleft()  # the command of delay_steps periods ago
         u_sat = u_act.clip(lim.u_lower, lim.u_upper)
-        input_saturated = u_sat != u_act
+        input_saturated = changed(u_act, u_sat, self.u_tol)
         # the real base: forward (and, holonomic, sideways) speed and yaw rate scaled
         if lim.base == "holonomic":
             vx, vy0, omega = u_sat[0], u_sat[1], u_sat[2]
@@ -104,7 +105,7 @@ class MismatchedPlant(Plant):
         for _ in range(mm.substeps):
             slip = mm.slip_std * self.rng.standard_normal() if mm.slip_std > 0 else 0.0
             pose = omni_arc(pose[0], pose[1], pose[2], vx, vy0 + slip, omega, h)
-        return arm_step(lim, s, pose, u_sat, input_saturated, dt)
+        return arm_step(lim, s, pose, u_sat, input_saturated, dt, self.q_tol)
 
 
 def make_plant(limits: Limits, mismatch: PlantMismatch, seed: int) -> Plant:

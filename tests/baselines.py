@@ -14,7 +14,9 @@ The rule (also at the top of baselines.toml):
   RMS, max, final and tail errors from above at ERROR_FACTOR x the measured value
   (NOISE_FACTOR x for solver-noise-sized errors below NOISE_SIZED_M), never below
   FLOOR_M; with obstacles the clearance from below, CLEARANCE_BELOW_M under the measured
-  value; the saturation rate and the fallback steps from above; and `success`, exactly;
+  value; the saturation rate and the fallback steps from above, with room for another
+  machine: COUNT_SLACK_STEPS steps or COUNT_FACTOR x the measured count, whichever is
+  more; and `success`, exactly;
 - an expected failure pins its status, the step it stops at (within STEP_SLACK steps)
   and a fragment of its message.
 """
@@ -30,6 +32,8 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+from mmbench.bench.tolerances import meets
+
 BASELINES_FILE = Path(__file__).with_name("baselines.toml")
 
 ERROR_FACTOR = 1.25
@@ -37,9 +41,11 @@ NOISE_FACTOR = 3.0
 NOISE_SIZED_M = 1e-4  # errors below 0.1 mm are set by solver tolerances, not the method
 FLOOR_M = 2e-6
 CLEARANCE_BELOW_M = 5e-4
-SATURATION_FACTOR = 1.25
-SATURATION_FLOOR = 0.002  # two steps in a thousand
-FALLBACK_FACTOR = 1.25
+# counts (saturated steps, fallback steps): the measured count plus the larger of
+# COUNT_SLACK_STEPS steps and (COUNT_FACTOR - 1) x the count, so that a step another CPU
+# decides the other way never fails a baseline, and a doubled count always does
+COUNT_FACTOR = 1.25
+COUNT_SLACK_STEPS = 3
 STEP_SLACK = 3
 
 ERRORS = ("rms_error_m", "max_error_m", "final_error_m", "tail_max_error_m")
@@ -98,10 +104,17 @@ def proposed(row: dict[str, Any], has_obstacles: bool) -> dict[str, Any]:
         out["min_obstacle_distance_m"] = _down(
             float(row["min_obstacle_distance_m"]) - CLEARANCE_BELOW_M
         )
-    sat = float(row["saturation_rate"])
-    out["saturation_rate_max"] = _up(max(SATURATION_FACTOR * sat, sat + SATURATION_FLOOR))
-    out["fallback_steps_max"] = math.ceil(FALLBACK_FACTOR * int(row["fallback_steps"]))
+    steps = max(int(row["steps"]), 1)
+    saturated = round(float(row["saturation_rate"]) * steps)
+    out["saturation_rate_max"] = _up(count_bound(saturated) / steps)
+    out["fallback_steps_max"] = count_bound(int(row["fallback_steps"]))
     return out
+
+
+def count_bound(n: int) -> int:
+    """The most steps a count measured as `n` may reach: n + max(COUNT_SLACK_STEPS,
+    (COUNT_FACTOR - 1) x n), rounded up."""
+    return n + max(COUNT_SLACK_STEPS, math.ceil((COUNT_FACTOR - 1) * n - 1e-9))
 
 
 def check_row(row: dict[str, Any], expected: dict[str, Any]) -> list[str]:
@@ -126,7 +139,8 @@ def check_row(row: dict[str, Any], expected: dict[str, Any]) -> list[str]:
                 problems.append(f"{key} {got} > {want}")
         elif key in ("saturation_rate_max", "fallback_steps_max"):
             col = key.removesuffix("_max")
-            if not row.get(col, math.nan) <= want:
+            # a rate's bound is a count over the steps, rounded: within a last bit is met
+            if not meets(float(row.get(col, math.nan)), want, at_least=False):
                 problems.append(f"{col} {row.get(col)} > {want}")
         elif key in ("steps_min", "steps_max"):
             steps = row.get("steps")

@@ -9,7 +9,7 @@ import pytest
 from mmbench.bench.runner import run
 from mmbench.bench.scenario import load_scenario, scenario_names
 from mmbench.methods.registry import METHODS, availability
-from tests.baselines import ERRORS, check_row, committed, proposed
+from tests.baselines import ERRORS, check_row, committed, count_bound, proposed
 
 
 def test_baselines_file_covers_only_known_names():
@@ -49,8 +49,21 @@ def test_a_row_meets_the_bounds_the_rule_gives_it_and_fails_just_past_them():
     assert 0.1 - 1e-3 <= bounds["min_obstacle_distance_m"] < 0.1
     for key, worse in [("rms_error_m", 0.26), ("final_error_m", 4e-5), ("max_error_m", math.nan),
                        ("min_obstacle_distance_m", 0.0989), ("saturation_rate", 0.01),
-                       ("fallback_steps", 1), ("success", False)]:  # fmt: skip
+                       ("fallback_steps", 4), ("success", False)]:  # fmt: skip
         assert len(check_row({**OK_ROW, key: worse}, bounds)) == 1, key
+
+
+@pytest.mark.parametrize(("count", "bound"), [(0, 3), (1, 4), (8, 11), (12, 15), (13, 17),
+                                             (16, 20), (100, 125), (101, 127)])  # fmt: skip
+def test_a_count_may_grow_by_three_steps_or_a_quarter_whichever_is_more(count, bound):
+    assert count_bound(count) == bound
+    steps = 1000
+    bounds = proposed({**OK_ROW, "saturation_rate": count / steps, "fallback_steps": count,
+                       "steps": steps}, has_obstacles=False)  # fmt: skip
+    at = {**OK_ROW, "saturation_rate": bound / steps, "fallback_steps": bound, "steps": steps}
+    assert check_row(at, bounds) == []  # another machine's few steps more pass
+    past = {**at, "saturation_rate": (bound + 1) / steps, "fallback_steps": bound + 1}
+    assert len(check_row(past, bounds)) == 2  # one step past each bound fails
 
 
 def test_a_failure_is_pinned_by_its_step_and_message():
@@ -67,12 +80,13 @@ def test_a_failure_is_pinned_by_its_step_and_message():
 
 @pytest.mark.parametrize("scenario", scenario_names())
 @pytest.mark.parametrize("method", sorted(METHODS))
-def test_method_meets_its_baseline(method, scenario):
+def test_method_meets_its_baseline(method, scenario, baseline_rows):
     why = availability()[method]
     if why is not None:
         pytest.skip(why)
     expected = committed().get(method, {}).get(scenario)
     assert expected is not None, f"no baseline: add [{method}.{scenario}] to tests/baselines.toml"
     row = run(method, load_scenario(scenario)).row
+    baseline_rows.append(row)
     problems = check_row(row, expected)
     assert not problems, f"{method} on {scenario}: " + "; ".join(problems)

@@ -97,3 +97,50 @@ def test_a_saturated_step_integrates_the_applied_input_not_the_command():
     assert np.hypot(*(step.state[:2] - s[:2])) == pytest.approx(
         lim.u_upper[0] * dt * np.sinc(0.5 * lim.u_lower[1] * dt / np.pi), rel=1e-12
     )
+
+
+@pytest.mark.parametrize("robot_name", ["paper_mm", "paper_mm_holonomic", "tiago"])
+def test_a_command_on_its_bound_within_the_tolerance_is_not_saturated(robot_name):
+    """A QP's answer on its bound differs from it by a few ulps from one CPU to another;
+    the plant clips it either way, but counts a saturation only past SAT_RTOL x the limit
+    + SAT_ATOL.  Each input alone: inside the tolerance (a few ulps, and 0.9 x the
+    tolerance) is not saturated, 1.1 x the tolerance past the bound is, on both sides."""
+    from mmbench.bench.tolerances import SAT_ATOL, SAT_RTOL
+
+    robot = load_robot(robot_name)
+    lim = robot.limits
+    plant = Plant(lim)
+    s = robot.state([0, 0, 0], robot.home)
+    for i in range(robot.nu):
+        for bound, sign in ((lim.u_upper[i], 1.0), (lim.u_lower[i], -1.0)):
+            tol = SAT_RTOL * max(abs(lim.u_lower[i]), abs(lim.u_upper[i])) + SAT_ATOL
+            for past, counted in ((0.0, False), (4 * abs(np.spacing(bound)), False),
+                                  (0.9 * tol, False), (1.1 * tol, True)):  # fmt: skip
+                u = np.zeros(robot.nu)
+                u[i] = bound + sign * past
+                step = plant.step(s, u, 1e-6)
+                assert step.input_saturated[i] == counted, (i, bound, past)
+                assert step.u_applied[i] == bound
+                assert not step.input_saturated[np.arange(robot.nu) != i].any()
+
+
+def test_a_joint_on_its_limit_within_the_tolerance_is_not_clamped():
+    """The same for an arm position: landing a few ulps past its limit is not a clamp
+    (the position is still clamped), 1.1 x the tolerance past it is."""
+    from mmbench.bench.tolerances import SAT_ATOL, SAT_RTOL
+
+    robot = load_robot("paper_mm")
+    lim = robot.limits
+    plant = Plant(lim)
+    hi = lim.q_upper[1]
+    tol = SAT_RTOL * max(abs(lim.q_lower[1]), abs(hi)) + SAT_ATOL
+    dt = 0.01
+    q0 = hi - 1e-3
+    for past, counted in ((2 * np.spacing(hi), False), (0.9 * tol, False), (1.1 * tol, True)):
+        s = robot.state([0, 0, 0], [0.2, q0, -0.9])
+        u = np.zeros(robot.nu)
+        u[3] = (hi + past - q0) / dt  # a rate that lands `past` beyond the limit
+        step = plant.step(s, u, dt)
+        assert step.state[4] == hi  # clamped to the limit either way
+        assert step.joint_clamped.tolist() == [False, counted, False], past
+        assert step.saturated == counted

@@ -21,6 +21,7 @@ from mmbench.bench.scenario import (
     scenario_for_robot,
     scenario_names,
 )
+from mmbench.bench.tolerances import DISTANCE_TOL_M
 
 
 @pytest.fixture(scope="module")
@@ -70,10 +71,21 @@ def test_obstacle_active_rate_is_the_fraction_of_steps_inside_a_detection_sphere
     p = obstacle_run.trace[list(traces.EE)].to_numpy()[1:]
     inside = np.zeros(len(p), dtype=bool)
     for o in sc.obstacles:
-        inside |= np.linalg.norm(p - np.asarray(o.center), axis=1) < sc.detection_radius(o)
+        gap = sc.detection_radius(o) - np.linalg.norm(p - np.asarray(o.center), axis=1)
+        inside |= gap > DISTANCE_TOL_M
     rate = obstacle_run.row["obstacle_active_rate"]
     assert rate == pytest.approx(inside.mean()) and 0 < rate < 1
     assert math.isnan(run("pinv_nullspace", load_scenario("line")).row["obstacle_active_rate"])
+
+
+def test_a_step_on_the_detection_sphere_within_a_micrometre_is_not_inside():
+    """A method holding its margin sits on R_E to ~0.1 um from either side, and the side
+    is a last-bit matter: only a step deeper than DISTANCE_TOL_M (1 um) counts as inside."""
+    sc = load_scenario("obstacle")
+    r_e = sc.ee_radius
+    d = np.array([np.nan, r_e, r_e - 1e-15, r_e - 0.9e-6, r_e - 1.1e-6, r_e - 0.05, r_e + 1e-9])
+    trace = pd.DataFrame({traces.OBSTACLE_DISTANCE: d})  # row 0 is the start
+    assert metrics.obstacle_active_rate(trace, sc)["obstacle_active_rate"] == 2 / 6
 
 
 @pytest.mark.parametrize("name", scenario_names())

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from mmbench.bench.metrics import success_columns
@@ -65,6 +66,21 @@ def test_the_safety_margin_is_kept_within_one_millimetre(clearance, success):
 )  # fmt: skip
 def test_off_the_path_or_the_target_is_not_a_success(column, value, reason):
     assert _verdict({**OK, column: value}) == {"success": False, "success_reason": reason}
+
+
+@pytest.mark.parametrize(("column", "bound", "sign"), [("tail_max_error_m", 0.01, 1),
+                                                     ("final_error_m", 0.01, 1),
+                                                     ("min_obstacle_distance_m", 0.099, -1)])  # fmt: skip
+def test_a_value_a_last_bit_past_its_bound_still_meets_it(column, bound, sign):
+    """Another CPU's last bits never flip a criterion (CRITERION_RTOL = 1e-9 of the bound);
+    1e-6 of the bound past it always fails."""
+    for steps, success in ((0, True), (4, True), (None, False)):
+        value = bound
+        for _ in range(steps or 0):
+            value = np.nextafter(value, sign * np.inf)
+        if steps is None:
+            value = bound * (1 + sign * 1e-6)
+        assert _verdict({**OK, column: value})["success"] is success, (column, value)
 
 
 def test_a_failed_run_is_never_a_success():

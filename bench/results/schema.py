@@ -82,8 +82,8 @@ RUNS: tuple[Column, ...] = (
     _c("step_time_max_us", "float64", "us", "largest step time", "step time max"),
     _c("deadline_miss_rate", "float64", "", "fraction of steps slower than dt",
        "deadline-miss rate"),
-    _c("saturation_rate", "float64", "", "fraction of steps the plant saturated the command",
-       "saturation rate"),
+    _c("saturation_rate", "float64", "", "fraction of steps the plant saturated the command "
+       "(changed it by more than 1e-9 of the limit + 1e-12)", "saturation rate"),
     # extensions
     _c("message", "string", "", "why the run ended early (empty when it did not)"),
     _c("tail_max_error_m", "float64", "m", "largest error over the last 20 % of the steps",
@@ -101,7 +101,7 @@ RUNS: tuple[Column, ...] = (
     _c("created_utc", "string", "", "when the row was written (ISO 8601, UTC)"),
     _c("obstacle_active_rate", "float64", "",
        "fraction of steps with the end-effector inside a detection sphere R_d = R_o + R_E "
-       "(empty without obstacles)", "obstacle-active rate"),
+       "by more than 1 um (empty without obstacles)", "obstacle-active rate"),
     _c("scenario_doc", "string", "",
        "the resolved scenario as compact JSON (the scenario-file keys): what the report draws"),
     _c("success_reason", "string", "",
