@@ -3,11 +3,14 @@ its committed bounds, and a command that proposes bounds from a fresh run.
 
     python -m tests.baselines propose [--from DIR] [--method M] [--scenario S]
     python -m tests.baselines ratios [--from DIR]
+    python -m tests.baselines check --from DIR
 
 `propose` prints, per (method, scenario), the committed bound beside the one the rule
 gives for a fresh run (or for the rows of DIR/runs.csv), then the proposed TOML.  It
 never writes tests/baselines.toml: changing a baseline stays a reviewed edit.  `ratios`
 prints, per metric, the largest ratio of a committed bound to its measured value.
+`check` checks each row of DIR/runs.csv against its committed bounds, as the baseline
+test does (exit 1 if one misses): a proposed table must hold on another machine's rows.
 
 The rule (also at the top of baselines.toml):
 - a run that finished (status ok) bounds every metric that means something for it: the
@@ -237,7 +240,7 @@ def ratios(rows: list[dict[str, Any]], base: dict | None = None) -> str:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m tests.baselines", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
-    p.add_argument("what", choices=("propose", "ratios"))
+    p.add_argument("what", choices=("propose", "ratios", "check"))
     p.add_argument("--from", dest="source", type=Path, default=None,
                    help="read the rows of DIR/runs.csv instead of running")  # fmt: skip
     p.add_argument("--baselines", type=Path, default=BASELINES_FILE,
@@ -247,8 +250,23 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     rows = _rows(args.source, args.method, args.scenario)
     base = tomllib.loads(args.baselines.read_text())
+    if args.what == "check":
+        return check(rows, base)
     print(propose(rows) if args.what == "propose" else ratios(rows, base))
     return 0
+
+
+def check(rows: list[dict[str, Any]], base: dict) -> int:
+    """Print each row that misses its bounds (or has none); 1 if one does, else 0."""
+    missed = 0
+    for r in sorted(rows, key=lambda r: (r["method"], r["scenario"])):
+        exp = base.get(r["method"], {}).get(r["scenario"])
+        problems = ["no baseline"] if exp is None else check_row(r, exp)
+        if problems:
+            missed += 1
+            print(f"{r['method']} on {r['scenario']}: " + "; ".join(problems))
+    print(f"{len(rows) - missed} of {len(rows)} rows meet their baselines")
+    return 1 if missed else 0
 
 
 if __name__ == "__main__":
