@@ -13,6 +13,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 SOURCE_PATHS = ("bench", "methods", "robots", "pyproject.toml")
+LAYERS = ("bench", "methods", "robots")  # mmbench.<layer> is ROOT / layer, editable or wheel
+PACKAGE_PREFIX = "mmbench:"  # a file shipped in the package: mmbench:robots/paper_mm.toml
+_ERD_ROOT = ("share", "example-robot-data", "robots")  # robots.spec_file's erd: folder
 PACKAGES = (
     "mmbench",
     "numpy",
@@ -88,12 +91,54 @@ def now_utc() -> str:
 
 def robot_files() -> dict[str, dict[str, str]]:
     """name -> the robot file (path, SHA-256) and its URDF of every robot this process
-    knows: a row's `robot` names one, and a file robot is only as good as its file."""
+    knows: a row's `robot` names one, and a file robot is only as good as its file.
+
+    Paths are never absolute (`portable_path`): the SHA-256 identifies the file, and the
+    folder can be shared without the paths of the machine that made it."""
     from mmbench.robots import known_specs
 
-    return {name: {"file": str(spec.source), "sha256": spec.sha256, "urdf": str(spec.urdf),
+    return {name: {"file": portable_path(spec.source) if spec.source is not None else "",
+                   "sha256": spec.sha256, "urdf": portable_path(spec.urdf),
                    "urdf_sha256": _file_sha256(str(spec.urdf))}
             for name, spec in sorted(known_specs().items())}  # fmt: skip
+
+
+def portable_path(path: Path | str, cwd: Path | None = None) -> str:
+    """How `runs.meta.json` names a file, never by an absolute path: a file shipped in
+    the package as "mmbench:<layer>/<path>" (mmbench:robots/paper_mm.toml), one of
+    example-robot-data's as a robot file's `urdf` names it, "erd:<path under its
+    robots/>"; any other file relative to `cwd` (default: the current folder) when below
+    it, else by its file name alone."""
+    text = str(path)
+    if not Path(text).is_absolute():
+        return Path(text).as_posix()
+    p = Path(text).resolve()
+    for layer in LAYERS:
+        folder = ROOT / layer
+        if p.is_relative_to(folder):
+            return f"{PACKAGE_PREFIX}{layer}/{p.relative_to(folder).as_posix()}"
+    parts = p.parts
+    for i in range(len(parts) - len(_ERD_ROOT)):
+        if parts[i : i + len(_ERD_ROOT)] == _ERD_ROOT:
+            from mmbench.robots.spec_file import ERD_PREFIX
+
+            return ERD_PREFIX + "/".join(parts[i + len(_ERD_ROOT) :])
+    here = (cwd or Path.cwd()).resolve()
+    if p.is_relative_to(here) and p != here:
+        return p.relative_to(here).as_posix()
+    return p.name
+
+
+def portable_robots(robots: dict[str, object]) -> dict[str, object]:
+    """`robots` (a `runs.meta.json` entry) with every absolute path of an older file's
+    entries made portable (`portable_path`); the other values as they are."""
+    out: dict[str, object] = {}
+    for name, entry in robots.items():
+        if isinstance(entry, dict):
+            entry = {k: portable_path(v) if k in ("file", "urdf") and isinstance(v, str)
+                     and Path(v).is_absolute() else v for k, v in entry.items()}  # fmt: skip
+        out[name] = entry
+    return out
 
 
 @cache

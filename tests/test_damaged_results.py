@@ -22,10 +22,17 @@ from mmbench.bench.cli import main as cli_main
 from mmbench.bench.errors import ResultsError, UsageError
 from mmbench.bench.executors import work
 from mmbench.bench.report_origin import origins
-from mmbench.bench.results import META_FILE, RUNS_FILE, load_runs, read_meta, save_trace
+from mmbench.bench.results import (
+    META_FILE,
+    RUNS_FILE,
+    load_runs,
+    read_meta,
+    runs_append,
+    save_trace,
+)
 from mmbench.bench.results.folder import LOCK_FILE, check_out_dir
 from mmbench.bench.results.perf_file import PERF_FILE, read_perf, write_perf
-from mmbench.bench.results.runs_file import RUN_PARTS, run_id, save_runs
+from mmbench.bench.results.runs_file import RUN_PARTS, layout, run_id, save_runs, typed
 from mmbench.bench.results.schema import PERF_SCHEMA, SCHEMA
 from mmbench.bench.runner import run
 from mmbench.bench.scenario import load_scenario_file
@@ -163,6 +170,8 @@ DAMAGED: dict[str, tuple[Callable[[Path], None], str, str]] = {
     "status not allowed": (_cell("status", "finished"), RUNS_FILE, "line 3: status = 'finished': not one of ok,"),
     "success not a boolean": (_cell("success", "yes"), RUNS_FILE, "line 3: success = 'yes': not a boolean"),
     "dirty not a boolean": (_cell("dirty", "1"), RUNS_FILE, "line 3: dirty = '1': not a boolean"),
+    "empty success": (_cell("success", ""), RUNS_FILE, "line 3: success = '': not a boolean (True or False)"),
+    "empty dirty": (_cell("dirty", ""), RUNS_FILE, "line 3: dirty = '': not a boolean (True or False)"),
     "contract column missing": (_text(RUNS_FILE, lambda t: t.replace("rms_error_m,", "", 1)), RUNS_FILE,
                                 "line 1 (the header): missing columns rms_error_m"),
     "column named twice": (_text(RUNS_FILE, lambda t: t.replace("message,", "seed,", 1)), RUNS_FILE,
@@ -251,6 +260,56 @@ def test_bench_report_on_a_damaged_folder_exits_2_with_one_line(damaged, tmp_pat
     assert path in err and fragment in err
     assert not (out / report.REPORT_MD).exists()
     assert _snapshot(folder) == before
+
+
+# --- an empty boolean cell: never read as a value, by the full read or the append check ---
+
+BOOLEANS = ("success", "dirty")
+
+
+@pytest.mark.parametrize("column", BOOLEANS)
+def test_an_empty_boolean_cell_is_refused_by_the_full_read(column, valid, tmp_path) -> None:
+    folder = tmp_path / "results"
+    shutil.copytree(valid, folder)
+    _cell(column, "")(folder)
+    before = _snapshot(folder)
+    with pytest.raises(ResultsError) as err:
+        load_runs(folder)
+    path = folder / RUNS_FILE
+    assert str(err.value) == f"{path}: line 3: {column} = '': not a boolean (True or False)"
+    assert _snapshot(folder) == before
+
+
+@pytest.mark.parametrize("column", BOOLEANS)
+def test_an_empty_boolean_cell_is_refused_by_the_append_check(column, valid, rows,
+                                                              tmp_path) -> None:  # fmt: skip
+    """Rows appended to a runs.csv this process wrote last are checked as a later reader
+    checks them: a row whose boolean is empty (what a None or NaN is written as) is
+    refused, and the file is left as it was."""
+    folder = tmp_path / "results"
+    shutil.copytree(valid, folder)
+    save_runs(folder, pd.DataFrame([_with_run_id(rows[0], seed=5)]))  # remembered: appends
+    path = folder / RUNS_FILE
+    new = typed(pd.DataFrame([_with_run_id(rows[0], seed=6)]))
+    new[column] = pd.Series([None], dtype=object)
+    written = next(csv.reader(io.StringIO(runs_append.rows_text(new, header=False))))
+    assert written[list(new.columns).index(column)] == ""  # the cell the check will see
+    before = _snapshot(folder)
+    with pytest.raises(ResultsError) as err:
+        runs_append.append(path, new, layout())
+    assert str(err.value) == (
+        f"{path} (to be appended): line 2: {column} = '': not a boolean (True or False)"
+    )
+    assert _snapshot(folder) == before
+    new[column] = False  # the same row, whole: the append is made (the path was live)
+    assert runs_append.append(path, new, layout())
+    assert sorted(load_runs(folder)["seed"]) == [0, 1, 5, 6]
+
+
+def _with_run_id(row: dict, **change: object) -> dict:
+    r = dict(row, **change)
+    r["run_id"] = run_id(r["method"], r["settings"], r["scenario"], r["robot"], r["seed"])
+    return r
 
 
 def test_bench_report_refuses_a_damaged_perf_csv(valid: Path, tmp_path: Path, capsys) -> None:

@@ -14,6 +14,7 @@ from mmbench.bench.provenance import (
     environment_id,
     git_state,
     now_utc,
+    portable_robots,
     robot_files,
 )
 from mmbench.bench.results.csv_rows import check_regular_file
@@ -110,5 +111,6 @@ def write_meta(out_dir: Path, entry: str = LATEST_RUNS, meta: Any = _UNREAD,
         "env_id": environment_id(env),
     }
     meta["environments"] = envs
-    meta["robots"] = {**(meta.get("robots") or {}), **robot_files()}  # name -> file, SHA-256
+    # name -> file, URDF and their SHA-256; no absolute path, an older file's made portable
+    meta["robots"] = {**portable_robots(meta.get("robots") or {}), **robot_files()}
     write_atomically(meta_path, json.dumps(meta, indent=2, sort_keys=True) + "\n")

@@ -1,0 +1,122 @@
+"""`runs.meta.json` names the robot files and URDFs it records without an absolute path:
+a shipped file as `mmbench:<layer>/<path>`, an example-robot-data URDF as a robot file's
+`erd:<path>`, a user's file relative to the current folder (else by its name); the SHA-256
+beside each identifies the file."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import subprocess
+import tomllib
+from pathlib import Path
+
+from mmbench.bench.provenance import portable_path
+from mmbench.bench.results.meta_file import META_FILE, write_meta
+from mmbench.bench.suite import run_suite
+from mmbench.robots import ROBOTS
+
+ROBOT_DIR = Path(__file__).resolve().parent.parent / "robots"
+
+SCENARIO = """name = "tiny_line"
+robot = "paper_mm_holonomic"
+duration = 0.2
+dt = 0.01
+
+[trajectory]
+kind = "line"
+start = [1.0, 1.0, 0.2]
+end = [1.1, 1.1, 0.2]
+
+[initial]
+base = [0.3458, 0.1211, 0.7854]
+arm = [0.2, 0.9273, -0.9273]
+"""
+
+
+def _strings(value: object) -> list[str]:
+    """Every string in a JSON value, keys included."""
+    if isinstance(value, str):
+        return [value]
+    if isinstance(value, dict):
+        return [s for k, v in value.items() for s in (*_strings(k), *_strings(v))]
+    if isinstance(value, list):
+        return [s for v in value for s in _strings(v)]
+    return []
+
+
+def _my_robot(folder: Path) -> Path:
+    """A user's robot file with its own URDF, in `folder`, outside the package."""
+    folder.mkdir(parents=True)
+    shutil.copy(ROBOT_DIR / "paper_mm.urdf", folder / "mine.urdf")
+    text = (ROBOT_DIR / "paper_mm_holonomic.toml").read_text()
+    text = text.replace('name = "paper_mm_holonomic"', 'name = "my_robot"')
+    text = text.replace('urdf = "paper_mm.urdf"', 'urdf = "mine.urdf"')
+    assert 'name = "my_robot"' in text and 'urdf = "mine.urdf"' in text
+    path = folder / "my_robot.toml"
+    path.write_text(text)
+    return path
+
+
+def test_a_run_writes_no_absolute_path_into_runs_meta_json(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    mine = _my_robot(tmp_path / "robots")
+    (tmp_path / "tiny_line.toml").write_text(SCENARIO)
+    out = tmp_path / "out"
+    df = run_suite("pinv_nullspace", "tiny_line.toml", robot="robots/my_robot.toml",
+                   out_dir=out, quiet=True, traces="none")  # fmt: skip
+    assert list(df["robot"]) == ["my_robot"] and list(df["status"]) == ["ok"]
+    text = (out / META_FILE).read_text()
+    meta = json.loads(text)
+    absolute = [s for s in _strings(meta) if s.startswith("/") or Path(s).is_absolute()]
+    assert not absolute, absolute
+    assert subprocess.run(["grep", "-c", '"/', str(out / META_FILE)], capture_output=True,
+                          text=True).stdout.strip() == "0"  # fmt: skip
+    robots = meta["robots"]
+    assert robots["my_robot"] == {
+        "file": "robots/my_robot.toml",
+        "sha256": hashlib.sha256(mine.read_bytes()).hexdigest(),
+        "urdf": "robots/mine.urdf",
+        "urdf_sha256": hashlib.sha256((mine.parent / "mine.urdf").read_bytes()).hexdigest(),
+    }
+    assert robots["paper_mm"]["file"] == "mmbench:robots/paper_mm.toml"
+    assert robots["paper_mm"]["urdf"] == "mmbench:robots/paper_mm.urdf"
+    for name, spec in ROBOTS.items():  # every registered robot, with both SHA-256s kept
+        entry = robots[name]
+        assert entry["file"] == f"mmbench:robots/{name}.toml"
+        assert entry["sha256"] == hashlib.sha256(spec.source.read_bytes()).hexdigest()
+        assert entry["urdf_sha256"] == hashlib.sha256(spec.urdf.read_bytes()).hexdigest()
+        urdf = tomllib.loads(spec.source.read_text())["urdf"]
+        # an example-robot-data URDF reads as the robot file names it
+        assert entry["urdf"] == (urdf if urdf.startswith("erd:") else f"mmbench:robots/{urdf}")
+
+
+def test_a_robot_file_outside_the_current_folder_goes_by_its_name(tmp_path):
+    here = tmp_path / "here"
+    here.mkdir()
+    assert portable_path(tmp_path / "elsewhere" / "r.toml", cwd=here) == "r.toml"
+    assert portable_path(here / "sub" / "r.toml", cwd=here) == "sub/r.toml"
+    erd = "/opt/venv/lib/python3.12/site-packages/cmeel.prefix/share/example-robot-data/robots"
+    assert portable_path(f"{erd}/pr2_description/urdf/pr2.urdf", cwd=here) == (
+        "erd:pr2_description/urdf/pr2.urdf"
+    )
+    assert portable_path(ROBOT_DIR / "tiago.toml", cwd=here) == "mmbench:robots/tiago.toml"
+
+
+def test_an_older_files_absolute_paths_are_made_portable_when_rewritten(tmp_path):
+    """Entries of robots this process does not know stay, their paths made portable."""
+    erd = "/tmp/rvenv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots"
+    old = {"robots": {"gone": {"file": "/home/someone/robots/gone.toml", "sha256": "ab",
+                               "urdf": f"{erd}/tiago_description/robots/tiago_no_hand.urdf",
+                               "urdf_sha256": "cd"}}}  # fmt: skip
+    (tmp_path / META_FILE).write_text(json.dumps(old))
+    write_meta(tmp_path)
+    text = (tmp_path / META_FILE).read_text()
+    assert '"/' not in text
+    assert json.loads(text)["robots"]["gone"] == {
+        "file": "gone.toml",
+        "sha256": "ab",
+        "urdf": "erd:tiago_description/robots/tiago_no_hand.urdf",
+        "urdf_sha256": "cd",
+    }
