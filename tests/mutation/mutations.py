@@ -26,6 +26,9 @@ RTI = "tests/test_nmpc_rti.py"
 PINK = "tests/test_pink_ik.py"
 MISMATCH = "tests/test_plant_mismatch.py"
 MOVING = "tests/test_moving_obstacles.py"
+# the compiled common steps against their own formulas (not against the Python path)
+PINV_STEP = "tests/test_compiled_steps.py::test_the_compiled_pinv_step_is_its_formula"
+QP_STEP = "tests/test_compiled_steps.py::test_the_compiled_qp_ik_step_is_its_formula"
 
 
 def baseline(method: str, *scenarios: str) -> tuple[str, ...]:
@@ -647,5 +650,163 @@ MUTATIONS: tuple[Mutation, ...] = (
         "",
         (f"{MOVING}::test_every_method_reads_a_moving_obstacle_now_and_never_ahead",),
         "nmpc and nmpc_rti keep the obstacles where they were at t = 0",
+    ),
+    # --- the compiled common steps of pinv_nullspace and qp_ik ---------------------------
+    Mutation(
+        "pinv_compiled_damping_doubled",
+        "methods/pinv_data.py",
+        "0.0, damping**2 * (1.0 - smin2 / sigma_min**2))",
+        "0.0, (2.0 * damping) ** 2 * (1.0 - smin2 / sigma_min**2))",
+        (PINV_STEP,),
+        "the compiled pinv step damps with 2 lambda: lambda^2 four times too large",
+    ),
+    Mutation(
+        "pinv_compiled_damping_threshold_not_squared",
+        "methods/pinv_data.py",
+        "smin2 >= sigma_min**2, 0.0",
+        "smin2 >= sigma_min, 0.0",
+        (PINV_STEP,),
+        "the compiled pinv step compares s_min^2 with sigma_min: a (negative) damping acts "
+        "up to s_min = 0.14",
+    ),
+    Mutation(
+        "pinv_compiled_regularisation_raised",
+        "methods/pinv_data.py",
+        "(lam2 + 1e-12)",
+        "(lam2 + 1e-6)",
+        (PINV_STEP,),
+        "the compiled pinv step regularises J_w J_w^T by 1e-6 instead of 1e-12",
+    ),
+    Mutation(
+        "pinv_compiled_pull_not_projected",
+        "methods/pinv_data.py",
+        "ca.SX.eye(3), xd - Jw @ z)",
+        "ca.SX.eye(3), xd)",
+        (PINV_STEP,),
+        "the compiled pinv step adds the posture and limit pull z outside the null space "
+        "(solves for xd, not xd - J_w z)",
+    ),
+    Mutation(
+        "pinv_compiled_unweighted",
+        "methods/pinv_data.py",
+        "Jw = J @ ca.diag(w)",
+        "Jw = J @ ca.diag(w * 0.0 + 1.0)",
+        (PINV_STEP,),
+        "the compiled pinv step's least squares ignores the input weights (J_w = J)",
+    ),
+    Mutation(
+        "pinv_compiled_no_feed_forward",
+        "methods/pinv_data.py",
+        "xd = ff + (p_ref - p) * kp",
+        "xd = (p_ref - p) * kp",
+        (PINV_STEP,),
+        "the compiled pinv step's task velocity drops the reference's feed-forward",
+    ),
+    Mutation(
+        "pinv_compiled_inside_ignores_the_joint_range",
+        "methods/pinv_data.py",
+        "ca.fmax((ca.DM(lim.q_upper) - q) / dt, zero)",
+        "ca.fmax((ca.DM(lim.q_upper) - q) / dt + 1e9, zero)",
+        (PINV_STEP,),
+        "the compiled pinv step's `inside` ignores the upper joint limits: a command that "
+        "crosses one within dt is returned as it is",
+    ),
+    Mutation(
+        "pinv_compiled_inside_by_a_unit",
+        "methods/pinv_data.py",
+        "inside = ca.mmin(ca.vertcat(u - lo, hi - u)) >= 0",
+        "inside = ca.mmin(ca.vertcat(u - lo, hi - u)) >= -1.0",
+        (PINV_STEP,),
+        "the compiled pinv step's `inside` lets u past its bounds by up to 1 unit",
+    ),
+    Mutation(
+        "pinv_compiled_middle_eigenvalue",
+        "methods/pinv_data.py",
+        "ca.cos(phi + 2.0 * math.pi / 3.0)",
+        "ca.cos(phi + 4.0 * math.pi / 3.0)",
+        (
+            PINV_STEP,
+            "tests/test_compiled_kinematics.py::"
+            "test_smallest_eigenvalue_3x3_equals_numpys_down_to_a_singular_matrix",
+        ),
+        "the compiled pinv step's damping reads the middle eigenvalue of J_w J_w^T, not "
+        "the smallest",
+    ),
+    Mutation(
+        "compiled_base_rotation_transposed",
+        "methods/compiled_kinematics.py",
+        "= c, -sn, sn, c, 1.0",
+        "= c, sn, -sn, c, 1.0",
+        (
+            PINV_STEP,
+            QP_STEP,
+            "tests/test_compiled_kinematics.py::test_input_jacobian_equals_pinocchio",
+        ),
+        "the compiled steps' input Jacobian rotates the base's velocity by -phi",
+    ),
+    Mutation(
+        "compiled_far_counts_an_obstacle_at_the_end_effector",
+        "methods/compiled_kinematics.py",
+        "d >= r[o], d < 1e-9",
+        "d >= r[o], d < -1.0",
+        (PINV_STEP, QP_STEP),
+        "the compiled `far` counts an obstacle centred on the end-effector as near (the "
+        "methods skip it)",
+    ),
+    Mutation(
+        "compiled_limit_repulsion_off",
+        "methods/null_space_terms.py",
+        "rep = ca.fmin(ca.fmax(q, lo), hi) - q",
+        "rep = 0.0 * q",
+        (PINV_STEP, QP_STEP),
+        "the compiled steps' secondary rate has no joint-limit repulsion",
+    ),
+    Mutation(
+        "compiled_posture_pull_off",
+        "methods/null_space_terms.py",
+        "return (home - q) * self.c_posture + rep",
+        "return (home - q) * 0.0 + rep",
+        (PINV_STEP, QP_STEP),
+        "the compiled steps' secondary rate has no posture pull",
+    ),
+    Mutation(
+        "qp_compiled_hessian_regularisation_doubled",
+        "methods/qp_ik_data.py",
+        "H = J.T @ J + ca.diag(ca.DM(P_u))",
+        "H = J.T @ J + 2.0 * ca.diag(ca.DM(P_u))",
+        (QP_STEP,),
+        "the compiled qp_ik step's H counts the input weights P_u twice",
+    ),
+    Mutation(
+        "qp_compiled_f_without_posture",
+        "methods/qp_ik_data.py",
+        "f = q_u - J.T @ xd",
+        "f = 0.0 * q_u - J.T @ xd",
+        (QP_STEP,),
+        "the compiled qp_ik step's f drops the posture term q_u",
+    ),
+    Mutation(
+        "qp_compiled_u_free_regularised",
+        "methods/qp_ik_data.py",
+        "u_free = ca.solve(H, -f)",
+        "u_free = ca.solve(H + 1e-6 * ca.SX.eye(robot.nu), -f)",
+        (QP_STEP,),
+        "the compiled qp_ik step's u_free solves (H + 1e-6 I) u = -f, not H u = -f",
+    ),
+    Mutation(
+        "qp_compiled_tracking_upper_bound_is_ff",
+        "methods/qp_ik_data.py",
+        "outputs = [p, J, xd, xd,",
+        "outputs = [p, J, xd, ff,",
+        (QP_STEP,),
+        "the compiled qp_ik step's tracking rows' upper bound is the feed-forward, not xd",
+    ),
+    Mutation(
+        "qp_compiled_no_feed_forward",
+        "methods/qp_ik_data.py",
+        "xd = (p_ref - p) * kp + ff",
+        "xd = (p_ref - p) * kp",
+        (QP_STEP,),
+        "the compiled qp_ik step's task velocity drops the reference's feed-forward",
     ),
 )
