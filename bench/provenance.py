@@ -30,6 +30,10 @@ PACKAGES = (
 )
 
 
+# environment variables that choose the BLAS and SIMD kernels, hence a row's last bits
+KERNEL_VARIABLES = ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE", "NPY_DISABLE_CPU_FEATURES")
+
+
 def _git(*args: str) -> str | None:
     try:
         out = subprocess.run(
@@ -71,13 +75,19 @@ def environment() -> dict[str, object]:
             versions[p] = None
     import os
 
-    return {
+    env: dict[str, object] = {
         "python": platform.python_version(),
         "platform": platform.platform(),
         "cpu": cpu_model(),
         "cpu_count": os.cpu_count(),
         "packages": versions,
     }
+    # kernels forced older (as .ci/run's second machine does) change the last bits of
+    # every row: recorded when set, so such rows have an environment of their own
+    kernels = {k: os.environ[k] for k in KERNEL_VARIABLES if os.environ.get(k)}
+    if kernels:
+        env["kernels"] = kernels
+    return env
 
 
 def environment_id(env: dict[str, object] | None = None) -> str:

@@ -104,7 +104,8 @@ def test_a_command_on_its_bound_within_the_tolerance_is_not_saturated(robot_name
     """A QP's answer on its bound differs from it by a few ulps from one CPU to another;
     the plant clips it either way, but counts a saturation only past SAT_RTOL x the limit
     + SAT_ATOL.  Each input alone: inside the tolerance (a few ulps, and 0.9 x the
-    tolerance) is not saturated, 1.1 x the tolerance past the bound is, on both sides."""
+    tolerance) is not saturated, 1.1 x the tolerance past the bound is, on both sides, and
+    so is 1e-7 of the limit (a tolerance that wide would hide real clipping)."""
     from mmbench.bench.tolerances import SAT_ATOL, SAT_RTOL
 
     robot = load_robot(robot_name)
@@ -114,8 +115,9 @@ def test_a_command_on_its_bound_within_the_tolerance_is_not_saturated(robot_name
     for i in range(robot.nu):
         for bound, sign in ((lim.u_upper[i], 1.0), (lim.u_lower[i], -1.0)):
             tol = SAT_RTOL * max(abs(lim.u_lower[i]), abs(lim.u_upper[i])) + SAT_ATOL
+            real = 1e-7 * max(abs(lim.u_lower[i]), abs(lim.u_upper[i]))  # a real clip
             for past, counted in ((0.0, False), (4 * abs(np.spacing(bound)), False),
-                                  (0.9 * tol, False), (1.1 * tol, True)):  # fmt: skip
+                                  (0.9 * tol, False), (1.1 * tol, True), (real, True)):  # fmt: skip
                 u = np.zeros(robot.nu)
                 u[i] = bound + sign * past
                 step = plant.step(s, u, 1e-6)

@@ -120,3 +120,24 @@ def test_an_older_files_absolute_paths_are_made_portable_when_rewritten(tmp_path
         "urdf": "erd:tiago_description/robots/tiago_no_hand.urdf",
         "urdf_sha256": "cd",
     }
+
+
+def test_kernels_forced_older_are_an_environment_of_their_own(monkeypatch):
+    """OPENBLAS_CORETYPE and NPY_DISABLE_CPU_FEATURES change a row's last bits: set, they
+    are recorded (and give another env_id); unset, the environment has no such entry."""
+    from mmbench.bench import provenance
+
+    for k in provenance.KERNEL_VARIABLES:
+        monkeypatch.delenv(k, raising=False)
+    provenance.environment.cache_clear()
+    plain = provenance.environment()
+    assert "kernels" not in plain
+    monkeypatch.setenv("OPENBLAS_CORETYPE", "Sandybridge")
+    provenance.environment.cache_clear()
+    try:
+        older = provenance.environment()
+        assert older["kernels"] == {"OPENBLAS_CORETYPE": "Sandybridge"}
+        assert provenance.environment_id(older) != provenance.environment_id(plain)
+    finally:
+        monkeypatch.undo()
+        provenance.environment.cache_clear()

@@ -26,6 +26,7 @@ RTI = "tests/test_nmpc_rti.py"
 PINK = "tests/test_pink_ik.py"
 MISMATCH = "tests/test_plant_mismatch.py"
 MOVING = "tests/test_moving_obstacles.py"
+DAMAGED = "tests/test_damaged_results.py"
 # the compiled common steps against their own formulas (not against the Python path)
 PINV_STEP = "tests/test_compiled_steps.py::test_the_compiled_pinv_step_is_its_formula"
 QP_STEP = "tests/test_compiled_steps.py::test_the_compiled_qp_ik_step_is_its_formula"
@@ -808,5 +809,73 @@ MUTATIONS: tuple[Mutation, ...] = (
         "xd = (p_ref - p) * kp",
         (QP_STEP,),
         "the compiled qp_ik step's task velocity drops the reference's feed-forward",
+    ),
+    # --- the tolerances of counts and thresholds (issue: last bits of another CPU) ---
+    Mutation(
+        "saturation_exact",
+        "bench/plant.py",
+        "input_saturated = changed(u, u_sat, self.u_tol)",
+        "input_saturated = u_sat != u",
+        (f"{PLANT}::test_a_command_on_its_bound_within_the_tolerance_is_not_saturated",),
+        "a command on its bound to the last bits counts as saturated (a CPU's rounding)",
+    ),
+    Mutation(
+        "clamp_exact",
+        "bench/plant.py",
+        "joint_clamped = changed(arm, arm_c, q_tol)",
+        "joint_clamped = arm_c != arm",
+        (f"{PLANT}::test_a_joint_on_its_limit_within_the_tolerance_is_not_clamped",),
+        "an arm position a few ulps past its limit counts as clamped",
+    ),
+    Mutation(
+        "saturation_tolerance_wide",
+        "bench/tolerances.py",
+        "SAT_RTOL = 1e-9",
+        "SAT_RTOL = 1e-3",
+        (f"{PLANT}::test_a_command_on_its_bound_within_the_tolerance_is_not_saturated",),
+        "the saturation tolerance is a thousandth of the limit: real clipping goes uncounted",
+    ),
+    Mutation(
+        "active_rate_exact",
+        "bench/metrics.py",
+        "inside = d < scenario.ee_radius - tolerances.DISTANCE_TOL_M",
+        "inside = d < scenario.ee_radius",
+        (
+            "tests/test_results.py::test_a_step_on_the_detection_sphere_within_a_micrometre_is_not_inside",
+        ),
+        "a step on the detection sphere to the last bits counts as inside it",
+    ),
+    Mutation(
+        "criterion_exact",
+        "bench/tolerances.py",
+        "slack = CRITERION_RTOL * abs(bound) + CRITERION_ATOL",
+        "slack = 0.0",
+        ("tests/test_success.py::test_a_value_a_last_bit_past_its_bound_still_meets_it",),
+        "a success criterion is flipped by a value a last bit past its bound",
+    ),
+    # --- results: an empty boolean cell is never read as a value ----------------------
+    Mutation(
+        "results_empty_bool_read_as_false",
+        "bench/results/csv_rows.py",
+        "low = cells.str.strip().str.lower()",
+        'low = cells.str.strip().str.lower().replace("", "false")',
+        (
+            f"{DAMAGED}::test_an_empty_boolean_cell_is_refused_by_the_full_read[success]",
+            f"{DAMAGED}::test_an_empty_boolean_cell_is_refused_by_the_full_read[dirty]",
+            f"{DAMAGED}::test_a_damaged_folder_is_refused_naming_the_file_and_the_line[empty_success]",
+            f"{DAMAGED}::test_a_damaged_folder_is_refused_naming_the_file_and_the_line[empty_dirty]",
+        ),
+        "the full read of runs.csv takes an empty boolean cell (success, dirty) for False",
+    ),
+    Mutation(
+        "results_append_check_passes_empty_bool",
+        "bench/results/csv_rows.py",
+        'return "" if v.lower() in ("true", "false") else "not a boolean (True or False)"',
+        'return "" if v.lower() in ("true", "false", "") else "not a boolean (True or False)"',
+        (
+            f"{DAMAGED}::test_an_empty_boolean_cell_is_refused_by_the_append_check[success]",
+            f"{DAMAGED}::test_an_empty_boolean_cell_is_refused_by_the_append_check[dirty]",
+        ),
+        "the check of rows to be appended to runs.csv lets an empty boolean cell through",
     ),
 )
