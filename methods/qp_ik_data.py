@@ -26,7 +26,7 @@ from __future__ import annotations
 import casadi as ca
 
 from mmbench.methods.base import Array
-from mmbench.methods.compiled_kinematics import (
+from mmbench.methods.common.compiled_kinematics import (
     StepCall,
     all_far,
     input_jacobian,

@@ -7,7 +7,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from mmbench.methods.nmpc.casadi_kinematics import (
+from mmbench.methods.common.casadi_kinematics import (
     UnsupportedJoint,
     check_state_layout,
     ee_position_function,

@@ -13,8 +13,8 @@ import pytest
 
 from mmbench.bench.runner import run
 from mmbench.bench.scenario import initial_state, load_scenario
-from mmbench.methods.compiled_kinematics import input_jacobian
-from mmbench.methods.nmpc import codegen
+from mmbench.methods.common import codegen
+from mmbench.methods.common.compiled_kinematics import input_jacobian
 from mmbench.methods.pinv_data import smallest_eigenvalue_3x3
 from mmbench.methods.registry import make_method
 from mmbench.robots import robot_names

@@ -36,7 +36,7 @@ import numpy as np
 import pytest
 
 from mmbench.bench.scenario import initial_state, load_scenario
-from mmbench.methods.nmpc import codegen
+from mmbench.methods.common import codegen
 from mmbench.methods.registry import make_method
 from mmbench.methods.task import TaskObstacle
 from mmbench.robots.model import Robot, load_robot

@@ -158,3 +158,42 @@ def test_modules_and_functions_are_small(path):
         and node.end_lineno - node.lineno + 1 > MAX_FUNCTION_LINES
     ]
     assert not long, f"{path.relative_to(ROOT)}: functions over {MAX_FUNCTION_LINES} lines: {long}"
+
+
+# the method families: packages or modules of methods/ that the registry names
+FAMILIES = ("lm_net", "nmpc", "pink_ik", "pinv_nullspace", "qp_ik")
+
+
+def test_the_shared_method_code_imports_no_method_family():
+    """`methods/common/` is below every family: it may use robots and `methods.base`,
+    never a family's module."""
+    bad = [
+        f"{p.relative_to(ROOT)}:{line} imports {mod}"
+        for p in _sources("methods/common")
+        for line, mod in _imports(p)
+        if mod.startswith("mmbench.methods.")
+        and mod.split(".")[2] in (*FAMILIES, "qp_ik_data", "pinv_data", "registry")
+    ]
+    assert not bad, "\n".join(bad)
+
+
+@pytest.mark.parametrize(
+    ("module", "not_loaded"),
+    # qp_ik's qpsolvers imports every backend it finds installed (piqp among them)
+    [("mmbench.methods.qp_ik", ("mmbench.methods.nmpc", "mmbench.methods.lm_net",
+                                "mmbench.methods.pinv_nullspace")),
+     ("mmbench.methods.pinv_nullspace", ("mmbench.methods.nmpc", "piqp", "qpsolvers")),
+     ("mmbench.methods.lm_net", ("mmbench.methods.nmpc", "piqp", "qpsolvers")),
+     ("mmbench.methods.nmpc", ("mmbench.methods.qp_ik", "mmbench.methods.lm_net"))],
+)  # fmt: skip
+def test_a_method_module_loads_no_other_family(module, not_loaded):
+    """In a fresh interpreter, importing one family's module loads the shared code it
+    needs and not another family (nor that family's solvers)."""
+    import subprocess
+    import sys
+
+    code = (f"import sys, {module}\n"
+            f"print('\\n'.join(sorted(m for m in sys.modules if m.startswith({not_loaded!r}))))")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=ROOT.parent).stdout.split()  # fmt: skip
+    assert out == [], f"import {module} loaded {out}"

@@ -1,4 +1,4 @@
-"""`nmpc` compiled (`nmpc.codegen`): the same rows as CasADi's virtual machine, a cache
+"""`nmpc` compiled (`common.codegen`): the same rows as CasADi's virtual machine, a cache
 that loads the second time, a one-line note and the virtual machine where no compiler
 exists or it fails, and a step bounded in iterations and wall time."""
 
@@ -11,7 +11,7 @@ import pytest
 
 from mmbench.bench.runner import run
 from mmbench.bench.scenario import initial_state
-from mmbench.methods.nmpc import codegen, piqp_step
+from mmbench.methods.common import codegen, piqp_step
 from mmbench.methods.nmpc.solver import QP_OPTIONS
 from mmbench.methods.registry import make_method
 from mmbench.robots.model import load_robot

@@ -22,11 +22,11 @@ from types import SimpleNamespace
 
 import casadi as ca
 
-from mmbench.methods.compiled_kinematics import BufferedCall, compile_or_interpret
+from mmbench.methods.common.codegen import Codegen
+from mmbench.methods.common.compiled_kinematics import BufferedCall, compile_or_interpret
 from mmbench.methods.lm_net.control import ReachLimit
 from mmbench.methods.lm_net.network import Nodes, OperationNet, Weights
 from mmbench.methods.lm_net.settings import LmNetSettings
-from mmbench.methods.nmpc.codegen import Codegen
 
 __all__ = ["CompiledTraining"]
 

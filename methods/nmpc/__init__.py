@@ -21,7 +21,7 @@ secondary objective (home posture plus joint-limit repulsion) as a cost.
 r_k is the reference at the node's time t + tau_k, read ahead through `Reference`.  F is
 the plant's own discretisation (exact unicycle arc for a constant input, in a sinc form
 that stays smooth through omega = 0; arm joints integrate exactly), so a plan feasible
-for the model is feasible for the plant.  p(s) comes from `nmpc.casadi_kinematics`,
+for the model is feasible for the plant.  p(s) comes from `common.casadi_kinematics`,
 i.e. from the robot's Pinocchio model, for any registered robot.  The obstacle row is
 |p - c|^2 >= R_d^2 divided by 2 R_d: the same set, in metres near the surface, which keeps
 the QPs well scaled.

@@ -14,9 +14,9 @@ from typing import Any
 import numpy as np
 
 from mmbench.methods.base import Array, Command, Method, Observation
+from mmbench.methods.common.buffered_call import BufferedCall
+from mmbench.methods.common.codegen import Codegen, CompileError, codegen_for, note_once
 from mmbench.methods.failures import FailureCounter
-from mmbench.methods.nmpc.buffered_call import BufferedCall
-from mmbench.methods.nmpc.codegen import Codegen, CompileError, codegen_for, note_once
 from mmbench.methods.nmpc.ocp import build_ocp, shift_maps
 from mmbench.methods.nmpc.params import ParamWriter
 from mmbench.methods.nmpc.piqp_step import PiqpStep, qp_data_function

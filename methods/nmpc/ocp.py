@@ -3,7 +3,7 @@
 The decision vector is [u_0, s_1, u_1, s_2, ..., u_{N-1}, s_N, slacks], the parameter
 vector [s0, p_ref(t + tau_1..N), u_prev, rate0, (c_o, R_d,o) per obstacle]: obstacles
 are parameters, not constants, so every instance of a family with as many obstacles
-shares one problem (and one compiled library, `nmpc.codegen`).  Built once per run in `Nmpc.reset`:
+shares one problem (and one compiled library, `common.codegen`).  Built once per run in `Nmpc.reset`:
 the time grid, the model's CasADi functions, the least-squares residual of the cost,
 the constraints and bounds, the Gauss-Newton Hessian, the functions behind warm starts
 (`rollout`, `shift_maps`) and the QP-solution check (`qp_check`).
@@ -17,8 +17,8 @@ import casadi as ca
 import numpy as np
 
 from mmbench.methods.base import Array
+from mmbench.methods.common.casadi_kinematics import UnsupportedJoint, ee_position
 from mmbench.methods.errors import OutOfDomain
-from mmbench.methods.nmpc.casadi_kinematics import UnsupportedJoint, ee_position
 from mmbench.methods.nmpc.dynamics import transition_for
 from mmbench.methods.nmpc.qp_check import build_qp_kkt
 from mmbench.methods.nmpc.settings import NmpcSettings, OcpSettings

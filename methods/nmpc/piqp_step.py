@@ -24,7 +24,7 @@ import piqp
 import scipy.sparse as sp
 
 from mmbench.methods.base import Array
-from mmbench.methods.nmpc.buffered_call import BufferedCall
+from mmbench.methods.common.buffered_call import BufferedCall
 from mmbench.methods.nmpc.ocp import Ocp
 
 __all__ = ["MAX_ITER", "PiqpStep", "qp_data_function"]

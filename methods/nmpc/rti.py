@@ -13,9 +13,9 @@ from __future__ import annotations
 import numpy as np
 
 from mmbench.methods.base import Array, Command, Method, Observation
+from mmbench.methods.common.buffered_call import BufferedCall
+from mmbench.methods.common.codegen import CompileError, codegen_for, note_once
 from mmbench.methods.failures import FailureCounter
-from mmbench.methods.nmpc.buffered_call import BufferedCall
-from mmbench.methods.nmpc.codegen import CompileError, codegen_for, note_once
 from mmbench.methods.nmpc.condensed import INF, block_shift, build_condensed
 from mmbench.methods.nmpc.params import ParamWriter
 from mmbench.methods.nmpc.plan import Plan

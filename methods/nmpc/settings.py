@@ -51,7 +51,7 @@ class OcpSettings(Settings):
             that a loaded machine does not change a run's rows; `--set step_limit=1`
             asks for real time, where the rows then depend on the machine.
         codegen: Compile the problem's functions to C (CasADi's code generator and the
-            system C compiler, cached on disk: `nmpc.codegen`); False, or no compiler,
+            system C compiler, cached on disk: `common.codegen`); False, or no compiler,
             evaluates them in CasADi's virtual machine.  The same numbers either way.
     """
 

@@ -14,7 +14,7 @@ from typing import Any
 
 import casadi as ca
 
-from mmbench.methods.nmpc.codegen import Codegen
+from mmbench.methods.common.codegen import Codegen
 from mmbench.methods.nmpc.ocp import Ocp
 from mmbench.methods.nmpc.settings import NmpcSettings
 

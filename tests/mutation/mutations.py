@@ -342,7 +342,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "far_ignores_the_obstacles",
-        "methods/compiled_kinematics.py",
+        "methods/common/compiled_kinematics.py",
         "far = ca.logic_and(far, ca.logic_or(d >= r[o], d < 1e-9))",
         "far = ca.logic_and(far, ca.logic_or(d >= 0 * r[o], d < 1e-9))",
         (
@@ -735,7 +735,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "compiled_base_rotation_transposed",
-        "methods/compiled_kinematics.py",
+        "methods/common/compiled_kinematics.py",
         "= c, -sn, sn, c, 1.0",
         "= c, sn, -sn, c, 1.0",
         (
@@ -747,7 +747,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "compiled_far_counts_an_obstacle_at_the_end_effector",
-        "methods/compiled_kinematics.py",
+        "methods/common/compiled_kinematics.py",
         "d >= r[o], d < 1e-9",
         "d >= r[o], d < -1.0",
         (PINV_STEP, QP_STEP),

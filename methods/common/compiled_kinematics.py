@@ -13,7 +13,7 @@ B = blockdiag(R(phi), 1, I); the columns of B that the input drives (`robot.u_co
 J = dp/ds B[:, u_cols].
 
 `compile_or_interpret` compiles a list of functions into one cached library
-(`nmpc.codegen`) when asked and a C compiler exists, else keeps CasADi's virtual machine
+(`common.codegen`) when asked and a C compiler exists, else keeps CasADi's virtual machine
 with a one-line note: the same values either way.
 """
 
@@ -23,10 +23,10 @@ from collections.abc import Sequence
 
 import casadi as ca
 
-from mmbench.methods.nmpc import codegen
-from mmbench.methods.nmpc.buffered_call import BufferedCall
-from mmbench.methods.nmpc.casadi_kinematics import frame_position, q_from_state
-from mmbench.methods.nmpc.codegen import Codegen, CompileError, note_once
+from mmbench.methods.common import codegen
+from mmbench.methods.common.buffered_call import BufferedCall
+from mmbench.methods.common.casadi_kinematics import frame_position, q_from_state
+from mmbench.methods.common.codegen import Codegen, CompileError, note_once
 from mmbench.robots.model import Robot
 
 __all__ = [
