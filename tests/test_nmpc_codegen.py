@@ -11,7 +11,8 @@ import pytest
 
 from mmbench.bench.runner import run
 from mmbench.bench.scenario import initial_state
-from mmbench.methods.common import codegen, piqp_step
+from mmbench.methods.common import codegen
+from mmbench.methods.nmpc import piqp_step
 from mmbench.methods.nmpc.solver import QP_OPTIONS
 from mmbench.methods.registry import make_method
 from mmbench.robots.model import load_robot
