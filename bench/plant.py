@@ -98,8 +98,9 @@ def arm_step(lim: Limits, s: Array, base: Array, u_sat: Array,
     nb = lim.n_base
     arm = s[3:] + u_sat[nb:] * dt
     arm_c = arm.clip(lim.q_lower, lim.q_upper)
-    joint_clamped = changed(arm, arm_c, q_tol)
-    if (arm_c != arm).any():
+    moved = arm_c - arm
+    joint_clamped = np.abs(moved) > q_tol  # tolerances.changed, the difference kept
+    if moved.any():
         # the joint stopped at its limit: the rate actually applied is smaller
         u_sat = u_sat.copy()
         u_sat[nb:] = (arm_c - s[3:]) / dt

@@ -33,10 +33,11 @@ CRITERION_ATOL = 1e-12
 
 def saturation_tolerance(lower: npt.ArrayLike, upper: npt.ArrayLike) -> np.ndarray:
     """Per component, how far the plant may move a value onto its box [lower, upper]
-    before it counts as saturated: SAT_RTOL x the larger bound's magnitude + SAT_ATOL
-    (infinite for an unbounded component, which is never clipped)."""
+    before it counts as saturated: SAT_RTOL x the larger finite bound's magnitude +
+    SAT_ATOL (an infinite side is never hit, so it sets nothing)."""
     lo, hi = np.abs(np.asarray(lower, dtype=float)), np.abs(np.asarray(upper, dtype=float))
-    return SAT_RTOL * np.maximum(lo, hi) + SAT_ATOL
+    finite = np.maximum(np.where(np.isfinite(lo), lo, 0.0), np.where(np.isfinite(hi), hi, 0.0))
+    return SAT_RTOL * finite + SAT_ATOL
 
 
 def changed(before: np.ndarray, after: np.ndarray, tol: np.ndarray) -> npt.NDArray[np.bool_]:

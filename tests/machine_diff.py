@@ -1,6 +1,6 @@
 """How much two runs of the same rows differ, machine to machine.
 
-    python -m tests.machine_diff DIR_A DIR_B [--rtol 1e-6]
+    python -m tests.machine_diff DIR_A DIR_B [--rtol R]
 
 Reads DIR_A/runs.csv and DIR_B/runs.csv (two results folders: `bench run --out`, or the
 baseline tests' `--baseline-rows DIR`), matches their rows by `run_id` and prints, as a
@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 
 from mmbench.bench.errors import BenchError
+from mmbench.bench.report_tables import VALUE_TOLERANCE
 from mmbench.bench.results import load_runs
 from tests.parallel_helpers import NOT_COMPARED
 
@@ -62,7 +63,7 @@ def differences(a: pd.DataFrame, b: pd.DataFrame, rtol: float) -> tuple[pd.DataF
     return pd.DataFrame(out), any_row.set_axis(m["run_id"])
 
 
-def report(dir_a: Path, dir_b: Path, rtol: float = 1e-6) -> str:
+def report(dir_a: Path, dir_b: Path, rtol: float = VALUE_TOLERANCE) -> str:
     a, b = load_runs(dir_a), load_runs(dir_b)
     table, differs = differences(a, b, rtol)
     both = set(a["run_id"]) & set(b["run_id"])
@@ -90,7 +91,12 @@ def main(argv: list[str] | None = None) -> int:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     p.add_argument("dir_a", type=Path)
     p.add_argument("dir_b", type=Path)
-    p.add_argument("--rtol", type=float, default=1e-6)
+    p.add_argument(
+        "--rtol",
+        type=float,
+        default=VALUE_TOLERANCE,
+        help="relative tolerance (default: bench report --compare's, 1e-6)",
+    )
     args = p.parse_args(argv)
     try:
         print(report(args.dir_a, args.dir_b, args.rtol))

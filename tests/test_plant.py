@@ -146,3 +146,13 @@ def test_a_joint_on_its_limit_within_the_tolerance_is_not_clamped():
         assert step.state[4] == hi  # clamped to the limit either way
         assert step.joint_clamped.tolist() == [False, counted, False], past
         assert step.saturated == counted
+
+
+def test_an_infinite_side_of_a_box_sets_no_tolerance():
+    """A component bounded on one side only takes its tolerance from the finite side
+    (an infinite one would make every clip at the finite side pass uncounted)."""
+    from mmbench.bench.tolerances import SAT_ATOL, SAT_RTOL, saturation_tolerance
+
+    tol = saturation_tolerance([-np.inf, -2.0, -np.inf], [1.0, np.inf, np.inf])
+    np.testing.assert_array_equal(tol, [SAT_RTOL * 1.0 + SAT_ATOL, SAT_RTOL * 2.0 + SAT_ATOL,
+                                        SAT_ATOL])  # fmt: skip

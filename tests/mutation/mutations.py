@@ -822,8 +822,8 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "clamp_exact",
         "bench/plant.py",
-        "joint_clamped = changed(arm, arm_c, q_tol)",
-        "joint_clamped = arm_c != arm",
+        "joint_clamped = np.abs(moved) > q_tol",
+        "joint_clamped = moved != 0",
         (f"{PLANT}::test_a_joint_on_its_limit_within_the_tolerance_is_not_clamped",),
         "an arm position a few ulps past its limit counts as clamped",
     ),
