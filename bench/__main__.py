@@ -1,5 +1,5 @@
 import sys
 
-from mmbench.bench.console import main
+from mmbench.bench.cli.console import main
 
 sys.exit(main())

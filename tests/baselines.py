@@ -157,13 +157,13 @@ def check_row(row: dict[str, Any], expected: dict[str, Any]) -> list[str]:
 
 def _rows(source: Path | None, methods: str, scenarios: str) -> list[dict[str, Any]]:
     if source is not None:
-        from mmbench.bench.results import load_runs
+        from mmbench.bench.store import load_runs
 
         df = load_runs(source)
         return df.to_dict("records")
     import tempfile
 
-    from mmbench.bench.suite import run_suite
+    from mmbench.bench.run.suite import run_suite
 
     with tempfile.TemporaryDirectory() as tmp:
         return run_suite(methods, scenarios, out_dir=Path(tmp), quiet=True).to_dict("records")
@@ -180,7 +180,7 @@ def _toml_value(v: Any) -> str:
 
 
 def _has_obstacles(name: str) -> bool:
-    from mmbench.bench.scenario import load_scenario
+    from mmbench.bench.scenario.model import load_scenario
 
     return bool(load_scenario(name).obstacles)
 

@@ -25,6 +25,6 @@ def baseline_rows(request: pytest.FixtureRequest):
     if out and rows:
         import pandas as pd
 
-        from mmbench.bench.results.runs_file import save_runs
+        from mmbench.bench.store.runs_file import save_runs
 
         save_runs(os.path.abspath(out), pd.DataFrame(rows))

@@ -16,8 +16,8 @@ from typing import Any
 from hypothesis import strategies as st
 
 from mmbench.bench.limits import SCENARIO_BOUNDS, Bound
-from mmbench.bench.success import Success
-from mmbench.bench.trajectory import TIMINGS
+from mmbench.bench.scenario.success import Success
+from mmbench.bench.scenario.trajectory import TIMINGS
 from mmbench.robots import ROBOTS
 
 Path = tuple[str | int, ...]

@@ -26,9 +26,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from mmbench.bench.results import load_runs, runs_append, save_runs
-from mmbench.bench.results.runs_file import RUNS_FILE, run_id
-from mmbench.bench.results.traces import read_trace_file
+from mmbench.bench.store import load_runs, runs_append, save_runs
+from mmbench.bench.store.runs_file import RUNS_FILE, run_id
+from mmbench.bench.store.traces import read_trace_file
 
 PYTHONPATH: str | None = None  # --pythonpath: the checkout `bench run` is measured in
 

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mmbench.bench.plant import Plant
-from mmbench.bench.scenario import Scenario, initial_state, load_scenario
+from mmbench.bench.run.plant import Plant
+from mmbench.bench.scenario.model import Scenario, initial_state, load_scenario
 from mmbench.methods.base import Command, Method, Observation
 from mmbench.methods.registry import make_method
 from mmbench.robots.model import Robot, load_robot

@@ -22,8 +22,8 @@ import numpy as np
 import pandas as pd
 
 from mmbench.bench.errors import BenchError
-from mmbench.bench.report_tables import VALUE_TOLERANCE
-from mmbench.bench.results import load_runs
+from mmbench.bench.report.tables import VALUE_TOLERANCE
+from mmbench.bench.store import load_runs
 from tests.parallel_helpers import NOT_COMPARED
 
 KEY = ("method", "scenario", "robot", "seed")

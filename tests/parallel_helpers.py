@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from mmbench.bench.results import load_runs, load_trace
+from mmbench.bench.store import load_runs, load_trace
 
 # what differs between two runs of the same key wherever they ran (and `jobs`, by design)
 NOT_COMPARED = ("step_time_median_us", "step_time_p95_us", "step_time_max_us",

@@ -6,8 +6,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from mmbench.bench.results.traces import TRACE_DIR
-from mmbench.bench.scenario import SCENARIO_DIR
+from mmbench.bench.scenario.model import SCENARIO_DIR
+from mmbench.bench.store.traces import TRACE_DIR
 from mmbench.methods import registry
 from mmbench.methods.registry import MethodEntry
 

@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from mmbench.bench.runner import run
-from mmbench.bench.scenario import load_scenario, scenario_names
+from mmbench.bench.run.single import run
+from mmbench.bench.scenario.model import load_scenario, scenario_names
 from mmbench.methods.registry import METHODS, availability
 from tests.baselines import ERRORS, check_row, committed, count_bound, proposed
 

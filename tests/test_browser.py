@@ -13,7 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from mmbench.bench import report, report_screens
+from mmbench.bench.report import build as report
+from mmbench.bench.tools import report_screens
 
 ROOT = Path(__file__).resolve().parent.parent
 PUBLISHED = ROOT / "results" / "published"

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from mmbench.bench.cli import main
+from mmbench.bench.cli.main import main
 from mmbench.bench.errors import UsageError
 
 
@@ -101,7 +101,7 @@ def test_list_and_run(tmp_path, capsys):
 def test_several_seeds_are_several_rows(tmp_path, capsys):
     args = ["run", "--method", "pinv_nullspace", "--scenario", "line_noisy", "--seed", "0-1,5"]
     assert main([*args, "--out", str(tmp_path)]) == 0
-    from mmbench.bench.results import load_runs
+    from mmbench.bench.store import load_runs
 
     runs = load_runs(tmp_path)
     assert sorted(runs["seed"]) == [0, 1, 5]
@@ -118,7 +118,7 @@ SUBCOMMANDS = ("list", "run", "perf", "report", "scenario")
 def _subparsers() -> dict:
     import argparse
 
-    from mmbench.bench.cli import build_parser
+    from mmbench.bench.cli.main import build_parser
 
     (action,) = (a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     return dict(action.choices)
@@ -147,7 +147,7 @@ def test_every_subcommand_is_registered():
 
 @pytest.mark.parametrize("flag", ["--method", "--methods"])
 def test_method_flag_and_its_alias_on_run_and_perf(flag):
-    from mmbench.bench.cli import build_parser
+    from mmbench.bench.cli.main import build_parser
 
     parser = build_parser()
     args = parser.parse_args(["run", flag, "qp_ik,nmpc", "--scenario", "line"])
@@ -177,7 +177,7 @@ def test_run_help_shows_examples_and_documents_set_scoping():
 
 
 def test_the_documented_examples_parse():
-    from mmbench.bench.cli import RUN_HELP, build_parser
+    from mmbench.bench.cli.main import RUN_HELP, build_parser
 
     parser = build_parser()
     examples = RUN_HELP[1].partition("examples:\n")[2].replace("\\\n", " ")
@@ -187,7 +187,7 @@ def test_the_documented_examples_parse():
 
 
 def test_set_scoping_is_the_documented_rule():
-    from mmbench.bench.grid import settings_grid
+    from mmbench.bench.run.grid import settings_grid
     from mmbench.methods.errors import MethodConfigError
 
     def method_settings(overrides, methods):
@@ -257,7 +257,7 @@ def test_a_missing_optional_extra_is_named_with_its_hint_when_used(tmp_path):
     """Without pin-pink, every command still works; choosing pink_ik says what to install."""
     code = (
         "import sys; sys.modules['pink'] = None\n"  # `import pink` now fails
-        "from mmbench.bench.cli import main\n"
+        "from mmbench.bench.cli.main import main\n"
         "sys.exit(main(sys.argv[1:]))\n"
     )
 

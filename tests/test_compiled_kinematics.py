@@ -11,8 +11,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mmbench.bench.runner import run
-from mmbench.bench.scenario import initial_state, load_scenario
+from mmbench.bench.run.single import run
+from mmbench.bench.scenario.model import initial_state, load_scenario
 from mmbench.methods.common import codegen
 from mmbench.methods.common.compiled_kinematics import input_jacobian
 from mmbench.methods.pinv_data import smallest_eigenvalue_3x3

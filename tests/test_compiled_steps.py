@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from mmbench.bench.scenario import initial_state, load_scenario
+from mmbench.bench.scenario.model import initial_state, load_scenario
 from mmbench.methods.common import codegen
 from mmbench.methods.registry import make_method
 from mmbench.methods.task import TaskObstacle

@@ -9,10 +9,11 @@ import sys
 
 import pytest
 
-from mmbench.bench.cli import main
-from mmbench.bench.report_tables import scenario_table, with_labels
-from mmbench.bench.results import load_runs
-from mmbench.bench.suite import MESSAGE_CHARS, run_suite
+from mmbench.bench.cli.main import main
+from mmbench.bench.cli.summary import MESSAGE_CHARS, outcome_text
+from mmbench.bench.report.tables import scenario_table, with_labels
+from mmbench.bench.run.suite import run_suite
+from mmbench.bench.store import load_runs
 from tests.run_helpers import register, short_line
 
 
@@ -21,13 +22,19 @@ def fakes(monkeypatch):
     register(monkeypatch, boom="Boom", chatty="Chatty")
 
 
+def bench_run(methods, scenarios, **kwargs):
+    """`run_suite`, then what `bench run` prints on stdout."""
+    df = run_suite(methods, scenarios, **kwargs)
+    print(outcome_text(df, kwargs["out_dir"], skipped=df.attrs["skipped"]))
+
+
 @pytest.fixture
 def short(tmp_path):
     return str(short_line(tmp_path, "short", 0.8))
 
 
 def test_the_summary_uses_the_reports_words(fakes, tmp_path, capsys):
-    run_suite("pinv_nullspace,boom", "line", out_dir=tmp_path / "out")
+    bench_run("pinv_nullspace,boom", "line", out_dir=tmp_path / "out")
     table = capsys.readouterr().out.split("\n\n")[0]
     header, _, *lines = table.splitlines()
     cells = [[c.strip() for c in line.strip("|").split("|")] for line in lines]
@@ -43,7 +50,7 @@ def test_the_summary_uses_the_reports_words(fakes, tmp_path, capsys):
 
 def test_each_run_that_did_not_end_ok_is_one_line_under_the_table(fakes, short, tmp_path,
                                                                   capsys):  # fmt: skip
-    run_suite("boom,chatty,pinv_nullspace", short, out_dir=tmp_path,
+    bench_run("boom,chatty,pinv_nullspace", short, out_dir=tmp_path,
               overrides={"boom.fail_at": "3", "chatty.fail_at": "3"})  # fmt: skip
     out = capsys.readouterr().out
     table, failed, count = out.strip().split("\n\n")
@@ -58,9 +65,9 @@ def test_each_run_that_did_not_end_ok_is_one_line_under_the_table(fakes, short, 
 
 
 def test_resume_says_how_many_runs_it_skipped(short, tmp_path, capsys):
-    run_suite("pinv_nullspace,qp_ik", short, out_dir=tmp_path)
+    bench_run("pinv_nullspace,qp_ik", short, out_dir=tmp_path)
     capsys.readouterr()
-    run_suite("pinv_nullspace,qp_ik", short, out_dir=tmp_path, rerun=False)
+    bench_run("pinv_nullspace,qp_ik", short, out_dir=tmp_path, rerun=False)
     out = capsys.readouterr().out
     assert out.strip() == (
         f"0 run(s) written to {tmp_path / 'runs.csv'}; 2 skipped, their rows already there "
@@ -109,7 +116,9 @@ def test_the_perf_bar_is_drawn_only_on_a_terminal(monkeypatch, short, tmp_path, 
 def test_a_run_that_ended_ok_but_is_no_success_says_why_under_the_table(tmp_path, capsys):
     # pinv_nullspace with its damper acting only inside the safety sphere cuts into it
     unsafe = {"pinv_nullspace.influence": "0", "pinv_nullspace.margin": "0"}
-    run_suite("pinv_nullspace,qp_ik", "obstacle", out_dir=tmp_path, overrides=unsafe)
+    sets = [f"{k}={v}" for k, v in unsafe.items()]
+    assert main(["run", "--method", "pinv_nullspace,qp_ik", "--scenario", "obstacle",
+                 "--out", str(tmp_path), "--set", *sets]) == 0  # fmt: skip
     out = capsys.readouterr().out
     table, missed, count = out.strip().split("\n\n")
     assert missed.splitlines() == [

@@ -17,12 +17,16 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from mmbench.bench import perf, report, report_compare
-from mmbench.bench.cli import main as cli_main
+from mmbench.bench.cli.main import main as cli_main
 from mmbench.bench.errors import ResultsError, UsageError
-from mmbench.bench.executors import work
-from mmbench.bench.report_origin import origins
-from mmbench.bench.results import (
+from mmbench.bench.report import build as report
+from mmbench.bench.report import compare as report_compare
+from mmbench.bench.report.origin import origins
+from mmbench.bench.run import perf
+from mmbench.bench.run.executors import worker as work
+from mmbench.bench.run.single import run
+from mmbench.bench.scenario.model import load_scenario_file
+from mmbench.bench.store import (
     META_FILE,
     RUNS_FILE,
     load_runs,
@@ -30,12 +34,10 @@ from mmbench.bench.results import (
     runs_append,
     save_trace,
 )
-from mmbench.bench.results.folder import LOCK_FILE, check_out_dir
-from mmbench.bench.results.perf_file import PERF_FILE, read_perf, write_perf
-from mmbench.bench.results.runs_file import RUN_PARTS, layout, run_id, save_runs, typed
-from mmbench.bench.results.schema import PERF_SCHEMA, SCHEMA
-from mmbench.bench.runner import run
-from mmbench.bench.scenario import load_scenario_file
+from mmbench.bench.store.folder import LOCK_FILE, check_out_dir
+from mmbench.bench.store.perf_file import PERF_FILE, read_perf, write_perf
+from mmbench.bench.store.runs_file import RUN_PARTS, layout, run_id, save_runs, typed
+from mmbench.bench.store.schema import PERF_SCHEMA, SCHEMA
 
 TINY = """
 name = "tiny_line"

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import sys
 
-from mmbench.bench.cli import main
-from mmbench.bench.executors.dask_ import batch_size
+from mmbench.bench.cli.main import main
+from mmbench.bench.run.executors.dask_ import batch_size
 
 
 def test_runs_go_in_batches():

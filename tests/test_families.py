@@ -15,13 +15,19 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mmbench.bench import family_expand
-from mmbench.bench.cli import main
+from mmbench.bench.cli.main import main
 from mmbench.bench.errors import ScenarioError, UsageError
-from mmbench.bench.family import DRAW_TABLES, FAMILY_DIR, family_names, load_family, parse_family
-from mmbench.bench.family_expand import expand, instance_of
-from mmbench.bench.results import load_runs
-from mmbench.bench.scenario import initial_state, parse_scenario, scenario_names
+from mmbench.bench.scenario import expand as family_expand
+from mmbench.bench.scenario.expand import expand, instance_of
+from mmbench.bench.scenario.family import (
+    DRAW_TABLES,
+    FAMILY_DIR,
+    family_names,
+    load_family,
+    parse_family,
+)
+from mmbench.bench.scenario.model import initial_state, parse_scenario, scenario_names
+from mmbench.bench.store import load_runs
 from mmbench.robots.model import load_robot
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -249,7 +255,7 @@ def test_bench_run_runs_a_family_instance_per_seed(tmp_path, capsys):
     assert list(runs["scenario"]) == ["obstacle_field"] * 3 and list(runs["seed"]) == [0, 1, 2]
     fam = load_family("obstacle_field")
     assert list(runs["scenario_sha256"]) == [expand(fam, k).sha256 for k in range(3)]
-    assert list(runs["scenario_source"]) == [f"bench/families/obstacle_field.toml seed {k}"
+    assert list(runs["scenario_source"]) == [f"bench/scenario/families/obstacle_field.toml seed {k}"
                                              for k in range(3)]  # fmt: skip
     assert "the 3 seeds change nothing" not in capsys.readouterr().err
 
@@ -274,12 +280,12 @@ def test_max_steps_refuses_a_long_instance_and_never_redraws(capsys, tmp_path):
     args = ["run", "--method", "pinv_nullspace", "--scenario", "lines", "--out", str(tmp_path)]
     assert main([*args, "--max-steps", "100"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("bench: error: bench/families/lines.toml seed 0: duration = ")
+    assert err.startswith("bench: error: bench/scenario/families/lines.toml seed 0: duration = ")
     assert f"that is {sc.steps} steps; at most 100" in err
 
 
 def test_names_are_resolved_with_families_in_the_message(capsys):
-    from mmbench.bench.cases import resolve_cases
+    from mmbench.bench.scenario.cases import resolve_cases
 
     with pytest.raises(UsageError, match=r"unknown scenario 'nope' \(scenarios: .*; families: "
                                          r"crossing_obstacles, lines, noisy_lines, obstacle_field, tiago_lines;"):  # fmt: skip
@@ -292,7 +298,7 @@ def test_names_are_resolved_with_families_in_the_message(capsys):
 
 
 def test_a_family_and_a_file_with_its_name_are_refused_together(tmp_path):
-    from mmbench.bench.cases import resolve_cases
+    from mmbench.bench.scenario.cases import resolve_cases
 
     path = tmp_path / "x.toml"
     path.write_text(instance_of(load_family("lines"), 0).text)

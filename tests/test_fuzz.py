@@ -26,12 +26,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mmbench.bench.cli import main
+from mmbench.bench.cli.main import main
 from mmbench.bench.errors import USER_ERRORS, ResultsError, ScenarioError
-from mmbench.bench.results import load_runs, read_runs_file
-from mmbench.bench.results.schema import CONTRACT_COLUMNS, SCHEMA
-from mmbench.bench.scenario import load_scenario_file, parse_scenario
-from mmbench.bench.suite import run_suite
+from mmbench.bench.run.suite import run_suite
+from mmbench.bench.scenario.model import load_scenario_file, parse_scenario
+from mmbench.bench.store import load_runs, read_runs_file
+from mmbench.bench.store.schema import CONTRACT_COLUMNS, SCHEMA
 from tests import fuzz_grammar as g
 
 CORPUS = Path(__file__).parent / "fuzz_corpus"

@@ -9,11 +9,11 @@ import sys
 
 import pytest
 
-from mmbench.bench.cli import main
+from mmbench.bench.cli.main import main
 from mmbench.bench.errors import UsageError
-from mmbench.bench.grid import parse_grid, settings_grid
 from mmbench.bench.limits import MAX_GRID_POINTS, MAX_GRID_VALUES
-from mmbench.bench.results import load_runs
+from mmbench.bench.run.grid import parse_grid, settings_grid
+from mmbench.bench.store import load_runs
 from mmbench.methods.errors import MethodConfigError
 
 BOTH = ["pinv_nullspace", "qp_ik"]
@@ -139,7 +139,7 @@ def test_a_bad_grid_exits_2_with_nothing_written(tmp_path):
 
 
 def test_run_help_documents_the_grid():
-    from mmbench.bench.cli import RUN_HELP
+    from mmbench.bench.cli.main import RUN_HELP
 
     assert "--grid [METHOD.]KEY=V1,V2,..." in RUN_HELP[1]
     assert "--grid kp=5,10,20 --grid solver=osqp,daqp" in RUN_HELP[1]

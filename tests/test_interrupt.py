@@ -11,11 +11,11 @@ import time
 
 import pytest
 
-from mmbench.bench import interrupts
-from mmbench.bench.cli import main
-from mmbench.bench.results import load_runs
-from mmbench.bench.results.runs_file import RUNS_FILE
-from mmbench.bench.suite import run_suite
+from mmbench.bench.cli.main import main
+from mmbench.bench.run import interrupts
+from mmbench.bench.run.suite import run_suite
+from mmbench.bench.store import load_runs
+from mmbench.bench.store.runs_file import RUNS_FILE
 from mmbench.methods.registry import available_methods
 from tests.run_helpers import register, scenario_copy, short_line, trace_files
 
@@ -106,7 +106,7 @@ def interrupting_step(self, obs):
         os.kill(os.getpid(), signal.SIGINT)
     return step(self, obs)
 cls.reset, cls.step = counting_reset, interrupting_step
-from mmbench.bench.cli import main
+from mmbench.bench.cli.main import main
 sys.exit(main(sys.argv[2:]))
 """
 

@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mmbench.bench.cli import main
-from mmbench.bench.metrics import WARMUP_STEPS
-from mmbench.bench.results import load_runs, load_trace
-from mmbench.bench.suite import run_suite
+from mmbench.bench.cli.main import main
+from mmbench.bench.run.suite import run_suite
+from mmbench.bench.store import load_runs, load_trace
+from mmbench.bench.store.traces import WARMUP_STEPS
 from tests.parallel_helpers import METHODS, SCENARIO
 
 

@@ -197,3 +197,56 @@ def test_a_method_module_loads_no_other_family(module, not_loaded):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=ROOT.parent).stdout.split()  # fmt: skip
     assert out == [], f"import {module} loaded {out}"
+
+
+# bench's stages and what each may import besides itself: the command on top, then the
+# tools, then running and reporting side by side (neither imports the other), then the
+# file formats, then the scenario model.  The loose modules at bench/'s top (errors,
+# limits, tolerances) are below every stage; `__main__` is the entry, above them all.
+STAGES = {
+    "cli": ("tools", "run", "report", "store", "scenario"),
+    "tools": ("run", "report", "store", "scenario"),
+    "run": ("store", "scenario"),
+    "report": ("store", "scenario"),
+    "store": ("scenario",),
+    "scenario": (),
+    "loose": (),
+}
+LOOSE = ("__init__", "__main__", "errors", "limits", "tolerances")
+
+
+def _stage(module: str) -> str | None:
+    """A bench module's stage ("loose" for the top-level modules); None outside bench."""
+    parts = module.split(".")
+    if parts[:2] != ["mmbench", "bench"]:
+        return None
+    if len(parts) > 2 and parts[2] in STAGES:
+        return parts[2]
+    return "entry" if parts[2:3] == ["__main__"] else "loose"
+
+
+def test_bench_has_stage_folders_and_few_loose_modules():
+    loose = sorted(p.stem for p in (ROOT / "bench").glob("*.py"))
+    folders = sorted(p.name for p in (ROOT / "bench").iterdir()
+                     if p.is_dir() and (p / "__init__.py").is_file())  # fmt: skip
+    assert loose == sorted(LOOSE)
+    assert folders == sorted(s for s in STAGES if s != "loose")
+
+
+@pytest.mark.parametrize("stage", list(STAGES))
+def test_a_bench_stage_imports_only_the_stages_below_it(stage):
+    allowed = (None, stage, *STAGES[stage], "loose")
+    bad = [
+        f"{p.relative_to(ROOT)}:{line} imports {mod}"
+        for p in _sources("bench")
+        if _stage(_module_name(p)) == stage
+        for line, mod in _imports(p)
+        if _stage(mod) not in allowed
+    ]
+    assert not bad, "\n".join(bad)
+
+
+def test_the_stage_finder_knows_each_stage():
+    assert _stage("mmbench.bench.run.single") == "run"
+    assert _stage("mmbench.bench.errors") == "loose" and _stage("mmbench.bench") == "loose"
+    assert _stage("mmbench.bench.__main__") == "entry" and _stage("numpy") is None

@@ -13,12 +13,13 @@ from pathlib import Path
 import pytest
 
 from mmbench.bench import limits
-from mmbench.bench.cases import resolve_sources
-from mmbench.bench.cli import main
+from mmbench.bench.cli.main import main
+from mmbench.bench.cli.options import max_steps_type, parse_sets
 from mmbench.bench.errors import ScenarioError, UsageError
-from mmbench.bench.options import check_seeds, max_steps_type, parse_sets, seed_type
-from mmbench.bench.results import load_runs
-from mmbench.bench.scenario import load_scenario, load_scenario_file, parse_scenario
+from mmbench.bench.scenario.cases import resolve_sources
+from mmbench.bench.scenario.model import load_scenario, load_scenario_file, parse_scenario
+from mmbench.bench.scenario.select import check_seeds, seed_type
+from mmbench.bench.store import load_runs
 from mmbench.methods.errors import MethodConfigError
 from mmbench.methods.registry import make_settings
 
@@ -369,7 +370,7 @@ def test_set_values_are_bounded_in_length():
 
 
 def test_every_shipped_scenario_is_within_the_limits():
-    from mmbench.bench.scenario import scenario_names
+    from mmbench.bench.scenario.model import scenario_names
 
     for name in scenario_names():
         sc = load_scenario(name)

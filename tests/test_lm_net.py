@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from mmbench.bench.plant import Plant
-from mmbench.bench.runner import run
-from mmbench.bench.scenario import initial_state, load_scenario
+from mmbench.bench.run.plant import Plant
+from mmbench.bench.run.single import run
+from mmbench.bench.scenario.model import initial_state, load_scenario
 from mmbench.methods.errors import OutOfDomain
 from mmbench.methods.lm_net import (
     DOMAIN_MARGIN,

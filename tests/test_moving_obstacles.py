@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 
 from mmbench.bench.errors import ScenarioError
-from mmbench.bench.family import load_family
-from mmbench.bench.family_expand import instance_of
-from mmbench.bench.plant import Plant
-from mmbench.bench.results import traces
-from mmbench.bench.runner import run
-from mmbench.bench.scenario import initial_state, load_scenario, parse_scenario
+from mmbench.bench.run.plant import Plant
+from mmbench.bench.run.single import run
+from mmbench.bench.scenario.expand import instance_of
+from mmbench.bench.scenario.family import load_family
+from mmbench.bench.scenario.model import initial_state, load_scenario, parse_scenario
+from mmbench.bench.store import traces
 from mmbench.methods.base import Observation
 from mmbench.methods.errors import MethodFailure
 from mmbench.methods.registry import METHODS, availability, make_method
@@ -271,7 +271,7 @@ def test_a_crossing_family_instance_meets_the_reference_where_it_was_drawn():
 def test_the_xy_figure_draws_the_track_and_the_obstacle_at_closest_approach(tmp_path):
     from matplotlib.figure import Figure
 
-    from mmbench.bench.report_figures import RunTrace, Style, xy_panel
+    from mmbench.bench.report.figures import RunTrace, Style, xy_panel
 
     sc = parse_scenario(PASSING, "m.toml")
     res = run("sleeper", sc, method=Sleeper(SleepSettings()))

@@ -92,7 +92,7 @@ def test_a_k_expression_runs_in_its_own_call():
 def test_the_scratch_copy_shadows_the_installed_package(tmp_path):
     tree = engine.scratch_copy(tmp_path / "tree")
     out = subprocess.run(
-        [sys.executable, "-c", "import mmbench.bench.plant as p; print(p.__file__)"],
+        [sys.executable, "-c", "import mmbench.bench.run.plant as p; print(p.__file__)"],
         env={"PYTHONPATH": str(tree), "PATH": ""},
         capture_output=True,
         text=True,

@@ -10,11 +10,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mmbench.bench import metrics
-from mmbench.bench.plant import Plant
-from mmbench.bench.results import traces
-from mmbench.bench.runner import run
-from mmbench.bench.scenario import initial_state, load_scenario
+from mmbench.bench.run import metrics
+from mmbench.bench.run.plant import Plant
+from mmbench.bench.run.single import run
+from mmbench.bench.scenario.model import initial_state, load_scenario
+from mmbench.bench.store import traces
 from mmbench.methods import registry
 from mmbench.methods.base import Observation
 from mmbench.methods.lm_net import learning, network_inputs

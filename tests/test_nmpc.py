@@ -11,9 +11,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from mmbench.bench.plant import unicycle_arc
-from mmbench.bench.runner import run
-from mmbench.bench.scenario import Obstacle, initial_state, load_scenario
+from mmbench.bench.run.plant import unicycle_arc
+from mmbench.bench.run.single import run
+from mmbench.bench.scenario.model import Obstacle, initial_state, load_scenario
 from mmbench.methods import nmpc
 from mmbench.methods.errors import MethodConfigError
 from mmbench.methods.nmpc import Nmpc, project_reference, transition

@@ -9,8 +9,8 @@ import dataclasses
 import pandas as pd
 import pytest
 
-from mmbench.bench.runner import run
-from mmbench.bench.scenario import initial_state
+from mmbench.bench.run.single import run
+from mmbench.bench.scenario.model import initial_state
 from mmbench.methods.common import codegen
 from mmbench.methods.nmpc import piqp_step
 from mmbench.methods.nmpc.solver import QP_OPTIONS

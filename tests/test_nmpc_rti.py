@@ -14,9 +14,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from mmbench.bench.plant import Plant
-from mmbench.bench.runner import run
-from mmbench.bench.scenario import initial_state, load_scenario
+from mmbench.bench.run.plant import Plant
+from mmbench.bench.run.single import run
+from mmbench.bench.scenario.model import initial_state, load_scenario
 from mmbench.methods.base import Observation
 from mmbench.methods.errors import MethodConfigError, SolverFailure
 from mmbench.methods.nmpc.condensed import block_lengths, block_shift
@@ -110,7 +110,7 @@ def test_obstacle_rows_hold_at_every_node_of_the_returned_plans():
 
 
 def test_slack_is_used_only_when_the_start_is_inside_the_margin():
-    from mmbench.bench.scenario import Obstacle
+    from mmbench.bench.scenario.model import Obstacle
 
     base = scenario_slice("line", 0.4)
     robot = load_robot(base.robot)

@@ -51,4 +51,4 @@ def test_the_wheel_holds_the_three_layers_and_their_data(wheel):
     assert shipped and all(f"mmbench/bench/scenarios/{n}" in names for n in shipped)
     assert "mmbench/robots/paper_mm.urdf" in names
     entry = wheel.read(next(n for n in names if n.endswith("entry_points.txt"))).decode()
-    assert "bench = mmbench.bench.console:main" in entry
+    assert "bench = mmbench.bench.cli.console:main" in entry

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import pytest
 
-from mmbench.bench.runner import run
-from mmbench.bench.scenario import load_scenario
+from mmbench.bench.run.single import run
+from mmbench.bench.scenario.model import load_scenario
 
 # iterations -> RMS tracking error [m] on `line`
 LINE_RMS_M = {1: 1.10194e-3, 5: 2.78074e-4, 20: 5.23607e-5}

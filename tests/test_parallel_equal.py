@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from mmbench.bench.results import load_runs
-from mmbench.bench.suite import run_suite
+from mmbench.bench.run.suite import run_suite
+from mmbench.bench.store import load_runs
 from tests.parallel_helpers import METHODS, assert_same_rows
 
 FAMILY = "obstacle_field"  # 1 to 4 spheres near a random line: each seed a new instance

@@ -2,7 +2,7 @@
 
 import pandas as pd
 
-from mmbench.bench.cli import main
+from mmbench.bench.cli.main import main
 
 
 def test_perf_writes_floor_and_methods(tmp_path, capsys):

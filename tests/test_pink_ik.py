@@ -10,9 +10,9 @@ pytest.importorskip("pink")
 from pink.exceptions import NoSolutionFound  # noqa: E402
 
 import mmbench.methods.pink_ik as pink_ik  # noqa: E402
-from mmbench.bench.plant import Plant  # noqa: E402
-from mmbench.bench.runner import run  # noqa: E402
-from mmbench.bench.scenario import initial_state, load_scenario  # noqa: E402
+from mmbench.bench.run.plant import Plant  # noqa: E402
+from mmbench.bench.run.single import run  # noqa: E402
+from mmbench.bench.scenario.model import initial_state, load_scenario  # noqa: E402
 from mmbench.methods.base import Observation  # noqa: E402
 from mmbench.methods.registry import make_method  # noqa: E402
 from mmbench.robots.model import load_robot  # noqa: E402

@@ -5,8 +5,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from mmbench.bench.runner import run
-from mmbench.bench.scenario import initial_state, load_scenario, scenario_names
+from mmbench.bench.run.single import run
+from mmbench.bench.scenario.model import initial_state, load_scenario, scenario_names
 from mmbench.methods.base import Observation
 from mmbench.methods.pinv_nullspace import PinvNullspace, PinvSettings
 from mmbench.robots.model import load_robot

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from mmbench.bench.plant import Plant, unicycle_arc
+from mmbench.bench.run.plant import Plant, unicycle_arc
 from mmbench.robots.model import load_robot
 
 

@@ -7,15 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from mmbench.bench.plant import Plant
-from mmbench.bench.plant_mismatch import (
-    SLIP_STREAM,
-    MismatchedPlant,
-    PlantMismatch,
-    make_plant,
-)
-from mmbench.bench.runner import run
-from mmbench.bench.scenario import load_scenario, parse_scenario, scenario_names
+from mmbench.bench.run.plant import Plant
+from mmbench.bench.run.plant_mismatch import SLIP_STREAM, MismatchedPlant, make_plant
+from mmbench.bench.run.single import run
+from mmbench.bench.scenario.model import load_scenario, parse_scenario, scenario_names
+from mmbench.bench.scenario.plant_spec import PlantMismatch
 from mmbench.methods.task import Task
 from mmbench.robots.model import load_robot
 from tests.test_scenario import GOOD

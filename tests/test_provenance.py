@@ -12,9 +12,9 @@ import subprocess
 import tomllib
 from pathlib import Path
 
-from mmbench.bench.provenance import portable_path
-from mmbench.bench.results.meta_file import META_FILE, write_meta
-from mmbench.bench.suite import run_suite
+from mmbench.bench.run.suite import run_suite
+from mmbench.bench.store.meta_file import META_FILE, write_meta
+from mmbench.bench.store.provenance import portable_path
 from mmbench.robots import ROBOTS
 
 ROBOT_DIR = Path(__file__).resolve().parent.parent / "robots"
@@ -125,7 +125,7 @@ def test_an_older_files_absolute_paths_are_made_portable_when_rewritten(tmp_path
 def test_kernels_forced_older_are_an_environment_of_their_own(monkeypatch):
     """OPENBLAS_CORETYPE and NPY_DISABLE_CPU_FEATURES change a row's last bits: set, they
     are recorded (and give another env_id); unset, the environment has no such entry."""
-    from mmbench.bench import provenance
+    from mmbench.bench.store import provenance
 
     for k in provenance.KERNEL_VARIABLES:
         monkeypatch.delenv(k, raising=False)

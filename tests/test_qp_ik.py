@@ -6,10 +6,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mmbench.bench.perf import record_states
-from mmbench.bench.plant import Plant
-from mmbench.bench.runner import run
-from mmbench.bench.scenario import load_scenario
+from mmbench.bench.run.perf import record_states
+from mmbench.bench.run.plant import Plant
+from mmbench.bench.run.single import run
+from mmbench.bench.scenario.model import load_scenario
 from mmbench.methods.base import Observation
 from mmbench.methods.errors import MethodConfigError
 from mmbench.methods.qp_ik import INF, QpIk

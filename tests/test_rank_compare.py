@@ -1,11 +1,11 @@
-"""`python -m mmbench.bench.rank_compare`: Kendall's tau between a family's ranking and
+"""`python -m mmbench.bench.tools.rank_compare`: Kendall's tau between a family's ranking and
 the single-scenario ranking of the same methods on the same robot."""
 
 from __future__ import annotations
 
 import pandas as pd
 
-from mmbench.bench.rank_compare import compare
+from mmbench.bench.tools.rank_compare import compare
 
 
 def _rows(scenario: str, seeds: int, rms: dict[str, float], robot: str = "paper_mm") -> list[dict]:

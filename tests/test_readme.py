@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mmbench.bench import readme_block
+from mmbench.bench.tools import readme_block
 from mmbench.methods.base import Method, Observation
 from mmbench.methods.registry import METHODS
 from mmbench.methods.task import Task
@@ -107,7 +107,7 @@ def test_figure_check_catches_an_undated_number() -> None:
 
 def test_generated_blocks_are_current() -> None:
     stale = readme_block.stale()
-    assert not stale, f"out of date: {stale}; run python -m mmbench.bench.readme_block"
+    assert not stale, f"out of date: {stale}; run python -m mmbench.bench.tools.readme_block"
 
 
 def test_readme_holds_measured_numbers_only_in_the_block_and_stays_short() -> None:

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from mmbench.bench.scenario import load_scenario
+from mmbench.bench.scenario.model import load_scenario
 from mmbench.methods.base import Observation
 from mmbench.methods.reference_grid import ReferenceGrid
 

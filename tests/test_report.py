@@ -13,22 +13,20 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mmbench.bench import (
-    report,
-    report_compare,
-    report_format,
-    report_runs,
-    report_styles,
-    report_tables,
-)
-from mmbench.bench import report_figures as figs
-from mmbench.bench.cli import main as cli_main
+from mmbench.bench.cli.main import main as cli_main
 from mmbench.bench.errors import ResultsError
-from mmbench.bench.report_styles import method_colours
-from mmbench.bench.results import RUNS_FILE, load_runs, save_runs, save_trace
-from mmbench.bench.results.schema import PEER
-from mmbench.bench.runner import run
-from mmbench.bench.scenario import load_scenario_file
+from mmbench.bench.report import build as report
+from mmbench.bench.report import compare as report_compare
+from mmbench.bench.report import figures as figs
+from mmbench.bench.report import formatting as report_format
+from mmbench.bench.report import runs as report_runs
+from mmbench.bench.report import styles as report_styles
+from mmbench.bench.report import tables as report_tables
+from mmbench.bench.report.styles import method_colours
+from mmbench.bench.run.single import run
+from mmbench.bench.scenario.model import load_scenario_file
+from mmbench.bench.store import RUNS_FILE, load_runs, save_runs, save_trace
+from mmbench.bench.store.schema import PEER
 from mmbench.methods.registry import METHODS
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -471,8 +469,8 @@ def test_perf_of_two_robots_side_by_side(results: Path, tmp_path: Path) -> None:
     table per robot with the worst case and whether it fits the period, then both."""
     import shutil
 
-    from mmbench.bench.perf import perf_rows
-    from mmbench.bench.results.perf_file import read_perf, write_perf
+    from mmbench.bench.run.perf import perf_rows
+    from mmbench.bench.store.perf_file import read_perf, write_perf
 
     folder = tmp_path / "two"
     shutil.copytree(results, folder)
@@ -516,8 +514,8 @@ def test_headline_tables_answer_each_question(built: report.ReportFiles) -> None
 def test_questions_key_on_what_the_scenario_holds_not_its_name() -> None:
     from types import SimpleNamespace
 
-    from mmbench.bench.report_headline import traits
-    from mmbench.bench.report_scenario import Geometry
+    from mmbench.bench.report.headline import traits
+    from mmbench.bench.report.scenario_section import Geometry
 
     quiet = SimpleNamespace(active=False)
     still = SimpleNamespace(center=(0, 0, 0), radius=0.1, velocity=(0.0, 0.0, 0.0))
@@ -562,7 +560,7 @@ def test_identical_curves_are_found_and_told_apart() -> None:
 
 
 def test_box_plots_always_leave_out_the_warm_up() -> None:
-    from mmbench.bench.metrics import WARMUP_STEPS
+    from mmbench.bench.store.traces import WARMUP_STEPS
 
     short = _run("x", [0.0] * 4, [0.0, 140.0, 150.0, 160.0]).trace  # ended within warm-up
     assert figs.steps_times(short).size == 0
@@ -592,7 +590,7 @@ def test_comparison_panels_sit_in_a_row_that_wraps(built: report.ReportFiles) ->
 
 
 def test_anchors_are_githubs_and_unique() -> None:
-    from mmbench.bench.report_doc import Heading, Toc, anchors, slug, to_html, to_markdown
+    from mmbench.bench.report.doc import Heading, Toc, anchors, slug, to_html, to_markdown
 
     assert slug("Step time, interleaved (`bench perf`)") == "step-time-interleaved-bench-perf"
     assert slug("line_min_jerk") == "line_min_jerk"

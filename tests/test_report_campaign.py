@@ -9,9 +9,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mmbench.bench import report, report_campaign
-from mmbench.bench.cli import main as cli_main
-from mmbench.bench.results import RUNS_FILE, load_runs, save_runs
+from mmbench.bench.cli.main import main as cli_main
+from mmbench.bench.report import build as report
+from mmbench.bench.report import campaign as report_campaign
+from mmbench.bench.store import RUNS_FILE, load_runs, save_runs
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 METHODS = ("pinv_nullspace", "qp_ik", "lm_net")
@@ -160,6 +161,6 @@ def test_campaign_labels_tell_settings_apart() -> None:
 
 
 def test_p_values_are_printed_for_people() -> None:
-    from mmbench.bench.report_campaign import _p
+    from mmbench.bench.report.campaign import _p
 
     assert _p(2.4e-05) == "< 0.001" and _p(0.0183) == "0.018" and _p(float("nan")) == "n/a"

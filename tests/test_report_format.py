@@ -1,5 +1,5 @@
 """The report's numbers: one unit and one number of decimals per column, chosen for
-the column's range, never in scientific notation (bench/report_format.py)."""
+the column's range, never in scientific notation (bench/report/formatting.py)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from mmbench.bench import report_format as rf
+from mmbench.bench.report import formatting as rf
 
 
 def test_errors_below_a_millimetre_are_in_micrometres() -> None:

@@ -10,17 +10,18 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mmbench.bench import metrics
 from mmbench.bench.errors import ResultsError
-from mmbench.bench.results import perf_file, rows, schema, traces
-from mmbench.bench.results.runs_file import RUNS_FILE, load_runs, read_runs_file, save_runs
-from mmbench.bench.results.scenario_doc import doc_robot, from_doc, to_doc
-from mmbench.bench.runner import run
-from mmbench.bench.scenario import (
+from mmbench.bench.run import metrics
+from mmbench.bench.run import row as rows
+from mmbench.bench.run.single import run
+from mmbench.bench.scenario.model import (
     load_scenario,
     scenario_for_robot,
     scenario_names,
 )
+from mmbench.bench.store import perf_file, schema, traces
+from mmbench.bench.store.runs_file import RUNS_FILE, load_runs, read_runs_file, save_runs
+from mmbench.bench.store.scenario_doc import doc_robot, from_doc, to_doc
 from mmbench.bench.tolerances import DISTANCE_TOL_M
 
 

@@ -16,10 +16,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mmbench.bench.cli import main
-from mmbench.bench.plant import Plant, base_motion, omni_arc, unicycle_arc
-from mmbench.bench.runner import run
-from mmbench.bench.scenario import load_scenario
+from mmbench.bench.cli.main import main
+from mmbench.bench.run.plant import Plant, base_motion, omni_arc, unicycle_arc
+from mmbench.bench.run.single import run
+from mmbench.bench.scenario.model import load_scenario
 from mmbench.methods.errors import OutOfDomain
 from mmbench.methods.lm_net.geometry import paper_geometry
 from mmbench.robots import ROBOTS, RobotFileError, resolve_spec

@@ -6,10 +6,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mmbench.bench.results import SCHEMA, load_runs, load_trace
-from mmbench.bench.runner import run
-from mmbench.bench.scenario import load_scenario
-from mmbench.bench.suite import run_suite
+from mmbench.bench.run.single import run
+from mmbench.bench.run.suite import run_suite
+from mmbench.bench.scenario.model import load_scenario
+from mmbench.bench.store import SCHEMA, load_runs, load_trace
 from mmbench.methods import registry
 from mmbench.methods.registry import MethodEntry
 

@@ -9,11 +9,11 @@ import multiprocessing as mp
 import numpy as np
 import pandas as pd
 
-from mmbench.bench.results import load_runs, runs_append, save_runs
-from mmbench.bench.results.runs_file import RUNS_FILE, run_id
-from mmbench.bench.results.traces import load_trace, read_trace_file, save_trace
-from mmbench.bench.runner import run
-from mmbench.bench.scenario import load_scenario
+from mmbench.bench.run.single import run
+from mmbench.bench.scenario.model import load_scenario
+from mmbench.bench.store import load_runs, runs_append, save_runs
+from mmbench.bench.store.runs_file import RUNS_FILE, run_id
+from mmbench.bench.store.traces import load_trace, read_trace_file, save_trace
 
 
 def _rows(n: int, first_seed: int = 0, rms: float = 0.001) -> pd.DataFrame:
@@ -91,7 +91,7 @@ def test_trace_npz_round_trip_and_old_csv_gz(tmp_path):
 
 
 def test_environments_of_rows_made_elsewhere_are_recorded(tmp_path):
-    from mmbench.bench.results import read_meta
+    from mmbench.bench.store import read_meta
 
     rows = _rows(1)
     rows["env_id"] = "remote000001"

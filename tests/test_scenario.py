@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from mmbench.bench.errors import ScenarioError, UsageError
-from mmbench.bench.scenario import (
+from mmbench.bench.scenario.model import (
     initial_state,
     load_scenario,
     load_scenario_file,

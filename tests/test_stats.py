@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 from scipy import stats as sps
 
-from mmbench.bench import stats
+from mmbench.bench.report import stats
 
 INF = math.inf
 

@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from mmbench.bench.metrics import success_columns
-from mmbench.bench.runner import run
-from mmbench.bench.scenario import Success, load_scenario, load_scenario_file, parse_scenario
+from mmbench.bench.run.metrics import success_columns
+from mmbench.bench.run.single import run
+from mmbench.bench.scenario.model import Success, load_scenario, load_scenario_file, parse_scenario
 
 OK = {"status": "ok", "tail_max_error_m": 0.002, "final_error_m": 0.001, "rms_error_m": 0.05,
       "min_obstacle_distance_m": 0.1}  # fmt: skip

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mmbench.bench.runner import run
-from mmbench.bench.scenario import load_scenario, scenario_names
+from mmbench.bench.run.single import run
+from mmbench.bench.scenario.model import load_scenario, scenario_names
 from mmbench.methods import registry
 from mmbench.methods.errors import SolverFailure
 from mmbench.methods.failures import FailureCounter

@@ -9,10 +9,10 @@ import signal
 import numpy as np
 import pytest
 
-from mmbench.bench.cli import main
-from mmbench.bench.results import STATUSES, load_runs, load_trace
-from mmbench.bench.runner import DEFAULT_TIMEOUT_S
-from mmbench.bench.suite import run_suite
+from mmbench.bench.cli.main import main
+from mmbench.bench.run.single import DEFAULT_TIMEOUT_S
+from mmbench.bench.run.suite import run_suite
+from mmbench.bench.store import STATUSES, load_runs, load_trace
 from tests.run_helpers import register, short_line
 
 

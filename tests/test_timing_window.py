@@ -7,9 +7,9 @@ import time
 
 import pytest
 
-from mmbench.bench import plant as plant_module
-from mmbench.bench.runner import run
-from mmbench.bench.scenario import load_scenario
+from mmbench.bench.run import plant as plant_module
+from mmbench.bench.run.single import run
+from mmbench.bench.scenario.model import load_scenario
 from mmbench.methods import registry
 from mmbench.methods.registry import MethodEntry
 

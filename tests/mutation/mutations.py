@@ -41,7 +41,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     # --- the plant: integration -----------------------------------------------------
     Mutation(
         "plant_euler_chord",
-        "bench/plant.py",
+        "bench/run/plant.py",
         "chord = v * dt * (_sinc(half / np.pi))",
         "chord = v * dt",
         (f"{PLANT}::test_exact_arc_matches_fine_rk4",),
@@ -49,7 +49,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "plant_heading_at_start",
-        "bench/plant.py",
+        "bench/run/plant.py",
         "chord = v * dt * (_sinc(half / np.pi))\n    mid = phi + half",
         "chord = v * dt * (_sinc(half / np.pi))\n    mid = phi",
         (
@@ -61,7 +61,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     # --- the plant: saturation and clamping -----------------------------------------
     Mutation(
         "plant_no_input_clip",
-        "bench/plant.py",
+        "bench/run/plant.py",
         "u_sat = u.clip(lim.u_lower, lim.u_upper)",
         "u_sat = u.copy()",
         (f"{PLANT}::test_saturation_and_clamping_are_counted",),
@@ -69,7 +69,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "plant_arm_unsaturated_rate",
-        "bench/plant.py",
+        "bench/run/plant.py",
         "arm = s[3:] + u_sat[nb:] * dt",
         "arm = s[3:] + u[nb:] * dt",
         (f"{PLANT}::test_a_saturated_step_integrates_the_applied_input_not_the_command",),
@@ -77,7 +77,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "plant_no_joint_clamp",
-        "bench/plant.py",
+        "bench/run/plant.py",
         "arm_c = arm.clip(lim.q_lower, lim.q_upper)",
         "arm_c = arm",
         (f"{PLANT}::test_saturation_and_clamping_are_counted",),
@@ -85,7 +85,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "plant_clamp_keeps_rate",
-        "bench/plant.py",
+        "bench/run/plant.py",
         "u_sat[nb:] = (arm_c - s[3:]) / dt",
         "u_sat[nb:] = u_sat[nb:]",
         (f"{TARGETS}::test_a_clamped_joint_reports_the_rate_it_actually_moved",),
@@ -94,7 +94,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     # --- the holonomic base (robot files, issue 14) ----------------------------------
     Mutation(
         "plant_omni_euler_chord",
-        "bench/plant.py",
+        "bench/run/plant.py",
         "k = dt * _sinc(half / np.pi)",
         "k = dt",
         ("tests/test_robot_files.py::test_omni_arc_against_a_hand_computation",),
@@ -102,7 +102,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "plant_omni_vy_sign",
-        "bench/plant.py",
+        "bench/run/plant.py",
         "y + k * (s * vx + c * vy)",
         "y + k * (s * vx - c * vy)",
         ("tests/test_robot_files.py::test_omni_arc_is_the_integral_of_the_body_velocity",),
@@ -129,7 +129,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     # --- metrics: the error's time index ----------------------------------------------
     Mutation(
         "trace_error_at_previous_reference",
-        "bench/results/traces.py",
+        "bench/store/traces.py",
         "R = sc.reference.position(t)",
         "R = sc.reference.position(np.maximum(t - sc.dt, 0.0))",
         ("tests/test_runner.py::test_metrics_follow_design_definitions",),
@@ -137,7 +137,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "runner_divergence_at_previous_reference",
-        "bench/runner.py",
+        "bench/run/single.py",
         "d = p - ref.position((k + 1) * dt)",
         "d = p - ref.position(k * dt)",
         (f"{TARGETS}::test_the_divergence_check_uses_the_reference_after_the_step",),
@@ -145,7 +145,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "metrics_tail_is_the_first_80_percent",
-        "bench/metrics.py",
+        "bench/run/metrics.py",
         "tail = e[int(np.floor((1 - TAIL_FRACTION) * e.size)) :]",
         "tail = e[int(np.floor(TAIL_FRACTION * e.size)) :]",
         (f"{TARGETS}::test_error_metrics_on_a_known_error_sequence",),
@@ -154,7 +154,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     # --- metrics: clearance -----------------------------------------------------------
     Mutation(
         "clearance_minus_ee_radius",
-        "bench/results/traces.py",
+        "bench/store/traces.py",
         "axis=1) - o.radius for o in scenario.obstacles]",
         "axis=1) - scenario.ee_radius for o in scenario.obstacles]",
         ("tests/test_runner.py::test_metrics_follow_design_definitions",),
@@ -162,7 +162,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "clearance_farthest_obstacle",
-        "bench/results/traces.py",
+        "bench/store/traces.py",
         "return np.min(np.vstack(d), axis=0)",
         "return np.max(np.vstack(d), axis=0)",
         (f"{TARGETS}::test_clearance_is_to_the_nearest_of_several_obstacles",),
@@ -170,7 +170,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "clearance_max_over_steps",
-        "bench/metrics.py",
+        "bench/run/metrics.py",
         "float(np.nanmin(d)) if scenario.obstacles",
         "float(np.nanmax(d)) if scenario.obstacles",
         ("tests/test_runner.py::test_metrics_follow_design_definitions",),
@@ -179,7 +179,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     # --- metrics: the timing window ---------------------------------------------------
     Mutation(
         "timing_window_holds_the_plant",
-        "bench/runner.py",
+        "bench/run/single.py",
         "            cmd = method.step(obs)\n            T_NS[k + 1] = time.perf_counter_ns() - a\n",
         "            cmd = method.step(obs)\n"
         "            ps = plant.step(s, np.asarray(cmd.u, dtype=float), dt)\n"
@@ -189,7 +189,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "timing_window_holds_the_kinematics",
-        "bench/runner.py",
+        "bench/run/single.py",
         "            cmd = method.step(obs)\n            T_NS[k + 1] = time.perf_counter_ns() - a\n",
         "            cmd = method.step(obs)\n"
         "            robot.ee_position(s)\n"
@@ -199,7 +199,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "timing_in_ms_not_us",
-        "bench/results/traces.py",
+        "bench/store/traces.py",
         "np.where(k > 0, T_NS / 1e3, np.nan)",
         "np.where(k > 0, T_NS / 1e6, np.nan)",
         (f"{TIMING}::test_a_slow_method_is_in_the_step_time",),
@@ -207,7 +207,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "timing_warmup_not_excluded",
-        "bench/metrics.py",
+        "bench/run/metrics.py",
         "us = np.asarray(step_time_us, dtype=float)[warmup:]",
         "us = np.asarray(step_time_us, dtype=float)",
         (f"{TARGETS}::test_timing_excludes_the_warm_up_steps",),
@@ -595,7 +595,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     # --- the [plant] table and moving obstacles ------------------------------------------
     Mutation(
         "plant_delay_one_period_short",
-        "bench/plant_mismatch.py",
+        "bench/run/plant_mismatch.py",
         "deque(np.zeros(nu) for _ in range(mismatch.delay_steps))",
         "deque(np.zeros(nu) for _ in range(mismatch.delay_steps - 1))",
         (f"{MISMATCH}::test_a_delay_of_two_steps_acts_the_command_two_periods_late",),
@@ -603,7 +603,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "plant_scale_before_saturation",
-        "bench/plant_mismatch.py",
+        "bench/run/plant_mismatch.py",
         "vx, vy0, omega = u_sat[0], 0.0, u_sat[1]",
         "vx, vy0, omega = u_act[0], 0.0, u_act[1]",
         (f"{MISMATCH}::test_the_speed_scales_act_on_the_saturated_command",),
@@ -611,7 +611,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "plant_slip_forward_not_sideways",
-        "bench/plant_mismatch.py",
+        "bench/run/plant_mismatch.py",
         "pose = omni_arc(pose[0], pose[1], pose[2], vx, vy0 + slip, omega, h)",
         "pose = omni_arc(pose[0], pose[1], pose[2], vx + slip, vy0, omega, h)",
         (f"{MISMATCH}::test_slip_is_a_seeded_sideways_velocity_drawn_per_substep",),
@@ -619,7 +619,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "moving_clearance_at_the_start_position",
-        "bench/results/traces.py",
+        "bench/store/traces.py",
         "    return o.positions(t)\n",
         "    return o.positions(np.zeros_like(t))\n",
         (f"{MOVING}::test_the_clearance_metric_uses_the_obstacle_where_it_is_at_each_step",),
@@ -813,7 +813,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     # --- the tolerances of counts and thresholds (issue: last bits of another CPU) ---
     Mutation(
         "saturation_exact",
-        "bench/plant.py",
+        "bench/run/plant.py",
         "input_saturated = changed(u, u_sat, self.u_tol)",
         "input_saturated = u_sat != u",
         (f"{PLANT}::test_a_command_on_its_bound_within_the_tolerance_is_not_saturated",),
@@ -821,7 +821,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "clamp_exact",
-        "bench/plant.py",
+        "bench/run/plant.py",
         "joint_clamped = np.abs(moved) > q_tol",
         "joint_clamped = moved != 0",
         (f"{PLANT}::test_a_joint_on_its_limit_within_the_tolerance_is_not_clamped",),
@@ -837,7 +837,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "active_rate_exact",
-        "bench/metrics.py",
+        "bench/run/metrics.py",
         "inside = d < scenario.ee_radius - tolerances.DISTANCE_TOL_M",
         "inside = d < scenario.ee_radius",
         (
@@ -856,7 +856,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     # --- results: an empty boolean cell is never read as a value ----------------------
     Mutation(
         "results_empty_bool_read_as_false",
-        "bench/results/csv_rows.py",
+        "bench/store/csv_rows.py",
         "low = cells.str.strip().str.lower()",
         'low = cells.str.strip().str.lower().replace("", "false")',
         (
@@ -869,7 +869,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "results_append_check_passes_empty_bool",
-        "bench/results/csv_rows.py",
+        "bench/store/csv_rows.py",
         'return "" if v.lower() in ("true", "false") else "not a boolean (True or False)"',
         'return "" if v.lower() in ("true", "false", "") else "not a boolean (True or False)"',
         (

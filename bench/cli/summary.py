@@ -1,0 +1,64 @@
+"""What `bench run` prints on stdout when its runs are done: the summary table in the
+report's words and units, each run that did not end ok with its message, and the counts."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from mmbench.bench.report import formatting as rf
+from mmbench.bench.report.tables import MESSAGE_CHARS, SCENARIO_METRICS, one_line, real_time
+from mmbench.bench.store.runs_file import RUNS_FILE
+
+SUMMARY_METRICS = ("rms_error_m", "max_error_m", "final_error_m", "min_obstacle_distance_m",
+                   "step_time_median_us", "saturation_rate")  # fmt: skip
+
+
+def outcome_text(df: pd.DataFrame, out_dir: Path, *, skipped: int = 0) -> str:
+    """What `bench run` prints on stdout: the summary table, each run that did not end
+    ok with its message (one line; runs.csv has it whole), and the counts."""
+    parts = []
+    if not df.empty:
+        parts.append(summary_table(df))
+        with_seed = df["seed"].nunique() > 1
+
+        def who(r: Any) -> str:
+            return f"  {r.method} on {r.scenario}" + (f" seed {r.seed}" if with_seed else "")
+
+        bad = df[df["status"] != "ok"]
+        if not bad.empty:
+            parts.append("runs that did not end ok (whole messages in runs.csv):\n" + "\n".join(
+                f"{who(r)}: {r.status}: {one_line(r.message)}" for r in bad.itertuples()
+            ))  # fmt: skip
+        missed = df[(df["status"] == "ok") & ~df["success"].astype(bool)]
+        if not missed.empty:
+            parts.append("runs that ended ok but are not a success:\n" + "\n".join(
+                f"{who(r)}: {one_line(r.success_reason)}" for r in missed.itertuples()
+            ))  # fmt: skip
+    count = f"{len(df)} run(s) written to {out_dir / RUNS_FILE}"
+    if skipped:
+        count += f"; {skipped} skipped, their rows already there (--resume)"
+    parts.append(count)
+    return "\n\n".join(parts)
+
+
+def summary_table(df: pd.DataFrame) -> str:
+    """The runs as the report shows them: its words (yes/no, n/a), its units and decimals."""
+    text = ["method", "scenario", "seed", "status"]
+    text = [c for c in text if c != "seed" or df["seed"].nunique() > 1]
+    t = df[text].astype(str).reset_index(drop=True)
+    t["success"] = ["yes" if bool(v) else "no" for v in df["success"]]  # the report's words
+    t["real-time"] = [real_time(s, m) for s, m in zip(df["status"], df["deadline_miss_rate"],
+                                                      strict=True)]  # fmt: skip
+    by_source = {m.source: m for m in SCENARIO_METRICS}
+    for col in SUMMARY_METRICS:
+        m = by_source[col]
+        f = rf.column(df[col].tolist(), m.kind)
+        t[m.label + f.unit.suffix()] = f.cells
+    # a failed run's metrics are not measured: `n/a`, never nan
+    return t.to_markdown(index=False, disable_numparse=True)
+
+
+__all__ = ["MESSAGE_CHARS", "SUMMARY_METRICS", "outcome_text", "summary_table"]

@@ -1,0 +1,399 @@
+"""The report's tables, as pandas DataFrames of formatted strings.
+
+Pure functions of `runs.csv` (and `runs.meta.json`): no files, no plotting.  Every
+number printed comes from one `runs.csv` cell, scaled by a stated unit and rounded to
+`DIGITS` significant digits, so a reader (and a test) can trace it back.  A cell that
+has no value is never blank: a run that is not in `runs.csv` shows `missing`, a metric
+that does not apply or could not be measured shows `n/a`, and a failed run keeps its
+status.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from mmbench.bench.report import formatting as rf
+from mmbench.bench.store.scenario_doc import doc_robot
+from mmbench.bench.store.schema import COLUMNS
+
+DIGITS = 4  # significant digits of every printed number
+MISSING = "missing"
+NA = "n/a"
+
+# shift of the shifted geometric mean of step times [us] and the factor of the charge
+# for a failed or missing run (times the largest median step time observed)
+SGM_SHIFT_US = 10.0
+FAILURE_PENALTY_FACTOR = 10.0
+
+
+@dataclass(frozen=True)
+class Column:
+    """A per-scenario table column: the `runs.csv` column, its header (the schema's label
+    and the shown unit) and the scale from the stored unit to the shown one."""
+
+    source: str
+    header: str
+    scale: float = 1.0
+
+
+def shown(name: str, unit: str | None = None) -> Column:
+    """The `runs.csv` column `name` shown in `unit` (default: its stored unit)."""
+    col = COLUMNS[name]
+    unit = col.unit if unit is None else unit
+    return Column(name, col.header(unit), col.scale(unit))
+
+
+SCENARIO_COLUMNS: tuple[Column, ...] = (
+    shown("rms_error_m", "mm"),
+    shown("max_error_m", "mm"),
+    shown("final_error_m", "mm"),
+    shown("min_obstacle_distance_m"),
+    shown("saturation_rate"),
+    shown("step_time_median_us"),
+    shown("step_time_p95_us"),
+    shown("deadline_miss_rate"),
+)
+
+
+def fmt(value: object, scale: float = 1.0) -> str:
+    """`value * scale` to `DIGITS` significant digits; `n/a` when there is no number."""
+    if value is None or value is pd.NA:
+        return NA
+    x = float(value) * scale  # type: ignore[arg-type]
+    if not math.isfinite(x):
+        return NA
+    text = f"{x:.{DIGITS}g}"
+    rounded = float(text)
+    if 10**DIGITS <= abs(rounded) < 1e9:  # 40770 reads better than 4.077e+04, same digits
+        return f"{rounded:.0f}"
+    return text
+
+
+def settings_tag(settings: str) -> str:
+    """A short stable tag of a settings JSON string (6 hex digits)."""
+    return hashlib.sha1(settings.encode()).hexdigest()[:6]
+
+
+def run_labels(runs: pd.DataFrame) -> pd.Series:
+    """The name a run goes by in tables and legends: its method, plus what tells it
+    apart from other runs of the same method (robot, seed, settings tag) when needed."""
+    labels = pd.Series(runs["method"].astype(str).to_numpy(), index=runs.index, dtype=object)
+    # a run on its scenario's own robot is the method itself; only a `--robot` override is
+    # a variant (tiago_line on tiago and line on paper_mm are both plain `qp_ik`)
+    if "scenario" in runs:
+        docs = runs["scenario_doc"] if "scenario_doc" in runs else pd.Series("", index=runs.index)
+        native = docs.fillna("").astype(str).map(doc_robot)
+        # a run without a recorded scenario: its scenario's most common robot stands for its own
+        common = runs.groupby("scenario")["robot"].transform(lambda r: r.astype(str).mode().iloc[0])
+        native = native.fillna(common.astype(str))
+    else:
+        native = pd.Series(runs["robot"].astype(str).mode().iloc[0], index=runs.index)
+    robot_tag = np.where(
+        native.isna() | (native == runs["robot"].astype(str)),
+        "",
+        "robot " + runs["robot"].astype(str),
+    )
+    robot_tag = pd.Series(robot_tag, index=runs.index)
+    for _, g in runs.groupby("method", sort=False):
+        parts: list[pd.Series] = []
+        if (robot_tag[g.index] != "").any():
+            parts.append(robot_tag[g.index].replace("", "own robot"))
+        if g["seed"].nunique() > 1:
+            parts.append("seed " + g["seed"].astype(str))
+        if g["settings"].nunique() > 1:
+            parts.append("settings " + g["settings"].astype(str).map(settings_tag))
+        if parts:
+            suffix = parts[0]
+            for p in parts[1:]:
+                suffix = suffix + ", " + p
+            labels.loc[g.index] = g["method"].astype(str) + " [" + suffix + "]"
+    return labels
+
+
+def with_labels(runs: pd.DataFrame) -> pd.DataFrame:
+    out = runs.copy()
+    out["label"] = run_labels(runs)
+    return out
+
+
+@dataclass(frozen=True)
+class Metric:
+    """A column of the per-scenario tables: the `runs.csv` column, its label, its kind
+    (`report_format`: the unit follows from it) and which end is best (None: none marked)."""
+
+    source: str
+    label: str
+    kind: str
+    better: str | None = "low"
+
+
+SCENARIO_METRICS: tuple[Metric, ...] = (
+    Metric("rms_error_m", "RMS error", rf.LENGTH),
+    Metric("max_error_m", "max error", rf.LENGTH),
+    Metric("tail_max_error_m", "tail max error", rf.LENGTH),
+    Metric("final_error_m", "final error", rf.LENGTH),
+    Metric("min_obstacle_distance_m", "clearance", rf.CLEARANCE, None),
+    Metric("saturation_rate", "saturated steps", rf.RATE, None),
+    Metric("step_time_median_us", "step time median", rf.TIME_US),
+    Metric("step_time_p95_us", "step time p95", rf.TIME_US),
+    Metric("deadline_miss_rate", "deadline misses", rf.RATE),
+)
+
+
+def real_time(status: object, miss: object) -> str:
+    """Whether every step fit the control period: `yes`, `no`, or `n/a` (no steps timed)."""
+    try:
+        m = float(miss)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return NA
+    if not math.isfinite(m):
+        return NA
+    return "yes" if m == 0 else "no"
+
+
+def metric_columns(
+    rows: pd.DataFrame, metrics: tuple[Metric, ...], present: list[bool]
+) -> dict[str, list[str]]:
+    """header -> cells of each metric over `rows` (one unit and decimals per column;
+    `present[i]` False: the row is a missing run)."""
+    out: dict[str, list[str]] = {}
+    for m in metrics:
+        vals = [rows.iloc[i][m.source] if present[i] else MISSING for i in range(len(rows))]
+        f = rf.column(vals, m.kind)
+        cells = f.cells if m.better is None else rf.best(f.cells, m.better == "low")
+        out[m.label + f.unit.suffix()] = cells
+    return out
+
+
+def scenario_table(runs: pd.DataFrame, scenario: str, labels: list[str],
+                   obstacles: bool = True) -> pd.DataFrame:  # fmt: skip
+    """One row per label: status, success, real-time and the metrics of its run on
+    `scenario`, ordered by success, then RMS error; a label with no run there is a row
+    of `missing`, last.  Without obstacles there is no clearance column."""
+    metrics = tuple(m for m in SCENARIO_METRICS
+                    if obstacles or m.source != "min_obstacle_distance_m")  # fmt: skip
+    sub = runs[runs["scenario"] == scenario]
+    have = sub.drop_duplicates("label").set_index("label")
+    ran = [lb for lb in labels if lb in have.index]
+    ran.sort(key=lambda lb: (not bool(have.loc[lb, "success"]), have.loc[lb, "status"] != "ok",
+                             _num(have.loc[lb, "rms_error_m"]), lb))  # fmt: skip
+    order = ran + [lb for lb in labels if lb not in have.index]
+    present = [lb in have.index for lb in order]
+    rows = (
+        pd.DataFrame([have.loc[lb] if lb in have.index else have.iloc[0] for lb in order])
+        if len(have)
+        else pd.DataFrame()
+    )
+    table = pd.DataFrame({"method": order})
+    table["status"] = [
+        str(have.loc[lb, "status"]) if p else MISSING for lb, p in zip(order, present, strict=True)
+    ]
+    table["success"] = [("yes" if bool(have.loc[lb, "success"]) else "no") if p else MISSING
+                        for lb, p in zip(order, present, strict=True)]  # fmt: skip
+    table["real-time"] = [real_time(have.loc[lb, "status"], have.loc[lb, "deadline_miss_rate"]) if p else MISSING
+                          for lb, p in zip(order, present, strict=True)]  # fmt: skip
+    if len(have):
+        for header, cells in metric_columns(rows, metrics, present).items():
+            table[header] = cells
+    return table
+
+
+def _num(x: object) -> float:
+    try:
+        v = float(x)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return math.inf
+    return v if math.isfinite(v) else math.inf
+
+
+@dataclass(frozen=True)
+class Aggregate:
+    """The aggregate table and the penalty [us] charged for each run that is not a success."""
+
+    table: pd.DataFrame
+    penalty_us: float
+
+
+def shifted_geometric_mean(values: np.ndarray, shift: float = SGM_SHIFT_US) -> float:
+    """exp(mean(log(values + shift))) - shift: a mean of ratios that one outlier or one
+    tiny value does not dominate."""
+    v = np.asarray(values, dtype=float)
+    return float(np.exp(np.mean(np.log(v + shift))) - shift)
+
+
+def aggregate_table(runs: pd.DataFrame, labels: list[str], scenarios: list[str]) -> Aggregate:
+    """Per label, over `scenarios`: how many runs failed or are missing, the success
+    rate (missing counts as not a success), how many runs kept every deadline, the median
+    of the median step times of its successful runs, and apart from them the penalised
+    score: the shifted geometric mean of the median step time with every run that is not
+    a success (failed, thresholds missed or missing) charged the penalty, as qpbenchmark
+    charges a solver's failures.  Rows by successes, then the median step time."""
+    observed = runs["step_time_median_us"].to_numpy(dtype=float)
+    observed = observed[np.isfinite(observed)]
+    biggest = float(observed.max()) if observed.size else 1.0
+    penalty = FAILURE_PENALTY_FACTOR * biggest
+    recs = []
+    for label in labels:
+        sub = runs[runs["label"] == label].set_index("scenario")
+        times, n_ok, n_fail, n_missing, n_success, n_rt = [], 0, 0, 0, 0, 0
+        good: list[float] = []
+        for sc in scenarios:
+            if sc not in sub.index:
+                n_missing += 1
+                times.append(penalty)
+                continue
+            r = sub.loc[sc]
+            ok, success = r["status"] == "ok", bool(r["success"])
+            n_ok, n_fail, n_success = n_ok + ok, n_fail + (not ok), n_success + success
+            n_rt += real_time(r["status"], r["deadline_miss_rate"]) == "yes" and ok
+            t = float(r["step_time_median_us"])
+            times.append(t if success and math.isfinite(t) else penalty)
+            if success and math.isfinite(t):
+                good.append(t)
+        sgm = shifted_geometric_mean(np.array(times))
+        med = float(np.median(good)) if good else np.nan
+        recs.append((label, n_success, n_ok, n_fail, n_missing, n_rt, med, sgm))
+    recs.sort(key=lambda r: (-r[1], r[6] if math.isfinite(r[6]) else math.inf, r[0]))
+    n = len(scenarios)
+    table = pd.DataFrame({"method": [r[0] for r in recs]})
+    top = max((r[1] for r in recs), default=0)
+    table["successes"] = [rf.bold(f"{r[1]}/{n}") if r[1] == top else f"{r[1]}/{n}" for r in recs]
+    table["success rate [%]"] = rf.column([r[1] / n if n else np.nan for r in recs], rf.RATE).cells
+    table["failed"] = [str(r[3]) for r in recs]
+    table["missing"] = [str(r[4]) for r in recs]
+    top_rt = max((r[5] for r in recs), default=0)
+    table["real-time"] = [rf.bold(f"{r[5]}/{n}") if r[5] == top_rt else f"{r[5]}/{n}"
+                                      for r in recs]  # fmt: skip
+    med = rf.column([r[6] for r in recs], rf.TIME_US)
+    table["step time median, successful runs [µs]"] = rf.best(med.cells)
+    sgm = rf.column([r[7] for r in recs], rf.TIME_US)
+    table["penalised score [µs]"] = rf.best(sgm.cells)
+    return Aggregate(table, penalty)
+
+
+def failures_table(runs: pd.DataFrame) -> pd.DataFrame:
+    """Every run whose status is not ok, with the runner's message."""
+    bad = runs[runs["status"] != "ok"].sort_values(["scenario", "label"])
+    return pd.DataFrame(
+        {
+            "method": bad["label"].astype(str).to_numpy(),
+            "scenario": bad["scenario"].astype(str).to_numpy(),
+            "status": bad["status"].astype(str).to_numpy(),
+            "steps done": [
+                f"{s}/{p}" for s, p in zip(bad["steps"], bad["steps_planned"], strict=True)
+            ],
+            "message": [one_line(m, limit=None) for m in bad["message"]],
+        }
+    )
+
+
+MESSAGE_CHARS = 140  # a message cut to one line: the report's failure table, bench run's summary
+
+
+def one_line(text: object, limit: int | None = MESSAGE_CHARS) -> str:
+    s = "" if text is None or text is pd.NA else str(text)
+    s = " ".join(s.split()).replace("|", "/")  # a pipe would end the Markdown cell
+    return s if limit is None or len(s) <= limit else s[: limit - 3] + "..."
+
+
+# --- compare --------------------------------------------------------------------------
+
+# the same metrics as the scenario tables, timings last (they are the noisy ones)
+COMPARE_METRICS: tuple[Column, ...] = tuple(
+    sorted(SCENARIO_COLUMNS, key=lambda c: c.source.startswith("step_time"))
+)
+# A change below these is not reported.  Wall-clock times differ between any two runs on
+# a shared machine (the p95 more than the median); the other metrics are deterministic and
+# runs.csv keeps 9 significant digits.
+VALUE_TOLERANCE = 1e-6  # relative
+TIMING_TOLERANCE: dict[str, float] = {
+    "step_time_median_us": 0.10,
+    "step_time_p95_us": 0.25,
+}  # relative
+DEADLINE_MISS_TOLERANCE = 0.01  # absolute, a fraction of the steps
+
+COMPARE_KEY = ["method", "scenario", "robot", "seed"]
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """`summary`: one row per (method, scenario, robot, seed) in either folder with what
+    happened to it; `changes`: one row per metric that changed."""
+
+    summary: pd.DataFrame
+    changes: pd.DataFrame
+
+
+def _differs(col: str, a: float, b: float) -> bool:
+    fa, fb = math.isfinite(a), math.isfinite(b)
+    if not (fa and fb):
+        return fa != fb
+    if col == "deadline_miss_rate":
+        return abs(b - a) > DEADLINE_MISS_TOLERANCE
+    tol = TIMING_TOLERANCE.get(col, VALUE_TOLERANCE)
+    return abs(b - a) > tol * max(abs(a), abs(b), 1e-12)
+
+
+def _change(a: float, b: float, scale: float) -> str:
+    if not (math.isfinite(a) and math.isfinite(b)):
+        return NA
+    d = (b - a) * scale
+    rel = f" ({100.0 * (b - a) / abs(a):+.3g} %)" if a != 0 else ""
+    return f"{d:+.{DIGITS}g}{rel}"
+
+
+def _keyed(runs: pd.DataFrame) -> pd.DataFrame:
+    """Runs keyed by COMPARE_KEY; where one folder holds several settings of the same
+    key, the settings join the key so that each run still finds its counterpart."""
+    out = runs.copy()
+    dup = out.duplicated(COMPARE_KEY, keep=False)
+    out["variant"] = np.where(dup, out["settings"].astype(str).map(settings_tag), "")
+    return out
+
+
+def compare_runs(a: pd.DataFrame, b: pd.DataFrame) -> Comparison:
+    ka, kb = _keyed(a), _keyed(b)
+    key = [*COMPARE_KEY, "variant"]
+    m = ka.merge(kb, on=key, how="outer", suffixes=("_a", "_b"), indicator=True)
+    m = m.sort_values(["scenario", "method", "robot", "seed", "variant"]).reset_index(drop=True)
+    summary_rows, change_rows = [], []
+    for _, r in m.iterrows():
+        name = str(r["method"]) + (f" [settings {r['variant']}]" if r["variant"] else "")
+        ident = [name, str(r["scenario"]), str(r["robot"]), str(r["seed"])]
+        if r["_merge"] != "both":
+            side = "only in A (removed)" if r["_merge"] == "left_only" else "only in B (added)"
+            st = r["status_a"] if r["_merge"] == "left_only" else r["status_b"]
+            summary_rows.append([*ident, side, str(st), "whole run"])
+            continue
+        changed = []
+        for c in COMPARE_METRICS:
+            va, vb = float(r[f"{c.source}_a"]), float(r[f"{c.source}_b"])
+            if _differs(c.source, va, vb):
+                changed.append(c.header)
+                change_rows.append([*ident, c.header, fmt(va, c.scale), fmt(vb, c.scale),
+                                    _change(va, vb, c.scale)])  # fmt: skip
+        status = (
+            f"{r['status_a']} -> {r['status_b']}"
+            if r["status_a"] != r["status_b"]
+            else str(r["status_a"])
+        )
+        if r["status_a"] != r["status_b"] or bool(r["success_a"]) != bool(r["success_b"]):
+            sa, sb = ("yes" if bool(r[f"success_{s}"]) else "no" for s in "ab")
+            change_rows.append([*ident, "status / success", f"{r['status_a']} / {sa}",
+                                f"{r['status_b']} / {sb}", "changed"])  # fmt: skip
+            changed.insert(0, "status / success")
+        if str(r["settings_a"]) != str(r["settings_b"]):
+            changed.append("settings")
+            change_rows.append([*ident, "settings", one_line(r["settings_a"]),
+                                one_line(r["settings_b"]), "changed"])  # fmt: skip
+        what = "changed" if changed else "unchanged"
+        summary_rows.append([*ident, what, status, ", ".join(changed) or "nothing"])
+    ident_cols = ["method", "scenario", "robot", "seed"]
+    summary = pd.DataFrame(summary_rows, columns=[*ident_cols, "result", "status", "what changed"])
+    changes = pd.DataFrame(change_rows, columns=[*ident_cols, "metric", "A", "B", "B - A"])
+    return Comparison(summary, changes)

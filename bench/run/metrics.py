@@ -1,0 +1,144 @@
+"""Traces -> the metric columns of a row.  Pure functions, no simulation, no plotting.
+
+Each metric function takes the run's trace and scenario and returns its columns (named
+as in `results.schema.RUNS`); `METRICS` lists them and `metric_columns` merges them.  A
+new metric is one function here, added to `METRICS`, and its schema entry.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+
+from mmbench.bench import tolerances
+from mmbench.bench.scenario.model import Scenario
+from mmbench.bench.store import traces
+from mmbench.bench.store.traces import WARMUP_STEPS
+
+TAIL_FRACTION = 0.2
+
+Metric = Callable[[pd.DataFrame, Scenario], dict[str, float]]
+
+
+def _steps(trace: pd.DataFrame, column: str) -> np.ndarray:
+    """A trace column over the steps: row 0 (t = 0, the scenario's start) excluded."""
+    return trace[column].to_numpy()[1:]
+
+
+def error_metrics(trace: pd.DataFrame, scenario: Scenario | None = None) -> dict[str, float]:
+    """RMS, max and final tracking error [m] over the steps (the t = 0 row excluded), and
+    the max over the last 20 % of the steps (has the method rejoined the reference?)."""
+    e = _steps(trace, traces.ERROR)
+    if e.size == 0:
+        return dict.fromkeys(
+            ("rms_error_m", "max_error_m", "final_error_m", "tail_max_error_m"), np.nan
+        )
+    tail = e[int(np.floor((1 - TAIL_FRACTION) * e.size)) :]
+    return {
+        "rms_error_m": float(np.sqrt(np.mean(e**2))),
+        "max_error_m": float(np.max(e)),
+        "final_error_m": float(e[-1]),
+        "tail_max_error_m": float(np.max(tail)),
+    }
+
+
+def steps_metrics(trace: pd.DataFrame, scenario: Scenario) -> dict[str, float]:
+    """Steps made, and the steps the scenario asks for."""
+    return {"steps": int(len(trace) - 1), "steps_planned": scenario.steps}
+
+
+def obstacle_metrics(trace: pd.DataFrame, scenario: Scenario) -> dict[str, float]:
+    """Min over the steps of the distance to the nearest obstacle surface [m] (the start
+    pose is the scenario's, not the method's); NaN without obstacles or steps."""
+    d = _steps(trace, traces.OBSTACLE_DISTANCE)
+    return {
+        "min_obstacle_distance_m": (
+            float(np.nanmin(d)) if scenario.obstacles and d.size else np.nan
+        )
+    }
+
+
+def obstacle_active_rate(trace: pd.DataFrame, scenario: Scenario) -> dict[str, float]:
+    """Fraction of the steps with the end-effector inside some obstacle's detection sphere
+    R_d = R_o + R_E by more than `tolerances.DISTANCE_TOL_M` (|p_EE - c| - R_o < R_E -
+    1 um: where an avoidance term acts; a method holding its margin sits on R_E to about
+    0.1 um, from either side); NaN without obstacles or steps."""
+    d = _steps(trace, traces.OBSTACLE_DISTANCE)
+    if not scenario.obstacles or d.size == 0:
+        return {"obstacle_active_rate": np.nan}
+    inside = d < scenario.ee_radius - tolerances.DISTANCE_TOL_M
+    return {"obstacle_active_rate": float(np.mean(inside))}
+
+
+def timing_metrics(
+    step_time_us: npt.ArrayLike, dt: float, warmup: int = WARMUP_STEPS
+) -> dict[str, float]:
+    """Step-time statistics [us] of `method.step` alone, from the step times [us], the
+    first `warmup` steps excluded (NaN when the run had no more steps than that)."""
+    us = np.asarray(step_time_us, dtype=float)[warmup:]
+    if us.size == 0:
+        return {
+            "step_time_median_us": np.nan,
+            "step_time_p95_us": np.nan,
+            "step_time_max_us": np.nan,
+            "deadline_miss_rate": np.nan,
+        }
+    return {
+        "step_time_median_us": float(np.median(us)),
+        "step_time_p95_us": float(np.percentile(us, 95)),
+        "step_time_max_us": float(np.max(us)),
+        "deadline_miss_rate": float(np.mean(us > dt * 1e6)),
+    }
+
+
+def step_time_metrics(trace: pd.DataFrame, scenario: Scenario) -> dict[str, float]:
+    """`timing_metrics` of the trace's step times."""
+    return timing_metrics(_steps(trace, traces.STEP_TIME), scenario.dt)
+
+
+def plant_metrics(trace: pd.DataFrame, scenario: Scenario) -> dict[str, float]:
+    """Fraction of the steps whose command the plant saturated, and the steps a method
+    answered with its fallback (its info `fallback` nonzero)."""
+    sat = _steps(trace, traces.SATURATED)
+    col = traces.info_column("fallback")
+    fb = _steps(trace, col).astype(float) if col in trace.columns else np.zeros(0)
+    return {
+        "saturation_rate": float(np.mean(sat)) if sat.size else np.nan,
+        "fallback_steps": int(np.count_nonzero(np.nan_to_num(fb, nan=0.0))),
+    }
+
+
+METRICS: tuple[Metric, ...] = (
+    steps_metrics,
+    error_metrics,
+    obstacle_metrics,
+    step_time_metrics,
+    plant_metrics,
+    obstacle_active_rate,
+)
+
+
+def metric_columns(trace: pd.DataFrame, scenario: Scenario) -> dict[str, float]:
+    """Every metric column of a run, from its trace."""
+    out: dict[str, float] = {}
+    for metric in METRICS:
+        out.update(metric(trace, scenario))
+    return out
+
+
+def success_columns(row: dict, scenario: Scenario) -> dict[str, object]:
+    """`success` (status ok and every criterion of `Success.criteria` met) and
+    `success_reason`: "" for a success, else what failed, e.g. "clearance 76.3 mm <
+    99 mm (R_E - 1 mm)".  The row's metric columns must be filled already."""
+    if row["status"] != "ok":
+        return {"success": False, "success_reason": f"status {row['status']}"}
+    crits = scenario.success.criteria(bool(scenario.obstacles), scenario.ee_radius)
+    missed = []
+    for c in crits:
+        value = float(row[c.column])
+        if not tolerances.meets(value, c.bound, c.at_least):  # a NaN is never a pass
+            missed.append(c.describe(value))
+    return {"success": not missed, "success_reason": "; ".join(missed)}

@@ -1,0 +1,319 @@
+"""The loop: for each step, time `method.step`, integrate the plant, record.
+
+A method that raises, returns a non-finite or mis-shaped command, or lets the error grow
+past the scenario's bound ends its own run with a status; the runner never crashes and
+the other runs go on.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+import traceback
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from mmbench.bench.errors import BenchError
+from mmbench.bench.run import interrupts
+from mmbench.bench.run import row as rows
+from mmbench.bench.run.plant import PlantStep
+from mmbench.bench.run.plant_mismatch import make_plant
+from mmbench.bench.scenario.model import Scenario, initial_state, scenario_for_robot
+from mmbench.bench.store import traces
+from mmbench.bench.store.runs_file import STATUSES, run_id
+from mmbench.methods.base import Command, Method, Observation, settings_dict
+from mmbench.methods.errors import MethodFailure
+from mmbench.methods.registry import make_settings, method_class
+from mmbench.methods.task import Task
+from mmbench.robots import get_spec, is_robot_file
+from mmbench.robots.model import Robot, load_robot
+
+_SCALARS = (int, float, np.integer, np.floating)  # what a command's info may hold
+DEFAULT_TIMEOUT_S = 600.0  # `bench run --timeout`: a run's wall time [s], setup and steps
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """One run: its row (the `runs.csv` columns) and its per-step trace."""
+
+    row: dict[str, Any]
+    trace: pd.DataFrame
+
+
+def settings_json(settings: Any) -> str:
+    return json.dumps(settings_dict(settings), sort_keys=True, separators=(",", ":"))
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run to make: the key of its row.
+
+    Attributes:
+        method: Registry name.
+        settings: The method's settings object (parsed and coerced once, by the caller).
+        scenario: The scenario as given (before it is adapted to the robot).
+        robot: Robot name (a robot file's `name`).
+        seed: The run's seed.
+        robot_file: The robot file the robot is read from, if it is not a registered one.
+    """
+
+    method: str
+    settings: Any
+    scenario: Scenario
+    robot: str
+    seed: int = 0
+    robot_file: str | None = None
+
+    @cached_property
+    def settings_json(self) -> str:
+        return settings_json(self.settings)
+
+    @cached_property
+    def run_id(self) -> str:
+        return run_id(self.method, self.settings_json, self.scenario.name, self.robot, self.seed)
+
+
+def run(
+    method_name: str,
+    scenario: Scenario,
+    *,
+    settings: Any | None = None,
+    overrides: dict[str, Any] | None = None,
+    robot_name: str | None = None,
+    seed: int = 0,
+    method: Method | None = None,
+    timeout_s: float | None = None,
+) -> RunResult:
+    """Run one method on one scenario, with `settings` (an object) or `overrides` (a
+    dict, coerced here) or the method's own, for at most `timeout_s` [s] (see `execute`).
+    `BenchError` only for the user's mistakes (unknown names, bad settings); everything
+    the method does wrong becomes the row."""
+    if method is not None:
+        settings = method.settings
+    elif settings is None:
+        settings = make_settings(method_name, overrides)
+    name, robot_file = robot_key(robot_name or scenario.robot)
+    spec = RunSpec(method_name, settings, scenario, name, seed, robot_file)
+    return execute(spec, method, timeout_s=timeout_s)
+
+
+def robot_key(ref: str) -> tuple[str, str | None]:
+    """(name, file) of `--robot REF`: a registered name (file None), or a robot file's
+    path, read and checked here (`RobotError`, one line, if it does not load)."""
+    if not is_robot_file(ref):
+        return get_spec(ref).name, None
+    path = str(Path(ref).resolve())  # a worker elsewhere in the tree reads the same file
+    return load_robot(path).name, path
+
+
+def execute(
+    spec: RunSpec, method: Method | None = None, *, timeout_s: float | None = None
+) -> RunResult:
+    """Make the run `spec` (with `method`, an instance, if given), ending it as `timeout`
+    past `timeout_s` [s] of wall time (setup and steps; `None`: no limit).
+
+    Raises `KeyboardInterrupt`, and makes no row, if the user interrupts it, whatever
+    the method or its libraries turn the interrupt into (see `interrupts`)."""
+    with interrupts.guarded():
+        try:
+            if method is None:
+                method = method_class(spec.method)(spec.settings)
+            robot = load_robot(spec.robot_file or spec.robot)
+            scenario = scenario_for_robot(spec.scenario, robot.name)
+            s = initial_state(scenario, robot)
+            with interrupts.TimeLimit(timeout_s) as limit:
+                return _loop(spec, method, scenario, robot, s, limit)
+        except BaseException as exc:
+            if interrupts.cause(exc) == interrupts.INTERRUPT:
+                interrupts.raise_as_interrupt(exc)
+            raise
+
+
+@dataclass(frozen=True)
+class _End:
+    """How a run ended: its status, why ("" if it ran to the end) and the step it
+    diverged at (NaN if it did not)."""
+
+    status: str = "ok"
+    message: str = ""
+    diverged_step: float = np.nan
+
+
+class _Record:
+    """The run's arrays, filled step by step; row 0 is the start (t = 0)."""
+
+    def __init__(self, n: int, robot: Robot, s0: np.ndarray) -> None:
+        nu, ns = robot.nu, robot.n_state
+        self.S = np.full((n + 1, ns), np.nan)
+        self.P = np.full((n + 1, 3), np.nan)
+        self.U = np.full((n + 1, nu), np.nan)
+        self.UA = np.full((n + 1, nu), np.nan)
+        self.SAT = np.zeros(n + 1, dtype=bool)
+        self.T_NS = np.zeros(n + 1, dtype=np.int64)
+        self.infos: list[dict[str, float]] = [{}]
+        self.S[0], self.P[0] = s0, robot.ee_position(s0)
+        self.done = 0
+
+    def add(self, s: np.ndarray, p: np.ndarray, u: np.ndarray, ps: PlantStep,
+            info: dict[str, float]) -> None:  # fmt: skip
+        """Step `done` made (its time already in T_NS[done + 1])."""
+        i = self.done + 1
+        self.S[i], self.P[i], self.U[i] = s, p, u
+        self.UA[i], self.SAT[i] = ps.u_applied, ps.saturated
+        self.infos.append(info)
+        self.done = i
+
+    def trace(self, robot: Robot, sc: Scenario) -> pd.DataFrame:
+        m = self.done + 1
+        return traces.build_trace(robot, sc, self.S[:m], self.P[:m], self.U[:m], self.UA[:m],
+                                  self.SAT[:m], self.T_NS[:m], self.infos[:m])  # fmt: skip
+
+
+def _loop(spec: RunSpec, method: Method, sc: Scenario, robot: Robot, s0: np.ndarray,
+          limit: interrupts.TimeLimit) -> RunResult:  # fmt: skip
+    rec = _Record(sc.steps, robot, s0)
+    # RunTimedOut here: the alarm in the instant after method code returned
+    t0 = time.perf_counter_ns()
+    try:
+        end = _reset(method, robot, sc.task(spec.seed), s0, limit)
+    except interrupts.RunTimedOut:
+        end = _timeout(limit, None, sc.steps)
+    setup_ms = (time.perf_counter_ns() - t0) / 1e6
+    if end is None:
+        try:
+            end = _steps(spec.seed, method, sc, robot, rec, limit)
+        except interrupts.RunTimedOut:
+            end = _timeout(limit, rec.done, sc.steps)
+    trace = rec.trace(robot, sc)
+    outcome = rows.Outcome(end.status, end.message, end.diverged_step, setup_ms)
+    return RunResult(row=_row(spec, sc, robot, outcome, trace), trace=trace)
+
+
+def _reset(method: Method, robot: Robot, task: Task, s0: np.ndarray,
+           limit: interrupts.TimeLimit) -> _End | None:  # fmt: skip
+    """`method.reset`; how the run ended if it failed there (None if it did not)."""
+    interrupts.enter_method()
+    try:
+        method.reset(robot, task, s0.copy())
+    except BaseException as exc:
+        interrupts.leave_method()
+        return _ended_by(exc, limit, None, 0)
+    interrupts.leave_method()
+    return None
+
+
+def _steps(seed: int, method: Method, sc: Scenario, robot: Robot, rec: _Record,
+           limit: interrupts.TimeLimit) -> _End:  # fmt: skip
+    """Step the method and the plant to the end of the scenario, or to how it ended."""
+    plant = make_plant(robot.limits, sc.plant, seed)  # `Plant` itself without [plant]
+    ref, n, dt, nu, ns = sc.reference, sc.steps, sc.dt, robot.nu, robot.n_state
+    bound = sc.success.diverge_error_m
+    noise = sc.noise
+    rng = np.random.default_rng(seed)
+    sigma = np.concatenate(
+        [[noise.base_xy_m] * 2, [noise.heading_rad], [noise.joints] * robot.n_arm]
+    )
+    # drawn at once: the generator fills the array as it would the steps' draws one by one
+    W = sigma * rng.standard_normal((n, ns)) if noise.active else None
+    s, T_NS = rec.S[0], rec.T_NS
+    for k in range(n):
+        if limit.expired():
+            return _timeout(limit, k, n)
+        measured = s + W[k] if W is not None else s.copy()
+        obs = Observation(k=k, t=k * dt, state=measured)
+        interrupts.enter_method()  # where the alarm may raise
+        try:
+            a = time.perf_counter_ns()
+            cmd = method.step(obs)
+            T_NS[k + 1] = time.perf_counter_ns() - a
+        except BaseException as exc:
+            interrupts.leave_method()
+            return _ended_by(exc, limit, k, n)
+        interrupts.leave_method()
+        if interrupts.interrupted():  # a library swallowed it and the method went on
+            raise KeyboardInterrupt
+        u, problem = _command_input(cmd, nu)
+        if problem:
+            return _End("error", f"step {k}: {problem}")
+        if not np.isfinite(u).all():
+            return _End("diverged", f"step {k}: non-finite command", k)
+        ps = plant.step(s, u, dt)
+        s = ps.state
+        p = robot.ee_position(s)
+        rec.add(s, p, u, ps, cmd.info)
+        d = p - ref.position((k + 1) * dt)
+        err = math.sqrt(d.dot(d))  # np.linalg.norm's own sum for a vector, without its checks
+        if not np.isfinite(err) or err > bound:
+            message = f"step {k}: tracking error {err:.3g} m exceeds the bound {bound} m"
+            return _End("diverged", message, k)
+    return _End()
+
+
+def _ended_by(exc: BaseException, limit: interrupts.TimeLimit, k: int | None, n: int) -> _End:
+    """The end of a run whose method raised `exc` in `reset` (k None) or at step k; a
+    user's interrupt, however wrapped, is raised as KeyboardInterrupt instead."""
+    why = interrupts.cause(exc)
+    if why == interrupts.INTERRUPT:
+        interrupts.raise_as_interrupt(exc)
+    if why == interrupts.TIMEOUT:
+        return _timeout(limit, k, n)
+    if not isinstance(exc, Exception):  # SystemExit and the like are not a method's row
+        raise exc
+    where = "" if k is None else f"step {k}: "
+    if isinstance(exc, MethodFailure):
+        status = _failure_status(exc)
+        diverged = k if status == "diverged" and k is not None else np.nan
+        return _End(status, where + exc.message, diverged)
+    return _End("error", where + _describe(exc))
+
+
+def _timeout(limit: interrupts.TimeLimit, k: int | None, n: int) -> _End:
+    when = "during setup" if k is None else f"at step {k} of {n}"
+    return _End("timeout", f"{when}: past the time limit of {limit.seconds:g} s (--timeout)")
+
+
+def _command_input(cmd: object, nu: int) -> tuple[np.ndarray, str]:
+    """A method's return value as the input u (float array), and what is wrong with it
+    ("" if nothing; u is then not to be used)."""
+    none = np.empty(0)
+    if not isinstance(cmd, Command):
+        return none, f"step returned {type(cmd).__name__}, expected methods.base.Command"
+    try:
+        u = np.asarray(cmd.u, dtype=float)
+    except (TypeError, ValueError) as exc:
+        return none, f"command u is not numeric: {exc}"
+    if u.shape != (nu,):
+        return none, f"command has shape {u.shape}, expected ({nu},)"
+    if not isinstance(cmd.info, dict):
+        return none, "command info must be a dict of scalars"
+    for v in cmd.info.values():
+        if not isinstance(v, _SCALARS):
+            return none, "command info must be a dict of scalars"
+    return u, ""
+
+
+def _failure_status(exc: MethodFailure) -> str:
+    # `timeout` is the runner's verdict on the wall clock, not a method's to claim
+    return exc.status if exc.status in STATUSES and exc.status != "timeout" else "error"
+
+
+def _describe(exc: BaseException) -> str:
+    tb = traceback.extract_tb(exc.__traceback__)
+    where = f" at {tb[-1].filename.rsplit('/', 1)[-1]}:{tb[-1].lineno}" if tb else ""
+    return f"{type(exc).__name__}: {exc}{where}"
+
+
+def _row(spec: RunSpec, sc: Scenario, robot: Robot, outcome: rows.Outcome,
+         trace: pd.DataFrame) -> dict[str, Any]:  # fmt: skip
+    who = rows.Identity(spec.run_id, spec.method, spec.settings_json, sc.name, robot.name,
+                        int(spec.seed))  # fmt: skip
+    return rows.build_row(who, outcome, sc, trace)
+
+
+__all__ = ["RunResult", "run", "BenchError"]

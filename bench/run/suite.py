@@ -1,0 +1,127 @@
+"""Many runs: resolve names, validate everything up front, run with progress, save each
+row as soon as it exists (so nothing computed is lost), print the summary table."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from mmbench.bench.errors import UsageError
+from mmbench.bench.limits import MAX_STEPS
+from mmbench.bench.run.batch import run_specs
+from mmbench.bench.run.executors import check_options, make_executor
+from mmbench.bench.run.grid import settings_grid
+from mmbench.bench.run.single import DEFAULT_TIMEOUT_S, RunSpec, robot_key
+from mmbench.bench.scenario.cases import resolve_cases
+from mmbench.bench.scenario.model import Scenario
+from mmbench.bench.scenario.select import check_seeds, split_names
+from mmbench.bench.store import load_runs
+from mmbench.bench.store.folder import check_out_dir
+from mmbench.bench.store.runs_file import RUN_PARTS
+from mmbench.methods.registry import METHODS, availability, get_entry, method_class
+
+# `bench run`'s summary: the report's columns (report_tables.SCENARIO_METRICS), in its
+# units and decimals (report_format), by their runs.csv column
+
+
+def resolve_methods(value: str) -> list[str]:
+    """NAMES of methods; `all` is every available one, and each one left out (an optional
+    extra is not installed) is named on stderr with its install hint."""
+    if value.strip() == "all":
+        names = []
+        for name, why in availability().items():
+            if why is None:
+                names.append(name)
+            else:
+                print(f"bench: note: skipping {why}", file=sys.stderr)
+        return names
+    names = split_names(value, sorted(METHODS), "method")
+    for n in names:
+        get_entry(n)
+        method_class(n)  # unavailable -> UsageError with the pip hint
+    return names
+
+
+def _resumable(previous: dict[str, str], scenarios: list[Scenario], keep_changed: bool) -> set[str]:
+    """The run_ids `--resume` skips: rows made from the scenario file as it is now (a
+    row's `scenario_sha256` is that of its file's text, which holds the unique name), or,
+    with `keep_changed`, every row already there."""
+    if keep_changed:
+        return set(previous)
+    now = {sc.sha256 for sc in scenarios}
+    return {rid for rid, sha in previous.items() if sha in now}
+
+
+def run_suite(
+    methods: str,
+    scenarios: str,
+    *,
+    robot: str | None = None,
+    seeds: tuple[int, ...] = (0,),
+    overrides: dict[str, str] | None = None,
+    grid: dict[str, tuple[str, ...]] | None = None,
+    out_dir: Path = Path("results"),
+    rerun: bool = True,
+    keep_changed: bool = False,
+    max_steps: int = MAX_STEPS,
+    timeout_s: float | None = DEFAULT_TIMEOUT_S,
+    quiet: bool = False,
+    jobs: int = 1,
+    executor: str = "local",
+    scheduler: str | None = None,
+    traces: str = "all",
+) -> pd.DataFrame:
+    """`bench run`: everything resolved and checked before the first run.
+
+    With `rerun` False (`--resume`), a run whose row exists is skipped, unless its
+    scenario file has changed since (the row's `scenario_sha256` differs): that one is
+    rerun, with a note, unless `keep_changed` (`--keep-changed`).  The runs are made by
+    `executor` (local: serial, or a pool of `jobs` processes; dask: at `scheduler` or a
+    LocalCluster of `jobs` workers), keeping the traces `traces` asks for (all, failed,
+    none); see docs/campaigns.md.
+    """
+    check_seeds(seeds)
+    check_options(executor, jobs, scheduler, traces)
+    names = resolve_methods(methods)
+    if not names:
+        raise UsageError("no method available (see `bench list`)")
+    cases = resolve_cases(scenarios, seeds, max_steps)  # a family: one instance per seed
+    scs = [c.scenario for c in cases]
+    robot_name, robot_file = robot_key(robot) if robot is not None else (None, None)
+    variants = settings_grid(overrides or {}, grid or {}, names)  # (method, settings)
+    check_out_dir(out_dir, RUN_PARTS)  # writable, and no damaged file to merge into
+    existing: set[str] = set()
+    previous: dict[str, str] = {}
+    if (out_dir / "runs.csv").exists():
+        old = load_runs(out_dir)
+        previous = dict(zip(old["run_id"], old["scenario_sha256"], strict=True))
+        if not rerun:
+            existing = _resumable(previous, scs, keep_changed)
+    specs = [
+        RunSpec(m, st, c.scenario, robot_name or c.scenario.robot, c.seed, robot_file)
+        for c in cases
+        for m, st in variants
+    ]
+    todo = [spec for spec in specs if spec.run_id not in existing]
+    fixed = {c.scenario.name: c.scenario for c in cases if c.family is None}
+    note_inert_seeds(list(fixed.values()), seeds)  # a family's seed is its instance
+    runner = make_executor(executor, jobs, scheduler) if todo else None
+    df = pd.DataFrame(run_specs(todo, out_dir, previous, timeout_s=timeout_s, quiet=quiet,
+                                executor=runner, traces=traces))  # fmt: skip
+    df.attrs["skipped"] = len(specs) - len(todo)  # rows already there (--resume)
+    return df
+
+
+def note_inert_seeds(scenarios: list[Scenario], seeds: tuple[int, ...]) -> None:
+    """One line on stderr naming the scenarios for which several seeds change nothing: the
+    seed only draws the measurement noise and the plant's slip, and they have neither."""
+    still = [sc.name for sc in scenarios if not sc.noise.active and not sc.plant.slip_std > 0]
+    if len(seeds) < 2 or not still:
+        return
+    more = f" and {len(still) - 5} more" if len(still) > 5 else ""
+    names = ", ".join(repr(n) for n in still[:5]) + more
+    print(f"bench: note: the {len(seeds)} seeds change nothing for {names} (no [noise] or "
+          "slip; no shipped method uses the seed): their runs are repeats, only the timings "
+          "differ", file=sys.stderr)  # fmt: skip
