@@ -1,4 +1,4 @@
-"""The scenario-file grammar as hypothesis strategies, for tests/test_fuzz.py.
+"""The scenario-file grammar as hypothesis strategies, for tests/system/test_fuzz.py.
 
 `scenario_docs()` draws valid scenario documents (dicts, as tomllib would return them)
 from DESIGN.md's grammar within bench/limits.py; `dump` writes one as TOML text.  A

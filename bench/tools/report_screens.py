@@ -9,7 +9,7 @@ opens its `report.html` in headless Chromium at each size of `SIZES`, checks it
 table-of-contents link lands on an element) and saves `report_top_<width>.png` of the
 first screen into `--out`.  Driven by Selenium (the `dev` extra) with Debian's
 `chromium` and `chromium-driver` (`apt-get install -y chromium chromium-driver`);
-tests/test_browser.py runs the same checks.
+tests/system/test_browser.py runs the same checks.
 """
 
 from __future__ import annotations

@@ -6,5 +6,5 @@ them (`compiled_kinematics`).
 
 It may import `mmbench.robots` and `mmbench.methods.base` only, never a method family:
 loading `qp_ik`, `pinv_nullspace` or `lm_net` loads this package, not `nmpc`
-(`tests/test_layers.py`).
+(`tests/contract/test_layers.py`).
 """

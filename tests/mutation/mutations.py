@@ -10,26 +10,26 @@ from __future__ import annotations
 
 from tests.mutation.engine import Mutation
 
-BASELINE = "tests/test_baselines.py::test_method_meets_its_baseline"
-PLANT = "tests/test_plant.py"
-TIMING = "tests/test_timing_window.py"
-TARGETS = "tests/test_mutation_targets.py"
-PINV = "tests/test_pinv_nullspace.py"
-QP = "tests/test_qp_ik.py"
-LM = "tests/test_lm_net.py"
+BASELINE = "tests/contract/test_baselines.py::test_method_meets_its_baseline"
+PLANT = "tests/unit/run/test_plant.py"
+TIMING = "tests/unit/run/test_timing_window.py"
+TARGETS = "tests/contract/test_mutation_targets.py"
+PINV = "tests/unit/methods/test_pinv_nullspace.py"
+QP = "tests/unit/methods/test_qp_ik.py"
+LM = "tests/unit/methods/test_lm_net.py"
 # the compiled loop against the Python one: a change to either breaks their equality
 LM_LOOPS = (
-    "tests/test_compiled_kinematics.py::test_lm_net_compiled_loop_gives_the_python_loops_rows"
+    "tests/unit/methods/test_compiled_kinematics.py::test_lm_net_compiled_loop_gives_the_python_loops_rows"
 )
-NMPC = "tests/test_nmpc.py"
-RTI = "tests/test_nmpc_rti.py"
-PINK = "tests/test_pink_ik.py"
-MISMATCH = "tests/test_plant_mismatch.py"
-MOVING = "tests/test_moving_obstacles.py"
-DAMAGED = "tests/test_damaged_results.py"
+NMPC = "tests/unit/methods/test_nmpc.py"
+RTI = "tests/unit/methods/test_nmpc_rti.py"
+PINK = "tests/unit/methods/test_pink_ik.py"
+MISMATCH = "tests/unit/run/test_plant_mismatch.py"
+MOVING = "tests/unit/scenario/test_moving_obstacles.py"
+DAMAGED = "tests/unit/store/test_damaged_results.py"
 # the compiled common steps against their own formulas (not against the Python path)
-PINV_STEP = "tests/test_compiled_steps.py::test_the_compiled_pinv_step_is_its_formula"
-QP_STEP = "tests/test_compiled_steps.py::test_the_compiled_qp_ik_step_is_its_formula"
+PINV_STEP = "tests/unit/methods/test_compiled_steps.py::test_the_compiled_pinv_step_is_its_formula"
+QP_STEP = "tests/unit/methods/test_compiled_steps.py::test_the_compiled_qp_ik_step_is_its_formula"
 
 
 def baseline(method: str, *scenarios: str) -> tuple[str, ...]:
@@ -97,7 +97,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "bench/run/plant.py",
         "k = dt * _sinc(half / np.pi)",
         "k = dt",
-        ("tests/test_robot_files.py::test_omni_arc_against_a_hand_computation",),
+        ("tests/unit/robots/test_robot_files.py::test_omni_arc_against_a_hand_computation",),
         "the omnidirectional base moves by the Euler step instead of the arc's chord",
     ),
     Mutation(
@@ -105,7 +105,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "bench/run/plant.py",
         "y + k * (s * vx + c * vy)",
         "y + k * (s * vx - c * vy)",
-        ("tests/test_robot_files.py::test_omni_arc_is_the_integral_of_the_body_velocity",),
+        ("tests/unit/robots/test_robot_files.py::test_omni_arc_is_the_integral_of_the_body_velocity",),
         "the sideways velocity's world y component has the wrong sign",
     ),
     Mutation(
@@ -122,7 +122,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         'if lim.base == "diff_drive":\n            self.limits.append(NoSidewaysLimit(model))',
         "self.limits.append(NoSidewaysLimit(model))",
         (
-            "tests/test_robot_files.py::test_the_holonomic_robot_tracks_the_paper_line_moving_sideways[pink_ik]",
+            "tests/unit/robots/test_robot_files.py::test_the_holonomic_robot_tracks_the_paper_line_moving_sideways[pink_ik]",
         ),
         "pink_ik forbids a holonomic base's sideways motion",
     ),
@@ -132,7 +132,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "bench/store/traces.py",
         "R = sc.reference.position(t)",
         "R = sc.reference.position(np.maximum(t - sc.dt, 0.0))",
-        ("tests/test_runner.py::test_metrics_follow_design_definitions",),
+        ("tests/unit/run/test_runner.py::test_metrics_follow_design_definitions",),
         "row k+1's error is against the reference at k dt instead of (k+1) dt",
     ),
     Mutation(
@@ -157,7 +157,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "bench/store/traces.py",
         "axis=1) - o.radius for o in scenario.obstacles]",
         "axis=1) - scenario.ee_radius for o in scenario.obstacles]",
-        ("tests/test_runner.py::test_metrics_follow_design_definitions",),
+        ("tests/unit/run/test_runner.py::test_metrics_follow_design_definitions",),
         "clearance subtracts the end-effector radius R_E instead of the obstacle radius R_o",
     ),
     Mutation(
@@ -173,7 +173,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "bench/run/metrics.py",
         "float(np.nanmin(d)) if scenario.obstacles",
         "float(np.nanmax(d)) if scenario.obstacles",
-        ("tests/test_runner.py::test_metrics_follow_design_definitions",),
+        ("tests/unit/run/test_runner.py::test_metrics_follow_design_definitions",),
         "min_obstacle_distance_m is the max over the steps instead of the min",
     ),
     # --- metrics: the timing window ---------------------------------------------------
@@ -727,7 +727,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "ca.cos(phi + 4.0 * math.pi / 3.0)",
         (
             PINV_STEP,
-            "tests/test_compiled_kinematics.py::"
+            "tests/unit/methods/test_compiled_kinematics.py::"
             "test_smallest_eigenvalue_3x3_equals_numpys_down_to_a_singular_matrix",
         ),
         "the compiled pinv step's damping reads the middle eigenvalue of J_w J_w^T, not "
@@ -741,7 +741,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         (
             PINV_STEP,
             QP_STEP,
-            "tests/test_compiled_kinematics.py::test_input_jacobian_equals_pinocchio",
+            "tests/unit/methods/test_compiled_kinematics.py::test_input_jacobian_equals_pinocchio",
         ),
         "the compiled steps' input Jacobian rotates the base's velocity by -phi",
     ),
@@ -841,7 +841,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "inside = d < scenario.ee_radius - tolerances.DISTANCE_TOL_M",
         "inside = d < scenario.ee_radius",
         (
-            "tests/test_results.py::test_a_step_on_the_detection_sphere_within_a_micrometre_is_not_inside",
+            "tests/unit/store/test_results.py::test_a_step_on_the_detection_sphere_within_a_micrometre_is_not_inside",
         ),
         "a step on the detection sphere to the last bits counts as inside it",
     ),
@@ -850,7 +850,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "bench/tolerances.py",
         "slack = CRITERION_RTOL * abs(bound) + CRITERION_ATOL",
         "slack = 0.0",
-        ("tests/test_success.py::test_a_value_a_last_bit_past_its_bound_still_meets_it",),
+        ("tests/unit/scenario/test_success.py::test_a_value_a_last_bit_past_its_bound_still_meets_it",),
         "a success criterion is flipped by a value a last bit past its bound",
     ),
     # --- results: an empty boolean cell is never read as a value ----------------------

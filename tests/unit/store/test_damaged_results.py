@@ -56,7 +56,7 @@ base = [0.3458, 0.1211, 0.7854]
 arm = [0.2, 0.9273, -0.9273]
 """
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[3]
 
 
 @pytest.fixture(scope="module")

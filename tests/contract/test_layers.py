@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ("robots", "methods", "bench")  # bottom to top
 MAX_FILE_LINES = 400
 MAX_FUNCTION_LINES = 80

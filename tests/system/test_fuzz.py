@@ -34,7 +34,7 @@ from mmbench.bench.store import load_runs, read_runs_file
 from mmbench.bench.store.schema import CONTRACT_COLUMNS, SCHEMA
 from tests import fuzz_grammar as g
 
-CORPUS = Path(__file__).parent / "fuzz_corpus"
+CORPUS = Path(__file__).resolve().parents[1] / "fuzz_corpus"
 RUNS_CORPUS = CORPUS / "runs_csv"
 
 N_VALID, N_BROKEN, N_JUNK, N_CLI, N_RUNS = 150, 120, 60, 40, 60

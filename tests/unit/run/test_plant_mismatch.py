@@ -14,7 +14,7 @@ from mmbench.bench.scenario.model import load_scenario, parse_scenario, scenario
 from mmbench.bench.scenario.plant_spec import PlantMismatch
 from mmbench.methods.task import Task
 from mmbench.robots.model import load_robot
-from tests.test_scenario import GOOD
+from tests.unit.scenario.test_scenario import GOOD
 
 DT = 0.01
 

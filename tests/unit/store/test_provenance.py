@@ -17,7 +17,7 @@ from mmbench.bench.store.meta_file import META_FILE, write_meta
 from mmbench.bench.store.provenance import portable_path
 from mmbench.robots import ROBOTS
 
-ROBOT_DIR = Path(__file__).resolve().parent.parent / "robots"
+ROBOT_DIR = Path(__file__).resolve().parents[3] / "robots"
 
 SCENARIO = """name = "tiny_line"
 robot = "paper_mm_holonomic"

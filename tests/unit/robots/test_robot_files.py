@@ -27,7 +27,7 @@ from mmbench.robots.model import Robot, load_robot
 from mmbench.robots.spec import BASE_TYPES
 from mmbench.robots.spec_file import read_robot_file
 
-ROBOT_DIR = Path(__file__).resolve().parent.parent / "robots"
+ROBOT_DIR = Path(__file__).resolve().parents[3] / "robots"
 PAPER_URDF = ROBOT_DIR / "paper_mm.urdf"
 HOLONOMIC = sorted(n for n, s in ROBOTS.items() if s.base == "holonomic")
 

@@ -26,9 +26,9 @@ from mmbench.methods.registry import METHODS, availability, make_method
 from mmbench.methods.task import Task
 from mmbench.robots.model import load_robot
 from tests.fake_methods import Sleeper, SleepSettings
-from tests.test_scenario import GOOD
+from tests.unit.scenario.test_scenario import GOOD
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[3]
 
 # the end-effector holds still at the start (1, 1, 0.2) (the reference moves 1 cm); the
 # sphere (R_o 0.1) passes it

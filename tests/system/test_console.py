@@ -116,9 +116,9 @@ def test_the_perf_bar_is_drawn_only_on_a_terminal(monkeypatch, short, tmp_path, 
 def test_a_run_that_ended_ok_but_is_no_success_says_why_under_the_table(tmp_path, capsys):
     # pinv_nullspace with its damper acting only inside the safety sphere cuts into it
     unsafe = {"pinv_nullspace.influence": "0", "pinv_nullspace.margin": "0"}
-    sets = [f"{k}={v}" for k, v in unsafe.items()]
-    assert main(["run", "--method", "pinv_nullspace,qp_ik", "--scenario", "obstacle",
-                 "--out", str(tmp_path), "--set", *sets]) == 0  # fmt: skip
+    sets = [a for k, v in unsafe.items() for a in ("--set", f"{k}={v}")]
+    argv = ["run", "--method", "pinv_nullspace,qp_ik", "--scenario", "obstacle", "--out"]
+    assert main([*argv, str(tmp_path), *sets]) == 0
     out = capsys.readouterr().out
     table, missed, count = out.strip().split("\n\n")
     assert missed.splitlines() == [

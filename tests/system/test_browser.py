@@ -16,7 +16,7 @@ import pytest
 from mmbench.bench.report import build as report
 from mmbench.bench.tools import report_screens
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 PUBLISHED = ROOT / "results" / "published"
 CAMPAIGN = ROOT / "results" / "campaign"
 

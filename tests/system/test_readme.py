@@ -18,7 +18,7 @@ from mmbench.methods.task import Task
 from mmbench.robots import ROBOTS
 from mmbench.robots.model import Robot
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 README = ROOT / "README.md"
 NOTES = ROOT / "docs" / "methods"
 DOCS = sorted((ROOT / "docs").rglob("*.md"))

@@ -30,7 +30,7 @@ from mmbench.bench.scenario.model import initial_state, parse_scenario, scenario
 from mmbench.bench.store import load_runs
 from mmbench.robots.model import load_robot
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[3]
 SHIPPED = ("crossing_obstacles", "lines", "noisy_lines", "obstacle_field", "tiago_lines")
 # timing and provenance: the only columns two runs of one instance may differ in (and
 # the file it was read from)
