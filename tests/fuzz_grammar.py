@@ -1,7 +1,7 @@
 """The scenario-file grammar as hypothesis strategies, for tests/system/test_fuzz.py.
 
 `scenario_docs()` draws valid scenario documents (dicts, as tomllib would return them)
-from DESIGN.md's grammar within bench/limits.py; `dump` writes one as TOML text.  A
+from the scenario-file grammar (docs/scenarios.md) within bench/limits.py; `dump` writes one as TOML text.  A
 document's values are addressed by paths (tuples of keys and indices); `dotted(path)`
 is how a `ScenarioError` names that key.
 """

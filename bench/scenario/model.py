@@ -1,11 +1,11 @@
 """Scenario files (TOML) -> frozen, validated `Scenario` objects.
 
-The format is DESIGN.md's; every key is checked, and an unknown key, a wrong type or an
-out-of-range value is a `ScenarioError` naming the file, the key and the value.  The
+The format is the scenario-file contract (docs/scenarios.md); every key is checked, and
+an unknown key, a wrong type or an out-of-range value is a `ScenarioError` naming the file, the key and the value.  The
 limits (file size and kind, names, every number's range, the number of steps) are
 `bench.limits`.
-Extension beyond DESIGN.md: an optional `[success]` table with the thresholds that decide
-a run's `success` column (defaults below).
+Extension beyond the contract: an optional `[success]` table with the thresholds that
+decide a run's `success` column (defaults below).
 
 Obstacles may move: `velocity = [vx, vy, vz]` [m/s] (centre + velocity t) or `path =
 [[t, x, y, z], ...]` (timed waypoints, times strictly increasing from t >= 0, linear

@@ -1,9 +1,11 @@
-"""The results files, one owner each: `runs.csv` (`runs_file`), `runs.meta.json`
-(`meta_file`), `perf.csv` (`perf_file`), traces (`traces`), and the `scenario_doc` column
-(`scenario_doc`); their columns in `schema`.  Rows are assembled in `rows`.
+"""The results files, one owner each: `runs.csv` (`runs_file`, appended by
+`runs_append`), `runs.meta.json` (`meta_file`), `perf.csv` (`perf_file`), traces
+(`traces`), the `scenario_doc` column (`scenario_doc`), the folder as a whole (`folder`),
+provenance (`provenance`); their columns in `schema`; strict CSV reading in `csv_rows`.
 
-Everything else (runner, suite, perf, report) reads and writes through these.  The names
-below are the ones callers use; import the modules for the rest.
+File formats only: no metric is computed here.  `run` writes and `report` reads through
+these; may import `scenario` and the loose modules.  The names below are the ones callers
+use; import the modules for the rest.
 """
 
 from mmbench.bench.store.meta_file import META_FILE, read_meta, write_meta

@@ -1,7 +1,7 @@
 """The columns of the results files: one `Column` each, with its dtype, unit and meaning.
 
-`RUNS` is `runs.csv` (DESIGN.md's contract columns first, in the contract's order, then
-the extensions; a new column goes at the end), `PERF` is `perf.csv`.  The readers' dtypes,
+`RUNS` is `runs.csv` (the contract columns of docs/runs_csv.md first, in the contract's
+order, then the extensions; a new column goes at the end), `PERF` is `perf.csv`.  The readers' dtypes,
 the report's headers, `bench run`'s summary and the column table in docs/runs_csv.md
 (`schema_markdown`) all come from here.
 """
@@ -138,7 +138,7 @@ PERF: tuple[Column, ...] = (
 )
 # fmt: on
 
-# DESIGN.md's contracts: outside tools rely on these columns, in this order
+# the runs.csv contract (docs/architecture.md, Contracts): outside tools rely on these columns, in this order
 CONTRACT_COLUMNS = ("run_id", "method", "settings", "scenario", "robot", "seed", "status",
                     "success", "steps", "dt_s", "rms_error_m", "max_error_m", "final_error_m",
                     "min_obstacle_distance_m", "step_time_median_us", "step_time_p95_us",
