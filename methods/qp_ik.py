@@ -72,10 +72,11 @@ import numpy as np
 import qpsolvers
 
 from mmbench.methods.base import Array, Command, Method, Observation, Settings
+from mmbench.methods.common.qp import QpResult, QpStatus
 from mmbench.methods.failures import FailureCounter
 from mmbench.methods.null_space_terms import PostureLimitPull
 from mmbench.methods.obstacle_geometry import signed_side_direction
-from mmbench.methods.qp_ik_backends import INF, make_backend
+from mmbench.methods.qp_ik_backends import INF, IkProblem, make_backend
 from mmbench.methods.qp_ik_data import StepData
 from mmbench.methods.reference_grid import ReferenceGrid
 from mmbench.methods.task import Task
@@ -233,8 +234,14 @@ class QpIk(Method):
         self.xd_changed = False  # the tie-break moved xd (l[0:3]) this step
         self._z = np.zeros(n)  # [u, sigma] of an unconstrained-first step
         self.free_step = False  # this step's answer is that (`solve`)
+        # its result: the optimum, found without a solver (no code, no iterations)
+        self._free = QpResult(self._z, QpStatus.SOLVED, math.nan, 0.0)
 
-        self._backend = make_backend(self)
+        # the problem the backend solves: views of the arrays above, refilled by `build`
+        self.problem = IkProblem(P=np.diag(self.P_diag), q=self.q_lin, A=self.A, l=self.l,
+                                 u=self.u, nu=nu, n_obs=m, active=self.active, J=self._A_J,
+                                 xd=self._xd_lo, H=self.data.H, f=self.data.f)
+        self._backend = make_backend(st.solver, self.problem, st.eps, st.polish, st.max_iter)
 
     # --- the problem ---------------------------------------------------------------
     def build(self, obs: Observation) -> Array:
@@ -296,6 +303,10 @@ class QpIk(Method):
         self._A_J[:] = J
         if self.xd_changed:
             self._xd_hi[:] = xd
+            # the condensed problem's f = q_u - J^T xd again, for the moved xd
+            f = data.f
+            np.matmul(self._A_J.T, xd, out=f)
+            np.subtract(self.q_lin[:nu], f, out=f)
         return p
 
     def _relative_to_moving(self, o: int, r: int, n: Array) -> None:
@@ -312,9 +323,10 @@ class QpIk(Method):
             self.v_obs[o] = now.velocity
 
     # --- solving -------------------------------------------------------------------
-    def solve(self) -> tuple[Array | None, float, float]:
-        """Solve the problem `build` filled: (z or None on failure, status, iterations;
-        0 iterations: the unconstrained optimum, no solver call)."""
+    def solve(self) -> QpResult:
+        """Solve the problem `build` filled (`self.problem`).  Without a solver call (the
+        unconstrained optimum, `free_step`) the result has code NaN and 0 iterations; its
+        x is valid until the next call."""
         self.free_step = self.settings.unconstrained_first and self._free_is_feasible()
         if self.free_step:
             z, nu = self._z, self.nu
@@ -322,8 +334,8 @@ class QpIk(Method):
             np.matmul(self._A_J, z[:nu], out=z[nu:])
             z[nu:] -= self._xd_lo  # sigma = J u - xd
             self._backend.skipped(z)
-            return z, 1.0, 0.0
-        return self._backend.solve()
+            return self._free
+        return self._backend.solve(self.problem)
 
     def _free_is_feasible(self) -> bool:
         """Whether the unconstrained optimum of this step's QP meets all its rows."""
@@ -336,13 +348,14 @@ class QpIk(Method):
 
     def step(self, obs: Observation) -> Command:
         self.build(obs)
-        z, status, iters = self.solve()
+        res = self.solve()
+        z = res.x
         if z is None:
-            self.failures.failed(f"last status {status:g}")
+            detail = f"last status {res.code:g}"
+            self.failures.failed(detail, status=res.status.value, code=res.code, step=obs.k)
             u = np.zeros(self.nu)  # holds still: safe for this plant (module docstring)
             self.pred_k = -2  # no prediction to correct against after a fallback
-            return Command(u, {"fallback": 1.0, "solver_status": status, "iterations": iters,
-                               "active": 0.0})  # fmt: skip
+            return Command(u, self._info(res, 1.0, 0.0))
         self.failures.succeeded()
         if self.free_step:  # the unconstrained optimum: inside the bounds already
             u = z[: self.nu].copy()
@@ -356,5 +369,11 @@ class QpIk(Method):
             act = self.active
             self.d_pred[act] += self.dt * (self.A[self.r_obs :][act, : self.nu] @ u)
             self.pred_k = obs.k
-        return Command(u, {"fallback": 0.0, "solver_status": status, "iterations": iters,
-                           "active": n_active})  # fmt: skip
+        return Command(u, self._info(res, 0.0, n_active))
+
+    @staticmethod
+    def _info(res: QpResult, fallback: float, active: float) -> dict[str, float]:
+        """The trace's extras: qp_status (`QpStatus.code`: 0 solved), solver_code (the
+        solver's own code, NaN without a solver call), iterations, fallback, active."""
+        return {"fallback": fallback, "qp_status": res.status.code, "solver_code": res.code,
+                "iterations": res.iterations, "active": active}

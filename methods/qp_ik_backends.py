@@ -1,5 +1,6 @@
 """The QP solvers behind `qp_ik`: one class per way of calling a solver, each solving the
-dense problem `QpIk.build` fills in place and returning (z or None, status, iterations).
+`IkProblem` that `QpIk.build` refills in place and returning a `common.qp.QpResult` (the
+status the same for every backend, the solver's own code beside it).
 
 - `OsqpBackend` (`solver = "osqp"`): OSQP's own API, set up once with a fixed sparsity
   (an obstacle row is always present, switched off by a lower bound of -inf); each step
@@ -14,85 +15,111 @@ dense problem `QpIk.build` fills in place and returning (z or None, status, iter
 
 from __future__ import annotations
 
-from typing import Any, Protocol
+from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
+import numpy.typing as npt
 import qpsolvers
 import scipy.sparse as sp
 
 from mmbench.methods.base import Array
+from mmbench.methods.common.qp import (
+    QpProblem,
+    QpResult,
+    QpStatus,
+    daqp_status,
+    osqp_status,
+)
+
+__all__ = ["INF", "Backend", "IkProblem", "make_backend"]
 
 INF = 1e30  # OSQP's and DAQP's infinity
-OSQP_SOLVED = 1  # osqp.SolverStatus.OSQP_SOLVED
 DAQP_ITER_LIMIT = 1000  # a QP of ~6 variables needs a handful of active-set changes
+TRACKING_ROWS = 3  # the first rows of A: J u - sigma = xd
 
-Solved = tuple[Array | None, float, float]  # (z = [u, sigma] or None, status, iterations)
 
+@dataclass(frozen=True)
+class IkProblem(QpProblem):
+    """`qp_ik`'s QP, z = [u (nu inputs), sigma (3: the tracking slack)], in OSQP's form
+    (`QpProblem`, P diagonal) with its structure named.  The rows of A, l <= A z <= u:
 
-class QpIk(Protocol):
-    """The dense problem `qp_ik.QpIk.build` fills (rows: 3 tracking, nu input bounds, m
-    obstacles; columns: u, then sigma), as the backends read it."""
+        3 tracking rows      J u - sigma = xd        (l = u = xd)
+        nu input-bound rows  u_lo <= u <= u_hi       (identity)
+        n_obs obstacle rows  n_o^T J u >= l_o        (u = INF; l_o = -INF while off)
 
-    settings: Any
+    With sigma substituted it is min 1/2 u^T H u + f^T u over u, H = J^T J + diag(P_u),
+    f = q_u - J^T xd, under the same bounds and obstacle rows (DAQP solves that).
+
+    Attributes (besides `QpProblem`'s):
+        nu: Inputs (the first nu variables).
+        n_obs: Obstacle rows (the last n_obs rows of A).
+        active: (n_obs,) bool: the obstacle rows in force this step.
+        J: A[0:3, :nu], a view: the end-effector position Jacobian w.r.t. u.
+        xd: l[0:3], a view: the task velocity [m/s].
+        H, f: The condensed problem's matrix and vector (f for this step's xd).
+
+    `QpIk` owns the arrays and refills them every step.
+    """
+
     nu: int
-    m: int
-    n: int
-    rows: int
-    r_obs: int
-    P_diag: Array
-    q_lin: Array
-    A: Array
-    l: Array  # noqa: E741 - the lower bounds, as QpIk names them
-    u: Array
-    active: np.ndarray
-    _A_J: Array  # view of A[0:3, :nu]: J
-    _xd_lo: Array  # view of l[0:3]: the task velocity xd
-    data: Any  # qp_ik_data.StepData: H and f of the condensed problem
-    xd_changed: bool  # xd is no longer data.xd (then f is recomputed)
+    n_obs: int
+    active: npt.NDArray[np.bool_]
+    J: Array
+    xd: Array
+    H: Array
+    f: Array
+
+    @property
+    def r_obs(self) -> int:
+        """The first obstacle row."""
+        return TRACKING_ROWS + self.nu
 
 
 class Backend(Protocol):
-    def solve(self) -> Solved: ...
+    def solve(self, problem: IkProblem) -> QpResult: ...
 
     def skipped(self, z: Array) -> None:
         """This step's answer z = [u, sigma] came without the solver (`QpIk.solve`)."""
 
 
 class OsqpBackend:
-    """OSQP, set up once in `reset`, updated and warm-started each step."""
+    """OSQP, set up once (on the problem's sparsity, every obstacle row present), updated
+    and warm-started each step."""
 
-    def __init__(self, ik: QpIk) -> None:
+    def __init__(self, problem: IkProblem, eps: float, polish: bool, max_iter: int) -> None:
         import osqp
 
-        st = ik.settings
-        nu, rows, n = ik.nu, ik.rows, ik.n
-        self.ik = ik
+        nu, n = problem.nu, problem.A.shape[1]
+        rows = problem.A.shape[0]
+        t = TRACKING_ROWS
         pattern = np.zeros((rows, n), dtype=bool)
-        pattern[0:3, :nu] = True
-        pattern[0:3, nu:] = np.eye(3, dtype=bool)
-        pattern[3 : 3 + nu, :nu] = np.eye(nu, dtype=bool)
-        pattern[3 + nu :, :nu] = True
+        pattern[0:t, :nu] = True
+        pattern[0:t, nu:] = np.eye(t, dtype=bool)
+        pattern[t : t + nu, :nu] = np.eye(nu, dtype=bool)
+        pattern[t + nu :, :nu] = True
         r, c = np.nonzero(pattern)
         A_sp = sp.csc_matrix((np.ones(r.size), (r, c)), shape=(rows, n))
         A_sp.sort_indices()
         # position of each stored value in the column-major (Fortran) dense A
         cols = np.repeat(np.arange(n), np.diff(A_sp.indptr))
         self._ax_idx = cols * rows + A_sp.indices
-        self._A_flat = ik.A.ravel(order="K")  # a view: A is Fortran-ordered
+        self._A = problem.A
+        self._A_flat = problem.A.ravel(order="K")  # a view: A is Fortran-ordered
         self._Ax = np.empty(self._ax_idx.size)
         np.take(self._A_flat, self._ax_idx, out=self._Ax)
         A_sp.data[:] = self._Ax
         solver = osqp.OSQP()
         solver.setup(
-            sp.diags(ik.P_diag, format="csc"),
-            ik.q_lin,
+            sp.csc_matrix(problem.P),  # diagonal: its pattern is the diagonal's
+            problem.q,
             A_sp,
             np.zeros(rows),
             np.zeros(rows),
-            eps_abs=st.eps,
-            eps_rel=st.eps,
-            polishing=st.polish,
-            max_iter=st.max_iter,
+            eps_abs=eps,
+            eps_rel=eps,
+            polishing=polish,
+            max_iter=max_iter,
             warm_starting=True,
             verbose=False,
             # a fixed interval: OSQP's default adapts rho on a wall-clock rule,
@@ -112,113 +139,109 @@ class OsqpBackend:
     def skipped(self, z: Array) -> None:
         self._start = z
 
-    def solve(self) -> Solved:
-        ik = self.ik
+    def solve(self, problem: IkProblem) -> QpResult:
+        if problem.A is not self._A:  # (the same layout: the pattern is the problem's)
+            self._A, self._A_flat = problem.A, problem.A.ravel(order="K")
         np.take(self._A_flat, self._ax_idx, out=self._Ax)
         solver = self._solver
         if self._start is not None:
             # the last step's optimum, no constraint active: the tracking rows' multipliers
             # are the slack itself (P x + q + A^T y = 0 in sigma's columns), the others 0
-            self._y[:3] = self._start[ik.nu :]
+            self._y[:TRACKING_ROWS] = self._start[problem.nu :]
             solver.warm_start(self._start, self._y)
             self._start = None
-        solver.update_data_vec(q=ik.q_lin, l=ik.l, u=ik.u)
+        solver.update_data_vec(q=problem.q, l=problem.l, u=problem.u)
         solver.update_data_mat(P_x=None, P_i=None, A_x=self._Ax, A_i=None)
         solver.solve()
         info = solver.info
-        status = float(info.status_val)
-        if info.status_val != OSQP_SOLVED:
-            return None, status, float(info.iter)
-        return solver.solution.x, status, float(info.iter)
+        status = osqp_status(info.status_val)
+        code, iters = float(info.status_val), float(info.iter)
+        if status is not QpStatus.SOLVED:
+            return QpResult(None, status, code, iters)
+        return QpResult(solver.solution.x, status, code, iters)
 
 
 class DaqpBackend:
-    """DAQP's own workspace on the problem condensed to u (see the module docstring):
+    """DAQP's own workspace on the problem condensed to u (`IkProblem`'s H and f):
 
-    min 1/2 u^T (J^T J + diag(P_u)) u + (q_u - J^T xd)^T u
-    s.t. u_lo <= u <= u_hi,  l_o <= n_o^T J u  (the active obstacle rows)
+    min 1/2 u^T H u + f^T u   s.t.  u_lo <= u <= u_hi,  l_o <= n_o^T J u  (obstacle rows)
     """
 
-    def __init__(self, ik: QpIk) -> None:
+    def __init__(self, problem: IkProblem) -> None:
         import daqp
 
-        self.ik = ik
-        nu, m = ik.nu, ik.m
-        self._f = np.zeros(nu)  # f when the tie-break moved xd (else the step data's)
+        nu, m = problem.nu, problem.n_obs
         # DAQP's Python API needs a row: without obstacles, one of zeros, never active
         rows = max(m, 1)
         self._A = np.zeros((rows, nu))
         self._bu = np.full(nu + rows, INF)
         self._bl = np.full(nu + rows, -INF)
-        self._z = np.zeros(ik.n)
+        self._z = np.zeros(problem.A.shape[1])
         self._model = daqp.Model()
         # set up on diag(P_u) (J = 0): each solve passes the step's H, f and bounds
-        self._model.setup(np.diag(ik.P_diag[:nu]), self._f, self._A, self._bu, self._bl,
-                          np.zeros(nu + rows, dtype=np.int32))  # fmt: skip
+        P_u = np.ascontiguousarray(problem.P[:nu, :nu])
+        self._model.setup(
+            P_u, np.zeros(nu), self._A, self._bu, self._bl, np.zeros(nu + rows, dtype=np.int32)
+        )
         self._model.settings = {"iter_limit": DAQP_ITER_LIMIT}
 
     def skipped(self, z: Array) -> None:
         pass  # the working set stays the last solve's, as good a hot start as any
 
-    def solve(self) -> Solved:
-        ik = self.ik
-        nu = ik.nu
-        J, xd = ik._A_J, ik._xd_lo
-        H, f = ik.data.H, ik.data.f
-        if ik.xd_changed:  # the tie-break moved xd: f = q_u - J^T xd again
-            f = self._f
-            np.matmul(J.T, xd, out=f)
-            np.subtract(ik.q_lin[:nu], f, out=f)
-        self._bl[:nu] = ik.l[3 : 3 + nu]
-        self._bu[:nu] = ik.u[3 : 3 + nu]
-        if ik.m:
-            self._A[:] = ik.A[ik.r_obs :, :nu]
-            self._bl[nu:] = ik.l[ik.r_obs :]
-        self._model.update(H=H, f=f, A=self._A, bupper=self._bu, blower=self._bl)
+    def solve(self, problem: IkProblem) -> QpResult:
+        nu, r_obs = problem.nu, problem.r_obs
+        self._bl[:nu] = problem.l[TRACKING_ROWS:r_obs]
+        self._bu[:nu] = problem.u[TRACKING_ROWS:r_obs]
+        if problem.n_obs:
+            self._A[:] = problem.A[r_obs:, :nu]
+            self._bl[nu:] = problem.l[r_obs:]
+        self._model.update(H=problem.H, f=problem.f, A=self._A, bupper=self._bu, blower=self._bl)
         x, _, exitflag, info = self._model.solve()
-        iters = float(info["iterations"])
-        if exitflag <= 0:
-            return None, float(exitflag), iters
+        code, iters = float(exitflag), float(info["iterations"])
+        status = daqp_status(code)
+        if status is not QpStatus.SOLVED:
+            return QpResult(None, status, code, iters)
         z = self._z
         z[:nu] = x
-        np.matmul(J, x, out=z[nu:])
-        z[nu:] -= xd
-        return z, float(exitflag), iters
+        np.matmul(problem.J, x, out=z[nu:])
+        z[nu:] -= problem.xd
+        return QpResult(z, status, code, iters)
 
 
 class QpsolversBackend:
     """Any qpsolvers backend, on the dense problem with the active obstacle rows."""
 
-    def __init__(self, ik: QpIk) -> None:
-        self.ik = ik
+    def __init__(self, problem: IkProblem, solver: str) -> None:
+        self.solver = solver
 
     def skipped(self, z: Array) -> None:
         pass
 
-    def solve(self) -> Solved:
-        ik = self.ik
-        nu, m = ik.nu, ik.m
-        act = ik.active
+    def solve(self, problem: IkProblem) -> QpResult:
+        r_obs, t = problem.r_obs, TRACKING_ROWS
+        act = problem.active
         G = h = None
-        if m and act.any():
-            rows = ik.r_obs + np.flatnonzero(act)
-            G = -ik.A[rows]
-            h = -ik.l[rows]
-        lb = np.concatenate([ik.l[3 : 3 + nu], np.full(3, -np.inf)])
-        ub = np.concatenate([ik.u[3 : 3 + nu], np.full(3, np.inf)])
-        problem = qpsolvers.Problem(
-            np.diag(ik.P_diag), ik.q_lin, G, h, ik.A[0:3], ik.l[0:3], lb, ub
-        )
-        sol = qpsolvers.solve_problem(problem, solver=ik.settings.solver)
+        if problem.n_obs and act.any():
+            rows = r_obs + np.flatnonzero(act)
+            G = -problem.A[rows]
+            h = -problem.l[rows]
+        lb = np.concatenate([problem.l[t:r_obs], np.full(t, -np.inf)])
+        ub = np.concatenate([problem.u[t:r_obs], np.full(t, np.inf)])
+        qp = qpsolvers.Problem(problem.P, problem.q, G, h, problem.A[0:t], problem.l[0:t], lb, ub)
+        sol = qpsolvers.solve_problem(qp, solver=self.solver)
         it = float(sol.extras.get("iter", np.nan)) if isinstance(sol.extras, dict) else np.nan
         if not sol.found or sol.x is None:
-            return None, 0.0, it
-        return sol.x, 1.0, it
+            return QpResult(None, QpStatus.FAILED, 0.0, it)
+        return QpResult(sol.x, QpStatus.SOLVED, 1.0, it)
 
 
-# the solvers called through their own API; every other name goes through qpsolvers
-DIRECT: dict[str, type] = {"osqp": OsqpBackend, "daqp": DaqpBackend}
-
-
-def make_backend(ik: QpIk) -> Backend:
-    return DIRECT.get(ik.settings.solver, QpsolversBackend)(ik)
+def make_backend(
+    solver: str, problem: IkProblem, eps: float, polish: bool, max_iter: int
+) -> Backend:
+    """The backend of `solver` (`QpIkSettings.solver`), set up on `problem`; eps, polish
+    and max_iter are OSQP's."""
+    if solver == "osqp":
+        return OsqpBackend(problem, eps, polish, max_iter)
+    if solver == "daqp":
+        return DaqpBackend(problem)
+    return QpsolversBackend(problem, solver)

@@ -11,6 +11,7 @@ from mmbench.bench.run.plant import Plant
 from mmbench.bench.run.single import run
 from mmbench.bench.scenario.model import load_scenario
 from mmbench.methods.base import Observation
+from mmbench.methods.common.qp import QpResult, QpStatus
 from mmbench.methods.errors import MethodConfigError
 from mmbench.methods.qp_ik import INF, QpIk
 from mmbench.methods.registry import make_method, make_settings
@@ -110,8 +111,9 @@ def test_without_active_constraints_the_answer_is_damped_least_squares(overrides
         s = s0 + np.concatenate([rng.normal(0, 0.003, 3), rng.normal(0, 0.003, robot.n_arm)])
         obs = Observation(0, 0.0, s)
         p = method.build(obs)
-        z, status, _ = method.solve()
-        assert z is not None and status == 1.0
+        res = method.solve()
+        z = res.x
+        assert z is not None and res.status is QpStatus.SOLVED and res.solved
         u = z[: robot.nu]
         _, J = robot.ee_position_jacobian(s)
         xd = method.l[0:3]
@@ -200,7 +202,9 @@ def test_forced_solver_failure_falls_back_then_ends_as_solver_failure():
     assert row["fallback_steps"] == 3  # the 4th failure ends the run instead
     assert row["steps"] == 3
     assert (trace["info_fallback"].iloc[1:] == 1.0).all()
-    assert (trace["info_solver_status"].iloc[1:] == 7.0).all()  # OSQP_MAX_ITER_REACHED
+    # one meaning per column: the common status (max_iter), OSQP's own code beside it
+    assert (trace["info_qp_status"].iloc[1:] == QpStatus.MAX_ITER.code).all()
+    assert (trace["info_solver_code"].iloc[1:] == 7.0).all()  # OSQP_MAX_ITER_REACHED
     np.testing.assert_array_equal(trace[["u_v", "u_omega"]].iloc[1:].to_numpy(), 0.0)
 
 
@@ -213,7 +217,7 @@ def test_a_transient_failure_falls_back_to_zero_and_the_run_recovers(monkeypatch
     def flaky():
         calls["n"] += 1
         if calls["n"] in (20, 21, 40, 41):
-            return None, 3.0, 1.0
+            return QpResult(None, QpStatus.INFEASIBLE, 3.0, 1.0)
         return real()
 
     monkeypatch.setattr(method, "solve", flaky)
