@@ -20,7 +20,7 @@ from typing import NoReturn
 
 from mmbench.bench.cli import scenario_cmd
 from mmbench.bench.cli.options import max_steps_type, parse_sets
-from mmbench.bench.cli.summary import outcome_text
+from mmbench.bench.cli.summary import outcome_text, perf_text
 from mmbench.bench.errors import USER_ERRORS, UsageError
 from mmbench.bench.limits import MAX_JOBS, MAX_SEED, MAX_SEEDS, MAX_STEPS
 from mmbench.bench.report import build as report
@@ -70,6 +70,12 @@ def robot_line(spec: RobotSpec) -> str:
     nb, na = base_inputs(spec.base), len(spec.joints)
     dof = f"{nb + na:>2} DOF ({nb} base + {na} arm)"
     return f"{spec.name:<18} {spec.base:<10} {dof}  {spec.description}"
+
+
+def cmd_perf(args: argparse.Namespace) -> int:
+    df, path = perf.main(args)
+    print(perf_text(df, args.robot, args.scenario, path))
+    return 0
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -247,7 +253,7 @@ def build_parser() -> argparse.ArgumentParser:
         ("list", "methods, scenarios, families and robots", LIST_HELP, lambda _: None, cmd_list),
         ("run", "run methods on scenarios, write runs.csv", RUN_HELP, _add_run_arguments, cmd_run),
         ("perf", "time every method's step in one process, interleaved", PERF_HELP,
-         perf.add_arguments, perf.main),
+         perf.add_arguments, cmd_perf),
         ("report", "comparison report (Markdown, HTML, PNG) from runs.csv", REPORT_HELP,
          report.add_arguments, report.main),
         ("scenario", "print a family's instance as a scenario file", scenario_cmd.HELP,

@@ -9,11 +9,21 @@ from typing import Any
 import pandas as pd
 
 from mmbench.bench.report import formatting as rf
-from mmbench.bench.report.tables import MESSAGE_CHARS, SCENARIO_METRICS, one_line, real_time
+from mmbench.bench.report.perf import perf_table
+from mmbench.bench.report.tables import MESSAGE_CHARS, one_line, real_time
 from mmbench.bench.store.runs_file import RUNS_FILE
+from mmbench.bench.store.schema import COLUMNS
 
-SUMMARY_METRICS = ("rms_error_m", "max_error_m", "final_error_m", "min_obstacle_distance_m",
-                   "step_time_median_us", "saturation_rate")  # fmt: skip
+# the runs.csv columns of the summary table, each shown as the report shows it (its
+# schema column's label and kind)
+SUMMARY_METRICS = (
+    "rms_error_m",
+    "max_error_m",
+    "final_error_m",
+    "min_obstacle_distance_m",
+    "step_time_median_us",
+    "saturation_rate",
+)
 
 
 def outcome_text(df: pd.DataFrame, out_dir: Path, *, skipped: int = 0) -> str:
@@ -52,13 +62,26 @@ def summary_table(df: pd.DataFrame) -> str:
     t["success"] = ["yes" if bool(v) else "no" for v in df["success"]]  # the report's words
     t["real-time"] = [real_time(s, m) for s, m in zip(df["status"], df["deadline_miss_rate"],
                                                       strict=True)]  # fmt: skip
-    by_source = {m.source: m for m in SCENARIO_METRICS}
     for col in SUMMARY_METRICS:
-        m = by_source[col]
-        f = rf.column(df[col].tolist(), m.kind)
-        t[m.label + f.unit.suffix()] = f.cells
+        header, cells = rf.shown(COLUMNS[col], df[col].tolist(), mark_best=False)
+        t[header] = cells
     # a failed run's metrics are not measured: `n/a`, never nan
     return t.to_markdown(index=False, disable_numparse=True)
 
 
-__all__ = ["MESSAGE_CHARS", "SUMMARY_METRICS", "outcome_text", "summary_table"]
+def perf_text(df: pd.DataFrame, robot: str, scenario: str, path: Path) -> str:
+    """What `bench perf` prints: its table as the report shows it (`report.perf`), each
+    method that failed with its message, and where perf.csv went."""
+    lines = [
+        f"step time of every method on robot {robot}, states of {scenario!r} replayed, interleaved",
+        perf_table(df.reset_index(drop=True), mark_best=False).to_markdown(
+            index=False, disable_numparse=True
+        ),
+    ]
+    failed = df[df["status"] != "ok"]
+    lines += [f"{r['method']}: {r['status']}: {r['message']}" for _, r in failed.iterrows()]
+    lines.append(f"\nwritten to {path}")
+    return "\n".join(lines)
+
+
+__all__ = ["MESSAGE_CHARS", "SUMMARY_METRICS", "outcome_text", "perf_text", "summary_table"]

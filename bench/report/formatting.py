@@ -1,11 +1,16 @@
-"""How the report prints numbers: one unit and one number of decimals per column.
+"""How the report (and `bench run`'s summary, `bench perf`'s table) prints numbers: one
+unit and one number of decimals per column.
 
-A column of a table is formatted as a whole (`column`): its unit is chosen for the
-range of its values (an error column whose values are all below a millimetre in µm,
-else in mm; clearances always in mm; rates in %; step times in µs), and every cell
-gets the same number of decimals, chosen so that the column's typical value shows
-about `SIGNIFICANT` significant digits.  No cell is in scientific notation.  The
-Markdown and the HTML report are rendered from the same strings, so they read the same.
+A column is described once, in `bench.store.schema` (its label, stored unit and `kind`);
+`shown` renders a results column from that descriptor.  A column of a table is
+formatted as a whole (`column`): its unit is chosen by its kind for the range of its
+values (an error column whose values are all below a millimetre in µm, else in mm;
+clearances always in mm; rates in %; step times in µs), and every cell gets the same
+number of decimals, chosen so that the column's typical value shows about `SIGNIFICANT`
+significant digits.  No cell is in scientific notation.  A value shown alone, beside
+another it is compared with (`bench report --compare`), keeps `VALUE_DIGITS`
+significant digits instead (`significant`).  The Markdown and the HTML report are
+rendered from the same strings, so they read the same.
 
 A cell that has no value is never blank: `n/a` (does not apply, not measured) or
 `missing` (no such run).  `best` marks a column's best value (`**...**`, bold in both
@@ -19,19 +24,22 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
+import pandas as pd
+
+# the kinds of the schema's columns, by which a column is shown (re-exported: `rf.LENGTH`)
+from mmbench.bench.store.schema import CLEARANCE as CLEARANCE
+from mmbench.bench.store.schema import KINDS as KINDS
+from mmbench.bench.store.schema import LENGTH as LENGTH
+from mmbench.bench.store.schema import RATE as RATE
+from mmbench.bench.store.schema import RATIO as RATIO
+from mmbench.bench.store.schema import TIME_US as TIME_US
+from mmbench.bench.store.schema import Column
 
 MISSING = "missing"
 NA = "n/a"
 SIGNIFICANT = 3  # significant digits of a column's typical value
 MAX_DECIMALS = 3
-
-# kinds of quantity, by the stored unit's meaning
-LENGTH = "length"  # stored in m: shown in µm or mm by range
-CLEARANCE = "clearance"  # stored in m: shown in mm (R_E is 100 mm; compare against it)
-RATE = "rate"  # a fraction 0-1: shown in %
-TIME_US = "time_us"  # stored in µs
-RATIO = "ratio"  # dimensionless
-KINDS = (LENGTH, CLEARANCE, RATE, TIME_US, RATIO)
+VALUE_DIGITS = 4  # significant digits of a value shown alone (`significant`)
 
 
 @dataclass(frozen=True)
@@ -129,6 +137,29 @@ def column(values: Iterable[object], kind: str, unit: Unit | None = None) -> For
             continue
         cells.append(number(x, d))
     return Formatted(u, cells, d)
+
+
+def shown(col: Column, values: Iterable[object], mark_best: bool = True) -> tuple[str, list[str]]:
+    """The results column `col` as a table shows it: its header (its label and the shown
+    unit) and its cells, the best value in bold where `col.better` says which end is
+    best (and `mark_best`)."""
+    f = column(values, col.kind)
+    cells = f.cells if col.better is None or not mark_best else best(f.cells, col.better == "low")
+    return col.label + f.unit.suffix(), cells
+
+
+def significant(value: object, scale: float = 1.0, digits: int = VALUE_DIGITS) -> str:
+    """`value * scale` to `digits` significant digits; `n/a` when there is no number."""
+    if value is None or value is pd.NA:
+        return NA
+    x = float(value) * scale  # type: ignore[arg-type]
+    if not math.isfinite(x):
+        return NA
+    text = f"{x:.{digits}g}"
+    rounded = float(text)
+    if 10**digits <= abs(rounded) < 1e9:  # 40770 reads better than 4.077e+04, same digits
+        return f"{rounded:.0f}"
+    return text
 
 
 def value(x: object, kind: str, unit: Unit | None = None) -> str:

@@ -12,23 +12,32 @@ from mmbench.bench.report.doc import Block, Heading, Table, Text
 from mmbench.bench.store.perf_file import read_perf
 from mmbench.bench.store.schema import FLOOR, PERF_BY_NAME, PERF_SHOWN
 
-# shown in this order, as `bench perf` prints them; headers: each column's schema label
-SHOWN = PERF_SHOWN
-_TEXT = ("method", "status")
+
+def perf_table(perf: pd.DataFrame, mark_best: bool = True) -> pd.DataFrame:
+    """perf.csv's rows as the report and `bench perf` show them: the `PERF_SHOWN` columns
+    in order, each under its schema column's header and formatted by its kind (the best
+    step times in bold with `mark_best`)."""
+    table = pd.DataFrame(index=range(len(perf)))
+    for name in PERF_SHOWN:
+        col = PERF_BY_NAME[name]
+        values = perf[name].tolist()
+        if name == "p99_within_period":
+            cells = [
+                ("yes" if v else "no") if pd.notna(dt) else rf.NA
+                for v, dt in zip(values, perf["dt_s"], strict=True)
+            ]
+            table[col.header()] = cells
+        elif col.dtype == "int64":
+            table[col.header()] = [str(int(v)) if pd.notna(v) else rf.NA for v in values]
+        elif col.kind:
+            header, cells = rf.shown(col, values, mark_best)
+            table[header] = cells
+        else:
+            table[col.header()] = [str(v) for v in values]
+    return table
 
 
 def _robot_table(perf: pd.DataFrame) -> Table:
-    table = perf[list(SHOWN)].copy()
-    for col in SHOWN:
-        if col == "p99_within_period":
-            table[col] = [("yes" if v else "no") if pd.notna(dt) else "n/a"
-                          for v, dt in zip(perf[col], perf["dt_s"], strict=True)]  # fmt: skip
-        elif col == "samples":
-            table[col] = [str(int(v)) if pd.notna(v) else rf.NA for v in perf[col]]
-        elif col not in _TEXT:
-            kind = rf.TIME_US if col.endswith("_us") else rf.RATIO
-            cells = rf.column(perf[col].tolist(), kind).cells
-            table[col] = rf.best(cells) if kind == rf.TIME_US else cells
     first = perf.iloc[0]
     period = f", control period {first['dt_s'] * 1e3:g} ms" if pd.notna(first["dt_s"]) else ""
     title = (
@@ -37,12 +46,7 @@ def _robot_table(perf: pd.DataFrame) -> Table:
         f"{first['scenario']}{period}, interleaved; median, worst case and ratios of medians "
         f"(from perf.csv, commit {str(first['commit'])[:12]})"
     )
-    return Table(title, table.rename(columns={c: _header(c) for c in SHOWN}))
-
-
-def _header(col: str) -> str:
-    """The schema's header, with the µ sign for microseconds."""
-    return PERF_BY_NAME[col].header().replace("[us]", "[µs]")
+    return Table(title, perf_table(perf.reset_index(drop=True)))
 
 
 def _robots_side_by_side(perf: pd.DataFrame) -> Table:

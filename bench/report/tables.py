@@ -1,8 +1,9 @@
 """The report's tables, as pandas DataFrames of formatted strings.
 
 Pure functions of `runs.csv` (and `runs.meta.json`): no files, no plotting.  Every
-number printed comes from one `runs.csv` cell, scaled by a stated unit and rounded to
-`DIGITS` significant digits, so a reader (and a test) can trace it back.  A cell that
+number printed comes from one `runs.csv` cell, shown as its schema column says
+(`store.schema.Column`: label, unit, kind; rendered by `formatting`), so a reader (and a
+test) can trace it back.  A cell that
 has no value is never blank: a run that is not in `runs.csv` shows `missing`, a metric
 that does not apply or could not be measured shows `n/a`, and a failed run keeps its
 status.
@@ -19,9 +20,8 @@ import pandas as pd
 
 from mmbench.bench.report import formatting as rf
 from mmbench.bench.store.scenario_doc import doc_robot
-from mmbench.bench.store.schema import COLUMNS
+from mmbench.bench.store.schema import COLUMNS, Column
 
-DIGITS = 4  # significant digits of every printed number
 MISSING = "missing"
 NA = "n/a"
 
@@ -29,49 +29,6 @@ NA = "n/a"
 # for a failed or missing run (times the largest median step time observed)
 SGM_SHIFT_US = 10.0
 FAILURE_PENALTY_FACTOR = 10.0
-
-
-@dataclass(frozen=True)
-class Column:
-    """A per-scenario table column: the `runs.csv` column, its header (the schema's label
-    and the shown unit) and the scale from the stored unit to the shown one."""
-
-    source: str
-    header: str
-    scale: float = 1.0
-
-
-def shown(name: str, unit: str | None = None) -> Column:
-    """The `runs.csv` column `name` shown in `unit` (default: its stored unit)."""
-    col = COLUMNS[name]
-    unit = col.unit if unit is None else unit
-    return Column(name, col.header(unit), col.scale(unit))
-
-
-SCENARIO_COLUMNS: tuple[Column, ...] = (
-    shown("rms_error_m", "mm"),
-    shown("max_error_m", "mm"),
-    shown("final_error_m", "mm"),
-    shown("min_obstacle_distance_m"),
-    shown("saturation_rate"),
-    shown("step_time_median_us"),
-    shown("step_time_p95_us"),
-    shown("deadline_miss_rate"),
-)
-
-
-def fmt(value: object, scale: float = 1.0) -> str:
-    """`value * scale` to `DIGITS` significant digits; `n/a` when there is no number."""
-    if value is None or value is pd.NA:
-        return NA
-    x = float(value) * scale  # type: ignore[arg-type]
-    if not math.isfinite(x):
-        return NA
-    text = f"{x:.{DIGITS}g}"
-    rounded = float(text)
-    if 10**DIGITS <= abs(rounded) < 1e9:  # 40770 reads better than 4.077e+04, same digits
-        return f"{rounded:.0f}"
-    return text
 
 
 def settings_tag(settings: str) -> str:
@@ -121,27 +78,21 @@ def with_labels(runs: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-@dataclass(frozen=True)
-class Metric:
-    """A column of the per-scenario tables: the `runs.csv` column, its label, its kind
-    (`report_format`: the unit follows from it) and which end is best (None: none marked)."""
-
-    source: str
-    label: str
-    kind: str
-    better: str | None = "low"
-
-
-SCENARIO_METRICS: tuple[Metric, ...] = (
-    Metric("rms_error_m", "RMS error", rf.LENGTH),
-    Metric("max_error_m", "max error", rf.LENGTH),
-    Metric("tail_max_error_m", "tail max error", rf.LENGTH),
-    Metric("final_error_m", "final error", rf.LENGTH),
-    Metric("min_obstacle_distance_m", "clearance", rf.CLEARANCE, None),
-    Metric("saturation_rate", "saturated steps", rf.RATE, None),
-    Metric("step_time_median_us", "step time median", rf.TIME_US),
-    Metric("step_time_p95_us", "step time p95", rf.TIME_US),
-    Metric("deadline_miss_rate", "deadline misses", rf.RATE),
+# the metric columns of the per-scenario tables, in order (label, unit, kind and which
+# end is best: the schema's)
+SCENARIO_METRICS: tuple[Column, ...] = tuple(
+    COLUMNS[name]
+    for name in (
+        "rms_error_m",
+        "max_error_m",
+        "tail_max_error_m",
+        "final_error_m",
+        "min_obstacle_distance_m",
+        "saturation_rate",
+        "step_time_median_us",
+        "step_time_p95_us",
+        "deadline_miss_rate",
+    )
 )
 
 
@@ -157,16 +108,15 @@ def real_time(status: object, miss: object) -> str:
 
 
 def metric_columns(
-    rows: pd.DataFrame, metrics: tuple[Metric, ...], present: list[bool]
+    rows: pd.DataFrame, metrics: tuple[Column, ...], present: list[bool]
 ) -> dict[str, list[str]]:
     """header -> cells of each metric over `rows` (one unit and decimals per column;
     `present[i]` False: the row is a missing run)."""
     out: dict[str, list[str]] = {}
     for m in metrics:
-        vals = [rows.iloc[i][m.source] if present[i] else MISSING for i in range(len(rows))]
-        f = rf.column(vals, m.kind)
-        cells = f.cells if m.better is None else rf.best(f.cells, m.better == "low")
-        out[m.label + f.unit.suffix()] = cells
+        vals = [rows.iloc[i][m.name] if present[i] else MISSING for i in range(len(rows))]
+        header, cells = rf.shown(m, vals)
+        out[header] = cells
     return out
 
 
@@ -175,8 +125,7 @@ def scenario_table(runs: pd.DataFrame, scenario: str, labels: list[str],
     """One row per label: status, success, real-time and the metrics of its run on
     `scenario`, ordered by success, then RMS error; a label with no run there is a row
     of `missing`, last.  Without obstacles there is no clearance column."""
-    metrics = tuple(m for m in SCENARIO_METRICS
-                    if obstacles or m.source != "min_obstacle_distance_m")  # fmt: skip
+    metrics = tuple(m for m in SCENARIO_METRICS if obstacles or m.name != "min_obstacle_distance_m")
     sub = runs[runs["scenario"] == scenario]
     have = sub.drop_duplicates("label").set_index("label")
     ran = [lb for lb in labels if lb in have.index]
@@ -303,9 +252,13 @@ def one_line(text: object, limit: int | None = MESSAGE_CHARS) -> str:
 
 # --- compare --------------------------------------------------------------------------
 
-# the same metrics as the scenario tables, timings last (they are the noisy ones)
+# the metrics of the scenario tables but the tail error, timings last (the noisy ones);
+# each shown in its kind's unit for a value alone (`formatting.unit_for` of no values)
 COMPARE_METRICS: tuple[Column, ...] = tuple(
-    sorted(SCENARIO_COLUMNS, key=lambda c: c.source.startswith("step_time"))
+    sorted(
+        (m for m in SCENARIO_METRICS if m.name != "tail_max_error_m"),
+        key=lambda c: c.name.startswith("step_time"),
+    )
 )
 # A change below these is not reported.  Wall-clock times differ between any two runs on
 # a shared machine (the p95 more than the median); the other metrics are deterministic and
@@ -344,7 +297,7 @@ def _change(a: float, b: float, scale: float) -> str:
         return NA
     d = (b - a) * scale
     rel = f" ({100.0 * (b - a) / abs(a):+.3g} %)" if a != 0 else ""
-    return f"{d:+.{DIGITS}g}{rel}"
+    return f"{d:+.{rf.VALUE_DIGITS}g}{rel}"
 
 
 def _keyed(runs: pd.DataFrame) -> pd.DataFrame:
@@ -372,11 +325,13 @@ def compare_runs(a: pd.DataFrame, b: pd.DataFrame) -> Comparison:
             continue
         changed = []
         for c in COMPARE_METRICS:
-            va, vb = float(r[f"{c.source}_a"]), float(r[f"{c.source}_b"])
-            if _differs(c.source, va, vb):
-                changed.append(c.header)
-                change_rows.append([*ident, c.header, fmt(va, c.scale), fmt(vb, c.scale),
-                                    _change(va, vb, c.scale)])  # fmt: skip
+            va, vb = float(r[f"{c.name}_a"]), float(r[f"{c.name}_b"])
+            if _differs(c.name, va, vb):
+                unit = rf.unit_for(c.kind, ())
+                header = c.label + unit.suffix()
+                changed.append(header)
+                a_cell, b_cell = rf.significant(va, unit.scale), rf.significant(vb, unit.scale)
+                change_rows.append([*ident, header, a_cell, b_cell, _change(va, vb, unit.scale)])
         status = (
             f"{r['status_a']} -> {r['status_b']}"
             if r["status_a"] != r["status_b"]

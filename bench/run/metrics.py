@@ -1,13 +1,15 @@
-"""Traces -> the metric columns of a row.  Pure functions, no simulation, no plotting.
+"""The metrics maths: the per-step tracking error and clearance a trace records, and
+traces -> the metric columns of a row.  Pure functions, no simulation, no plotting.
 
 Each metric function takes the run's trace and scenario and returns its columns (named
-as in `results.schema.RUNS`); `METRICS` lists them and `metric_columns` merges them.  A
+as in `store.schema.RUNS`); `METRICS` lists them and `metric_columns` merges them.  A
 new metric is one function here, added to `METRICS`, and its schema entry.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -19,8 +21,35 @@ from mmbench.bench.store import traces
 from mmbench.bench.store.traces import WARMUP_STEPS
 
 TAIL_FRACTION = 0.2
+Array = npt.NDArray[np.float64]
 
 Metric = Callable[[pd.DataFrame, Scenario], dict[str, float]]
+
+
+def tracking_error(p_ee: Array, p_ref: Array) -> Array:
+    """|p_EE - p_ref| [m] along the last axis: of one step (3,) -> () or of every row of a
+    trace (n, 3) -> (n,); the same sum either way, so the runner's divergence check and
+    the trace's `error_m` agree to the bit."""
+    return np.linalg.norm(np.asarray(p_ee) - p_ref, axis=-1)
+
+
+def obstacle_distances(ee: Array, scenario: Scenario, t: Array | None = None) -> Array:
+    """Per row of `ee` (n, 3) [m], min over obstacles of |p_EE - c(t)| - R_o [m], a moving
+    obstacle's centre taken at the row's time t [s] (n,) (needed when one moves); all NaN
+    without obstacles."""
+    if not scenario.obstacles:
+        return np.full(len(ee), np.nan)
+    d = [np.linalg.norm(ee - _centres(o, t), axis=1) - o.radius for o in scenario.obstacles]
+    return np.min(np.vstack(d), axis=0)
+
+
+def _centres(o: Any, t: Array | None) -> Array:
+    """An obstacle's centre [m]: (3,) standing, (n, 3) at the times t of a moving one."""
+    if not o.moving:
+        return np.asarray(o.center)
+    if t is None:
+        raise ValueError("a moving obstacle's distances need the rows' times")
+    return o.positions(t)
 
 
 def _steps(trace: pd.DataFrame, column: str) -> np.ndarray:
@@ -73,25 +102,55 @@ def obstacle_active_rate(trace: pd.DataFrame, scenario: Scenario) -> dict[str, f
     return {"obstacle_active_rate": float(np.mean(inside))}
 
 
+def step_time_stats(
+    step_time_us: npt.ArrayLike, dt: float | None = None, warmup: int = WARMUP_STEPS
+) -> dict[str, float]:
+    """The one step-time statistic (a run's row and `bench perf` both take theirs from
+    it): from the step times [us] of `method.step` alone, the first `warmup` steps
+    excluded, their median, p95, p99, max and mean [us] (NaN when there were no more
+    steps than that), how many were timed (`samples`) and, given the control period `dt`
+    [s], the fraction slower than it (`deadline_miss_rate`)."""
+    us = np.asarray(step_time_us, dtype=float)[warmup:]
+    stats: dict[str, float] = dict.fromkeys(STEP_TIME_STATS, np.nan)
+    if dt is not None:
+        stats["deadline_miss_rate"] = np.nan
+    stats["samples"] = int(us.size)
+    if us.size == 0:
+        return stats
+    stats.update(
+        step_time_median_us=float(np.median(us)),
+        step_time_p95_us=float(np.percentile(us, 95)),
+        step_time_p99_us=float(np.percentile(us, 99)),
+        step_time_max_us=float(np.max(us)),
+        step_time_mean_us=float(np.mean(us)),
+    )
+    if dt is not None:
+        stats["deadline_miss_rate"] = float(np.mean(us > dt * 1e6))
+    return stats
+
+
+STEP_TIME_STATS = (
+    "step_time_median_us",
+    "step_time_p95_us",
+    "step_time_p99_us",
+    "step_time_max_us",
+    "step_time_mean_us",
+)
+# the runs.csv columns of `step_time_stats` (perf.csv has its own: `perf.step_stats`)
+RUN_TIMING_COLUMNS = (
+    "step_time_median_us",
+    "step_time_p95_us",
+    "step_time_max_us",
+    "deadline_miss_rate",
+)
+
+
 def timing_metrics(
     step_time_us: npt.ArrayLike, dt: float, warmup: int = WARMUP_STEPS
 ) -> dict[str, float]:
-    """Step-time statistics [us] of `method.step` alone, from the step times [us], the
-    first `warmup` steps excluded (NaN when the run had no more steps than that)."""
-    us = np.asarray(step_time_us, dtype=float)[warmup:]
-    if us.size == 0:
-        return {
-            "step_time_median_us": np.nan,
-            "step_time_p95_us": np.nan,
-            "step_time_max_us": np.nan,
-            "deadline_miss_rate": np.nan,
-        }
-    return {
-        "step_time_median_us": float(np.median(us)),
-        "step_time_p95_us": float(np.percentile(us, 95)),
-        "step_time_max_us": float(np.max(us)),
-        "deadline_miss_rate": float(np.mean(us > dt * 1e6)),
-    }
+    """The runs.csv step-time columns of `step_time_stats` (`RUN_TIMING_COLUMNS`)."""
+    stats = step_time_stats(step_time_us, dt, warmup)
+    return {c: stats[c] for c in RUN_TIMING_COLUMNS}
 
 
 def step_time_metrics(trace: pd.DataFrame, scenario: Scenario) -> dict[str, float]:

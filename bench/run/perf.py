@@ -26,16 +26,16 @@ import pinocchio as pin
 from tqdm import tqdm
 
 from mmbench.bench.errors import UsageError
+from mmbench.bench.run.failures import failure
+from mmbench.bench.run.metrics import STEP_TIME_STATS, step_time_stats
 from mmbench.bench.run.single import run, settings_json
 from mmbench.bench.scenario.model import Scenario, initial_state, load_scenario, scenario_for_robot
 from mmbench.bench.store import traces
 from mmbench.bench.store.folder import check_out_dir, out_folder
 from mmbench.bench.store.perf_file import PERF_FILE, PERF_PARTS, write_perf
 from mmbench.bench.store.provenance import environment_id, git_state, now_utc
-from mmbench.bench.store.schema import FLOOR, PEER, PERF_BY_NAME, PERF_SHOWN
-from mmbench.bench.store.traces import WARMUP_STEPS
+from mmbench.bench.store.schema import FLOOR, PEER
 from mmbench.methods.base import Method, Observation
-from mmbench.methods.errors import MethodFailure
 from mmbench.methods.registry import make_method
 from mmbench.methods.task import Task
 from mmbench.robots.model import Robot, load_robot
@@ -103,10 +103,8 @@ def reset_all(
             m.reset(robot, task, s0.copy())
             methods[n] = m
             status[n] = ("ok", "")
-        except MethodFailure as exc:
-            status[n] = (exc.status, exc.message)
-        except Exception as exc:  # a method's bug is its row
-            status[n] = ("error", f"{type(exc).__name__}: {exc}")
+        except Exception as exc:  # a method's failure or bug is its row
+            status[n] = failure(exc)
     return methods, status
 
 
@@ -121,12 +119,9 @@ def _time_block(
             a = time.perf_counter_ns()
             step(Observation(obs.k, obs.t, obs.state.copy()))
             out.append(time.perf_counter_ns() - a)
-        except MethodFailure as exc:
-            status[n] = (exc.status, f"step {obs.k}: {exc.message}")
-            del steppers[n]
-            return
-        except Exception as exc:
-            status[n] = ("error", f"step {obs.k}: {type(exc).__name__}: {exc}")
+        except Exception as exc:  # a method's failure or bug is its row
+            st, message = failure(exc)
+            status[n] = (st, f"step {obs.k}: {message}")
             del steppers[n]
             return
 
@@ -154,18 +149,14 @@ def time_interleaved(steppers: dict[str, Stepper], observations: list[Observatio
     return samples
 
 
+# perf.csv's columns of `metrics.step_time_stats`
+PERF_TIMING_COLUMNS = (*STEP_TIME_STATS, "samples")
+
+
 def step_stats(samples_ns: list[int]) -> dict[str, float]:
     """The perf.csv step-time columns [us] of one method, warm-up excluded."""
-    t = np.asarray(samples_ns, dtype=float)[WARMUP_STEPS:] / 1e3
-    some = t.size > 0
-    return {
-        "step_time_median_us": float(np.median(t)) if some else np.nan,
-        "step_time_p95_us": float(np.percentile(t, 95)) if some else np.nan,
-        "step_time_p99_us": float(np.percentile(t, 99)) if some else np.nan,
-        "step_time_max_us": float(np.max(t)) if some else np.nan,
-        "step_time_mean_us": float(np.mean(t)) if some else np.nan,
-        "samples": int(t.size),
-    }
+    stats = step_time_stats(np.asarray(samples_ns, dtype=float) / 1e3)
+    return {c: stats[c] for c in PERF_TIMING_COLUMNS}
 
 
 def perf_rows(names: list[str], samples: dict[str, list[int]], status: Status,
@@ -210,7 +201,9 @@ def measure(names: list[str], robot_name: str, scenario_name: str, driver: str, 
     return perf_rows(names, samples, status, methods, robot.name, sc.name, sc.dt)
 
 
-def main(args: argparse.Namespace) -> int:
+def main(args: argparse.Namespace) -> tuple[pd.DataFrame, Path]:
+    """`bench perf`: measure and write perf.csv; its rows and its path (the command
+    prints them: `cli.summary.perf_text`)."""
     from mmbench.bench.run.suite import resolve_methods
 
     if args.repeats < 1:
@@ -220,15 +213,4 @@ def main(args: argparse.Namespace) -> int:
     check_out_dir(Path(args.out), PERF_PARTS)  # before measuring: nothing timed is lost
     names = resolve_methods(args.methods)
     df = measure(names, args.robot, args.scenario, args.driver, args.repeats, args.block)
-    path = write_perf(Path(args.out), df)
-    shown = list(PERF_SHOWN)
-    show = df[shown].rename(columns={c: PERF_BY_NAME[c].header() for c in shown})
-    print(
-        f"step time of every method on robot {args.robot}, states of {args.scenario!r} replayed, interleaved [us]"
-    )
-    print(show.to_markdown(index=False, floatfmt=".3g"))
-    failed = df[df["status"] != "ok"]
-    for _, r in failed.iterrows():
-        print(f"{r['method']}: {r['status']}: {r['message']}")
-    print(f"\nwritten to {path}")
-    return 0
+    return df, write_perf(Path(args.out), df)

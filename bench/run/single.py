@@ -8,9 +8,7 @@ the other runs go on.
 from __future__ import annotations
 
 import json
-import math
 import time
-import traceback
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -20,15 +18,14 @@ import numpy as np
 import pandas as pd
 
 from mmbench.bench.errors import BenchError
-from mmbench.bench.run import interrupts
+from mmbench.bench.run import failures, interrupts
 from mmbench.bench.run import row as rows
-from mmbench.bench.run.plant import PlantStep
+from mmbench.bench.run.metrics import tracking_error
 from mmbench.bench.run.plant_mismatch import make_plant
+from mmbench.bench.run.record import Record
 from mmbench.bench.scenario.model import Scenario, initial_state, scenario_for_robot
-from mmbench.bench.store import traces
-from mmbench.bench.store.runs_file import STATUSES, run_id
+from mmbench.bench.store.runs_file import run_id
 from mmbench.methods.base import Command, Method, Observation, settings_dict
-from mmbench.methods.errors import MethodFailure
 from mmbench.methods.registry import make_settings, method_class
 from mmbench.methods.task import Task
 from mmbench.robots import get_spec, is_robot_file
@@ -145,39 +142,9 @@ class _End:
     diverged_step: float = np.nan
 
 
-class _Record:
-    """The run's arrays, filled step by step; row 0 is the start (t = 0)."""
-
-    def __init__(self, n: int, robot: Robot, s0: np.ndarray) -> None:
-        nu, ns = robot.nu, robot.n_state
-        self.S = np.full((n + 1, ns), np.nan)
-        self.P = np.full((n + 1, 3), np.nan)
-        self.U = np.full((n + 1, nu), np.nan)
-        self.UA = np.full((n + 1, nu), np.nan)
-        self.SAT = np.zeros(n + 1, dtype=bool)
-        self.T_NS = np.zeros(n + 1, dtype=np.int64)
-        self.infos: list[dict[str, float]] = [{}]
-        self.S[0], self.P[0] = s0, robot.ee_position(s0)
-        self.done = 0
-
-    def add(self, s: np.ndarray, p: np.ndarray, u: np.ndarray, ps: PlantStep,
-            info: dict[str, float]) -> None:  # fmt: skip
-        """Step `done` made (its time already in T_NS[done + 1])."""
-        i = self.done + 1
-        self.S[i], self.P[i], self.U[i] = s, p, u
-        self.UA[i], self.SAT[i] = ps.u_applied, ps.saturated
-        self.infos.append(info)
-        self.done = i
-
-    def trace(self, robot: Robot, sc: Scenario) -> pd.DataFrame:
-        m = self.done + 1
-        return traces.build_trace(robot, sc, self.S[:m], self.P[:m], self.U[:m], self.UA[:m],
-                                  self.SAT[:m], self.T_NS[:m], self.infos[:m])  # fmt: skip
-
-
 def _loop(spec: RunSpec, method: Method, sc: Scenario, robot: Robot, s0: np.ndarray,
           limit: interrupts.TimeLimit) -> RunResult:  # fmt: skip
-    rec = _Record(sc.steps, robot, s0)
+    rec = Record(sc.steps, robot, s0)
     # RunTimedOut here: the alarm in the instant after method code returned
     t0 = time.perf_counter_ns()
     try:
@@ -208,7 +175,7 @@ def _reset(method: Method, robot: Robot, task: Task, s0: np.ndarray,
     return None
 
 
-def _steps(seed: int, method: Method, sc: Scenario, robot: Robot, rec: _Record,
+def _steps(seed: int, method: Method, sc: Scenario, robot: Robot, rec: Record,
            limit: interrupts.TimeLimit) -> _End:  # fmt: skip
     """Step the method and the plant to the end of the scenario, or to how it ended."""
     plant = make_plant(robot.limits, sc.plant, seed)  # `Plant` itself without [plant]
@@ -247,8 +214,7 @@ def _steps(seed: int, method: Method, sc: Scenario, robot: Robot, rec: _Record,
         s = ps.state
         p = robot.ee_position(s)
         rec.add(s, p, u, ps, cmd.info)
-        d = p - ref.position((k + 1) * dt)
-        err = math.sqrt(d.dot(d))  # np.linalg.norm's own sum for a vector, without its checks
+        err = float(tracking_error(p, ref.position((k + 1) * dt)))  # the trace's error_m
         if not np.isfinite(err) or err > bound:
             message = f"step {k}: tracking error {err:.3g} m exceeds the bound {bound} m"
             return _End("diverged", message, k)
@@ -266,11 +232,9 @@ def _ended_by(exc: BaseException, limit: interrupts.TimeLimit, k: int | None, n:
     if not isinstance(exc, Exception):  # SystemExit and the like are not a method's row
         raise exc
     where = "" if k is None else f"step {k}: "
-    if isinstance(exc, MethodFailure):
-        status = _failure_status(exc)
-        diverged = k if status == "diverged" and k is not None else np.nan
-        return _End(status, where + exc.message, diverged)
-    return _End("error", where + _describe(exc))
+    status, message = failures.failure(exc)
+    diverged = k if status == "diverged" and k is not None else np.nan
+    return _End(status, where + message, diverged)
 
 
 def _timeout(limit: interrupts.TimeLimit, k: int | None, n: int) -> _End:
@@ -296,17 +260,6 @@ def _command_input(cmd: object, nu: int) -> tuple[np.ndarray, str]:
         if not isinstance(v, _SCALARS):
             return none, "command info must be a dict of scalars"
     return u, ""
-
-
-def _failure_status(exc: MethodFailure) -> str:
-    # `timeout` is the runner's verdict on the wall clock, not a method's to claim
-    return exc.status if exc.status in STATUSES and exc.status != "timeout" else "error"
-
-
-def _describe(exc: BaseException) -> str:
-    tb = traceback.extract_tb(exc.__traceback__)
-    where = f" at {tb[-1].filename.rsplit('/', 1)[-1]}:{tb[-1].lineno}" if tb else ""
-    return f"{type(exc).__name__}: {exc}{where}"
 
 
 def _row(spec: RunSpec, sc: Scenario, robot: Robot, outcome: rows.Outcome,

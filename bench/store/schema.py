@@ -1,9 +1,12 @@
-"""The columns of the results files: one `Column` each, with its dtype, unit and meaning.
+"""The columns of the results files: one `Column` each, with its dtype, unit, meaning,
+label and how it is shown.
 
-`RUNS` is `runs.csv` (the contract columns of docs/runs_csv.md first, in the contract's
-order, then the extensions; a new column goes at the end), `PERF` is `perf.csv`.  The readers' dtypes,
-the report's headers, `bench run`'s summary and the column table in docs/runs_csv.md
-(`schema_markdown`) all come from here.
+`RUNS` is `runs.csv` (DESIGN.md's contract columns first, in the contract's order, then
+the extensions; a new column goes at the end), `PERF` is `perf.csv`.  The readers'
+dtypes, the report's tables and headers (`bench.report.formatting` renders each column
+by its `kind`), `bench run`'s summary, `bench perf`'s table, `bench report --compare`
+and the column table in docs/runs_csv.md (`schema_markdown`) all come from here: a
+column is described once.
 """
 
 from __future__ import annotations
@@ -13,6 +16,16 @@ from dataclasses import dataclass
 FLOOR = "floor"  # perf.csv's row of the kinematics floor (FK + frame Jacobian)
 PEER = "pink_ik"  # perf.csv's ratios are also taken against this method's median
 _SCALES = {("m", "mm"): 1e3, ("s", "ms"): 1e3, ("s", "us"): 1e6, ("ms", "us"): 1e3}
+
+# How a number column is shown (its `kind`; `bench.report.formatting` renders each): the
+# shown unit follows from the kind, and a column's cells share one number of decimals.
+LENGTH = "length"  # stored in m: shown in µm or mm by range
+CLEARANCE = "clearance"  # stored in m: shown in mm (R_E is 100 mm; compare against it)
+RATE = "rate"  # a fraction 0-1: shown in %
+TIME_US = "time_us"  # stored in µs
+RATIO = "ratio"  # dimensionless
+KINDS = (LENGTH, CLEARANCE, RATE, TIME_US, RATIO)
+_KIND_UNITS = {LENGTH: "m", CLEARANCE: "m", RATE: "", TIME_US: "us", RATIO: ""}
 
 
 @dataclass(frozen=True)
@@ -25,6 +38,9 @@ class Column:
         unit: SI unit of the stored value ("" for none: names, counts, fractions).
         meaning: One line for docs/runs_csv.md and the report.
         label: Short human header; tables append the shown unit in brackets.
+        kind: How the report, `bench run`'s summary and `bench perf` show it (one of
+            `KINDS`; "" for a column not shown as a number).
+        better: Which end is best where a table marks it: "low", "high" or None.
     """
 
     name: str
@@ -32,6 +48,8 @@ class Column:
     unit: str
     meaning: str
     label: str = ""
+    kind: str = ""
+    better: str | None = None
 
     def scale(self, unit: str) -> float:
         """Factor from the stored unit to `unit` (1e3 from m to mm); `ValueError` if none."""
@@ -51,8 +69,16 @@ class Column:
         return f"{label} [{shown}]" if shown else label
 
 
-def _c(name: str, dtype: str, unit: str, meaning: str, label: str = "") -> Column:
-    return Column(name, dtype, unit, meaning, label or name.replace("_", " "))
+def _c(
+    name: str,
+    dtype: str,
+    unit: str,
+    meaning: str,
+    label: str = "",
+    kind: str = "",
+    better: str | None = None,
+) -> Column:
+    return Column(name, dtype, unit, meaning, label or name.replace("_", " "), kind, better)
 
 
 # fmt: off
@@ -69,25 +95,29 @@ RUNS: tuple[Column, ...] = (
        ">= R_E - 1 mm (RMS only without obstacles or if the scenario asks)"),
     _c("steps", "int64", "", "control steps made"),
     _c("dt_s", "float64", "s", "control period", "dt"),
-    _c("rms_error_m", "float64", "m", "RMS of |p_EE - p_ref| over the steps", "RMS error"),
-    _c("max_error_m", "float64", "m", "largest |p_EE - p_ref| over the steps", "max error"),
-    _c("final_error_m", "float64", "m", "|p_EE - p_ref| after the last step", "final error"),
+    _c("rms_error_m", "float64", "m", "RMS of |p_EE - p_ref| over the steps", "RMS error",
+       LENGTH, "low"),
+    _c("max_error_m", "float64", "m", "largest |p_EE - p_ref| over the steps", "max error",
+       LENGTH, "low"),
+    _c("final_error_m", "float64", "m", "|p_EE - p_ref| after the last step", "final error",
+       LENGTH, "low"),
     _c("min_obstacle_distance_m", "float64", "m",
        "min over steps and obstacles of |p_EE - c(t)| - R_o, c(t) the centre at the step's "
        "time (empty without obstacles)",
-       "min obstacle distance"),
+       "clearance", CLEARANCE),
     _c("step_time_median_us", "float64", "us", "median wall time of method.step, warm-up excluded",
-       "step time median"),
-    _c("step_time_p95_us", "float64", "us", "95th percentile of the step time", "step time p95"),
-    _c("step_time_max_us", "float64", "us", "largest step time", "step time max"),
+       "step time median", TIME_US, "low"),
+    _c("step_time_p95_us", "float64", "us", "95th percentile of the step time", "step time p95",
+       TIME_US, "low"),
+    _c("step_time_max_us", "float64", "us", "largest step time", "step time max", TIME_US, "low"),
     _c("deadline_miss_rate", "float64", "", "fraction of steps slower than dt",
-       "deadline-miss rate"),
+       "deadline misses", RATE, "low"),
     _c("saturation_rate", "float64", "", "fraction of steps the plant saturated the command "
-       "(changed it by more than 1e-9 of the limit + 1e-12)", "saturation rate"),
+       "(changed it by more than 1e-9 of the limit + 1e-12)", "saturated steps", RATE),
     # extensions
     _c("message", "string", "", "why the run ended early (empty when it did not)"),
     _c("tail_max_error_m", "float64", "m", "largest error over the last 20 % of the steps",
-       "tail max error"),
+       "tail max error", LENGTH, "low"),
     _c("steps_planned", "int64", "", "steps the scenario asks for (duration / dt)"),
     _c("diverged_step", "float64", "", "step at which the run diverged (empty otherwise)"),
     _c("fallback_steps", "int64", "", "steps the method answered with its fallback"),
@@ -101,7 +131,7 @@ RUNS: tuple[Column, ...] = (
     _c("created_utc", "string", "", "when the row was written (ISO 8601, UTC)"),
     _c("obstacle_active_rate", "float64", "",
        "fraction of steps with the end-effector inside a detection sphere R_d = R_o + R_E "
-       "by more than 1 um (empty without obstacles)", "obstacle-active rate"),
+       "by more than 1 um (empty without obstacles)", "obstacle-active rate", RATE),
     _c("scenario_doc", "string", "",
        "the resolved scenario as compact JSON (the scenario-file keys): what the report draws"),
     _c("success_reason", "string", "",
@@ -115,15 +145,18 @@ PERF: tuple[Column, ...] = (
     _c("method", "string", "", f"method registry name, or {FLOOR} (FK + frame Jacobian)"),
     _c("robot", "string", "", "robot the states belong to"),
     _c("step_time_median_us", "float64", "us", "median wall time of one step, warm-up excluded",
-       "step time median"),
-    _c("step_time_p95_us", "float64", "us", "95th percentile of the step time", "step time p95"),
-    _c("step_time_p99_us", "float64", "us", "99th percentile of the step time", "step time p99"),
-    _c("step_time_max_us", "float64", "us", "largest step time", "step time max"),
+       "step time median", TIME_US, "low"),
+    _c("step_time_p95_us", "float64", "us", "95th percentile of the step time", "step time p95",
+       TIME_US, "low"),
+    _c("step_time_p99_us", "float64", "us", "99th percentile of the step time", "step time p99",
+       TIME_US, "low"),
+    _c("step_time_max_us", "float64", "us", "largest step time", "step time max", TIME_US, "low"),
     # extensions
     _c("scenario", "string", "", "scenario whose recorded states were replayed"),
-    _c("step_time_mean_us", "float64", "us", "mean step time", "step time mean"),
-    _c("ratio_to_floor", "float64", "", f"median / the {FLOOR}'s median", f"median / {FLOOR}"),
-    _c(f"ratio_to_{PEER}", "float64", "", f"median / {PEER}'s median", f"median / {PEER}"),
+    _c("step_time_mean_us", "float64", "us", "mean step time", "step time mean", TIME_US, "low"),
+    _c("ratio_to_floor", "float64", "", f"median / the {FLOOR}'s median", f"median / {FLOOR}",
+       RATIO),
+    _c(f"ratio_to_{PEER}", "float64", "", f"median / {PEER}'s median", f"median / {PEER}", RATIO),
     _c("samples", "int64", "", "timed steps"),
     _c("status", "string", "", "ok, or how the method failed (timing stopped there)"),
     _c("message", "string", "", "why it failed (empty when it did not)"),

@@ -1,5 +1,6 @@
 """Per-run traces (`traces/<run_id>.npz`, one row per step, row 0 the start at t = 0):
-their columns, how the runner's arrays become one, and reading and writing them.
+their columns, and reading and writing them (the runner assembles one in
+`bench.run.record`, its error and clearance computed by `bench.run.metrics`).
 
 A trace is numpy's own `.npz` (`np.savez_compressed`): one array per column, in the
 column order, with its dtype and full float64 precision, written in ~13 ms where the
@@ -7,7 +8,7 @@ former gzip CSV (`.csv.gz`, still read: results/published holds them) took ~100 
 text formatting.  Chosen over Parquet because it needs nothing beyond numpy, so every
 install reads and writes the same format; `np.load(path)` opens one anywhere.
 
-The only module that knows the trace columns:
+The trace columns (this module names them all):
 
     k, t_s                      step index, time [s]
     ref_x, ref_y, ref_z         reference p_ref(t) [m], world frame
@@ -28,16 +29,9 @@ import io
 import os
 import tempfile
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import numpy.typing as npt
 import pandas as pd
-
-from mmbench.bench.scenario.model import Scenario
-
-if TYPE_CHECKING:
-    from mmbench.robots.model import Robot
 
 TRACE_DIR = "traces"
 TRACE_SUFFIX = ".npz"  # what `save_trace` writes; `load_trace` also reads ".csv.gz"
@@ -61,8 +55,6 @@ TIMING_COLUMNS = (STEP, TIME, STEP_TIME)
 # what the report's figures read; a trace without one of them is not drawn
 FIGURE_COLUMNS = (TIME, *REF, *EE, ERROR, *BASE, STEP_TIME)
 
-Array = npt.NDArray[np.float64]
-
 
 def joint_columns(trace: pd.DataFrame) -> list[str]:
     """The arm joint columns, in the robot's joint order."""
@@ -76,58 +68,6 @@ def state_columns(trace: pd.DataFrame) -> list[str]:
 
 def info_column(key: str) -> str:
     return f"{INFO_PREFIX}{key}"
-
-
-def obstacle_distances(ee: Array, scenario: Scenario, t: Array | None = None) -> Array:
-    """Per row of `ee` (n, 3) [m], min over obstacles of |p_EE - c(t)| - R_o [m], a moving
-    obstacle's centre taken at the row's time t [s] (n,) (needed when one moves); all NaN
-    without obstacles."""
-    if not scenario.obstacles:
-        return np.full(len(ee), np.nan)
-    d = [np.linalg.norm(ee - _centres(o, t), axis=1) - o.radius for o in scenario.obstacles]
-    return np.min(np.vstack(d), axis=0)
-
-
-def _centres(o: Any, t: Array | None) -> Array:
-    """An obstacle's centre [m]: (3,) standing, (n, 3) at the times t of a moving one."""
-    if not o.moving:
-        return np.asarray(o.center)
-    if t is None:
-        raise ValueError("a moving obstacle's distances need the rows' times")
-    return o.positions(t)
-
-
-def build_trace(robot: Robot, sc: Scenario, S: Array, P: Array, U: Array, UA: Array,
-                SAT: npt.NDArray[np.bool_], T_NS: npt.NDArray[np.int64],
-                infos: list[dict[str, float]]) -> pd.DataFrame:  # fmt: skip
-    """The trace of a run from the runner's per-row arrays: states S, end-effector P,
-    commands U, applied commands UA, saturation flags SAT, step times T_NS [ns] and the
-    methods' info dicts (row 0 is the start: no command)."""
-    k = np.arange(len(S))
-    t = k * sc.dt
-    R = sc.reference.position(t)
-    cols: dict[str, Any] = {STEP: k, TIME: t}
-    for i, name in enumerate(REF):
-        cols[name] = R[:, i]
-    for i, name in enumerate(EE):
-        cols[name] = P[:, i]
-    cols[ERROR] = np.linalg.norm(P - R, axis=1)
-    for i, name in enumerate(BASE):
-        cols[name] = S[:, i]
-    for i, j in enumerate(robot.joint_names):
-        cols[f"{JOINT_PREFIX}{j}"] = S[:, 3 + i]
-    u_names = robot.input_names  # diff drive: v, omega, joints; holonomic: vx, vy, omega, ...
-    for i, j in enumerate(u_names):
-        cols[f"u_{j}"] = U[:, i]
-    for i, j in enumerate(u_names):
-        cols[f"applied_{j}"] = UA[:, i]
-    cols[SATURATED] = SAT
-    cols[STEP_TIME] = np.where(k > 0, T_NS / 1e3, np.nan)
-    trace = pd.DataFrame(cols)
-    for key in sorted({key for info in infos for key in info}):
-        trace[info_column(key)] = [info.get(key, np.nan) for info in infos]
-    trace[OBSTACLE_DISTANCE] = obstacle_distances(trace[list(EE)].to_numpy(), sc, t)
-    return trace
 
 
 def trace_path(out_dir: Path, rid: str) -> Path:

@@ -15,7 +15,6 @@ from mmbench.bench.run.plant import Plant
 from mmbench.bench.run.single import run
 from mmbench.bench.scenario.model import initial_state, load_scenario
 from mmbench.bench.store import traces
-from mmbench.methods import registry
 from mmbench.methods.base import Observation
 from mmbench.methods.lm_net import learning, network_inputs
 from mmbench.methods.lm_net.control import Heading
@@ -28,7 +27,6 @@ from mmbench.methods.obstacle_geometry import (
     signed_side_direction,
 )
 from mmbench.methods.pinv_nullspace import PinvNullspace, PinvSettings
-from mmbench.methods.registry import MethodEntry
 from mmbench.robots.model import load_robot
 from tests.helpers import started, task_velocity
 
@@ -53,8 +51,8 @@ def test_a_clamped_joint_reports_the_rate_it_actually_moved():
 
 # --- metrics --------------------------------------------------------------------------
 @pytest.fixture
-def boom(monkeypatch):
-    monkeypatch.setitem(registry.METHODS, "boom", MethodEntry("boom", "tests.fake_methods", "Boom"))
+def boom(fake_methods):
+    fake_methods(boom="Boom")
 
 
 def test_the_divergence_check_uses_the_reference_after_the_step(boom):
@@ -102,7 +100,7 @@ def test_clearance_is_to_the_nearest_of_several_obstacles():
     d_all = [np.linalg.norm(ee - np.asarray(o.center), axis=1) - o.radius for o in sc.obstacles]
     np.testing.assert_allclose(np.min(d_all, axis=0), want, atol=1e-12)  # each point's nearest
     assert np.all(np.max(d_all, axis=0) > np.array(want) + 0.1)  # and the others are far
-    np.testing.assert_allclose(traces.obstacle_distances(ee, sc), want, atol=1e-12)
+    np.testing.assert_allclose(metrics.obstacle_distances(ee, sc), want, atol=1e-12)
 
 
 def test_timing_excludes_the_warm_up_steps():

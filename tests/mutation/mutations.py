@@ -129,7 +129,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     # --- metrics: the error's time index ----------------------------------------------
     Mutation(
         "trace_error_at_previous_reference",
-        "bench/store/traces.py",
+        "bench/run/record.py",
         "R = sc.reference.position(t)",
         "R = sc.reference.position(np.maximum(t - sc.dt, 0.0))",
         ("tests/unit/run/test_runner.py::test_metrics_follow_design_definitions",),
@@ -138,8 +138,8 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "runner_divergence_at_previous_reference",
         "bench/run/single.py",
-        "d = p - ref.position((k + 1) * dt)",
-        "d = p - ref.position(k * dt)",
+        "err = float(tracking_error(p, ref.position((k + 1) * dt)))",
+        "err = float(tracking_error(p, ref.position(k * dt)))",
         (f"{TARGETS}::test_the_divergence_check_uses_the_reference_after_the_step",),
         "the divergence check compares the state after step k with the reference at k dt",
     ),
@@ -154,7 +154,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     # --- metrics: clearance -----------------------------------------------------------
     Mutation(
         "clearance_minus_ee_radius",
-        "bench/store/traces.py",
+        "bench/run/metrics.py",
         "axis=1) - o.radius for o in scenario.obstacles]",
         "axis=1) - scenario.ee_radius for o in scenario.obstacles]",
         ("tests/unit/run/test_runner.py::test_metrics_follow_design_definitions",),
@@ -162,7 +162,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "clearance_farthest_obstacle",
-        "bench/store/traces.py",
+        "bench/run/metrics.py",
         "return np.min(np.vstack(d), axis=0)",
         "return np.max(np.vstack(d), axis=0)",
         (f"{TARGETS}::test_clearance_is_to_the_nearest_of_several_obstacles",),
@@ -199,7 +199,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "timing_in_ms_not_us",
-        "bench/store/traces.py",
+        "bench/run/record.py",
         "np.where(k > 0, T_NS / 1e3, np.nan)",
         "np.where(k > 0, T_NS / 1e6, np.nan)",
         (f"{TIMING}::test_a_slow_method_is_in_the_step_time",),
@@ -619,7 +619,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "moving_clearance_at_the_start_position",
-        "bench/store/traces.py",
+        "bench/run/metrics.py",
         "    return o.positions(t)\n",
         "    return o.positions(np.zeros_like(t))\n",
         (f"{MOVING}::test_the_clearance_metric_uses_the_obstacle_where_it_is_at_each_step",),

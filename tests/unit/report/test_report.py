@@ -181,11 +181,11 @@ def test_numbers_equal_runs_csv(built: report.ReportFiles, results: Path) -> Non
         miss = float(r["deadline_miss_rate"])
         assert t.loc["pinv_nullspace", "real-time"] == ("yes" if miss == 0 else "no")
         for m in report_tables.SCENARIO_METRICS:
-            if m.source == "min_obstacle_distance_m" and sc == "tiny_line":
+            if m.name == "min_obstacle_distance_m" and sc == "tiny_line":
                 assert not any(h.startswith(m.label) for h in t.columns)
                 continue
             cell, scale = _metric_cell(t, "pinv_nullspace", m.label)
-            value = float(r[m.source])
+            value = float(r[m.name])
             if math.isnan(value):
                 assert cell == "n/a"
                 continue
@@ -410,8 +410,8 @@ def test_unusable_traces_are_named_not_drawn(built: report.ReportFiles, tmp_path
     [(0.0123456, 1e3, "12.35"), (40771.3, 1.0, "40770"), (9999.6, 1.0, "10000"), (3.1e-5, 1.0, "3.1e-05"),
      (0.0, 1.0, "0"), (float("nan"), 1.0, "n/a"), (None, 1.0, "n/a"), (float("inf"), 1.0, "n/a")],
 )  # fmt: skip
-def test_fmt_keeps_four_digits_and_never_blank(value: object, scale: float, text: str) -> None:
-    assert report_tables.fmt(value, scale) == text
+def test_significant_keeps_four_digits_and_never_blank(value: object, scale: float, text: str) -> None:
+    assert report_format.significant(value, scale) == text
 
 
 def test_older_runs_csv_is_still_compared(results: Path, tmp_path: Path) -> None:

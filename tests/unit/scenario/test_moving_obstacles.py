@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from mmbench.bench.errors import ScenarioError
+from mmbench.bench.run import metrics
 from mmbench.bench.run.plant import Plant
 from mmbench.bench.run.single import run
 from mmbench.bench.scenario.expand import instance_of
@@ -25,7 +26,6 @@ from mmbench.methods.errors import MethodFailure
 from mmbench.methods.registry import METHODS, availability, make_method
 from mmbench.methods.task import Task
 from mmbench.robots.model import load_robot
-from tests.fake_methods import Sleeper, SleepSettings
 from tests.unit.scenario.test_scenario import GOOD
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -63,13 +63,14 @@ def test_a_velocity_moves_the_centre_and_a_path_is_held_interpolated_and_held():
 
 
 @pytest.mark.parametrize("text", [PASSING, ON_PATH], ids=["velocity", "path"])
-def test_the_clearance_metric_uses_the_obstacle_where_it_is_at_each_step(text):
+def test_the_clearance_metric_uses_the_obstacle_where_it_is_at_each_step(text, fake_methods):
     """Hand computation: the end-effector stands at (1, 1, 0.2); the centre passes at
     (1.4, 1, 0.2) at t = 2 s, so the clearance is 0.4 - 0.1 = 0.3 m then, its minimum.
     Taken at the start position the obstacle would seem sqrt(0.4^2 + 1^2) - 0.1 (or 1.5) m
     away."""
     sc = parse_scenario(text, "m.toml")
-    res = run("sleeper", sc, method=Sleeper(SleepSettings()))
+    fake_methods(sleeper="Sleeper")
+    res = run("sleeper", sc)
     assert res.row["status"] == "ok"
     assert res.row["min_obstacle_distance_m"] == pytest.approx(0.3, abs=1e-9)
     d = res.trace[traces.OBSTACLE_DISTANCE].to_numpy()
@@ -85,10 +86,10 @@ def test_the_distance_function_takes_each_row_at_its_time():
     from (1, 1, 0.5): sqrt(0.4^2 + 0.3^2) - 0.1 = 0.4."""
     sc = parse_scenario(PASSING, "m.toml")
     ee = np.array([[1.0, 1.0, 0.2], [1.4, 1.2, 0.2], [1.0, 1.0, 0.5]])
-    got = traces.obstacle_distances(ee, sc, np.array([0.0, 2.0, 2.0]))
+    got = metrics.obstacle_distances(ee, sc, np.array([0.0, 2.0, 2.0]))
     np.testing.assert_allclose(got, [math.hypot(0.4, 1.0) - 0.1, 0.1, 0.4], atol=1e-12)
     with pytest.raises(ValueError, match="need the rows' times"):
-        traces.obstacle_distances(ee, sc)
+        metrics.obstacle_distances(ee, sc)
 
 
 BAD = [
@@ -268,13 +269,14 @@ def test_a_crossing_family_instance_meets_the_reference_where_it_was_drawn():
         assert abs(np.dot(d / np.linalg.norm(d), o.velocity[:2])) < 1e-4
 
 
-def test_the_xy_figure_draws_the_track_and_the_obstacle_at_closest_approach(tmp_path):
+def test_the_xy_figure_draws_the_track_and_the_obstacle_at_closest_approach(fake_methods):
     from matplotlib.figure import Figure
 
     from mmbench.bench.report.figures import RunTrace, Style, xy_panel
 
     sc = parse_scenario(PASSING, "m.toml")
-    res = run("sleeper", sc, method=Sleeper(SleepSettings()))
+    fake_methods(sleeper="Sleeper")
+    res = run("sleeper", sc)
     r = RunTrace("sleeper", "sleeper", sc.name, "ok", sc.dt, res.trace)
     ax = Figure().subplots()
     xy_panel(ax, [r], {"sleeper": Style((0.1, 0.2, 0.3, 1.0), "-", 1.0)}, sc)

@@ -1,0 +1,77 @@
+"""A run's record: the runner's per-row arrays, filled step by step, and the trace they
+become (`traces/<run_id>.npz`'s columns, named in `store.traces`; its tracking error and
+clearance computed by `metrics`).  Row 0 is the start (t = 0): no command."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from mmbench.bench.run.metrics import obstacle_distances, tracking_error
+from mmbench.bench.run.plant import PlantStep
+from mmbench.bench.scenario.model import Scenario
+from mmbench.bench.store import traces
+from mmbench.robots.model import Robot
+
+
+class Record:
+    """The run's arrays: states S, end-effector P, commands U, applied commands UA,
+    saturation flags SAT, step times T_NS [ns] and the method's info dicts, one row per
+    step made (`done` of them) after the start."""
+
+    def __init__(self, n: int, robot: Robot, s0: np.ndarray) -> None:
+        nu, ns = robot.nu, robot.n_state
+        self.S = np.full((n + 1, ns), np.nan)
+        self.P = np.full((n + 1, 3), np.nan)
+        self.U = np.full((n + 1, nu), np.nan)
+        self.UA = np.full((n + 1, nu), np.nan)
+        self.SAT = np.zeros(n + 1, dtype=bool)
+        self.T_NS = np.zeros(n + 1, dtype=np.int64)
+        self.infos: list[dict[str, float]] = [{}]
+        self.S[0], self.P[0] = s0, robot.ee_position(s0)
+        self.done = 0
+
+    def add(
+        self, s: np.ndarray, p: np.ndarray, u: np.ndarray, ps: PlantStep, info: dict[str, float]
+    ) -> None:
+        """Step `done` made (its time already in T_NS[done + 1])."""
+        i = self.done + 1
+        self.S[i], self.P[i], self.U[i] = s, p, u
+        self.UA[i], self.SAT[i] = ps.u_applied, ps.saturated
+        self.infos.append(info)
+        self.done = i
+
+    def trace(self, robot: Robot, sc: Scenario) -> pd.DataFrame:
+        """The trace of the rows made so far."""
+        m = self.done + 1
+        S, P, U, UA, T_NS = self.S[:m], self.P[:m], self.U[:m], self.UA[:m], self.T_NS[:m]
+        k = np.arange(m)
+        t = k * sc.dt
+        R = sc.reference.position(t)
+        cols: dict[str, Any] = {traces.STEP: k, traces.TIME: t}
+        for i, name in enumerate(traces.REF):
+            cols[name] = R[:, i]
+        for i, name in enumerate(traces.EE):
+            cols[name] = P[:, i]
+        cols[traces.ERROR] = tracking_error(P, R)
+        for i, name in enumerate(traces.BASE):
+            cols[name] = S[:, i]
+        for i, j in enumerate(robot.joint_names):
+            cols[f"{traces.JOINT_PREFIX}{j}"] = S[:, 3 + i]
+        u_names = robot.input_names  # diff drive: v, omega, joints; holonomic: vx, vy, omega
+        for i, j in enumerate(u_names):
+            cols[f"u_{j}"] = U[:, i]
+        for i, j in enumerate(u_names):
+            cols[f"applied_{j}"] = UA[:, i]
+        cols[traces.SATURATED] = self.SAT[:m]
+        cols[traces.STEP_TIME] = np.where(k > 0, T_NS / 1e3, np.nan)
+        trace = pd.DataFrame(cols)
+        infos = self.infos[:m]
+        for key in sorted({key for info in infos for key in info}):
+            trace[traces.info_column(key)] = [info.get(key, np.nan) for info in infos]
+        trace[traces.OBSTACLE_DISTANCE] = obstacle_distances(
+            trace[list(traces.EE)].to_numpy(), sc, t
+        )
+        return trace
