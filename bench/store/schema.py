@@ -171,7 +171,8 @@ PERF: tuple[Column, ...] = (
 )
 # fmt: on
 
-# the runs.csv contract (docs/architecture.md, Contracts): outside tools rely on these columns, in this order
+# the runs.csv contract (docs/architecture.md, Contracts): outside tools rely on these
+# columns, in this order
 CONTRACT_COLUMNS = ("run_id", "method", "settings", "scenario", "robot", "seed", "status",
                     "success", "steps", "dt_s", "rms_error_m", "max_error_m", "final_error_m",
                     "min_obstacle_distance_m", "step_time_median_us", "step_time_p95_us",
@@ -192,6 +193,9 @@ for _cols, _contract in ((RUNS, CONTRACT_COLUMNS), (PERF, PERF_CONTRACT_COLUMNS)
     _names = tuple(c.name for c in _cols)
     if _names[: len(_contract)] != _contract or len(set(_names)) != len(_names):
         raise ImportError("bench.results.schema: a schema must start with its contract columns")
+    for _col in _cols:  # a column shown by its kind is stored in the unit the kind shows from
+        if _col.kind and (_col.kind not in KINDS or _col.unit != _KIND_UNITS[_col.kind]):
+            raise ImportError(f"bench.store.schema: {_col.name}: {_col.kind!r} in {_col.unit!r}")
 
 
 def schema_markdown(columns: tuple[Column, ...] = RUNS) -> str:

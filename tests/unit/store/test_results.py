@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -41,6 +42,36 @@ def test_every_column_has_a_known_dtype_a_meaning_and_a_header(columns):
     md = schema.schema_markdown(columns).splitlines()
     assert len(md) == 2 + len(columns)
     assert all(line.startswith("| `") and line.count("|") == 5 for line in md[2:])
+
+
+def _doc_columns() -> dict[str, tuple[str, str, str]]:
+    """docs/runs_csv.md's column table: name -> (type, unit, meaning) as the doc says."""
+    doc = (Path(__file__).resolve().parents[3] / "docs" / "runs_csv.md").read_text()
+    table = doc.split("<!-- columns:begin -->")[1].split("<!-- columns:end -->")[0]
+    out = {}
+    for line in table.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 4 and cells[0].startswith("`"):
+            out[cells[0].split("`")[1]] = (cells[1], cells[2], cells[3])
+    return out
+
+
+def test_the_docs_column_table_is_the_schema():
+    """Each column of docs/runs_csv.md has the schema's type, unit and meaning, in the
+    schema's order (regenerate it: python -m mmbench.bench.tools.readme_block)."""
+    doc = _doc_columns()
+    assert list(doc) == [c.name for c in schema.RUNS]
+    for c in schema.RUNS:
+        assert doc[c.name] == (c.dtype, c.unit or "-", c.meaning.replace("|", "/")), c.name
+
+
+def test_every_shown_column_has_a_kind_a_label_and_a_best_end_that_exist():
+    for c in (*schema.RUNS, *schema.PERF):
+        assert c.kind in ("", *schema.KINDS), c.name
+        assert c.better in (None, "low", "high"), c.name
+        if c.kind:  # a number shown: its stored unit is the one its kind is shown from
+            assert c.dtype == "float64" and c.label, c.name
+            assert c.unit == {"length": "m", "clearance": "m", "time_us": "us"}.get(c.kind, "")
 
 
 def test_the_schemas_start_with_the_design_contracts():
