@@ -161,8 +161,3 @@ class Task:
         now = self.obstacles_at(t)
         centers = np.array([o.center for o in now], dtype=float).reshape(len(now), 3)
         return centers, np.array([o.detection_radius for o in now], dtype=float)
-
-    def obstacle_velocities(self, t: float) -> Array:
-        """Velocities (m, 3) [m/s] of the obstacle centres at t (zeros for standing ones)."""
-        now = self.obstacles_at(t)
-        return np.array([o.velocity for o in now], dtype=float).reshape(len(now), 3)

@@ -84,7 +84,6 @@ Modules, one concept each:
 - `buffered_call`: `BufferedCall`, a CasADi Function called through numpy buffers.
 - `reference`: `project_reference`.
 - `casadi_kinematics`: p(s) in CasADi from the Pinocchio model.
-- `plan`: `Plan`, one step's solution.
 - `method`: `Nmpc`, the Method (reset, warm starts, step).
 - `rti`: `NmpcRti`, the Method of `nmpc_rti`.
 """
@@ -92,7 +91,6 @@ Modules, one concept each:
 from mmbench.methods.nmpc.dynamics import transition
 from mmbench.methods.nmpc.method import Nmpc
 from mmbench.methods.nmpc.ocp import Ocp, build_ocp
-from mmbench.methods.nmpc.plan import Plan
 from mmbench.methods.nmpc.reference import project_reference
 from mmbench.methods.nmpc.settings import SOLVERS, NmpcSettings, OcpSettings, RtiSettings
 from mmbench.methods.nmpc.solver import QP_OPTIONS, STATUS_CODES
@@ -102,7 +100,6 @@ __all__ = [
     "NmpcSettings",
     "OcpSettings",
     "Ocp",
-    "Plan",
     "QP_OPTIONS",
     "RtiSettings",
     "SOLVERS",

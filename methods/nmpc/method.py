@@ -20,7 +20,6 @@ from mmbench.methods.failures import FailureCounter
 from mmbench.methods.nmpc.ocp import build_ocp, shift_maps
 from mmbench.methods.nmpc.params import ParamWriter
 from mmbench.methods.nmpc.piqp_step import PiqpStep, qp_data_function
-from mmbench.methods.nmpc.plan import Plan
 from mmbench.methods.nmpc.settings import NmpcSettings
 from mmbench.methods.nmpc.solver import STATUS_CODES, build_solver
 from mmbench.methods.task import ReferenceLike, Task
@@ -93,7 +92,6 @@ class Nmpc(Method):
             for call in (self._primary, self._backup)
             if call is not None
         }
-        self._qp_res = (np.nan, np.nan, np.nan, np.nan)
         self._nlp = self._primary
         self._rollout = BufferedCall(rollout)
         self.codegen = cg
@@ -210,12 +208,17 @@ class Nmpc(Method):
         the QP's own optimality conditions at the warm start built by
         `qp_check.build_qp_kkt` (the reasoning is there).  One Function call (~40 us).
         """
-        q = self._qp_kkt[id(self._nlp)]
-        q()
-        dual, primal, step = q.res["dual"][0], q.res["primal"][0], q.res["step"][0]
-        self._qp_res = (float(dual), float(primal), float(step), float(q.res["t"][0]))
+        dual, primal, step, _t = self._qp_residuals()
         st = self.settings
         return step > 0.0 and dual <= st.qp_tol and primal <= st.feas_tol
+
+    def _qp_residuals(self) -> tuple[float, float, float, float]:
+        """(dual, primal, step, t) of the QP test at the point the last solve returned
+        (`qp_check.build_qp_kkt`: t is the step length it fitted)."""
+        q = self._qp_kkt[id(self._nlp)]
+        q()
+        r = q.res
+        return float(r["dual"][0]), float(r["primal"][0]), float(r["step"][0]), float(r["t"][0])
 
     def step(self, obs: Observation) -> Command:
         st = self.settings
@@ -255,7 +258,8 @@ class Nmpc(Method):
             self._failures.succeeded()
         else:
             self._x, self._lam_x, self._lam_g = x0, lam_x0, lam_g0
-            self._failures.failed(f"last status {stats['return_status']}")
+            status = stats["return_status"]
+            self._failures.failed(f"last status {status}", status=status, step=obs.k)
         self._s0, self._t = s.copy(), obs.t
         u = np.clip(self._x[self.ocp.iu[0]], self._u_lo, self._u_hi)
         self._u_last = u
@@ -295,16 +299,3 @@ class Nmpc(Method):
         if self.n_obs:
             info["slack_max"] = float(np.max(self._x[self.ocp.isl]))
         return info
-
-    @property
-    def last_plan(self) -> Plan:
-        """The plan behind the last command (after a fallback: the shifted previous plan)."""
-        ocp = self.ocp
-        S = np.vstack([self._s0, self._x[ocp.is_]])
-        return Plan(
-            t=self._t + ocp.tau,
-            states=S,
-            inputs=self._x[ocp.iu].copy(),
-            ee=np.asarray(ocp.ee.map(len(S))(S.T)).T,
-            slack=self._x[ocp.isl].copy(),
-        )

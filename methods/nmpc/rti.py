@@ -15,10 +15,10 @@ import numpy as np
 from mmbench.methods.base import Array, Command, Method, Observation
 from mmbench.methods.common.buffered_call import BufferedCall
 from mmbench.methods.common.codegen import CompileError, codegen_for, note_once
+from mmbench.methods.common.qp import QpResult, QpStatus, daqp_status
 from mmbench.methods.failures import FailureCounter
 from mmbench.methods.nmpc.condensed import INF, block_shift, build_condensed
 from mmbench.methods.nmpc.params import ParamWriter
-from mmbench.methods.nmpc.plan import Plan
 from mmbench.methods.nmpc.settings import RtiSettings
 from mmbench.methods.task import ReferenceLike, Task
 from mmbench.robots.model import Robot
@@ -120,15 +120,26 @@ class NmpcRti(Method):
     def _iterate(self) -> Array | None:
         """One real-time iteration on the QP built at z: solve, take the step, clipped
         into the bounds (None: the QP was not solved, z unchanged)."""
-        self._model.update(H=self._H, f=self._f, A=self._A, bupper=self._ub, blower=self._lb)
-        dz, _, exitflag, info = self._model.solve()
-        self._iters += float(info["iterations"])
-        self._exitflag = float(exitflag)
-        if exitflag <= 0 or not np.all(np.isfinite(dz)):
+        res = self._solve_qp()
+        self._iters += res.iterations
+        self._exitflag = res.code
+        dz = res.x
+        if dz is None:
             return None
         self._z += dz
         np.clip(self._z, self.cq.z_lo, self.cq.z_hi, out=self._z)
         return dz
+
+    def _solve_qp(self) -> QpResult:
+        """DAQP on the QP the last `_qp` call built; a step that is not finite is a
+        numerical error whatever the exit flag."""
+        self._model.update(H=self._H, f=self._f, A=self._A, bupper=self._ub, blower=self._lb)
+        dz, _, exitflag, info = self._model.solve()
+        code, iters = float(exitflag), float(info["iterations"])
+        status = daqp_status(code)
+        if status is QpStatus.SOLVED and not np.all(np.isfinite(dz)):
+            status = QpStatus.NUMERICAL_ERROR
+        return QpResult(dz if status is QpStatus.SOLVED else None, status, code, iters)
 
     def step(self, obs: Observation) -> Command:
         st, cq = self.settings, self.cq
@@ -147,7 +158,9 @@ class NmpcRti(Method):
             self._failures.succeeded()
         else:
             z[:] = z_before
-            self._failures.failed(f"DAQP exit flag {self._exitflag:.0f}")
+            code = self._exitflag
+            self._failures.failed(f"DAQP exit flag {code:.0f}", status=daqp_status(code).value,
+                                  code=code, step=obs.k)
         self._s0, self._t = s.copy(), obs.t
         u = np.clip(z[cq.iv[0]], self._u_lo, self._u_hi)
         self._u_last = u
@@ -157,14 +170,3 @@ class NmpcRti(Method):
         if self.n_obs:
             info["slack_max"] = float(np.max(z[cq.isl]))
         return Command(u, info)
-
-    @property
-    def last_plan(self) -> Plan:
-        """The plan behind the last command, on the node grid."""
-        cq = self.cq
-        self._plan()
-        S = np.vstack([self._s0, self._plan.res["S"].reshape(self.N, self.nx)])
-        U = self._z[cq.iv][cq.block]
-        ee = np.array([self.robot.ee_position(s) for s in S])
-        slack = np.tile(self._z[cq.isl], (self.N, 1))
-        return Plan(t=self._t + cq.tau, states=S, inputs=U, ee=ee, slack=slack)

@@ -5,6 +5,7 @@ Short scenario slices keep this file fast; the full scenarios run in test_baseli
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 
 import casadi as ca
@@ -20,8 +21,22 @@ from mmbench.methods.nmpc import Nmpc, project_reference, transition
 from mmbench.methods.registry import make_method, make_settings
 from mmbench.robots.model import load_robot
 from tests.helpers import drive, scenario_slice
+from tests.unit.methods.nmpc_plans import last_plan
 
 VARIANTS = ("nmpc", "nmpc_ipopt")
+
+
+def record_qp_tests(monkeypatch: pytest.MonkeyPatch) -> dict[int, tuple[float, ...]]:
+    """The last (dual, primal, step, t) of each Nmpc's QP test (`Nmpc._qp_residuals`), by
+    id(method): all NaN before its first."""
+    last: dict[int, tuple[float, ...]] = collections.defaultdict(lambda: (np.nan,) * 4)
+
+    def residuals(self, _orig=Nmpc._qp_residuals):
+        last[id(self)] = r = _orig(self)
+        return r
+
+    monkeypatch.setattr(Nmpc, "_qp_residuals", residuals)
+    return last
 
 
 def test_transition_is_the_plant_exactly_and_smooth_through_omega_zero():
@@ -101,7 +116,7 @@ def test_obstacle_constraint_holds_at_every_node_of_the_returned_plans(variant):
     worst_node, worst_node1, active = np.inf, np.inf, 0
     # steps 420..520 pass the obstacle (the reference crosses its detection sphere)
     for _k, cmd in drive(method, sc, 520, start=420):
-        plan = method.last_plan
+        plan = last_plan(method)
         assert plan.ee.shape == (method.N + 1, 3) and plan.states.shape[0] == method.N + 1
         d = np.linalg.norm(plan.ee[1:] - c, axis=1) - r_d
         active += int(np.min(d) < 1e-3)
@@ -156,7 +171,7 @@ def test_failed_solves_fall_back_to_the_shifted_plan_then_end_the_run(variant, m
     plans, cmds = [], []
     with pytest.raises(Exception) as err:
         for _k, cmd in drive(method, sc, sc.steps):
-            plans.append(method.last_plan)
+            plans.append(last_plan(method))
             cmds.append(cmd)
     assert type(err.value).__name__ == "SolverFailure"
     assert len(cmds) == fail_from + 4  # four fallbacks, the fifth failure ends it
@@ -209,6 +224,7 @@ def test_wrong_qp_steps_are_retried_not_accepted(monkeypatch):
     real-time status.  Every step whose qrqp result differs from the fully solved QP's is
     retried with PIQP (or falls back), and what is applied is the right step: the QP's,
     up to the retry's backtracking (`piqp_step`)."""
+    qp_tests = record_qp_tests(monkeypatch)
     sc = scenario_slice("obstacle", 5.2)
     robot = load_robot(sc.robot)
     # the reference solves each QP fully (qrqp to 100 iterations), built before qrqp is crippled
@@ -227,7 +243,7 @@ def test_wrong_qp_steps_are_retried_not_accepted(monkeypatch):
     def step(self, obs, _orig=Nmpc.step):
         stepping.append(True)
         cmd = _orig(self, obs)
-        t_applied.append(self._qp_res[3])
+        t_applied.append(qp_tests[id(self)][3])
         return cmd
 
     def solve(self, x0, lam_x0, lam_g0, _orig=Nmpc._solve):
@@ -246,11 +262,11 @@ def test_wrong_qp_steps_are_retried_not_accepted(monkeypatch):
             # is not always a solution either: then the step is not judged)
             solved = reference._qp_solved()
             x0_u = self._primary.arg["x0"][iu0]
-            d = (ref.res["x"][iu0] - x0_u) / max(reference._qp_res[3], 1e-3)
+            d = (ref.res["x"][iu0] - x0_u) / max(qp_tests[id(reference)][3], 1e-3)
             v = self._primary.res["x"][iu0] - x0_u
             t = float(np.dot(v, d) / np.dot(d, d)) if np.dot(d, d) > 0 else 0.0
             wrong.append(bool(np.max(np.abs(v - t * d)) > 1e-3) and solved)
-            t_ref.append(reference._qp_res[3])  # sqpmethod's line search
+            t_ref.append(qp_tests[id(reference)][3])  # sqpmethod's line search
         return stats
 
     monkeypatch.setattr(Nmpc, "_solve", solve)
@@ -276,6 +292,7 @@ def test_the_piqp_retry_is_the_qp_solution_with_multipliers_that_pass_the_qp_tes
     there) is the fully solved qrqp step, and its cleaned multipliers pass the QP test:
     a sign error or a multiplier left on an inactive row fails it."""
     monkeypatch.setitem(nmpc.QP_OPTIONS, "qrqp", {**nmpc.QP_OPTIONS["qrqp"], "max_iter": 100})
+    qp_tests = record_qp_tests(monkeypatch)
     sc = scenario_slice("obstacle", 5.0)
     method = make_method("nmpc")
     compared = []
@@ -283,12 +300,12 @@ def test_the_piqp_retry_is_the_qp_solution_with_multipliers_that_pass_the_qp_tes
     def solve(self, x0, lam_x0, lam_g0, _orig=Nmpc._solve):
         stats = _orig(self, x0, lam_x0, lam_g0)
         if self._nlp is self._primary and stats["iter_count"] == 1 and self._qp_solved():
-            t_qrqp = self._qp_res[3]
+            t_qrqp = qp_tests[id(self)][3]
             u_qrqp = self._primary.res["x"].copy()
             self._nlp = self._backup
             self._backup()
-            assert self._qp_solved(), self._qp_res
-            if self._qp_res[3] == 1.0 and t_qrqp == 1.0:
+            assert self._qp_solved(), qp_tests[id(self)]
+            if qp_tests[id(self)][3] == 1.0 and t_qrqp == 1.0:
                 compared.append(np.max(np.abs(self._backup.res["x"] - u_qrqp)))
             self._nlp = self._primary
         return stats

@@ -26,6 +26,7 @@ from mmbench.methods.nmpc.settings import NmpcSettings
 from mmbench.methods.registry import make_method, make_settings
 from mmbench.robots.model import load_robot
 from tests.helpers import drive, scenario_slice
+from tests.unit.methods.nmpc_plans import last_plan
 
 
 def test_blocks_cover_the_horizon_first_interval_alone_then_growing():
@@ -63,7 +64,7 @@ def test_unblocked_condensed_problem_has_the_multiple_shooting_optimum(scenario,
                            ("nmpc_ipopt", {"tol": 1e-10})):  # fmt: skip
         method = make_method(name, settings)
         method.reset(robot, sc.task(), initial_state(sc, robot))
-        plans.append(method.last_plan)
+        plans.append(last_plan(method))
     rti, ipopt = plans
     assert np.max(np.abs(ipopt.inputs)) > 0.3  # a plan that moves
     np.testing.assert_allclose(rti.inputs, ipopt.inputs, rtol=0, atol=tol)
@@ -80,7 +81,7 @@ def test_joint_limits_hold_at_every_node_though_rows_are_at_block_ends_only():
     method = make_method("nmpc_rti", {"w_posture": 0.0, "w_limits": 0.0, "codegen": False})
     worst, closest = -np.inf, np.inf
     for _k, _cmd in drive(method, sc, 600, start=300):
-        q = method.last_plan.states[1:, 3:]
+        q = last_plan(method).states[1:, 3:]
         worst = max(worst, float(np.max(np.maximum(q - hi, lo - q))))
         closest = min(closest, float(np.min(np.minimum(hi - q, q - lo))))
     assert closest < 1e-6  # a joint really is at its limit in the plans
@@ -94,7 +95,7 @@ def test_obstacle_rows_hold_at_every_node_of_the_returned_plans():
     method = make_method("nmpc_rti")
     worst_node, worst_node1, active = np.inf, np.inf, 0
     for _k, cmd in drive(method, sc, 520, start=420):  # passing the obstacle
-        plan = method.last_plan
+        plan = last_plan(method)
         assert plan.ee.shape == (method.N + 1, 3) and plan.inputs.shape == (method.N, method.nu)
         d = np.linalg.norm(plan.ee[1:] - c, axis=1) - r_d
         active += int(np.min(d) < 1e-3)
@@ -146,7 +147,7 @@ def test_an_unsolved_qp_falls_back_to_the_shifted_plan_then_ends_the_run(monkeyp
     plans, cmds = [], []
     with pytest.raises(SolverFailure, match="5 consecutive failed solves"):
         for _k, cmd in drive(method, sc, sc.steps):
-            plans.append(method.last_plan)
+            plans.append(last_plan(method))
             cmds.append(cmd)
     assert len(cmds) == fail_from + 4  # four fallbacks, the fifth failure ends it
     assert [c.info["fallback"] for c in cmds[fail_from - 1 :]] == [0.0, 1.0, 1.0, 1.0, 1.0]
