@@ -152,16 +152,16 @@ def _coerce(cls_name: str, key: str, raw: Any, default: Any) -> Any:
         return value
     if isinstance(default, float):
         try:
-            value = float(raw)
+            number = float(raw)
         except (TypeError, ValueError, OverflowError):  # float(10**400) overflows
             raise MethodConfigError(
                 f"setting {key}={_shown(raw)} for {cls_name}: must be a number"
             ) from None
-        if not math.isfinite(value):
+        if not math.isfinite(number):
             raise MethodConfigError(
                 f"setting {key}={_shown(raw)} for {cls_name}: must be a finite number"
             )
-        return value
+        return number
     return str(raw)
 
 

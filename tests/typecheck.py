@@ -34,8 +34,8 @@ def _repo_paths(report: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     try:
         from mypy import api
-    except ImportError:
-        print("typecheck: mypy is not installed (pip install -e '.[dev]')", file=sys.stderr)
+    except ImportError as exc:
+        print(f"typecheck: mypy is not installed (pip install -e '.[dev]'): {exc}", file=sys.stderr)
         return 2
     extra = list(sys.argv[1:] if argv is None else argv)
     start = time.perf_counter()

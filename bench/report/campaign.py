@@ -135,8 +135,8 @@ def family_stats(name: str, rows: pd.DataFrame, times: dict[str, np.ndarray | No
     table = pd.DataFrame({"rank": [str(i) for i in range(1, len(recs) + 1)],
                           "method": [r[0] for r in recs],
                           "runs": [str(r[1]) for r in recs]})  # fmt: skip
-    rate = rf.column([v for r in recs for v in (r[2].rate, r[2].low, r[2].high)], rf.RATE).cells
-    table["success [%] [95 % Wilson CI]"] = [f"{rate[3 * i]} [{rate[3 * i + 1]}, {rate[3 * i + 2]}]"
+    ci = rf.column([v for r in recs for v in (r[2].rate, r[2].low, r[2].high)], rf.RATE).cells
+    table["success [%] [95 % Wilson CI]"] = [f"{ci[3 * i]} [{ci[3 * i + 1]}, {ci[3 * i + 2]}]"
                                              for i in range(len(recs))]  # fmt: skip
     table["ok runs"] = [str(r[3]) for r in recs]
     for j, (_, header, _) in enumerate(SPREAD_COLUMNS):

@@ -17,6 +17,7 @@ out the warm-up steps and show their sample counts.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import cast
 
 import matplotlib
 
@@ -41,13 +42,14 @@ from mmbench.bench.report.styles import (  # noqa: E402
     styles,
 )
 from mmbench.bench.scenario.model import Scenario  # noqa: E402
+from mmbench.bench.scenario.obstacles import Obstacle  # noqa: E402
 from mmbench.bench.store import traces  # noqa: E402
 from mmbench.bench.store.traces import WARMUP_STEPS  # noqa: E402
 
 NOISY_WINDOW_S = 0.5  # rolling window of the median and band of a noisy error trace [s]
 
 
-def _closest_centre(o: object, runs: list[RunTrace] | None) -> tuple[np.ndarray, list]:
+def _closest_centre(o: Obstacle, runs: list[RunTrace] | None) -> tuple[np.ndarray, list]:
     """Where a moving obstacle's centre [m] is at the first drawn run's closest approach
     (its start without one), and each run's (label, centre) at its own."""
     at: list[tuple[str, np.ndarray]] = []
@@ -55,10 +57,10 @@ def _closest_centre(o: object, runs: list[RunTrace] | None) -> tuple[np.ndarray,
         if r.trace is None or len(r.trace) < 2:
             continue
         t = r.trace[traces.TIME].to_numpy()
-        c = o.positions(t)  # type: ignore[attr-defined]
+        c = o.positions(t)
         k = int(np.argmin(np.linalg.norm(r.trace[list(traces.EE)].to_numpy() - c, axis=1)))
         at.append((r.label, c[k]))
-    return (at[0][1] if at else np.asarray(o.center)), at  # type: ignore[attr-defined]
+    return (at[0][1] if at else np.asarray(o.center)), at
 
 
 def _draw_obstacles_xy(ax: Axes, scenario: Scenario | None, runs: list[RunTrace] | None = None,
@@ -80,9 +82,10 @@ def _draw_obstacles_xy(ax: Axes, scenario: Scenario | None, runs: list[RunTrace]
             for label, c in at[1:]:
                 colour = st[label].colour if st and label in st else "0.3"
                 ax.plot(c[0], c[1], "x", color=colour, ms=6)
-        ax.add_patch(Circle(centre[:2], o.radius, color="0.55", alpha=0.45, lw=0,
+        xy = cast(tuple[float, float], centre[:2])  # (x, y) as an array: Circle takes it
+        ax.add_patch(Circle(xy, o.radius, color="0.55", alpha=0.45, lw=0,
                             label="obstacle $R_o$" if first else None))  # fmt: skip
-        ax.add_patch(Circle(centre[:2], scenario.detection_radius(o), fill=False, ls="--",
+        ax.add_patch(Circle(xy, scenario.detection_radius(o), fill=False, ls="--",
                             color="0.3", lw=1, label="detection $R_d = R_o + R_E$" if first else None))  # fmt: skip
 
 

@@ -4,6 +4,7 @@ metric against a swept setting (a `--grid`).  Matplotlib Figure objects on Agg, 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -100,25 +101,37 @@ def grid_figure(scenario: str, method: str, key: str, rows: pd.DataFrame, path: 
 
 
 def _grid_lines(axes: np.ndarray, rows: pd.DataFrame, key_values: pd.Series, xs: list[object],
-                metrics: tuple, label: str) -> None:  # fmt: skip
-    pos, rate, lo, hi = [], [], [], []
+                metrics: Sequence[tuple[str, str, float]], label: str) -> None:  # fmt: skip
+    pos: list[int] = []
+    rate: list[float] = []
+    lo: list[float] = []
+    hi: list[float] = []
     for i, x in enumerate(xs):
         g = rows[(key_values == x).to_numpy()]
         if g.empty:
             continue
         r = stats.success_rate(int(g["success"].sum()), len(g))
-        pos.append(i), rate.append(100 * r.rate), lo.append(100 * r.low), hi.append(100 * r.high)
+        pos.append(i)
+        rate.append(100 * r.rate)
+        lo.append(100 * r.low)
+        hi.append(100 * r.high)
     axes[0].errorbar(pos, rate, yerr=[np.subtract(rate, lo), np.subtract(hi, rate)], marker="o",
                      capsize=3, label=label)  # fmt: skip
     axes[0].set_ylabel("success [%] (95 % Wilson CI)")
     axes[0].set_ylim(-3, 103)
     for ax, (col, name, scale) in zip(axes[1:], metrics, strict=True):
-        med, q1, q3, at = [], [], [], []
+        med: list[float] = []
+        q1: list[float] = []
+        q3: list[float] = []
+        at: list[int] = []
         for i, x in enumerate(xs):
             g = rows[(key_values == x).to_numpy() & (rows["status"] == "ok").to_numpy()]
             s = stats.spread(g[col].to_numpy(dtype=float) * scale)
             if s.n:
-                at.append(i), med.append(s.median), q1.append(s.q1), q3.append(s.q3)
+                at.append(i)
+                med.append(s.median)
+                q1.append(s.q1)
+                q3.append(s.q3)
         ax.errorbar(at, med, yerr=[np.subtract(med, q1), np.subtract(q3, med)], marker="o",
                     capsize=3, label=label)  # fmt: skip
         ax.set_ylabel(name + ", median (q1-q3)")

@@ -21,7 +21,7 @@ class Geometry:
 
 
 def _text(value: object) -> str:
-    return "" if value is None or pd.isna(value) else str(value)  # type: ignore[arg-type]
+    return "" if value is None or pd.isna(value) else str(value)
 
 
 def scenario_geometry(rows: pd.DataFrame) -> Geometry:

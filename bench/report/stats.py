@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -205,7 +206,7 @@ def paired(a: pd.Series, b: pd.Series) -> Paired:
 
 def settings_values(settings: pd.Series) -> pd.DataFrame:
     """The settings JSON of each row as columns (one per key, values as parsed)."""
-    parsed = [json.loads(str(s)) if str(s).strip() else {} for s in settings]
+    parsed: list[Any] = [json.loads(str(s)) if str(s).strip() else {} for s in settings]
     return pd.DataFrame(parsed, index=settings.index)
 
 

@@ -41,7 +41,7 @@ def method_colours(extra: list[str] | None = None) -> dict[str, tuple[float, ...
 
     names = sorted(METHODS)
     names += sorted(set(extra or []) - set(names))
-    out = {}
+    out: dict[str, tuple[float, ...]] = {}
     for i, n in enumerate(names):
         r, g, b, a = to_rgba(TOL_MUTED[i % len(TOL_MUTED)])
         k = 0.65 ** (i // len(TOL_MUTED))

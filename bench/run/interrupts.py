@@ -36,11 +36,11 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
-from types import FrameType
-from typing import Literal, NoReturn
+from types import FrameType, ModuleType
+from typing import Final, Literal, NoReturn
 
-INTERRUPT = "interrupt"
-TIMEOUT = "timeout"
+INTERRUPT: Final = "interrupt"
+TIMEOUT: Final = "timeout"
 Cause = Literal["interrupt", "timeout"]
 
 ALARM_REPEAT_S = 1.0  # the alarm fires again this often until the run ends
@@ -105,7 +105,7 @@ class guarded:  # noqa: N801 (used as a context manager, like contextlib's)
         if _state.handles_alarm:
             signal.setitimer(signal.ITIMER_REAL, 0)
         for sig, old in getattr(self, "_previous", {}).items():
-            signal.signal(sig, old)  # type: ignore[arg-type]
+            signal.signal(sig, old)
         _state.reset()
 
 
@@ -170,7 +170,7 @@ def _probes() -> list[_Probe]:
     return out
 
 
-def _load_probe(module: object, function: str) -> _Probe | None:
+def _load_probe(module: ModuleType, function: str) -> _Probe | None:
     try:
         read = getattr(ctypes.CDLL(module.__file__), function)  # the already loaded library
     except (OSError, AttributeError, TypeError):

@@ -58,7 +58,7 @@ def _r(x: float, digits: int = 4) -> float:
 def draw(fam: Family, rng: np.random.Generator) -> dict[str, Any]:
     """One draw of every parameter: the instance's start, end, dt, duration, obstacles
     and noise, rounded as they are written."""
-    d = {table: {} for table in fam.draws}
+    d: dict[str, dict[str, Any]] = {table: {} for table in fam.draws}
     for table, keys in fam.draws.items():
         if table == "obstacles":
             continue
@@ -77,7 +77,7 @@ def draw(fam: Family, rng: np.random.Generator) -> dict[str, Any]:
     dt = _r(d["motion"]["dt"])
     path_length = math.dist(start, end)
     steps = max(1, math.ceil(path_length / d["motion"]["speed"] / dt - 1e-9))
-    out = {"start": start, "end": end, "dt": dt, "duration": _r(steps * dt, 9)}
+    out: dict[str, Any] = {"start": start, "end": end, "dt": dt, "duration": _r(steps * dt, 9)}
     out["obstacles"] = _obstacles(fam, rng, start, end, out["duration"])
     out["noise"] = {k: _r(v, 6) for k, v in d.get("noise", {}).items()}
     return out
@@ -160,6 +160,7 @@ def rejection(sc: Scenario, robot: Any) -> str | None:
     except ScenarioError as exc:
         return f"start: {exc.allowed}"
     path = sc.reference.path
+    assert isinstance(path, Line)  # an instance's text has kind = "line"
     reverse = dataclasses.replace(
         sc, reference=Reference(Line(path.end, path.start), sc.duration, sc.reference.timing)
     )

@@ -22,6 +22,7 @@ import dataclasses
 import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -48,6 +49,9 @@ from mmbench.bench.scenario.trajectory import (
     Waypoints,
 )
 from mmbench.methods.task import Task, TaskObstacle
+
+if TYPE_CHECKING:
+    from mmbench.robots.model import Robot
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
@@ -307,7 +311,7 @@ def scenario_for_robot(scenario: Scenario, robot_name: str) -> Scenario:
     return dataclasses.replace(scenario, initial=None)
 
 
-def initial_state(scenario: Scenario, robot: Robot) -> np.ndarray:  # noqa: F821
+def initial_state(scenario: Scenario, robot: Robot) -> np.ndarray:
     """Start state s0 = [x, y, phi, arm...] of the robot for the scenario.
 
     Explicit `[initial]`, or computed: the robot's home arm posture (with the arm's
@@ -315,12 +319,10 @@ def initial_state(scenario: Scenario, robot: Robot) -> np.ndarray:  # noqa: F821
     point), heading along the trajectory's first horizontal direction of motion, and the
     base placed so the end-effector is exactly at the trajectory's start.
     """
-    from mmbench.robots.model import Robot  # noqa: F401  (type only)
-
     if scenario.initial is not None:
         lim = robot.limits
-        arm = scenario.initial.arm
-        for i, (q, lo, hi) in enumerate(zip(arm, lim.q_lower, lim.q_upper, strict=True)):
+        given = scenario.initial.arm
+        for i, (q, lo, hi) in enumerate(zip(given, lim.q_lower, lim.q_upper, strict=True)):
             if not lo <= q <= hi:
                 raise ScenarioError(
                     scenario.source,

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -46,7 +47,7 @@ class Obstacle:
 def _path(c: Checker, raw: object, key: str) -> Path4:
     """An obstacle's `path`: 2 or more [t, x, y, z] waypoints, t >= 0 strictly increasing."""
     pts = c.items(raw, key, 2, MAX_POINTS, "[t, x, y, z] waypoints")
-    out = []
+    out: list[tuple[float, ...]] = []
     for i, p in enumerate(pts):
         if not isinstance(p, list) or len(p) != 4:
             raise c.fail(f"{key}[{i}]", p, "must be a list of 4 numbers [t, x, y, z] (t in s)")
@@ -56,7 +57,7 @@ def _path(c: Checker, raw: object, key: str) -> Path4:
                          f"({out[-1][0]:g} s): times strictly increase")  # fmt: skip
         xyz = (c.number(x, f"{key}[{i}][{j + 1}]", B["coordinate"]) for j, x in enumerate(p[1:]))
         out.append((t, *xyz))
-    return tuple(out)  # type: ignore[return-value]
+    return cast(Path4, tuple(out))  # each of 4 numbers: checked above
 
 
 def _obstacle(c: Checker, o: dict, key: str) -> Obstacle:

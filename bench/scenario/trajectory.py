@@ -99,7 +99,7 @@ class Waypoints:
     def length(self) -> float:
         return float(self._cum[-1])
 
-    def _segment(self, s: Array) -> tuple[Array, Array]:
+    def _segment(self, s: Array) -> tuple[npt.NDArray[np.intp], Array]:
         cum = self._cum
         idx = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(cum) - 2)
         return idx, cum

@@ -67,7 +67,7 @@ def cpu_model() -> str:
 
 @cache
 def environment() -> dict[str, object]:
-    versions = {}
+    versions: dict[str, str | None] = {}
     for p in PACKAGES:
         try:
             versions[p] = metadata.version(p)

@@ -22,8 +22,12 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from mmbench.bench.errors import BenchError
+
+if TYPE_CHECKING:
+    from selenium.webdriver import Chrome
 
 SIZES = ((1280, 800), (800, 1000))  # (width, height) of the viewport [CSS px]
 CHROMIUM = ("chromium", "chromium-browser", "google-chrome")
@@ -73,7 +77,7 @@ def _binaries() -> tuple[str, str]:
 
 
 @contextmanager
-def chromium() -> Iterator[object]:
+def chromium() -> Iterator[Chrome]:
     """A headless Chromium driven by Selenium, with its console log kept."""
     try:
         from selenium import webdriver
@@ -118,22 +122,22 @@ return {
 _LOADED = "return document.readyState === 'complete' && Array.from(document.images).every(i => i.complete);"
 
 
-def open_at(driver: object, page: Path, width: int, height: int) -> None:
+def open_at(driver: Chrome, page: Path, width: int, height: int) -> None:
     """Load `page` in a viewport of width x height CSS px and wait for its images."""
     from selenium.webdriver.support.ui import WebDriverWait
 
-    driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",  # type: ignore[attr-defined]
+    driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
                            {"width": width, "height": height, "deviceScaleFactor": 1,
                             "mobile": False})  # fmt: skip
-    driver.get(page.resolve().as_uri())  # type: ignore[attr-defined]
+    driver.get(page.resolve().as_uri())
     WebDriverWait(driver, LOAD_TIMEOUT_S).until(lambda d: d.execute_script(_LOADED))
 
 
-def check_page(driver: object, page: Path, width: int, height: int) -> PageCheck:
+def check_page(driver: Chrome, page: Path, width: int, height: int) -> PageCheck:
     """Open `page` at width x height and report what the browser saw."""
     open_at(driver, page, width, height)
-    s = driver.execute_script(_STATE)  # type: ignore[attr-defined]
-    logs = driver.get_log("browser")  # type: ignore[attr-defined]
+    s = driver.execute_script(_STATE)
+    logs = driver.get_log("browser")
     errors = tuple(e["message"] for e in logs if e.get("level") == "SEVERE")
     return PageCheck(width, height, int(s["images"]), tuple(s["broken"]), errors,
                      int(s["scrollWidth"]), int(s["innerWidth"]), int(s["toc"]),
@@ -149,9 +153,9 @@ def screenshots(page: Path, out_dir: Path, sizes: Sequence[tuple[int, int]] = SI
     with chromium() as driver:
         for w, h in sizes:
             checks.append(check_page(driver, page, w, h))
-            driver.execute_script("window.scrollTo(0, 0);")  # type: ignore[attr-defined]
+            driver.execute_script("window.scrollTo(0, 0);")
             path = out_dir / f"report_top_{w}.png"
-            driver.save_screenshot(str(path))  # type: ignore[attr-defined]
+            driver.save_screenshot(str(path))
             shots.append(path)
     return shots, checks
 

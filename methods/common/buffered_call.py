@@ -45,13 +45,16 @@ class BufferedCall:
             if bind is not None and name in bind:  # e.g. another call's outputs
                 shared = bind[name]
             self.arg[name] = shared if shared is not None else np.zeros(f.nnz_in(i))
-            self.buf.set_arg(i, memoryview(self.arg[name]))
+            # call-arg: casadi's stub asks for the size in bytes, which its wrapper takes
+            # from the buffer; arg-type: numpy's stubs give ndarray the buffer protocol
+            # from Python 3.12 on
+            self.buf.set_arg(i, memoryview(self.arg[name]))  # type: ignore[call-arg, arg-type]
         for i, name in enumerate(f.name_out()):
             if outputs is None or name in outputs:
                 # `into`: write this output straight into the caller's (contiguous) array
                 out = into.get(name) if into is not None else None
                 self.res[name] = out if out is not None else np.zeros(f.nnz_out(i))
-                self.buf.set_res(i, memoryview(self.res[name]))
+                self.buf.set_res(i, memoryview(self.res[name]))  # type: ignore[call-arg, arg-type]
 
     def __call__(self) -> None:
         self._eval()

@@ -88,8 +88,8 @@ class StepCall:
 
     def __init__(self, who: str, f: ca.Function, codegen: bool, into: dict | None = None,
                  bind: dict | None = None) -> None:  # fmt: skip
-        (f,), self.codegen = compile_or_interpret(who, f.name(), [f], codegen)
         self.codegen: Codegen | None
+        (f,), self.codegen = compile_or_interpret(who, f.name(), [f], codegen)
         call = BufferedCall(f, into=into, bind=bind)
         self._s, self._p_ref, self._ff = call.arg["s"], call.arg["p_ref"], call.arg["ff"]
         self.out = call.res

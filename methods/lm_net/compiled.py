@@ -19,6 +19,7 @@ rejected as well.
 from __future__ import annotations
 
 from types import SimpleNamespace
+from typing import Any
 
 import casadi as ca
 
@@ -90,7 +91,8 @@ def iteration_function(net: OperationNet, st: LmNetSettings, reach: ReachLimit,
                        m: int) -> ca.Function:  # fmt: skip
     """One corrected-rule iteration: (state [w, n, E, mu], params [q, r, cos, sin,
     obstacles]) -> the next state."""
-    sym = OperationNet(net.l1, net.l2, net.l3, lib=CASADI_MATH)
+    # symbolic: OperationNet's annotations are those of its numeric use (floats)
+    sym: Any = OperationNet(net.l1, net.l2, net.l3, lib=CASADI_MATH)
     x = ca.SX.sym("x", N_STATE)
     p = ca.SX.sym("p", 10 + 6 * m)
     w = [x[k] for k in range(5)]
@@ -129,8 +131,8 @@ class CompiledTraining:
         p = ca.MX.sym("p", 10 + 6 * m)
         xs = it.mapaccum("lm_loop", st.iterations)(x0, ca.repmat(p, 1, st.iterations))
         f = ca.Function("lm_train", [x0, p], [xs[:, -1]], ["x0", "p"], ["x"])
-        (f,), self.codegen = compile_or_interpret("lm_net", "lm_train", [f], st.codegen)
         self.codegen: Codegen | None
+        (f,), self.codegen = compile_or_interpret("lm_net", "lm_train", [f], st.codegen)
         call = self._call = BufferedCall(f)
         self._x0, self._p, self._x = call.arg["x0"], call.arg["p"], call.res["x"]
 
