@@ -61,6 +61,7 @@ def main(argv: list[str] | None = None) -> int:
         finally:
             os.chdir(old_cwd)
     sys.stdout.write(_repo_paths(stdout))
+    sys.stdout.flush()  # the report before the lines on stderr
     sys.stderr.write(stderr)
     print(f"typecheck: mypy took {time.perf_counter() - start:.1f} s", file=sys.stderr)
     return status

@@ -4,9 +4,10 @@ clearance computed by `metrics`).  Row 0 is the start (t = 0): no command."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
+import numpy.typing as npt
 import pandas as pd
 
 from mmbench.bench.run.metrics import obstacle_distances, tracking_error
@@ -48,7 +49,7 @@ class Record:
         m = self.done + 1
         S, P, U, UA, T_NS = self.S[:m], self.P[:m], self.U[:m], self.UA[:m], self.T_NS[:m]
         k = np.arange(m)
-        t = k * sc.dt
+        t = cast(npt.NDArray[np.float64], k * sc.dt)  # int * float: float64
         R = sc.reference.position(t)
         cols: dict[str, Any] = {traces.STEP: k, traces.TIME: t}
         for i, name in enumerate(traces.REF):
