@@ -46,7 +46,8 @@ def spheres(obstacles: Iterable[ObstacleState], beta: float, paper: bool) -> tup
         r_d = o.detection_radius
         b = beta if beta > 0 else 1.0 / o.radius
         shift = 0.0 if paper else math.exp(-b * r_d)
-        out.append(Sphere(*map(float, o.center), r_d, b, shift))
+        x, y, z = map(float, o.center)
+        out.append(Sphere(x, y, z, r_d, b, shift))
     return tuple(out)
 
 
