@@ -10,7 +10,8 @@ period) plus proportional feedback.
 Priorities, highest first:
 1. obstacle distance, for each obstacle within `influence` of its safety sphere
    (d < d_s + influence, d_s = R_o + R_E + margin) that the tracking task would approach
-   faster than a velocity damper allows: the distance rate is set to k_obstacle (d_s - d)
+   faster than a velocity damper allows (`common.obstacle_damper.VelocityDamper`, qp_ik's
+   too): the distance rate is set to k_obstacle (d_s - d)
    (an approach speed that falls to 0 at the safety sphere, a push out inside it; with
    k_obstacle dt <= 1/2 the distance converges to d_s without crossing it in discrete
    time, up to the curvature of the motion over a period).  The control point is the
@@ -18,7 +19,7 @@ Priorities, highest first:
    avoidance cannot live in the tracking task's null space; tracking lives in its instead
    and goes on tangentially around the sphere.  A deterministic tie-break (go left of the
    obstacle, seen from above) keeps a minimum tangential speed when the reference points
-   straight at the obstacle.  A moving obstacle is read each step (at the step's time)
+   straight at the obstacle (`common.obstacle_damper.top_up_along_side`).  A moving obstacle is read each step (at the step's time)
    and the rate is relative to it: its own approach speed n^T v_o is added.
 2. end-effector tracking.
 3. in the remaining null space: posture (arm towards home) and joint-limit avoidance.
@@ -33,14 +34,13 @@ scaled uniformly into the limits (its direction kept: the obstacle task's priori
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from mmbench.methods.base import Array, Command, Method, Observation, Settings
+from mmbench.methods.common.obstacle_damper import VelocityDamper, top_up_along_side
 from mmbench.methods.null_space_terms import PostureLimitPull
-from mmbench.methods.obstacle_geometry import signed_side_direction
 from mmbench.methods.pinv_data import StepData
 from mmbench.methods.reference_grid import ReferenceGrid
 from mmbench.methods.task import Task
@@ -138,7 +138,7 @@ class PinvNullspace(Method):
         # once here, moving ones read again each step (`_obstacles_now`)
         self.obstacles = [(o.center, o.detection_radius + st.margin, None)
                           for o in task.obstacles_at(0.0)]  # fmt: skip
-        self.k_obstacle = min(st.k_obstacle, 0.5 / task.dt)
+        self.damper = VelocityDamper(st.k_obstacle, st.influence, task.dt)
         self.task = task
         self.moving = task.moving_obstacles  # then read the obstacles each step
         lim = robot.limits
@@ -214,14 +214,14 @@ class PinvNullspace(Method):
         vector from its centre, and the damper's distance rate k (d_s - d), relative to a
         moving obstacle (its own approach speed n^T v_o added)."""
         out = []
+        damper = self.damper
         for c, d_s, v_o in obstacles:
-            diff = p - c
-            d = math.sqrt(diff @ diff)  # np.linalg.norm's value, ~1 us sooner
-            if d < d_s + self.settings.influence and d >= 1e-9:
-                n = diff / d
-                rate = self.k_obstacle * (d_s - d)
+            near = damper.near(p, c, d_s)
+            if near is not None:
+                n, d = near
+                rate = damper.rate(d, d_s)
                 if v_o is not None:
-                    rate += float(n @ v_o)
+                    rate += damper.feed_forward(n, v_o)
                 out.append((n, rate))
         return out
 
@@ -230,10 +230,7 @@ class PinvNullspace(Method):
         from above, when the reference points straight at it)."""
         v = self.settings.v_around
         for n in normals:
-            xt = xd - (n @ xd) * n
-            if np.linalg.norm(xt) < v:
-                sb = signed_side_direction(n, xt)
-                xd = xd + sb * (v - max(xt @ sb, 0.0))
+            xd = top_up_along_side(xd, n, v)
         return xd
 
     def _command(self, s: Array, J: Array, xd: Array, near: list[tuple[Array, float]],

@@ -19,7 +19,8 @@ The slack is on tracking only; safety has none.  Without active obstacle rows an
 w_posture = 0 the answer is the damped least-squares solution
 u = W^-1 J^T (J W^-1 J^T + reg I)^-1 xd.
 
-Obstacle rows (velocity dampers).  d = |p - c| is the end-effector-centre distance, d_s =
+Obstacle rows (velocity dampers, `common.obstacle_damper.VelocityDamper`, the damper
+`pinv_nullspace` uses too).  d = |p - c| is the end-effector-centre distance, d_s =
 R_o + R_E the safety distance, n = (p - c) / d, d_i = d_s + influence.  The rate
 k = xi / influence is capped at 0.5 / dt so that the damper also holds in discrete time:
 d(t + dt) - d_s >= (1 - k dt) (d - d_s) for a straight end-effector displacement J u dt,
@@ -42,8 +43,9 @@ observer's prediction.  A standing obstacle has v_o = 0: the rows are as before.
 Tie-break: when the reference drives the end-effector straight at an obstacle, the
 projection onto the damper half-space has no tangential component and the end-effector
 would stop in front of it.  Inside the influence distance, while approaching, the task
-velocity gets a tangential bias of (v_tie - |xd_t|) along z x n (or its opposite if xd_t
-already leans that way), so it fades out continuously as the natural tangential speed grows.
+velocity gets a tangential bias of (v_around - |xd_t|) along z x n (or its opposite if xd_t
+already leans that way), so it fades out continuously as the natural tangential speed grows
+(`common.obstacle_damper.tangential_bias`; its side is the one every IK method takes).
 
 Unconstrained first (`unconstrained_first`).  With the slack substituted, the QP is
 min 1/2 u^T H u + f^T u over u (`qp_ik_data`), and H u = -f (solved in the compiled step
@@ -72,10 +74,10 @@ import numpy as np
 import qpsolvers
 
 from mmbench.methods.base import Array, Command, Method, Observation, Settings
+from mmbench.methods.common.obstacle_damper import VelocityDamper, tangential_bias
 from mmbench.methods.common.qp import QpResult, QpStatus
 from mmbench.methods.failures import FailureCounter
 from mmbench.methods.null_space_terms import PostureLimitPull
-from mmbench.methods.obstacle_geometry import signed_side_direction
 from mmbench.methods.qp_ik_backends import INF, IkProblem, make_backend
 from mmbench.methods.qp_ik_data import StepData
 from mmbench.methods.reference_grid import ReferenceGrid
@@ -102,8 +104,9 @@ class QpIkSettings(Settings):
         xi: Damper speed [m/s]: allowed approach speed at the influence distance.
         margin: Extra clearance [m] added to every safety distance d_s.
         correct_linearisation: Use the one-step disturbance observer on the damper rows.
-        v_tie: Tangential speed [m/s] of the tie-break bias when heading straight at an
-            obstacle (0 = no tie-break).
+        v_around: Least tangential speed [m/s] round an obstacle when heading straight
+            at it: the tie-break's bias (`common.obstacle_damper.tangential_bias`; 0 =
+            no tie-break).  The name is pinv_nullspace's and lm_net's (was v_tie).
         eps: OSQP's absolute and relative tolerances.
         polish: OSQP's solution polishing (an exact active-set refinement, slower).
         max_iter: OSQP's iteration limit (1 forces failures, for tests), at most 100 000
@@ -130,7 +133,7 @@ class QpIkSettings(Settings):
     xi: float = 0.75
     margin: float = 0.0
     correct_linearisation: bool = True
-    v_tie: float = 0.2
+    v_around: float = 0.2
     eps: float = 1e-6
     polish: bool = False
     max_iter: int = 4000
@@ -147,7 +150,7 @@ class QpIkSettings(Settings):
         for name in ("kp", "reg", "w_v", "w_omega", "w_arm", "influence", "xi", "eps"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} = {getattr(self, name)} must be > 0")
-        for name in ("w_posture", "k_posture", "k_limits", "margin", "v_tie"):
+        for name in ("w_posture", "k_posture", "k_limits", "margin", "v_around"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} = {getattr(self, name)} must be >= 0")
         if not 0.0 < self.limit_margin < 0.5:
@@ -180,7 +183,8 @@ class QpIk(Method):
         self.centers = centers
         self.d_s = r_d + st.margin
         self.d_i = self.d_s + st.influence
-        self.k_damper = min(st.xi / st.influence, 0.5 / dt)
+        # k = xi / influence: the approach speed xi at the influence distance
+        self.damper = VelocityDamper(st.xi / st.influence, st.influence, dt)
         self.d_pred = np.full(m, np.nan)  # last step's linear prediction of each distance
         self.task = task
         self.moving = task.moving_obstacles  # then read the obstacles each step
@@ -268,18 +272,18 @@ class QpIk(Method):
             self.active[:] = False
             lo[self.r_obs :] = -INF
         self.n_active = 0
+        damper = self.damper
         for o in range(0 if far else self.m):
             r = self.r_obs + o
-            diff = p - self.centers[o]
-            d = math.sqrt(diff @ diff)
-            if d >= self.d_i[o] or d < 1e-9:
+            near = damper.near(p, self.centers[o], self.d_s[o])
+            if near is None:
                 self.active[o] = False
                 lo[r] = -INF
                 continue
-            n = diff / d
+            n, d = near
             row = n @ J
             A[r, :nu] = row
-            bound = -self.k_damper * (d - self.d_s[o])
+            bound = damper.rate(d, self.d_s[o])
             if correct and self.active[o]:
                 bound += max(self.d_pred[o] - d, 0.0) / dt
                 if d >= self.d_s[o]:
@@ -292,13 +296,10 @@ class QpIk(Method):
             self.d_pred[o] = d  # completed with dt * row @ u after the solve
             if self.moving:
                 self._relative_to_moving(o, r, n)
-            xn = n @ xd
-            if st.v_tie > 0.0 and xn < 0.0:
-                xt = xd - xn * n
-                nt = math.sqrt(xt @ xt)
-                if nt < st.v_tie:
-                    xd += signed_side_direction(n, xt) * (st.v_tie - nt)
-                    self.xd_changed = True
+            bias = tangential_bias(xd, n, st.v_around)
+            if bias is not None:
+                xd += bias
+                self.xd_changed = True
 
         self._A_J[:] = J
         if self.xd_changed:
@@ -312,7 +313,7 @@ class QpIk(Method):
     def _relative_to_moving(self, o: int, r: int, n: Array) -> None:
         """Obstacle o's row r on the distance rate relative to it: its own approach speed
         n^T v_o added to the bound and taken from the predicted distance."""
-        ff = float(n @ self.v_obs[o])
+        ff = self.damper.feed_forward(n, self.v_obs[o])
         self.l[r] += ff
         self.d_pred[o] -= self.dt * ff
 

@@ -11,8 +11,8 @@ import math
 from collections.abc import Iterable
 from typing import NamedTuple
 
+from mmbench.methods.common.obstacle_damper import side_direction_xy, side_sign
 from mmbench.methods.lm_net.network import Nodes
-from mmbench.methods.obstacle_geometry import side_direction_xy, side_sign
 from mmbench.methods.task import ObstacleState
 
 __all__ = ["Point", "Sphere", "TieBreak", "cost", "near_obstacles", "output_error", "spheres"]
@@ -101,6 +101,10 @@ def near_obstacles(
 
 class TieBreak:
     """The side chosen round each obstacle, kept from one control step to the next.
+
+    The side is the IK methods' (`common.obstacle_damper`); the rule is
+    `pinv_nullspace`'s top-up along it, at the position level, on plain floats and with
+    the side held while inside (why it is its own: that module's docstring).
 
     Args:
         tmin: v_around dt [m], the least tangential offset of the target; 0 turns it off.

@@ -16,16 +16,16 @@ from mmbench.bench.run.single import run
 from mmbench.bench.scenario.model import initial_state, load_scenario
 from mmbench.bench.store import traces
 from mmbench.methods.base import Observation
-from mmbench.methods.lm_net import learning, network_inputs
-from mmbench.methods.lm_net.control import Heading
-from mmbench.methods.lm_net.network import ONES, Nodes, Weights
-from mmbench.methods.lm_net.objective import Sphere, TieBreak
-from mmbench.methods.obstacle_geometry import (
+from mmbench.methods.common.obstacle_damper import (
     side_direction,
     side_direction_xy,
     side_sign,
     signed_side_direction,
 )
+from mmbench.methods.lm_net import learning, network_inputs
+from mmbench.methods.lm_net.control import Heading
+from mmbench.methods.lm_net.network import ONES, Nodes, Weights
+from mmbench.methods.lm_net.objective import Sphere, TieBreak
 from mmbench.methods.pinv_nullspace import PinvNullspace, PinvSettings
 from mmbench.robots.model import load_robot
 from tests.helpers import started, task_velocity

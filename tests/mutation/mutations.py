@@ -226,12 +226,15 @@ MUTATIONS: tuple[Mutation, ...] = (
         "the obstacle row's sign is flipped (the priority task pulls the end-effector in)",
     ),
     Mutation(
-        "pinv_obstacle_gain_doubled",
-        "methods/pinv_nullspace.py",
-        "rate = self.k_obstacle * (d_s - d)",
-        "rate = 2.0 * self.k_obstacle * (d_s - d)",
-        (f"{PINV}::test_the_obstacle_task_has_priority_over_a_task_pushing_in",),
-        "the damper's rate is twice k_obstacle (d_s - d)",
+        "damper_gain_doubled",
+        "methods/common/obstacle_damper.py",
+        "return -self.k * (d - d_s)",
+        "return -2.0 * self.k * (d - d_s)",
+        (
+            f"{PINV}::test_the_obstacle_task_has_priority_over_a_task_pushing_in",
+            f"{QP}::test_obstacle_rows_match_finite_differences_of_the_distance",
+        ),
+        "the shared damper's rate is twice k (d_s - d) (pinv_nullspace's and qp_ik's)",
     ),
     Mutation(
         "pinv_no_feedback",
@@ -243,7 +246,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "pinv_tie_break_other_side",
-        "methods/pinv_nullspace.py",
+        "methods/common/obstacle_damper.py",
         "sb = signed_side_direction(n, xt)",
         "sb = -signed_side_direction(n, xt)",
         (
@@ -254,9 +257,9 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "pinv_tie_break_full_speed",
-        "methods/pinv_nullspace.py",
-        "xd = xd + sb * (v - max(xt @ sb, 0.0))",
-        "xd = xd + sb * v",
+        "methods/common/obstacle_damper.py",
+        "return xd + sb * (v_around - max(float(xt @ sb), 0.0))",
+        "return xd + sb * v_around",
         (
             f"{TARGETS}::test_pinv_tie_break_tops_the_tangential_speed_up_to_v_around",
             *baseline("pinv_nullspace", "obstacle_centered"),
@@ -278,8 +281,8 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "qp_damper_at_influence_distance",
         "methods/qp_ik.py",
-        "bound = -self.k_damper * (d - self.d_s[o])",
-        "bound = -self.k_damper * (d - self.d_i[o])",
+        "bound = damper.rate(d, self.d_s[o])",
+        "bound = damper.rate(d, self.d_i[o])",
         (
             f"{QP}::test_obstacle_rows_match_finite_differences_of_the_distance",
             f"{QP}::test_safety_margin_is_never_entered_when_the_reference_pushes_through",
@@ -353,16 +356,16 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "qp_tie_break_other_side",
-        "methods/qp_ik.py",
-        "xd += signed_side_direction(n, xt) * (st.v_tie - nt)",
-        "xd -= signed_side_direction(n, xt) * (st.v_tie - nt)",
+        "methods/common/obstacle_damper.py",
+        "return signed_side_direction(n, xt) * (v_around - nt)",
+        "return -signed_side_direction(n, xt) * (v_around - nt)",
         (f"{QP}::test_tie_break_is_deterministic_and_goes_round_on_the_z_cross_n_side",),
         "qp_ik's tie-break bias points to the -b side",
     ),
     # --- the shared tie-break geometry --------------------------------------------------
     Mutation(
         "tie_break_b_is_n_cross_z",
-        "methods/obstacle_geometry.py",
+        "methods/common/obstacle_damper.py",
         "b = np.cross([0.0, 0.0, 1.0], n)",
         "b = np.cross(n, [0.0, 0.0, 1.0])",
         (
@@ -373,7 +376,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "tie_break_xy_is_n_cross_z",
-        "methods/obstacle_geometry.py",
+        "methods/common/obstacle_damper.py",
         "bx, by = -ny, nx",
         "bx, by = ny, -nx",
         (f"{TARGETS}::test_lm_net_tie_break_moves_a_head_on_target_to_the_z_cross_n_side",),
@@ -381,7 +384,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "tie_break_head_on_goes_minus_b",
-        "methods/obstacle_geometry.py",
+        "methods/common/obstacle_damper.py",
         "return -1.0 if along < -SIDE_TOL else 1.0",
         "return -1.0 if along < SIDE_TOL else 1.0",
         (
@@ -636,8 +639,8 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "pinv_moving_obstacle_without_feed_forward",
         "methods/pinv_nullspace.py",
-        "rate += float(n @ v_o)",
-        "rate += 0.0 * float(n @ v_o)",
+        "rate += damper.feed_forward(n, v_o)",
+        "rate += 0.0 * damper.feed_forward(n, v_o)",
         (
             f"{MOVING}::test_the_dampers_feed_forward_the_obstacles_velocity",
             f"{PINV}::test_the_obstacle_task_has_priority_over_a_task_pushing_in",

@@ -74,7 +74,7 @@ def test_obstacle_rows_match_finite_differences_of_the_distance(tmp_path):
         row = method.A[r, : robot.nu]
         d = np.linalg.norm(robot.ee_position(s) - c)
         d_s = 0.2 + 0.1
-        assert method.l[r] == pytest.approx(-method.k_damper * (d - d_s), rel=1e-12)
+        assert method.l[r] == pytest.approx(-method.damper.k * (d - d_s), rel=1e-12)
         for _ in range(4):
             u = rng.uniform(-0.5, 0.5, robot.nu)
             h = 1e-6
@@ -258,7 +258,7 @@ def test_the_observer_adds_last_steps_overestimate_and_never_asks_more_than_hold
         s = plant.step(s, cmd.u, sc.dt).state
         d = np.linalg.norm(robot.ee_position(s) - c)
         method.build(Observation(k + 1, (k + 1) * sc.dt, s.copy()))
-        want = -method.k_damper * (d - d_s) + max(predicted - d, 0.0) / sc.dt
+        want = -method.damper.k * (d - d_s) + max(predicted - d, 0.0) / sc.dt
         if d >= d_s and want > 0.0:
             want, capped = 0.0, capped + 1
         assert method.l[r] == pytest.approx(want, rel=1e-9, abs=1e-12)
@@ -266,4 +266,4 @@ def test_the_observer_adds_last_steps_overestimate_and_never_asks_more_than_hold
     # off the step sequence (a replayed or repeated state) there is nothing to correct
     method.build(Observation(5, 5 * sc.dt, s.copy()))
     d = np.linalg.norm(robot.ee_position(s) - c)
-    assert method.l[r] == pytest.approx(-method.k_damper * (d - d_s), rel=1e-9)
+    assert method.l[r] == pytest.approx(-method.damper.k * (d - d_s), rel=1e-9)
