@@ -40,9 +40,11 @@ def _note_replaced(specs: list[RunSpec], previous: dict[str, str]) -> None:
 
 
 def save_finished(out_dir: Path, done: Finished) -> dict[str, Any]:
-    """Save one finished run: its trace (if kept) and then its row."""
-    row = dict(done.row)
-    row["trace"] = "" if done.trace is None else save_trace(out_dir, row["run_id"], done.trace)
+    """Save one finished run: its trace (if kept: the file its row names) and then its
+    row, as it came."""
+    row = done.row
+    if done.trace is not None:
+        save_trace(out_dir, row["run_id"], done.trace)
     env = done.environment
     save_runs(out_dir, pd.DataFrame([row]), {row["env_id"]: env} if env else None)
     return row

@@ -1,6 +1,8 @@
-"""A run's `runs.csv` row, assembled in one place: who ran (identity), how it ended
-(outcome), what it ran (scenario), what it measured (`metrics.metric_columns`), the
-verdict (`metrics.success_columns`) and where it came from (provenance).
+"""A run's `runs.csv` row, assembled once, in one place, from complete inputs: who ran
+(identity), how it ended (outcome), what it ran (scenario), what it measured
+(`metrics.metric_columns`), the verdict (`metrics.success_columns`), where it came from
+(provenance) and how it was made (context: the runs beside it, whether its trace is
+kept).  Nothing fills a cell of it later.
 
 The row must have exactly the schema's columns: a metric without its schema entry, or a
 schema entry nothing fills, is an error here, not a silently empty column.
@@ -19,6 +21,7 @@ from mmbench.bench.scenario.model import Scenario
 from mmbench.bench.store.provenance import environment_id, git_state, now_utc
 from mmbench.bench.store.scenario_doc import to_doc
 from mmbench.bench.store.schema import SCHEMA
+from mmbench.bench.store.traces import trace_file
 
 
 @dataclass(frozen=True)
@@ -50,6 +53,31 @@ class Outcome:
     setup_time_ms: float
 
 
+# `bench run --traces`: which runs' traces are kept (see `keeps_trace`)
+TRACE_POLICIES: tuple[str, ...] = ("all", "failed", "timing", "none")
+
+
+@dataclass(frozen=True)
+class Context:
+    """How the run was made, as its row records it.
+
+    Attributes:
+        jobs: Runs executing at once beside it (1: alone).
+        traces: The `--traces` policy: whether the run's trace is kept, and so whether
+            the row's `trace` names its file (`none` for a run made outside `bench run`,
+            whose trace is its caller's to keep).
+    """
+
+    jobs: int = 1
+    traces: str = "none"
+
+
+def keeps_trace(policy: str, success: bool) -> bool:
+    """Whether `--traces policy` keeps (some of) the trace of a run: `all` and `timing`
+    every run's, `failed` only those that are not a success, `none` no run's."""
+    return policy in ("all", "timing") or (policy == "failed" and not success)
+
+
 def scenario_columns(sc: Scenario) -> dict[str, Any]:
     return {
         "dt_s": sc.dt,
@@ -59,20 +87,28 @@ def scenario_columns(sc: Scenario) -> dict[str, Any]:
     }
 
 
-def provenance_columns() -> dict[str, Any]:
+def provenance_columns(run_id: str, success: bool, context: Context) -> dict[str, Any]:
     commit, dirty = git_state()
     return {
-        "trace": "",  # set when the trace is saved
+        "trace": trace_file(run_id) if keeps_trace(context.traces, success) else "",
         "commit": commit,
         "dirty": dirty,
         "env_id": environment_id(),
         "created_utc": now_utc(),
-        "jobs": 1,  # set by the executor that ran it beside others
+        "jobs": int(context.jobs),
     }
 
 
-def build_row(who: Identity, outcome: Outcome, sc: Scenario, trace: pd.DataFrame) -> dict[str, Any]:
-    """The row of a run of the resolved scenario `sc` with this trace, in schema order."""
+def build_row(
+    who: Identity,
+    outcome: Outcome,
+    sc: Scenario,
+    trace: pd.DataFrame,
+    context: Context | None = None,
+) -> dict[str, Any]:
+    """The row of a run of the resolved scenario `sc` with this trace, made as `context`
+    says (default: alone, the trace not kept), in schema order."""
+    context = context or Context()
     row: dict[str, Any] = {
         "run_id": who.run_id,
         "method": who.method,
@@ -86,9 +122,9 @@ def build_row(who: Identity, outcome: Outcome, sc: Scenario, trace: pd.DataFrame
         "setup_time_ms": outcome.setup_time_ms,
         **scenario_columns(sc),
         **metrics.metric_columns(trace, sc),
-        **provenance_columns(),
     }
     row.update(metrics.success_columns(row, sc))
+    row.update(provenance_columns(who.run_id, bool(row["success"]), context))
     unknown, unfilled = set(row) - set(SCHEMA), set(SCHEMA) - set(row)
     if unknown or unfilled:
         raise ResultsError(f"row columns differ from the schema: not in it {sorted(unknown)}, "

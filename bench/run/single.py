@@ -84,20 +84,17 @@ def run(
     overrides: dict[str, Any] | None = None,
     robot_name: str | None = None,
     seed: int = 0,
-    method: Method | None = None,
     timeout_s: float | None = None,
 ) -> RunResult:
     """Run one method on one scenario, with `settings` (an object) or `overrides` (a
     dict, coerced here) or the method's own, for at most `timeout_s` [s] (see `execute`).
     `BenchError` only for the user's mistakes (unknown names, bad settings); everything
     the method does wrong becomes the row."""
-    if method is not None:
-        settings = method.settings
-    elif settings is None:
+    if settings is None:
         settings = make_settings(method_name, overrides)
     name, robot_file = robot_key(robot_name or scenario.robot)
     spec = RunSpec(method_name, settings, scenario, name, seed, robot_file)
-    return execute(spec, method, timeout_s=timeout_s)
+    return execute(spec, timeout_s=timeout_s)
 
 
 def robot_key(ref: str) -> tuple[str, str | None]:
@@ -110,22 +107,22 @@ def robot_key(ref: str) -> tuple[str, str | None]:
 
 
 def execute(
-    spec: RunSpec, method: Method | None = None, *, timeout_s: float | None = None
+    spec: RunSpec, *, timeout_s: float | None = None, context: rows.Context | None = None
 ) -> RunResult:
-    """Make the run `spec` (with `method`, an instance, if given), ending it as `timeout`
-    past `timeout_s` [s] of wall time (setup and steps; `None`: no limit).
+    """Make the run `spec` (its method made from the registry), ending it as `timeout`
+    past `timeout_s` [s] of wall time (setup and steps; `None`: no limit); its row is
+    made as `context` says (`row.Context`: the runs beside it, the `--traces` policy).
 
     Raises `KeyboardInterrupt`, and makes no row, if the user interrupts it, whatever
     the method or its libraries turn the interrupt into (see `interrupts`)."""
     with interrupts.guarded():
         try:
-            if method is None:
-                method = method_class(spec.method)(spec.settings)
+            method = method_class(spec.method)(spec.settings)
             robot = load_robot(spec.robot_file or spec.robot)
             scenario = scenario_for_robot(spec.scenario, robot.name)
             s = initial_state(scenario, robot)
             with interrupts.TimeLimit(timeout_s) as limit:
-                return _loop(spec, method, scenario, robot, s, limit)
+                return _loop(spec, method, scenario, robot, s, limit, context)
         except BaseException as exc:
             if interrupts.cause(exc) == interrupts.INTERRUPT:
                 interrupts.raise_as_interrupt(exc)
@@ -142,8 +139,15 @@ class _End:
     diverged_step: float = np.nan
 
 
-def _loop(spec: RunSpec, method: Method, sc: Scenario, robot: Robot, s0: np.ndarray,
-          limit: interrupts.TimeLimit) -> RunResult:  # fmt: skip
+def _loop(
+    spec: RunSpec,
+    method: Method,
+    sc: Scenario,
+    robot: Robot,
+    s0: np.ndarray,
+    limit: interrupts.TimeLimit,
+    context: rows.Context | None,
+) -> RunResult:
     rec = Record(sc.steps, robot, s0)
     # RunTimedOut here: the alarm in the instant after method code returned
     t0 = time.perf_counter_ns()
@@ -159,7 +163,7 @@ def _loop(spec: RunSpec, method: Method, sc: Scenario, robot: Robot, s0: np.ndar
             end = _timeout(limit, rec.done, sc.steps)
     trace = rec.trace(robot, sc)
     outcome = rows.Outcome(end.status, end.message, end.diverged_step, setup_ms)
-    return RunResult(row=_row(spec, sc, robot, outcome, trace), trace=trace)
+    return RunResult(row=_row(spec, sc, robot, outcome, trace, context), trace=trace)
 
 
 def _reset(method: Method, robot: Robot, task: Task, s0: np.ndarray,
@@ -262,11 +266,18 @@ def _command_input(cmd: object, nu: int) -> tuple[np.ndarray, str]:
     return u, ""
 
 
-def _row(spec: RunSpec, sc: Scenario, robot: Robot, outcome: rows.Outcome,
-         trace: pd.DataFrame) -> dict[str, Any]:  # fmt: skip
-    who = rows.Identity(spec.run_id, spec.method, spec.settings_json, sc.name, robot.name,
-                        int(spec.seed))  # fmt: skip
-    return rows.build_row(who, outcome, sc, trace)
+def _row(
+    spec: RunSpec,
+    sc: Scenario,
+    robot: Robot,
+    outcome: rows.Outcome,
+    trace: pd.DataFrame,
+    context: rows.Context | None,
+) -> dict[str, Any]:
+    who = rows.Identity(
+        spec.run_id, spec.method, spec.settings_json, sc.name, robot.name, int(spec.seed)
+    )
+    return rows.build_row(who, outcome, sc, trace, context)
 
 
 __all__ = ["RunResult", "run", "BenchError"]

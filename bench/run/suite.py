@@ -11,19 +11,16 @@ import pandas as pd
 from mmbench.bench.errors import UsageError
 from mmbench.bench.limits import MAX_STEPS
 from mmbench.bench.run.batch import run_specs
-from mmbench.bench.run.executors import check_options, make_executor
+from mmbench.bench.run.executors import Options, make_executor
 from mmbench.bench.run.grid import settings_grid
 from mmbench.bench.run.single import DEFAULT_TIMEOUT_S, RunSpec, robot_key
 from mmbench.bench.scenario.cases import resolve_cases
 from mmbench.bench.scenario.model import Scenario
-from mmbench.bench.scenario.select import check_seeds, split_names
+from mmbench.bench.scenario.select import Seeds, split_names
 from mmbench.bench.store import load_runs
 from mmbench.bench.store.folder import check_out_dir
 from mmbench.bench.store.runs_file import RUN_PARTS
 from mmbench.methods.registry import METHODS, availability, get_entry, method_class
-
-# `bench run`'s summary: the report's columns (report_tables.SCENARIO_METRICS), in its
-# units and decimals (report_format), by their runs.csv column
 
 
 def resolve_methods(value: str) -> list[str]:
@@ -82,8 +79,8 @@ def run_suite(
     LocalCluster of `jobs` workers), keeping the traces `traces` asks for (all, failed,
     none); see docs/campaigns.md.
     """
-    check_seeds(seeds)
-    check_options(executor, jobs, scheduler, traces)
+    seeds = Seeds.of(seeds)  # once: `--seed`'s are already
+    options = Options(executor, jobs, scheduler, traces)
     names = resolve_methods(methods)
     if not names:
         raise UsageError("no method available (see `bench list`)")
@@ -107,9 +104,11 @@ def run_suite(
     todo = [spec for spec in specs if spec.run_id not in existing]
     fixed = {c.scenario.name: c.scenario for c in cases if c.family is None}
     note_inert_seeds(list(fixed.values()), seeds)  # a family's seed is its instance
-    runner = make_executor(executor, jobs, scheduler) if todo else None
-    df = pd.DataFrame(run_specs(todo, out_dir, previous, timeout_s=timeout_s, quiet=quiet,
-                                executor=runner, traces=traces))  # fmt: skip
+    runner = make_executor(options) if todo else None
+    rows = run_specs(
+        todo, out_dir, previous, timeout_s=timeout_s, quiet=quiet, executor=runner, traces=traces
+    )
+    df = pd.DataFrame(rows)
     df.attrs["skipped"] = len(specs) - len(todo)  # rows already there (--resume)
     return df
 

@@ -28,7 +28,7 @@ def split_names(value: str, universe: Sequence[str], kind: str) -> list[str]:
 _SEED_PART = re.compile(r"\A\s*(\d{1,20})\s*(?:-\s*(\d{1,20})\s*)?\Z", re.ASCII)
 
 
-def seed_type(value: str) -> tuple[int, ...]:
+def seed_type(value: str) -> Seeds:
     """SEEDS: N, a comma-separated list N,M,... or a range A-B (inclusive), in order,
     each seed once.
 
@@ -57,7 +57,7 @@ def seed_type(value: str) -> tuple[int, ...]:
     seeds: dict[int, None] = {}
     for a, b in ranges:
         seeds.update(dict.fromkeys(range(a, b + 1)))
-    return tuple(seeds)
+    return Seeds(seeds)  # within the limits, checked above
 
 
 def _union_size(ranges: Sequence[tuple[int, int]]) -> int:
@@ -68,6 +68,21 @@ def _union_size(ranges: Sequence[tuple[int, int]]) -> int:
             total += b - max(a, end + 1) + 1
             end = b
     return total
+
+
+class Seeds(tuple[int, ...]):
+    """Seeds within the limits: made by `seed_type` (`--seed`) or `Seeds.of` (a caller's
+    list), so a function given `Seeds` does not check them again."""
+
+    __slots__ = ()
+
+    @classmethod
+    def of(cls, seeds: Sequence[int]) -> Seeds:
+        """`seeds` as `Seeds`, checked (`check_seeds`) unless they already are."""
+        if isinstance(seeds, Seeds):
+            return seeds
+        check_seeds(seeds)
+        return cls(seeds)
 
 
 def check_seeds(seeds: Sequence[int]) -> None:

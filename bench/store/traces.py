@@ -70,8 +70,14 @@ def info_column(key: str) -> str:
     return f"{INFO_PREFIX}{key}"
 
 
+def trace_file(rid: str) -> str:
+    """Where `save_trace` writes the trace of run `rid`, relative to the results folder:
+    the row's `trace` cell when its trace is kept."""
+    return f"{TRACE_DIR}/{rid}{TRACE_SUFFIX}"
+
+
 def trace_path(out_dir: Path, rid: str) -> Path:
-    return Path(out_dir) / TRACE_DIR / f"{rid}{TRACE_SUFFIX}"
+    return Path(out_dir) / trace_file(rid)
 
 
 def encode_trace(trace: pd.DataFrame) -> bytes:
@@ -99,7 +105,7 @@ def save_trace(out_dir: Path, rid: str, trace: pd.DataFrame | bytes) -> str:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-    return str(path.relative_to(out_dir))
+    return trace_file(rid)
 
 
 def read_trace_file(path: Path) -> pd.DataFrame:

@@ -1,11 +1,13 @@
 """How `bench run` makes its runs: one after another (`serial`), in a local process pool
 (`pool`, `--jobs N`) or on a Dask cluster (`dask_`, `--executor dask`).  Each takes the
-list of `RunSpec`s and yields `work.Finished` runs as they finish; the caller alone
-writes their rows and traces.  `make_executor` picks one from the command line.
+list of `RunSpec`s and yields `worker.Finished` runs as they finish; the caller alone
+writes their rows and traces.  `Options` holds the command line's choice, checked once
+when it is made; `make_executor` makes the executor it names.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Protocol
 
 from mmbench.bench.errors import UsageError
@@ -25,38 +27,46 @@ class Executor(Protocol):
     def close(self) -> None: ...
 
 
-def check_options(executor: str = "local", jobs: int = 1, scheduler: str | None = None,
-                  traces: str = "all") -> None:  # fmt: skip
-    """`UsageError` for options that cannot work (before any run): an unknown executor
-    or trace policy, fewer than one job, a scheduler without Dask, Dask not installed."""
-    if executor not in EXECUTORS:
-        raise UsageError(f"--executor {executor!r}: not one of {', '.join(EXECUTORS)}")
-    if traces not in TRACE_POLICIES:
-        raise UsageError(f"--traces {traces!r}: not one of {', '.join(TRACE_POLICIES)}")
-    if not 1 <= jobs <= MAX_JOBS:
-        raise UsageError(f"--jobs {jobs}: must be at least 1 and at most {MAX_JOBS}")
-    if scheduler is not None and executor != "dask":
-        raise UsageError("--scheduler needs --executor dask")
-    if executor == "dask":
-        from mmbench.bench.run.executors.dask_ import import_distributed
+@dataclass(frozen=True)
+class Options:
+    """`bench run`'s executor options (`--executor`, `--jobs`, `--scheduler`, `--traces`),
+    checked once, when made: `UsageError` for options that cannot work (before any run):
+    an unknown executor or trace policy, a number of jobs outside [1, MAX_JOBS], a
+    scheduler without Dask, Dask not installed."""
 
-        import_distributed()
+    executor: str = "local"
+    jobs: int = 1
+    scheduler: str | None = None
+    traces: str = "all"
+
+    def __post_init__(self) -> None:
+        if self.executor not in EXECUTORS:
+            raise UsageError(f"--executor {self.executor!r}: not one of {', '.join(EXECUTORS)}")
+        if self.traces not in TRACE_POLICIES:
+            raise UsageError(f"--traces {self.traces!r}: not one of {', '.join(TRACE_POLICIES)}")
+        if not 1 <= self.jobs <= MAX_JOBS:
+            raise UsageError(f"--jobs {self.jobs}: must be at least 1 and at most {MAX_JOBS}")
+        if self.scheduler is not None and self.executor != "dask":
+            raise UsageError("--scheduler needs --executor dask")
+        if self.executor == "dask":
+            from mmbench.bench.run.executors.dask_ import import_distributed
+
+            import_distributed()
 
 
-def make_executor(executor: str = "local", jobs: int = 1, scheduler: str | None = None) -> Executor:
-    """The executor `--executor executor --jobs jobs [--scheduler ADDRESS]` asks for."""
-    check_options(executor, jobs, scheduler)
-    if executor == "dask":
+def make_executor(options: Options) -> Executor:
+    """The executor the (checked) `options` ask for."""
+    if options.executor == "dask":
         from mmbench.bench.run.executors.dask_ import DaskExecutor
 
-        return DaskExecutor(jobs, scheduler)
-    if jobs == 1:
+        return DaskExecutor(options.jobs, options.scheduler)
+    if options.jobs == 1:
         from mmbench.bench.run.executors.serial import SerialExecutor
 
         return SerialExecutor()
     from mmbench.bench.run.executors.pool import PoolExecutor
 
-    return PoolExecutor(jobs)
+    return PoolExecutor(options.jobs)
 
 
 __all__ = [
@@ -64,7 +74,7 @@ __all__ = [
     "TRACE_POLICIES",
     "Executor",
     "Finished",
-    "check_options",
+    "Options",
     "keeps_trace",
     "make_executor",
 ]

@@ -10,12 +10,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Literal
 
+from mmbench.bench.run.row import TRACE_POLICIES, Context, keeps_trace
 from mmbench.bench.run.single import RunSpec, execute
 from mmbench.bench.store.provenance import environment
 from mmbench.bench.store.traces import TIMING_COLUMNS, encode_trace
 
 TracePolicy = Literal["all", "failed", "timing", "none"]
-TRACE_POLICIES: tuple[str, ...] = ("all", "failed", "timing", "none")
+__all__ = ["TRACE_POLICIES", "Finished", "keeps_trace", "make_run", "make_runs"]
 
 
 @dataclass(frozen=True)
@@ -24,7 +25,7 @@ class Finished:
 
     Attributes:
         index: The run's position in the list of runs the executor was given.
-        row: Its runs.csv row (`trace` still empty; `jobs` as the executor sets it).
+        row: Its runs.csv row, whole (its `jobs` and `trace` included).
         trace: Its per-step trace as trace-file bytes (`traces.encode_trace`: compressed
             by the worker, not by the one process that writes), or None when the policy
             keeps none for it.
@@ -38,13 +39,6 @@ class Finished:
     environment: dict[str, Any] | None = None
 
 
-def keeps_trace(policy: str, row: dict[str, Any]) -> bool:
-    """Whether `--traces policy` keeps (some of) the trace of a run with this row: `all`
-    and `timing` every run's, `failed` only those that are not a success, `none` no
-    run's."""
-    return policy in ("all", "timing") or (policy == "failed" and not bool(row["success"]))
-
-
 def kept_trace(policy: str, trace: Any) -> Any:
     """The part of a run's trace `--traces policy` keeps: with `timing` the step, its
     time and its step time only (`TIMING_COLUMNS`, ~5 KB a 1000-step run, what the
@@ -55,13 +49,12 @@ def kept_trace(policy: str, trace: Any) -> Any:
 def make_run(
     index: int, spec: RunSpec, timeout_s: float | None, policy: str, jobs: int
 ) -> Finished:
-    """Make one run; its row records `jobs`, the runs executing beside it."""
-    result = execute(spec, timeout_s=timeout_s)
-    row = dict(result.row)
-    row["jobs"] = int(jobs)
-    keep = keeps_trace(policy, row)
+    """Make one run; its row records `jobs`, the runs executing beside it, and names its
+    trace file if `policy` keeps it (the bytes of which come with it)."""
+    result = execute(spec, timeout_s=timeout_s, context=Context(jobs, policy))
+    keep = bool(result.row["trace"])
     trace = encode_trace(kept_trace(policy, result.trace)) if keep else None
-    return Finished(index, row, trace, environment())
+    return Finished(index, result.row, trace, environment())
 
 
 def make_runs(batch: list[tuple[int, RunSpec]], timeout_s: float | None, policy: str,

@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mmbench.bench.run import single
 from mmbench.bench.run.perf import record_states
 from mmbench.bench.run.plant import Plant
 from mmbench.bench.run.single import run
@@ -208,7 +209,19 @@ def test_forced_solver_failure_falls_back_then_ends_as_solver_failure():
     np.testing.assert_array_equal(trace[["u_v", "u_omega"]].iloc[1:].to_numpy(), 0.0)
 
 
-def test_a_transient_failure_falls_back_to_zero_and_the_run_recovers(monkeypatch):
+@pytest.fixture
+def run_instance(monkeypatch):
+    """`run` of a method instance the test has prepared: the runner makes each run's
+    method from the registry, so here the registry hands it this instance."""
+
+    def go(name, method, scenario):
+        monkeypatch.setattr(single, "method_class", lambda _name: lambda _settings: method)
+        return run(name, scenario, settings=method.settings)
+
+    return go
+
+
+def test_a_transient_failure_falls_back_to_zero_and_the_run_recovers(monkeypatch, run_instance):
     sc = load_scenario("line")
     method = make_method("qp_ik", {"max_failures": 3})
     real = method.solve
@@ -222,7 +235,7 @@ def test_a_transient_failure_falls_back_to_zero_and_the_run_recovers(monkeypatch
 
     monkeypatch.setattr(method, "solve", flaky)
     # four failures in all but never three in a row: a good solve resets the count
-    res = run("qp_ik", sc, method=method)
+    res = run_instance("qp_ik", method, sc)
     assert res.row["status"] == "ok", res.row["message"]
     assert res.row["fallback_steps"] == 4
     fb = res.trace[res.trace["info_fallback"] == 1.0]
