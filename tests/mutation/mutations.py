@@ -213,6 +213,27 @@ MUTATIONS: tuple[Mutation, ...] = (
         (f"{TARGETS}::test_timing_excludes_the_warm_up_steps",),
         "the warm-up steps' times are included in the step-time statistics",
     ),
+    # --- the row and the run's status -------------------------------------------------
+    Mutation(
+        "method_claims_timeout",
+        "bench/run/failures.py",
+        'METHOD_STATUSES = ("diverged", "solver_failure", "error")',
+        'METHOD_STATUSES = ("diverged", "solver_failure", "error", "timeout")',
+        (
+            "tests/unit/run/test_failures.py::test_timeout_ok_and_unknown_statuses_are_errors_with_the_message_kept[timeout]",
+        ),
+        "a method may end its run as `timeout`, the harness's verdict on the wall clock",
+    ),
+    Mutation(
+        "row_names_a_trace_not_kept",
+        "bench/run/row.py",
+        '"trace": trace_file(run_id) if keeps_trace(context.traces, success) else "",',
+        '"trace": trace_file(run_id),',
+        (
+            "tests/unit/store/test_results.py::test_the_row_is_whole_when_built_its_trace_named_only_if_the_policy_keeps_it",
+        ),
+        "a row names a trace file that its --traces policy does not keep",
+    ),
     # --- pinv_nullspace ---------------------------------------------------------------
     Mutation(
         "pinv_obstacle_row_sign",

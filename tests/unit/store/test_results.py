@@ -98,6 +98,32 @@ def test_a_metric_without_a_schema_entry_is_refused(obstacle_run, monkeypatch):
         rows.build_row(who, rows.Outcome("ok", "", math.nan, 0.0), sc, obstacle_run.trace)
 
 
+@pytest.mark.parametrize(
+    ("policy", "outcome", "kept"),
+    [
+        ("all", "ok", True),
+        ("timing", "ok", True),
+        ("none", "error", False),
+        ("failed", "ok", False),
+        ("failed", "error", True),
+    ],
+)
+def test_the_row_is_whole_when_built_its_trace_named_only_if_the_policy_keeps_it(
+    policy, outcome, kept
+):
+    line = load_scenario("line")
+    done = run("pinv_nullspace", line)  # a success: `failed` keeps no trace of it
+    assert done.row["success"]
+    who = rows.Identity("rid", "m", "{}", line.name, line.robot, 0)
+    end = rows.Outcome(outcome, "", math.nan, 0.0)
+    row = rows.build_row(who, end, line, done.trace, rows.Context(jobs=3, traces=policy))
+    assert row["success"] == (outcome == "ok") and row["jobs"] == 3
+    assert row["trace"] == (traces.trace_file("rid") if kept else "")
+    assert traces.trace_file("rid") == "traces/rid.npz"
+    # made outside `bench run` (no context): alone, its trace its caller's to keep
+    assert done.row["jobs"] == 1 and done.row["trace"] == ""
+
+
 def test_obstacle_active_rate_is_the_fraction_of_steps_inside_a_detection_sphere(obstacle_run):
     sc = load_scenario("obstacle")
     p = obstacle_run.trace[list(traces.EE)].to_numpy()[1:]
