@@ -37,6 +37,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from mmbench.methods.base import Array, Command, Method, Observation, Settings
 from mmbench.methods.common.obstacle_damper import VelocityDamper, top_up_along_side
@@ -45,6 +46,8 @@ from mmbench.methods.pinv_data import StepData
 from mmbench.methods.reference_grid import ReferenceGrid
 from mmbench.methods.task import Task
 from mmbench.robots.model import Robot
+
+BoolArray = npt.NDArray[np.bool_]
 
 
 @dataclass(frozen=True)
@@ -136,8 +139,9 @@ class PinvNullspace(Method):
         self.w_isqrt = 1.0 / np.sqrt(w)
         # (centre, safety distance d_s, velocity or None) of each obstacle: standing ones
         # once here, moving ones read again each step (`_obstacles_now`)
-        self.obstacles = [(o.center, o.detection_radius + st.margin, None)
-                          for o in task.obstacles_at(0.0)]  # fmt: skip
+        self.obstacles: list[tuple[Array, float, Array | None]] = [
+            (o.center, o.detection_radius + st.margin, None) for o in task.obstacles_at(0.0)
+        ]
         self.damper = VelocityDamper(st.k_obstacle, st.influence, task.dt)
         self.task = task
         self.moving = task.moving_obstacles  # then read the obstacles each step
@@ -234,7 +238,7 @@ class PinvNullspace(Method):
         return xd
 
     def _command(self, s: Array, J: Array, xd: Array, near: list[tuple[Array, float]],
-                 active: list[int]) -> tuple[Array, Array, Array, int]:  # fmt: skip
+                 active: list[int]) -> tuple[Array, Array, BoolArray, int]:  # fmt: skip
         """(u with saturation in the null space, u without, the fixed inputs, the number
         of obstacle rows)."""
         st = self.settings
@@ -269,7 +273,7 @@ class PinvNullspace(Method):
         xd: Array,
         Jo: Array | None,
         rates: Array,
-        fixed: Array,
+        fixed: BoolArray,
         u_fix: Array,
         z: Array,
     ) -> Array:

@@ -15,7 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mmbench.methods.errors import MethodFailure
+from mmbench.methods.errors import Diverged
 from mmbench.methods.lm_net.compiled import CompiledTraining
 from mmbench.methods.lm_net.control import Heading, ReachLimit
 from mmbench.methods.lm_net.network import Inputs, Nodes, OperationNet, Weights
@@ -119,7 +119,12 @@ class LmRule:
     @staticmethod
     def _check_finite(w: Weights, E: float) -> None:
         if not math.isfinite(E) or not all(map(math.isfinite, w)):
-            raise MethodFailure("diverged", f"network not finite (E_p = {E}, weights = {tuple(w)})")
+            finite_e = math.isfinite(E)
+            raise Diverged(
+                f"network not finite (E_p = {E}, weights = {tuple(w)})",
+                quantity="weights" if finite_e else "E_p",
+                value=next(x for x in w if not math.isfinite(x)) if finite_e else E,
+            )
 
     def proposal(self, q: Inputs, w: Weights, n: Nodes, r: Point, near: tuple[Sphere, ...],
                  heading: Heading) -> Weights:  # fmt: skip

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from mmbench.methods.base import Array, Command, Method, Observation
-from mmbench.methods.errors import MethodFailure, OutOfDomain
+from mmbench.methods.errors import Diverged
 from mmbench.methods.lm_net.control import Heading, LowLevel, ReachLimit
 from mmbench.methods.lm_net.frame import LocalFrame, local_output_in_world
 from mmbench.methods.lm_net.geometry import (
@@ -13,6 +13,7 @@ from mmbench.methods.lm_net.geometry import (
     check_network_geometry,
     domain_violation,
     network_inputs,
+    out_of_domain,
     paper_geometry,
 )
 from mmbench.methods.lm_net.learning import LmRule, Training
@@ -82,11 +83,14 @@ class LmNet(Method):
         if why is not None:
             if E > E_start:
                 # the rule itself ran away (the printed one climbs the error), not the task
-                raise MethodFailure(
-                    "diverged",
+                raise Diverged(
                     f"the learning rule raised E_p from {E_start:.3g} to {E:.3g} m^2 and {why}",
+                    quantity="E_p",
+                    value=E,
+                    start=E_start,
+                    step=obs.k,
                 )
-            raise OutOfDomain(why)
+            raise out_of_domain(q_next, why, step=obs.k)
         self.q_ref = q_next
         u = self.control.command(s, q_in, q_next, q_meas)
         info = {

@@ -29,6 +29,7 @@ the hard rows can be met).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import casadi as ca
 import numpy as np
@@ -142,7 +143,7 @@ def _step_bounds(
     (`trust_region_first`) and of the later ones (`trust_region`), fractions of each
     input's range."""
     nu = robot.nu
-    step_lo, step_hi = z_lo - z, ca.fmin(z_hi - z, INF)
+    step_lo, step_hi = cast(ca.SX, z_lo - z), cast(ca.SX, ca.fmin(z_hi - z, INF))
     span = robot.limits.u_upper - robot.limits.u_lower
     parts = ((slice(0, nu), st.trust_region_first, 1),
              (slice(nu, nu * nb), st.trust_region, nb - 1))  # fmt: skip

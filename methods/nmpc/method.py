@@ -92,7 +92,7 @@ class Nmpc(Method):
             for call in (self._primary, self._backup)
             if call is not None
         }
-        self._nlp = self._primary
+        self._nlp: BufferedCall | PiqpStep = self._primary  # the call being tried
         self._rollout = BufferedCall(rollout)
         self.codegen = cg
 
@@ -232,10 +232,13 @@ class Nmpc(Method):
         else:
             x0, lam_x0, lam_g0 = self._shifted(s)
         self._set_params(s, self.ref, obs.t, first)
-        calls = [self._primary, self._backup]
-        if self._piqp_first:  # qrqp failed on a step just before: likely again
-            calls.reverse()
-        self._nlp = calls[0]
+        first_call: BufferedCall | PiqpStep = self._primary
+        second_call: BufferedCall | PiqpStep | None = self._backup
+        if self._piqp_first and second_call is not None:
+            # qrqp failed on a step just before: likely again (piqp_first is only ever
+            # set with a backup)
+            first_call, second_call = second_call, first_call
+        self._nlp = first_call
         self._qp_rejects = 0
         t0 = time.perf_counter()
         stats = self._solve(x0, lam_x0, lam_g0)
@@ -245,8 +248,8 @@ class Nmpc(Method):
         self._timed_out = stats["return_status"] == "Maximum_WallTime_Exceeded" or (
             not ok and time.perf_counter() - t0 > st.step_limit * self.dt
         )
-        if not ok and calls[1] is not None and not self._timed_out:
-            self._nlp, retried = calls[1], True
+        if not ok and second_call is not None and not self._timed_out:
+            self._nlp, retried = second_call, True
             stats = self._solve(x0, lam_x0, lam_g0)
             ok = self._accepted(stats)
         self._order_next(ok, retried)

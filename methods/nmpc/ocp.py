@@ -132,7 +132,7 @@ def model_functions(robot: Robot) -> _Model:
     try:
         p_ee = ee_position(robot, s_sym)
     except UnsupportedJoint as exc:
-        raise OutOfDomain(str(exc)) from None
+        raise OutOfDomain(str(exc), quantity=f"joint {exc.joint!r} ({exc.kind})") from None
     ee_fun = ca.Function("ee", [s_sym], [p_ee])
     u_sym = ca.SX.sym("u", robot.nu)
     h_sym = ca.SX.sym("h")

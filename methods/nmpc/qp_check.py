@@ -16,6 +16,7 @@ call (~40 us); `Nmpc._qp_solved` applies it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import casadi as ca
 import numpy as np
@@ -81,7 +82,7 @@ def _qp_feasibility(
     lo, hi = np.flatnonzero(np.isfinite(lbx)).tolist(), np.flatnonzero(np.isfinite(ubx)).tolist()
     # the QP's solution within the bounds (a line search can bring a step that left
     # them back inside)
-    parts += [lbx[lo] - x_q[lo], x_q[hi] - ubx[hi]]
+    parts += [cast(ca.SX, lbx[lo] - x_q[lo]), x_q[hi] - ubx[hi]]
     parts += [ca.fmin(ca.fmax(-lx_q[lo], 0.0), ca.fabs(x_q[lo] - lbx[lo]))]
     parts += [ca.fmin(ca.fmax(lx_q[hi], 0.0), ca.fabs(ubx[hi] - x_q[hi]))]
     return ca.mmax(ca.vertcat(*parts))

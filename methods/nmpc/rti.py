@@ -10,6 +10,8 @@ DAQP's exit flag says whether the QP was solved, so no QP-solution test is neede
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from mmbench.methods.base import Array, Command, Method, Observation
@@ -73,6 +75,7 @@ class NmpcRti(Method):
         self._s0 = state.copy()
         self._z[:] = 0.0
         self._iters = 0.0  # DAQP's iterations, summed by `_iterate` (reset per step)
+        self._exitflag = math.nan  # DAQP's exit flag of the kept iteration (`_iterate`)
         if st.warm_start:
             self._prime(state, task.reference)
 
