@@ -31,6 +31,7 @@ from mmbench.bench.report.settings import key_values
 from mmbench.bench.report.styles import method_colours
 from mmbench.bench.report.tables import settings_tag
 from mmbench.bench.store import traces
+from mmbench.bench.store.schema import COLUMNS
 from mmbench.bench.store.traces import WARMUP_STEPS
 
 PAIRED_METRIC = "rms_error_m"  # the metric of the paired comparison and the error profile
@@ -40,11 +41,10 @@ ImageFn = Callable[[Path, str], Image]
 Colours = dict[str, tuple[float, ...]]
 
 # (runs.csv column, header, scale to the shown unit): median (q1-q3) over the ok runs
-SPREAD_COLUMNS = (
-    ("rms_error_m", "RMS error [mm]", 1e3),
-    ("max_error_m", "max error [mm]", 1e3),
-    ("tail_max_error_m", "tail max error [mm]", 1e3),
-    ("min_obstacle_distance_m", "clearance [mm]", 1e3),
+# the columns shown as their spread over a family's ok runs (label and kind: the schema's)
+SPREAD_COLUMNS = tuple(
+    COLUMNS[name]
+    for name in ("rms_error_m", "max_error_m", "tail_max_error_m", "min_obstacle_distance_m")
 )
 
 
@@ -128,7 +128,7 @@ def family_stats(name: str, rows: pd.DataFrame, times: dict[str, np.ndarray | No
         ok = g[g["status"] == "ok"]
         rate = stats.success_rate(int(g["success"].sum()), len(g))
         pooled = stats.pooled_step_times([times.get(str(r)) for r in g["run_id"]])
-        spreads = [stats.spread(ok[c]) for c, _, _ in SPREAD_COLUMNS]
+        spreads = [stats.spread(ok[c.name]) for c in SPREAD_COLUMNS]
         recs.append(
             (label, len(g), rate, len(ok), spreads, stats.cvar(stats.charged_max_error(g)), pooled)
         )
@@ -139,10 +139,9 @@ def family_stats(name: str, rows: pd.DataFrame, times: dict[str, np.ndarray | No
     table["success [%] [95 % Wilson CI]"] = [f"{ci[3 * i]} [{ci[3 * i + 1]}, {ci[3 * i + 2]}]"
                                              for i in range(len(recs))]  # fmt: skip
     table["ok runs"] = [str(r[3]) for r in recs]
-    for j, (_, header, _) in enumerate(SPREAD_COLUMNS):
-        kind = rf.CLEARANCE if "clearance" in header else rf.LENGTH
-        suffix, cells = _ranges([r[4][j] for r in recs], kind)
-        table[f"{header.split(' [')[0]}{suffix} median [q1, q3], ok runs"] = cells
+    for j, col in enumerate(SPREAD_COLUMNS):
+        suffix, cells = _ranges([r[4][j] for r in recs], col.kind)
+        table[f"{col.label}{suffix} median [q1, q3], ok runs"] = cells
     tails = [r[5] for r in recs]
     cv = rf.column([t if np.isfinite(t) else np.nan for t in tails], rf.LENGTH)
     table[f"CVaR {100 * stats.CVAR_ALPHA:g} % of max error{cv.unit.suffix()}, failures +inf"] = [

@@ -23,6 +23,7 @@ import pandas as pd
 from mmbench.bench.report import formatting as rf
 from mmbench.bench.report.scenario_section import Geometry
 from mmbench.bench.scenario.model import Scenario
+from mmbench.bench.store.schema import COLUMNS
 
 
 @dataclass(frozen=True)
@@ -97,6 +98,13 @@ class Col:
     kind: str
     get: Callable[[pd.DataFrame], float]
     better: str | None = "low"  # "low", "high" or None (no best marked)
+
+
+def _of(name: str, how: str, get: Callable[[pd.DataFrame], float]) -> Col:
+    """The headline column of runs.csv's `name` taken `how` over a label's runs (its
+    label, kind and best end: the schema's)."""
+    c = COLUMNS[name]
+    return Col(f"{c.label}, {how}" if how else c.label, c.kind, get, c.better)
 
 
 def _ok(rows: pd.DataFrame) -> pd.DataFrame:
@@ -203,10 +211,12 @@ def questions(runs: pd.DataFrame, labels: list[str], scenarios: list[str],
     robust = [s for s in scenarios if s in tr and tr[s].perturbed]
     out: list[Question] = []
     if tracking:
-        cols = [Col("RMS error, median", rf.LENGTH, _median("rms_error_m")),
-                Col("tail max error, worst", rf.LENGTH, _worst("tail_max_error_m")),
-                Col("final error, worst", rf.LENGTH, _worst("final_error_m")),
-                Col("step time median", rf.TIME_US, _median("step_time_median_us", True))]  # fmt: skip
+        cols = [
+            _of("rms_error_m", "median", _median("rms_error_m")),
+            _of("tail_max_error_m", "worst", _worst("tail_max_error_m")),
+            _of("final_error_m", "worst", _worst("final_error_m")),
+            _of("step_time_median_us", "", _median("step_time_median_us", True)),
+        ]
         out.append(Question(
             f"tracking: {len(tracking)} scenario(s) without obstacles or perturbations "
             f"({', '.join(tracking)}); errors over the runs with status ok, step time over the "
@@ -216,12 +226,13 @@ def questions(runs: pd.DataFrame, labels: list[str], scenarios: list[str],
         ee = {s: geometry[s].scenario.ee_radius for s in obstacle}  # type: ignore[union-attr]
         radii = sorted(set(ee.values()))
         r_e = ", ".join(rf.value(r, rf.CLEARANCE) for r in radii)
-        cols = [Col("clearance, worst", rf.CLEARANCE, _worst("min_obstacle_distance_m", lowest=True),
-                    None),
-                Col("clearance - R_E, worst", rf.CLEARANCE, lambda r: _margin(r, ee), None),
-                Col("tail max error, worst", rf.LENGTH, _worst("tail_max_error_m")),
-                Col("RMS error, median", rf.LENGTH, _median("rms_error_m")),
-                Col("step time median", rf.TIME_US, _median("step_time_median_us", True))]  # fmt: skip
+        cols = [
+            _of("min_obstacle_distance_m", "worst", _worst("min_obstacle_distance_m", lowest=True)),
+            Col("clearance - R_E, worst", rf.CLEARANCE, lambda r: _margin(r, ee), None),
+            _of("tail_max_error_m", "worst", _worst("tail_max_error_m")),
+            _of("rms_error_m", "median", _median("rms_error_m")),
+            _of("step_time_median_us", "", _median("step_time_median_us", True)),
+        ]
         out.append(Question(
             f"obstacle avoidance: {len(obstacle)} scenario(s) with obstacles "
             f"({_listing(obstacle, tr)}); clearance = distance of the end-effector point to the "
@@ -229,20 +240,24 @@ def questions(runs: pd.DataFrame, labels: list[str], scenarios: list[str],
             "the margin); best in bold", "Obstacle avoidance", obstacle,
             question_table(runs, labels, obstacle, cols, 2)))  # fmt: skip
     if robust:
-        cols = [Col("tail max error, worst", rf.LENGTH, _worst("tail_max_error_m")),
-                Col("RMS error, median", rf.LENGTH, _median("rms_error_m")),
-                Col("final error, worst", rf.LENGTH, _worst("final_error_m")),
-                Col("step time median", rf.TIME_US, _median("step_time_median_us", True))]  # fmt: skip
+        cols = [
+            _of("tail_max_error_m", "worst", _worst("tail_max_error_m")),
+            _of("rms_error_m", "median", _median("rms_error_m")),
+            _of("final_error_m", "worst", _worst("final_error_m")),
+            _of("step_time_median_us", "", _median("step_time_median_us", True)),
+        ]
         out.append(Question(
             f"robustness: {len(robust)} scenario(s) where the run is perturbed "
             f"({_listing(robust, tr)}); best in bold", "Robustness", robust,
             question_table(runs, labels, robust, cols, 0)))  # fmt: skip
     if scenarios:
-        cols = [Col("step time median", rf.TIME_US, _median("step_time_median_us", True)),
-                Col("step time p99, all steps", rf.TIME_US, _pooled_p99(step_times or {})),
-                Col("step time p95, worst", rf.TIME_US, _worst("step_time_p95_us", success_only=True)),
-                Col("step time max, worst", rf.TIME_US, _worst("step_time_max_us", success_only=True)),
-                Col("deadline misses, worst", rf.RATE, _worst("deadline_miss_rate"))]  # fmt: skip
+        cols = [
+            _of("step_time_median_us", "", _median("step_time_median_us", True)),
+            Col("step time p99, all steps", rf.TIME_US, _pooled_p99(step_times or {})),
+            _of("step_time_p95_us", "worst", _worst("step_time_p95_us", success_only=True)),
+            _of("step_time_max_us", "worst", _worst("step_time_max_us", success_only=True)),
+            _of("deadline_miss_rate", "worst", _worst("deadline_miss_rate")),
+        ]
         out.append(Question(
             f"speed: over all {len(scenarios)} scenario(s) and the successful runs, the median "
             "of the runs' median step times, the p99 of all their steps (from the traces, warm-up "
