@@ -14,12 +14,11 @@ from mmbench.bench.cli.summary import MESSAGE_CHARS, outcome_text
 from mmbench.bench.report.tables import scenario_table, with_labels
 from mmbench.bench.run.suite import run_suite
 from mmbench.bench.store import load_runs
-from tests.run_helpers import register, short_line
 
 
 @pytest.fixture
-def fakes(monkeypatch):
-    register(monkeypatch, boom="Boom", chatty="Chatty")
+def fakes(fake_methods):
+    fake_methods(boom="Boom", chatty="Chatty")
 
 
 def bench_run(methods, scenarios, **kwargs):
@@ -29,12 +28,12 @@ def bench_run(methods, scenarios, **kwargs):
 
 
 @pytest.fixture
-def short(tmp_path):
-    return str(short_line(tmp_path, "short", 0.8))
+def short(short_scenario, tmp_path):
+    return str(short_scenario.write(tmp_path, "short", 0.8))
 
 
-def test_the_summary_uses_the_reports_words(fakes, tmp_path, capsys):
-    bench_run("pinv_nullspace,boom", "line", out_dir=tmp_path / "out")
+def test_the_summary_uses_the_reports_words(fakes, results_dir, capsys):
+    bench_run("pinv_nullspace,boom", "line", out_dir=results_dir)
     table = capsys.readouterr().out.split("\n\n")[0]
     header, _, *lines = table.splitlines()
     cells = [[c.strip() for c in line.strip("|").split("|")] for line in lines]
@@ -42,7 +41,7 @@ def test_the_summary_uses_the_reports_words(fakes, tmp_path, capsys):
     success = names.index("success")
     assert sorted(c[success] for c in cells) == ["no", "yes"]
     assert "True" not in table and "False" not in table and "nan" not in table
-    report = scenario_table(with_labels(load_runs(tmp_path / "out")), "line", ["boom"])
+    report = scenario_table(with_labels(load_runs(results_dir)), "line", ["boom"])
     for word in ("saturated steps [%]", "clearance [mm]", "step time median [µs]", "real-time"):
         assert word in names and word in report.columns
     assert "n/a" in cells[[c[0] for c in cells].index("boom")]  # no obstacle: not measured
@@ -75,9 +74,9 @@ def test_resume_says_how_many_runs_it_skipped(short, tmp_path, capsys):
     )
 
 
-def test_seeds_on_a_scenario_without_noise_get_one_note(tmp_path, capsys):
-    quiet_line = short_line(tmp_path, "still", 0.1)
-    noisy = short_line(tmp_path, "noisy", 0.1, "line_noisy")
+def test_seeds_on_a_scenario_without_noise_get_one_note(short_scenario, tmp_path, capsys):
+    quiet_line = short_scenario.write(tmp_path, "still", 0.1)
+    noisy = short_scenario.write(tmp_path, "noisy", 0.1, base="line_noisy")
     run_suite("pinv_nullspace", f"{quiet_line},{noisy}", seeds=(0, 1, 2), out_dir=tmp_path,
               quiet=True)  # fmt: skip
     err = capsys.readouterr().err.strip().splitlines()

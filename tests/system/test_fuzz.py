@@ -227,14 +227,10 @@ def test_the_cli_reports_a_junk_file_in_one_line(capsys, data):
 
 
 @pytest.fixture(scope="module")
-def good_runs(tmp_path_factory) -> str:
+def good_runs(tmp_path_factory, short_scenario) -> str:
     """The text of a real runs.csv: three short runs."""
     d = tmp_path_factory.mktemp("runs")
-    sc = d / "tiny.toml"
-    sc.write_text(
-        'name = "tiny"\nrobot = "paper_mm"\nduration = 0.05\ndt = 0.01\n[trajectory]\n'
-        'kind = "line"\nstart = [1.0, 1.0, 0.2]\nend = [1.1, 1.05, 0.2]\n'
-    )
+    sc = short_scenario.write(d, "tiny", 0.05)
     run_suite("pinv_nullspace", str(sc), seeds=(0, 1, 2), out_dir=d / "out", quiet=True)
     return (d / "out" / "runs.csv").read_text()
 

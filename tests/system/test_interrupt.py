@@ -17,51 +17,56 @@ from mmbench.bench.run.suite import run_suite
 from mmbench.bench.store import load_runs
 from mmbench.bench.store.runs_file import RUNS_FILE
 from mmbench.methods.registry import available_methods
-from tests.run_helpers import register, scenario_copy, short_line, trace_files
+from tests.run_helpers import scenario_copy, trace_files
 
 FORMS = ("plain", "system_error", "runtime_text", "while_handling", "signal", "swallowed")
 
 
 @pytest.fixture
-def interrupter(monkeypatch):
-    register(monkeypatch, intr="Interrupter")
+def interrupter(fake_methods):
+    fake_methods(intr="Interrupter")
 
 
 @pytest.mark.parametrize("at", [-1, 3], ids=["in_reset", "at_step_3"])
 @pytest.mark.parametrize("form", FORMS)
-def test_an_interrupt_in_any_form_ends_the_suite_and_is_no_row(interrupter, tmp_path, form, at):
-    short = short_line(tmp_path, "short", 0.2)
+def test_an_interrupt_in_any_form_ends_the_suite_and_is_no_row(
+    interrupter, short_scenario, results_dir, tmp_path, form, at
+):
+    short = short_scenario.write(tmp_path, "short", 0.2)
     with pytest.raises(KeyboardInterrupt):
-        run_suite("pinv_nullspace,intr,qp_ik", str(short), out_dir=tmp_path / "out",
+        run_suite("pinv_nullspace,intr,qp_ik", str(short), out_dir=results_dir,
                   overrides={"intr.form": form, "intr.at": str(at)}, quiet=True)  # fmt: skip
-    saved = load_runs(tmp_path / "out")
+    saved = load_runs(results_dir)
     assert list(saved["method"]) == ["pinv_nullspace"]  # kept; nothing after the interrupt
-    assert trace_files(tmp_path / "out") == [saved["run_id"].iloc[0]]
+    assert trace_files(results_dir) == [saved["run_id"].iloc[0]]
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
 
 
-def test_an_interrupt_a_native_solver_took_for_itself_still_ends_the_suite(monkeypatch,
-                                                                           tmp_path):  # fmt: skip
+def test_an_interrupt_a_native_solver_took_for_itself_still_ends_the_suite(
+    fake_methods, short_scenario, tmp_path
+):
     """OSQP catches SIGINT with its own handler during a solve and reports only "solver
     interrupted" to the method, which goes on; the runner reads OSQP's flag."""
-    register(monkeypatch, osqp_intr="OsqpInterrupted")
-    short = short_line(tmp_path, "short", 0.2)
+    fake_methods(osqp_intr="OsqpInterrupted")
+    short = short_scenario.write(tmp_path, "short", 0.2)
     with pytest.raises(KeyboardInterrupt):
         run_suite("pinv_nullspace,osqp_intr", str(short), out_dir=tmp_path,
                   overrides={"osqp_intr.fail_at": "3"}, quiet=True)  # fmt: skip
     assert load_runs(tmp_path)["method"].tolist() == ["pinv_nullspace"]
 
 
-def test_a_method_error_that_is_not_an_interrupt_is_still_a_row(interrupter, tmp_path):
-    short = short_line(tmp_path, "short", 0.2)
+def test_a_method_error_that_is_not_an_interrupt_is_still_a_row(
+    interrupter, short_scenario, tmp_path
+):
+    short = short_scenario.write(tmp_path, "short", 0.2)
     df = run_suite("intr", str(short), out_dir=tmp_path, overrides={"intr.form": "other"},
                    quiet=True)  # fmt: skip
     assert df["status"].tolist() == ["error"]
     assert "unknown form 'other'" in df["message"].iloc[0]
 
 
-def test_the_cli_exits_130_with_one_line(interrupter, tmp_path, capsys):
-    short = short_line(tmp_path, "short", 0.2)
+def test_the_cli_exits_130_with_one_line(interrupter, short_scenario, tmp_path, capsys):
+    short = short_scenario.write(tmp_path, "short", 0.2)
     args = ["run", "--method", "pinv_nullspace,intr", "--scenario", str(short),
             "--set", "intr.form=system_error", "--out", str(tmp_path)]  # fmt: skip
     assert main(args) == 130
@@ -112,7 +117,7 @@ sys.exit(main(sys.argv[2:]))
 
 
 @pytest.mark.parametrize("method", available_methods())
-def test_sigint_to_a_real_bench_run_exits_130_and_writes_no_row(method, tmp_path):
+def test_sigint_to_a_real_bench_run_exits_130_and_writes_no_row(method, tmp_path, results_dir):
     """`bench run` in its own process: SIGINT during `method`'s run of a long scenario,
     after its run of a short one is saved: exit 130, no traceback, only the short row."""
     quick = scenario_copy(tmp_path, "obstacle", "sig_quick", duration=0.05)
@@ -120,7 +125,7 @@ def test_sigint_to_a_real_bench_run_exits_130_and_writes_no_row(method, tmp_path
     # fastest method (a compiled step of a few us), minutes for the slowest
     long = scenario_copy(tmp_path, "obstacle", "sig_long", duration=1000.0,
                          end=[401.0, 401.0, 0.5])  # fmt: skip
-    out = tmp_path / "out"
+    out = results_dir
     args = ["run", "--method", method, "--scenario", f"{quick},{long}", "--out", str(out)]
     if method in ENDS_AT_ONCE:
         cmd = [sys.executable, "-c", SELF_INTERRUPT, method, *args]

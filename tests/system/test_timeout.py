@@ -13,12 +13,11 @@ from mmbench.bench.cli.main import main
 from mmbench.bench.run.single import DEFAULT_TIMEOUT_S
 from mmbench.bench.run.suite import run_suite
 from mmbench.bench.store import STATUSES, load_runs, load_trace
-from tests.run_helpers import register, short_line
 
 
 @pytest.fixture
-def fakes(monkeypatch):
-    register(monkeypatch, hang="Hang", intr="Interrupter")
+def fakes(fake_methods):
+    fake_methods(hang="Hang", intr="Interrupter")
 
 
 def test_a_slow_run_ends_as_timeout_with_its_row_and_the_next_run_goes_on(fakes, tmp_path):
@@ -62,8 +61,8 @@ def test_ctrl_c_under_a_time_limit_is_an_interrupt_not_a_timeout(fakes, tmp_path
     assert not (tmp_path / "runs.csv").exists()
 
 
-def test_the_cli_timeout_option(fakes, tmp_path, capsys):
-    short = short_line(tmp_path, "short", 0.5)
+def test_the_cli_timeout_option(fakes, short_scenario, tmp_path, capsys):
+    short = short_scenario.write(tmp_path, "short", 0.5)
     args = ["run", "--method", "hang,pinv_nullspace", "--scenario", str(short),
             "--out", str(tmp_path), "--timeout", "0.2"]  # fmt: skip
     assert main(args) == 0

@@ -7,19 +7,15 @@ import pytest
 
 from mmbench.bench.run.single import run
 from mmbench.bench.scenario.model import load_scenario, scenario_names
-from mmbench.methods import registry
 from mmbench.methods.errors import SolverFailure
 from mmbench.methods.failures import FailureCounter
-from mmbench.methods.registry import MethodEntry
 from mmbench.methods.task import Task
 from tests.fake_methods import Recorder
 
 
 @pytest.fixture
-def recorder(monkeypatch):
-    monkeypatch.setitem(
-        registry.METHODS, "recorder", MethodEntry("recorder", "tests.fake_methods", "Recorder")
-    )
+def recorder(fake_methods):
+    fake_methods(recorder="Recorder")
     Recorder.seen.clear()
     return Recorder.seen
 

@@ -18,23 +18,7 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 METHODS = ("pinv_nullspace", "qp_ik", "lm_net")
 SEEDS = 8
 
-NOISY = """
-name = "tiny_noisy"
-description = "a short line with measurement noise; the seed draws it"
-robot = "paper_mm"
-duration = 0.6
-dt = 0.01
-
-[trajectory]
-kind = "line"
-start = [1.0, 1.0, 0.2]
-end = [1.24, 1.24, 0.218]
-
-[initial]
-base = [0.3458, 0.1211, 0.7854]
-arm = [0.2, 0.9273, -0.9273]
-
-[noise]
+NOISE = """[noise]
 base_xy_m = 0.002
 heading_rad = 0.002
 joints = 0.002
@@ -42,12 +26,12 @@ joints = 0.002
 
 
 @pytest.fixture(scope="module")
-def campaign(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def campaign(tmp_path_factory: pytest.TempPathFactory, short_scenario) -> Path:
     """A results folder: 3 methods x 8 seeds of a noisy line, one of them failed by
     hand, and qp_ik's kp swept over 3 values on 2 seeds."""
     root = tmp_path_factory.mktemp("campaign")
-    sc = root / "tiny_noisy.toml"
-    sc.write_text(NOISY)
+    description = "a short line with measurement noise; the seed draws it"
+    sc = short_scenario.write(root, "tiny_noisy", 0.6, description=description, extra=NOISE)
     out = root / "results"
     args = ["run", "--method", ",".join(METHODS), "--scenario", str(sc), "--seed", f"0-{SEEDS - 1}"]
     assert cli_main([*args, "--out", str(out)]) == 0

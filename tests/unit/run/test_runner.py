@@ -10,21 +10,16 @@ from mmbench.bench.run.single import run
 from mmbench.bench.run.suite import run_suite
 from mmbench.bench.scenario.model import load_scenario
 from mmbench.bench.store import SCHEMA, load_runs, load_trace
-from mmbench.methods import registry
-from mmbench.methods.registry import MethodEntry
 
 
 @pytest.fixture
-def fake_methods(monkeypatch):
-    monkeypatch.setitem(registry.METHODS, "boom", MethodEntry("boom", "tests.fake_methods", "Boom"))
-    monkeypatch.setitem(
-        registry.METHODS, "nan_cmd", MethodEntry("nan_cmd", "tests.fake_methods", "NanCommand")
+def fakes(fake_methods):
+    fake_methods(
+        boom="Boom", nan_cmd="NanCommand", bare="BareArray", bad_info="BadInfo", odd="OddStatus"
     )
-    for name, cls in [("bare", "BareArray"), ("bad_info", "BadInfo"), ("odd", "OddStatus")]:
-        monkeypatch.setitem(registry.METHODS, name, MethodEntry(name, "tests.fake_methods", cls))
 
 
-def test_a_method_that_raises_is_an_error_row_and_the_others_complete(fake_methods, tmp_path):
+def test_a_method_that_raises_is_an_error_row_and_the_others_complete(fakes, tmp_path):
     df = run_suite("boom,pinv_nullspace,nan_cmd", "line", out_dir=tmp_path, quiet=True)
     by = df.set_index("method")
     assert by.loc["boom", "status"] == "error"
@@ -56,7 +51,7 @@ def test_rows_merge_by_key_and_settings_are_recorded(tmp_path):
     assert runs["commit"].iloc[0]
 
 
-def test_malformed_commands_and_odd_statuses_are_error_rows(fake_methods, tmp_path):
+def test_malformed_commands_and_odd_statuses_are_error_rows(fakes, tmp_path):
     df = run_suite("bare,bad_info,odd,pinv_nullspace", "line", out_dir=tmp_path, quiet=True)
     by = df.set_index("method")
     assert (
@@ -92,7 +87,7 @@ def test_metrics_follow_design_definitions():
     assert res.row["step_time_median_us"] > 0
 
 
-def test_divergence_bound_ends_the_run(fake_methods):
+def test_divergence_bound_ends_the_run(fakes):
     # a method that never moves falls behind the reference, past a tight bound
     import dataclasses
 
@@ -116,7 +111,7 @@ def test_measurement_noise_is_drawn_from_the_seed():
     assert clean.row["rms_error_m"] < a.row["rms_error_m"]
 
 
-def test_a_run_that_makes_no_step_has_no_metrics(fake_methods):
+def test_a_run_that_makes_no_step_has_no_metrics(fakes):
     res = run("boom", load_scenario("obstacle"), overrides={"fail_at": 0})
     row = res.row
     assert row["status"] == "error" and row["steps"] == 0

@@ -10,17 +10,13 @@ import pytest
 from mmbench.bench.run import plant as plant_module
 from mmbench.bench.run.single import run
 from mmbench.bench.scenario.model import load_scenario
-from mmbench.methods import registry
-from mmbench.methods.registry import MethodEntry
 
 SLEEP_S = 0.002
 
 
 @pytest.fixture
-def sleeper(monkeypatch):
-    monkeypatch.setitem(
-        registry.METHODS, "sleeper", MethodEntry("sleeper", "tests.fake_methods", "Sleeper")
-    )
+def sleeper(fake_methods):
+    fake_methods(sleeper="Sleeper")
 
 
 def _short_line():

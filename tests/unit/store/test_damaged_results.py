@@ -39,31 +39,14 @@ from mmbench.bench.store.perf_file import PERF_FILE, read_perf, write_perf
 from mmbench.bench.store.runs_file import RUN_PARTS, layout, run_id, save_runs, typed
 from mmbench.bench.store.schema import PERF_SCHEMA, SCHEMA
 
-TINY = """
-name = "tiny_line"
-description = "a short line"
-robot = "paper_mm"
-duration = 0.3
-dt = 0.01
-
-[trajectory]
-kind = "line"
-start = [1.0, 1.0, 0.2]
-end = [1.1, 1.1, 0.21]
-
-[initial]
-base = [0.3458, 0.1211, 0.7854]
-arm = [0.2, 0.9273, -0.9273]
-"""
-
 REPO = Path(__file__).resolve().parents[3]
 
 
 @pytest.fixture(scope="module")
-def rows(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, pd.DataFrame]:
+def rows(tmp_path_factory: pytest.TempPathFactory, short_scenario) -> tuple[dict, pd.DataFrame]:
     """A real run's row and trace, and the row again as seed 1 (its own run_id)."""
-    path = tmp_path_factory.mktemp("scenario") / "tiny_line.toml"
-    path.write_text(TINY)
+    folder = tmp_path_factory.mktemp("scenario")
+    path = short_scenario.write(folder, "tiny_line", 0.3, description="a short line")
     res = run("pinv_nullspace", load_scenario_file(path))
     return dict(res.row), res.trace
 

@@ -19,21 +19,6 @@ from mmbench.robots import ROBOTS
 
 ROBOT_DIR = Path(__file__).resolve().parents[3] / "robots"
 
-SCENARIO = """name = "tiny_line"
-robot = "paper_mm_holonomic"
-duration = 0.2
-dt = 0.01
-
-[trajectory]
-kind = "line"
-start = [1.0, 1.0, 0.2]
-end = [1.1, 1.1, 0.2]
-
-[initial]
-base = [0.3458, 0.1211, 0.7854]
-arm = [0.2, 0.9273, -0.9273]
-"""
-
 
 def _strings(value: object) -> list[str]:
     """Every string in a JSON value, keys included."""
@@ -59,11 +44,13 @@ def _my_robot(folder: Path) -> Path:
     return path
 
 
-def test_a_run_writes_no_absolute_path_into_runs_meta_json(tmp_path, monkeypatch):
+def test_a_run_writes_no_absolute_path_into_runs_meta_json(
+    tmp_path, monkeypatch, short_scenario, results_dir
+):
     monkeypatch.chdir(tmp_path)
     mine = _my_robot(tmp_path / "robots")
-    (tmp_path / "tiny_line.toml").write_text(SCENARIO)
-    out = tmp_path / "out"
+    short_scenario.write(tmp_path, "tiny_line", 0.2, robot="paper_mm_holonomic")
+    out = results_dir
     df = run_suite("pinv_nullspace", "tiny_line.toml", robot="robots/my_robot.toml",
                    out_dir=out, quiet=True, traces="none")  # fmt: skip
     assert list(df["robot"]) == ["my_robot"] and list(df["status"]) == ["ok"]
