@@ -31,37 +31,10 @@ from mmbench.methods.registry import METHODS
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
-TINY_OBS = """
-name = "tiny_obs"
-description = "short line past a small sphere"
-robot = "paper_mm"
-duration = 0.4
-dt = 0.01
-
-[trajectory]
-kind = "line"
-start = [1.0, 1.0, 0.2]
-end = [1.16, 1.16, 0.212]
-
-[[obstacles]]
+SPHERE = """[[obstacles]]
 center = [1.13, 1.04, 0.2]  # clear of the start: R_o + R_E = 0.13 m, 0.136 m away
 radius = 0.03
-
-[initial]
-base = [0.3458, 0.1211, 0.7854]
-arm = [0.2, 0.9273, -0.9273]
 """
-
-TINY_LINE = (
-    TINY_OBS.replace('"tiny_obs"', '"tiny_line"')
-    .replace("past a small sphere", "")
-    .split("[[obstacles]]")[0]
-    + """
-[initial]
-base = [0.3458, 0.1211, 0.7854]
-arm = [0.2, 0.9273, -0.9273]
-"""
-)
 
 
 def _failed(row: dict, method: str, status: str, **changes: object) -> dict:
@@ -73,14 +46,14 @@ def _failed(row: dict, method: str, status: str, **changes: object) -> dict:
 
 
 @pytest.fixture(scope="module")
-def results(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def results(tmp_path_factory: pytest.TempPathFactory, short_scenario) -> Path:
     root = tmp_path_factory.mktemp("report")
     (root / "scenarios").mkdir()
     out = root / "results"
     rows = []
-    for name, text in (("tiny_obs", TINY_OBS), ("tiny_line", TINY_LINE)):
-        path = root / "scenarios" / f"{name}.toml"
-        path.write_text(text)
+    for name, extra in (("tiny_obs", SPHERE), ("tiny_line", "")):
+        about = "short line past a small sphere" if extra else "short line"
+        path = short_scenario.write(root / "scenarios", name, 0.4, description=about, extra=extra)
         res = run("pinv_nullspace", load_scenario_file(path))
         row = dict(res.row)
         row["trace"] = save_trace(out, row["run_id"], res.trace)
