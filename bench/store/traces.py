@@ -29,6 +29,7 @@ import io
 import os
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -82,7 +83,10 @@ def trace_path(out_dir: Path, rid: str) -> Path:
 
 def encode_trace(trace: pd.DataFrame) -> bytes:
     """The trace file's bytes (made where the run ran: a worker compresses its own)."""
-    columns = {str(c): np.ascontiguousarray(trace[c].to_numpy()) for c in trace.columns}
+    # Any: numpy's stub types **kwds as its allow_pickle flag too
+    columns: dict[str, Any] = {
+        str(c): np.ascontiguousarray(trace[c].to_numpy()) for c in trace.columns
+    }
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **columns)
     return buffer.getvalue()
