@@ -10,6 +10,7 @@ import os
 import stat
 import tomllib
 from pathlib import Path
+from typing import overload
 
 from mmbench.bench.errors import ScenarioError
 from mmbench.bench.limits import MAX_STEPS, NAME_PATTERN, NAME_RE, Bound, clip
@@ -53,7 +54,12 @@ class Checker:
             raise self.fail(key, v, bound.describe())
         return x
 
+    @overload
+    def vector(self, v: object, key: str, bound: Bound) -> tuple[float, float, float]: ...
+    @overload
+    def vector(self, v: object, key: str, bound: Bound, n: int | None) -> tuple[float, ...]: ...
     def vector(self, v: object, key: str, bound: Bound, n: int | None = 3) -> tuple[float, ...]:
+        """A list of `n` numbers (3 unless told; `None`: any count), each within `bound`."""
         if not isinstance(v, list) or (n is not None and len(v) != n):
             want = f"a list of {n} numbers" if n else "a list of numbers"
             raise self.fail(key, v, f"must be {want}")

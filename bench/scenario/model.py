@@ -137,7 +137,7 @@ def _trajectory(c: Checker, t: dict, duration: float) -> Reference:
     if kind == "line":
         c.keys(t, "trajectory.", common | {"start", "end"}, {"start", "end"})
         start, end = (c.vector(t[k], f"trajectory.{k}", B["coordinate"]) for k in ("start", "end"))
-        path = Line(start, end)  # type: ignore[arg-type]
+        path = Line(start, end)
         if path.length <= 0:
             raise c.fail("trajectory.end", t["end"], "must differ from trajectory.start")
     elif kind == "circle":
@@ -148,7 +148,7 @@ def _trajectory(c: Checker, t: dict, duration: float) -> Reference:
             {"center", "radius"},
         )
         path = Circle(
-            c.vector(t["center"], "trajectory.center", B["coordinate"]),  # type: ignore[arg-type]
+            c.vector(t["center"], "trajectory.center", B["coordinate"]),
             c.number(t["radius"], "trajectory.radius", B["radius"]),
             c.number(t.get("start_angle", 0.0), "trajectory.start_angle", B["angle"]),
             c.number(t.get("turns", 1.0), "trajectory.turns", B["turns"]),
@@ -159,7 +159,7 @@ def _trajectory(c: Checker, t: dict, duration: float) -> Reference:
         points = tuple(
             c.vector(p, f"trajectory.points[{i}]", B["coordinate"]) for i, p in enumerate(pts)
         )
-        path = Waypoints(points)  # type: ignore[arg-type]
+        path = Waypoints(points)
         if path.length <= 0:
             raise c.fail("trajectory.points", pts, "must not all coincide")
     timing = t.get("timing", "uniform")
@@ -202,7 +202,7 @@ def _initial(c: Checker, doc: dict, robot: str) -> Initial | None:
     c.keys(ini, "initial.", {"base", "arm"}, {"base", "arm"})
     n_arm = len(ROBOTS[robot].joints)
     base = c.vector(ini["base"], "initial.base", B["pose"])
-    return Initial(base, c.vector(ini["arm"], "initial.arm", B["joint"], n_arm))  # type: ignore[arg-type]
+    return Initial(base, c.vector(ini["arm"], "initial.arm", B["joint"], n_arm))
 
 
 _SUCCESS_BOUND = {"min_obstacle_distance_m": "distance", "diverge_error_m": "diverge"}

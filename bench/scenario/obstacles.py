@@ -78,7 +78,7 @@ def _obstacle(c: Checker, o: dict, key: str) -> Obstacle:
     velocity = (
         c.vector(o["velocity"], f"{key}.velocity", B["velocity"]) if "velocity" in o else None
     )
-    return Obstacle(center, radius, velocity, path)  # type: ignore[arg-type]
+    return Obstacle(center, radius, velocity, path)
 
 
 def parse_obstacles(c: Checker, doc: dict) -> tuple[Obstacle, ...]:
