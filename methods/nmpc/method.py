@@ -57,8 +57,6 @@ class Nmpc(Method):
         self._u_last = np.zeros(self.nu)
         self._failures = FailureCounter(st.max_failures)
         self._piqp_first = 0  # steps left that start with the PIQP step
-        self._t = 0.0
-        self._s0 = state.copy()
         # the plan (x with multipliers) behind the last command
         self._x = self._rest_guess(state)
         self._lam_x = np.zeros(len(ocp.lbx))
@@ -263,7 +261,6 @@ class Nmpc(Method):
             self._x, self._lam_x, self._lam_g = x0, lam_x0, lam_g0
             status = stats["return_status"]
             self._failures.failed(f"last status {status}", status=status, step=obs.k)
-        self._s0, self._t = s.copy(), obs.t
         u = np.clip(self._x[self.ocp.iu[0]], self._u_lo, self._u_hi)
         self._u_last = u
         return Command(u, self._info(stats, ok, retried))

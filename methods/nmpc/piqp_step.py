@@ -25,6 +25,7 @@ import scipy.sparse as sp
 
 from mmbench.methods.base import Array
 from mmbench.methods.common.buffered_call import BufferedCall
+from mmbench.methods.common.qp import QpStatus, piqp_status
 from mmbench.methods.nmpc.ocp import Ocp
 
 __all__ = ["MAX_ITER", "PiqpStep", "qp_data_function"]
@@ -116,7 +117,7 @@ class PiqpStep:
             self._solver.update(**qp)
         status = self._solver.solve()
         out = self._solver.result
-        solved = status == piqp.PIQP_SOLVED
+        solved = piqp_status(status) is QpStatus.SOLVED
         x1 = self.arg["x0"] + out.x
         # PIQP: P d + c + A'y + G'(z_u - z_l) + (z_bu - z_bl) = 0; CasADi: lam_g, lam_x.
         # An interior point leaves small multipliers on inactive rows, and the next

@@ -71,8 +71,6 @@ class NmpcRti(Method):
         self._u_lo, self._u_hi = robot.limits.u_lower, robot.limits.u_upper
         self._u_last = np.zeros(self.nu)
         self._failures = FailureCounter(st.max_failures)
-        self._t = 0.0
-        self._s0 = state.copy()
         self._z[:] = 0.0
         self._iters = 0.0  # DAQP's iterations, summed by `_iterate` (reset per step)
         self._exitflag = math.nan  # DAQP's exit flag of the kept iteration (`_iterate`)
@@ -164,7 +162,6 @@ class NmpcRti(Method):
             code = self._exitflag
             self._failures.failed(f"DAQP exit flag {code:.0f}", status=daqp_status(code).value,
                                   code=code, step=obs.k)
-        self._s0, self._t = s.copy(), obs.t
         u = np.clip(z[cq.iv[0]], self._u_lo, self._u_hi)
         self._u_last = u
         # iterations: real-time iterations kept; qp_iterations: DAQP's, over all of them

@@ -17,7 +17,6 @@ class Plan:
     """A solution of the OCP at one step.
 
     Attributes:
-        t: Node times [s], shape (N+1,).
         states: Node states, shape (N+1, n_state); row 0 is the measured state.
         inputs: Interval inputs, shape (N, nu).
         ee: End-effector positions at the nodes [m], shape (N+1, 3).
@@ -25,7 +24,6 @@ class Plan:
             one per obstacle, repeated at every node).
     """
 
-    t: Array
     states: Array
     inputs: Array
     ee: Array
@@ -34,19 +32,19 @@ class Plan:
 
 def last_plan(method: Nmpc | NmpcRti) -> Plan:
     """The plan behind `method`'s last command (after a fallback: the shifted previous
-    plan), on the node grid."""
+    plan), on the node grid; the measured state is the one in the problem's parameters."""
+    s0 = method._p[: method.nx].copy()
     if isinstance(method, NmpcRti):
         cq = method.cq
         method._plan()
-        S = np.vstack([method._s0, method._plan.res["S"].reshape(method.N, method.nx)])
+        S = np.vstack([s0, method._plan.res["S"].reshape(method.N, method.nx)])
         U = method._z[cq.iv][cq.block]
         ee = np.array([method.robot.ee_position(s) for s in S])
         slack = np.tile(method._z[cq.isl], (method.N, 1))
-        return Plan(t=method._t + cq.tau, states=S, inputs=U, ee=ee, slack=slack)
+        return Plan(states=S, inputs=U, ee=ee, slack=slack)
     ocp = method.ocp
-    S = np.vstack([method._s0, method._x[ocp.is_]])
+    S = np.vstack([s0, method._x[ocp.is_]])
     return Plan(
-        t=method._t + ocp.tau,
         states=S,
         inputs=method._x[ocp.iu].copy(),
         ee=np.asarray(ocp.ee.map(len(S))(S.T)).T,
