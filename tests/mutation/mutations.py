@@ -565,7 +565,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "nmpc_qp_check_ignores_the_bounds",
         "methods/nmpc/qp_check.py",
-        "parts += [lbx[lo] - x_q[lo], x_q[hi] - ubx[hi]]",
+        "parts += [cast(ca.SX, lbx[lo] - x_q[lo]), x_q[hi] - ubx[hi]]",
         "parts += []",
         (f"{NMPC}::test_wrong_qp_steps_are_retried_not_accepted",),
         "the QP test no longer checks that the QP's solution is within the bounds",
