@@ -10,6 +10,7 @@ from mmbench.bench.run.single import run
 from mmbench.bench.scenario.model import load_scenario, scenario_names
 from mmbench.methods.registry import METHODS, availability
 from tests.baselines import ERRORS, check_row, committed, count_bound, proposed
+from tests.helpers import scenario_slice
 
 
 def test_baselines_file_covers_only_known_names():
@@ -78,6 +79,27 @@ def test_a_failure_is_pinned_by_its_step_and_message():
     assert check_row({**row, "status": "diverged"}, bounds)
 
 
+@pytest.mark.parametrize("method", sorted(METHODS))
+def test_every_method_runs_the_first_second_of_the_line_as_its_baseline_says(method):
+    """The quick tier's look at every registered method: the paper's line cut to 1 s (100
+    steps) ends as the whole line's baseline does; a finished run stays within the whole
+    run's committed maximum error (its first second is the whole run's first second)."""
+    why = availability()[method]
+    if why is not None:
+        pytest.skip(why)
+    expected = committed()[method]["line"]
+    row = run(method, scenario_slice("line", 1.0)).row
+    if expected["status"] != "ok":
+        problems = check_row(row, expected)  # the same status, step and message
+        assert not problems, f"{method} on the line's first second: " + "; ".join(problems)
+        return
+    assert row["status"] == "ok", row["message"]
+    assert row["steps"] == row["steps_planned"] == 100
+    assert row["max_error_m"] <= expected["max_error_m"], row["max_error_m"]
+    assert row["rms_error_m"] <= row["max_error_m"]
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario", scenario_names())
 @pytest.mark.parametrize("method", sorted(METHODS))
 def test_method_meets_its_baseline(method, scenario, baseline_rows):

@@ -80,6 +80,7 @@ def test_the_import_finder_sees_lazy_relative_and_from_imports(tmp_path):
     assert _layer("mmbench.bench.errors") == "bench" and _layer("numpy") is None
 
 
+@pytest.mark.slow
 def test_everything_is_imported_through_the_one_import_name():
     """`bench`, `methods` and `robots` are folders here, not importable names."""
     bad = [
@@ -177,6 +178,7 @@ def test_the_shared_method_code_imports_no_method_family():
     assert not bad, "\n".join(bad)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("module", "not_loaded"),
     # qp_ik's qpsolvers imports every backend it finds installed (piqp among them)

@@ -55,6 +55,7 @@ def test_text_that_is_not_there_exactly_once_is_stale(fake_root, tmp_path, old):
     assert outcome.status == engine.STALE and not outcome.acceptable
 
 
+@pytest.mark.slow
 def test_a_real_bug_is_caught_and_names_the_failing_test(fake_root):
     outcome = engine.run_one(mutation("return 2 * x", "return 3 * x"), root=fake_root)
     assert outcome.status == engine.CAUGHT, outcome.detail
@@ -62,6 +63,7 @@ def test_a_real_bug_is_caught_and_names_the_failing_test(fake_root):
     assert (fake_root / "bench" / "thing.py").read_text() == THING  # only the copy changed
 
 
+@pytest.mark.slow
 def test_a_change_that_alters_nothing_survives(fake_root):
     m = mutation("# twice x", "# x, twice")
     outcome = engine.run_one(m, root=fake_root)
@@ -70,12 +72,14 @@ def test_a_change_that_alters_nothing_survives(fake_root):
     assert engine.run_one(marked, root=fake_root).acceptable
 
 
+@pytest.mark.slow
 def test_a_hanging_mutant_is_caught_by_the_timeout(fake_root):
     m = mutation("return 2 * x", "while True:\n        pass")
     outcome = engine.run_one(m, timeout=3.0, root=fake_root)
     assert outcome.status == engine.CAUGHT
 
 
+@pytest.mark.slow
 def test_a_selection_that_names_no_test_is_broken_not_caught(fake_root):
     m = mutation("return 2 * x", "return 3 * x", ("tests/test_thing.py::test_nope",))
     outcome = engine.run_one(m, root=fake_root)

@@ -17,6 +17,7 @@ def bench(*args: str) -> subprocess.CompletedProcess:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "args,fragment",
     [
@@ -124,6 +125,7 @@ def _subparsers() -> dict:
     return dict(action.choices)
 
 
+@pytest.mark.slow
 def test_version_comes_from_the_installed_metadata():
     from importlib import metadata
 
@@ -133,6 +135,7 @@ def test_version_comes_from_the_installed_metadata():
     assert re.fullmatch(r"bench \(mmbench\) \d+\.\d+\.\d+\S*", r.stdout.strip())
 
 
+@pytest.mark.slow
 def test_bare_bench_prints_the_help_and_exits_0():
     r = bench()
     assert r.returncode == 0 and r.stderr == ""
@@ -157,6 +160,7 @@ def test_method_flag_and_its_alias_on_run_and_perf(flag):
     assert parser.parse_args(["perf"]).methods == "all"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", SUBCOMMANDS)
 def test_every_subcommand_help_has_a_description_and_examples(name):
     r = bench(name, "--help")
@@ -169,6 +173,7 @@ def test_every_subcommand_help_has_a_description_and_examples(name):
     assert max(len(ln) for ln in r.stdout.splitlines()) <= 80
 
 
+@pytest.mark.slow
 def test_run_help_shows_examples_and_documents_set_scoping():
     out = bench("run", "--help").stdout
     assert "examples:\n  bench run --method " in out
@@ -206,6 +211,7 @@ def test_set_scoping_is_the_documented_rule():
         method_settings({"nmpc.horizon": "5"}, both)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "text,fragment",
     [("name = \n", "not valid TOML: "), (b"name = '\xff'\n", "not UTF-8 text")],
@@ -219,6 +225,7 @@ def test_a_broken_file_is_one_clean_line(tmp_path, text, fragment):
     assert "(file)" not in r.stderr and "(TOML)" not in r.stderr and " = '" not in r.stderr
 
 
+@pytest.mark.slow
 def test_a_missing_file_is_one_clean_line(tmp_path):
     p = tmp_path / "missing.toml"
     r = bench("run", "--method", "pinv_nullspace", "--scenario", str(p))
@@ -239,6 +246,7 @@ def _with_stdout_closed_early(*args: str) -> tuple[int, str]:
     return proc.wait(timeout=120), err
 
 
+@pytest.mark.slow
 def test_a_closed_pipe_ends_quietly():
     """`bench list | head -3`: the reader leaves early; no traceback, SIGPIPE's status."""
     code, err = _with_stdout_closed_early("list")
@@ -246,6 +254,7 @@ def test_a_closed_pipe_ends_quietly():
     assert err == ""
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args", [["--help"], ["run", "--help"], ["--version"]])
 def test_a_closed_pipe_after_help_ends_quietly(args):
     # argparse swallows the failed write itself (exit 0); what matters is the silence
@@ -253,6 +262,7 @@ def test_a_closed_pipe_after_help_ends_quietly(args):
     assert code in (0, 141) and err == ""
 
 
+@pytest.mark.slow
 def test_a_missing_optional_extra_is_named_with_its_hint_when_used(tmp_path):
     """Without pin-pink, every command still works; choosing pink_ik says what to install."""
     code = (

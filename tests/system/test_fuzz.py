@@ -59,6 +59,7 @@ def scenario_error(text: str) -> ScenarioError:
 # --- valid documents parse -----------------------------------------------------------
 
 
+@pytest.mark.slow
 @fuzz(N_VALID)
 @given(g.scenario_docs())
 def test_every_document_of_the_grammar_parses(doc):
@@ -107,6 +108,7 @@ def broken(draw: st.DrawFn) -> tuple[str, str | set[str]]:
     return g.dump(doc), "trajectory.points"
 
 
+@pytest.mark.slow
 @fuzz(N_BROKEN * 4)
 @given(broken())
 def test_a_broken_document_is_an_error_naming_its_key(case):
@@ -145,12 +147,14 @@ def load_bytes(data: bytes) -> None:
             assert "\n" not in str(exc) and str(exc).startswith(str(p)), str(exc)
 
 
+@pytest.mark.slow
 @fuzz(N_JUNK)
 @given(st.binary(max_size=4000))
 def test_binary_junk_is_a_clean_error(data):
     load_bytes(data)
 
 
+@pytest.mark.slow
 @fuzz(N_JUNK)
 @given(g.scenario_docs(), st.data())
 def test_junk_inserted_into_a_valid_file_is_a_clean_error_or_still_valid(doc, data):
@@ -163,6 +167,7 @@ def test_junk_inserted_into_a_valid_file_is_a_clean_error_or_still_valid(doc, da
     load_bytes(text[:at] + junk + text[at:])
 
 
+@pytest.mark.slow
 @fuzz(N_JUNK)
 @given(st.text(max_size=400))
 def test_any_text_is_a_clean_error_or_a_scenario(text):
@@ -172,6 +177,7 @@ def test_any_text_is_a_clean_error_or_a_scenario(text):
         assert "\n" not in str(exc)
 
 
+@pytest.mark.slow
 @fuzz(N_JUNK // 2)
 @given(
     st.sampled_from(("duration", "name", "junk", "trajectory")),
@@ -200,6 +206,7 @@ def cli_error(capsys, args: list[str]) -> str:
     return lines[0]
 
 
+@pytest.mark.slow
 @fuzz(N_CLI, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(broken())
 def test_the_cli_reports_a_broken_file_in_one_line(capsys, case):
@@ -214,6 +221,7 @@ def test_the_cli_reports_a_broken_file_in_one_line(capsys, case):
         assert str(p) in line and not out.exists()
 
 
+@pytest.mark.slow
 @fuzz(N_CLI, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.binary(max_size=2000))
 def test_the_cli_reports_a_junk_file_in_one_line(capsys, data):
@@ -296,6 +304,7 @@ def _refused(folder: Path) -> ResultsError:
     return info.value
 
 
+@pytest.mark.slow
 @fuzz(N_RUNS, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.data())
 def test_a_damaged_runs_csv_is_refused_naming_the_file(good_runs, data):
@@ -306,6 +315,7 @@ def test_a_damaged_runs_csv_is_refused_naming_the_file(good_runs, data):
         assert (Path(d) / "runs.csv").read_bytes() == bad
 
 
+@pytest.mark.slow
 @fuzz(N_RUNS // 2, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.data())
 def test_the_cli_refuses_a_damaged_runs_csv_in_one_line_and_keeps_it(capsys, good_runs, data):
@@ -372,6 +382,7 @@ def test_the_corpus_holds_the_issue_11_cases():
     assert len(RUNS_EXPECT) >= 5
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["huge_integer", "deep_nesting", "binary_junk"])
 def test_corpus_through_the_real_command(name, tmp_path):
     """A handful through a real process: one line, exit 2, no traceback."""

@@ -116,6 +116,7 @@ sys.exit(main(sys.argv[2:]))
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", available_methods())
 def test_sigint_to_a_real_bench_run_exits_130_and_writes_no_row(method, tmp_path, results_dir):
     """`bench run` in its own process: SIGINT during `method`'s run of a long scenario,

@@ -22,6 +22,7 @@ from mmbench.bench.store.traces import WARMUP_STEPS
 from tests.parallel_helpers import METHODS, SCENARIO
 
 
+@pytest.mark.slow
 def test_traces_policy(tmp_path):
     """--traces none keeps no trace file, failed only those of runs not a success."""
     run_suite("pinv_nullspace", SCENARIO, seeds=(0, 1), out_dir=tmp_path / "n", jobs=2,
@@ -70,6 +71,7 @@ def _rows_now(out: Path) -> int:
         return 0
 
 
+@pytest.mark.slow
 def test_kill_9_of_jobs_2_then_resume_keeps_every_saved_row(tmp_path):
     psutil = pytest.importorskip("psutil")
     out = tmp_path / "out"
@@ -126,6 +128,7 @@ def _none_left(workers: list) -> None:
     assert not alive, f"processes left running: {alive}"
 
 
+@pytest.mark.slow
 def test_ctrl_c_of_jobs_2_exits_130_ends_the_workers_and_saves_only_finished_runs(tmp_path):
     out = tmp_path / "out"
 
@@ -143,6 +146,7 @@ def test_ctrl_c_of_jobs_2_exits_130_ends_the_workers_and_saves_only_finished_run
     assert (runs["steps"] == runs["steps_planned"]).all()  # each row a whole run
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("after_s", [0.2, 0.7, 1.2, 1.8, 2.5, 3.5])
 def test_ctrl_c_at_any_moment_of_jobs_2_exits_130_with_one_line(tmp_path, after_s):
     """SIGINT `after_s` into a 96-run `bench run --jobs 2` (its imports take ~1.5 s here,

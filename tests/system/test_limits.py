@@ -288,6 +288,7 @@ def test_files_that_are_too_big_or_not_regular_are_refused_before_reading(tmp_pa
         load_scenario_file(fifo)  # opened without blocking: no writer needed to return
 
 
+@pytest.mark.slow
 def test_a_fifo_scenario_ends_the_command_at_once(tmp_path):
     """The real command, as a user runs it: a FIFO used to block forever."""
     fifo = tmp_path / "fifo.toml"

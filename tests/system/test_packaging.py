@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
+pytestmark = pytest.mark.slow  # pip builds the wheel
 
 
 LAYERS = ("bench", "methods", "robots")

@@ -16,6 +16,8 @@ FAMILY = "obstacle_field"  # 1 to 4 spheres near a random line: each seed a new 
 SEEDS = tuple(range(20))
 RUNS = 3 * len(SEEDS)
 
+pytestmark = pytest.mark.slow  # 60 runs three ways, worker processes and a LocalCluster
+
 
 @pytest.fixture(scope="module")
 def serial(tmp_path_factory) -> Path:

@@ -92,6 +92,7 @@ def test_smallest_eigenvalue_3x3_equals_numpys_down_to_a_singular_matrix():
     assert float(f(np.eye(3) * 2.0)) == 2.0  # three equal eigenvalues: p = 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["lm_net", "lm_net_local"])
 @pytest.mark.parametrize("scenario", ["line", "obstacle"])
 def test_lm_net_compiled_loop_gives_the_python_loops_rows(method, scenario, cache, monkeypatch):

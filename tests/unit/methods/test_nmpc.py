@@ -92,6 +92,7 @@ def test_shift_map_on_the_default_grid():
     assert method._jmap.tolist() == [1, 1, *range(2, N)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_shifted_warm_start_takes_fewer_iterations_than_a_cold_start(variant):
     sc = scenario_slice("line", 0.3)
@@ -107,6 +108,7 @@ def test_shifted_warm_start_takes_fewer_iterations_than_a_cold_start(variant):
     assert np.median(it_warm) < np.median(it_cold)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_obstacle_constraint_holds_at_every_node_of_the_returned_plans(variant):
     sc = load_scenario("obstacle")
@@ -135,6 +137,7 @@ def test_obstacle_constraint_holds_at_every_node_of_the_returned_plans(variant):
     assert worst_node > -(1e-6 if variant == "nmpc_ipopt" else 1.5e-3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_slack_is_used_only_when_the_start_is_inside_the_margin(variant):
     base = scenario_slice("line", 0.4)
@@ -152,6 +155,7 @@ def test_slack_is_used_only_when_the_start_is_inside_the_margin(variant):
     assert d[-1] >= sc.ee_radius - 1e-4 and d[-1] > d[0]  # it left the margin
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", VARIANTS)
 def test_failed_solves_fall_back_to_the_shifted_plan_then_end_the_run(variant, monkeypatch):
     sc = scenario_slice("line", 0.5)
@@ -219,6 +223,7 @@ def test_tracks_a_linescenario_slice(variant):
     assert row["rms_error_m"] < 1.25e-7 and row["final_error_m"] < 2.1e-7
 
 
+@pytest.mark.slow
 def test_wrong_qp_steps_are_retried_not_accepted(monkeypatch):
     """qrqp allowed one active-set iteration returns wrong steps with sqpmethod's usual
     real-time status.  Every step whose qrqp result differs from the fully solved QP's is
@@ -287,6 +292,7 @@ def test_wrong_qp_steps_are_retried_not_accepted(monkeypatch):
     assert sum(c.info["qp_rejects"] for c in cmds) >= 0.5 * len(bad)
 
 
+@pytest.mark.slow
 def test_the_piqp_retry_is_the_qp_solution_with_multipliers_that_pass_the_qp_test(monkeypatch):
     """On the steps of a run next to the obstacle, the PIQP step (no backtracking needed
     there) is the fully solved qrqp step, and its cleaned multipliers pass the QP test:
@@ -316,6 +322,7 @@ def test_the_piqp_retry_is_the_qp_solution_with_multipliers_that_pass_the_qp_tes
     assert max(compared) < 1e-6
 
 
+@pytest.mark.slow
 def test_after_a_step_qrqp_failed_on_the_next_steps_start_with_piqp(monkeypatch):
     """qrqp crippled to one active-set iteration fails often next to the obstacle: each
     step PIQP rescues is followed by `piqp_first` steps that PIQP solves first, then the

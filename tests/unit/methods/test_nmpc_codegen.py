@@ -35,6 +35,7 @@ def _reset(name: str, sc, **settings):
     return method
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", ["nmpc", "nmpc_ipopt", "nmpc_rti"])
 def test_compiled_rows_equal_the_virtual_machine_rows(variant, cache):
     sc = scenario_slice("obstacle", 1.5)
@@ -51,6 +52,7 @@ def test_compiled_rows_equal_the_virtual_machine_rows(variant, cache):
                                   vm.trace.drop(columns="step_time_us"))  # fmt: skip
 
 
+@pytest.mark.slow
 def test_second_reset_loads_from_the_cache_and_instances_share_a_library(cache):
     first = _reset("nmpc", scenario_slice("obstacle", 0.2))
     # two libraries: sqpmethod's functions, and the step's own (the PIQP retry's QP
@@ -100,6 +102,7 @@ def test_every_inner_solver_has_an_iteration_limit():
     assert piqp_step.MAX_ITER <= 100  # PIQP's own default: 250
 
 
+@pytest.mark.slow
 def test_a_step_past_its_wall_time_limit_falls_back_and_is_counted(cache):
     """IPOPT given 1e-9 control periods stops at its max_wall_time: every step falls back
     (the shifted plan), counted, and max_failures of them end the run."""

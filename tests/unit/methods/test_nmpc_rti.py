@@ -51,7 +51,9 @@ def test_unblocked_shift_is_the_multiple_shooting_shift():
     assert block_shift(ocp.tau, default, sc.dt).tolist() == [1, 1, 2, 3, 4, 5]
 
 
-@pytest.mark.parametrize(("scenario", "tol"), [("line", 1e-5), ("tiago_line", 2e-4)])
+@pytest.mark.parametrize(
+    ("scenario", "tol"), [("line", 1e-5), pytest.param("tiago_line", 2e-4, marks=pytest.mark.slow)]
+)
 def test_unblocked_condensed_problem_has_the_multiple_shooting_optimum(scenario, tol):
     """With as many blocks as intervals (no blocking) the primed plan (30 real-time
     iterations at t = 0) is nmpc_ipopt's converged plan of the multiple-shooting OCP.
@@ -71,6 +73,7 @@ def test_unblocked_condensed_problem_has_the_multiple_shooting_optimum(scenario,
     np.testing.assert_allclose(rti.states, ipopt.states, rtol=0, atol=tol)
 
 
+@pytest.mark.slow
 def test_joint_limits_hold_at_every_node_though_rows_are_at_block_ends_only():
     """Without the posture and limit terms, TIAGo's joints reach their limits on
     tiago_line (from step ~400): every node of every plan stays within them, since a

@@ -279,6 +279,7 @@ def test_unrecorded_scenario_is_drawn_without_obstacles_and_said(built: report.R
     assert "compare_ghost_error.png" in ghost  # the runs are still drawn
 
 
+@pytest.mark.slow
 def test_the_report_draws_the_recorded_scenario_not_the_file(results: Path, tmp_path: Path) -> None:
     folder = tmp_path / "moved"
     shutil.copytree(results, folder)
@@ -406,6 +407,7 @@ def test_older_runs_csv_is_still_compared(results: Path, tmp_path: Path) -> None
         report_runs.read_runs(old)
 
 
+@pytest.mark.slow
 def test_perf_csv_beside_runs_gets_its_table(results: Path, tmp_path: Path) -> None:
     perf = pd.DataFrame(
         {
@@ -437,6 +439,7 @@ def test_perf_csv_beside_runs_gets_its_table(results: Path, tmp_path: Path) -> N
     assert row["p99 <= period"] == "n/a"
 
 
+@pytest.mark.slow
 def test_perf_of_two_robots_side_by_side(results: Path, tmp_path: Path) -> None:
     """`bench perf` of a second robot keeps the first robot's rows; the report has a
     table per robot with the worst case and whether it fits the period, then both."""

@@ -117,6 +117,7 @@ def test_grid_figure(campaign: Path, tmp_path: Path) -> None:
     assert "settings of the method variants in the families" in md
 
 
+@pytest.mark.slow
 def test_origins_are_marked_in_the_family_table(campaign: Path, tmp_path: Path) -> None:
     folder = tmp_path / "in"
     folder.mkdir()

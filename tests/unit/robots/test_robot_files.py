@@ -190,6 +190,7 @@ def _write(tmp_path: Path, text: str | None = None, name: str = "robot.toml") ->
     return path
 
 
+@pytest.mark.slow
 def test_a_robot_added_by_a_file_alone_runs(tmp_path):
     """No code: a new TOML in tmp_path, run by `--robot PATH.toml`; its rows carry its
     name, runs.meta.json its file's SHA-256, and the plant keeps its own limits."""
@@ -307,7 +308,9 @@ def test_traces_name_every_input_of_the_robots_base(name):
     assert len([c for c in res.trace.columns if c.startswith("applied_")]) == robot.nu
 
 
-@pytest.mark.parametrize("method", ["nmpc", "pink_ik", "pinv_nullspace", "qp_ik"])
+@pytest.mark.parametrize(
+    "method", [pytest.param("nmpc", marks=pytest.mark.slow), "pink_ik", "pinv_nullspace", "qp_ik"]
+)
 def test_the_holonomic_robot_tracks_the_paper_line_moving_sideways(method):
     """Issue 14: these track line_holonomic to <= 1 mm RMS, and it is not the diff-drive
     run again: they use vy."""

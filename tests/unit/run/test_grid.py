@@ -126,6 +126,7 @@ def test_bench_run_grid_on_a_family_with_seeds(tmp_path):
     assert got == [(0, 5.0), (0, 10.0), (1, 5.0), (1, 10.0)]
 
 
+@pytest.mark.slow
 def test_a_bad_grid_exits_2_with_nothing_written(tmp_path):
     out = tmp_path / "out"
     r = subprocess.run(

@@ -77,6 +77,7 @@ def test_the_shipped_families_are_registered_and_apart_from_the_scenarios():
         assert fam.name == name and fam.description
 
 
+@pytest.mark.slow
 def test_same_family_and_seed_give_byte_identical_text_in_two_processes():
     a, b = (bench("scenario", "obstacle_field", "--seed", "7") for _ in range(2))
     assert a.returncode == b.returncode == 0, a.stderr
@@ -155,6 +156,7 @@ radius = 0.15
                 assert np.linalg.norm(np.subtract(o.center, p)) > 0.25
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "z,extra,reason",
     [
@@ -216,6 +218,7 @@ def test_a_malformed_family_file_is_one_line_naming_file_key_and_value(old, new,
     assert re.search(fragment, msg), msg
 
 
+@pytest.mark.slow
 def test_a_malformed_family_file_through_the_command_exits_2(tmp_path):
     path = tmp_path / "tiny.toml"
     path.write_text(tiny().replace("length = 1.0", "length = -1"))
@@ -260,6 +263,7 @@ def test_bench_run_runs_a_family_instance_per_seed(tmp_path, capsys):
     assert "the 3 seeds change nothing" not in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_the_printed_instance_runs_to_the_same_row_as_the_family(tmp_path):
     text = bench("scenario", "obstacle_field", "--seed", "1").stdout
     path = tmp_path / "instance.toml"

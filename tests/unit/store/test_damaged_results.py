@@ -385,6 +385,7 @@ def test_parallel_probes_of_one_folder_never_collide(tmp_path: Path) -> None:
 # --- a report over several origins -------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_a_report_over_two_environments_says_so_and_marks_their_step_times(rows, tmp_path) -> None:
     other = {"seed": 2, "env_id": "0ther0env000", "commit": "f" * 40}
     folder = _write_folder(tmp_path / "results", rows, {"seed": 1}, other)

@@ -8,6 +8,7 @@ import multiprocessing as mp
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from mmbench.bench.run.single import run
 from mmbench.bench.scenario.model import load_scenario
@@ -54,6 +55,7 @@ def _save_elsewhere(folder, rows) -> None:
     save_runs(folder, rows)
 
 
+@pytest.mark.slow
 def test_a_file_another_process_wrote_is_read_again(tmp_path):
     save_runs(tmp_path, _rows(2))
     other = mp.get_context("spawn").Process(target=_save_elsewhere,
