@@ -71,7 +71,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import qpsolvers
 
 from mmbench.methods.base import Array, Command, Method, Observation, Settings
 from mmbench.methods.common.obstacle_damper import VelocityDamper, tangential_bias
@@ -83,6 +82,16 @@ from mmbench.methods.qp_ik_data import StepData
 from mmbench.methods.reference_grid import ReferenceGrid
 from mmbench.methods.task import Task
 from mmbench.robots.model import Robot
+
+OWN_APIS = ("osqp", "daqp")  # solvers called through their own API, not qpsolvers
+
+
+def _qpsolvers_backends() -> list[str]:
+    """qpsolvers' installed backends; imported only for a solver other than `OWN_APIS`,
+    since qpsolvers imports every backend it finds (piqp, ...) on its import."""
+    import qpsolvers
+
+    return list(qpsolvers.available_solvers)
 
 
 @dataclass(frozen=True)
@@ -142,10 +151,10 @@ class QpIkSettings(Settings):
     unconstrained_first: bool = True
 
     def __post_init__(self) -> None:
-        if self.solver != "osqp" and self.solver not in qpsolvers.available_solvers:
+        if self.solver not in OWN_APIS and self.solver not in _qpsolvers_backends():
             raise ValueError(
                 f"solver = {self.solver!r}: allowed: osqp or an installed qpsolvers backend "
-                f"({', '.join(sorted(qpsolvers.available_solvers))})"
+                f"({', '.join(sorted(_qpsolvers_backends()))})"
             )
         for name in ("kp", "reg", "w_v", "w_omega", "w_arm", "influence", "xi", "eps"):
             if getattr(self, name) <= 0:

@@ -20,7 +20,6 @@ from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
-import qpsolvers
 import scipy.sparse as sp
 
 from mmbench.methods.base import Array
@@ -227,6 +226,8 @@ class QpsolversBackend:
             h = -problem.l[rows]
         lb = np.concatenate([problem.l[t:r_obs], np.full(t, -np.inf)])
         ub = np.concatenate([problem.u[t:r_obs], np.full(t, np.inf)])
+        import qpsolvers  # only here: its import loads every backend it finds
+
         qp = qpsolvers.Problem(problem.P, problem.q, G, h, problem.A[0:t], problem.l[0:t], lb, ub)
         sol = qpsolvers.solve_problem(qp, solver=self.solver)
         it = float(sol.extras.get("iter", np.nan)) if isinstance(sol.extras, dict) else np.nan

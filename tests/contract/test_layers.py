@@ -181,9 +181,10 @@ def test_the_shared_method_code_imports_no_method_family():
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("module", "not_loaded"),
-    # qp_ik's qpsolvers imports every backend it finds installed (piqp among them)
+    # qp_ik imports qpsolvers (which loads every backend it finds, piqp among them) only
+    # for a solver it does not call through the solver's own API
     [("mmbench.methods.qp_ik", ("mmbench.methods.nmpc", "mmbench.methods.lm_net",
-                                "mmbench.methods.pinv_nullspace")),
+                                "mmbench.methods.pinv_nullspace", "piqp", "qpsolvers")),
      ("mmbench.methods.pinv_nullspace", ("mmbench.methods.nmpc", "piqp", "qpsolvers")),
      ("mmbench.methods.lm_net", ("mmbench.methods.nmpc", "piqp", "qpsolvers")),
      ("mmbench.methods.nmpc", ("mmbench.methods.qp_ik", "mmbench.methods.lm_net"))],
