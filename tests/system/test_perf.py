@@ -16,7 +16,10 @@ def test_perf_writes_floor_and_methods(tmp_path, capsys):
         assert col in df.columns
     assert df.loc[0, "ratio_to_floor"] == 1.0
     assert (df["step_time_p95_us"] >= df["step_time_median_us"]).all()
-    assert "floor" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    # the table as the report shows it: the schema's headers, the report's units, no 1e+03
+    assert "floor" in out and "step time median [µs]" in out and "median / floor" in out
+    assert "e+0" not in out
     import json
 
     meta = json.loads((tmp_path / "runs.meta.json").read_text())
