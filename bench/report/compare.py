@@ -57,8 +57,8 @@ def compare_blocks(dir_a: Path, dir_b: Path) -> list[Block]:
         blocks.append(Table(
             f"what changed, B - A (errors, distances and saturation beyond {tables.VALUE_TOLERANCE:g} relative; "
             f"median step time beyond {tables.TIMING_TOLERANCE['step_time_median_us']:.0%}, p95 beyond "
-            f"{tables.TIMING_TOLERANCE['step_time_p95_us']:.0%}, deadline-miss rate beyond "
-            f"{tables.DEADLINE_MISS_TOLERANCE:g}: smaller timing changes are noise)",
+            f"{tables.TIMING_TOLERANCE['step_time_p95_us']:.0%}, deadline misses beyond "
+            f"{tables.DEADLINE_MISS_TOLERANCE:.0%} of the steps: smaller timing changes are noise)",
             cmp.changes))  # fmt: skip
     return blocks
 

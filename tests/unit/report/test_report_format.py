@@ -57,3 +57,25 @@ def test_value_in_a_sentence_carries_its_unit() -> None:
 def test_unknown_kind_names_the_allowed_ones() -> None:
     with pytest.raises(ValueError, match="length"):
         rf.unit_for("furlongs", [1.0])
+
+
+def test_compare_shows_each_metric_in_its_kind_s_unit_under_its_schema_label() -> None:
+    """`bench report --compare` takes label and unit from the column's descriptor: a
+    clearance in mm, a rate in %, a step time in µs (the stored values m, 0-1, µs)."""
+    import pandas as pd
+
+    from mmbench.bench.report.tables import compare_runs
+
+    key = dict(method="m", scenario="s", robot="r", seed=0, settings="{}", status="ok")
+    base = dict(key, success=True, rms_error_m=0.001, max_error_m=0.002, final_error_m=0.001)
+    base.update(min_obstacle_distance_m=0.1, saturation_rate=0.0, deadline_miss_rate=0.0)
+    base.update(step_time_median_us=10.0, step_time_p95_us=20.0)
+    changed = dict(base, min_obstacle_distance_m=0.09, saturation_rate=0.25)
+    changed.update(step_time_median_us=20.0)
+    cmp = compare_runs(pd.DataFrame([base]), pd.DataFrame([changed]))
+    got = {r["metric"]: (r["A"], r["B"]) for _, r in cmp.changes.iterrows()}
+    assert got == {
+        "clearance [mm]": ("100", "90"),
+        "saturated steps [%]": ("0", "25"),
+        "step time median [µs]": ("10", "20"),
+    }
