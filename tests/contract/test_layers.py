@@ -80,7 +80,6 @@ def test_the_import_finder_sees_lazy_relative_and_from_imports(tmp_path):
     assert _layer("mmbench.bench.errors") == "bench" and _layer("numpy") is None
 
 
-@pytest.mark.slow
 def test_everything_is_imported_through_the_one_import_name():
     """`bench`, `methods` and `robots` are folders here, not importable names."""
     bad = [
