@@ -65,7 +65,7 @@ class ShortScenario:
     """The tests' short scenario: the paper's line (or a shipped copy of it, `base`) cut to
     its first `duration` [s] at its own speed, from the paper's start pose; a quick run
     that tracks as the whole one does. `values` replace the file's own (`robot`,
-    `description`, `dt`, ...); `extra` is TOML appended (obstacles, noise)."""
+    `description`, `dt`, `end`, ...); `extra` is TOML appended (obstacles, noise)."""
 
     def text(
         self,
@@ -78,7 +78,7 @@ class ShortScenario:
     ) -> str:
         f = duration / 10.0  # the shipped line: (1, 1, 0.2) -> (5, 5, 0.5) in 10 s
         end = [round(1 + 4 * f, 6), round(1 + 4 * f, 6), round(0.2 + 0.3 * f, 6)]
-        text = scenario_text(base, name, duration=duration, end=end, **values)
+        text = scenario_text(base, name, **{"duration": duration, "end": end, **values})
         return text + ("\n" + extra if extra else "")
 
     def write(

@@ -23,22 +23,16 @@ from mmbench.bench.store import load_runs
 from mmbench.methods.errors import MethodConfigError
 from mmbench.methods.registry import make_settings
 
-TINY = """name = "{name}"
-description = "{description}"
-robot = "paper_mm"
-duration = {duration}
-dt = {dt}
-[trajectory]
-kind = "line"
-start = [1.0, 1.0, 0.2]
-end = [1.1, 1.05, 0.2]
-"""
 
+@pytest.fixture
+def tiny(short_scenario):
+    """`tiny(name, ...)`: the text of the short scenario 0.05 s long (5 steps), named
+    "tiny" with no description unless told otherwise."""
 
-def tiny(
-    name: str = "tiny", duration: str = "0.05", dt: str = "0.01", description: str = ""
-) -> str:
-    return TINY.format(name=name, duration=duration, dt=dt, description=description)
+    def text(name: str = "tiny", duration: float = 0.05, description: str = "", **values):
+        return short_scenario.text(name, duration, description=description, **values)
+
+    return text
 
 
 def cli(capsys, *args: str) -> tuple[int, str, str]:
@@ -65,7 +59,7 @@ def run_args(scenario: str, out: Path, *more: str) -> list[str]:
 # --- defect 2: rows lost or stored wrong ----------------------------------------------
 
 
-def test_two_files_with_one_name_are_a_usage_error_naming_both(tmp_path, capsys):
+def test_two_files_with_one_name_are_a_usage_error_naming_both(tiny, tmp_path, capsys):
     a, b = tmp_path / "a.toml", tmp_path / "b.toml"
     a.write_text(tiny("same"))
     b.write_text(tiny("same", description="another file"))
@@ -75,7 +69,7 @@ def test_two_files_with_one_name_are_a_usage_error_naming_both(tmp_path, capsys)
     assert not (out / "runs.csv").exists()
 
 
-def test_the_same_file_twice_runs_once(tmp_path):
+def test_the_same_file_twice_runs_once(tiny, tmp_path):
     a = tmp_path / "a.toml"
     a.write_text(tiny("same"))
     assert [sc.name for sc in resolve_sources(f"{a},{a},line")] == ["same", "line"]
@@ -116,7 +110,7 @@ def test_seed_limits_at_their_edges():
             check_seeds(bad)
 
 
-def test_resume_reruns_a_row_whose_scenario_file_changed(tmp_path, capsys):
+def test_resume_reruns_a_row_whose_scenario_file_changed(tiny, tmp_path, capsys):
     sc = tmp_path / "t.toml"
     sc.write_text(tiny("t"))
     out = tmp_path / "out"
@@ -165,14 +159,14 @@ def test_resume_reruns_a_row_whose_scenario_file_changed(tmp_path, capsys):
             "[-1000, 1000] m",
         ),
         (
-            "end = [1.1, 1.05, 0.2]",
-            "end = [1.1, 1.05, -1e300]",
+            "end = [1.02, 1.02, 0.2015]",
+            "end = [1.02, 1.02, -1e300]",
             "trajectory.end[2]",
             "[-1000, 1000] m",
         ),
     ],
 )
-def test_numbers_names_and_strings_have_ranges(old, new, key, fragment):
+def test_numbers_names_and_strings_have_ranges(tiny, old, new, key, fragment):
     text = tiny().replace(old, new)
     assert text != tiny()
     with pytest.raises(ScenarioError) as info:
@@ -182,7 +176,7 @@ def test_numbers_names_and_strings_have_ranges(old, new, key, fragment):
     assert len(msg) < 300  # a 5000-character value is shown shortened
 
 
-def test_a_value_that_is_long_is_kept_whole_as_evidence():
+def test_a_value_that_is_long_is_kept_whole_as_evidence(tiny):
     with pytest.raises(ScenarioError) as info:
         parse_scenario(tiny().replace('"tiny"', '"' + "t" * 5000 + '"'), "x.toml")
     assert info.value.value == "t" * 5000 and "(5002 characters)" in str(info.value)
@@ -228,15 +222,15 @@ TRAJECTORY = 'kind = "line"\nstart = [1.0, 1.0, 0.2]\nend = [1.1, 1.05, 0.2]\n'
         ),
     ],
 )
-def test_every_table_has_its_ranges(trajectory_and_more, key, fragment):
+def test_every_table_has_its_ranges(tiny, trajectory_and_more, key, fragment):
     head = tiny().split("[trajectory]")[0]
     with pytest.raises(ScenarioError) as info:
         parse_scenario(head + "[trajectory]\n" + trajectory_and_more, "x.toml")
     assert info.value.key == key and fragment in str(info.value)
 
 
-def test_the_number_of_steps_is_limited_and_settable(tmp_path, capsys):
-    long = tiny("long", duration="3600", dt="0.01")  # 360 000 steps
+def test_the_number_of_steps_is_limited_and_settable(tiny, tmp_path, capsys):
+    long = tiny("long", duration=3600.0, end=[5.0, 5.0, 0.5])  # 360 000 steps
     with pytest.raises(
         ScenarioError,
         match=r"duration = 3600.0: .*360000 steps; at most 200000 \(bench run --max-steps N",
@@ -271,7 +265,7 @@ def test_what_tomllib_itself_cannot_take_is_a_file_error(text, fragment):
     assert info.value.key is None and "\n" not in str(info.value)
 
 
-def test_files_that_are_too_big_or_not_regular_are_refused_before_reading(tmp_path):
+def test_files_that_are_too_big_or_not_regular_are_refused_before_reading(tiny, tmp_path):
     big = tmp_path / "big.toml"
     big.write_text(tiny() + "#" * limits.MAX_SCENARIO_BYTES)
     with pytest.raises(ScenarioError, match=r"big.toml: is \d+ bytes; at most 1048576"):
