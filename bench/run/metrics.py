@@ -23,7 +23,9 @@ from mmbench.bench.store.traces import WARMUP_STEPS
 TAIL_FRACTION = 0.2
 Array = npt.NDArray[np.float64]
 
-Metric = Callable[[pd.DataFrame, Scenario], dict[str, float]]
+# a metric function: a run's trace and scenario -> some of its row's columns (each one
+# described once, by its `store.schema.Column`; `row.build_row` refuses any other)
+MetricFunction = Callable[[pd.DataFrame, Scenario], dict[str, float]]
 
 
 def tracking_error(p_ee: Array, p_ref: Array) -> Array:
@@ -170,7 +172,7 @@ def plant_metrics(trace: pd.DataFrame, scenario: Scenario) -> dict[str, float]:
     }
 
 
-METRICS: tuple[Metric, ...] = (
+METRICS: tuple[MetricFunction, ...] = (
     steps_metrics,
     error_metrics,
     obstacle_metrics,
