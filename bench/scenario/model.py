@@ -265,7 +265,7 @@ def parse_scenario(text: str, source: str, max_steps: int = MAX_STEPS) -> Scenar
 
 def display_path(path: Path) -> str:
     """The path as rows and messages show it: relative to the project for shipped files."""
-    root = SCENARIO_DIR.parent.parent
+    root = SCENARIO_DIR.parents[2]  # the project: scenarios/ -> scenario/ -> bench/ -> root
     try:
         return str(path.resolve().relative_to(root))
     except ValueError:

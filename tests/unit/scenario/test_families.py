@@ -318,4 +318,4 @@ def test_the_families_ship_in_the_wheel():
     import tomllib
 
     data = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
-    assert "families/*.toml" in data["package-data"]["mmbench.bench"]
+    assert "families/*.toml" in data["package-data"]["mmbench.bench.scenario"]
