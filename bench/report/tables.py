@@ -218,10 +218,10 @@ def aggregate_table(runs: pd.DataFrame, labels: list[str], scenarios: list[str])
     top_rt = max((r[5] for r in recs), default=0)
     table["real-time"] = [rf.bold(f"{r[5]}/{n}") if r[5] == top_rt else f"{r[5]}/{n}"
                                       for r in recs]  # fmt: skip
-    med = rf.column([r[6] for r in recs], rf.TIME_US)
-    table["step time median, successful runs [µs]"] = rf.best(med.cells)
-    sgm = rf.column([r[7] for r in recs], rf.TIME_US)
-    table["penalised score [µs]"] = rf.best(sgm.cells)
+    med_cells = rf.column([r[6] for r in recs], rf.TIME_US).cells
+    table["step time median, successful runs [µs]"] = rf.best(med_cells)
+    sgm_cells = rf.column([r[7] for r in recs], rf.TIME_US).cells
+    table["penalised score [µs]"] = rf.best(sgm_cells)
     return Aggregate(table, penalty)
 
 
