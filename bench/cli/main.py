@@ -1,4 +1,5 @@
-"""The `bench` command: list, run, perf and report.
+"""The `bench` command: the parser, one subcommand module each (`COMMANDS`), and the
+dispatch that turns a user's mistake into one line and exit code 2.
 
 A user's mistake (unknown name, bad option, invalid scenario file) prints one line to
 stderr naming the bad value and the valid choices, and exits 2, with no traceback.  The
@@ -15,30 +16,14 @@ import sys
 import textwrap
 from collections.abc import Callable, Sequence
 from importlib import metadata
-from pathlib import Path
 from typing import NoReturn
 
-from mmbench.bench.cli import scenario_cmd
-from mmbench.bench.cli.options import max_steps_type, parse_sets
-from mmbench.bench.cli.summary import outcome_text, perf_text
+from mmbench.bench.cli import list_cmd, perf_cmd, report_cmd, run_cmd, scenario_cmd
 from mmbench.bench.errors import USER_ERRORS, UsageError
-from mmbench.bench.limits import MAX_JOBS, MAX_SEED, MAX_SEEDS, MAX_STEPS
-from mmbench.bench.report import build as report
-from mmbench.bench.run import perf
-from mmbench.bench.run.executors import EXECUTORS, TRACE_POLICIES
-from mmbench.bench.run.grid import parse_grid
-from mmbench.bench.run.single import DEFAULT_TIMEOUT_S
-from mmbench.bench.run.suite import run_suite
-from mmbench.bench.scenario.family import family_names, load_family
-from mmbench.bench.scenario.model import load_scenario, scenario_names
-from mmbench.bench.scenario.select import seed_type
-from mmbench.bench.store.folder import out_folder
-from mmbench.methods.registry import METHODS, availability
-from mmbench.robots import ROBOTS, RobotSpec
-from mmbench.robots.spec import base_inputs
 
-DEFAULT_OUT = Path("results")
-MAX_TIMEOUT_S = 1e6  # `--timeout`: 11.6 days; a longer limit is no limit
+# the subcommands, in `bench --help`'s order: each module has NAME, SUMMARY, HELP
+# (description, epilog), add_arguments(parser) and main(args) -> exit status
+COMMANDS = (list_cmd, run_cmd, perf_cmd, report_cmd, scenario_cmd)
 EXIT_BROKEN_PIPE = 128 + 13  # what a shell reports for a process ended by SIGPIPE
 
 
@@ -48,199 +33,11 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{where}: {message}" if where else message)
 
 
-def cmd_list(args: argparse.Namespace) -> int:
-    print("methods:")
-    for name, why in availability().items():
-        note = "" if why is None else f"  [unavailable: {why}]"
-        print(f"  {name:<16} {METHODS[name].description}{note}")
-    print("scenarios:")
-    for name in scenario_names():
-        print(f"  {name:<18} {load_scenario(name).description}")
-    print("families:")
-    for name in family_names():
-        print(f"  {name:<18} {load_family(name).description}")
-    print("robots:")
-    for name in sorted(ROBOTS):
-        print(f"  {robot_line(ROBOTS[name])}")
-    return 0
-
-
-def robot_line(spec: RobotSpec) -> str:
-    """`bench list`'s line for a robot: name, base type, DOF (base inputs + arm joints)."""
-    nb, na = base_inputs(spec.base), len(spec.joints)
-    dof = f"{nb + na:>2} DOF ({nb} base + {na} arm)"
-    return f"{spec.name:<18} {spec.base:<10} {dof}  {spec.description}"
-
-
-def cmd_perf(args: argparse.Namespace) -> int:
-    df, path = perf.main(args)
-    print(perf_text(df, args.robot, args.scenario, path))
-    return 0
-
-
-def cmd_run(args: argparse.Namespace) -> int:
-    df = run_suite(
-        methods=args.method,
-        scenarios=args.scenario,
-        robot=args.robot,
-        seeds=args.seed,
-        overrides=parse_sets(args.set),
-        grid=parse_grid(args.grid),
-        out_dir=Path(args.out),
-        rerun=not args.resume,
-        keep_changed=args.keep_changed,
-        max_steps=args.max_steps,
-        timeout_s=args.timeout,
-        jobs=args.jobs,
-        executor=args.executor,
-        scheduler=args.scheduler,
-        traces=args.traces,
-    )
-    print(outcome_text(df, Path(args.out), skipped=df.attrs["skipped"]))
-    return 0
-
-
-LIST_HELP = (
-    "List the methods (each unavailable one with the reason and its install hint), the "
-    "shipped scenarios, the scenario families and the robots, one per line under a "
-    "heading each.",
-    """examples:
-  bench list
-  bench list | grep unavailable""",
-)
-
-RUN_HELP = (
-    "Run methods on scenarios: one run per (method, scenario, seed), each a row in "
-    "OUT/runs.csv (merged with the rows already there; a row with the same key is "
-    "replaced) and a trace beside it, then print a summary table.  A method that fails "
-    "or diverges, or a run past --timeout, is a row with its status, never a crash; "
-    "Ctrl-C stops the command (exit 130) and leaves no row for the run it cut.",
-    """NAMES is a name, a comma-separated list or `all` (see `bench list`); a scenario
-may also be a path to a .toml file.  A family (`bench list`'s families:, or a
-family file) is expanded once per seed: --seed 0-99 runs its instances 0..99,
-rows with scenario = FAMILY and seed = k (`bench scenario FAMILY --seed k`
-prints one); `all` is the shipped scenarios, without the families.
-
---set scoping (the settings used are recorded in each row's `settings` column):
-  --set KEY=VALUE         applies to every selected method; KEY must be a
-                          setting of each of them, else a usage error lists
-                          the valid keys
-  --set METHOD.KEY=VALUE  applies to METHOD only, which must be selected; it
-                          wins over an unscoped --set KEY=VALUE, whatever
-                          their order
-  --grid [METHOD.]KEY=V1,V2,...
-                          runs every combination of the grid's values (the
-                          first --grid varies slowest), each its own rows;
-                          scoped as --set; a key given by --set and --grid
-                          at the same scope is a usage error
-
-success (the summary's `success`; why not: the row's `success_reason`):
-  status ok, tail error (last 20 % of the steps) <= 10 mm, final error <= 10 mm,
-  and with obstacles a clearance never below R_E - 1 mm (inside R_E the hand
-  touches the obstacle); the RMS error (<= 10 mm) counts only without obstacles
-  or where the scenario's [success] table sets rms_error_m.  Being real time is
-  the separate `deadline-miss rate`, since it depends on the machine.
-
-limits (each a one-line error, exit 2, before any run; bench/limits.py):
-  a scenario file is a regular file of at most 1 MiB; name [a-z0-9_]{1,64};
-  duration (0, 3600] s, dt [1e-4, 1] s, at most --max-steps steps (default
-  200000); coordinates within +-1000 m, radii (0, 100] m, at most 100
-  obstacles; --seed: at most 10000 seeds, each in [0, 2**32 - 1].
-
-examples:
-  bench run --method all --scenario all --out /tmp/results
-  bench run --method pinv_nullspace,qp_ik --scenario line_noisy --seed 0-4 \\
-      --set kp=10 --set qp_ik.solver=daqp
-  bench run --method qp_ik --scenario obstacle_field --seed 0-9 \\
-      --grid kp=5,10,20 --grid solver=osqp,daqp""",
-)
-
-PERF_HELP = (
-    "Time every method's step in one process, interleaved on the same states (those of "
-    "the --driver's run of --scenario), and write OUT/perf.csv, with the kinematics "
-    "floor (forward kinematics + Jacobian) as a row named `floor`.",
-    """examples:
-  bench perf
-  bench perf --method pinv_nullspace,qp_ik --repeats 5
-  bench perf --robot tiago --scenario tiago_line --out /tmp/perf""",
-)
-
-REPORT_HELP = (
-    "Write the comparison report (Markdown, HTML and PNG figures) from IN/runs.csv, or, "
-    "with --compare, what changed per (method, scenario) from one results folder to "
-    "another.",
-    """examples:
-  bench report
-  bench report --in /tmp/results --figures pinv_nullspace:obstacle
-  bench report --compare /tmp/before results""",
-)
-
-
 def _version() -> str:
     try:
         return metadata.version("mmbench")
     except metadata.PackageNotFoundError:  # a source tree that was never installed
         return "unknown (not installed)"
-
-
-def _add_run_arguments(r: argparse.ArgumentParser) -> None:
-    r.add_argument("--method", "--methods", dest="method", required=True, metavar="NAMES",
-                   help="NAME, NAME,NAME,... or all")  # fmt: skip
-    r.add_argument("--scenario", required=True, metavar="NAMES",
-                   help="NAME, NAME,NAME,..., all, or a path to a .toml file")  # fmt: skip
-    r.add_argument("--robot", default=None, metavar="NAME|PATH.toml",
-                   help="run on this robot (a name from `bench list`, or a robot file) "
-                        "instead of the scenario's")  # fmt: skip
-    r.add_argument("--seed", type=seed_type, default=(0,), metavar="SEEDS",
-                   help=f"N, N,M,... or A-B; one run per seed (default 0); each in "
-                        f"[0, {MAX_SEED}], at most {MAX_SEEDS}")  # fmt: skip
-    r.add_argument("--set", action="append", default=[], metavar="[METHOD.]KEY=VALUE",
-                   help="override a method setting (repeatable); scoping: see below")  # fmt: skip
-    r.add_argument("--grid", action="append", default=[], metavar="[METHOD.]KEY=V1,V2,...",
-                   help="run every combination of these setting values (repeatable)")  # fmt: skip
-    r.add_argument("--out", type=out_folder, default=str(DEFAULT_OUT),
-                   help="results folder (default results/)")  # fmt: skip
-    r.add_argument("--resume", action="store_true",
-                   help="skip runs whose row already exists in runs.csv (a row whose "
-                        "scenario file has changed since is rerun, with a note)")  # fmt: skip
-    r.add_argument("--keep-changed", action="store_true",
-                   help="with --resume: skip those rows too")  # fmt: skip
-    r.add_argument("--max-steps", type=max_steps_type, default=MAX_STEPS, metavar="N",
-                   help=f"most steps (duration / dt) a scenario may have (default {MAX_STEPS})")  # fmt: skip
-    r.add_argument("--timeout", type=timeout_type, default=DEFAULT_TIMEOUT_S, metavar="SECONDS",
-                   help=f"wall time a run may take (setup and steps) before it ends as status "
-                        f"timeout, its row kept, the others going on (default "
-                        f"{DEFAULT_TIMEOUT_S:g}, at most {MAX_TIMEOUT_S:.0f})")  # fmt: skip
-    _add_parallel_arguments(r)
-
-
-def _add_parallel_arguments(r: argparse.ArgumentParser) -> None:
-    """`bench run`'s executor options (docs/campaigns.md)."""
-    r.add_argument("--jobs", type=int, default=1, metavar="N",
-                   help=f"runs at once (docs/campaigns.md): local worker processes, or the "
-                        f"LocalCluster's Dask workers (default 1: serial; at most {MAX_JOBS}); "
-                        "each row records it (`jobs`): step times under parallel load differ")  # fmt: skip
-    r.add_argument("--executor", choices=EXECUTORS, default="local",
-                   help="local (this machine) or dask (a dask.distributed cluster: pip "
-                        "install 'mmbench[dask]')")  # fmt: skip
-    r.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="with --executor dask: the scheduler (default $DASK_SCHEDULER_ADDRESS, "
-                        "else a LocalCluster of --jobs workers)")  # fmt: skip
-    r.add_argument("--traces", choices=TRACE_POLICIES, default="all",
-                   help="per-step traces kept: all runs, only those not a success, every "
-                        "run's step times only (timing: ~5 KB a run, for big campaigns), or "
-                        "none (default all)")  # fmt: skip
-
-
-def timeout_type(text: str) -> float:
-    """`--timeout SECONDS`: a number in (0, MAX_TIMEOUT_S]."""
-    try:
-        seconds = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
-    if not 0 < seconds <= MAX_TIMEOUT_S:  # NaN fails it too
-        raise argparse.ArgumentTypeError(f"{text!r}: need seconds in (0, {MAX_TIMEOUT_S:.0f}]")
-    return seconds
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -249,26 +46,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--version", action="version", version=f"bench (mmbench) {_version()}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=_Parser)
-    commands: list[tuple[str, str, tuple[str, str], Callable, Callable]] = [
-        ("list", "methods, scenarios, families and robots", LIST_HELP, lambda _: None, cmd_list),
-        ("run", "run methods on scenarios, write runs.csv", RUN_HELP, _add_run_arguments, cmd_run),
-        ("perf", "time every method's step in one process, interleaved", PERF_HELP,
-         perf.add_arguments, cmd_perf),
-        ("report", "comparison report (Markdown, HTML, PNG) from runs.csv", REPORT_HELP,
-         report.add_arguments, report.main),
-        ("scenario", "print a family's instance as a scenario file", scenario_cmd.HELP,
-         scenario_cmd.add_arguments, scenario_cmd.main),
-    ]  # fmt: skip
-    for name, summary, (description, epilog), add_arguments, func in commands:
+    for cmd in COMMANDS:
+        description, epilog = cmd.HELP
         sp = sub.add_parser(
-            name,
-            help=summary,
+            cmd.NAME,
+            help=cmd.SUMMARY,
             description=textwrap.fill(description, 78),  # raw below: wrap it as argparse would
             epilog=epilog,
             formatter_class=argparse.RawDescriptionHelpFormatter,  # keeps the examples' lines
         )
-        add_arguments(sp)
-        sp.set_defaults(func=func)
+        cmd.add_arguments(sp)
+        sp.set_defaults(func=cmd.main)
     return p
 
 

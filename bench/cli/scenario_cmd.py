@@ -17,6 +17,8 @@ from mmbench.bench.scenario.family import family_names, load_family
 from mmbench.bench.scenario.model import scenario_names
 from mmbench.bench.scenario.select import seed_type
 
+NAME = "scenario"
+SUMMARY = "print a family's instance as a scenario file"
 HELP = (
     "Print instance K of a scenario family (a name from `bench list`'s families, or a "
     "family .toml file) as a scenario file: the same text for the same family and seed "

@@ -18,7 +18,6 @@ in `report_doc`; this module decides what goes in, in which order, and writes th
 
 from __future__ import annotations
 
-import argparse
 import re
 import time
 from dataclasses import dataclass
@@ -31,7 +30,6 @@ from mmbench.bench.report import figures as figs
 from mmbench.bench.report import formatting as rf
 from mmbench.bench.report import tables
 from mmbench.bench.report.campaign import campaign_blocks, grid_blocks, split_campaign
-from mmbench.bench.report.compare import write_compare
 from mmbench.bench.report.doc import (
     Block,
     Heading,
@@ -39,7 +37,6 @@ from mmbench.bench.report.doc import (
     Row,
     Table,
     Text,
-    table_markdown,
     to_html,
     to_markdown,
 )
@@ -52,7 +49,7 @@ from mmbench.bench.report.runs import read_runs, run_trace
 from mmbench.bench.report.scenario_section import Geometry, scenario_geometry, scenario_text
 from mmbench.bench.report.settings import settings_table
 from mmbench.bench.report.styles import method_colours
-from mmbench.bench.store.folder import Part, check_out_dir, out_folder
+from mmbench.bench.store.folder import Part, check_out_dir
 from mmbench.bench.store.meta_file import read_meta
 from mmbench.bench.store.perf_file import read_perf
 from mmbench.bench.store.runs_file import RUNS_FILE
@@ -345,39 +342,3 @@ def _not_run_blocks(runs: pd.DataFrame) -> list[Block]:
     if not absent:
         return []
     return [Text("Registered methods with no run in runs.csv: " + ", ".join(absent) + ".")]
-
-
-# --- CLI --------------------------------------------------------------------------------
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--in",
-        dest="in_dir",
-        type=out_folder,
-        default="results",
-        help="results folder to report on (default results/)",
-    )
-    parser.add_argument("--out", type=out_folder, default=None,
-                        help="where to write (default: the --in folder; with --compare, DIR_B)")  # fmt: skip
-    parser.add_argument("--figures", nargs="+", metavar="METHOD:SCENARIO", default=None,
-                        help="runs to draw the paper's figure set for (default lm_net:line lm_net:obstacle)")  # fmt: skip
-    parser.add_argument("--compare", nargs=2, type=out_folder, metavar=("DIR_A", "DIR_B"), default=None,
-                        help="what changed per (method, scenario) from DIR_A to DIR_B; writes compare.md")  # fmt: skip
-
-
-def main(args: argparse.Namespace) -> int:
-    if args.compare is not None:
-        dir_a, dir_b = (Path(d) for d in args.compare)
-        path, text = write_compare(dir_a, dir_b, Path(args.out) if args.out else dir_b)
-        print(text, end="")
-        print(f"\nwritten to {path}")
-        return 0
-    files = build_report(Path(args.in_dir), Path(args.out) if args.out else None, args.figures)
-    console = files.aggregate.map(lambda c: rf.plain(str(c)))
-    print(table_markdown(Table("success rate and step time per method", console)))
-    if files.origins.mixed:
-        print("\n" + files.origins.note(pooled=True))
-    print(f"\nwrote {files.markdown}, {files.html.name} and {len(files.figures)} figure(s) "
-          f"in {files.seconds:.1f} s")  # fmt: skip
-    return 0

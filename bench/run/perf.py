@@ -14,11 +14,9 @@ test: nothing asserts timings.
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -31,8 +29,7 @@ from mmbench.bench.run.metrics import STEP_TIME_STATS, step_time_stats
 from mmbench.bench.run.single import run, settings_json
 from mmbench.bench.scenario.model import Scenario, initial_state, load_scenario, scenario_for_robot
 from mmbench.bench.store import traces
-from mmbench.bench.store.folder import check_out_dir, out_folder
-from mmbench.bench.store.perf_file import PERF_FILE, PERF_PARTS, write_perf
+from mmbench.bench.store.perf_file import PERF_FILE
 from mmbench.bench.store.provenance import environment_id, git_state, now_utc
 from mmbench.bench.store.schema import FLOOR, PEER
 from mmbench.methods.base import Method, Observation
@@ -40,35 +37,10 @@ from mmbench.methods.registry import make_method
 from mmbench.methods.task import Task
 from mmbench.robots.model import Robot, load_robot
 
-__all__ = ["FLOOR", "PEER", "PERF_FILE", "add_arguments", "main", "measure"]
+__all__ = ["FLOOR", "PEER", "PERF_FILE", "measure"]
 
 Status = dict[str, tuple[str, str]]  # method -> (status, message)
 Stepper = Callable[[Observation], object]
-
-
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--robot", default="paper_mm", metavar="NAME|PATH.toml",
-                   help="robot: a name or a robot file (default paper_mm)")  # fmt: skip
-    p.add_argument("--method", "--methods", dest="methods", default="all", metavar="NAMES",
-                   help="NAME, NAME,NAME,... or all (default all)")  # fmt: skip
-    p.add_argument(
-        "--scenario",
-        default="obstacle",
-        help="scenario whose states are replayed (default obstacle)",
-    )
-    p.add_argument("--driver", default="pinv_nullspace", help="method whose run records the states")
-    p.add_argument(
-        "--repeats", type=int, default=3, help="passes over the recorded states (default 3)"
-    )
-    p.add_argument(
-        "--block",
-        type=int,
-        default=50,
-        help="consecutive states a method steps through before the next one takes its turn "
-        "(default 50; 1 = switch at every state)",
-    )
-    p.add_argument("--out", type=out_folder, default="results",
-                   help="folder for perf.csv (default results/)")  # fmt: skip
 
 
 def record_states(driver: str, scenario: Scenario, robot: str) -> tuple[np.ndarray, np.ndarray]:
@@ -199,18 +171,3 @@ def measure(names: list[str], robot_name: str, scenario_name: str, driver: str, 
     ]
     samples = time_interleaved(steppers, observations, repeats, block, status, quiet)
     return perf_rows(names, samples, status, methods, robot.name, sc.name, sc.dt)
-
-
-def main(args: argparse.Namespace) -> tuple[pd.DataFrame, Path]:
-    """`bench perf`: measure and write perf.csv; its rows and its path (the command
-    prints them: `cli.summary.perf_text`)."""
-    from mmbench.bench.run.suite import resolve_methods
-
-    if args.repeats < 1:
-        raise UsageError(f"--repeats {args.repeats}: must be >= 1")
-    if args.block < 1:
-        raise UsageError(f"--block {args.block}: must be >= 1")
-    check_out_dir(Path(args.out), PERF_PARTS)  # before measuring: nothing timed is lost
-    names = resolve_methods(args.methods)
-    df = measure(names, args.robot, args.scenario, args.driver, args.repeats, args.block)
-    return df, write_perf(Path(args.out), df)

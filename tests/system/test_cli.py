@@ -182,7 +182,8 @@ def test_run_help_shows_examples_and_documents_set_scoping():
 
 
 def test_the_documented_examples_parse():
-    from mmbench.bench.cli.main import RUN_HELP, build_parser
+    from mmbench.bench.cli.main import build_parser
+    from mmbench.bench.cli.run_cmd import HELP as RUN_HELP
 
     parser = build_parser()
     examples = RUN_HELP[1].partition("examples:\n")[2].replace("\\\n", " ")

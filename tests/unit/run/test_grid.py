@@ -140,7 +140,7 @@ def test_a_bad_grid_exits_2_with_nothing_written(tmp_path):
 
 
 def test_run_help_documents_the_grid():
-    from mmbench.bench.cli.main import RUN_HELP
+    from mmbench.bench.cli.run_cmd import HELP as RUN_HELP
 
     assert "--grid [METHOD.]KEY=V1,V2,..." in RUN_HELP[1]
     assert "--grid kp=5,10,20 --grid solver=osqp,daqp" in RUN_HELP[1]
