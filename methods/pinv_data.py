@@ -47,8 +47,16 @@ def smallest_eigenvalue_3x3(M: ca.SX) -> ca.SX:
     return ca.if_else(p > 0, q + 2.0 * p * ca.cos(phi + 2.0 * math.pi / 3.0), q)
 
 
-def step_data_function(robot: Robot, kp: float, dt: float, w_isqrt: Array, damping: float,
-                       sigma_min: float, pull: PostureLimitPull, m: int) -> ca.Function:  # fmt: skip
+def step_data_function(
+    robot: Robot,
+    kp: float,
+    dt: float,
+    w_isqrt: Array,
+    damping: float,
+    sigma_min: float,
+    pull: PostureLimitPull,
+    m: int,
+) -> ca.Function:
     """(s, p_ref, ff, c, r) -> (p, J, xd, u, inside, far) for one robot and setting, with
     m obstacles."""
     s, p_ref, ff = step_symbols(robot)
@@ -67,14 +75,22 @@ def step_data_function(robot: Robot, kp: float, dt: float, w_isqrt: Array, dampi
     u = (z + Jw.T @ y) * w
     lim = robot.limits
     zero = ca.SX.zeros(robot.n_arm)
-    lo = ca.vertcat(ca.DM(lim.u_lower[:nb]), ca.fmax(
-        ca.DM(lim.u_lower[nb:]), ca.fmin((ca.DM(lim.q_lower) - q) / dt, zero)))  # fmt: skip
-    hi = ca.vertcat(ca.DM(lim.u_upper[:nb]), ca.fmin(
-        ca.DM(lim.u_upper[nb:]), ca.fmax((ca.DM(lim.q_upper) - q) / dt, zero)))  # fmt: skip
+    lo = ca.vertcat(
+        ca.DM(lim.u_lower[:nb]),
+        ca.fmax(ca.DM(lim.u_lower[nb:]), ca.fmin((ca.DM(lim.q_lower) - q) / dt, zero)),
+    )
+    hi = ca.vertcat(
+        ca.DM(lim.u_upper[:nb]),
+        ca.fmin(ca.DM(lim.u_upper[nb:]), ca.fmax((ca.DM(lim.q_upper) - q) / dt, zero)),
+    )
     inside = ca.mmin(ca.vertcat(u - lo, hi - u)) >= 0
-    return ca.Function("pinv_data", [s, p_ref, ff, c, r], [p, J, xd, u, inside, all_far(p, c, r)],
-                       ["s", "p_ref", "ff", "c", "r"],
-                       ["p", "J", "xd", "u", "inside", "far"])  # fmt: skip
+    return ca.Function(
+        "pinv_data",
+        [s, p_ref, ff, c, r],
+        [p, J, xd, u, inside, all_far(p, c, r)],
+        ["s", "p_ref", "ff", "c", "r"],
+        ["p", "J", "xd", "u", "inside", "far"],
+    )
 
 
 class StepData(StepCall):
@@ -83,9 +99,19 @@ class StepData(StepCall):
     C-ordered) and `attend` (m: d_s + influence) are read at each call: the caller
     updates a moving obstacle's centre in place."""
 
-    def __init__(self, robot: Robot, kp: float, dt: float, w_isqrt: Array, damping: float,
-                 sigma_min: float, pull: PostureLimitPull, codegen: bool, centres: Array,
-                 attend: Array) -> None:  # fmt: skip
+    def __init__(
+        self,
+        robot: Robot,
+        kp: float,
+        dt: float,
+        w_isqrt: Array,
+        damping: float,
+        sigma_min: float,
+        pull: PostureLimitPull,
+        codegen: bool,
+        centres: Array,
+        attend: Array,
+    ) -> None:
         f = step_data_function(robot, kp, dt, w_isqrt, damping, sigma_min, pull, len(attend))
         super().__init__("pinv_nullspace", f, codegen, bind={"c": centres, "r": attend})
         r = self.out

@@ -156,9 +156,18 @@ class PinvNullspace(Method):
         # the compiled step reads these: where the obstacles are, and how near is near
         self._centres = np.array([c for c, _, _ in self.obstacles], dtype=float).reshape(-1, 3)
         attend = np.array([d_s + st.influence for _, d_s, _ in self.obstacles], dtype=float)
-        self.data = StepData(robot, self.kp, self.dt, self.w_isqrt, st.damping,
-                             st.sigma_min, self.pull, st.codegen, self._centres,
-                             attend)  # fmt: skip
+        self.data = StepData(
+            robot,
+            self.kp,
+            self.dt,
+            self.w_isqrt,
+            st.damping,
+            st.sigma_min,
+            self.pull,
+            st.codegen,
+            self._centres,
+            attend,
+        )
 
     def step(self, obs: Observation) -> Command:
         st = self.settings
@@ -177,8 +186,7 @@ class PinvNullspace(Method):
         if not near and data.inside[0]:
             # no obstacle task and no bound crossed: the common step is the answer (and
             # inside the bounds it is inside the limits: no scaling)
-            return Command(data.u.copy(), {"obstacle_active": 0.0, "scale": 1.0,
-                                           "fixed": 0.0})  # fmt: skip
+            return Command(data.u.copy(), {"obstacle_active": 0.0, "scale": 1.0, "fixed": 0.0})
         xd = data.xd.copy()
         # an obstacle's task is active when the motion would approach it faster than its
         # damper allows: first judged on the tracking velocity, then on the command
@@ -187,8 +195,9 @@ class PinvNullspace(Method):
             xd_a = self._tie_break(xd, [near[i][0] for i in active])
             u, u_free, fixed, rows = self._command(s, J, xd_a, near, active)
             v = J @ u  # the end-effector velocity the command gives
-            late = [i for i, (n, rate) in enumerate(near)
-                    if i not in active and n @ v < rate - 1e-9]  # fmt: skip
+            late = [
+                i for i, (n, rate) in enumerate(near) if i not in active and n @ v < rate - 1e-9
+            ]
             if not late:
                 break
             active += late
@@ -203,17 +212,20 @@ class PinvNullspace(Method):
             if ratio > 1.0:
                 scale = 1.0 / ratio
                 u = u * scale
-        return Command(u, {"obstacle_active": float(rows), "scale": scale,
-                           "fixed": float(fixed.sum())})  # fmt: skip
+        return Command(
+            u, {"obstacle_active": float(rows), "scale": scale, "fixed": float(fixed.sum())}
+        )
 
     def _obstacles_now(self, t: float) -> list[tuple[Array, float, Array | None]]:
         """The obstacles as they are at t [s]: centre, d_s and velocity."""
         margin = self.settings.margin
-        return [(o.center, o.detection_radius + margin, o.velocity)
-                for o in self.task.obstacles_at(t)]  # fmt: skip
+        return [
+            (o.center, o.detection_radius + margin, o.velocity) for o in self.task.obstacles_at(t)
+        ]
 
-    def _near(self, p: Array, obstacles: list[tuple[Array, float, Array | None]]
-              ) -> list[tuple[Array, float]]:  # fmt: skip
+    def _near(
+        self, p: Array, obstacles: list[tuple[Array, float, Array | None]]
+    ) -> list[tuple[Array, float]]:
         """(n, rate) of each obstacle within `influence` of its safety sphere: the unit
         vector from its centre, and the damper's distance rate k (d_s - d), relative to a
         moving obstacle (its own approach speed n^T v_o added)."""
@@ -237,8 +249,9 @@ class PinvNullspace(Method):
             xd = top_up_along_side(xd, n, v)
         return xd
 
-    def _command(self, s: Array, J: Array, xd: Array, near: list[tuple[Array, float]],
-                 active: list[int]) -> tuple[Array, Array, BoolArray, int]:  # fmt: skip
+    def _command(
+        self, s: Array, J: Array, xd: Array, near: list[tuple[Array, float]], active: list[int]
+    ) -> tuple[Array, Array, BoolArray, int]:
         """(u with saturation in the null space, u without, the fixed inputs, the number
         of obstacle rows)."""
         st = self.settings

@@ -121,8 +121,9 @@ class TaskObstacle:
     def at(self, t: float) -> ObstacleState:
         """The obstacle as it is at time t [s]: its centre and velocity then."""
         if not self.moving:
-            return ObstacleState(np.asarray(self.center, dtype=float), self.radius,
-                                 self.detection_radius)  # fmt: skip
+            return ObstacleState(
+                np.asarray(self.center, dtype=float), self.radius, self.detection_radius
+            )
         c, v = obstacle_motion(self.center, self.velocity, self.path, t)
         return ObstacleState(c, self.radius, self.detection_radius, v)
 

@@ -14,8 +14,19 @@ from mmbench.robots.errors import RobotError, RobotFileError
 from mmbench.robots.spec import BASE_TYPES, BaseLimits, RobotSpec
 from mmbench.robots.spec_file import read_robot_file
 
-__all__ = ["ROBOTS", "BASE_TYPES", "RobotSpec", "BaseLimits", "RobotError", "RobotFileError",
-           "robot_names", "get_spec", "resolve_spec", "is_robot_file", "known_specs"]  # fmt: skip
+__all__ = [
+    "ROBOTS",
+    "BASE_TYPES",
+    "RobotSpec",
+    "BaseLimits",
+    "RobotError",
+    "RobotFileError",
+    "robot_names",
+    "get_spec",
+    "resolve_spec",
+    "is_robot_file",
+    "known_specs",
+]
 
 HERE = Path(__file__).resolve().parent
 
@@ -72,7 +83,9 @@ def resolve_spec(ref: str) -> RobotSpec:
     known = ROBOTS.get(spec.name)
     if known is not None and known.source != spec.source:
         raise RobotFileError(
-            str(spec.source), "name", spec.name,
+            str(spec.source),
+            "name",
+            spec.name,
             f"a registered robot's name (robots/{spec.name}.toml); choose another",
-        )  # fmt: skip
+        )
     return spec

@@ -57,8 +57,9 @@ def _lock_at(q: Array, joint: pin.JointModel, value: float, where: str) -> None:
     elif joint.nq == 2 and joint.nv == 1:
         q[joint.idx_q : joint.idx_q + 2] = (math.cos(value), math.sin(value))
     else:
-        raise RobotError(f"{where} = {value:g}: a joint of {joint.nq} coordinates cannot be "
-                         "locked at one value")  # fmt: skip
+        raise RobotError(
+            f"{where} = {value:g}: a joint of {joint.nq} coordinates cannot be locked at one value"
+        )
 
 
 class Robot:
@@ -115,8 +116,10 @@ class Robot:
         )
         for i, (q, lo, hi) in enumerate(zip(self.home, q_lo, q_hi, strict=True)):
             if not lo <= q <= hi:
-                raise RobotError(f"{where}: home[{i}] = {q:g}: outside joint "
-                                 f"{spec.joints[i]!r}'s limits [{lo:.4g}, {hi:.4g}]")  # fmt: skip
+                raise RobotError(
+                    f"{where}: home[{i}] = {q:g}: outside joint "
+                    f"{spec.joints[i]!r}'s limits [{lo:.4g}, {hi:.4g}]"
+                )
         # the robot is cached and shared by every run: its limits must not be written
         for arr in (
             self.limits.u_lower,

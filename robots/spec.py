@@ -10,8 +10,10 @@ __all__ = ["BASE_INPUTS", "BASE_TYPES", "BaseLimits", "RobotSpec", "base_inputs"
 # the base types and how many base inputs each has in u (the state's base is always
 # x, y, phi): diff_drive u = [v, omega, arm...], holonomic u = [vx, vy, omega, arm...]
 BASE_TYPES: dict[str, int] = {"diff_drive": 2, "holonomic": 3}
-BASE_INPUTS: dict[str, tuple[str, ...]] = {"diff_drive": ("v", "omega"),
-                                           "holonomic": ("vx", "vy", "omega")}  # fmt: skip
+BASE_INPUTS: dict[str, tuple[str, ...]] = {
+    "diff_drive": ("v", "omega"),
+    "holonomic": ("vx", "vy", "omega"),
+}
 
 
 def base_inputs(base: str) -> int:

@@ -48,8 +48,7 @@ MAX_SPEED = 100.0  # base limits (0, 100] [m/s or rad/s]
 MAX_POSITION = 1000.0  # |home|, |lock| [rad or m]
 NAME_PATTERN = "[a-z0-9_]{1,64}"  # as a scenario's name (bench.limits.NAME_PATTERN)
 _NAME_RE = re.compile(rf"\A{NAME_PATTERN}\Z")
-_TOP = {"name", "description", "urdf", "ee_frame", "base", "joints", "home", "base_limits",
-        "lock"}  # fmt: skip
+_TOP = {"name", "description", "urdf", "ee_frame", "base", "joints", "home", "base_limits", "lock"}
 _REQUIRED = _TOP - {"description", "lock"}
 
 
@@ -92,8 +91,9 @@ class _Check:
             x = math.inf
         ok = math.isfinite(x) and (lo < x if lo_open else lo <= x) and x <= hi
         if not ok:
-            raise self.fail(key, v, f"must be a finite number in {'(' if lo_open else '['}"
-                                    f"{lo:g}, {hi:g}]")  # fmt: skip
+            raise self.fail(
+                key, v, f"must be a finite number in {'(' if lo_open else '['}{lo:g}, {hi:g}]"
+            )
         return x
 
     def table(self, v: object, key: str, allowed: set[str], required: set[str]) -> dict:
@@ -103,8 +103,9 @@ class _Check:
             for k in v:
                 if k not in allowed:
                     known = ", ".join(sorted(allowed))
-                    raise self.fail(f"{key}.{k}" if key else k, v[k],
-                                    f"unknown key (allowed: {known})")  # fmt: skip
+                    raise self.fail(
+                        f"{key}.{k}" if key else k, v[k], f"unknown key (allowed: {known})"
+                    )
         for k in sorted(required):
             if k not in v:
                 raise self.fail(f"{key}.{k}" if key else k, None, "required key is missing")
@@ -133,13 +134,21 @@ def _urdf(c: _Check, v: object, here: Path) -> Path:
     if text.startswith(ERD_PREFIX):
         path = example_robot_data(text[len(ERD_PREFIX) :])
         if not path.is_file():
-            raise c.fail("urdf", text, "not a file in example-robot-data's robots/ folder "
-                                       "(pip install example-robot-data)")  # fmt: skip
+            raise c.fail(
+                "urdf",
+                text,
+                "not a file in example-robot-data's robots/ folder "
+                "(pip install example-robot-data)",
+            )
         return path
     path = (here / text).resolve()
     if not path.is_file():
-        raise c.fail("urdf", text, f"no such file ({path}); a path relative to the robot "
-                     f"file, or {ERD_PREFIX}<path in example-robot-data>")  # fmt: skip
+        raise c.fail(
+            "urdf",
+            text,
+            f"no such file ({path}); a path relative to the robot "
+            f"file, or {ERD_PREFIX}<path in example-robot-data>",
+        )
     return path
 
 
@@ -166,25 +175,39 @@ def parse_robot(doc: dict, path: Path, sha256: str = "") -> RobotSpec:
     home = doc["home"]
     if not isinstance(home, list) or len(home) != len(names):
         raise c.fail("home", home, f"must be a list of {len(names)} numbers, one per joint")
-    home_q = tuple(c.number(x, f"home[{i}]", -MAX_POSITION, MAX_POSITION)
-                   for i, x in enumerate(home))  # fmt: skip
+    home_q = tuple(
+        c.number(x, f"home[{i}]", -MAX_POSITION, MAX_POSITION) for i, x in enumerate(home)
+    )
     allowed = {"v_max", "omega_max"} | ({"vy_max"} if base == "holonomic" else set())
     bl = c.table(doc["base_limits"], "base_limits", allowed, {"v_max", "omega_max"})
     limits = BaseLimits(
         v_max=c.number(bl["v_max"], "base_limits.v_max", 0.0, MAX_SPEED, lo_open=True),
         omega_max=c.number(bl["omega_max"], "base_limits.omega_max", 0.0, MAX_SPEED, True),
-        vy_max=(c.number(bl["vy_max"], "base_limits.vy_max", 0.0, MAX_SPEED, True)
-                if "vy_max" in bl else None),
-    )  # fmt: skip
+        vy_max=(
+            c.number(bl["vy_max"], "base_limits.vy_max", 0.0, MAX_SPEED, True)
+            if "vy_max" in bl
+            else None
+        ),
+    )
     lock = c.table(doc.get("lock", {}), "lock", set(), set())
     locked = []
     for j, x in lock.items():
         if j in names:
             raise c.fail(f"lock.{j}", x, "a controlled joint (in joints) cannot be locked")
         locked.append((j, c.number(x, f"lock.{j}", -MAX_POSITION, MAX_POSITION)))
-    return RobotSpec(name=name, urdf=urdf, ee_frame=ee_frame, base=base, joints=names,
-                     home=home_q, base_limits=limits, locked=tuple(locked),
-                     description=description, source=path, sha256=sha256)  # fmt: skip
+    return RobotSpec(
+        name=name,
+        urdf=urdf,
+        ee_frame=ee_frame,
+        base=base,
+        joints=names,
+        home=home_q,
+        base_limits=limits,
+        locked=tuple(locked),
+        description=description,
+        source=path,
+        sha256=sha256,
+    )
 
 
 def read_robot_file(path: Path | str) -> RobotSpec:

@@ -27,10 +27,20 @@ HELP = (
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--robot", default="paper_mm", metavar="NAME|PATH.toml",
-                   help="robot: a name or a robot file (default paper_mm)")  # fmt: skip
-    p.add_argument("--method", "--methods", dest="methods", default="all", metavar="NAMES",
-                   help="NAME, NAME,NAME,... or all (default all)")  # fmt: skip
+    p.add_argument(
+        "--robot",
+        default="paper_mm",
+        metavar="NAME|PATH.toml",
+        help="robot: a name or a robot file (default paper_mm)",
+    )
+    p.add_argument(
+        "--method",
+        "--methods",
+        dest="methods",
+        default="all",
+        metavar="NAMES",
+        help="NAME, NAME,NAME,... or all (default all)",
+    )
     p.add_argument(
         "--scenario",
         default="obstacle",
@@ -47,8 +57,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="consecutive states a method steps through before the next one takes its turn "
         "(default 50; 1 = switch at every state)",
     )
-    p.add_argument("--out", type=out_folder, default="results",
-                   help="folder for perf.csv (default results/)")  # fmt: skip
+    p.add_argument(
+        "--out", type=out_folder, default="results", help="folder for perf.csv (default results/)"
+    )
 
 
 def main(args: argparse.Namespace) -> int:

@@ -33,12 +33,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="results",
         help="results folder to report on (default results/)",
     )
-    parser.add_argument("--out", type=out_folder, default=None,
-                        help="where to write (default: the --in folder; with --compare, DIR_B)")  # fmt: skip
-    parser.add_argument("--figures", nargs="+", metavar="METHOD:SCENARIO", default=None,
-                        help="runs to draw the paper's figure set for (default lm_net:line lm_net:obstacle)")  # fmt: skip
-    parser.add_argument("--compare", nargs=2, type=out_folder, metavar=("DIR_A", "DIR_B"), default=None,
-                        help="what changed per (method, scenario) from DIR_A to DIR_B; writes compare.md")  # fmt: skip
+    parser.add_argument(
+        "--out",
+        type=out_folder,
+        default=None,
+        help="where to write (default: the --in folder; with --compare, DIR_B)",
+    )
+    parser.add_argument(
+        "--figures",
+        nargs="+",
+        metavar="METHOD:SCENARIO",
+        default=None,
+        help="runs to draw the paper's figure set for (default lm_net:line lm_net:obstacle)",
+    )
+    parser.add_argument(
+        "--compare",
+        nargs=2,
+        type=out_folder,
+        metavar=("DIR_A", "DIR_B"),
+        default=None,
+        help="what changed per (method, scenario) from DIR_A to DIR_B; writes compare.md",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -53,6 +68,8 @@ def main(args: argparse.Namespace) -> int:
     print(table_markdown(Table("success rate and step time per method", console)))
     if files.origins.mixed:
         print("\n" + files.origins.note(pooled=True))
-    print(f"\nwrote {files.markdown}, {files.html.name} and {len(files.figures)} figure(s) "
-          f"in {files.seconds:.1f} s")  # fmt: skip
+    print(
+        f"\nwrote {files.markdown}, {files.html.name} and {len(files.figures)} figure(s) "
+        f"in {files.seconds:.1f} s"
+    )
     return 0

@@ -69,52 +69,111 @@ examples:
 
 
 def add_arguments(r: argparse.ArgumentParser) -> None:
-    r.add_argument("--method", "--methods", dest="method", required=True, metavar="NAMES",
-                   help="NAME, NAME,NAME,... or all")  # fmt: skip
-    r.add_argument("--scenario", required=True, metavar="NAMES",
-                   help="NAME, NAME,NAME,..., all, or a path to a .toml file")  # fmt: skip
-    r.add_argument("--robot", default=None, metavar="NAME|PATH.toml",
-                   help="run on this robot (a name from `bench list`, or a robot file) "
-                        "instead of the scenario's")  # fmt: skip
-    r.add_argument("--seed", type=seed_type, default=(0,), metavar="SEEDS",
-                   help=f"N, N,M,... or A-B; one run per seed (default 0); each in "
-                        f"[0, {MAX_SEED}], at most {MAX_SEEDS}")  # fmt: skip
-    r.add_argument("--set", action="append", default=[], metavar="[METHOD.]KEY=VALUE",
-                   help="override a method setting (repeatable); scoping: see below")  # fmt: skip
-    r.add_argument("--grid", action="append", default=[], metavar="[METHOD.]KEY=V1,V2,...",
-                   help="run every combination of these setting values (repeatable)")  # fmt: skip
-    r.add_argument("--out", type=out_folder, default=str(DEFAULT_OUT),
-                   help="results folder (default results/)")  # fmt: skip
-    r.add_argument("--resume", action="store_true",
-                   help="skip runs whose row already exists in runs.csv (a row whose "
-                        "scenario file has changed since is rerun, with a note)")  # fmt: skip
-    r.add_argument("--keep-changed", action="store_true",
-                   help="with --resume: skip those rows too")  # fmt: skip
-    r.add_argument("--max-steps", type=max_steps_type, default=MAX_STEPS, metavar="N",
-                   help=f"most steps (duration / dt) a scenario may have (default {MAX_STEPS})")  # fmt: skip
-    r.add_argument("--timeout", type=timeout_type, default=DEFAULT_TIMEOUT_S, metavar="SECONDS",
-                   help=f"wall time a run may take (setup and steps) before it ends as status "
-                        f"timeout, its row kept, the others going on (default "
-                        f"{DEFAULT_TIMEOUT_S:g}, at most {MAX_TIMEOUT_S:.0f})")  # fmt: skip
+    r.add_argument(
+        "--method",
+        "--methods",
+        dest="method",
+        required=True,
+        metavar="NAMES",
+        help="NAME, NAME,NAME,... or all",
+    )
+    r.add_argument(
+        "--scenario",
+        required=True,
+        metavar="NAMES",
+        help="NAME, NAME,NAME,..., all, or a path to a .toml file",
+    )
+    r.add_argument(
+        "--robot",
+        default=None,
+        metavar="NAME|PATH.toml",
+        help="run on this robot (a name from `bench list`, or a robot file) "
+        "instead of the scenario's",
+    )
+    r.add_argument(
+        "--seed",
+        type=seed_type,
+        default=(0,),
+        metavar="SEEDS",
+        help=f"N, N,M,... or A-B; one run per seed (default 0); each in "
+        f"[0, {MAX_SEED}], at most {MAX_SEEDS}",
+    )
+    r.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="[METHOD.]KEY=VALUE",
+        help="override a method setting (repeatable); scoping: see below",
+    )
+    r.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="[METHOD.]KEY=V1,V2,...",
+        help="run every combination of these setting values (repeatable)",
+    )
+    r.add_argument(
+        "--out", type=out_folder, default=str(DEFAULT_OUT), help="results folder (default results/)"
+    )
+    r.add_argument(
+        "--resume",
+        action="store_true",
+        help="skip runs whose row already exists in runs.csv (a row whose "
+        "scenario file has changed since is rerun, with a note)",
+    )
+    r.add_argument("--keep-changed", action="store_true", help="with --resume: skip those rows too")
+    r.add_argument(
+        "--max-steps",
+        type=max_steps_type,
+        default=MAX_STEPS,
+        metavar="N",
+        help=f"most steps (duration / dt) a scenario may have (default {MAX_STEPS})",
+    )
+    r.add_argument(
+        "--timeout",
+        type=timeout_type,
+        default=DEFAULT_TIMEOUT_S,
+        metavar="SECONDS",
+        help=f"wall time a run may take (setup and steps) before it ends as status "
+        f"timeout, its row kept, the others going on (default "
+        f"{DEFAULT_TIMEOUT_S:g}, at most {MAX_TIMEOUT_S:.0f})",
+    )
     _add_parallel_arguments(r)
 
 
 def _add_parallel_arguments(r: argparse.ArgumentParser) -> None:
     """`bench run`'s executor options (docs/campaigns.md)."""
-    r.add_argument("--jobs", type=int, default=1, metavar="N",
-                   help=f"runs at once (docs/campaigns.md): local worker processes, or the "
-                        f"LocalCluster's Dask workers (default 1: serial; at most {MAX_JOBS}); "
-                        "each row records it (`jobs`): step times under parallel load differ")  # fmt: skip
-    r.add_argument("--executor", choices=EXECUTORS, default="local",
-                   help="local (this machine) or dask (a dask.distributed cluster: pip "
-                        "install 'mmbench[dask]')")  # fmt: skip
-    r.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="with --executor dask: the scheduler (default $DASK_SCHEDULER_ADDRESS, "
-                        "else a LocalCluster of --jobs workers)")  # fmt: skip
-    r.add_argument("--traces", choices=TRACE_POLICIES, default="all",
-                   help="per-step traces kept: all runs, only those not a success, every "
-                        "run's step times only (timing: ~5 KB a run, for big campaigns), or "
-                        "none (default all)")  # fmt: skip
+    r.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        metavar="N",
+        help=f"runs at once (docs/campaigns.md): local worker processes, or the "
+        f"LocalCluster's Dask workers (default 1: serial; at most {MAX_JOBS}); "
+        "each row records it (`jobs`): step times under parallel load differ",
+    )
+    r.add_argument(
+        "--executor",
+        choices=EXECUTORS,
+        default="local",
+        help="local (this machine) or dask (a dask.distributed cluster: pip "
+        "install 'mmbench[dask]')",
+    )
+    r.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="with --executor dask: the scheduler (default $DASK_SCHEDULER_ADDRESS, "
+        "else a LocalCluster of --jobs workers)",
+    )
+    r.add_argument(
+        "--traces",
+        choices=TRACE_POLICIES,
+        default="all",
+        help="per-step traces kept: all runs, only those not a success, every "
+        "run's step times only (timing: ~5 KB a run, for big campaigns), or "
+        "none (default all)",
+    )
 
 
 def timeout_type(text: str) -> float:

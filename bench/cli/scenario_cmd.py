@@ -40,8 +40,13 @@ def one_seed(text: str) -> int:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("family", metavar="FAMILY", help="a family name or a family .toml file")
-    p.add_argument("--seed", type=one_seed, default=0, metavar="K",
-                   help=f"which instance, in [0, {MAX_SEED}] (default 0)")  # fmt: skip
+    p.add_argument(
+        "--seed",
+        type=one_seed,
+        default=0,
+        metavar="K",
+        help=f"which instance, in [0, {MAX_SEED}] (default 0)",
+    )
 
 
 def main(args: argparse.Namespace) -> int:

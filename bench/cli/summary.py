@@ -39,14 +39,18 @@ def outcome_text(df: pd.DataFrame, out_dir: Path, *, skipped: int = 0) -> str:
 
         bad = df[df["status"] != "ok"]
         if not bad.empty:
-            parts.append("runs that did not end ok (whole messages in runs.csv):\n" + "\n".join(
-                f"{who(r)}: {r.status}: {one_line(r.message)}" for r in bad.itertuples()
-            ))  # fmt: skip
+            parts.append(
+                "runs that did not end ok (whole messages in runs.csv):\n"
+                + "\n".join(
+                    f"{who(r)}: {r.status}: {one_line(r.message)}" for r in bad.itertuples()
+                )
+            )
         missed = df[(df["status"] == "ok") & ~df["success"].astype(bool)]
         if not missed.empty:
-            parts.append("runs that ended ok but are not a success:\n" + "\n".join(
-                f"{who(r)}: {one_line(r.success_reason)}" for r in missed.itertuples()
-            ))  # fmt: skip
+            parts.append(
+                "runs that ended ok but are not a success:\n"
+                + "\n".join(f"{who(r)}: {one_line(r.success_reason)}" for r in missed.itertuples())
+            )
     count = f"{len(df)} run(s) written to {out_dir / RUNS_FILE}"
     if skipped:
         count += f"; {skipped} skipped, their rows already there (--resume)"
@@ -60,8 +64,9 @@ def summary_table(df: pd.DataFrame) -> str:
     text = [c for c in text if c != "seed" or df["seed"].nunique() > 1]
     t = df[text].astype(str).reset_index(drop=True)
     t["success"] = ["yes" if bool(v) else "no" for v in df["success"]]  # the report's words
-    t["real-time"] = [real_time(s, m) for s, m in zip(df["status"], df["deadline_miss_rate"],
-                                                      strict=True)]  # fmt: skip
+    t["real-time"] = [
+        real_time(s, m) for s, m in zip(df["status"], df["deadline_miss_rate"], strict=True)
+    ]
     for col in SUMMARY_METRICS:
         header, cells = rf.shown(COLUMNS[col], df[col].tolist(), mark_best=False)
         t[header] = cells

@@ -150,18 +150,23 @@ class _Inputs:
 
 def _headline_blocks(x: _Inputs) -> list[Block]:
     """The answer first: a table per question (report_headline)."""
-    times = {rid: figs.steps_times(r.trace) for rid, r in x.traces.items()
-             if r.trace is not None and STEP_TIME in r.trace.columns}  # fmt: skip
+    times = {
+        rid: figs.steps_times(r.trace)
+        for rid, r in x.traces.items()
+        if r.trace is not None and STEP_TIME in r.trace.columns
+    }
     qs = questions(x.runs, x.labels, x.scenarios, x.geometry, times)
     if not qs:
         return []
     blocks: list[Block] = [
         Heading("Headline results"),
-        Text("One table per question, a row per method, ordered by successes, then by the "
-             "question's error; the best value of each column is in bold. `real-time`: "
-             "how many runs (status ok) had every step within the control period, i.e. were "
-             "real-time feasible. The per-scenario tables are under Scenarios."),
-    ]  # fmt: skip
+        Text(
+            "One table per question, a row per method, ordered by successes, then by the "
+            "question's error; the best value of each column is in bold. `real-time`: "
+            "how many runs (status ok) had every step within the control period, i.e. were "
+            "real-time feasible. The per-scenario tables are under Scenarios."
+        ),
+    ]
     for q in qs:
         table = q.table.copy()
         marked = mark(table, x.label_runs(x.runs[x.runs["scenario"].isin(q.scenarios)]), x.origins)
@@ -171,10 +176,14 @@ def _headline_blocks(x: _Inputs) -> list[Block]:
         if q.heading == "Speed":
             read = read_perf(x.in_dir)
             if read is not None and not read.frame.empty:
-                blocks.append(Table("speed measured alone by `bench perf` (every method in one "
-                                    "process on the same states): median and p99 step time per "
-                                    "robot, fastest first; details under Step time, interleaved",
-                                    perf_speed(read.frame)))  # fmt: skip
+                blocks.append(
+                    Table(
+                        "speed measured alone by `bench perf` (every method in one "
+                        "process on the same states): median and p99 step time per "
+                        "robot, fastest first; details under Step time, interleaved",
+                        perf_speed(read.frame),
+                    )
+                )
     return blocks
 
 
@@ -232,8 +241,9 @@ def _scenario_blocks(x: _Inputs) -> list[Block]:
             blocks.append(Text(x.origins.note()))
         sc_runs = [x.traces[str(rid)] for rid in rows.sort_values("label")["run_id"]]
         if any(r.trace is not None for r in sc_runs):
-            made = figs.comparison_figures(sc, sc_runs, x.geometry[sc].scenario, x.colours,
-                                           x.fig_dir / f"compare_{_slug(sc)}")  # fmt: skip
+            made = figs.comparison_figures(
+                sc, sc_runs, x.geometry[sc].scenario, x.colours, x.fig_dir / f"compare_{_slug(sc)}"
+            )
             tag = " ([origin N]: see above)" if marked else ""
             blocks.append(Row(tuple(x.image(p, cap + tag) for p, cap in made)))
     return blocks
@@ -243,14 +253,23 @@ def _run_blocks(x: _Inputs, chosen: list[pd.Series], explicit: bool) -> list[Blo
     if not chosen:
         if explicit:
             return []
-        return [Text("No lm_net runs on line or obstacle: single-run figures skipped "
-                     "(choose runs with `--figures METHOD:SCENARIO`).")]  # fmt: skip
+        return [
+            Text(
+                "No lm_net runs on line or obstacle: single-run figures skipped "
+                "(choose runs with `--figures METHOD:SCENARIO`)."
+            )
+        ]
     blocks: list[Block] = [Heading("Figures of single runs (the paper's figure set)")]
     for row in chosen:
         r = x.traces[str(row["run_id"])]
         blocks.append(Heading(f"{r.label} on {r.scenario}", 3))
-        made = run_figures(r, x.geometry[r.scenario].scenario, x.colours, x.fig_dir,
-                                f"run_{_slug(r.label)}_{_slug(r.scenario)}")  # fmt: skip
+        made = run_figures(
+            r,
+            x.geometry[r.scenario].scenario,
+            x.colours,
+            x.fig_dir,
+            f"run_{_slug(r.label)}_{_slug(r.scenario)}",
+        )
         if not made:
             blocks.append(Text("No trace for this run: nothing to draw."))
         if made:

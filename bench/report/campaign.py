@@ -132,12 +132,17 @@ def family_stats(name: str, rows: pd.DataFrame, times: dict[str, np.ndarray | No
         recs.append(
             (label, len(g), rate, len(ok), spreads, stats.cvar(stats.charged_max_error(g)), pooled)
         )
-    table = pd.DataFrame({"rank": [str(i) for i in range(1, len(recs) + 1)],
-                          "method": [r[0] for r in recs],
-                          "runs": [str(r[1]) for r in recs]})  # fmt: skip
+    table = pd.DataFrame(
+        {
+            "rank": [str(i) for i in range(1, len(recs) + 1)],
+            "method": [r[0] for r in recs],
+            "runs": [str(r[1]) for r in recs],
+        }
+    )
     ci = rf.column([v for r in recs for v in (r[2].rate, r[2].low, r[2].high)], rf.RATE).cells
-    table["success [%] [95 % Wilson CI]"] = [f"{ci[3 * i]} [{ci[3 * i + 1]}, {ci[3 * i + 2]}]"
-                                             for i in range(len(recs))]  # fmt: skip
+    table["success [%] [95 % Wilson CI]"] = [
+        f"{ci[3 * i]} [{ci[3 * i + 1]}, {ci[3 * i + 2]}]" for i in range(len(recs))
+    ]
     table["ok runs"] = [str(r[3]) for r in recs]
     for j, col in enumerate(SPREAD_COLUMNS):
         suffix, cells = _ranges([r[4][j] for r in recs], col.kind)
@@ -152,8 +157,9 @@ def family_stats(name: str, rows: pd.DataFrame, times: dict[str, np.ndarray | No
     table["step time median [µs]"] = rf.best(med.cells)
     p99 = rf.column([r[6].p99 for r in recs], rf.TIME_US)
     table[f"step time p{stats.STEP_P:g} [µs]"] = rf.best(p99.cells)
-    table["runs timed"] = [f"{r[6].runs}" + (f" ({r[6].skipped} without trace)" if r[6].skipped else "")
-                           for r in recs]  # fmt: skip
+    table["runs timed"] = [
+        f"{r[6].runs}" + (f" ({r[6].skipped} without trace)" if r[6].skipped else "") for r in recs
+    ]
     return FamilyStats(name, rows, order, table)
 
 
@@ -170,13 +176,31 @@ def paired_blocks(f: FamilyStats) -> list[Block]:
     rows = []
     for a, b in zip(f.order, f.order[1:], strict=False):
         r = stats.paired(costs[a], costs[b])
-        rows.append([f"{a} vs {b}", str(r.n), str(r.a_wins), str(r.b_wins), str(r.ties),
-                     _p(r.sign_p), _p(r.wilcoxon_p)])  # fmt: skip
-    head = ["A vs B (next in rank)", "seeds", "A better", "B better", "ties",
-            "sign test p", "Wilcoxon p"]  # fmt: skip
-    what = (f"{f.name}: paired comparison of the methods next to each other in the ranking, on "
-            f"the same seeds, by {PAIRED_NAME} (lower is better; a run that is not a success "
-            "counts +inf; two-sided p-values)")  # fmt: skip
+        rows.append(
+            [
+                f"{a} vs {b}",
+                str(r.n),
+                str(r.a_wins),
+                str(r.b_wins),
+                str(r.ties),
+                _p(r.sign_p),
+                _p(r.wilcoxon_p),
+            ]
+        )
+    head = [
+        "A vs B (next in rank)",
+        "seeds",
+        "A better",
+        "B better",
+        "ties",
+        "sign test p",
+        "Wilcoxon p",
+    ]
+    what = (
+        f"{f.name}: paired comparison of the methods next to each other in the ranking, on "
+        f"the same seeds, by {PAIRED_NAME} (lower is better; a run that is not a success "
+        "counts +inf; two-sided p-values)"
+    )
     blocks: list[Block] = [Table(what, pd.DataFrame(rows, columns=head))]
     shown = f.order[:MATRIX_MAX]
     if len(shown) > 2:
@@ -187,18 +211,23 @@ def paired_blocks(f: FamilyStats) -> list[Block]:
         for a in shown:
             m.loc[a, a] = "-"
         m = m.reset_index(names="method")
-        title = (f"{f.name}: on how many shared seeds the row's method beats the column's by "
-                 f"{PAIRED_NAME} (failures +inf)")  # fmt: skip
+        title = (
+            f"{f.name}: on how many shared seeds the row's method beats the column's by "
+            f"{PAIRED_NAME} (failures +inf)"
+        )
         blocks.append(Table(title, m))
     return blocks
 
 
-def _family_blocks(f: FamilyStats, origins: Origins, fig_dir: Path, image: ImageFn,
-                   colours: Colours) -> list[Block]:  # fmt: skip
+def _family_blocks(
+    f: FamilyStats, origins: Origins, fig_dir: Path, image: ImageFn, colours: Colours
+) -> list[Block]:
     seeds = f.rows["seed"].nunique()
-    title = (f"{f.name}: per method over {seeds} seeds, best first (each column in the unit of its "
-             "header; median and quartiles over the ok runs; step times over all steps of all "
-             "runs; fastest in bold)")  # fmt: skip
+    title = (
+        f"{f.name}: per method over {seeds} seeds, best first (each column in the unit of its "
+        "header; median and quartiles over the ok runs; step times over all steps of all "
+        "runs; fastest in bold)"
+    )
     table = f.table.copy()
     table = table[[c for c in table.columns if not (table[c] == "n/a").all()]]
     run_ids = {lb: [str(r) for r in g["run_id"]] for lb, g in f.rows.groupby("label")}
@@ -208,17 +237,30 @@ def _family_blocks(f: FamilyStats, origins: Origins, fig_dir: Path, image: Image
         blocks.append(Text(origins.note(pooled=True)))
     legend = {lb: lb + origins.tag(run_ids[lb]) for lb in f.order}
     err = pd.DataFrame({legend[lb]: _cost(f.rows[f.rows["label"] == lb]) for lb in f.order})
-    tim = pd.DataFrame({legend[lb]: pd.Series(stats.charged(g, "step_time_median_us"),
-                                              index=g["seed"].to_numpy())
-                        for lb in f.order for g in [f.rows[f.rows["label"] == lb]]})  # fmt: skip
+    tim = pd.DataFrame(
+        {
+            legend[lb]: pd.Series(
+                stats.charged(g, "step_time_median_us"), index=g["seed"].to_numpy()
+            )
+            for lb in f.order
+            for g in [f.rows[f.rows["label"] == lb]]
+        }
+    )
     methods = dict(zip(f.rows["label"], f.rows["method"], strict=True))
     colour = {legend[lb]: colours.get(methods[lb], (0.5, 0.5, 0.5, 1.0)) for lb in f.order}
-    path = prof.profile_figure(f.name, err, tim, PAIRED_NAME, colour,
-                               fig_dir / f"profile_{_slug(f.name)}.png")  # fmt: skip
-    blocks.append(image(path, f"{f.name}: performance profiles of {PAIRED_NAME} and of the median "
-                              "step time per run (a run that is not a success never reaches 1)"))  # fmt: skip
-    dist = prof.distribution_figure(f.name, f.rows, f.order, colours,
-                                    fig_dir / f"distribution_{_slug(f.name)}.png")  # fmt: skip
+    path = prof.profile_figure(
+        f.name, err, tim, PAIRED_NAME, colour, fig_dir / f"profile_{_slug(f.name)}.png"
+    )
+    blocks.append(
+        image(
+            path,
+            f"{f.name}: performance profiles of {PAIRED_NAME} and of the median "
+            "step time per run (a run that is not a success never reaches 1)",
+        )
+    )
+    dist = prof.distribution_figure(
+        f.name, f.rows, f.order, colours, fig_dir / f"distribution_{_slug(f.name)}.png"
+    )
     blocks.append(
         image(dist, f"{f.name}: distribution of each metric across the seeds, per method")
     )
@@ -229,8 +271,9 @@ def _slug(text: str) -> str:
     return "".join(c if c.isalnum() or c == "_" else "-" for c in text.lower())
 
 
-def campaign_blocks(campaign: pd.DataFrame, folder: Path, origins: Origins, fig_dir: Path,
-                    image: ImageFn) -> tuple[list[Block], pd.DataFrame]:  # fmt: skip
+def campaign_blocks(
+    campaign: pd.DataFrame, folder: Path, origins: Origins, fig_dir: Path, image: ImageFn
+) -> tuple[list[Block], pd.DataFrame]:
     """The Campaigns section (nothing when no scenario has several seeds), and an
     overview: one row per family and method with its success rate."""
     if campaign.empty:
@@ -251,22 +294,36 @@ def campaign_blocks(campaign: pd.DataFrame, folder: Path, origins: Origins, fig_
         parts.append(part.assign(family=f.name))
     overview = pd.concat(parts)
     overview = overview[["family", *overview.columns[:2]]]
-    wide = overview.pivot_table(index="method", columns="family", values=overview.columns[2],
-                                aggfunc="first").fillna("missing")  # fmt: skip
+    wide = overview.pivot_table(
+        index="method", columns="family", values=overview.columns[2], aggfunc="first"
+    ).fillna("missing")
     order = sorted(wide.index, key=lambda m: (-_mean_rate(wide.loc[m]), str(m)))
     wide = wide.loc[order].reset_index()
     wide.columns = ["method", *[f"{c}: success [%] [95 % CI]" for c in wide.columns[1:]]]
-    blocks.append(Table("campaign overview: success rate per method and family with its 95 % "
-                        "Wilson interval, methods by their mean success rate", wide))  # fmt: skip
+    blocks.append(
+        Table(
+            "campaign overview: success rate per method and family with its 95 % "
+            "Wilson interval, methods by their mean success rate",
+            wide,
+        )
+    )
     for f in fams:
         blocks += _family_blocks(f, origins, fig_dir, image, colours)
     tags = rows[rows["label"].str.contains(r"\[settings", regex=True)]
     if not tags.empty:
         first = tags.drop_duplicates("label").sort_values("label")
-        blocks.append(Table("settings of the method variants in the families",
-                            pd.DataFrame({"method": first["label"].to_numpy(),
-                                          "settings": [key_values(x) for x in first["settings"].astype(str)]}),
-                            tuple(first["settings"].astype(str))))  # fmt: skip
+        blocks.append(
+            Table(
+                "settings of the method variants in the families",
+                pd.DataFrame(
+                    {
+                        "method": first["label"].to_numpy(),
+                        "settings": [key_values(x) for x in first["settings"].astype(str)],
+                    }
+                ),
+                tuple(first["settings"].astype(str)),
+            )
+        )
     return blocks, overview.reset_index(drop=True)
 
 
@@ -304,7 +361,9 @@ def grid_blocks(runs: pd.DataFrame, fig_dir: Path, image: ImageFn) -> list[Block
         for key in stats.swept_keys(g["settings"]):
             name = f"grid_{_slug(str(sc))}_{_slug(str(method))}_{_slug(key)}.png"
             path = prof.grid_figure(str(sc), str(method), key, g, fig_dir / name)
-            cap = (f"{sc}: {method} on {robot}, each metric against the swept setting {key} "
-                   "(median and quartiles over the seeds' ok runs; success with its 95 % Wilson interval)")  # fmt: skip
+            cap = (
+                f"{sc}: {method} on {robot}, each metric against the swept setting {key} "
+                "(median and quartiles over the seeds' ok runs; success with its 95 % Wilson interval)"
+            )
             blocks.append(image(path, cap))
     return ([Heading("Settings grids")] + blocks) if blocks else []

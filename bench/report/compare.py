@@ -17,8 +17,10 @@ COMPARE_MD = "compare.md"
 
 
 def _folder_line(tag: str, folder: Path, runs: pd.DataFrame, meta: dict | None) -> str:
-    commits = ", ".join(f"`{c[:12]}`" + (" (dirty)" if d else "")
-                        for c, d in sorted(set(zip(runs["commit"], runs["dirty"], strict=True))))  # fmt: skip
+    commits = ", ".join(
+        f"`{c[:12]}`" + (" (dirty)" if d else "")
+        for c, d in sorted(set(zip(runs["commit"], runs["dirty"], strict=True)))
+    )
     date = latest(meta).get("date", "unknown")
     return (
         f"{tag} = `{folder}`: {len(runs)} run(s), commits {commits or 'unknown'}, written {date}."
@@ -30,9 +32,13 @@ def _environment_note(a: pd.DataFrame, b: pd.DataFrame) -> list[Block]:
     envs = sorted(set(a["env_id"].astype(str)) | set(b["env_id"].astype(str)))
     if len(envs) < 2:
         return []
-    return [Text(f"Note: the rows come from {len(envs)} environments (env_id "
-                 f"{', '.join(f'`{e}`' for e in envs)}): a change of step time between "
-                 "them is the machine's as much as the code's.")]  # fmt: skip
+    return [
+        Text(
+            f"Note: the rows come from {len(envs)} environments (env_id "
+            f"{', '.join(f'`{e}`' for e in envs)}): a change of step time between "
+            "them is the machine's as much as the code's."
+        )
+    ]
 
 
 def compare_blocks(dir_a: Path, dir_b: Path) -> list[Block]:
@@ -54,12 +60,15 @@ def compare_blocks(dir_a: Path, dir_b: Path) -> list[Block]:
     if cmp.changes.empty:
         blocks.append(Text("No metric changed."))
     else:
-        blocks.append(Table(
-            f"what changed, B - A (errors, distances and saturation beyond {tables.VALUE_TOLERANCE:g} relative; "
-            f"median step time beyond {tables.TIMING_TOLERANCE['step_time_median_us']:.0%}, p95 beyond "
-            f"{tables.TIMING_TOLERANCE['step_time_p95_us']:.0%}, deadline misses beyond "
-            f"{tables.DEADLINE_MISS_TOLERANCE:.0%} of the steps: smaller timing changes are noise)",
-            cmp.changes))  # fmt: skip
+        blocks.append(
+            Table(
+                f"what changed, B - A (errors, distances and saturation beyond {tables.VALUE_TOLERANCE:g} relative; "
+                f"median step time beyond {tables.TIMING_TOLERANCE['step_time_median_us']:.0%}, p95 beyond "
+                f"{tables.TIMING_TOLERANCE['step_time_p95_us']:.0%}, deadline misses beyond "
+                f"{tables.DEADLINE_MISS_TOLERANCE:.0%} of the steps: smaller timing changes are noise)",
+                cmp.changes,
+            )
+        )
     return blocks
 
 

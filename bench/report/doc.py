@@ -217,19 +217,25 @@ def _table_html(t: Table) -> str:
         for j, v in enumerate(row):
             inner = _inline(str(v))
             if t.details is not None and j == len(cols) - 1 and t.details[i]:
-                inner += (f"<details><summary>full JSON</summary><code>"
-                          f"{html.escape(t.details[i])}</code></details>")  # fmt: skip
+                inner += (
+                    f"<details><summary>full JSON</summary><code>"
+                    f"{html.escape(t.details[i])}</code></details>"
+                )
             cells.append(f"<td{cls(j)}>{inner}</td>")
         rows.append(f"<tr>{''.join(cells)}</tr>")
-    return (f'<div class="table-box"><table><thead><tr>{head}</tr></thead>'
-            f"<tbody>{''.join(rows)}</tbody></table></div>")  # fmt: skip
+    return (
+        f'<div class="table-box"><table><thead><tr>{head}</tr></thead>'
+        f"<tbody>{''.join(rows)}</tbody></table></div>"
+    )
 
 
 def _figure(b: Image) -> str:
     cap = html.escape(b.caption)
     src = html.escape(b.path)
-    return (f'<figure><a href="{src}"><img src="{src}" alt="{cap}"></a>'
-            f"<figcaption>{cap} (click for full size)</figcaption></figure>")  # fmt: skip
+    return (
+        f'<figure><a href="{src}"><img src="{src}" alt="{cap}"></a>'
+        f"<figcaption>{cap} (click for full size)</figcaption></figure>"
+    )
 
 
 def to_html(blocks: list[Block], title: str) -> str:

@@ -17,7 +17,6 @@ out the warm-up steps and show their sample counts.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import cast
 
 import matplotlib
 
@@ -28,8 +27,8 @@ import pandas as pd  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
-from matplotlib.patches import Circle  # noqa: E402
 
+from mmbench.bench.report.figure_xy import xy_panel  # noqa: E402
 from mmbench.bench.report.styles import (  # noqa: E402
     IDENTICAL_REL,
     IDENTICAL_TOL_M,
@@ -42,57 +41,10 @@ from mmbench.bench.report.styles import (  # noqa: E402
     styles,
 )
 from mmbench.bench.scenario.model import Scenario  # noqa: E402
-from mmbench.bench.scenario.obstacles import Obstacle  # noqa: E402
 from mmbench.bench.store import traces  # noqa: E402
 from mmbench.bench.store.traces import WARMUP_STEPS  # noqa: E402
 
 NOISY_WINDOW_S = 0.5  # rolling window of the median and band of a noisy error trace [s]
-
-
-def _closest_centre(o: Obstacle, runs: list[RunTrace] | None) -> tuple[np.ndarray, list]:
-    """Where a moving obstacle's centre [m] is at the first drawn run's closest approach
-    (its start without one), and each run's (label, centre) at its own."""
-    at: list[tuple[str, np.ndarray]] = []
-    for r in runs or []:
-        if r.trace is None or len(r.trace) < 2:
-            continue
-        t = r.trace[traces.TIME].to_numpy()
-        c = o.positions(t)
-        k = int(np.argmin(np.linalg.norm(r.trace[list(traces.EE)].to_numpy() - c, axis=1)))
-        at.append((r.label, c[k]))
-    return (at[0][1] if at else np.asarray(o.center)), at
-
-
-def _draw_obstacles_xy(ax: Axes, scenario: Scenario | None, runs: list[RunTrace] | None = None,
-                       st: dict[str, Style] | None = None) -> None:  # fmt: skip
-    """The obstacles; a moving one as its swept track, drawn at its position at the
-    closest approach of the first run (of each other run: an x in the run's colour)."""
-    if scenario is None:
-        return
-    tracked = False
-    for i, o in enumerate(scenario.obstacles):
-        first = i == 0
-        centre = np.asarray(o.center)
-        if o.moving:
-            track = o.positions(np.linspace(0.0, scenario.duration, 200))
-            ax.plot(track[:, 0], track[:, 1], color="0.4", ls="-.", lw=1,
-                    label=None if tracked else "obstacle's track (drawn at closest approach)")  # fmt: skip
-            tracked = True
-            centre, at = _closest_centre(o, runs)
-            for label, c in at[1:]:
-                colour = st[label].colour if st and label in st else "0.3"
-                ax.plot(c[0], c[1], "x", color=colour, ms=6)
-        xy = cast(tuple[float, float], centre[:2])  # (x, y) as an array: Circle takes it
-        ax.add_patch(Circle(xy, o.radius, color="0.55", alpha=0.45, lw=0,
-                            label="obstacle $R_o$" if first else None))  # fmt: skip
-        ax.add_patch(Circle(xy, scenario.detection_radius(o), fill=False, ls="--",
-                            color="0.3", lw=1, label="detection $R_d = R_o + R_E$" if first else None))  # fmt: skip
-
-
-def _no_geometry_note(ax: Axes, scenario: Scenario | None) -> None:
-    if scenario is None:
-        ax.text(0.02, 0.02, "no recorded scenario: obstacles not drawn", transform=ax.transAxes,
-                fontsize=8, color="tab:red")  # fmt: skip
 
 
 def steps_times(trace: pd.DataFrame) -> np.ndarray:
@@ -105,15 +57,19 @@ def steps_times(trace: pd.DataFrame) -> np.ndarray:
 def _rolling(e: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     s = pd.Series(e)
     roll = s.rolling(n, center=True, min_periods=1)
-    return (roll.median().to_numpy(), roll.quantile(0.1).to_numpy(),
-            roll.quantile(0.9).to_numpy())  # fmt: skip
+    return (roll.median().to_numpy(), roll.quantile(0.1).to_numpy(), roll.quantile(0.9).to_numpy())
 
 
 # --- comparison figures ------------------------------------------------------------
 
 
-def _error_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style], noisy: bool = False,
-                 identical: list[list[str]] | None = None) -> None:  # fmt: skip
+def _error_panel(
+    ax: Axes,
+    runs: list[RunTrace],
+    st: dict[str, Style],
+    noisy: bool = False,
+    identical: list[list[str]] | None = None,
+) -> None:
     """Error over time (log); a noisy scenario's traces as a rolling median with a
     10-90 % band; what is not drawn and which curves coincide said in the legend."""
     ended = False
@@ -134,8 +90,11 @@ def _error_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style], noisy: bo
         if r.status != "ok":
             ax.plot(t[-1:], e[-1:], "x", color=s.colour, ms=9, mew=2)
             ended = True
-    undrawn = [_legend_name(r) + (" (no trace)" if r.trace is None else " (no step)")
-               for r in runs if r.trace is None or len(r.trace) < 2]  # fmt: skip
+    undrawn = [
+        _legend_name(r) + (" (no trace)" if r.trace is None else " (no step)")
+        for r in runs
+        if r.trace is None or len(r.trace) < 2
+    ]
     ax.set_yscale("log")
     ax.set_xlabel("time t [s]")
     ax.set_ylabel("tracking error |p_EE - p_ref| [mm]")
@@ -150,97 +109,30 @@ def _error_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style], noisy: bo
     if undrawn:
         extra.append(Line2D([], [], ls="none", label="not drawn: " + ", ".join(undrawn)))
     for g in identical or []:
-        extra.append(Line2D([], [], ls="none", label="identical within "
-                            f"{IDENTICAL_TOL_M * 1e6:g} µm or {100 * IDENTICAL_REL:g} %: "
-                            + " = ".join(g)))  # fmt: skip
+        extra.append(
+            Line2D(
+                [],
+                [],
+                ls="none",
+                label="identical within "
+                f"{IDENTICAL_TOL_M * 1e6:g} µm or {100 * IDENTICAL_REL:g} %: " + " = ".join(g),
+            )
+        )
     if ax.lines or extra:
         handles, _ = ax.get_legend_handles_labels()
-        ax.legend(handles=handles + extra, fontsize=7, loc="upper left", bbox_to_anchor=(0, -0.14),
-                  ncol=2, frameon=False)  # fmt: skip
-
-
-def _draw_paths_xy(ax: Axes, runs: list[RunTrace], st: dict[str, Style], legend: bool) -> None:
-    ref_drawn = False
-    for r in runs:
-        if r.trace is None or r.trace.empty:
-            continue
-        tr = r.trace
-        if not ref_drawn:
-            ax.plot(tr[traces.REF[0]], tr[traces.REF[1]], color="k", ls=":", lw=1.5)
-            ref_drawn = True
-        s = st[r.label]
-        ax.plot(tr[traces.EE[0]], tr[traces.EE[1]], color=s.colour, ls="-", lw=s.width,
-                label=_legend_name(r) if legend else None)  # fmt: skip
-        ax.plot(
-            tr[traces.BASE[0]], tr[traces.BASE[1]], color=s.colour, ls="--", lw=0.6 * s.width + 0.3
+        ax.legend(
+            handles=handles + extra,
+            fontsize=7,
+            loc="upper left",
+            bbox_to_anchor=(0, -0.14),
+            ncol=2,
+            frameon=False,
         )
 
 
-def _obstacle_inset(
-    ax: Axes, runs: list[RunTrace], st: dict[str, Style], scenario: Scenario | None
+def _step_time_panel(
+    ax: Axes, runs: list[RunTrace], st: dict[str, Style], deadline_us: float | None, title: str
 ) -> None:
-    """A zoom on the obstacles when they are small against the whole path."""
-    if scenario is None or not scenario.obstacles:
-        return
-    centres = [_closest_centre(o, runs)[0][:2] if o.moving else np.asarray(o.center[:2])
-               for o in scenario.obstacles]  # fmt: skip
-    lo = np.min(
-        [
-            c - scenario.detection_radius(o)
-            for c, o in zip(centres, scenario.obstacles, strict=True)
-        ],
-        axis=0,
-    )
-    hi = np.max(
-        [
-            c + scenario.detection_radius(o)
-            for c, o in zip(centres, scenario.obstacles, strict=True)
-        ],
-        axis=0,
-    )
-    pad = 0.3 * float(np.max(hi - lo))
-    lo, hi = lo - pad, hi + pad
-    x0, x1 = ax.dataLim.intervalx
-    y0, y1 = ax.dataLim.intervaly
-    if float(np.max(hi - lo)) > 0.4 * max(x1 - x0, y1 - y0):
-        return  # the obstacles fill the plot already
-    # lifted off the bottom edge and clear of the left one: its tick labels then fall
-    # inside the main axes, not onto the main axis's own
-    inset = ax.inset_axes((0.56, 0.1, 0.4, 0.4))
-    _draw_paths_xy(inset, runs, st, False)
-    _draw_obstacles_xy(inset, scenario, runs, st)
-    half = 0.5 * float(np.max(hi - lo))
-    mid = 0.5 * (lo + hi)
-    inset.set_xlim(mid[0] - half, mid[0] + half)
-    inset.set_ylim(mid[1] - half, mid[1] + half)
-    inset.set_aspect("equal")
-    inset.tick_params(labelsize=6)
-    inset.set_title("zoom on the obstacles", fontsize=7)
-    ax.indicate_inset_zoom(inset, edgecolor="0.4")
-
-
-def xy_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style], scenario: Scenario | None,
-              legend_methods: bool = False) -> None:  # fmt: skip
-    _draw_paths_xy(ax, runs, st, legend_methods)
-    _draw_obstacles_xy(ax, scenario, runs, st)
-    _no_geometry_note(ax, scenario)
-    ax.set_aspect("equal", adjustable="datalim")
-    _obstacle_inset(ax, runs, st, scenario)
-    ax.set_xlabel("x [m] (world)")
-    ax.set_ylabel("y [m] (world)")
-    ax.set_title("X-Y paths: end-effector (solid), platform (dashed)")
-    ax.grid(True, alpha=0.3)
-    proxies = [
-        Line2D([], [], color="k", ls=":", label="reference"),
-        Line2D([], [], color="0.3", ls="-", label="end-effector"),
-        Line2D([], [], color="0.3", ls="--", label="platform (axle midpoint)"),
-    ]
-    handles, _ = ax.get_legend_handles_labels()
-    ax.legend(handles=handles + proxies, fontsize=8, loc="best")
-
-
-def _step_time_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style], deadline_us: float | None,
-                     title: str) -> None:  # fmt: skip
     labels = sorted({r.label for r in runs})
     data: dict[str, list[np.ndarray]] = {lab: [] for lab in labels}
     for r in runs:
@@ -250,8 +142,14 @@ def _step_time_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style], deadl
     pos = [i for i, lab in enumerate(labels, start=1) if pooled[lab].size]
     counts = {lab: pooled[lab].size for lab in labels}
     if pos:
-        bp = ax.boxplot([pooled[labels[i - 1]] for i in pos], positions=pos, whis=(5, 95),
-                        showfliers=False, patch_artist=True, widths=0.6)  # fmt: skip
+        bp = ax.boxplot(
+            [pooled[labels[i - 1]] for i in pos],
+            positions=pos,
+            whis=(5, 95),
+            showfliers=False,
+            patch_artist=True,
+            widths=0.6,
+        )
         for patch, i in zip(bp["boxes"], pos, strict=True):
             patch.set_facecolor(st[labels[i - 1]].colour)
             patch.set_alpha(0.7)
@@ -261,26 +159,44 @@ def _step_time_panel(ax: Axes, runs: list[RunTrace], st: dict[str, Style], deadl
         if not pooled[lab].size:
             why = "no steps after warm-up" if data[lab] else "no trace"
             # vertical: neighbouring notes never run into each other
-            ax.text(i, 0.5, why, transform=ax.get_xaxis_transform(), ha="center", va="center",
-                    rotation=90, fontsize=8, color="0.35")  # fmt: skip
+            ax.text(
+                i,
+                0.5,
+                why,
+                transform=ax.get_xaxis_transform(),
+                ha="center",
+                va="center",
+                rotation=90,
+                fontsize=8,
+                color="0.35",
+            )
     if deadline_us is not None:
         ax.axhline(
             deadline_us, color="#BB0000", ls=":", lw=1.2, label=f"deadline dt = {deadline_us:g} µs"
         )
         ax.legend(fontsize=8, loc="upper left")
     ax.set_xticks(range(1, len(labels) + 1))
-    ax.set_xticklabels([f"{lab} (n={counts[lab]})" for lab in labels], rotation=25, ha="right",
-                       fontsize=8)  # fmt: skip
+    ax.set_xticklabels(
+        [f"{lab} (n={counts[lab]})" for lab in labels], rotation=25, ha="right", fontsize=8
+    )
     ax.set_xlim(0.4, len(labels) + 0.6)
     ax.set_yscale("log")
     ax.set_ylabel("method.step wall time [µs]")
-    ax.set_title(title + f"\nwarm-up ({WARMUP_STEPS} steps) excluded, n = steps timed\n"
-                 "box 25-75 %, whiskers 5-95 %, line: median", fontsize=9)  # fmt: skip
+    ax.set_title(
+        title + f"\nwarm-up ({WARMUP_STEPS} steps) excluded, n = steps timed\n"
+        "box 25-75 %, whiskers 5-95 %, line: median",
+        fontsize=9,
+    )
     ax.grid(True, axis="y", which="both", alpha=0.3)
 
 
-def comparison_figures(scenario_name: str, runs: list[RunTrace], scenario: Scenario | None,
-                       colours: dict[str, tuple[float, ...]], stem: Path) -> list[tuple[Path, str]]:  # fmt: skip
+def comparison_figures(
+    scenario_name: str,
+    runs: list[RunTrace],
+    scenario: Scenario | None,
+    colours: dict[str, tuple[float, ...]],
+    stem: Path,
+) -> list[tuple[Path, str]]:
     """Every method on one scenario, one PNG per panel (`stem`_error, _xy, _steps.png), so
     that a narrow page stacks them and a wide one sets them side by side: error over
     time (log), X-Y paths with the obstacles, step-time distribution (log)."""
@@ -292,22 +208,34 @@ def comparison_figures(scenario_name: str, runs: list[RunTrace], scenario: Scena
     fig = Figure(figsize=(7.6, 6.4), layout="constrained")
     _error_panel(fig.subplots(), runs, st, noisy, same)
     fig.suptitle(f"{scenario_name}: tracking error, all methods", fontsize=12)
-    out.append((save(fig, stem.with_name(stem.name + "_error.png")),
-                f"{scenario_name}: tracking error over time, all methods"))  # fmt: skip
+    out.append(
+        (
+            save(fig, stem.with_name(stem.name + "_error.png")),
+            f"{scenario_name}: tracking error over time, all methods",
+        )
+    )
 
     fig = Figure(figsize=(6.6, 6.4), layout="constrained")
     xy_panel(fig.subplots(), runs, st, scenario)
     fig.suptitle(f"{scenario_name}: X-Y paths, all methods", fontsize=12)
-    out.append((save(fig, stem.with_name(stem.name + "_xy.png")),
-                f"{scenario_name}: X-Y paths of end-effector and platform, all methods"))  # fmt: skip
+    out.append(
+        (
+            save(fig, stem.with_name(stem.name + "_xy.png")),
+            f"{scenario_name}: X-Y paths of end-effector and platform, all methods",
+        )
+    )
 
     fig = Figure(figsize=(6.6, 6.4), layout="constrained")
     dts = {r.dt for r in runs}
     deadline = dts.pop() * 1e6 if len(dts) == 1 else None
     _step_time_panel(fig.subplots(), runs, st, deadline, "step time per method (log scale)")
     fig.suptitle(f"{scenario_name}: step times, all methods", fontsize=12)
-    out.append((save(fig, stem.with_name(stem.name + "_steps.png")),
-                f"{scenario_name}: step-time distribution per method"))  # fmt: skip
+    out.append(
+        (
+            save(fig, stem.with_name(stem.name + "_steps.png")),
+            f"{scenario_name}: step-time distribution per method",
+        )
+    )
     return out
 
 
@@ -321,6 +249,7 @@ def step_time_figure(
     dts = {r.dt for r in runs}
     deadline = dts.pop() * 1e6 if len(dts) == 1 else None
     n_sc = len({r.scenario for r in runs})
-    _step_time_panel(ax, runs, st, deadline,
-                     f"step time per method over {n_sc} scenario(s) (log scale)")  # fmt: skip
+    _step_time_panel(
+        ax, runs, st, deadline, f"step time per method over {n_sc} scenario(s) (log scale)"
+    )
     return save(fig, path)

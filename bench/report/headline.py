@@ -137,8 +137,11 @@ def _worst(
 
 def _margin(rows: pd.DataFrame, ee: dict[str, float]) -> float:
     ok = _ok(rows)
-    v = [float(d) - ee[s] for d, s in zip(ok["min_obstacle_distance_m"], ok["scenario"], strict=True)
-         if np.isfinite(float(d)) and s in ee]  # fmt: skip
+    v = [
+        float(d) - ee[s]
+        for d, s in zip(ok["min_obstacle_distance_m"], ok["scenario"], strict=True)
+        if np.isfinite(float(d)) and s in ee
+    ]
     return min(v) if v else np.nan
 
 
@@ -150,8 +153,9 @@ def _counts(rows: pd.DataFrame, n: int) -> tuple[str, str, int, int]:
     return f"{k}/{n}", f"{rt}/{n}", k, rt
 
 
-def question_table(runs: pd.DataFrame, labels: list[str], scenarios: list[str], cols: list[Col],
-                   order_by: int) -> pd.DataFrame:  # fmt: skip
+def question_table(
+    runs: pd.DataFrame, labels: list[str], scenarios: list[str], cols: list[Col], order_by: int
+) -> pd.DataFrame:
     """One row per label over `scenarios`: successes, runs within every deadline, then
     `cols`; ordered by successes, then by `cols[order_by]` (lower first)."""
     sub = runs[runs["scenario"].isin(scenarios)]
@@ -200,9 +204,13 @@ def _pooled_p99(times: dict[str, np.ndarray]) -> Callable[[pd.DataFrame], float]
     return f
 
 
-def questions(runs: pd.DataFrame, labels: list[str], scenarios: list[str],
-              geometry: dict[str, Geometry],
-              step_times: dict[str, np.ndarray] | None = None) -> list[Question]:  # fmt: skip
+def questions(
+    runs: pd.DataFrame,
+    labels: list[str],
+    scenarios: list[str],
+    geometry: dict[str, Geometry],
+    step_times: dict[str, np.ndarray] | None = None,
+) -> list[Question]:
     """The headline questions this report's scenarios can answer; `step_times`: each
     run's timed steps [µs] by run_id (from its trace), for the speed question's p99."""
     tr = {s: t for s in scenarios if (t := traits(geometry[s])) is not None}
@@ -217,28 +225,18 @@ def questions(runs: pd.DataFrame, labels: list[str], scenarios: list[str],
             _of("final_error_m", "worst", _worst("final_error_m")),
             _of("step_time_median_us", "", _median("step_time_median_us", True)),
         ]
-        out.append(Question(
-            f"tracking: {len(tracking)} scenario(s) without obstacles or perturbations "
-            f"({', '.join(tracking)}); errors over the runs with status ok, step time over the "
-            "successful ones; best in bold", "Tracking", tracking,
-            question_table(runs, labels, tracking, cols, 0)))  # fmt: skip
+        out.append(
+            Question(
+                f"tracking: {len(tracking)} scenario(s) without obstacles or perturbations "
+                f"({', '.join(tracking)}); errors over the runs with status ok, step time over the "
+                "successful ones; best in bold",
+                "Tracking",
+                tracking,
+                question_table(runs, labels, tracking, cols, 0),
+            )
+        )
     if obstacle:
-        ee = {s: geometry[s].scenario.ee_radius for s in obstacle}  # type: ignore[union-attr]
-        radii = sorted(set(ee.values()))
-        r_e = ", ".join(rf.value(r, rf.CLEARANCE) for r in radii)
-        cols = [
-            _of("min_obstacle_distance_m", "worst", _worst("min_obstacle_distance_m", lowest=True)),
-            Col("clearance - R_E, worst", rf.CLEARANCE, lambda r: _margin(r, ee), None),
-            _of("tail_max_error_m", "worst", _worst("tail_max_error_m")),
-            _of("rms_error_m", "median", _median("rms_error_m")),
-            _of("step_time_median_us", "", _median("step_time_median_us", True)),
-        ]
-        out.append(Question(
-            f"obstacle avoidance: {len(obstacle)} scenario(s) with obstacles "
-            f"({_listing(obstacle, tr)}); clearance = distance of the end-effector point to the "
-            f"obstacle surface, to be kept above R_E = {r_e} (a negative clearance - R_E entered "
-            "the margin); best in bold", "Obstacle avoidance", obstacle,
-            question_table(runs, labels, obstacle, cols, 2)))  # fmt: skip
+        out.append(_obstacle_question(runs, labels, obstacle, geometry, tr))
     if robust:
         cols = [
             _of("tail_max_error_m", "worst", _worst("tail_max_error_m")),
@@ -246,25 +244,69 @@ def questions(runs: pd.DataFrame, labels: list[str], scenarios: list[str],
             _of("final_error_m", "worst", _worst("final_error_m")),
             _of("step_time_median_us", "", _median("step_time_median_us", True)),
         ]
-        out.append(Question(
-            f"robustness: {len(robust)} scenario(s) where the run is perturbed "
-            f"({_listing(robust, tr)}); best in bold", "Robustness", robust,
-            question_table(runs, labels, robust, cols, 0)))  # fmt: skip
+        out.append(
+            Question(
+                f"robustness: {len(robust)} scenario(s) where the run is perturbed "
+                f"({_listing(robust, tr)}); best in bold",
+                "Robustness",
+                robust,
+                question_table(runs, labels, robust, cols, 0),
+            )
+        )
     if scenarios:
-        cols = [
-            _of("step_time_median_us", "", _median("step_time_median_us", True)),
-            Col("step time p99, all steps", rf.TIME_US, _pooled_p99(step_times or {})),
-            _of("step_time_p95_us", "worst", _worst("step_time_p95_us", success_only=True)),
-            _of("step_time_max_us", "worst", _worst("step_time_max_us", success_only=True)),
-            _of("deadline_miss_rate", "worst", _worst("deadline_miss_rate")),
-        ]
-        out.append(Question(
-            f"speed: over all {len(scenarios)} scenario(s) and the successful runs, the median "
-            "of the runs' median step times, the p99 of all their steps (from the traces, warm-up "
-            "excluded), the worst p95 and max; deadline misses = steps slower than the control "
-            "period (worst run with status ok); best in bold", "Speed", list(scenarios),
-            question_table(runs, labels, list(scenarios), cols, 0)))  # fmt: skip
+        out.append(_speed_question(runs, labels, list(scenarios), step_times or {}))
     return out
+
+
+def _obstacle_question(
+    runs: pd.DataFrame,
+    labels: list[str],
+    obstacle: list[str],
+    geometry: dict[str, Geometry],
+    tr: dict[str, Traits],
+) -> Question:
+    """Obstacle avoidance: clearance and its margin to R_E first, then tracking and speed."""
+    ee = {s: geometry[s].scenario.ee_radius for s in obstacle}  # type: ignore[union-attr]
+    radii = sorted(set(ee.values()))
+    r_e = ", ".join(rf.value(r, rf.CLEARANCE) for r in radii)
+    cols = [
+        _of("min_obstacle_distance_m", "worst", _worst("min_obstacle_distance_m", lowest=True)),
+        Col("clearance - R_E, worst", rf.CLEARANCE, lambda r: _margin(r, ee), None),
+        _of("tail_max_error_m", "worst", _worst("tail_max_error_m")),
+        _of("rms_error_m", "median", _median("rms_error_m")),
+        _of("step_time_median_us", "", _median("step_time_median_us", True)),
+    ]
+    return Question(
+        f"obstacle avoidance: {len(obstacle)} scenario(s) with obstacles "
+        f"({_listing(obstacle, tr)}); clearance = distance of the end-effector point to the "
+        f"obstacle surface, to be kept above R_E = {r_e} (a negative clearance - R_E entered "
+        "the margin); best in bold",
+        "Obstacle avoidance",
+        obstacle,
+        question_table(runs, labels, obstacle, cols, 2),
+    )
+
+
+def _speed_question(
+    runs: pd.DataFrame, labels: list[str], scenarios: list[str], step_times: dict[str, np.ndarray]
+) -> Question:
+    """Speed over every scenario: medians, the pooled p99 of all steps, the worst tails."""
+    cols = [
+        _of("step_time_median_us", "", _median("step_time_median_us", True)),
+        Col("step time p99, all steps", rf.TIME_US, _pooled_p99(step_times)),
+        _of("step_time_p95_us", "worst", _worst("step_time_p95_us", success_only=True)),
+        _of("step_time_max_us", "worst", _worst("step_time_max_us", success_only=True)),
+        _of("deadline_miss_rate", "worst", _worst("deadline_miss_rate")),
+    ]
+    return Question(
+        f"speed: over all {len(scenarios)} scenario(s) and the successful runs, the median "
+        "of the runs' median step times, the p99 of all their steps (from the traces, warm-up "
+        "excluded), the worst p95 and max; deadline misses = steps slower than the control "
+        "period (worst run with status ok); best in bold",
+        "Speed",
+        scenarios,
+        question_table(runs, labels, scenarios, cols, 0),
+    )
 
 
 def perf_speed(perf: pd.DataFrame) -> pd.DataFrame:
@@ -289,8 +331,10 @@ def perf_speed(perf: pd.DataFrame) -> pd.DataFrame:
         if "p99_within_period" in sub.columns:
             out[f"p99 within period on {r}"] = [
                 ("yes" if bool(sub.loc[m, "p99_within_period"]) else "no")
-                if m in sub.index and pd.notna(sub.loc[m, "dt_s"])
-                and pd.notna(sub.loc[m, "step_time_p99_us"]) else rf.NA
+                if m in sub.index
+                and pd.notna(sub.loc[m, "dt_s"])
+                and pd.notna(sub.loc[m, "step_time_p99_us"])
+                else rf.NA
                 for m in out["method"]
-            ]  # fmt: skip
+            ]
     return out

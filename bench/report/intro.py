@@ -29,8 +29,10 @@ class Counted(Protocol):
 def _header_text(raw: pd.DataFrame, meta: dict | None) -> str:
     """When, at which commit and in which environment(s) the report and its runs were made."""
     commit, dirty = git_state()
-    made = (f"Report made {now_utc()} by `bench report` at commit `{commit[:12]}`"
-            f"{' (dirty tree)' if dirty else ''}.")  # fmt: skip
+    made = (
+        f"Report made {now_utc()} by `bench report` at commit `{commit[:12]}`"
+        f"{' (dirty tree)' if dirty else ''}."
+    )
     created = raw["created_utc"].astype(str)
     commits = sorted(set(raw["commit"].astype(str)))
     envs = sorted(set(raw["env_id"].astype(str)))
@@ -41,11 +43,15 @@ def _header_text(raw: pd.DataFrame, meta: dict | None) -> str:
         if env is None:
             env_words.append(f"`{e}`")
         else:
-            env_words.append(f"`{e}` (Python {env.get('python', '?')}, {env.get('cpu', '?')}, "
-                             f"{env.get('cpu_count', '?')} CPUs)")  # fmt: skip
-    runs = (f"Its {len(raw)} run(s) were made from {created.min()} to {created.max()} at "
-            f"{len(commits)} commit(s) ({', '.join(f'`{c[:12]}`' for c in commits)}) in "
-            f"{len(envs)} environment(s): {'; '.join(env_words)}.")  # fmt: skip
+            env_words.append(
+                f"`{e}` (Python {env.get('python', '?')}, {env.get('cpu', '?')}, "
+                f"{env.get('cpu_count', '?')} CPUs)"
+            )
+    runs = (
+        f"Its {len(raw)} run(s) were made from {created.min()} to {created.max()} at "
+        f"{len(commits)} commit(s) ({', '.join(f'`{c[:12]}`' for c in commits)}) in "
+        f"{len(envs)} environment(s): {'; '.join(env_words)}."
+    )
     return f"{made} {runs}"
 
 
@@ -55,8 +61,12 @@ def header_blocks(raw: pd.DataFrame, meta: dict | None, origins: Origins) -> lis
     envs, commits = raw["env_id"].nunique(), raw["commit"].nunique()
     warn: list[Block] = []
     if envs > 1 or commits > 1:
-        warn = [Text(f"**Warning: the rows come from {envs} environment(s) and {commits} "
-                     "commit(s).** Step times are comparable only within one origin (below).")]  # fmt: skip
+        warn = [
+            Text(
+                f"**Warning: the rows come from {envs} environment(s) and {commits} "
+                "commit(s).** Step times are comparable only within one origin (below)."
+            )
+        ]
     return [
         Heading("mmbench report", 1),
         Text(_header_text(raw, meta)),
@@ -93,10 +103,14 @@ def _parallel_note(x: Counted) -> list[Block]:
     beside = int((jobs > 1).sum())
     if not beside:
         return []
-    return [Text(f"Step times: {beside} of the {len(jobs)} runs ran beside others (up to "
-                 f"{int(jobs.max())} at once: `bench run --jobs` or Dask), so their step times "
-                 "were measured under parallel load and are not comparable with those of runs "
-                 "made alone (`jobs` = 1).")]  # fmt: skip
+    return [
+        Text(
+            f"Step times: {beside} of the {len(jobs)} runs ran beside others (up to "
+            f"{int(jobs.max())} at once: `bench run --jobs` or Dask), so their step times "
+            "were measured under parallel load and are not comparable with those of runs "
+            "made alone (`jobs` = 1)."
+        )
+    ]
 
 
 def _counts(x: Counted) -> str:
@@ -115,8 +129,12 @@ def provenance_blocks(runs: pd.DataFrame, meta: dict | None, folder: Path) -> li
     else:
         last = latest(meta)
         dirty = " (dirty tree)" if last.get("dirty") else ""
-        blocks.append(Text(f"Latest write of `{RUNS_FILE}`: {last.get('date', 'unknown')}, "
-                           f"commit `{last.get('commit', 'unknown')}`{dirty}."))  # fmt: skip
+        blocks.append(
+            Text(
+                f"Latest write of `{RUNS_FILE}`: {last.get('date', 'unknown')}, "
+                f"commit `{last.get('commit', 'unknown')}`{dirty}."
+            )
+        )
     env, commits = provenance_tables(runs, meta)
     blocks.append(
         Table("environments the runs were made in (env_id columns, from runs.meta.json)", env)

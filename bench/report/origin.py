@@ -80,8 +80,15 @@ class Origins:
         for g in self.groups:
             listed = ", ".join(g.names[:_LISTED])
             more = len(g.names) - _LISTED
-            rows.append([str(g.number), g.env_id, g.commit[:12], str(len(g.run_ids)),
-                         listed + (f" and {more} more" if more > 0 else "")])  # fmt: skip
+            rows.append(
+                [
+                    str(g.number),
+                    g.env_id,
+                    g.commit[:12],
+                    str(len(g.run_ids)),
+                    listed + (f" and {more} more" if more > 0 else ""),
+                ]
+            )
         table = pd.DataFrame(rows, columns=["origin", "env_id", "commit", "runs", "which runs"])
         return [
             Text(text),
@@ -94,9 +101,14 @@ def origins(runs: pd.DataFrame) -> Origins:
     seeds = runs.groupby("method")["seed"].transform("nunique")
     names = runs["method"].astype(str) + " on " + runs["scenario"].astype(str)
     names = names.where(seeds <= 1, names + " seed " + runs["seed"].astype(str))
-    keyed = pd.DataFrame({"run_id": runs["run_id"].astype(str), "name": names,
-                          "env_id": runs["env_id"].astype(str),
-                          "commit": runs["commit"].astype(str)})  # fmt: skip
+    keyed = pd.DataFrame(
+        {
+            "run_id": runs["run_id"].astype(str),
+            "name": names,
+            "env_id": runs["env_id"].astype(str),
+            "commit": runs["commit"].astype(str),
+        }
+    )
     sizes = keyed.groupby(["env_id", "commit"]).size().reset_index(name="n")
     sizes = sizes.sort_values(["n", "env_id", "commit"], ascending=[False, True, True])
     groups, of_run = [], {}
@@ -104,8 +116,9 @@ def origins(runs: pd.DataFrame) -> Origins:
         zip(sizes["env_id"], sizes["commit"], strict=True), 1
     ):
         sub = keyed[(keyed["env_id"] == env_id) & (keyed["commit"] == commit)]
-        groups.append(Origin(number, env_id, commit, tuple(sub["run_id"]),
-                             tuple(sorted(sub["name"]))))  # fmt: skip
+        groups.append(
+            Origin(number, env_id, commit, tuple(sub["run_id"]), tuple(sorted(sub["name"])))
+        )
         of_run.update(dict.fromkeys(sub["run_id"], number))
     return Origins(tuple(groups), of_run)
 

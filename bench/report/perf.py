@@ -53,8 +53,12 @@ def _robots_side_by_side(perf: pd.DataFrame) -> Table:
     """Median and p99 per method, a column pair per robot, and the ratio between robots
     of the first two (a method's cost of more DOF)."""
     robots = list(dict.fromkeys(perf["robot"]))
-    wide = perf.pivot_table(index="method", columns="robot", values=["step_time_median_us",
-                            "step_time_p99_us"], aggfunc="first")  # fmt: skip
+    wide = perf.pivot_table(
+        index="method",
+        columns="robot",
+        values=["step_time_median_us", "step_time_p99_us"],
+        aggfunc="first",
+    )
     out = pd.DataFrame(index=list(dict.fromkeys(perf["method"])))
     for r in robots:
         for col, name in (("step_time_median_us", "median"), ("step_time_p99_us", "p99")):

@@ -37,8 +37,15 @@ def _profile_panel(ax: Axes, costs: pd.DataFrame, what: str, colours: dict) -> N
     taus = _taus(ratios)
     rho = stats.performance_profile(ratios, taus)
     for i, col in enumerate(rho.columns):
-        ax.step(taus, rho[col], where="post", lw=2.4 - 0.2 * min(i, 8), label=str(col),
-                color=colours.get(col), ls=("-", "--", "-.", ":")[i % 4])  # fmt: skip
+        ax.step(
+            taus,
+            rho[col],
+            where="post",
+            lw=2.4 - 0.2 * min(i, 8),
+            label=str(col),
+            color=colours.get(col),
+            ls=("-", "--", "-.", ":")[i % 4],
+        )
     ax.set_xscale("log", base=2)
     ax.set_xlim(1.0, taus[-1])
     ax.set_ylim(-0.02, 1.02)
@@ -48,8 +55,14 @@ def _profile_panel(ax: Axes, costs: pd.DataFrame, what: str, colours: dict) -> N
     ax.grid(True, which="both", alpha=0.3)
 
 
-def profile_figure(family: str, errors: pd.DataFrame, times: pd.DataFrame, error_name: str,
-                   colours: dict[str, tuple[float, ...]], path: Path) -> Path:  # fmt: skip
+def profile_figure(
+    family: str,
+    errors: pd.DataFrame,
+    times: pd.DataFrame,
+    error_name: str,
+    colours: dict[str, tuple[float, ...]],
+    path: Path,
+) -> Path:
     """Two profiles side by side: `errors` (tracking error [m]) and `times` (median step
     time per run [us]), each one row per seed, one column per method, +inf a failure;
     `colours`: by column."""
@@ -58,8 +71,10 @@ def profile_figure(family: str, errors: pd.DataFrame, times: pd.DataFrame, error
     _profile_panel(left, errors, f"{error_name} [mm], as a ratio to the best", colours)
     _profile_panel(right, times, "median step time per run [µs], as a ratio to the best", colours)
     right.legend(fontsize=8, loc="lower right")
-    fig.suptitle(f"{family}: performance profiles of the methods (Dolan-Moré; a run that is "
-                 "not a success never reaches 1)")  # fmt: skip
+    fig.suptitle(
+        f"{family}: performance profiles of the methods (Dolan-Moré; a run that is "
+        "not a success never reaches 1)"
+    )
     fig.tight_layout()
     return save(fig, path)
 
@@ -94,14 +109,22 @@ def grid_figure(scenario: str, method: str, key: str, rows: pd.DataFrame, path: 
         ax.grid(True, alpha=0.3)
     if series is not None:
         axes[0].legend(fontsize=7)
-    fig.suptitle(f"{scenario}: {method}, each metric against {key} "
-                 f"({rows['seed'].nunique()} seed(s) per value)")  # fmt: skip
+    fig.suptitle(
+        f"{scenario}: {method}, each metric against {key} "
+        f"({rows['seed'].nunique()} seed(s) per value)"
+    )
     fig.tight_layout()
     return save(fig, path)
 
 
-def _grid_lines(axes: np.ndarray, rows: pd.DataFrame, key_values: pd.Series, xs: list[object],
-                metrics: Sequence[tuple[str, str, float]], label: str) -> None:  # fmt: skip
+def _grid_lines(
+    axes: np.ndarray,
+    rows: pd.DataFrame,
+    key_values: pd.Series,
+    xs: list[object],
+    metrics: Sequence[tuple[str, str, float]],
+    label: str,
+) -> None:
     pos: list[int] = []
     rate: list[float] = []
     lo: list[float] = []
@@ -115,8 +138,14 @@ def _grid_lines(axes: np.ndarray, rows: pd.DataFrame, key_values: pd.Series, xs:
         rate.append(100 * r.rate)
         lo.append(100 * r.low)
         hi.append(100 * r.high)
-    axes[0].errorbar(pos, rate, yerr=[np.subtract(rate, lo), np.subtract(hi, rate)], marker="o",
-                     capsize=3, label=label)  # fmt: skip
+    axes[0].errorbar(
+        pos,
+        rate,
+        yerr=[np.subtract(rate, lo), np.subtract(hi, rate)],
+        marker="o",
+        capsize=3,
+        label=label,
+    )
     axes[0].set_ylabel("success [%] (95 % Wilson CI)")
     axes[0].set_ylim(-3, 103)
     for ax, (col, name, scale) in zip(axes[1:], metrics, strict=True):
@@ -132,8 +161,14 @@ def _grid_lines(axes: np.ndarray, rows: pd.DataFrame, key_values: pd.Series, xs:
                 med.append(s.median)
                 q1.append(s.q1)
                 q3.append(s.q3)
-        ax.errorbar(at, med, yerr=[np.subtract(med, q1), np.subtract(q3, med)], marker="o",
-                    capsize=3, label=label)  # fmt: skip
+        ax.errorbar(
+            at,
+            med,
+            yerr=[np.subtract(med, q1), np.subtract(q3, med)],
+            marker="o",
+            capsize=3,
+            label=label,
+        )
         ax.set_ylabel(name + ", median (q1-q3)")
 
 
@@ -146,8 +181,13 @@ DISTRIBUTION_METRICS = (
 )
 
 
-def distribution_figure(family: str, rows: pd.DataFrame, order: list[str],
-                        colours: dict[str, tuple[float, ...]], path: Path) -> Path:  # fmt: skip
+def distribution_figure(
+    family: str,
+    rows: pd.DataFrame,
+    order: list[str],
+    colours: dict[str, tuple[float, ...]],
+    path: Path,
+) -> Path:
     """Box plots across the seeds, one box per method (best first, `order`), of each
     metric of DISTRIBUTION_METRICS that applies: over the runs with status ok, with the
     count n of each box under it (log scale where the values span more than 100x)."""
@@ -165,8 +205,9 @@ def distribution_figure(family: str, rows: pd.DataFrame, order: list[str],
                 data.append(v)
                 pos.append(i)
         if data:
-            bp = ax.boxplot(data, positions=pos, whis=(5, 95), showfliers=False,
-                            patch_artist=True, widths=0.6)  # fmt: skip
+            bp = ax.boxplot(
+                data, positions=pos, whis=(5, 95), showfliers=False, patch_artist=True, widths=0.6
+            )
             for patch, i in zip(bp["boxes"], pos, strict=True):
                 method = str(rows[rows["label"] == order[i - 1]]["method"].iloc[0])
                 patch.set_facecolor(colours.get(method, (0.5, 0.5, 0.5, 1.0)))
@@ -182,6 +223,9 @@ def distribution_figure(family: str, rows: pd.DataFrame, order: list[str],
         ax.set_ylabel(name)
         ax.set_title(name.split(" [")[0], fontsize=10)
         ax.grid(True, axis="y", which="both", alpha=0.3)
-    fig.suptitle(f"{family}: distribution across seeds, runs with status ok (box 25-75 %, "
-                 "whiskers 5-95 %, line: median; n = runs)", fontsize=11)  # fmt: skip
+    fig.suptitle(
+        f"{family}: distribution across seeds, runs with status ok (box 25-75 %, "
+        "whiskers 5-95 %, line: median; n = runs)",
+        fontsize=11,
+    )
     return save(fig, path)

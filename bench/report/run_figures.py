@@ -10,7 +10,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from mmbench.bench.report.figures import RunTrace, Style, _closest_centre, save, xy_panel
+from mmbench.bench.report.figure_xy import _closest_centre, xy_panel
+from mmbench.bench.report.styles import RunTrace, Style, save
 from mmbench.bench.scenario.model import Scenario
 from mmbench.bench.store import traces
 
@@ -36,8 +37,9 @@ def run_xyz_figure(r: RunTrace, path: Path) -> Path:
     the residual panels show what the eye cannot."""
     tr = _need_trace(r)
     fig = Figure(figsize=(12, 10), layout="constrained")
-    axes = fig.subplot_mosaic([["x", "ex"], ["y", "ey"], ["z", "ez"], ["n", "n"]],
-                              height_ratios=[1, 1, 1, 1.1])  # fmt: skip
+    axes = fig.subplot_mosaic(
+        [["x", "ex"], ["y", "ey"], ["z", "ez"], ["n", "n"]], height_ratios=[1, 1, 1, 1.1]
+    )
     t = tr[traces.TIME].to_numpy()
     for i, a in enumerate("xyz"):
         ax = axes[a]
@@ -55,11 +57,17 @@ def run_xyz_figure(r: RunTrace, path: Path) -> Path:
         ex.set_title(f"residual in {a}", fontsize=10)
     n = axes["n"]
     e = tr[traces.ERROR].to_numpy(dtype=float) * 1e3
-    n.plot(t[1:], np.where(e[1:] > 0, e[1:], np.nan), color="#117733", lw=1.2,
-           label="|p_EE - p_ref|")  # fmt: skip
+    n.plot(
+        t[1:], np.where(e[1:] > 0, e[1:], np.nan), color="#117733", lw=1.2, label="|p_EE - p_ref|"
+    )
     if len(t) > 2:
-        n.axvspan(t[-1] - TAIL_FRACTION * (t[-1] - t[0]), t[-1], color="0.85", alpha=0.6,
-                  label=f"tail window (last {100 * TAIL_FRACTION:g} %)")  # fmt: skip
+        n.axvspan(
+            t[-1] - TAIL_FRACTION * (t[-1] - t[0]),
+            t[-1],
+            color="0.85",
+            alpha=0.6,
+            label=f"tail window (last {100 * TAIL_FRACTION:g} %)",
+        )
     n.set_yscale("log")
     n.set_ylabel("error norm [mm] (log)")
     n.set_xlabel("time t [s]")
@@ -68,13 +76,15 @@ def run_xyz_figure(r: RunTrace, path: Path) -> Path:
     n.set_title("residual norm", fontsize=10)
     for a in ("x", "y", "ex", "ey"):
         axes[a].sharex(axes["n"])
-    fig.suptitle(_title(r, "desired vs measured end-effector position, with the residual"),
-                 fontsize=12)  # fmt: skip
+    fig.suptitle(
+        _title(r, "desired vs measured end-effector position, with the residual"), fontsize=12
+    )
     return save(fig, path)
 
 
-def run_xy_figure(r: RunTrace, scenario: Scenario | None, colours: dict[str, tuple[float, ...]],
-                  path: Path) -> Path:  # fmt: skip
+def run_xy_figure(
+    r: RunTrace, scenario: Scenario | None, colours: dict[str, tuple[float, ...]], path: Path
+) -> Path:
     """X-Y plot of end-effector and platform (paper figs 10, 20, 25)."""
     fig = Figure(figsize=(6.5, 6), layout="constrained")
     ax = fig.subplots()
@@ -116,23 +126,43 @@ def run_3d_figure(r: RunTrace, scenario: Scenario | None, path: Path) -> Path:
     ax = fig.add_subplot(projection="3d")
     ax.plot(*(tr[c] for c in traces.REF), color="k", ls=":", lw=1.5, label="reference")
     ax.plot(*(tr[c] for c in traces.EE), color="tab:blue", lw=1.5, label="end-effector")
-    ax.plot(tr[traces.BASE[0]], tr[traces.BASE[1]], np.zeros(len(tr)), color="tab:orange", ls="--", lw=1.2,
-            label="platform (on the ground)")  # fmt: skip
+    ax.plot(
+        tr[traces.BASE[0]],
+        tr[traces.BASE[1]],
+        np.zeros(len(tr)),
+        color="tab:orange",
+        ls="--",
+        lw=1.2,
+        label="platform (on the ground)",
+    )
     if scenario is not None:
         u, v = np.mgrid[0 : 2 * np.pi : 24j, 0 : np.pi : 12j]
         for i, o in enumerate(scenario.obstacles):
             cx, cy, cz = _closest_centre(o, [r])[0] if o.moving else o.center  # at closest approach
-            for rad, kw in ((o.radius, {"color": "0.45", "alpha": 0.5}),
-                            (scenario.detection_radius(o), {"color": "0.6", "alpha": 0.12})):  # fmt: skip
-                ax.plot_surface(cx + rad * np.cos(u) * np.sin(v), cy + rad * np.sin(u) * np.sin(v),
-                                cz + rad * np.cos(v), linewidth=0, **kw)  # fmt: skip
+            for rad, kw in (
+                (o.radius, {"color": "0.45", "alpha": 0.5}),
+                (scenario.detection_radius(o), {"color": "0.6", "alpha": 0.12}),
+            ):
+                ax.plot_surface(
+                    cx + rad * np.cos(u) * np.sin(v),
+                    cy + rad * np.sin(u) * np.sin(v),
+                    cz + rad * np.cos(v),
+                    linewidth=0,
+                    **kw,
+                )
             if i == 0:
                 ax.plot(
                     [], [], color="0.45", lw=6, alpha=0.5, label="obstacle $R_o$ (and $R_d$, faint)"
                 )
     else:
-        ax.text2D(0.02, 0.02, "no recorded scenario: obstacles not drawn", transform=ax.transAxes,
-                  fontsize=8, color="tab:red")  # fmt: skip
+        ax.text2D(
+            0.02,
+            0.02,
+            "no recorded scenario: obstacles not drawn",
+            transform=ax.transAxes,
+            fontsize=8,
+            color="tab:red",
+        )
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
@@ -142,19 +172,32 @@ def run_3d_figure(r: RunTrace, scenario: Scenario | None, path: Path) -> Path:
     return save(fig, path)
 
 
-def run_figures(r: RunTrace, scenario: Scenario | None, colours: dict[str, tuple[float, ...]],
-                folder: Path, stem: str) -> list[tuple[Path, str]]:  # fmt: skip
+def run_figures(
+    r: RunTrace,
+    scenario: Scenario | None,
+    colours: dict[str, tuple[float, ...]],
+    folder: Path,
+    stem: str,
+) -> list[tuple[Path, str]]:
     """The paper's figure set for one run: [(path, caption)]."""
     if r.trace is None or r.trace.empty:
         return []
     with_obstacles = " with the obstacles" if scenario is not None and scenario.obstacles else ""
     return [
-        (run_xyz_figure(r, folder / f"{stem}_xyz.png"),
-         f"{r.label} on {r.scenario}: desired and measured x, y, z, their residuals and the error norm (paper figs 7-9, 17-19)"),
-        (run_xy_figure(r, scenario, colours, folder / f"{stem}_xy.png"),
-         f"{r.label} on {r.scenario}: X-Y paths of end-effector and platform (paper figs 10, 20, 25)"),
-        (run_joints_figure(r, folder / f"{stem}_joints.png"),
-         f"{r.label} on {r.scenario}: joint angles and platform heading (paper figs 11-14, 21-24)"),
-        (run_3d_figure(r, scenario, folder / f"{stem}_3d.png"),
-         f"{r.label} on {r.scenario}: 3-D view of the paths{with_obstacles} (paper figs 15-16, 26)"),
-    ]  # fmt: skip
+        (
+            run_xyz_figure(r, folder / f"{stem}_xyz.png"),
+            f"{r.label} on {r.scenario}: desired and measured x, y, z, their residuals and the error norm (paper figs 7-9, 17-19)",
+        ),
+        (
+            run_xy_figure(r, scenario, colours, folder / f"{stem}_xy.png"),
+            f"{r.label} on {r.scenario}: X-Y paths of end-effector and platform (paper figs 10, 20, 25)",
+        ),
+        (
+            run_joints_figure(r, folder / f"{stem}_joints.png"),
+            f"{r.label} on {r.scenario}: joint angles and platform heading (paper figs 11-14, 21-24)",
+        ),
+        (
+            run_3d_figure(r, scenario, folder / f"{stem}_3d.png"),
+            f"{r.label} on {r.scenario}: 3-D view of the paths{with_obstacles} (paper figs 15-16, 26)",
+        ),
+    ]

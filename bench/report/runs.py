@@ -27,10 +27,13 @@ class Runs:
             return []
         how = "they are read as empty"
         if "scenario_doc" in self.lacking:
-            how += (" (scenario_doc: copied from the scenario file whose sha256 the row "
-                    "recorded, where one is found)")  # fmt: skip
-        return [Text(f"`{folder / RUNS_FILE}` predates the columns {', '.join(self.lacking)}: "
-                     f"{how}.")]  # fmt: skip
+            how += (
+                " (scenario_doc: copied from the scenario file whose sha256 the row "
+                "recorded, where one is found)"
+            )
+        return [
+            Text(f"`{folder / RUNS_FILE}` predates the columns {', '.join(self.lacking)}: {how}.")
+        ]
 
 
 def read_runs(folder: Path) -> Runs:
@@ -56,6 +59,12 @@ def run_trace(folder: Path, row: pd.Series) -> tuple[RunTrace, str | None]:
         lacking = [c for c in FIGURE_COLUMNS if c not in trace.columns]
         if lacking:
             trace, problem = None, f"trace lacks {', '.join(lacking)}"
-    run = RunTrace(label=str(row["label"]), method=str(row["method"]), scenario=str(row["scenario"]),
-                   status=str(row["status"]), dt=float(row["dt_s"]), trace=trace)  # fmt: skip
+    run = RunTrace(
+        label=str(row["label"]),
+        method=str(row["method"]),
+        scenario=str(row["scenario"]),
+        status=str(row["status"]),
+        dt=float(row["dt_s"]),
+        trace=trace,
+    )
     return run, problem

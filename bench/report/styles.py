@@ -23,8 +23,17 @@ DPI = 100
 
 _LINESTYLES = ("-", "--", "-.", ":")
 # Paul Tol's muted scheme: nine qualitative colours distinct under colour-blindness
-TOL_MUTED = ("#CC6677", "#332288", "#DDCC77", "#117733", "#88CCEE", "#882255", "#44AA99",
-             "#999933", "#AA4499")  # fmt: skip
+TOL_MUTED = (
+    "#CC6677",
+    "#332288",
+    "#DDCC77",
+    "#117733",
+    "#88CCEE",
+    "#882255",
+    "#44AA99",
+    "#999933",
+    "#AA4499",
+)
 # error traces this close at every step (absolute [m] or relative) look the same on the
 # log axis: they are drawn with distinct line styles and named as identical
 IDENTICAL_TOL_M = 1e-6
@@ -94,8 +103,9 @@ def save(fig: Figure, path: Path) -> Path:
     return path
 
 
-def identical_groups(runs: list[RunTrace], tol: float = IDENTICAL_TOL_M,
-                     rel: float = IDENTICAL_REL) -> list[list[str]]:  # fmt: skip
+def identical_groups(
+    runs: list[RunTrace], tol: float = IDENTICAL_TOL_M, rel: float = IDENTICAL_REL
+) -> list[list[str]]:
     """Labels whose error traces agree within `tol` [m] or `rel` at every step (groups of
     two or more)."""
     errs = {}

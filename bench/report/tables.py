@@ -120,8 +120,9 @@ def metric_columns(
     return out
 
 
-def scenario_table(runs: pd.DataFrame, scenario: str, labels: list[str],
-                   obstacles: bool = True) -> pd.DataFrame:  # fmt: skip
+def scenario_table(
+    runs: pd.DataFrame, scenario: str, labels: list[str], obstacles: bool = True
+) -> pd.DataFrame:
     """One row per label: status, success, real-time and the metrics of its run on
     `scenario`, ordered by success, then RMS error; a label with no run there is a row
     of `missing`, last.  Without obstacles there is no clearance column."""
@@ -129,8 +130,14 @@ def scenario_table(runs: pd.DataFrame, scenario: str, labels: list[str],
     sub = runs[runs["scenario"] == scenario]
     have = sub.drop_duplicates("label").set_index("label")
     ran = [lb for lb in labels if lb in have.index]
-    ran.sort(key=lambda lb: (not bool(have.loc[lb, "success"]), have.loc[lb, "status"] != "ok",
-                             _num(have.loc[lb, "rms_error_m"]), lb))  # fmt: skip
+    ran.sort(
+        key=lambda lb: (
+            not bool(have.loc[lb, "success"]),
+            have.loc[lb, "status"] != "ok",
+            _num(have.loc[lb, "rms_error_m"]),
+            lb,
+        )
+    )
     order = ran + [lb for lb in labels if lb not in have.index]
     present = [lb in have.index for lb in order]
     rows = (
@@ -142,10 +149,14 @@ def scenario_table(runs: pd.DataFrame, scenario: str, labels: list[str],
     table["status"] = [
         str(have.loc[lb, "status"]) if p else MISSING for lb, p in zip(order, present, strict=True)
     ]
-    table["success"] = [("yes" if bool(have.loc[lb, "success"]) else "no") if p else MISSING
-                        for lb, p in zip(order, present, strict=True)]  # fmt: skip
-    table["real-time"] = [real_time(have.loc[lb, "status"], have.loc[lb, "deadline_miss_rate"]) if p else MISSING
-                          for lb, p in zip(order, present, strict=True)]  # fmt: skip
+    table["success"] = [
+        ("yes" if bool(have.loc[lb, "success"]) else "no") if p else MISSING
+        for lb, p in zip(order, present, strict=True)
+    ]
+    table["real-time"] = [
+        real_time(have.loc[lb, "status"], have.loc[lb, "deadline_miss_rate"]) if p else MISSING
+        for lb, p in zip(order, present, strict=True)
+    ]
     if len(have):
         for header, cells in metric_columns(rows, metrics, present).items():
             table[header] = cells
@@ -216,8 +227,7 @@ def aggregate_table(runs: pd.DataFrame, labels: list[str], scenarios: list[str])
     table["failed"] = [str(r[3]) for r in recs]
     table["missing"] = [str(r[4]) for r in recs]
     top_rt = max((r[5] for r in recs), default=0)
-    table["real-time"] = [rf.bold(f"{r[5]}/{n}") if r[5] == top_rt else f"{r[5]}/{n}"
-                                      for r in recs]  # fmt: skip
+    table["real-time"] = [rf.bold(f"{r[5]}/{n}") if r[5] == top_rt else f"{r[5]}/{n}" for r in recs]
     med_cells = rf.column([r[6] for r in recs], rf.TIME_US).cells
     table["step time median, successful runs [µs]"] = rf.best(med_cells)
     sgm_cells = rf.column([r[7] for r in recs], rf.TIME_US).cells
@@ -339,13 +349,27 @@ def compare_runs(a: pd.DataFrame, b: pd.DataFrame) -> Comparison:
         )
         if r["status_a"] != r["status_b"] or bool(r["success_a"]) != bool(r["success_b"]):
             sa, sb = ("yes" if bool(r[f"success_{s}"]) else "no" for s in "ab")
-            change_rows.append([*ident, "status / success", f"{r['status_a']} / {sa}",
-                                f"{r['status_b']} / {sb}", "changed"])  # fmt: skip
+            change_rows.append(
+                [
+                    *ident,
+                    "status / success",
+                    f"{r['status_a']} / {sa}",
+                    f"{r['status_b']} / {sb}",
+                    "changed",
+                ]
+            )
             changed.insert(0, "status / success")
         if str(r["settings_a"]) != str(r["settings_b"]):
             changed.append("settings")
-            change_rows.append([*ident, "settings", one_line(r["settings_a"]),
-                                one_line(r["settings_b"]), "changed"])  # fmt: skip
+            change_rows.append(
+                [
+                    *ident,
+                    "settings",
+                    one_line(r["settings_a"]),
+                    one_line(r["settings_b"]),
+                    "changed",
+                ]
+            )
         what = "changed" if changed else "unchanged"
         summary_rows.append([*ident, what, status, ", ".join(changed) or "nothing"])
     ident_cols = ["method", "scenario", "robot", "seed"]

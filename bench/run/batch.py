@@ -74,9 +74,16 @@ class _Progress:
         return f"with {left} run(s) unfinished: no row for them"
 
 
-def run_specs(specs: list[RunSpec], out_dir: Path, previous: dict[str, str], *,
-              timeout_s: float | None, quiet: bool, executor: Executor | None = None,
-              traces: str = "all") -> list[dict[str, Any]]:  # fmt: skip
+def run_specs(
+    specs: list[RunSpec],
+    out_dir: Path,
+    previous: dict[str, str],
+    *,
+    timeout_s: float | None,
+    quiet: bool,
+    executor: Executor | None = None,
+    traces: str = "all",
+) -> list[dict[str, Any]]:
     """Make each run with `executor` (serial if None) and save its row and trace as soon
     as it exists; `previous` maps the run_ids already in runs.csv to their
     scenario_sha256; `traces` is the `--traces` policy (all, failed, none)."""
@@ -86,8 +93,12 @@ def run_specs(specs: list[RunSpec], out_dir: Path, previous: dict[str, str], *,
     draw = not quiet and len(specs) > 1 and sys.stderr.isatty()
     progress = _Progress(specs, executor)
     try:
-        with interrupts.guarded(), tqdm(total=len(specs), desc="runs", unit="run",
-                                        disable=not draw, file=sys.stderr) as bar:  # fmt: skip
+        with (
+            interrupts.guarded(),
+            tqdm(
+                total=len(specs), desc="runs", unit="run", disable=not draw, file=sys.stderr
+            ) as bar,
+        ):
             _note_replaced(specs, previous)
             progress.started = True
             for done in executor.results(specs, timeout_s, traces):
@@ -98,8 +109,11 @@ def run_specs(specs: list[RunSpec], out_dir: Path, previous: dict[str, str], *,
                 bar.update(1)
                 bar.set_postfix_str(label(specs[done.index], progress.with_seed))
     except KeyboardInterrupt:
-        print(f"bench: note: interrupted {progress.where(len(rows))}; {len(rows)} row(s) of "
-              f"this call saved in {out_dir / RUNS_FILE}", file=sys.stderr)  # fmt: skip
+        print(
+            f"bench: note: interrupted {progress.where(len(rows))}; {len(rows)} row(s) of "
+            f"this call saved in {out_dir / RUNS_FILE}",
+            file=sys.stderr,
+        )
         raise
     finally:
         executor.close()

@@ -98,8 +98,14 @@ def _time_block(
             return
 
 
-def time_interleaved(steppers: dict[str, Stepper], observations: list[Observation], repeats: int,
-                     block: int, status: Status, quiet: bool = False) -> dict[str, list[int]]:  # fmt: skip
+def time_interleaved(
+    steppers: dict[str, Stepper],
+    observations: list[Observation],
+    repeats: int,
+    block: int,
+    status: Status,
+    quiet: bool = False,
+) -> dict[str, list[int]]:
     """Step times [ns] per method: `repeats` passes over the observations in blocks, each
     method through a block in turn, the order rotated from block to block."""
     order = list(steppers)
@@ -131,20 +137,36 @@ def step_stats(samples_ns: list[int]) -> dict[str, float]:
     return {c: stats[c] for c in PERF_TIMING_COLUMNS}
 
 
-def perf_rows(names: list[str], samples: dict[str, list[int]], status: Status,
-              methods: dict[str, Method], robot: str, scenario: str,
-              dt: float) -> pd.DataFrame:  # fmt: skip
+def perf_rows(
+    names: list[str],
+    samples: dict[str, list[int]],
+    status: Status,
+    methods: dict[str, Method],
+    robot: str,
+    scenario: str,
+    dt: float,
+) -> pd.DataFrame:
     """One perf.csv row per method, the floor first, with the ratios of the medians and
     whether the p99 fits in the control period `dt` [s]."""
     commit, dirty = git_state()
     rows = []
     for n in [FLOOR, *names]:
         st, msg = status[n]
-        rows.append({"method": n, "robot": robot, "scenario": scenario,
-                     **step_stats(samples.get(n, [])), "status": st, "message": msg,
-                     "settings": settings_json(methods[n].settings) if n in methods else "",
-                     "commit": commit, "dirty": dirty, "env_id": environment_id(),
-                     "created_utc": now_utc()})  # fmt: skip
+        rows.append(
+            {
+                "method": n,
+                "robot": robot,
+                "scenario": scenario,
+                **step_stats(samples.get(n, [])),
+                "status": st,
+                "message": msg,
+                "settings": settings_json(methods[n].settings) if n in methods else "",
+                "commit": commit,
+                "dirty": dirty,
+                "env_id": environment_id(),
+                "created_utc": now_utc(),
+            }
+        )
     df = pd.DataFrame(rows)
     median = df["step_time_median_us"]
     df["ratio_to_floor"] = median / median[df["method"] == FLOOR].iloc[0]
@@ -155,8 +177,15 @@ def perf_rows(names: list[str], samples: dict[str, list[int]], status: Status,
     return df
 
 
-def measure(names: list[str], robot_name: str, scenario_name: str, driver: str, repeats: int,
-            block: int = 50, quiet: bool = False) -> pd.DataFrame:  # fmt: skip
+def measure(
+    names: list[str],
+    robot_name: str,
+    scenario_name: str,
+    driver: str,
+    repeats: int,
+    block: int = 50,
+    quiet: bool = False,
+) -> pd.DataFrame:
     """Every method of `names` and the floor timed on the driver's states of the scenario."""
     robot = load_robot(robot_name)
     sc = scenario_for_robot(load_scenario(scenario_name), robot.name)

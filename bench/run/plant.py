@@ -89,9 +89,15 @@ def base_motion(base: str, s: Array, u: Array, dt: float) -> Array:
     return unicycle_arc(s[0], s[1], s[2], u[0], u[1], dt)
 
 
-def arm_step(lim: Limits, s: Array, base: Array, u_sat: Array,
-             input_saturated: npt.NDArray[np.bool_], dt: float,
-             q_tol: Array) -> PlantStep:  # fmt: skip
+def arm_step(
+    lim: Limits,
+    s: Array,
+    base: Array,
+    u_sat: Array,
+    input_saturated: npt.NDArray[np.bool_],
+    dt: float,
+    q_tol: Array,
+) -> PlantStep:
     """The step with the base at `base`: the arm integrated exactly at its (saturated)
     rates and clamped to its range, the rate a clamped joint actually got recorded; a
     joint counts as clamped when the clamp moved it by more than `q_tol`."""

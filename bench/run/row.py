@@ -127,6 +127,8 @@ def build_row(
     row.update(provenance_columns(who.run_id, bool(row["success"]), context))
     unknown, unfilled = set(row) - set(SCHEMA), set(SCHEMA) - set(row)
     if unknown or unfilled:
-        raise ResultsError(f"row columns differ from the schema: not in it {sorted(unknown)}, "
-                           f"not filled {sorted(unfilled)}")  # fmt: skip
+        raise ResultsError(
+            f"row columns differ from the schema: not in it {sorted(unknown)}, "
+            f"not filled {sorted(unfilled)}"
+        )
     return {c: row[c] for c in SCHEMA}

@@ -166,8 +166,9 @@ def _loop(
     return RunResult(row=_row(spec, sc, robot, outcome, trace, context), trace=trace)
 
 
-def _reset(method: Method, robot: Robot, task: Task, s0: np.ndarray,
-           limit: interrupts.TimeLimit) -> _End | None:  # fmt: skip
+def _reset(
+    method: Method, robot: Robot, task: Task, s0: np.ndarray, limit: interrupts.TimeLimit
+) -> _End | None:
     """`method.reset`; how the run ended if it failed there (None if it did not)."""
     interrupts.enter_method()
     try:
@@ -179,8 +180,9 @@ def _reset(method: Method, robot: Robot, task: Task, s0: np.ndarray,
     return None
 
 
-def _steps(seed: int, method: Method, sc: Scenario, robot: Robot, rec: Record,
-           limit: interrupts.TimeLimit) -> _End:  # fmt: skip
+def _steps(
+    seed: int, method: Method, sc: Scenario, robot: Robot, rec: Record, limit: interrupts.TimeLimit
+) -> _End:
     """Step the method and the plant to the end of the scenario, or to how it ended."""
     plant = make_plant(robot.limits, sc.plant, seed)  # `Plant` itself without [plant]
     ref, n, dt, nu, ns = sc.reference, sc.steps, sc.dt, robot.nu, robot.n_state

@@ -121,6 +121,9 @@ def note_inert_seeds(scenarios: list[Scenario], seeds: tuple[int, ...]) -> None:
         return
     more = f" and {len(still) - 5} more" if len(still) > 5 else ""
     names = ", ".join(repr(n) for n in still[:5]) + more
-    print(f"bench: note: the {len(seeds)} seeds change nothing for {names} (no [noise] or "
-          "slip; no shipped method uses the seed): their runs are repeats, only the timings "
-          "differ", file=sys.stderr)  # fmt: skip
+    print(
+        f"bench: note: the {len(seeds)} seeds change nothing for {names} (no [noise] or "
+        "slip; no shipped method uses the seed): their runs are repeats, only the timings "
+        "differ",
+        file=sys.stderr,
+    )

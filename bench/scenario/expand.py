@@ -83,8 +83,9 @@ def draw(fam: Family, rng: np.random.Generator) -> dict[str, Any]:
     return out
 
 
-def _obstacles(fam: Family, rng: np.random.Generator, start: tuple, end: tuple,
-               duration: float) -> list:  # fmt: skip
+def _obstacles(
+    fam: Family, rng: np.random.Generator, start: tuple, end: tuple, duration: float
+) -> list:
     keys = fam.draws.get("obstacles")
     if keys is None:
         return []

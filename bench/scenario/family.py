@@ -172,8 +172,10 @@ def _dist(c: Checker, raw: object, key: str, bound: Bound, integer: bool) -> Dis
     kind, args = next(iter(raw.items()))
     if kind == "choice":
         items = c.items(args, f"{key}.choice", 1, MAX_CHOICES, "numbers")
-        return Dist(kind, tuple(_value(c, v, f"{key}.choice[{i}]", bound, integer)
-                                for i, v in enumerate(items)))  # fmt: skip
+        return Dist(
+            kind,
+            tuple(_value(c, v, f"{key}.choice[{i}]", bound, integer) for i, v in enumerate(items)),
+        )
     pair = c.items(args, f"{key}.{kind}", 2, 2, "numbers, [lo, hi]")
     lo, hi = (_value(c, v, f"{key}.{kind}[{i}]", bound, kind == "int") for i, v in enumerate(pair))
     if lo > hi:
@@ -245,8 +247,12 @@ def parse_family(text: str, source: str) -> Family:
     c = Checker(source)
     c.keys(doc, "", {"family", "template", "draw"}, {"family", "draw"})
     head = c.table(doc["family"], "family")
-    c.keys(head, "family.", {"name", "description", "robot", "redraws"},
-           {"name", "description", "robot"})  # fmt: skip
+    c.keys(
+        head,
+        "family.",
+        {"name", "description", "robot", "redraws"},
+        {"name", "description", "robot"},
+    )
     name = c.name(head["name"], "family.name")
     description = c.string(head["description"], "family.description", MAX_DESCRIPTION_CHARS)
     robot = c.string(head["robot"], "family.robot")
@@ -254,8 +260,9 @@ def parse_family(text: str, source: str) -> Family:
         raise c.fail(
             "family.robot", robot, f"unknown robot (available: {', '.join(robot_names())})"
         )
-    redraws = _value(c, head.get("redraws", DEFAULT_REDRAWS), "family.redraws",
-                     FAMILY_BOUNDS["redraws"], True)  # fmt: skip
+    redraws = _value(
+        c, head.get("redraws", DEFAULT_REDRAWS), "family.redraws", FAMILY_BOUNDS["redraws"], True
+    )
     timing, tables = _template(c, doc.get("template", {}))
     return Family(
         name=name,

@@ -53,8 +53,12 @@ def _path(c: Checker, raw: object, key: str) -> Path4:
             raise c.fail(f"{key}[{i}]", p, "must be a list of 4 numbers [t, x, y, z] (t in s)")
         t = c.number(p[0], f"{key}[{i}][0]", B["path_time"])
         if out and t <= out[-1][0]:
-            raise c.fail(f"{key}[{i}][0]", p[0], f"must be > the previous waypoint's time "
-                         f"({out[-1][0]:g} s): times strictly increase")  # fmt: skip
+            raise c.fail(
+                f"{key}[{i}][0]",
+                p[0],
+                f"must be > the previous waypoint's time "
+                f"({out[-1][0]:g} s): times strictly increase",
+            )
         xyz = (c.number(x, f"{key}[{i}][{j + 1}]", B["coordinate"]) for j, x in enumerate(p[1:]))
         out.append((t, *xyz))
     return cast(Path4, tuple(out))  # each of 4 numbers: checked above
@@ -66,8 +70,12 @@ def _obstacle(c: Checker, o: dict, key: str) -> Obstacle:
     if "path" in o:
         for other in ("velocity", "center"):
             if other in o:
-                raise c.fail(f"{key}.{other}", o[other], "not allowed with path (a path gives "
-                             "the centre over time; give center and velocity, or path)")  # fmt: skip
+                raise c.fail(
+                    f"{key}.{other}",
+                    o[other],
+                    "not allowed with path (a path gives "
+                    "the centre over time; give center and velocity, or path)",
+                )
     elif "center" not in o:
         raise c.fail(f"{key}.center", None, "required key is missing (or give a path)")
     path = _path(c, o["path"], f"{key}.path") if "path" in o else None
@@ -83,13 +91,20 @@ def _obstacle(c: Checker, o: dict, key: str) -> Obstacle:
 
 def parse_obstacles(c: Checker, doc: dict) -> tuple[Obstacle, ...]:
     raw_obs = c.items(doc.get("obstacles", []), "obstacles", 0, MAX_OBSTACLES, "[[obstacles]]")
-    return tuple(_obstacle(c, c.table(o, f"obstacles[{i}]"), f"obstacles[{i}]")
-                 for i, o in enumerate(raw_obs))  # fmt: skip
+    return tuple(
+        _obstacle(c, c.table(o, f"obstacles[{i}]"), f"obstacles[{i}]")
+        for i, o in enumerate(raw_obs)
+    )
 
 
-def check_start_clear(c: Checker, reference: Reference, obstacles: tuple[Obstacle, ...],
-                      ee_radius: float, robot: str,
-                      initial: tuple[Sequence[float], Sequence[float]] | None) -> None:  # fmt: skip
+def check_start_clear(
+    c: Checker,
+    reference: Reference,
+    obstacles: tuple[Obstacle, ...],
+    ee_radius: float,
+    robot: str,
+    initial: tuple[Sequence[float], Sequence[float]] | None,
+) -> None:
     """No obstacle may start with the start pose's end-effector inside its safety sphere
     (|p_EE - c(0)| - R_o < R_E): the run would begin in a collision.  The start is the
     trajectory's (where a computed start pose puts the end-effector, as on another
@@ -107,6 +122,9 @@ def check_start_clear(c: Checker, reference: Reference, obstacles: tuple[Obstacl
         for what, p in starts:
             gap = float(np.linalg.norm(np.asarray(p) - np.asarray(o.center))) - o.radius
             if gap < ee_radius:
-                raise c.fail(f"obstacles[{i}].center", list(o.center),
-                             f"starts inside the safety sphere of {what}: clearance "
-                             f"{gap:.4g} m < R_E = {ee_radius:g} m")  # fmt: skip
+                raise c.fail(
+                    f"obstacles[{i}].center",
+                    list(o.center),
+                    f"starts inside the safety sphere of {what}: clearance "
+                    f"{gap:.4g} m < R_E = {ee_radius:g} m",
+                )

@@ -68,8 +68,10 @@ class Success:
 
     def criteria(self, has_obstacles: bool, ee_radius: float) -> tuple[Criterion, ...]:
         """The conditions a run of a scenario with (or without) obstacles must meet."""
-        out = [Criterion("tail_max_error_m", self.tail_error_m, False, "tail error"),
-               Criterion("final_error_m", self.final_error_m, False, "final error")]  # fmt: skip
+        out = [
+            Criterion("tail_max_error_m", self.tail_error_m, False, "tail error"),
+            Criterion("final_error_m", self.final_error_m, False, "final error"),
+        ]
         rms = self.rms_error_m if self.rms_error_m is not None or has_obstacles else 0.01
         if rms is not None:
             out.append(Criterion("rms_error_m", rms, False, "RMS error"))

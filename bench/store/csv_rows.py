@@ -69,8 +69,10 @@ def _text(path: Path) -> str:
         raise ResultsError(f"{path}: line 1: the file is empty (no header, no rows)")
     if not text.endswith(("\n", "\r")):
         line = text.count("\n") + 1
-        raise ResultsError(f"{path}: line {line}: the last line is cut short (the file does "
-                           "not end with a newline: it was truncated)")  # fmt: skip
+        raise ResultsError(
+            f"{path}: line {line}: the last line is cut short (the file does "
+            "not end with a newline: it was truncated)"
+        )
     return text
 
 
@@ -124,8 +126,9 @@ def _first(mask: pd.Series) -> int | None:
     return int(hits[0]) if hits.size else None
 
 
-def _typed_column(path: Path, col: str, dtype: str, cells: pd.Series, lines: list[int],
-                  layout: Layout) -> pd.Series:  # fmt: skip
+def _typed_column(
+    path: Path, col: str, dtype: str, cells: pd.Series, lines: list[int], layout: Layout
+) -> pd.Series:
     """One column's cells (strings) as `dtype`; the first bad cell is a `ResultsError`."""
 
     def fail(i: int, why: str) -> ResultsError:
@@ -195,8 +198,9 @@ def read_text(path: Path, text: str, layout: Layout) -> pd.DataFrame:
     for rec, line in zip(rows, lines, strict=True):
         if len(rec) != len(header):
             short = "the row is cut short" if len(rec) < len(header) else "too many"
-            raise ResultsError(f"{path}: line {line}: {len(rec)} fields, the header has "
-                               f"{len(header)}: {short}")  # fmt: skip
+            raise ResultsError(
+                f"{path}: line {line}: {len(rec)} fields, the header has {len(header)}: {short}"
+            )
     raw = pd.DataFrame(rows, columns=header, dtype=object).astype(str)
     out = pd.DataFrame(index=raw.index)
     for col in header:
@@ -244,8 +248,9 @@ def check_text(path: Path, text: str, layout: Layout) -> None:
     for rec, line in zip(rows, lines, strict=True):
         if len(rec) != len(header):
             short = "the row is cut short" if len(rec) < len(header) else "too many"
-            raise ResultsError(f"{path}: line {line}: {len(rec)} fields, the header has "
-                               f"{len(header)}: {short}")  # fmt: skip
+            raise ResultsError(
+                f"{path}: line {line}: {len(rec)} fields, the header has {len(header)}: {short}"
+            )
         for col, value in zip(header, rec, strict=True):
             why = _cell_problem(col, layout.schema.get(col, "string"), value, layout)
             if why:
@@ -259,6 +264,8 @@ def check_text(path: Path, text: str, layout: Layout) -> None:
             earlier = seen.setdefault(cols, {}).setdefault(values, line)
             if earlier != line:
                 what = cols[0] if len(cols) == 1 else f"({', '.join(cols)})"
-                raise ResultsError(f"{path}: line {line}: the same {what} as line {earlier} "
-                                   f"({', '.join(_short(v) for v in values)}): each row must "
-                                   "have its own")  # fmt: skip
+                raise ResultsError(
+                    f"{path}: line {line}: the same {what} as line {earlier} "
+                    f"({', '.join(_short(v) for v in values)}): each row must "
+                    "have its own"
+                )

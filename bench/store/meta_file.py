@@ -34,12 +34,14 @@ def _check_structure(path: Path, meta: object) -> dict[str, Any]:
         raise ResultsError(f"{path}: line 1: expected a JSON object, found {type(meta).__name__}")
     for key in _OBJECTS:
         if key in meta and not isinstance(meta[key], dict):
-            raise ResultsError(f"{path}: {key}: expected an object, found "
-                               f"{type(meta[key]).__name__}")  # fmt: skip
+            raise ResultsError(
+                f"{path}: {key}: expected an object, found {type(meta[key]).__name__}"
+            )
     for env_id, env in meta.get("environments", {}).items():
         if not isinstance(env, dict):
-            raise ResultsError(f"{path}: environments.{env_id}: expected an object, found "
-                               f"{type(env).__name__}")  # fmt: skip
+            raise ResultsError(
+                f"{path}: environments.{env_id}: expected an object, found {type(env).__name__}"
+            )
         if not isinstance(env.get("packages", {}), dict):
             raise ResultsError(f"{path}: environments.{env_id}.packages: expected an object")
     return meta
@@ -83,8 +85,12 @@ def environments(meta: dict[str, Any] | None) -> dict[str, dict[str, Any]]:
 _UNREAD = object()
 
 
-def write_meta(out_dir: Path, entry: str = LATEST_RUNS, meta: Any = _UNREAD,
-               others: dict[str, dict[str, Any]] | None = None) -> None:  # fmt: skip
+def write_meta(
+    out_dir: Path,
+    entry: str = LATEST_RUNS,
+    meta: Any = _UNREAD,
+    others: dict[str, dict[str, Any]] | None = None,
+) -> None:
     """Record this process's environment in `runs.meta.json`; `entry` names the entry
     saying who wrote last (`LATEST_RUNS` for runs.csv, `LATEST_PERF` for perf.csv).
 

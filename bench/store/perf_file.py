@@ -67,8 +67,13 @@ def write_perf(out_dir: Path, rows: pd.DataFrame) -> Path:
     return path
 
 
-LAYOUT = Layout(schema=PERF_SCHEMA, required=REQUIRED, not_blank=("method",),
-                keys=(("method", "robot"),), minimum={"samples": 0})  # fmt: skip
+LAYOUT = Layout(
+    schema=PERF_SCHEMA,
+    required=REQUIRED,
+    not_blank=("method",),
+    keys=(("method", "robot"),),
+    minimum={"samples": 0},
+)
 
 
 def read_perf(folder: Path) -> PerfFile | None:

@@ -107,10 +107,15 @@ def robot_files() -> dict[str, dict[str, str]]:
     folder can be shared without the paths of the machine that made it."""
     from mmbench.robots import known_specs
 
-    return {name: {"file": portable_path(spec.source) if spec.source is not None else "",
-                   "sha256": spec.sha256, "urdf": portable_path(spec.urdf),
-                   "urdf_sha256": _file_sha256(str(spec.urdf))}
-            for name, spec in sorted(known_specs().items())}  # fmt: skip
+    return {
+        name: {
+            "file": portable_path(spec.source) if spec.source is not None else "",
+            "sha256": spec.sha256,
+            "urdf": portable_path(spec.urdf),
+            "urdf_sha256": _file_sha256(str(spec.urdf)),
+        }
+        for name, spec in sorted(known_specs().items())
+    }
 
 
 def portable_path(path: Path | str, cwd: Path | None = None) -> str:
@@ -145,8 +150,12 @@ def portable_robots(robots: dict[str, object]) -> dict[str, object]:
     out: dict[str, object] = {}
     for name, entry in robots.items():
         if isinstance(entry, dict):
-            entry = {k: portable_path(v) if k in ("file", "urdf") and isinstance(v, str)
-                     and Path(v).is_absolute() else v for k, v in entry.items()}  # fmt: skip
+            entry = {
+                k: portable_path(v)
+                if k in ("file", "urdf") and isinstance(v, str) and Path(v).is_absolute()
+                else v
+                for k, v in entry.items()
+            }
         out[name] = entry
     return out
 

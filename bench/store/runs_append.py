@@ -103,8 +103,10 @@ def _write_appended(path: Path, data: bytes, size_before: int) -> None:
         if written != len(data):
             os.ftruncate(fd, size_before)
             forget(path)
-            raise ResultsError(f"{path}: could not append the new rows (wrote {written} of "
-                               f"{len(data)} bytes: is the disk full?); the file is as it was")  # fmt: skip
+            raise ResultsError(
+                f"{path}: could not append the new rows (wrote {written} of "
+                f"{len(data)} bytes: is the disk full?); the file is as it was"
+            )
     except OSError as exc:
         os.ftruncate(fd, size_before)
         forget(path)

@@ -79,7 +79,7 @@ def layout() -> Layout:
             "commit",
             "env_id",
             "created_utc",
-        ),  # fmt: skip
+        ),
         keys=(("run_id",), KEY),
         allowed={"status": STATUSES},
         minimum={"seed": 0, "steps": 0, "steps_planned": 0, "fallback_steps": 0},
@@ -153,8 +153,9 @@ def _checked_text(out_dir: Path, merged: pd.DataFrame) -> str:
     return text
 
 
-def save_runs(out_dir: Path, rows: pd.DataFrame,
-              environments: dict[str, dict] | None = None) -> Path:  # fmt: skip
+def save_runs(
+    out_dir: Path, rows: pd.DataFrame, environments: dict[str, dict] | None = None
+) -> Path:
     """Merge `rows` into `out_dir/runs.csv` and record provenance in `runs.meta.json`
     (this process's environment, and `environments`, env_id -> environment, of rows
     made in other processes: Dask workers).

@@ -173,19 +173,51 @@ PERF: tuple[Column, ...] = (
 
 # the runs.csv contract (docs/architecture.md, Contracts): outside tools rely on these
 # columns, in this order
-CONTRACT_COLUMNS = ("run_id", "method", "settings", "scenario", "robot", "seed", "status",
-                    "success", "steps", "dt_s", "rms_error_m", "max_error_m", "final_error_m",
-                    "min_obstacle_distance_m", "step_time_median_us", "step_time_p95_us",
-                    "step_time_max_us", "deadline_miss_rate", "saturation_rate")  # fmt: skip
-PERF_CONTRACT_COLUMNS = ("method", "robot", "step_time_median_us", "step_time_p95_us",
-                         "step_time_p99_us", "step_time_max_us")  # fmt: skip
+CONTRACT_COLUMNS = (
+    "run_id",
+    "method",
+    "settings",
+    "scenario",
+    "robot",
+    "seed",
+    "status",
+    "success",
+    "steps",
+    "dt_s",
+    "rms_error_m",
+    "max_error_m",
+    "final_error_m",
+    "min_obstacle_distance_m",
+    "step_time_median_us",
+    "step_time_p95_us",
+    "step_time_max_us",
+    "deadline_miss_rate",
+    "saturation_rate",
+)
+PERF_CONTRACT_COLUMNS = (
+    "method",
+    "robot",
+    "step_time_median_us",
+    "step_time_p95_us",
+    "step_time_p99_us",
+    "step_time_max_us",
+)
 
 SCHEMA: dict[str, str] = {c.name: c.dtype for c in RUNS}  # runs.csv column -> dtype
 PERF_SCHEMA: dict[str, str] = {c.name: c.dtype for c in PERF}
 # what `bench perf` prints and the report's per-robot table shows, in this order
-PERF_SHOWN = ("method", "status", "step_time_median_us", "step_time_p99_us",
-              "step_time_max_us", "step_time_mean_us", "ratio_to_floor", f"ratio_to_{PEER}",
-              "p99_within_period", "samples")  # fmt: skip
+PERF_SHOWN = (
+    "method",
+    "status",
+    "step_time_median_us",
+    "step_time_p99_us",
+    "step_time_max_us",
+    "step_time_mean_us",
+    "ratio_to_floor",
+    f"ratio_to_{PEER}",
+    "p99_within_period",
+    "samples",
+)
 COLUMNS: dict[str, Column] = {c.name: c for c in RUNS}
 PERF_BY_NAME: dict[str, Column] = {c.name: c for c in PERF}
 

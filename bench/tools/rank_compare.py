@@ -41,16 +41,25 @@ def compare(single: pd.DataFrame, campaign: pd.DataFrame) -> pd.DataFrame:
         tau = sps.kendalltau([a.index(m) for m in common], [b.index(m) for m in common]).statistic
         moves = {m: b.index(m) - a.index(m) for m in common}
         mover = max(common, key=lambda m: (abs(moves[m]), m))
-        out.append({"family": family, "robot": robot, "methods": len(common),
-                    "scenarios": ref["scenario"].nunique(), "kendall_tau": round(float(tau), 3),
-                    "single-scenario order": " > ".join(a), "family order": " > ".join(b),
-                    "moved most": f"{mover} ({a.index(mover) + 1} -> {b.index(mover) + 1})"})  # fmt: skip
+        out.append(
+            {
+                "family": family,
+                "robot": robot,
+                "methods": len(common),
+                "scenarios": ref["scenario"].nunique(),
+                "kendall_tau": round(float(tau), 3),
+                "single-scenario order": " > ".join(a),
+                "family order": " > ".join(b),
+                "moved most": f"{mover} ({a.index(mover) + 1} -> {b.index(mover) + 1})",
+            }
+        )
     return pd.DataFrame(out).sort_values("kendall_tau", kind="stable").reset_index(drop=True)
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m mmbench.bench.tools.rank_compare",
-                                 description=__doc__.splitlines()[0])  # fmt: skip
+    ap = argparse.ArgumentParser(
+        prog="python -m mmbench.bench.tools.rank_compare", description=__doc__.splitlines()[0]
+    )
     ap.add_argument("--single", type=Path, default=Path("results/published"))
     ap.add_argument("--campaign", type=Path, default=Path("results/campaign"))
     args = ap.parse_args(argv)

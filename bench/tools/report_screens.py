@@ -58,8 +58,10 @@ class PageCheck:
         out = [f"image not loaded: {s}" for s in self.broken_images]
         out += [f"console error: {e}" for e in self.console_errors]
         if self.scroll_width > self.inner_width:
-            out.append(f"page scrolls sideways: scrollWidth {self.scroll_width} > innerWidth "
-                       f"{self.inner_width}")  # fmt: skip
+            out.append(
+                f"page scrolls sideways: scrollWidth {self.scroll_width} > innerWidth "
+                f"{self.inner_width}"
+            )
         out += [f"table-of-contents link to nothing: {h}" for h in self.dangling_links]
         if not self.toc_links:
             out.append("no table-of-contents links")
@@ -71,8 +73,9 @@ def _binaries() -> tuple[str, str]:
     driver = shutil.which(DRIVER)
     if browser is None or driver is None:
         missing = ", ".join(n for n, p in (("chromium", browser), (DRIVER, driver)) if p is None)
-        raise BrowserUnavailable(f"{missing} not found on PATH; on Debian: apt-get install -y "
-                                 "chromium chromium-driver")  # fmt: skip
+        raise BrowserUnavailable(
+            f"{missing} not found on PATH; on Debian: apt-get install -y chromium chromium-driver"
+        )
     return browser, driver
 
 
@@ -89,8 +92,14 @@ def chromium() -> Iterator[Chrome]:
     browser, driver_path = _binaries()
     opts = webdriver.ChromeOptions()
     opts.binary_location = browser
-    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-                "--hide-scrollbars", "--allow-file-access-from-files"):  # fmt: skip
+    for arg in (
+        "--headless=new",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-dev-shm-usage",
+        "--hide-scrollbars",
+        "--allow-file-access-from-files",
+    ):
         opts.add_argument(arg)
     opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
     try:
@@ -126,9 +135,10 @@ def open_at(driver: Chrome, page: Path, width: int, height: int) -> None:
     """Load `page` in a viewport of width x height CSS px and wait for its images."""
     from selenium.webdriver.support.ui import WebDriverWait
 
-    driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
-                           {"width": width, "height": height, "deviceScaleFactor": 1,
-                            "mobile": False})  # fmt: skip
+    driver.execute_cdp_cmd(
+        "Emulation.setDeviceMetricsOverride",
+        {"width": width, "height": height, "deviceScaleFactor": 1, "mobile": False},
+    )
     driver.get(page.resolve().as_uri())
     WebDriverWait(driver, LOAD_TIMEOUT_S).until(lambda d: d.execute_script(_LOADED))
 
@@ -139,13 +149,22 @@ def check_page(driver: Chrome, page: Path, width: int, height: int) -> PageCheck
     s = driver.execute_script(_STATE)
     logs = driver.get_log("browser")
     errors = tuple(e["message"] for e in logs if e.get("level") == "SEVERE")
-    return PageCheck(width, height, int(s["images"]), tuple(s["broken"]), errors,
-                     int(s["scrollWidth"]), int(s["innerWidth"]), int(s["toc"]),
-                     tuple(s["dangling"]))  # fmt: skip
+    return PageCheck(
+        width,
+        height,
+        int(s["images"]),
+        tuple(s["broken"]),
+        errors,
+        int(s["scrollWidth"]),
+        int(s["innerWidth"]),
+        int(s["toc"]),
+        tuple(s["dangling"]),
+    )
 
 
-def screenshots(page: Path, out_dir: Path, sizes: Sequence[tuple[int, int]] = SIZES
-                ) -> tuple[list[Path], list[PageCheck]]:  # fmt: skip
+def screenshots(
+    page: Path, out_dir: Path, sizes: Sequence[tuple[int, int]] = SIZES
+) -> tuple[list[Path], list[PageCheck]]:
     """The top screen of `page` at each size, as `out_dir/report_top_<width>.png`, and
     the checks made on the way."""
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -168,10 +187,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         prog="python -m mmbench.bench.tools.report_screens",
         description="Check the report in headless Chromium and save screenshots of its top.",
     )
-    p.add_argument("--in", dest="in_dir", type=out_folder, default="results/published",
-                   help="results folder (default results/published); it is not written to")  # fmt: skip
-    p.add_argument("--out", type=out_folder, default="docs/img",
-                   help="where the screenshots go (default docs/img)")  # fmt: skip
+    p.add_argument(
+        "--in",
+        dest="in_dir",
+        type=out_folder,
+        default="results/published",
+        help="results folder (default results/published); it is not written to",
+    )
+    p.add_argument(
+        "--out",
+        type=out_folder,
+        default="docs/img",
+        help="where the screenshots go (default docs/img)",
+    )
     args = p.parse_args(argv)
     try:
         with tempfile.TemporaryDirectory() as tmp:

@@ -37,8 +37,15 @@ from typing import Any
 import casadi as ca
 
 __all__ = [
-    "CACHE_ENV", "FLAGS", "Codegen", "CompileError", "cache_dir", "codegen_for", "compiler", "note_once",
-]  # fmt: skip
+    "CACHE_ENV",
+    "FLAGS",
+    "Codegen",
+    "CompileError",
+    "cache_dir",
+    "codegen_for",
+    "compiler",
+    "note_once",
+]
 
 CACHE_ENV = "MMBENCH_CACHE_DIR"  # where compiled libraries are kept (else ~/.cache/mmbench)
 # -O1: the generated code is long straight-line arithmetic; higher levels compile it for
@@ -89,8 +96,10 @@ def codegen_for(enabled: bool, method: str) -> Codegen | None:
     if not enabled:
         return None
     if compiler() is None:
-        note_once(f"{method}: no C compiler found (set CC or install gcc): the problem's "
-                  "functions run in CasADi's virtual machine, slower")  # fmt: skip
+        note_once(
+            f"{method}: no C compiler found (set CC or install gcc): the problem's "
+            "functions run in CasADi's virtual machine, slower"
+        )
         return None
     return Codegen()
 

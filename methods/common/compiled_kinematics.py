@@ -86,8 +86,14 @@ class StepCall:
     written straight into the caller's arrays; `bind`: further inputs read from the
     caller's arrays, e.g. the obstacle centres, which it updates in place)."""
 
-    def __init__(self, who: str, f: ca.Function, codegen: bool, into: dict | None = None,
-                 bind: dict | None = None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        who: str,
+        f: ca.Function,
+        codegen: bool,
+        into: dict | None = None,
+        bind: dict | None = None,
+    ) -> None:
         self.codegen: Codegen | None
         (f,), self.codegen = compile_or_interpret(who, f.name(), [f], codegen)
         call = BufferedCall(f, into=into, bind=bind)
@@ -111,8 +117,10 @@ def compile_or_interpret(
     if not enabled:
         return list(functions), None
     if codegen.compiler() is None:
-        note_once(f"{who}: no C compiler found (set CC or install gcc): its step functions "
-                  "run in CasADi's virtual machine, slower")  # fmt: skip
+        note_once(
+            f"{who}: no C compiler found (set CC or install gcc): its step functions "
+            "run in CasADi's virtual machine, slower"
+        )
         return list(functions), None
     cg = Codegen()
     try:

@@ -87,8 +87,9 @@ def _cost(n, r, obs: ca.SX, m: int, alpha: float) -> ca.SX:
     return e
 
 
-def iteration_function(net: OperationNet, st: LmNetSettings, reach: ReachLimit,
-                       m: int) -> ca.Function:  # fmt: skip
+def iteration_function(
+    net: OperationNet, st: LmNetSettings, reach: ReachLimit, m: int
+) -> ca.Function:
     """One corrected-rule iteration: (state [w, n, E, mu], params [q, r, cos, sin,
     obstacles]) -> the next state."""
     # symbolic: OperationNet's annotations are those of its numeric use (floats)
@@ -103,20 +104,24 @@ def iteration_function(net: OperationNet, st: LmNetSettings, reach: ReachLimit,
     c, sn = p[8], p[9]
     obs = p[10:]
     # the diagonal step of `LmRule._plain_step`
-    g = sym.gradient(q, w, sym.backward(n, 2.0 * (n[8] - r[0]), 2.0 * (n[9] - r[1]),
-                                         2.0 * (n[10] - r[2])))  # fmt: skip
+    g = sym.gradient(
+        q, w, sym.backward(n, 2.0 * (n[8] - r[0]), 2.0 * (n[9] - r[1]), 2.0 * (n[10] - r[2]))
+    )
     D = sym.jtj_diagonal(q, w, n)
     d = [-0.5 * g[k] / (D[k] + mu) for k in range(5)]
     if st.reach_limit:
         ok = _within(reach, q, w, c, sn, d)
-        d = [ca.if_else(ok, dk, lk) for dk, lk in zip(d, _limited(reach, q, w, c, sn, d),
-                                                       strict=True)]  # fmt: skip
+        d = [
+            ca.if_else(ok, dk, lk)
+            for dk, lk in zip(d, _limited(reach, q, w, c, sn, d), strict=True)
+        ]
     w_new = [w[k] + d[k] for k in range(5)]
     n_new = list(sym.forward(q, w_new))
     E_new = _cost(n_new, r, obs, m, st.alpha)
     better = E_new < E
-    out = [ca.if_else(better, a, b) for a, b in zip([*w_new, *n_new, E_new], [*w, *n, E],
-                                                     strict=True)]  # fmt: skip
+    out = [
+        ca.if_else(better, a, b) for a, b in zip([*w_new, *n_new, E_new], [*w, *n, E], strict=True)
+    ]
     mu_next = ca.if_else(better, ca.fmax(mu * st.mu_dec, st.mu0), mu * st.mu_inc)
     return ca.Function("lm_iteration", [x, p], [ca.vertcat(*out, mu_next)])
 
@@ -124,8 +129,7 @@ def iteration_function(net: OperationNet, st: LmNetSettings, reach: ReachLimit,
 class CompiledTraining:
     """`iterations` corrected-rule iterations as one call (see the module docstring)."""
 
-    def __init__(self, net: OperationNet, st: LmNetSettings, reach: ReachLimit,
-                 m: int) -> None:  # fmt: skip
+    def __init__(self, net: OperationNet, st: LmNetSettings, reach: ReachLimit, m: int) -> None:
         it = iteration_function(net, st, reach, m)
         x0 = ca.MX.sym("x0", N_STATE)
         p = ca.MX.sym("p", 10 + 6 * m)
@@ -136,8 +140,9 @@ class CompiledTraining:
         call = self._call = BufferedCall(f)
         self._x0, self._p, self._x = call.arg["x0"], call.arg["p"], call.res["x"]
 
-    def train(self, q, w: Weights, n: Nodes, E: float, mu: float, r, heading,
-              obstacles) -> tuple[Weights, Nodes, float, float]:  # fmt: skip
+    def train(
+        self, q, w: Weights, n: Nodes, E: float, mu: float, r, heading, obstacles
+    ) -> tuple[Weights, Nodes, float, float]:
         """(w, n, E, mu) after the iterations from (w, n, E, mu), towards r [m]."""
         x0, p = self._x0, self._p
         x0[0:5] = w
@@ -151,5 +156,4 @@ class CompiledTraining:
             p[10 + 6 * o : 16 + 6 * o] = sphere
         self._call()
         x = self._x.tolist()
-        return (tuple.__new__(Weights, x[0:5]), tuple.__new__(Nodes, x[5:19]), x[19],
-                x[20])  # fmt: skip
+        return (tuple.__new__(Weights, x[0:5]), tuple.__new__(Nodes, x[5:19]), x[19], x[20])

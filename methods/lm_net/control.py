@@ -47,8 +47,9 @@ class ReachLimit:
     def of(cls, limits: Limits, d: float, dt: float) -> ReachLimit:
         """The reach of a plant with input limits `limits`, mount offset d [m], period dt [s]."""
         ub = limits.u_upper
-        reach = tuple(float(x) for x in (ub[2] * dt, ub[3] * dt, ub[4] * dt, ub[0] * dt,
-                                         d * ub[1] * dt))  # fmt: skip
+        reach = tuple(
+            float(x) for x in (ub[2] * dt, ub[3] * dt, ub[4] * dt, ub[0] * dt, d * ub[1] * dt)
+        )
         return cls(reach, reach[0] + reach[4] / d, d)  # type: ignore[arg-type]
 
     def max_move(self, l2: float, l3: float) -> float:
@@ -59,8 +60,17 @@ class ReachLimit:
         r0 = self.theta_reach
         return 1.5 * (math.hypot(r3, r4) + (l2 + l3) * (r0 + r1) + l3 * r2)
 
-    def within(self, q: Inputs, w: Weights, heading: Heading, d0: float, d1: float, d2: float,
-               d3: float, d4: float) -> bool:  # fmt: skip
+    def within(
+        self,
+        q: Inputs,
+        w: Weights,
+        heading: Heading,
+        d0: float,
+        d1: float,
+        d2: float,
+        d3: float,
+        d4: float,
+    ) -> bool:
         """Whether the reference change (w + delta - 1) q is within one step's reach
         (the bounds of `limit`)."""
         reach = self.reach
@@ -148,8 +158,9 @@ class LowLevel:
     exact_base: bool
 
     @classmethod
-    def of(cls, limits: Limits, d: float, dt: float, base_kp: float, arm_kp: float,
-           exact_base: bool) -> LowLevel:  # fmt: skip
+    def of(
+        cls, limits: Limits, d: float, dt: float, base_kp: float, arm_kp: float, exact_base: bool
+    ) -> LowLevel:
         """The controllers for a plant with input limits `limits`; gains [1/s] capped at 1/dt."""
         return cls(
             dt=dt,
@@ -177,8 +188,9 @@ class LowLevel:
         by = (q_next[4] - q_prev[4]) / dt + kb * (q_prev[4] - q_meas[4])
         c, sn = math.cos(phi), math.sin(phi)
         if self.exact_base:
-            v, omega = self.arc_command(float(s[0]), float(s[1]), phi, q_meas[3] + bx * dt,
-                                        q_meas[4] + by * dt)  # fmt: skip
+            v, omega = self.arc_command(
+                float(s[0]), float(s[1]), phi, q_meas[3] + bx * dt, q_meas[4] + by * dt
+            )
         else:
             v = c * bx + sn * by
             omega = (-sn * bx + c * by) / d

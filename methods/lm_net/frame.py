@@ -67,8 +67,9 @@ class LocalFrame:
         """Network inputs (a reference state) in this frame back in the world frame."""
         c0, cp, sp = self.c0, self.cp, self.sp
         ex, ey = ql[3] - c0, ql[4] - c0
-        return Inputs(ql[0] + self.psi, ql[1], ql[2], self.bx + cp * ex - sp * ey,
-                      self.by + sp * ex + cp * ey)  # fmt: skip
+        return Inputs(
+            ql[0] + self.psi, ql[1], ql[2], self.bx + cp * ex - sp * ey, self.by + sp * ex + cp * ey
+        )
 
     def nodes_to_world(self, n: Nodes) -> Nodes:
         """Node outputs with the end-effector position (x31, x32) back in the world frame."""

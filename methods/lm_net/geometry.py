@@ -64,17 +64,23 @@ def paper_geometry(robot: Robot) -> Geometry:
             quantity="base",
         )
     if robot.n_arm != 3:
-        raise OutOfDomain(f"{why} (3 arm joints); this one has {robot.n_arm}",
-                          quantity="arm joints", value=float(robot.n_arm))
+        raise OutOfDomain(
+            f"{why} (3 arm joints); this one has {robot.n_arm}",
+            quantity="arm joints",
+            value=float(robot.n_arm),
+        )
     kinds = [m.joints[j].shortname() for j in range(2, m.njoints)]
     if kinds != ["JointModelRZ", "JointModelRY", "JointModelRY"]:
-        raise OutOfDomain(f"{why} (revolute z, y, y); this one has {', '.join(kinds)}",
-                          quantity="arm joint types")
+        raise OutOfDomain(
+            f"{why} (revolute z, y, y); this one has {', '.join(kinds)}", quantity="arm joint types"
+        )
     pl = [m.jointPlacements[j] for j in range(2, 5)]
     ee = m.frames[robot.ee_frame_id]
     if ee.parentJoint != 4:
-        raise OutOfDomain(f"{why}: its end-effector frame is not on the third arm joint",
-                          quantity="end-effector frame")
+        raise OutOfDomain(
+            f"{why}: its end-effector frame is not on the third arm joint",
+            quantity="end-effector frame",
+        )
     placements = [*pl, ee.placement]
     if any(not np.allclose(p.rotation, np.eye(3), atol=1e-12) for p in placements):
         raise OutOfDomain(f"{why}: joint frames must not be rotated", quantity="joint frames")
@@ -87,8 +93,11 @@ def paper_geometry(robot: Robot) -> Geometry:
         )
     g = Geometry(d=float(t[0][0]), l1=float(t[1][2]), l2=float(t[2][0]), l3=float(t[3][0]))
     if g.d <= 0 or g.l2 <= 0 or g.l3 <= 0:
-        raise OutOfDomain(f"{why}: needs d, l2, l3 > 0 (got {g})", quantity="d, l2, l3",
-                          value=min(g.d, g.l2, g.l3))
+        raise OutOfDomain(
+            f"{why}: needs d, l2, l3 > 0 (got {g})",
+            quantity="d, l2, l3",
+            value=min(g.d, g.l2, g.l3),
+        )
     return g
 
 

@@ -64,8 +64,15 @@ class LmRule:
         n_obstacles: How many obstacles the run has.
     """
 
-    def __init__(self, net: OperationNet, settings: LmNetSettings, reach: ReachLimit,
-                 max_move: float, dt: float, n_obstacles: int) -> None:  # fmt: skip
+    def __init__(
+        self,
+        net: OperationNet,
+        settings: LmNetSettings,
+        reach: ReachLimit,
+        max_move: float,
+        dt: float,
+        n_obstacles: int,
+    ) -> None:
         self.net = net
         self.settings = settings
         self.paper = settings.paper
@@ -76,11 +83,13 @@ class LmRule:
         self._reach_limit = settings.reach_limit
         self._plain_rule = not self.paper and not settings.full
         # the plain rule's loop as one compiled call, for the steps with no obstacle near
-        self._compiled = (CompiledTraining(net, settings, reach, n_obstacles)
-                          if self._plain_rule else None)  # fmt: skip
+        self._compiled = (
+            CompiledTraining(net, settings, reach, n_obstacles) if self._plain_rule else None
+        )
 
-    def train(self, q: Inputs, r: Point, w: Weights, obstacles: tuple[Sphere, ...],
-              heading: Heading) -> Training:  # fmt: skip
+    def train(
+        self, q: Inputs, r: Point, w: Weights, obstacles: tuple[Sphere, ...], heading: Heading
+    ) -> Training:
         """`iterations` LM iterations on the network at inputs q from weights w, towards
         reference r [m], with `obstacles` and `heading` in the network's frame."""
         st = self.settings
@@ -126,8 +135,9 @@ class LmRule:
                 value=next(x for x in w if not math.isfinite(x)) if finite_e else E,
             )
 
-    def proposal(self, q: Inputs, w: Weights, n: Nodes, r: Point, near: tuple[Sphere, ...],
-                 heading: Heading) -> Weights:  # fmt: skip
+    def proposal(
+        self, q: Inputs, w: Weights, n: Nodes, r: Point, near: tuple[Sphere, ...], heading: Heading
+    ) -> Weights:
         """One LM trial step from weights w (node outputs n) towards reference r, with the
         obstacles `near` in reach of this control step (the printed rule reads its
         obstacles from `near` too)."""
@@ -162,8 +172,9 @@ class LmRule:
             d0, d1, d2, d3, d4 = self.reach.limit(q, w, [d0, d1, d2, d3, d4], heading)
         return _new(Weights, (w[0] + d0, w[1] + d1, w[2] + d2, w[3] + d3, w[4] + d4))
 
-    def _corrected_step(self, q: Inputs, w: Weights, n: Nodes, r: Point,
-                        near: tuple[Sphere, ...], heading: Heading) -> Weights:  # fmt: skip
+    def _corrected_step(
+        self, q: Inputs, w: Weights, n: Nodes, r: Point, near: tuple[Sphere, ...], heading: Heading
+    ) -> Weights:
         """The corrected step, diagonal or 5 x 5 (`full`), with the obstacles `near`."""
         net, mu = self.net, self.mu
         reach = self.reach
@@ -202,11 +213,19 @@ class LmRule:
             delta = self._obstacle_step(q, w, n, delta, h_inv, near)
         if self._reach_limit and not reach.within(q, w, heading, *delta):
             delta = reach.limit(q, w, delta, heading)
-        return Weights(w[0] + delta[0], w[1] + delta[1], w[2] + delta[2], w[3] + delta[3],
-                       w[4] + delta[4])  # fmt: skip
+        return Weights(
+            w[0] + delta[0], w[1] + delta[1], w[2] + delta[2], w[3] + delta[3], w[4] + delta[4]
+        )
 
-    def _obstacle_step(self, q: Inputs, w: Weights, n: Nodes, delta: list[float], h_inv: HInv,
-                       near: tuple[Sphere, ...]) -> list[float]:  # fmt: skip
+    def _obstacle_step(
+        self,
+        q: Inputs,
+        w: Weights,
+        n: Nodes,
+        delta: list[float],
+        h_inv: HInv,
+        near: tuple[Sphere, ...],
+    ) -> list[float]:
         """The LM step of (28) with the obstacle term in it.
 
         Gauss-Newton models the tracking term; the obstacle term, not a squared residual,

@@ -40,14 +40,14 @@ class LmNet(Method):
         self._local = st.frame == "local"
         self.dt = task.dt
         self.reach = ReachLimit.of(robot.limits, g.d, task.dt)
-        self.control = LowLevel.of(robot.limits, g.d, task.dt, st.base_kp, st.arm_kp,
-                                   st.exact_base)  # fmt: skip
+        self.control = LowLevel.of(robot.limits, g.d, task.dt, st.base_kp, st.arm_kp, st.exact_base)
         # the obstacles in the world frame, as plain floats
         self.obstacles = spheres(task.obstacles_at(0.0), st.beta, self.paper)
         self.task = task
         self.moving = task.moving_obstacles  # then read them each step, where they are now
-        self.rule = LmRule(self.net, st, self.reach, self.reach.max_move(g.l2, g.l3), task.dt,
-                           len(self.obstacles))  # fmt: skip
+        self.rule = LmRule(
+            self.net, st, self.reach, self.reach.max_move(g.l2, g.l3), task.dt, len(self.obstacles)
+        )
         self.grid = ReferenceGrid(task)  # the reference at every step time, read once
         self.w = ONES
         q0 = network_inputs(state, g.d)

@@ -129,8 +129,9 @@ class OperationNet:
             symbolic inputs.
     """
 
-    def __init__(self, l1: float, l2: float, l3: float, *, printed: bool = False,
-                 lib: Any = math) -> None:  # fmt: skip
+    def __init__(
+        self, l1: float, l2: float, l3: float, *, printed: bool = False, lib: Any = math
+    ) -> None:
         self.l1 = float(l1)
         self.l2 = float(l2)
         self.l3 = float(l3)

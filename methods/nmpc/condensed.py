@@ -145,8 +145,10 @@ def _step_bounds(
     nu = robot.nu
     step_lo, step_hi = cast(ca.SX, z_lo - z), cast(ca.SX, ca.fmin(z_hi - z, INF))
     span = robot.limits.u_upper - robot.limits.u_lower
-    parts = ((slice(0, nu), st.trust_region_first, 1),
-             (slice(nu, nu * nb), st.trust_region, nb - 1))  # fmt: skip
+    parts = (
+        (slice(0, nu), st.trust_region_first, 1),
+        (slice(nu, nu * nb), st.trust_region, nb - 1),
+    )
     for part, fraction, count in parts:
         if fraction > 0 and count > 0:
             reach = fraction * np.tile(span, count)
@@ -192,14 +194,19 @@ def build_condensed(robot: Robot, task: Task, st: RtiSettings) -> Condensed:
         [ca.densify(H), ca.densify(f), ca.densify(Jg.T), ca.densify(lb), ca.densify(ub)],
         ["z", "p"],
         ["H", "f", "At", "lb", "ub"],
-    )  # fmt: skip
+    )
     # the largest violation of a row, of node 1's and of any (the bounds of z are kept
     # by clipping)
     g1, lo1, hi1 = gg[:n1], glo[:n1], ghi[:n1]
     viol1 = ca.mmax(ca.vertcat(0.0, lo1 - g1, g1 - hi1)) if n1 else ca.SX(0.0)
     viol = ca.mmax(ca.vertcat(0.0, glo - gg, gg - ghi))
-    plan = ca.Function("nmpc_rti_plan", [z, par.p], [ca.horzcat(*S), viol1, viol], ["z", "p"],
-                       ["S", "viol1", "viol"])  # fmt: skip
+    plan = ca.Function(
+        "nmpc_rti_plan",
+        [z, par.p],
+        [ca.horzcat(*S), viol1, viol],
+        ["z", "p"],
+        ["S", "viol1", "viol"],
+    )
     iv = np.arange(nu * nb).reshape(nb, nu)
     return Condensed(
         qp=qp,

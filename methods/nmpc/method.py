@@ -143,8 +143,9 @@ class Nmpc(Method):
     def _within_bounds(self, x: Array) -> bool:
         """x is finite and within lbx, ubx to feas_tol."""
         tol, ocp = self.settings.feas_tol, self.ocp
-        return bool(np.all(np.isfinite(x)) and np.all(x >= ocp.lbx - tol)
-                    and np.all(x <= ocp.ubx + tol))  # fmt: skip
+        return bool(
+            np.all(np.isfinite(x)) and np.all(x >= ocp.lbx - tol) and np.all(x <= ocp.ubx + tol)
+        )
 
     # --- one step --------------------------------------------------------------------
     def _set_params(self, s0: Array, ref: ReferenceLike, t: float, first: bool) -> None:

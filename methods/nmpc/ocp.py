@@ -26,10 +26,20 @@ from mmbench.methods.task import Task
 from mmbench.robots.model import Robot
 
 __all__ = [
-    "Ocp", "Params", "ShiftMaps", "build_ocp", "limit_penetration", "model_functions",
-    "obstacle_row", "param_indices", "parameters", "residuals", "shared_parts", "shift_maps",
+    "Ocp",
+    "Params",
+    "ShiftMaps",
+    "build_ocp",
+    "limit_penetration",
+    "model_functions",
+    "obstacle_row",
+    "param_indices",
+    "parameters",
+    "residuals",
+    "shared_parts",
+    "shift_maps",
     "time_grid",
-]  # fmt: skip
+]
 
 
 @dataclass(frozen=True)

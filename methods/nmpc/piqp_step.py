@@ -63,9 +63,13 @@ class PiqpStep:
     (x, p) -> g, compiled or not."""
 
     def __init__(
-        self, ocp: Ocp, data: ca.Function, g_fun: ca.Function, primary: BufferedCall,
+        self,
+        ocp: Ocp,
+        data: ca.Function,
+        g_fun: ca.Function,
+        primary: BufferedCall,
         feas_tol: float,
-    ) -> None:  # fmt: skip
+    ) -> None:
         self.arg = primary.arg
         self._feas_tol = feas_tol
         self._dyn0 = ocp.ig_dyn[0]
@@ -78,9 +82,12 @@ class PiqpStep:
         x1 = np.zeros(n_x)
         self._g = BufferedCall(g_fun, bind={"x": x1, "p": self.arg["p"]})
         self.res: dict[str, Array] = {
-            "x": x1, "f": np.zeros(1), "g": self._g.res["g"],
-            "lam_x": np.zeros(n_x), "lam_g": np.zeros(n_g),
-        }  # fmt: skip
+            "x": x1,
+            "f": np.zeros(1),
+            "g": self._g.res["g"],
+            "lam_x": np.zeros(n_x),
+            "lam_g": np.zeros(n_g),
+        }
         self._lam_x, self._lam_g = np.zeros(n_x), np.zeros(n_g)  # the QP's
         self._solver: Any = None
         self._stats: dict[str, Any] = {}
@@ -94,11 +101,15 @@ class PiqpStep:
             return sp.csc_matrix((r[k], indices, indptr), shape=shape)
 
         return {
-            "P": csc("P"), "c": r["c"],
-            "A": csc("A"), "b": -r["g"][self._dyn],
-            "G": csc("G"), "h_l": self._lbg_obs - r["g"][self._obs],
-            "x_l": self._lbx - x0, "x_u": self._ubx - x0,
-        }  # fmt: skip
+            "P": csc("P"),
+            "c": r["c"],
+            "A": csc("A"),
+            "b": -r["g"][self._dyn],
+            "G": csc("G"),
+            "h_l": self._lbg_obs - r["g"][self._obs],
+            "x_l": self._lbx - x0,
+            "x_u": self._ubx - x0,
+        }
 
     def __call__(self) -> None:
         self._data()

@@ -62,8 +62,14 @@ class NmpcRti(Method):
         self._lb, self._ub = res["lb"], res["ub"]
         self._f = res["f"]
         self._model = daqp.Model()
-        self._model.setup(np.eye(n), np.zeros(n), np.zeros((m, n)), np.full(n + m, INF),
-                          np.full(n + m, -INF), np.zeros(n + m, dtype=np.int32))  # fmt: skip
+        self._model.setup(
+            np.eye(n),
+            np.zeros(n),
+            np.zeros((m, n)),
+            np.full(n + m, INF),
+            np.full(n + m, -INF),
+            np.zeros(n + m, dtype=np.int32),
+        )
         self._model.settings = {"iter_limit": st.qp_max_iter, "time_limit": st.step_limit * task.dt}
         self._shift = block_shift(cq.tau, cq.block, task.dt)
         self._params = ParamWriter(self._p, task, st, self.nx, self.nu, cq.tau)
@@ -160,13 +166,19 @@ class NmpcRti(Method):
         else:
             z[:] = z_before
             code = self._exitflag
-            self._failures.failed(f"DAQP exit flag {code:.0f}", status=daqp_status(code).value,
-                                  code=code, step=obs.k)
+            self._failures.failed(
+                f"DAQP exit flag {code:.0f}", status=daqp_status(code).value, code=code, step=obs.k
+            )
         u = np.clip(z[cq.iv[0]], self._u_lo, self._u_hi)
         self._u_last = u
         # iterations: real-time iterations kept; qp_iterations: DAQP's, over all of them
-        info = {"iterations": float(self._n_iter), "qp_iterations": self._iters,
-                "success": float(ok), "fallback": float(not ok), "exitflag": self._exitflag}  # fmt: skip
+        info = {
+            "iterations": float(self._n_iter),
+            "qp_iterations": self._iters,
+            "success": float(ok),
+            "fallback": float(not ok),
+            "exitflag": self._exitflag,
+        }
         if self.n_obs:
             info["slack_max"] = float(np.max(z[cq.isl]))
         return Command(u, info)

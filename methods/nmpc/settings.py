@@ -83,8 +83,15 @@ class OcpSettings(Settings):
                 raise ValueError(f"{name} = {getattr(self, name)} must be > 0")
         if not 0.0 < self.limit_margin < 0.5:
             raise ValueError(f"limit_margin = {self.limit_margin} must be in (0, 0.5)")
-        for name in ("w_terminal", "w_effort", "w_rate", "w_posture", "w_limits", "w_slack",
-                     "hess_reg"):  # fmt: skip
+        for name in (
+            "w_terminal",
+            "w_effort",
+            "w_rate",
+            "w_posture",
+            "w_limits",
+            "w_slack",
+            "hess_reg",
+        ):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} = {getattr(self, name)} must be >= 0")
 

@@ -172,7 +172,7 @@ def test_the_shared_method_code_imports_no_method_family():
         for p in _sources("methods/common")
         for line, mod in _imports(p)
         if mod.startswith("mmbench.methods.")
-        and mod.split(".")[2] in (*FAMILIES, "qp_ik_data", "pinv_data", "registry")
+        and mod.split(".")[2] in (*FAMILIES, "pinv_data", "registry")
     ]
     assert not bad, "\n".join(bad)
 

@@ -290,7 +290,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     # --- qp_ik ------------------------------------------------------------------------
     Mutation(
         "qp_obstacle_row_sign",
-        "methods/qp_ik.py",
+        "methods/qp_ik/method.py",
         "row = n @ J",
         "row = -(n @ J)",
         (
@@ -301,7 +301,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "qp_damper_at_influence_distance",
-        "methods/qp_ik.py",
+        "methods/qp_ik/method.py",
         "bound = damper.rate(d, self.d_s[o])",
         "bound = damper.rate(d, self.d_i[o])",
         (
@@ -312,7 +312,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "qp_no_feedback",
-        "methods/qp_ik_data.py",
+        "methods/qp_ik/data.py",
         "xd = (p_ref - p) * kp + ff",
         "xd = (p_ref - p) * 0.0 + ff",
         (f"{QP}::test_tracking_rows_are_the_jacobian_and_the_slack",),
@@ -320,7 +320,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "qp_observer_sign",
-        "methods/qp_ik.py",
+        "methods/qp_ik/method.py",
         "bound += max(self.d_pred[o] - d, 0.0) / dt",
         "bound += max(d - self.d_pred[o], 0.0) / dt",
         (
@@ -330,7 +330,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "qp_arm_lower_bound_ignores_joint_range",
-        "methods/qp_ik_data.py",
+        "methods/qp_ik/data.py",
         "arm_lo = ca.fmax(ca.DM(lim.u_lower[-robot.n_arm :]), ca.DM(lim.q_lower / dt) - q_dt)",
         "arm_lo = ca.DM(lim.u_lower[-robot.n_arm :]) + 0.0 * q_dt",
         (f"{TARGETS}::test_qp_ik_arm_rate_bounds_come_from_the_rate_limits_and_the_joint_range",),
@@ -338,7 +338,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "qp_arm_upper_bound_ignores_joint_range",
-        "methods/qp_ik_data.py",
+        "methods/qp_ik/data.py",
         "arm_hi = ca.fmin(ca.DM(lim.u_upper[-robot.n_arm :]), ca.DM(lim.q_upper / dt) - q_dt)",
         "arm_hi = ca.DM(lim.u_upper[-robot.n_arm :]) + 0.0 * q_dt",
         (f"{TARGETS}::test_qp_ik_arm_rate_bounds_come_from_the_rate_limits_and_the_joint_range",),
@@ -346,7 +346,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "qp_unconstrained_first_ignores_obstacle_rows",
-        "methods/qp_ik.py",
+        "methods/qp_ik/method.py",
         "return bool((self.A[rows, : self.nu] @ self.data.u_free >= self.l[rows]).all())",
         "return True",
         (
@@ -356,7 +356,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "qp_unconstrained_first_ignores_bounds",
-        "methods/qp_ik_data.py",
+        "methods/qp_ik/data.py",
         "inside = ca.mmin(ca.vertcat(u_free - lo, hi - u_free)) >= INSIDE_BY",
         "inside = ca.mmin(ca.vertcat(u_free - lo, hi - u_free)) >= -1e9",
         (
@@ -651,7 +651,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "qp_moving_obstacle_without_feed_forward",
-        "methods/qp_ik.py",
+        "methods/qp_ik/method.py",
         "self.l[r] += ff",
         "self.l[r] += 0.0 * ff",
         (f"{MOVING}::test_the_dampers_feed_forward_the_obstacles_velocity",),
@@ -796,7 +796,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "qp_compiled_hessian_regularisation_doubled",
-        "methods/qp_ik_data.py",
+        "methods/qp_ik/data.py",
         "H = J.T @ J + ca.diag(ca.DM(P_u))",
         "H = J.T @ J + 2.0 * ca.diag(ca.DM(P_u))",
         (QP_STEP,),
@@ -804,7 +804,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "qp_compiled_f_without_posture",
-        "methods/qp_ik_data.py",
+        "methods/qp_ik/data.py",
         "f = q_u - J.T @ xd",
         "f = 0.0 * q_u - J.T @ xd",
         (QP_STEP,),
@@ -812,7 +812,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "qp_compiled_u_free_regularised",
-        "methods/qp_ik_data.py",
+        "methods/qp_ik/data.py",
         "u_free = ca.solve(H, -f)",
         "u_free = ca.solve(H + 1e-6 * ca.SX.eye(robot.nu), -f)",
         (QP_STEP,),
@@ -820,7 +820,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "qp_compiled_tracking_upper_bound_is_ff",
-        "methods/qp_ik_data.py",
+        "methods/qp_ik/data.py",
         "outputs = [p, J, xd, xd,",
         "outputs = [p, J, xd, ff,",
         (QP_STEP,),
@@ -828,7 +828,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "qp_compiled_no_feed_forward",
-        "methods/qp_ik_data.py",
+        "methods/qp_ik/data.py",
         "xd = (p_ref - p) * kp + ff",
         "xd = (p_ref - p) * kp",
         (QP_STEP,),

@@ -37,8 +37,9 @@ def import_distributed() -> Any:
     try:
         import distributed
     except ImportError:
-        raise UsageError(f"--executor dask needs dask.distributed, which is not installed: "
-                         f"{INSTALL_HINT}") from None  # fmt: skip
+        raise UsageError(
+            f"--executor dask needs dask.distributed, which is not installed: {INSTALL_HINT}"
+        ) from None
     return distributed
 
 
@@ -62,9 +63,12 @@ class DaskExecutor:
         try:
             if address is None:
                 self._cluster = distributed.LocalCluster(
-                    n_workers=jobs, threads_per_worker=1, processes=True,
-                    dashboard_address=None, silence_logs=logging.ERROR,
-                )  # fmt: skip
+                    n_workers=jobs,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                    silence_logs=logging.ERROR,
+                )
                 self._client = distributed.Client(self._cluster)
             else:
                 self._client = distributed.Client(address, timeout="10s")
@@ -73,15 +77,16 @@ class DaskExecutor:
             raise UsageError(f"--executor dask: cannot reach {where} ({exc})") from None
         self.jobs = max(1, sum(self._client.nthreads().values()))
 
-    def results(self, specs: list[RunSpec], timeout_s: float | None,
-                policy: str) -> Iterator[Finished]:  # fmt: skip
+    def results(
+        self, specs: list[RunSpec], timeout_s: float | None, policy: str
+    ) -> Iterator[Finished]:
         indexed = list(enumerate(specs))
         size = batch_size(len(indexed), self.jobs)
         jobs = min(self.jobs, len(indexed)) if indexed else 1
         self._futures = [
             self._client.submit(
                 make_runs, indexed[i : i + size], timeout_s, policy, jobs, pure=False
-            )  # fmt: skip
+            )
             for i in range(0, len(indexed), size)
         ]
         for fut in self._dist.as_completed(self._futures):

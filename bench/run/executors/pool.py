@@ -91,8 +91,9 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def _make_run_file(folder: str, index: int, spec: RunSpec, timeout_s: float | None,
-                   policy: str, jobs: int) -> str:  # fmt: skip
+def _make_run_file(
+    folder: str, index: int, spec: RunSpec, timeout_s: float | None, policy: str, jobs: int
+) -> str:
     """`make_run` in a worker; its `Finished` is written to a file of `folder`, whose path
     is what the worker returns."""
     done = make_run(index, spec, timeout_s, policy, jobs)
@@ -122,8 +123,9 @@ class PoolExecutor:
         self._pending: set[Future[str]] = set()
         self._folder: str | None = None
 
-    def results(self, specs: list[RunSpec], timeout_s: float | None,
-                policy: str) -> Iterator[Finished]:  # fmt: skip
+    def results(
+        self, specs: list[RunSpec], timeout_s: float | None, policy: str
+    ) -> Iterator[Finished]:
         if not specs:
             return
         self.jobs = max(1, min(self.jobs, len(specs)))
@@ -132,9 +134,9 @@ class PoolExecutor:
         # the workers start in `submit`: a Ctrl-C there could leave one started and not
         # yet known to the pool (not ended by `close`); it is raised once all are known
         with interrupts.deferred():
-            self._pool = ProcessPoolExecutor(self.jobs, mp_context=_context(),
-                                             initializer=_worker_start,
-                                             initargs=(os.getpid(),))  # fmt: skip
+            self._pool = ProcessPoolExecutor(
+                self.jobs, mp_context=_context(), initializer=_worker_start, initargs=(os.getpid(),)
+            )
             self._pending = {
                 self._pool.submit(
                     _make_run_file, self._folder, i, spec, timeout_s, policy, self.jobs

@@ -14,8 +14,9 @@ class SerialExecutor:
     name = "serial"
     jobs = 1
 
-    def results(self, specs: list[RunSpec], timeout_s: float | None,
-                policy: str) -> Iterator[Finished]:  # fmt: skip
+    def results(
+        self, specs: list[RunSpec], timeout_s: float | None, policy: str
+    ) -> Iterator[Finished]:
         for i, spec in enumerate(specs):
             yield make_run(i, spec, timeout_s, policy, 1)
 

@@ -57,7 +57,8 @@ def make_run(
     return Finished(index, result.row, trace, environment())
 
 
-def make_runs(batch: list[tuple[int, RunSpec]], timeout_s: float | None, policy: str,
-              jobs: int) -> list[Finished]:  # fmt: skip
+def make_runs(
+    batch: list[tuple[int, RunSpec]], timeout_s: float | None, policy: str, jobs: int
+) -> list[Finished]:
     """`make_run` of each (index, spec) of a batch (one Dask task), in order."""
     return [make_run(i, spec, timeout_s, policy, jobs) for i, spec in batch]

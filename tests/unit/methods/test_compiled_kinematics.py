@@ -1,4 +1,4 @@
-"""The compiled per-step kinematics (`methods.compiled_kinematics`, `qp_ik_data`): the
+"""The compiled per-step kinematics (`methods.compiled_kinematics`, `qp_ik.data`): the
 input Jacobian equals Pinocchio's on every registered robot, the methods that use it give
 the same rows compiled or interpreted, and no compiler is a one-line note."""
 

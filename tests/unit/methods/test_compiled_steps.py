@@ -1,4 +1,4 @@
-"""The compiled common steps of `pinv_nullspace` (`pinv_data`) and `qp_ik` (`qp_ik_data`)
+"""The compiled common steps of `pinv_nullspace` (`pinv_data`) and `qp_ik` (`qp_ik.data`)
 against their own formulas, written again here with numpy and Pinocchio.
 
 The other tests compare these steps with the Python path on the shipped scenarios, so a

@@ -21,7 +21,7 @@ from mmbench.methods.common.qp import (
 from mmbench.methods.errors import Diverged, MethodFailure, OutOfDomain, SolverFailure
 from mmbench.methods.failures import FailureCounter
 from mmbench.methods.lm_net import Inputs, check_domain
-from mmbench.methods.qp_ik_backends import DaqpBackend, OsqpBackend, QpsolversBackend
+from mmbench.methods.qp_ik.backends import DaqpBackend, OsqpBackend, QpsolversBackend
 from mmbench.methods.registry import make_method
 from tests.helpers import drive
 

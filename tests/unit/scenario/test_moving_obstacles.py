@@ -272,7 +272,8 @@ def test_a_crossing_family_instance_meets_the_reference_where_it_was_drawn():
 def test_the_xy_figure_draws_the_track_and_the_obstacle_at_closest_approach(fake_methods):
     from matplotlib.figure import Figure
 
-    from mmbench.bench.report.figures import RunTrace, Style, xy_panel
+    from mmbench.bench.report.figure_xy import xy_panel
+    from mmbench.bench.report.styles import RunTrace, Style
 
     sc = parse_scenario(PASSING, "m.toml")
     fake_methods(sleeper="Sleeper")

@@ -48,14 +48,14 @@ already leans that way), so it fades out continuously as the natural tangential 
 (`common.obstacle_damper.tangential_bias`; its side is the one every IK method takes).
 
 Unconstrained first (`unconstrained_first`).  With the slack substituted, the QP is
-min 1/2 u^T H u + f^T u over u (`qp_ik_data`), and H u = -f (solved in the compiled step
+min 1/2 u^T H u + f^T u over u (`qp_ik.data`), and H u = -f (solved in the compiled step
 data, exactly) is its optimum whenever that point meets every bound and obstacle row: the
 step returns it without calling the solver, which it would have returned too, to its
 tolerance.  That is the common step far from obstacles and limits; the solver is called
 when a constraint is active (or the tie-break moved xd), and an OSQP call after such
 steps is warm-started from the last of them.
 
-Solving (`qp_ik_backends`).  `solver = "osqp"` and `"daqp"` call the solver's own API,
+Solving (`qp_ik.backends`).  `solver = "osqp"` and `"daqp"` call the solver's own API,
 set up once in `reset` and warm- (OSQP) or hot-started (DAQP's working set) each step;
 DAQP solves the problem condensed to u.  Any other name is a qpsolvers backend called
 through `qpsolvers.solve_problem` on the dense problem.  A solve whose status is not
@@ -68,106 +68,20 @@ approaching the obstacle); `max_failures` in a row end the run with `solver_fail
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
-from mmbench.methods.base import Array, Command, Method, Observation, Settings
+from mmbench.methods.base import Array, Command, Method, Observation
 from mmbench.methods.common.obstacle_damper import VelocityDamper, tangential_bias
 from mmbench.methods.common.qp import QpResult, QpStatus
 from mmbench.methods.failures import FailureCounter
 from mmbench.methods.null_space_terms import PostureLimitPull
-from mmbench.methods.qp_ik_backends import INF, IkProblem, make_backend
-from mmbench.methods.qp_ik_data import StepData
+from mmbench.methods.qp_ik.backends import INF, IkProblem, make_backend
+from mmbench.methods.qp_ik.data import StepData
+from mmbench.methods.qp_ik.settings import QpIkSettings
 from mmbench.methods.reference_grid import ReferenceGrid
 from mmbench.methods.task import Task
 from mmbench.robots.model import Robot
-
-OWN_APIS = ("osqp", "daqp")  # solvers called through their own API, not qpsolvers
-
-
-def _qpsolvers_backends() -> list[str]:
-    """qpsolvers' installed backends; imported only for a solver other than `OWN_APIS`,
-    since qpsolvers imports every backend it finds (piqp, ...) on its import."""
-    import qpsolvers
-
-    return list(qpsolvers.available_solvers)
-
-
-@dataclass(frozen=True)
-class QpIkSettings(Settings):
-    """Settings of `qp_ik`.
-
-    Attributes:
-        solver: "osqp" or "daqp" (their own APIs, set up once, updated each step) or
-            another installed qpsolvers backend.
-        kp: Feedback gain [1/s] of the task velocity, capped at 1/dt.
-        reg: Weight of the input regularisation relative to tracking [(m/s)^2 per unit^2].
-        w_v, w_omega, w_arm: Per-input regularisation weights (larger = that input moves less).
-        w_posture: Weight of the secondary arm-rate term, posture and joint-limit repulsion
-            (0 = off).
-        k_posture: Gain [1/s] of the posture pull k_posture (home - q).
-        k_limits: Gain [1/s] of the joint-limit repulsion, per edge of penetration.
-        limit_margin: Fraction of each joint's range near either limit where it acts.
-        influence: d_i - d_s [m]: how far outside the safety distance a damper acts.
-        xi: Damper speed [m/s]: allowed approach speed at the influence distance.
-        margin: Extra clearance [m] added to every safety distance d_s.
-        correct_linearisation: Use the one-step disturbance observer on the damper rows.
-        v_around: Least tangential speed [m/s] round an obstacle when heading straight
-            at it: the tie-break's bias (`common.obstacle_damper.tangential_bias`; 0 =
-            no tie-break).  The name is pinv_nullspace's and lm_net's (was v_tie).
-        eps: OSQP's absolute and relative tolerances.
-        polish: OSQP's solution polishing (an exact active-set refinement, slower).
-        max_iter: OSQP's iteration limit (1 forces failures, for tests), at most 100 000
-            (more would let one failing solve take seconds).
-        max_failures: Consecutive failed solves that end the run as `solver_failure`.
-        codegen: Compile the step's kinematic data to C (`qp_ik_data`; false, or no C
-            compiler: CasADi's virtual machine, the same values, slower).
-        unconstrained_first: Return the QP's unconstrained optimum, without calling the
-            solver, when it meets every constraint (module docstring); false calls the
-            solver every step.
-    """
-
-    solver: str = "osqp"
-    kp: float = 20.0
-    reg: float = 1e-4
-    w_v: float = 1.0
-    w_omega: float = 0.5
-    w_arm: float = 1.0
-    w_posture: float = 1e-3
-    k_posture: float = 1.0
-    k_limits: float = 20.0
-    limit_margin: float = 0.1
-    influence: float = 0.15
-    xi: float = 0.75
-    margin: float = 0.0
-    correct_linearisation: bool = True
-    v_around: float = 0.2
-    eps: float = 1e-6
-    polish: bool = False
-    max_iter: int = 4000
-    max_failures: int = 5
-    codegen: bool = True
-    unconstrained_first: bool = True
-
-    def __post_init__(self) -> None:
-        if self.solver not in OWN_APIS and self.solver not in _qpsolvers_backends():
-            raise ValueError(
-                f"solver = {self.solver!r}: allowed: osqp or an installed qpsolvers backend "
-                f"({', '.join(sorted(_qpsolvers_backends()))})"
-            )
-        for name in ("kp", "reg", "w_v", "w_omega", "w_arm", "influence", "xi", "eps"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"{name} = {getattr(self, name)} must be > 0")
-        for name in ("w_posture", "k_posture", "k_limits", "margin", "v_around"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name} = {getattr(self, name)} must be >= 0")
-        if not 0.0 < self.limit_margin < 0.5:
-            raise ValueError(f"limit_margin = {self.limit_margin}: must be in (0, 0.5)")
-        if not 1 <= self.max_iter <= 100_000:
-            raise ValueError(f"max_iter = {self.max_iter} must be in [1, 100000]")
-        if self.max_failures < 1:
-            raise ValueError("max_failures must be >= 1")
 
 
 class QpIk(Method):
@@ -184,8 +98,8 @@ class QpIk(Method):
         nu = self.nu = robot.nu
         centers, r_d = task.obstacle_arrays(0.0)
         m = self.m = len(r_d)
-        self.n = n = nu + 3
-        self.rows = rows = 3 + nu + m
+        self.n = nu + 3
+        self.rows = 3 + nu + m
         self.r_obs = 3 + nu  # first obstacle row
 
         # obstacles: centres (m, 3), safety and influence distances
@@ -205,6 +119,11 @@ class QpIk(Method):
         self.q_lo, self.q_hi = lim.q_lower.copy(), lim.q_upper.copy()
         self.home = robot.home.copy()
 
+        self._lay_out(robot, task)
+
+    def _lay_out(self, robot: Robot, task: Task) -> None:
+        """The dense problem, its views for the compiled step, and the backend on it."""
+        st, dt, nu, n, rows, m = self.settings, self.dt, self.nu, self.n, self.rows, self.m
         # the dense problem, filled in place by `build`
         nb = robot.n_base  # base inputs: (v, omega) or (vx, vy, omega); w_v weighs vx, vy
         w = np.concatenate([[st.w_v] * (nb - 1), [st.w_omega], np.full(robot.n_arm, st.w_arm)])
@@ -240,10 +159,16 @@ class QpIk(Method):
             scale=-st.w_posture,  # q_lin's arm part is -w_posture qdot_2
         )
         # xd, the arm's rate bounds and the posture term land in the QP's own arrays
-        into = {"xd": self._xd_lo, "xd_u": self._xd_hi, "arm_lo": self._arm_lo,
-                "arm_hi": self._arm_hi, "q_arm": self._q_lin_arm}  # fmt: skip
-        self.data = StepData(robot, self.kp, dt, self.P_diag[:nu], pull, st.codegen, into,
-                             self.centers, self.d_i)  # fmt: skip
+        into = {
+            "xd": self._xd_lo,
+            "xd_u": self._xd_hi,
+            "arm_lo": self._arm_lo,
+            "arm_hi": self._arm_hi,
+            "q_arm": self._q_lin_arm,
+        }
+        self.data = StepData(
+            robot, self.kp, dt, self.P_diag[:nu], pull, st.codegen, into, self.centers, self.d_i
+        )
         self.xd_changed = False  # the tie-break moved xd (l[0:3]) this step
         self._z = np.zeros(n)  # [u, sigma] of an unconstrained-first step
         self.free_step = False  # this step's answer is that (`solve`)
@@ -251,9 +176,20 @@ class QpIk(Method):
         self._free = QpResult(self._z, QpStatus.SOLVED, math.nan, 0.0)
 
         # the problem the backend solves: views of the arrays above, refilled by `build`
-        self.problem = IkProblem(P=np.diag(self.P_diag), q=self.q_lin, A=self.A, l=self.l,
-                                 u=self.u, nu=nu, n_obs=m, active=self.active, J=self._A_J,
-                                 xd=self._xd_lo, H=self.data.H, f=self.data.f)
+        self.problem = IkProblem(
+            P=np.diag(self.P_diag),
+            q=self.q_lin,
+            A=self.A,
+            l=self.l,
+            u=self.u,
+            nu=nu,
+            n_obs=m,
+            active=self.active,
+            J=self._A_J,
+            xd=self._xd_lo,
+            H=self.data.H,
+            f=self.data.f,
+        )
         self._backend = make_backend(st.solver, self.problem, st.eps, st.polish, st.max_iter)
 
     # --- the problem ---------------------------------------------------------------
@@ -385,5 +321,10 @@ class QpIk(Method):
     def _info(res: QpResult, fallback: float, active: float) -> dict[str, float]:
         """The trace's extras: qp_status (`QpStatus.code`: 0 solved), solver_code (the
         solver's own code, NaN without a solver call), iterations, fallback, active."""
-        return {"fallback": fallback, "qp_status": res.status.code, "solver_code": res.code,
-                "iterations": res.iterations, "active": active}
+        return {
+            "fallback": fallback,
+            "qp_status": res.status.code,
+            "solver_code": res.code,
+            "iterations": res.iterations,
+            "active": active,
+        }

@@ -42,12 +42,12 @@ __all__ = ["OUTPUTS", "StepData", "step_data_function"]
 # its limit (q + u dt past it by an ulp) is the solver's case, clipped to the bound there
 INSIDE_BY = 1e-9
 
-OUTPUTS = ("p", "J", "xd", "xd_u", "arm_lo", "arm_hi", "q_arm", "H", "f", "u_free", "inside",
-           "far")  # fmt: skip
+OUTPUTS = ("p", "J", "xd", "xd_u", "arm_lo", "arm_hi", "q_arm", "H", "f", "u_free", "inside", "far")
 
 
-def step_data_function(robot: Robot, kp: float, dt: float, P_u: Array,
-                       pull: PostureLimitPull, m: int) -> ca.Function:  # fmt: skip
+def step_data_function(
+    robot: Robot, kp: float, dt: float, P_u: Array, pull: PostureLimitPull, m: int
+) -> ca.Function:
     """The CasADi function (s, p_ref, ff, c, r) -> OUTPUTS for one robot and setting,
     with m obstacles."""
     s, p_ref, ff = step_symbols(robot)
@@ -69,8 +69,9 @@ def step_data_function(robot: Robot, kp: float, dt: float, P_u: Array,
     hi = ca.vertcat(ca.DM(lim.u_upper[:nb]), arm_hi)
     inside = ca.mmin(ca.vertcat(u_free - lo, hi - u_free)) >= INSIDE_BY
     outputs = [p, J, xd, xd, arm_lo, arm_hi, q_arm, H, f, u_free, inside, all_far(p, c, r)]
-    return ca.Function("qp_ik_data", [s, p_ref, ff, c, r], outputs,
-                       ["s", "p_ref", "ff", "c", "r"], list(OUTPUTS))  # fmt: skip
+    return ca.Function(
+        "qp_ik_data", [s, p_ref, ff, c, r], outputs, ["s", "p_ref", "ff", "c", "r"], list(OUTPUTS)
+    )
 
 
 class StepData(StepCall):
@@ -80,9 +81,18 @@ class StepData(StepCall):
     go straight into.  `centres` ((m, 3), C-ordered) and `attend` (m: d_i) are read at
     each call: the caller updates a moving obstacle's centre in place."""
 
-    def __init__(self, robot: Robot, kp: float, dt: float, P_u: Array,
-                 pull: PostureLimitPull, codegen: bool, into: dict[str, Array],
-                 centres: Array, attend: Array) -> None:  # fmt: skip
+    def __init__(
+        self,
+        robot: Robot,
+        kp: float,
+        dt: float,
+        P_u: Array,
+        pull: PostureLimitPull,
+        codegen: bool,
+        into: dict[str, Array],
+        centres: Array,
+        attend: Array,
+    ) -> None:
         f = step_data_function(robot, kp, dt, P_u, pull, len(attend))
         super().__init__("qp_ik", f, codegen, into, bind={"c": centres, "r": attend})
         r, nu = self.out, robot.nu
