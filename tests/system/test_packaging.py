@@ -48,8 +48,9 @@ def test_the_wheel_holds_the_three_layers_and_their_data(wheel):
     names = set(wheel.namelist())
     sources = {f"mmbench/{p.relative_to(ROOT)}" for n in LAYERS for p in (ROOT / n).rglob("*.py")}
     assert sources and not sources - names, f"not in the wheel: {sorted(sources - names)}"
-    shipped = sorted(p.name for p in (ROOT / "bench" / "scenarios").glob("*.toml"))
-    assert shipped and all(f"mmbench/bench/scenarios/{n}" in names for n in shipped)
+    for data in ("scenarios", "families"):
+        shipped = sorted(p.name for p in (ROOT / "bench" / "scenario" / data).glob("*.toml"))
+        assert shipped and all(f"mmbench/bench/scenario/{data}/{n}" in names for n in shipped)
     assert "mmbench/robots/paper_mm.urdf" in names
     entry = wheel.read(next(n for n in names if n.endswith("entry_points.txt"))).decode()
     assert "bench = mmbench.bench.cli.console:main" in entry
