@@ -52,8 +52,17 @@ COUNT_SLACK_STEPS = 3
 STEP_SLACK = 3
 
 ERRORS = ("rms_error_m", "max_error_m", "final_error_m", "tail_max_error_m")
-BOUND_KEYS = ("status", "success", *ERRORS, "min_obstacle_distance_m", "saturation_rate_max",
-              "fallback_steps_max", "steps_min", "steps_max", "message")  # fmt: skip
+BOUND_KEYS = (
+    "status",
+    "success",
+    *ERRORS,
+    "min_obstacle_distance_m",
+    "saturation_rate_max",
+    "fallback_steps_max",
+    "steps_min",
+    "steps_max",
+    "message",
+)
 
 
 @cache
@@ -148,8 +157,10 @@ def check_row(row: dict[str, Any], expected: dict[str, Any]) -> list[str]:
         elif key in ("steps_min", "steps_max"):
             steps = row.get("steps")
             if steps is None or (steps < want if key == "steps_min" else steps > want):
-                problems.append(f"steps {steps} outside [{expected.get('steps_min')}, "
-                                f"{expected.get('steps_max')}]")  # fmt: skip
+                problems.append(
+                    f"steps {steps} outside [{expected.get('steps_min')}, "
+                    f"{expected.get('steps_max')}]"
+                )
         else:
             problems.append(f"unknown baseline key {key!r}")
     return problems
@@ -197,8 +208,10 @@ def propose(rows: list[dict[str, Any]]) -> str:
         for key in BOUND_KEYS:
             if key in new or key in old:
                 measured = r.get(key.removesuffix("_max").removesuffix("_min"))
-                lines.append(f"{m:<15} {s:<18} {key:<24} committed {_toml_value(old.get(key, '-')):<12}"
-                             f" proposed {_toml_value(new.get(key, '-')):<12} measured {measured}")  # fmt: skip
+                lines.append(
+                    f"{m:<15} {s:<18} {key:<24} committed {_toml_value(old.get(key, '-')):<12}"
+                    f" proposed {_toml_value(new.get(key, '-')):<12} measured {measured}"
+                )
             if key in new:
                 note = (
                     ""
@@ -238,13 +251,25 @@ def ratios(rows: list[dict[str, Any]], base: dict | None = None) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m tests.baselines", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p = argparse.ArgumentParser(
+        prog="python -m tests.baselines",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("what", choices=("propose", "ratios", "check"))
-    p.add_argument("--from", dest="source", type=Path, default=None,
-                   help="read the rows of DIR/runs.csv instead of running")  # fmt: skip
-    p.add_argument("--baselines", type=Path, default=BASELINES_FILE,
-                   help="the baselines file to compare (default tests/baselines.toml)")  # fmt: skip
+    p.add_argument(
+        "--from",
+        dest="source",
+        type=Path,
+        default=None,
+        help="read the rows of DIR/runs.csv instead of running",
+    )
+    p.add_argument(
+        "--baselines",
+        type=Path,
+        default=BASELINES_FILE,
+        help="the baselines file to compare (default tests/baselines.toml)",
+    )
     p.add_argument("--method", default="all")
     p.add_argument("--scenario", default="all")
     args = p.parse_args(argv)

@@ -204,9 +204,16 @@ class OsqpInterrupted(Boom):
             n = 50
             solver = osqp.OSQP()
             # no termination check: it stops at max_iter only
-            solver.setup(sp.eye(n, format="csc"), np.ones(n), sp.eye(n, format="csc"),
-                         -np.ones(n), np.ones(n), verbose=False, max_iter=10**9,
-                         check_termination=0)  # fmt: skip
+            solver.setup(
+                sp.eye(n, format="csc"),
+                np.ones(n),
+                sp.eye(n, format="csc"),
+                -np.ones(n),
+                np.ones(n),
+                verbose=False,
+                max_iter=10**9,
+                check_termination=0,
+            )
             timer = threading.Timer(0.2, os.kill, (os.getpid(), signal.SIGINT))
             timer.start()
             self.status = solver.solve(raise_error=False).info.status

@@ -193,8 +193,11 @@ def obstacles(draw: st.DrawFn) -> dict:
     """A sphere: standing, moving at a velocity, or along a timed path."""
     kind = draw(st.sampled_from(("standing", "velocity", "path")))
     if kind == "path":
-        times = draw(st.lists(_num(SCENARIO_BOUNDS["path_time"]), min_size=2, max_size=4,
-                              unique=True).map(sorted))  # fmt: skip
+        times = draw(
+            st.lists(_num(SCENARIO_BOUNDS["path_time"]), min_size=2, max_size=4, unique=True).map(
+                sorted
+            )
+        )
         return {"radius": draw(radius), "path": [[t, *draw(point)] for t in times]}
     o = {"center": draw(point), "radius": draw(radius)}
     if kind == "velocity":
@@ -227,8 +230,9 @@ def clear_of_the_start(doc: dict, o: dict) -> bool:
     margin for rounding): a valid document's obstacles do."""
     c = o["path"][0][1:] if "path" in o else o["center"]
     r_e = doc.get("safety", {}).get("ee_radius", 0.1)
-    return all(math.dist(p, c) - o["radius"] > r_e + 1e-6 * (1 + max(map(abs, c)))
-               for p in _starts(doc))  # fmt: skip
+    return all(
+        math.dist(p, c) - o["radius"] > r_e + 1e-6 * (1 + max(map(abs, c))) for p in _starts(doc)
+    )
 
 
 @st.composite

@@ -34,8 +34,20 @@ PYTHONPATH: str | None = None  # --pythonpath: the checkout `bench run` is measu
 
 
 def _bench_run(out: Path, method: str, scenario: str, seeds: int) -> float:
-    cmd = [sys.executable, "-m", "mmbench.bench", "run", "--method", method, "--scenario",
-           scenario, "--seed", f"0-{seeds - 1}", "--out", str(out)]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "mmbench.bench",
+        "run",
+        "--method",
+        method,
+        "--scenario",
+        scenario,
+        "--seed",
+        f"0-{seeds - 1}",
+        "--out",
+        str(out),
+    ]
     t0 = time.perf_counter()
     env = os.environ.copy()
     if PYTHONPATH:
@@ -57,10 +69,14 @@ def overhead(method: str, scenario: str, runs: int) -> None:
         t_big = _bench_run(big, method, scenario, runs)
         per_run = (t_big - t_small) / (runs - 5)
         steps = _method_time_s(big)
-    print(f"bench run --method {method} --scenario {scenario}: {runs} runs {t_big:.2f} s, "
-          f"5 runs {t_small:.2f} s")  # fmt: skip
-    print(f"  per run {per_run * 1e3:.1f} ms, of it the method's steps {steps * 1e3:.1f} ms: "
-          f"harness overhead {(per_run - steps) * 1e3:.1f} ms a run")  # fmt: skip
+    print(
+        f"bench run --method {method} --scenario {scenario}: {runs} runs {t_big:.2f} s, "
+        f"5 runs {t_small:.2f} s"
+    )
+    print(
+        f"  per run {per_run * 1e3:.1f} ms, of it the method's steps {steps * 1e3:.1f} ms: "
+        f"harness overhead {(per_run - steps) * 1e3:.1f} ms a run"
+    )
 
 
 def _table(row: pd.Series, n: int) -> pd.DataFrame:
@@ -75,9 +91,22 @@ def _table(row: pd.Series, n: int) -> pd.DataFrame:
 def merge(sizes: tuple[int, ...] = (1_000, 10_000), saves: int = 10) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         seed_dir = Path(tmp) / "one"
-        subprocess.run([sys.executable, "-m", "mmbench.bench", "run", "--method", "pinv_nullspace",
-                        "--scenario", "line", "--out", str(seed_dir)], check=True,
-                       stdout=subprocess.DEVNULL)  # fmt: skip
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "mmbench.bench",
+                "run",
+                "--method",
+                "pinv_nullspace",
+                "--scenario",
+                "line",
+                "--out",
+                str(seed_dir),
+            ],
+            check=True,
+            stdout=subprocess.DEVNULL,
+        )
         row = load_runs(seed_dir).iloc[0]
         for n in sizes:
             for how in ("full read-merge-write", "append"):

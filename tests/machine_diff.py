@@ -43,8 +43,15 @@ def differences(a: pd.DataFrame, b: pd.DataFrame, rtol: float) -> tuple[pd.DataF
     """(per column: rows beyond rtol, largest relative difference and where; per row:
     whether it differs anywhere), over the rows both frames have."""
     m = a.merge(b, on="run_id", suffixes=("_a", "_b"))
-    cols = [c for c in a.columns if c in b.columns and c != "run_id"
-            and c not in NOT_COMPARED and c not in TEXT and c not in KEY]  # fmt: skip
+    cols = [
+        c
+        for c in a.columns
+        if c in b.columns
+        and c != "run_id"
+        and c not in NOT_COMPARED
+        and c not in TEXT
+        and c not in KEY
+    ]
     out, any_row = [], pd.Series(False, index=m.index)
     for c in cols:
         x, y = m[f"{c}_a"], m[f"{c}_b"]
@@ -56,10 +63,18 @@ def differences(a: pd.DataFrame, b: pd.DataFrame, rtol: float) -> tuple[pd.DataF
             beyond = rel > 0
         any_row |= beyond
         worst = int(np.argmax(rel)) if len(rel) else 0
-        out.append({"column": c, "rows differing": int(beyond.sum()),
-                    "largest relative difference": float(rel[worst]) if len(rel) else 0.0,
-                    "where": (f"{m['method_a'].iloc[worst]} on {m['scenario_a'].iloc[worst]}"
-                              if beyond.any() else "")})  # fmt: skip
+        out.append(
+            {
+                "column": c,
+                "rows differing": int(beyond.sum()),
+                "largest relative difference": float(rel[worst]) if len(rel) else 0.0,
+                "where": (
+                    f"{m['method_a'].iloc[worst]} on {m['scenario_a'].iloc[worst]}"
+                    if beyond.any()
+                    else ""
+                ),
+            }
+        )
     return pd.DataFrame(out), any_row.set_axis(m["run_id"])
 
 
@@ -81,14 +96,19 @@ def report(dir_a: Path, dir_b: Path, rtol: float = VALUE_TOLERANCE) -> str:
     ]
     if len(sat_rows):
         lines += ["", "saturation_rate, A and B:", ""]
-        lines += [f"- {r.method_a} on {r.scenario_a}: {r.saturation_rate_a:g} / "
-                  f"{r.saturation_rate_b:g}" for r in sat_rows.itertuples()]  # fmt: skip
+        lines += [
+            f"- {r.method_a} on {r.scenario_a}: {r.saturation_rate_a:g} / {r.saturation_rate_b:g}"
+            for r in sat_rows.itertuples()
+        ]
     return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m tests.machine_diff", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p = argparse.ArgumentParser(
+        prog="python -m tests.machine_diff",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("dir_a", type=Path)
     p.add_argument("dir_b", type=Path)
     p.add_argument(

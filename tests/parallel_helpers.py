@@ -10,9 +10,18 @@ import pandas as pd
 from mmbench.bench.store import load_runs, load_trace
 
 # what differs between two runs of the same key wherever they ran (and `jobs`, by design)
-NOT_COMPARED = ("step_time_median_us", "step_time_p95_us", "step_time_max_us",
-                "deadline_miss_rate", "setup_time_ms", "commit", "dirty", "env_id",
-                "created_utc", "jobs")  # fmt: skip
+NOT_COMPARED = (
+    "step_time_median_us",
+    "step_time_p95_us",
+    "step_time_max_us",
+    "deadline_miss_rate",
+    "setup_time_ms",
+    "commit",
+    "dirty",
+    "env_id",
+    "created_utc",
+    "jobs",
+)
 METHODS = "pinv_nullspace,qp_ik,lm_net"  # three of the shipped methods, each quick
 SCENARIO = "line_noisy"  # measurement noise drawn from the seed: seeds differ (kill test)
 

@@ -37,9 +37,19 @@ def test_every_row_bounds_what_the_rule_says(method, scenario):
     assert need <= set(exp), f"[{method}.{scenario}] lacks {sorted(need - set(exp))}"
 
 
-OK_ROW = {"status": "ok", "success": True, "rms_error_m": 0.2, "max_error_m": 0.3,
-          "final_error_m": 1e-5, "tail_max_error_m": 0.01, "min_obstacle_distance_m": 0.1,
-          "saturation_rate": 0.0, "fallback_steps": 0, "steps": 1000, "message": ""}  # fmt: skip
+OK_ROW = {
+    "status": "ok",
+    "success": True,
+    "rms_error_m": 0.2,
+    "max_error_m": 0.3,
+    "final_error_m": 1e-5,
+    "tail_max_error_m": 0.01,
+    "min_obstacle_distance_m": 0.1,
+    "saturation_rate": 0.0,
+    "fallback_steps": 0,
+    "steps": 1000,
+    "message": "",
+}
 
 
 def test_a_row_meets_the_bounds_the_rule_gives_it_and_fails_just_past_them():
@@ -48,19 +58,29 @@ def test_a_row_meets_the_bounds_the_rule_gives_it_and_fails_just_past_them():
     assert bounds["rms_error_m"] == pytest.approx(0.25)  # 1.25 x
     assert bounds["final_error_m"] == pytest.approx(3e-5)  # 3 x: solver-noise-sized
     assert 0.1 - 1e-3 <= bounds["min_obstacle_distance_m"] < 0.1
-    for key, worse in [("rms_error_m", 0.26), ("final_error_m", 4e-5), ("max_error_m", math.nan),
-                       ("min_obstacle_distance_m", 0.0989), ("saturation_rate", 0.01),
-                       ("fallback_steps", 4), ("success", False)]:  # fmt: skip
+    for key, worse in [
+        ("rms_error_m", 0.26),
+        ("final_error_m", 4e-5),
+        ("max_error_m", math.nan),
+        ("min_obstacle_distance_m", 0.0989),
+        ("saturation_rate", 0.01),
+        ("fallback_steps", 4),
+        ("success", False),
+    ]:
         assert len(check_row({**OK_ROW, key: worse}, bounds)) == 1, key
 
 
-@pytest.mark.parametrize(("count", "bound"), [(0, 3), (1, 4), (8, 11), (12, 15), (13, 17),
-                                             (16, 20), (100, 125), (101, 127)])  # fmt: skip
+@pytest.mark.parametrize(
+    ("count", "bound"),
+    [(0, 3), (1, 4), (8, 11), (12, 15), (13, 17), (16, 20), (100, 125), (101, 127)],
+)
 def test_a_count_may_grow_by_three_steps_or_a_quarter_whichever_is_more(count, bound):
     assert count_bound(count) == bound
     steps = 1000
-    bounds = proposed({**OK_ROW, "saturation_rate": count / steps, "fallback_steps": count,
-                       "steps": steps}, has_obstacles=False)  # fmt: skip
+    bounds = proposed(
+        {**OK_ROW, "saturation_rate": count / steps, "fallback_steps": count, "steps": steps},
+        has_obstacles=False,
+    )
     at = {**OK_ROW, "saturation_rate": bound / steps, "fallback_steps": bound, "steps": steps}
     assert check_row(at, bounds) == []  # another machine's few steps more pass
     past = {**at, "saturation_rate": (bound + 1) / steps, "fallback_steps": bound + 1}
@@ -68,11 +88,19 @@ def test_a_count_may_grow_by_three_steps_or_a_quarter_whichever_is_more(count, b
 
 
 def test_a_failure_is_pinned_by_its_step_and_message():
-    row = {**OK_ROW, "status": "error", "steps": 1101,
-           "message": "step 1101: out of domain: the reference state's theta = 3.2 rad"}  # fmt: skip
+    row = {
+        **OK_ROW,
+        "status": "error",
+        "steps": 1101,
+        "message": "step 1101: out of domain: the reference state's theta = 3.2 rad",
+    }
     bounds = proposed(row, has_obstacles=False)
-    assert bounds == {"status": "error", "steps_min": 1098, "steps_max": 1104,
-                      "message": "out of domain: the reference"}  # fmt: skip
+    assert bounds == {
+        "status": "error",
+        "steps_min": 1098,
+        "steps_max": 1104,
+        "message": "out of domain: the reference",
+    }
     assert check_row(row, bounds) == []
     assert check_row({**row, "steps": 0}, bounds)  # failing at step 0 is a regression
     assert check_row({**row, "message": "step 1101: RuntimeError: boom"}, bounds)

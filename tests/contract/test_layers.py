@@ -182,22 +182,35 @@ def test_the_shared_method_code_imports_no_method_family():
     ("module", "not_loaded"),
     # qp_ik imports qpsolvers (which loads every backend it finds, piqp among them) only
     # for a solver it does not call through the solver's own API
-    [("mmbench.methods.qp_ik", ("mmbench.methods.nmpc", "mmbench.methods.lm_net",
-                                "mmbench.methods.pinv_nullspace", "piqp", "qpsolvers")),
-     ("mmbench.methods.pinv_nullspace", ("mmbench.methods.nmpc", "piqp", "qpsolvers")),
-     ("mmbench.methods.lm_net", ("mmbench.methods.nmpc", "piqp", "qpsolvers")),
-     ("mmbench.methods.nmpc", ("mmbench.methods.qp_ik", "mmbench.methods.lm_net"))],
-)  # fmt: skip
+    [
+        (
+            "mmbench.methods.qp_ik",
+            (
+                "mmbench.methods.nmpc",
+                "mmbench.methods.lm_net",
+                "mmbench.methods.pinv_nullspace",
+                "piqp",
+                "qpsolvers",
+            ),
+        ),
+        ("mmbench.methods.pinv_nullspace", ("mmbench.methods.nmpc", "piqp", "qpsolvers")),
+        ("mmbench.methods.lm_net", ("mmbench.methods.nmpc", "piqp", "qpsolvers")),
+        ("mmbench.methods.nmpc", ("mmbench.methods.qp_ik", "mmbench.methods.lm_net")),
+    ],
+)
 def test_a_method_module_loads_no_other_family(module, not_loaded):
     """In a fresh interpreter, importing one family's module loads the shared code it
     needs and not another family (nor that family's solvers)."""
     import subprocess
     import sys
 
-    code = (f"import sys, {module}\n"
-            f"print('\\n'.join(sorted(m for m in sys.modules if m.startswith({not_loaded!r}))))")  # fmt: skip
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, cwd=ROOT.parent).stdout.split()  # fmt: skip
+    code = (
+        f"import sys, {module}\n"
+        f"print('\\n'.join(sorted(m for m in sys.modules if m.startswith({not_loaded!r}))))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT.parent
+    ).stdout.split()
     assert out == [], f"import {module} loaded {out}"
 
 
@@ -229,8 +242,9 @@ def _stage(module: str) -> str | None:
 
 def test_bench_has_stage_folders_and_few_loose_modules():
     loose = sorted(p.stem for p in (ROOT / "bench").glob("*.py"))
-    folders = sorted(p.name for p in (ROOT / "bench").iterdir()
-                     if p.is_dir() and (p / "__init__.py").is_file())  # fmt: skip
+    folders = sorted(
+        p.name for p in (ROOT / "bench").iterdir() if p.is_dir() and (p / "__init__.py").is_file()
+    )
     assert loose == sorted(LOOSE)
     assert folders == sorted(s for s in STAGES if s != "loose")
 

@@ -38,12 +38,19 @@ def _parser() -> argparse.ArgumentParser:
         "  python -m tests.mutation plant_ qp_obstacle_row_sign",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("names", nargs="*", metavar="NAME",
-                   help="run only the mutations whose name contains one of these")  # fmt: skip
+    p.add_argument(
+        "names",
+        nargs="*",
+        metavar="NAME",
+        help="run only the mutations whose name contains one of these",
+    )
     p.add_argument("--list", action="store_true", help="print the mutations and exit")
     p.add_argument("--jobs", type=int, default=2, help="mutants run in parallel (default 2)")
-    p.add_argument("--no-clean", action="store_true",
-                   help="skip the run of the selected tests on the unmutated source")  # fmt: skip
+    p.add_argument(
+        "--no-clean",
+        action="store_true",
+        help="skip the run of the selected tests on the unmutated source",
+    )
     return p
 
 
@@ -73,8 +80,10 @@ def table(outcomes: list[Outcome]) -> str:
         if o.status == SURVIVED and m.equivalent:
             caught = f"no (equivalent: {m.equivalent})"
         tests = ", ".join(_short(t) for t in o.failed_tests) or (o.detail.splitlines() or [""])[0]
-        lines.append(f"| {m.name} | {_cell(m.what)} | {m.path} | {_cell(caught)} | "
-                     f"{_cell(tests)} | {o.seconds:.1f} |")  # fmt: skip
+        lines.append(
+            f"| {m.name} | {_cell(m.what)} | {m.path} | {_cell(caught)} | "
+            f"{_cell(tests)} | {o.seconds:.1f} |"
+        )
     return "\n".join(lines)
 
 
@@ -116,8 +125,10 @@ def main(argv: list[str] | None = None) -> int:
             o = fut.result()
             outcomes.append(o)
             if tty:
-                print(f"[{done}/{len(futures)}] {o.mutation.name}: {o.status} "
-                      f"({o.seconds:.0f} s)", file=sys.stderr)  # fmt: skip
+                print(
+                    f"[{done}/{len(futures)}] {o.mutation.name}: {o.status} ({o.seconds:.0f} s)",
+                    file=sys.stderr,
+                )
         if clean is not None:
             res = clean.result()
             clean_failed = res.failed
@@ -129,8 +140,10 @@ def main(argv: list[str] | None = None) -> int:
     caught = sum(o.caught for o in outcomes)
     print("## Mutation check\n")
     print(table(outcomes))
-    print(f"\nKill rate: {caught}/{len(outcomes)} = {100.0 * caught / len(outcomes):.1f} %"
-          f" ({time.perf_counter() - start:.0f} s)")  # fmt: skip
+    print(
+        f"\nKill rate: {caught}/{len(outcomes)} = {100.0 * caught / len(outcomes):.1f} %"
+        f" ({time.perf_counter() - start:.0f} s)"
+    )
     equivalent = [o for o in outcomes if o.status == SURVIVED and o.mutation.equivalent]
     if equivalent:
         print(f"Equivalent (allowed to survive): {', '.join(o.mutation.name for o in equivalent)}")
@@ -139,8 +152,10 @@ def main(argv: list[str] | None = None) -> int:
         if o.detail:
             print(f"\n{o.mutation.name} ({o.status}):\n```\n{o.detail}\n```")
     if clean_failed:
-        print("\nThese tests fail on the unmutated source, so their catches prove nothing: "
-              + ", ".join(clean_failed))  # fmt: skip
+        print(
+            "\nThese tests fail on the unmutated source, so their catches prove nothing: "
+            + ", ".join(clean_failed)
+        )
     return 1 if bad or stale or clean_failed else 0
 
 

@@ -18,9 +18,7 @@ PINV = "tests/unit/methods/test_pinv_nullspace.py"
 QP = "tests/unit/methods/test_qp_ik.py"
 LM = "tests/unit/methods/test_lm_net.py"
 # the compiled loop against the Python one: a change to either breaks their equality
-LM_LOOPS = (
-    "tests/unit/methods/test_compiled_kinematics.py::test_lm_net_compiled_loop_gives_the_python_loops_rows"
-)
+LM_LOOPS = "tests/unit/methods/test_compiled_kinematics.py::test_lm_net_compiled_loop_gives_the_python_loops_rows"
 NMPC = "tests/unit/methods/test_nmpc.py"
 RTI = "tests/unit/methods/test_nmpc_rti.py"
 PINK = "tests/unit/methods/test_pink_ik.py"
@@ -105,7 +103,9 @@ MUTATIONS: tuple[Mutation, ...] = (
         "bench/run/plant.py",
         "y + k * (s * vx + c * vy)",
         "y + k * (s * vx - c * vy)",
-        ("tests/unit/robots/test_robot_files.py::test_omni_arc_is_the_integral_of_the_body_velocity",),
+        (
+            "tests/unit/robots/test_robot_files.py::test_omni_arc_is_the_integral_of_the_body_velocity",
+        ),
         "the sideways velocity's world y component has the wrong sign",
     ),
     Mutation(
@@ -874,7 +874,9 @@ MUTATIONS: tuple[Mutation, ...] = (
         "bench/tolerances.py",
         "slack = CRITERION_RTOL * abs(bound) + CRITERION_ATOL",
         "slack = 0.0",
-        ("tests/unit/scenario/test_success.py::test_a_value_a_last_bit_past_its_bound_still_meets_it",),
+        (
+            "tests/unit/scenario/test_success.py::test_a_value_a_last_bit_past_its_bound_still_meets_it",
+        ),
         "a success criterion is flipped by a value a last bit past its bound",
     ),
     # --- results: an empty boolean cell is never read as a value ----------------------

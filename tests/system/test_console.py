@@ -47,10 +47,13 @@ def test_the_summary_uses_the_reports_words(fakes, results_dir, capsys):
     assert "n/a" in cells[[c[0] for c in cells].index("boom")]  # no obstacle: not measured
 
 
-def test_each_run_that_did_not_end_ok_is_one_line_under_the_table(fakes, short, tmp_path,
-                                                                  capsys):  # fmt: skip
-    bench_run("boom,chatty,pinv_nullspace", short, out_dir=tmp_path,
-              overrides={"boom.fail_at": "3", "chatty.fail_at": "3"})  # fmt: skip
+def test_each_run_that_did_not_end_ok_is_one_line_under_the_table(fakes, short, tmp_path, capsys):
+    bench_run(
+        "boom,chatty,pinv_nullspace",
+        short,
+        out_dir=tmp_path,
+        overrides={"boom.fail_at": "3", "chatty.fail_at": "3"},
+    )
     out = capsys.readouterr().out
     table, failed, count = out.strip().split("\n\n")
     lines = failed.splitlines()
@@ -77,8 +80,9 @@ def test_resume_says_how_many_runs_it_skipped(short, tmp_path, capsys):
 def test_seeds_on_a_scenario_without_noise_get_one_note(short_scenario, tmp_path, capsys):
     quiet_line = short_scenario.write(tmp_path, "still", 0.1)
     noisy = short_scenario.write(tmp_path, "noisy", 0.1, base="line_noisy")
-    run_suite("pinv_nullspace", f"{quiet_line},{noisy}", seeds=(0, 1, 2), out_dir=tmp_path,
-              quiet=True)  # fmt: skip
+    run_suite(
+        "pinv_nullspace", f"{quiet_line},{noisy}", seeds=(0, 1, 2), out_dir=tmp_path, quiet=True
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("bench: note: the 3 seeds change nothing for ")
     assert "'still'" in err[0] and "'noisy'" not in err[0]
@@ -93,8 +97,7 @@ class _Terminal(io.StringIO):
 
 
 @pytest.mark.parametrize("stream, drawn", [(io.StringIO, False), (_Terminal, True)])
-def test_the_progress_bar_is_drawn_only_on_a_terminal(monkeypatch, short, tmp_path, stream,
-                                                      drawn):  # fmt: skip
+def test_the_progress_bar_is_drawn_only_on_a_terminal(monkeypatch, short, tmp_path, stream, drawn):
     err = stream()
     monkeypatch.setattr(sys, "stderr", err)
     run_suite("pinv_nullspace,qp_ik", short, out_dir=tmp_path, quiet=False)
@@ -106,8 +109,17 @@ def test_the_progress_bar_is_drawn_only_on_a_terminal(monkeypatch, short, tmp_pa
 def test_the_perf_bar_is_drawn_only_on_a_terminal(monkeypatch, short, tmp_path, stream, drawn):
     err = stream()
     monkeypatch.setattr(sys, "stderr", err)
-    argv = ["perf", "--method", "pinv_nullspace", "--scenario", short, "--repeats", "1",
-            "--out", str(tmp_path)]  # fmt: skip
+    argv = [
+        "perf",
+        "--method",
+        "pinv_nullspace",
+        "--scenario",
+        short,
+        "--repeats",
+        "1",
+        "--out",
+        str(tmp_path),
+    ]
     assert main(argv) == 0
     assert ("perf:" in err.getvalue()) is drawn
 

@@ -18,8 +18,19 @@ def test_runs_go_in_batches():
 
 def test_missing_distributed_is_one_line_with_the_hint(tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed: ImportError
-    code = main(["run", "--method", "pinv_nullspace", "--scenario", "line", "--executor", "dask",
-              "--out", str(tmp_path)])  # fmt: skip
+    code = main(
+        [
+            "run",
+            "--method",
+            "pinv_nullspace",
+            "--scenario",
+            "line",
+            "--executor",
+            "dask",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1
     assert "dask.distributed" in err[0] and "pip install 'mmbench[dask]'" in err[0]

@@ -120,8 +120,13 @@ def test_a_broken_document_is_an_error_naming_its_key(case):
 
 def test_the_mutations_cover_every_kind_of_mistake():
     """Mutations drawn by hand, one of each, so a change to the strategies cannot drop one."""
-    doc = {"name": "t", "robot": "paper_mm", "duration": 1.0, "dt": 0.01,
-           "trajectory": {"kind": "line", "start": [0.0, 0.0, 0.2], "end": [1.0, 0.0, 0.2]}}  # fmt: skip
+    doc = {
+        "name": "t",
+        "robot": "paper_mm",
+        "duration": 1.0,
+        "dt": 0.01,
+        "trajectory": {"kind": "line", "start": [0.0, 0.0, 0.2], "end": [1.0, 0.0, 0.2]},
+    }
     parse(g.dump(doc))
     assert scenario_error(g.dump(g.removed(doc, ("dt",)))).key == "dt"
     assert scenario_error(g.dump(g.renamed(doc, ("dt",), "dtt"))).key == "dtt"
@@ -388,10 +393,23 @@ def test_corpus_through_the_real_command(name, tmp_path):
     """A handful through a real process: one line, exit 2, no traceback."""
     path = CORPUS / f"{name}.toml"
     proc = subprocess.run(
-        [sys.executable, "-m", "mmbench.bench", "run", "--method", "pinv_nullspace",
-         "--scenario", str(path), "--out", str(tmp_path / "out")],
-        capture_output=True, text=True, timeout=120, env={**os.environ, "PYTHONWARNINGS": "ignore"},
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "mmbench.bench",
+            "run",
+            "--method",
+            "pinv_nullspace",
+            "--scenario",
+            str(path),
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "PYTHONWARNINGS": "ignore"},
+    )
     lines = proc.stderr.splitlines()
     assert proc.returncode == 2 and len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
     assert _expected(path) in lines[0]

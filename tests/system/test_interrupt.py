@@ -34,8 +34,13 @@ def test_an_interrupt_in_any_form_ends_the_suite_and_is_no_row(
 ):
     short = short_scenario.write(tmp_path, "short", 0.2)
     with pytest.raises(KeyboardInterrupt):
-        run_suite("pinv_nullspace,intr,qp_ik", str(short), out_dir=results_dir,
-                  overrides={"intr.form": form, "intr.at": str(at)}, quiet=True)  # fmt: skip
+        run_suite(
+            "pinv_nullspace,intr,qp_ik",
+            str(short),
+            out_dir=results_dir,
+            overrides={"intr.form": form, "intr.at": str(at)},
+            quiet=True,
+        )
     saved = load_runs(results_dir)
     assert list(saved["method"]) == ["pinv_nullspace"]  # kept; nothing after the interrupt
     assert trace_files(results_dir) == [saved["run_id"].iloc[0]]
@@ -50,8 +55,13 @@ def test_an_interrupt_a_native_solver_took_for_itself_still_ends_the_suite(
     fake_methods(osqp_intr="OsqpInterrupted")
     short = short_scenario.write(tmp_path, "short", 0.2)
     with pytest.raises(KeyboardInterrupt):
-        run_suite("pinv_nullspace,osqp_intr", str(short), out_dir=tmp_path,
-                  overrides={"osqp_intr.fail_at": "3"}, quiet=True)  # fmt: skip
+        run_suite(
+            "pinv_nullspace,osqp_intr",
+            str(short),
+            out_dir=tmp_path,
+            overrides={"osqp_intr.fail_at": "3"},
+            quiet=True,
+        )
     assert load_runs(tmp_path)["method"].tolist() == ["pinv_nullspace"]
 
 
@@ -59,16 +69,26 @@ def test_a_method_error_that_is_not_an_interrupt_is_still_a_row(
     interrupter, short_scenario, tmp_path
 ):
     short = short_scenario.write(tmp_path, "short", 0.2)
-    df = run_suite("intr", str(short), out_dir=tmp_path, overrides={"intr.form": "other"},
-                   quiet=True)  # fmt: skip
+    df = run_suite(
+        "intr", str(short), out_dir=tmp_path, overrides={"intr.form": "other"}, quiet=True
+    )
     assert df["status"].tolist() == ["error"]
     assert "unknown form 'other'" in df["message"].iloc[0]
 
 
 def test_the_cli_exits_130_with_one_line(interrupter, short_scenario, tmp_path, capsys):
     short = short_scenario.write(tmp_path, "short", 0.2)
-    args = ["run", "--method", "pinv_nullspace,intr", "--scenario", str(short),
-            "--set", "intr.form=system_error", "--out", str(tmp_path)]  # fmt: skip
+    args = [
+        "run",
+        "--method",
+        "pinv_nullspace,intr",
+        "--scenario",
+        str(short),
+        "--set",
+        "intr.form=system_error",
+        "--out",
+        str(tmp_path),
+    ]
     assert main(args) == 130
     err = capsys.readouterr().err
     assert "Traceback" not in err
@@ -124,16 +144,16 @@ def test_sigint_to_a_real_bench_run_exits_130_and_writes_no_row(method, tmp_path
     quick = scenario_copy(tmp_path, "obstacle", "sig_quick", duration=0.05)
     # the paper's speed and obstacle, 100 times as far: 100 000 steps, seconds for the
     # fastest method (a compiled step of a few us), minutes for the slowest
-    long = scenario_copy(tmp_path, "obstacle", "sig_long", duration=1000.0,
-                         end=[401.0, 401.0, 0.5])  # fmt: skip
+    long = scenario_copy(tmp_path, "obstacle", "sig_long", duration=1000.0, end=[401.0, 401.0, 0.5])
     out = results_dir
     args = ["run", "--method", method, "--scenario", f"{quick},{long}", "--out", str(out)]
     if method in ENDS_AT_ONCE:
         cmd = [sys.executable, "-c", SELF_INTERRUPT, method, *args]
     else:
         cmd = [sys.executable, "-m", "mmbench.bench", *args]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=_signal_default)  # fmt: skip
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_signal_default
+    )
     try:
         if method not in ENDS_AT_ONCE:
             _interrupt_the_second_run(proc, out)

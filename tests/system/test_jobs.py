@@ -25,12 +25,20 @@ from tests.parallel_helpers import METHODS, SCENARIO
 @pytest.mark.slow
 def test_traces_policy(tmp_path):
     """--traces none keeps no trace file, failed only those of runs not a success."""
-    run_suite("pinv_nullspace", SCENARIO, seeds=(0, 1), out_dir=tmp_path / "n", jobs=2,
-              traces="none", quiet=True)  # fmt: skip
+    run_suite(
+        "pinv_nullspace",
+        SCENARIO,
+        seeds=(0, 1),
+        out_dir=tmp_path / "n",
+        jobs=2,
+        traces="none",
+        quiet=True,
+    )
     runs = load_runs(tmp_path / "n")
     assert list(runs["trace"]) == ["", ""] and not any((tmp_path / "n" / "traces").glob("*"))
-    run_suite("pinv_nullspace", SCENARIO, seeds=(0,), out_dir=tmp_path / "f", traces="failed",
-              quiet=True)  # fmt: skip
+    run_suite(
+        "pinv_nullspace", SCENARIO, seeds=(0,), out_dir=tmp_path / "f", traces="failed", quiet=True
+    )
     row = load_runs(tmp_path / "f").iloc[0]
     assert bool(row["success"]) == (row["trace"] == "")
 
@@ -38,8 +46,7 @@ def test_traces_policy(tmp_path):
 def test_timing_traces_keep_the_step_times_only(tmp_path):
     """--traces timing keeps every run's k, t_s and step_time_us: the same step times
     the row's step-time columns were computed from, and what the campaign pools."""
-    run_suite("pinv_nullspace", SCENARIO, seeds=(0,), out_dir=tmp_path, traces="timing",
-              quiet=True)  # fmt: skip
+    run_suite("pinv_nullspace", SCENARIO, seeds=(0,), out_dir=tmp_path, traces="timing", quiet=True)
     row = load_runs(tmp_path).iloc[0]
     trace = load_trace(tmp_path, row)
     assert list(trace.columns) == ["k", "t_s", "step_time_us"]
@@ -48,20 +55,39 @@ def test_timing_traces_keep_the_step_times_only(tmp_path):
     assert np.median(steady) == pytest.approx(float(row["step_time_median_us"]), rel=1e-9)
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["--jobs", "0"], "--jobs 0: must be at least 1"),
-    (["--scheduler", "tcp://h:8786"], "--scheduler needs --executor dask"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--jobs", "0"], "--jobs 0: must be at least 1"),
+        (["--scheduler", "tcp://h:8786"], "--scheduler needs --executor dask"),
+    ],
+)
 def test_bad_parallel_options_are_one_line(tmp_path, capsys, argv, message):
-    code = main(["run", "--method", "pinv_nullspace", "--scenario", "line", "--out",
-              str(tmp_path), *argv])  # fmt: skip
+    code = main(
+        ["run", "--method", "pinv_nullspace", "--scenario", "line", "--out", str(tmp_path), *argv]
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and message in err[0]
 
 
 def _bench(out: Path, *extra: str, seeds: str = "0-7") -> list[str]:
-    return [sys.executable, "-m", "mmbench.bench", "run", "--method", METHODS, "--scenario",
-            SCENARIO, "--seed", seeds, "--jobs", "2", "--out", str(out), *extra]  # fmt: skip
+    return [
+        sys.executable,
+        "-m",
+        "mmbench.bench",
+        "run",
+        "--method",
+        METHODS,
+        "--scenario",
+        SCENARIO,
+        "--seed",
+        seeds,
+        "--jobs",
+        "2",
+        "--out",
+        str(out),
+        *extra,
+    ]
 
 
 def _rows_now(out: Path) -> int:

@@ -41,8 +41,7 @@ def test_jobs_2_rows_equal_jobs_1(serial, tmp_path):
 
 def test_local_cluster_rows_equal_jobs_1(serial, tmp_path):
     pytest.importorskip("distributed")
-    run_suite(METHODS, FAMILY, seeds=SEEDS, out_dir=tmp_path, executor="dask", jobs=2,
-              quiet=True)  # fmt: skip
+    run_suite(METHODS, FAMILY, seeds=SEEDS, out_dir=tmp_path, executor="dask", jobs=2, quiet=True)
     assert_same_rows(serial, tmp_path)
     runs = load_runs(tmp_path)
     assert len(runs) == RUNS and set(runs["jobs"]) == {2}

@@ -21,8 +21,14 @@ def fakes(fake_methods):
 
 
 def test_a_slow_run_ends_as_timeout_with_its_row_and_the_next_run_goes_on(fakes, tmp_path):
-    df = run_suite("hang,pinv_nullspace", "line", out_dir=tmp_path, timeout_s=0.3, quiet=True,
-                   overrides={"hang.sleep_ms": "20", "hang.at": "100000"})  # fmt: skip
+    df = run_suite(
+        "hang,pinv_nullspace",
+        "line",
+        out_dir=tmp_path,
+        timeout_s=0.3,
+        quiet=True,
+        overrides={"hang.sleep_ms": "20", "hang.at": "100000"},
+    )
     by = df.set_index("method")
     hang = by.loc["hang"]
     assert hang["status"] == "timeout" and "timeout" in STATUSES
@@ -46,8 +52,14 @@ def test_a_slow_run_ends_as_timeout_with_its_row_and_the_next_run_goes_on(fakes,
     ],
 )
 def test_a_step_that_never_returns_is_cut_by_the_alarm(fakes, tmp_path, at, form, steps, when):
-    df = run_suite("hang", "line", out_dir=tmp_path, timeout_s=0.2, quiet=True,
-                   overrides={"hang.at": str(at), "hang.form": form})  # fmt: skip
+    df = run_suite(
+        "hang",
+        "line",
+        out_dir=tmp_path,
+        timeout_s=0.2,
+        quiet=True,
+        overrides={"hang.at": str(at), "hang.form": form},
+    )
     row = df.iloc[0]
     assert (row["status"], row["steps"]) == ("timeout", steps)
     assert row["message"] == f"{when}: past the time limit of 0.2 s (--timeout)"
@@ -56,15 +68,30 @@ def test_a_step_that_never_returns_is_cut_by_the_alarm(fakes, tmp_path, at, form
 
 def test_ctrl_c_under_a_time_limit_is_an_interrupt_not_a_timeout(fakes, tmp_path):
     with pytest.raises(KeyboardInterrupt):
-        run_suite("intr", "line", out_dir=tmp_path, timeout_s=0.2, quiet=True,
-                  overrides={"intr.form": "signal"})  # fmt: skip
+        run_suite(
+            "intr",
+            "line",
+            out_dir=tmp_path,
+            timeout_s=0.2,
+            quiet=True,
+            overrides={"intr.form": "signal"},
+        )
     assert not (tmp_path / "runs.csv").exists()
 
 
 def test_the_cli_timeout_option(fakes, short_scenario, tmp_path, capsys):
     short = short_scenario.write(tmp_path, "short", 0.5)
-    args = ["run", "--method", "hang,pinv_nullspace", "--scenario", str(short),
-            "--out", str(tmp_path), "--timeout", "0.2"]  # fmt: skip
+    args = [
+        "run",
+        "--method",
+        "hang,pinv_nullspace",
+        "--scenario",
+        str(short),
+        "--out",
+        str(tmp_path),
+        "--timeout",
+        "0.2",
+    ]
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "  hang on short: timeout: at step 2 of 50: past the time limit of 0.2 s" in out
@@ -73,8 +100,17 @@ def test_the_cli_timeout_option(fakes, short_scenario, tmp_path, capsys):
 
 @pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "1e7", "soon"])
 def test_a_bad_timeout_is_one_line(value, tmp_path, capsys):
-    args = ["run", "--method", "pinv_nullspace", "--scenario", "line", "--timeout", value,
-            "--out", str(tmp_path)]  # fmt: skip
+    args = [
+        "run",
+        "--method",
+        "pinv_nullspace",
+        "--scenario",
+        "line",
+        "--timeout",
+        value,
+        "--out",
+        str(tmp_path),
+    ]
     assert main(args) == 2
     err = capsys.readouterr().err
     assert err.startswith("bench: error: run: argument --timeout: ") and err.count("\n") == 1

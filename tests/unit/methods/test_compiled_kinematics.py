@@ -22,8 +22,13 @@ from mmbench.robots.model import load_robot
 
 # the methods whose step data is one compiled function
 COMPILED_STEP = ["lm_net", "pinv_nullspace", "qp_ik", "qp_ik_daqp"]
-TIMING = ("step_time_median_us", "step_time_p95_us", "step_time_max_us",
-          "deadline_miss_rate", "setup_time_ms")  # fmt: skip
+TIMING = (
+    "step_time_median_us",
+    "step_time_p95_us",
+    "step_time_max_us",
+    "deadline_miss_rate",
+    "setup_time_ms",
+)
 
 
 @pytest.fixture
@@ -40,8 +45,9 @@ def test_input_jacobian_equals_pinocchio(name):
     rng = np.random.default_rng(3)
     lo, hi = robot.limits.q_lower, robot.limits.q_upper
     for _ in range(5):
-        state = np.concatenate([rng.uniform(-3, 3, 2), rng.uniform(-np.pi, np.pi, 1),
-                                rng.uniform(lo, hi)])  # fmt: skip
+        state = np.concatenate(
+            [rng.uniform(-3, 3, 2), rng.uniform(-np.pi, np.pi, 1), rng.uniform(lo, hi)]
+        )
         p, J = (np.asarray(v) for v in f(state))
         p_pin, J_pin = robot.ee_position_jacobian(state)
         np.testing.assert_allclose(p.ravel(), p_pin, rtol=0, atol=1e-12)
@@ -60,8 +66,9 @@ def test_compiled_rows_equal_the_virtual_machine_rows(method, cache):
         return {k: str(v) for k, v in row.items() if k not in skip}
 
     assert cells(compiled.row) == cells(vm.row)
-    pd.testing.assert_frame_equal(compiled.trace.drop(columns="step_time_us"),
-                                  vm.trace.drop(columns="step_time_us"))  # fmt: skip
+    pd.testing.assert_frame_equal(
+        compiled.trace.drop(columns="step_time_us"), vm.trace.drop(columns="step_time_us")
+    )
 
 
 @pytest.mark.parametrize("method", COMPILED_STEP)
@@ -107,5 +114,8 @@ def test_lm_net_compiled_loop_gives_the_python_loops_rows(method, scenario, cach
     assert {k: str(v) for k, v in compiled.row.items() if k not in skip} == {
         k: str(v) for k, v in python.row.items() if k not in skip
     }
-    pd.testing.assert_frame_equal(compiled.trace.drop(columns="step_time_us"),
-                                  python.trace.drop(columns="step_time_us"), check_exact=True)  # fmt: skip
+    pd.testing.assert_frame_equal(
+        compiled.trace.drop(columns="step_time_us"),
+        python.trace.drop(columns="step_time_us"),
+        check_exact=True,
+    )

@@ -87,50 +87,184 @@ class Case:
 
 CASES = (
     # paper_mm, differential drive
-    Case("diff_home", "line", None, (0.01, -0.02, 0.005), (0.1, 0.05, 0.02),
-         (0.6, 0.9), "no", (True, True), (True, True)),
-    Case("diff_posture_obstacle_near", "line", (0.8, 0.3, -1.6), (0.004, 0.01, -0.003),
-         (-0.05, 0.08, 0.0), (0.3, 0.9), "no", (True, True), (False, False)),
-    Case("diff_stretched_down_singular", "line", (0.3, HALF_PI, 0.0), (0.01, 0.01, 0.01),
-         (0.05, -0.1, 0.05), (0.0, 0.37), "fully", (True, True), (True, False)),
-    Case("diff_near_singular", "line", (0.3, HALF_PI - 0.012, 0.0), (-0.01, 0.005, 0.01),
-         (0.02, 0.04, 0.05), (0.37, 0.0), "partly", (False, False), (True, False)),
+    Case(
+        "diff_home",
+        "line",
+        None,
+        (0.01, -0.02, 0.005),
+        (0.1, 0.05, 0.02),
+        (0.6, 0.9),
+        "no",
+        (True, True),
+        (True, True),
+    ),
+    Case(
+        "diff_posture_obstacle_near",
+        "line",
+        (0.8, 0.3, -1.6),
+        (0.004, 0.01, -0.003),
+        (-0.05, 0.08, 0.0),
+        (0.3, 0.9),
+        "no",
+        (True, True),
+        (False, False),
+    ),
+    Case(
+        "diff_stretched_down_singular",
+        "line",
+        (0.3, HALF_PI, 0.0),
+        (0.01, 0.01, 0.01),
+        (0.05, -0.1, 0.05),
+        (0.0, 0.37),
+        "fully",
+        (True, True),
+        (True, False),
+    ),
+    Case(
+        "diff_near_singular",
+        "line",
+        (0.3, HALF_PI - 0.012, 0.0),
+        (-0.01, 0.005, 0.01),
+        (0.02, 0.04, 0.05),
+        (0.37, 0.0),
+        "partly",
+        (False, False),
+        (True, False),
+    ),
     # just above sigma_min: undamped, where damping from a higher threshold would act
-    Case("diff_near_singular_undamped", "line", (0.3, HALF_PI - 0.045, 0.0),
-         (0.002, 0.0, 0.0), (0.02, -0.03, 0.0), (0.6, 0.9), "no", (True, True),
-         (True, True)),
-    Case("diff_fast", "line", (0.2, 0.5, -0.6), (0.3, 0.2, -0.1), (0.5, 0.5, 0.0),
-         (0.6, 0.0), "no", (False, False), (True, True)),
-    Case("diff_joint_limits", "line", (3.1406, -1.5658, 2.61), (0.002, -0.003, 0.002),
-         (0.02, 0.0, 0.01), (0.9, 0.6), "no", (False, False), (True, True),
-         range_binds=True, repulsion=True),
+    Case(
+        "diff_near_singular_undamped",
+        "line",
+        (0.3, HALF_PI - 0.045, 0.0),
+        (0.002, 0.0, 0.0),
+        (0.02, -0.03, 0.0),
+        (0.6, 0.9),
+        "no",
+        (True, True),
+        (True, True),
+    ),
+    Case(
+        "diff_fast",
+        "line",
+        (0.2, 0.5, -0.6),
+        (0.3, 0.2, -0.1),
+        (0.5, 0.5, 0.0),
+        (0.6, 0.0),
+        "no",
+        (False, False),
+        (True, True),
+    ),
+    Case(
+        "diff_joint_limits",
+        "line",
+        (3.1406, -1.5658, 2.61),
+        (0.002, -0.003, 0.002),
+        (0.02, 0.0, 0.01),
+        (0.9, 0.6),
+        "no",
+        (False, False),
+        (True, True),
+        range_binds=True,
+        repulsion=True,
+    ),
     # only the joint range keeps u out: theta3 is 1 mrad from its limit, the task
     # drives it at 0.6 rad/s (no posture or limit pull to turn it round)
-    Case("diff_joint_range_alone", "line", (0.2, 0.9273, 2.617), (0.0, 0.0, 0.0),
-         (0.065, 0.098, 0.276), (0.6, 0.9), "no", (False, False), (True, True),
-         range_binds=True, overrides=(("k_posture", 0.0), ("k_limits", 0.0))),
+    Case(
+        "diff_joint_range_alone",
+        "line",
+        (0.2, 0.9273, 2.617),
+        (0.0, 0.0, 0.0),
+        (0.065, 0.098, 0.276),
+        (0.6, 0.9),
+        "no",
+        (False, False),
+        (True, True),
+        range_binds=True,
+        overrides=(("k_posture", 0.0), ("k_limits", 0.0)),
+    ),
     # paper_mm_holonomic
-    Case("holo_home_obstacle_near", "line_holonomic", None, (0.01, 0.02, -0.01),
-         (0.1, -0.05, 0.03), (0.9, 0.3), "no", (True, True), (False, False)),
-    Case("holo_stretched_down_singular", "line_holonomic", (-0.4, HALF_PI, 0.0),
-         (0.01, -0.01, 0.01), (0.0, 0.1, 0.05), (0.6, 0.9), "fully", (True, True),
-         (True, True)),
-    Case("holo_near_singular", "line_holonomic", (0.5, HALF_PI + 0.01, 0.0),
-         (0.005, 0.005, -0.01), (0.03, 0.0, -0.04), (0.0, 0.9), "partly", (True, False),
-         (True, True)),
-    Case("holo_fast", "line_holonomic", (0.2, 0.5, -0.6), (-0.3, 0.3, 0.2),
-         (0.0, 0.5, 0.3), (0.37, 0.6), "no", (False, False), (True, False)),
+    Case(
+        "holo_home_obstacle_near",
+        "line_holonomic",
+        None,
+        (0.01, 0.02, -0.01),
+        (0.1, -0.05, 0.03),
+        (0.9, 0.3),
+        "no",
+        (True, True),
+        (False, False),
+    ),
+    Case(
+        "holo_stretched_down_singular",
+        "line_holonomic",
+        (-0.4, HALF_PI, 0.0),
+        (0.01, -0.01, 0.01),
+        (0.0, 0.1, 0.05),
+        (0.6, 0.9),
+        "fully",
+        (True, True),
+        (True, True),
+    ),
+    Case(
+        "holo_near_singular",
+        "line_holonomic",
+        (0.5, HALF_PI + 0.01, 0.0),
+        (0.005, 0.005, -0.01),
+        (0.03, 0.0, -0.04),
+        (0.0, 0.9),
+        "partly",
+        (True, False),
+        (True, True),
+    ),
+    Case(
+        "holo_fast",
+        "line_holonomic",
+        (0.2, 0.5, -0.6),
+        (-0.3, 0.3, 0.2),
+        (0.0, 0.5, 0.3),
+        (0.37, 0.6),
+        "no",
+        (False, False),
+        (True, False),
+    ),
     # TIAGo, differential drive with a torso and a 7-joint arm
-    Case("tiago_near_home", "tiago_line", (0.15, 0.3, -1.2, -0.2, 1.94, -1.57, 1.1, 0.0),
-         (0.002, 0.001, 0.001), (0.05, 0.02, 0.0), (0.6, 0.9), "no", (True, True),
-         (True, True)),
-    Case("tiago_start", "tiago_line", None, (0.01, 0.005, 0.01), (0.3, 0.15, 0.02),
-         (0.6, 0.9), "no", (False, False), (True, True), repulsion=True),
-    Case("tiago_joint_limits_obstacle_near", "tiago_line",
-         (0.349, 0.2, -1.3, -0.3, 2.35, -1.5, 1.3, 0.1), (0.01, 0.0, 0.01),
-         (0.2, 0.1, 0.0), (0.25, 0.9), "no", (False, False), (False, False),
-         range_binds=True, repulsion=True),
-)  # fmt: skip
+    Case(
+        "tiago_near_home",
+        "tiago_line",
+        (0.15, 0.3, -1.2, -0.2, 1.94, -1.57, 1.1, 0.0),
+        (0.002, 0.001, 0.001),
+        (0.05, 0.02, 0.0),
+        (0.6, 0.9),
+        "no",
+        (True, True),
+        (True, True),
+    ),
+    Case(
+        "tiago_start",
+        "tiago_line",
+        None,
+        (0.01, 0.005, 0.01),
+        (0.3, 0.15, 0.02),
+        (0.6, 0.9),
+        "no",
+        (False, False),
+        (True, True),
+        repulsion=True,
+    ),
+    Case(
+        "tiago_joint_limits_obstacle_near",
+        "tiago_line",
+        (0.349, 0.2, -1.3, -0.3, 2.35, -1.5, 1.3, 0.1),
+        (0.01, 0.0, 0.01),
+        (0.2, 0.1, 0.0),
+        (0.25, 0.9),
+        "no",
+        (False, False),
+        (False, False),
+        range_binds=True,
+        repulsion=True,
+    ),
+)
 
 
 @dataclass(frozen=True)
@@ -156,8 +290,9 @@ def setup(name: str, case: Case) -> Setup:
         s = robot.state(s[:3], case.arm)
     p = robot.ee_position(s)
     task = sc.task()
-    centres = np.array([p + d * e / np.linalg.norm(e)
-                        for d, e in zip(case.dist, DIRECTIONS, strict=True)])  # fmt: skip
+    centres = np.array(
+        [p + d * e / np.linalg.norm(e) for d, e in zip(case.dist, DIRECTIONS, strict=True)]
+    )
     r_d = OBSTACLE_RADIUS + task.ee_radius
     obstacles = tuple(TaskObstacle(tuple(c), OBSTACLE_RADIUS, r_d) for c in centres)
     task = dataclasses.replace(task, obstacles=obstacles)
@@ -165,8 +300,16 @@ def setup(name: str, case: Case) -> Setup:
     method.reset(robot, task, s.copy())
     if codegen.compiler() is not None:
         assert method.data.codegen is not None  # the compiled step, not the VM's
-    return Setup(method, robot, task.dt, s, p + np.asarray(case.offset), np.asarray(case.ff),
-                 centres, np.full(2, r_d))  # fmt: skip
+    return Setup(
+        method,
+        robot,
+        task.dt,
+        s,
+        p + np.asarray(case.offset),
+        np.asarray(case.ff),
+        centres,
+        np.full(2, r_d),
+    )
 
 
 def close(actual, expected, what: str) -> None:
@@ -268,8 +411,12 @@ class QpExpected:
         """The cost's gradient at u, term by term (not through H and f), and the size of
         its largest term."""
         nb = len(u) - len(self.qdot_2)
-        terms = [self.J.T @ (self.J @ u), -self.J.T @ self.xd, self.P_u * u,
-                 -self.w_posture * np.concatenate([np.zeros(nb), self.qdot_2])]  # fmt: skip
+        terms = [
+            self.J.T @ (self.J @ u),
+            -self.J.T @ self.xd,
+            self.P_u * u,
+            -self.w_posture * np.concatenate([np.zeros(nb), self.qdot_2]),
+        ]
         return sum(terms), max(float(np.abs(t).max()) for t in terms)
 
 
@@ -295,16 +442,33 @@ def qp_expected(su: Setup) -> QpExpected:
     f = q_u - J.T @ xd
     # its minimiser: the least-squares solution of the stacked residuals (LAPACK's SVD)
     E = np.eye(nu)[nb:]  # u -> u_arm
-    A = np.vstack([J, np.diag(np.sqrt(st.reg * input_weights(robot, st))),
-                   np.sqrt(st.w_posture) * E])  # fmt: skip
+    A = np.vstack(
+        [J, np.diag(np.sqrt(st.reg * input_weights(robot, st))), np.sqrt(st.w_posture) * E]
+    )
     b = np.concatenate([xd, np.zeros(nu), np.sqrt(st.w_posture) * qdot_2])
     u_free = np.linalg.lstsq(A, b, rcond=None)[0]
     lo = np.concatenate([lim.u_lower[:nb], arm_lo])
     hi = np.concatenate([lim.u_upper[:nb], arm_hi])
     inside = float(np.min(np.concatenate([u_free - lo, hi - u_free]))) - 1e-9
     far = far_margin(p, su.centres, su.r_d + st.margin + st.influence)
-    return QpExpected(p, J, xd, arm_lo, arm_hi, binds, q_u[nb:], repulsion, H, f, P_u,
-                      qdot_2, st.w_posture, u_free, inside, far)  # fmt: skip
+    return QpExpected(
+        p,
+        J,
+        xd,
+        arm_lo,
+        arm_hi,
+        binds,
+        q_u[nb:],
+        repulsion,
+        H,
+        f,
+        P_u,
+        qdot_2,
+        st.w_posture,
+        u_free,
+        inside,
+        far,
+    )
 
 
 # --- the tests ------------------------------------------------------------------------
@@ -336,7 +500,9 @@ def test_the_compiled_qp_ik_step_is_its_formula(case):
     su = setup("qp_ik", case)
     want = qp_expected(su)
     assert (want.range_binds, bool(np.abs(want.repulsion).max() > 0)) == (
-        case.range_binds, case.repulsion)  # fmt: skip
+        case.range_binds,
+        case.repulsion,
+    )
     assert (want.inside_margin > 0, want.far_margin > 0) == (case.inside[1], case.far[1])
     data = su.method.data
     data.eval(su.s, su.p_ref, su.ff)

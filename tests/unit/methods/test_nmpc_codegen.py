@@ -18,8 +18,13 @@ from mmbench.methods.registry import make_method
 from mmbench.robots.model import load_robot
 from tests.helpers import scenario_slice
 
-TIMING = ("step_time_median_us", "step_time_p95_us", "step_time_max_us",
-          "deadline_miss_rate", "setup_time_ms")  # fmt: skip
+TIMING = (
+    "step_time_median_us",
+    "step_time_p95_us",
+    "step_time_max_us",
+    "deadline_miss_rate",
+    "setup_time_ms",
+)
 
 
 @pytest.fixture
@@ -48,8 +53,9 @@ def test_compiled_rows_equal_the_virtual_machine_rows(variant, cache):
         return {k: str(v) for k, v in row.items() if k not in skip}
 
     assert cells(compiled.row) == cells(vm.row)
-    pd.testing.assert_frame_equal(compiled.trace.drop(columns="step_time_us"),
-                                  vm.trace.drop(columns="step_time_us"))  # fmt: skip
+    pd.testing.assert_frame_equal(
+        compiled.trace.drop(columns="step_time_us"), vm.trace.drop(columns="step_time_us")
+    )
 
 
 @pytest.mark.slow

@@ -62,8 +62,10 @@ def test_unblocked_condensed_problem_has_the_multiple_shooting_optimum(scenario,
     robot = load_robot(sc.robot)
     plans = []
     # the virtual machine: a compile of the unblocked TIAGo problem is not worth a test
-    for name, settings in (("nmpc_rti", {"blocks": 20, "codegen": False}),
-                           ("nmpc_ipopt", {"tol": 1e-10})):  # fmt: skip
+    for name, settings in (
+        ("nmpc_rti", {"blocks": 20, "codegen": False}),
+        ("nmpc_ipopt", {"tol": 1e-10}),
+    ):
         method = make_method(name, settings)
         method.reset(robot, sc.task(), initial_state(sc, robot))
         plans.append(last_plan(method))
@@ -201,9 +203,17 @@ def test_tracks_a_linescenario_slice():
     assert row["rms_error_m"] < 1e-6 and row["final_error_m"] < 1e-6
 
 
-@pytest.mark.parametrize(("field", "value"), [("blocks", "0"), ("blocks", "201"),
-                                              ("qp_max_iter", "0"), ("max_iter", "0"),
-                                              ("feas_tol", "0"), ("trust_region_first", "2")])  # fmt: skip
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("blocks", "0"),
+        ("blocks", "201"),
+        ("qp_max_iter", "0"),
+        ("max_iter", "0"),
+        ("feas_tol", "0"),
+        ("trust_region_first", "2"),
+    ],
+)
 def test_bad_settings_are_settings_errors(field, value):
     with pytest.raises(MethodConfigError, match=field):
         make_settings("nmpc_rti", {field: value})

@@ -103,8 +103,11 @@ def test_the_obstacle_task_has_priority_over_a_task_pushing_in(name, i, bearing)
 
 
 def _obstacle_scenarios():
-    return [n for n in scenario_names() if load_scenario(n).obstacles
-            and load_scenario(n).robot == "paper_mm"]  # fmt: skip
+    return [
+        n
+        for n in scenario_names()
+        if load_scenario(n).obstacles and load_scenario(n).robot == "paper_mm"
+    ]
 
 
 @pytest.mark.parametrize("dt", [0.01, 0.05])

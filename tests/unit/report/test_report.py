@@ -60,13 +60,27 @@ def results(tmp_path_factory: pytest.TempPathFactory, short_scenario) -> Path:
         rows.append(row)
     obs, line = rows
     nan = float("nan")
-    rows.append(_failed(obs, "lm_net", "diverged", steps=0, rms_error_m=nan, max_error_m=nan,
-                        final_error_m=nan, min_obstacle_distance_m=nan, step_time_median_us=nan,
-                        step_time_p95_us=nan, deadline_miss_rate=nan, saturation_rate=nan))  # fmt: skip
+    rows.append(
+        _failed(
+            obs,
+            "lm_net",
+            "diverged",
+            steps=0,
+            rms_error_m=nan,
+            max_error_m=nan,
+            final_error_m=nan,
+            min_obstacle_distance_m=nan,
+            step_time_median_us=nan,
+            step_time_p95_us=nan,
+            deadline_miss_rate=nan,
+            saturation_rate=nan,
+        )
+    )
     rows.append(_failed(line, "qp_ik", "solver_failure", rms_error_m=0.5))
     # a row from before scenario_doc, whose scenario file is gone: nothing to draw it from
-    ghost = dict(obs, scenario="ghost", scenario_source=str(root / "gone" / "ghost.toml"),
-                 scenario_doc="")  # fmt: skip
+    ghost = dict(
+        obs, scenario="ghost", scenario_source=str(root / "gone" / "ghost.toml"), scenario_doc=""
+    )
     ghost["run_id"] = "ghost0000000"
     ghost["trace"] = "traces/ghost" + "".join(Path(obs["trace"]).suffixes)  # its format's
     shutil.copy(out / obs["trace"], out / ghost["trace"])
@@ -346,16 +360,27 @@ def test_colours_fixed_by_registry() -> None:
 
 
 def test_labels_tell_variants_apart() -> None:
-    df = pd.DataFrame({"method": ["a", "a", "b"], "settings": ['{"k":1}', '{"k":2}', "{}"],
-                       "robot": ["r"] * 3, "seed": [0, 0, 0]})  # fmt: skip
+    df = pd.DataFrame(
+        {
+            "method": ["a", "a", "b"],
+            "settings": ['{"k":1}', '{"k":2}', "{}"],
+            "robot": ["r"] * 3,
+            "seed": [0, 0, 0],
+        }
+    )
     labels = report_tables.run_labels(df)
     assert labels[2] == "b"
     assert labels[0] != labels[1] and labels[0].startswith("a [settings ")
 
 
 def test_default_figure_runs_are_lm_net_on_line_and_obstacle() -> None:
-    runs = pd.DataFrame({"method": ["lm_net", "lm_net", "qp_ik"], "label": ["lm_net", "lm_net", "qp_ik"],
-                         "scenario": ["line", "circle", "obstacle"]})  # fmt: skip
+    runs = pd.DataFrame(
+        {
+            "method": ["lm_net", "lm_net", "qp_ik"],
+            "label": ["lm_net", "lm_net", "qp_ik"],
+            "scenario": ["line", "circle", "obstacle"],
+        }
+    )
     chosen = report.parse_figure_specs(None, runs)
     assert [(r["method"], r["scenario"]) for r in chosen] == [
         ("lm_net", "line")
@@ -373,18 +398,36 @@ def test_unusable_traces_are_named_not_drawn(built: report.ReportFiles, tmp_path
     pd.DataFrame({"t_s": [0.0, 0.01], "error_m": [0.0, 0.1]}).to_csv(
         tmp_path / "traces" / "old.csv.gz"
     )
-    row = pd.Series({"trace": "traces/old.csv.gz", "label": "m", "method": "m", "scenario": "s",
-                     "status": "ok", "dt_s": 0.01})  # fmt: skip
+    row = pd.Series(
+        {
+            "trace": "traces/old.csv.gz",
+            "label": "m",
+            "method": "m",
+            "scenario": "s",
+            "status": "ok",
+            "dt_s": 0.01,
+        }
+    )
     run_trace, problem = report_runs.run_trace(tmp_path, row)
     assert run_trace.trace is None and problem is not None and "base_phi" in problem
 
 
 @pytest.mark.parametrize(
     ("value", "scale", "text"),
-    [(0.0123456, 1e3, "12.35"), (40771.3, 1.0, "40770"), (9999.6, 1.0, "10000"), (3.1e-5, 1.0, "3.1e-05"),
-     (0.0, 1.0, "0"), (float("nan"), 1.0, "n/a"), (None, 1.0, "n/a"), (float("inf"), 1.0, "n/a")],
-)  # fmt: skip
-def test_significant_keeps_four_digits_and_never_blank(value: object, scale: float, text: str) -> None:
+    [
+        (0.0123456, 1e3, "12.35"),
+        (40771.3, 1.0, "40770"),
+        (9999.6, 1.0, "10000"),
+        (3.1e-5, 1.0, "3.1e-05"),
+        (0.0, 1.0, "0"),
+        (float("nan"), 1.0, "n/a"),
+        (None, 1.0, "n/a"),
+        (float("inf"), 1.0, "n/a"),
+    ],
+)
+def test_significant_keeps_four_digits_and_never_blank(
+    value: object, scale: float, text: str
+) -> None:
     assert report_format.significant(value, scale) == text
 
 
@@ -519,8 +562,13 @@ def test_questions_key_on_what_the_scenario_holds_not_its_name() -> None:
 
 def _run(label: str, errors: list[float], steps: list[float] | None = None) -> figs.RunTrace:
     n = len(errors)
-    trace = pd.DataFrame({"t_s": np.arange(n) * 0.01, "error_m": errors,
-                          "step_time_us": steps if steps is not None else [0.0] * n})  # fmt: skip
+    trace = pd.DataFrame(
+        {
+            "t_s": np.arange(n) * 0.01,
+            "error_m": errors,
+            "step_time_us": steps if steps is not None else [0.0] * n,
+        }
+    )
     return figs.RunTrace(label, label, "s", "ok", 0.01, trace)
 
 

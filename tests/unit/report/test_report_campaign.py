@@ -139,8 +139,13 @@ def test_origins_are_marked_in_the_family_table(campaign: Path, tmp_path: Path) 
 
 
 def test_campaign_labels_tell_settings_apart() -> None:
-    rows = pd.DataFrame({"method": ["a", "a", "b"], "settings": ['{"k":1}', '{"k":2}', "{}"],
-                         "robot": ["r", "r", "r"]})  # fmt: skip
+    rows = pd.DataFrame(
+        {
+            "method": ["a", "a", "b"],
+            "settings": ['{"k":1}', '{"k":2}', "{}"],
+            "robot": ["r", "r", "r"],
+        }
+    )
     labels = report_campaign.campaign_labels(rows).tolist()
     assert labels[0].startswith("a [settings ") and labels[0] != labels[1] and labels[2] == "b"
 

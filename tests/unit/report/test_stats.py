@@ -59,8 +59,14 @@ def test_cvar_mean_of_worst_tenth() -> None:
 
 
 def test_failures_are_charged() -> None:
-    f = pd.DataFrame({"status": ["ok", "diverged", "ok"], "success": [True, False, False],
-                      "max_error_m": [0.1, 0.2, 0.3], "rms_error_m": [0.01, 0.02, 0.03]})  # fmt: skip
+    f = pd.DataFrame(
+        {
+            "status": ["ok", "diverged", "ok"],
+            "success": [True, False, False],
+            "max_error_m": [0.1, 0.2, 0.3],
+            "rms_error_m": [0.01, 0.02, 0.03],
+        }
+    )
     assert list(stats.charged_max_error(f)) == [0.1, INF, 0.3]  # status decides
     assert list(stats.charged(f, "rms_error_m")) == [0.01, INF, INF]  # success decides
 
@@ -118,7 +124,12 @@ def test_paired_all_one_side_is_significant() -> None:
 
 
 def test_swept_keys() -> None:
-    s = pd.Series(['{"kp":5.0,"solver":"osqp","w":1}', '{"kp":10.0,"solver":"osqp","w":1}',
-                   '{"kp":5.0,"solver":"daqp","w":1}'])  # fmt: skip
+    s = pd.Series(
+        [
+            '{"kp":5.0,"solver":"osqp","w":1}',
+            '{"kp":10.0,"solver":"osqp","w":1}',
+            '{"kp":5.0,"solver":"daqp","w":1}',
+        ]
+    )
     assert stats.swept_keys(s) == ["kp", "solver"]
     assert list(stats.settings_values(s)["kp"]) == [5.0, 10.0, 5.0]

@@ -112,11 +112,15 @@ def test_omni_arc_is_the_integral_of_the_body_velocity():
         dt, n = 0.3, 20000
         t = (np.arange(n) + 0.5) * dt / n
         ang = phi + w * t
-        ref = [x + np.sum(np.cos(ang) * vx - np.sin(ang) * vy) * dt / n,
-               y + np.sum(np.sin(ang) * vx + np.cos(ang) * vy) * dt / n, phi + w * dt]  # fmt: skip
+        ref = [
+            x + np.sum(np.cos(ang) * vx - np.sin(ang) * vy) * dt / n,
+            y + np.sum(np.sin(ang) * vx + np.cos(ang) * vy) * dt / n,
+            phi + w * dt,
+        ]
         np.testing.assert_allclose(omni_arc(x, y, phi, vx, vy, w, dt), ref, atol=1e-9)
-        np.testing.assert_allclose(omni_arc(x, y, phi, vx, 0, w, dt),
-                                   unicycle_arc(x, y, phi, vx, w, dt), atol=1e-15)  # fmt: skip
+        np.testing.assert_allclose(
+            omni_arc(x, y, phi, vx, 0, w, dt), unicycle_arc(x, y, phi, vx, w, dt), atol=1e-15
+        )
 
 
 @pytest.mark.parametrize("name", sorted(ROBOTS))
@@ -197,8 +201,17 @@ def test_a_robot_added_by_a_file_alone_runs(tmp_path):
     path = _write(tmp_path)
     assert "my_omni" not in ROBOTS
     out = tmp_path / "out"
-    r = bench("run", "--method", "qp_ik,lm_net", "--scenario", "line_holonomic", "--robot",
-              str(path), "--out", str(out))  # fmt: skip
+    r = bench(
+        "run",
+        "--method",
+        "qp_ik,lm_net",
+        "--scenario",
+        "line_holonomic",
+        "--robot",
+        str(path),
+        "--out",
+        str(out),
+    )
     assert r.returncode == 0, r.stderr
     rows = pd.read_csv(out / "runs.csv").set_index("method")
     assert set(rows["robot"]) == {"my_omni"}
@@ -253,11 +266,23 @@ BAD_FILES = [
 
 
 @pytest.mark.parametrize("text,fragments", BAD_FILES)
-def test_a_bad_robot_file_is_one_line_naming_file_key_value_and_exit_2(tmp_path, capsys, text,
-                                                                       fragments):  # fmt: skip
+def test_a_bad_robot_file_is_one_line_naming_file_key_value_and_exit_2(
+    tmp_path, capsys, text, fragments
+):
     path = _write(tmp_path, text)
-    code = main(["run", "--method", "qp_ik", "--scenario", "line", "--robot", str(path),
-                 "--out", str(tmp_path / "out")])  # fmt: skip
+    code = main(
+        [
+            "run",
+            "--method",
+            "qp_ik",
+            "--scenario",
+            "line",
+            "--robot",
+            str(path),
+            "--out",
+            str(tmp_path / "out"),
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2
     assert err.count("\n") == 1 and err.startswith("bench: error: "), err
@@ -324,7 +349,9 @@ def test_a_continuous_joint_locks_at_its_angle():
     spec = ROBOTS["pr2"]
     robot = Robot(spec)
     s = robot.state([0.0, 0.0, 0.0], robot.home)
-    at = {v: Robot(dataclasses.replace(spec, locked=(*spec.locked, ("r_forearm_roll_joint", v))))
-          for v in (0.0, 1.0)}  # fmt: skip
+    at = {
+        v: Robot(dataclasses.replace(spec, locked=(*spec.locked, ("r_forearm_roll_joint", v))))
+        for v in (0.0, 1.0)
+    }
     np.testing.assert_allclose(at[0.0].ee_position(s), robot.ee_position(s), atol=1e-15)
     assert np.linalg.norm(at[1.0].ee_position(s) - robot.ee_position(s)) > 0.01

@@ -27,8 +27,13 @@ def test_the_product_is_every_combination_first_key_slowest():
     grid = parse_grid(["kp=5,10,20", "solver=osqp,daqp"])
     variants = settings_grid({}, grid, ["qp_ik"])
     assert points(variants, "qp_ik", "kp", "solver") == [
-        (5.0, "osqp"), (5.0, "daqp"), (10.0, "osqp"), (10.0, "daqp"), (20.0, "osqp"), (20.0, "daqp")
-    ]  # fmt: skip
+        (5.0, "osqp"),
+        (5.0, "daqp"),
+        (10.0, "osqp"),
+        (10.0, "daqp"),
+        (20.0, "osqp"),
+        (20.0, "daqp"),
+    ]
 
 
 def test_without_a_grid_one_settings_object_per_method_as_before():
@@ -56,16 +61,33 @@ def test_scoping_is_the_set_rule():
 @pytest.mark.parametrize(
     "sets,grid,error,fragment",
     [
-        ({}, ["solver=osqp,daqp"], MethodConfigError,
-         "unknown setting 'solver' for method 'pinv_nullspace' (valid: "),
-        ({}, ["qp_ik.kp=5,fast"], MethodConfigError, "setting kp='fast' for qp_ik: must be a number"),
-        ({}, ["nmpc.horizon=5,10"], UsageError,
-         "--grid nmpc.horizon=5,10: method 'nmpc' is not selected (pinv_nullspace, qp_ik)"),
+        (
+            {},
+            ["solver=osqp,daqp"],
+            MethodConfigError,
+            "unknown setting 'solver' for method 'pinv_nullspace' (valid: ",
+        ),
+        (
+            {},
+            ["qp_ik.kp=5,fast"],
+            MethodConfigError,
+            "setting kp='fast' for qp_ik: must be a number",
+        ),
+        (
+            {},
+            ["nmpc.horizon=5,10"],
+            UsageError,
+            "--grid nmpc.horizon=5,10: method 'nmpc' is not selected (pinv_nullspace, qp_ik)",
+        ),
         ({"kp": "3"}, ["kp=5,10"], UsageError, "--set kp=3 and --grid kp=5,10: the same setting"),
-        ({}, ["kp=5,5.0"], UsageError,
-         "--grid: kp=5 and kp=5.0 give pinv_nullspace the same settings"),
+        (
+            {},
+            ["kp=5,5.0"],
+            UsageError,
+            "--grid: kp=5 and kp=5.0 give pinv_nullspace the same settings",
+        ),
     ],
-)  # fmt: skip
+)
 def test_bad_grids_are_one_line_before_any_run(sets, grid, error, fragment):
     with pytest.raises(error) as info:
         settings_grid(sets, parse_grid(grid), BOTH)
@@ -104,8 +126,19 @@ def test_a_grid_too_large_is_refused():
 
 def test_bench_run_grid_rows(tmp_path, capsys):
     out = tmp_path / "out"
-    args = ["run", "--method", "qp_ik", "--scenario", "obstacle", "--grid", "kp=5,10",
-            "--grid", "solver=osqp,daqp", "--out", str(out)]  # fmt: skip
+    args = [
+        "run",
+        "--method",
+        "qp_ik",
+        "--scenario",
+        "obstacle",
+        "--grid",
+        "kp=5,10",
+        "--grid",
+        "solver=osqp,daqp",
+        "--out",
+        str(out),
+    ]
     assert main(args) == 0
     runs = load_runs(out)
     got = sorted((json.loads(s)["kp"], json.loads(s)["solver"]) for s in runs["settings"])
@@ -118,8 +151,19 @@ def test_bench_run_grid_rows(tmp_path, capsys):
 
 def test_bench_run_grid_on_a_family_with_seeds(tmp_path):
     out = tmp_path / "out"
-    args = ["run", "--method", "pinv_nullspace", "--scenario", "lines", "--seed", "0-1",
-            "--grid", "kp=5,10", "--out", str(out)]  # fmt: skip
+    args = [
+        "run",
+        "--method",
+        "pinv_nullspace",
+        "--scenario",
+        "lines",
+        "--seed",
+        "0-1",
+        "--grid",
+        "kp=5,10",
+        "--out",
+        str(out),
+    ]
     assert main(args) == 0
     runs = load_runs(out)
     got = sorted((int(r.seed), json.loads(r.settings)["kp"]) for r in runs.itertuples())
@@ -130,10 +174,24 @@ def test_bench_run_grid_on_a_family_with_seeds(tmp_path):
 def test_a_bad_grid_exits_2_with_nothing_written(tmp_path):
     out = tmp_path / "out"
     r = subprocess.run(
-        [sys.executable, "-m", "mmbench.bench", "run", "--method", "qp_ik", "--scenario",
-         "obstacle", "--grid", "kp=5,x", "--out", str(out)],
-        capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "mmbench.bench",
+            "run",
+            "--method",
+            "qp_ik",
+            "--scenario",
+            "obstacle",
+            "--grid",
+            "kp=5,x",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 2 and len(r.stderr.splitlines()) == 1
     assert r.stderr.startswith("bench: error: setting kp='x' for qp_ik: must be a number")
     assert not (out / "runs.csv").exists()

@@ -116,8 +116,13 @@ def test_a_command_on_its_bound_within_the_tolerance_is_not_saturated(robot_name
         for bound, sign in ((lim.u_upper[i], 1.0), (lim.u_lower[i], -1.0)):
             tol = SAT_RTOL * max(abs(lim.u_lower[i]), abs(lim.u_upper[i])) + SAT_ATOL
             real = 1e-7 * max(abs(lim.u_lower[i]), abs(lim.u_upper[i]))  # a real clip
-            for past, counted in ((0.0, False), (4 * abs(np.spacing(bound)), False),
-                                  (0.9 * tol, False), (1.1 * tol, True), (real, True)):  # fmt: skip
+            for past, counted in (
+                (0.0, False),
+                (4 * abs(np.spacing(bound)), False),
+                (0.9 * tol, False),
+                (1.1 * tol, True),
+                (real, True),
+            ):
                 u = np.zeros(robot.nu)
                 u[i] = bound + sign * past
                 step = plant.step(s, u, 1e-6)
@@ -154,5 +159,6 @@ def test_an_infinite_side_of_a_box_sets_no_tolerance():
     from mmbench.bench.tolerances import SAT_ATOL, SAT_RTOL, saturation_tolerance
 
     tol = saturation_tolerance([-np.inf, -2.0, -np.inf], [1.0, np.inf, np.inf])
-    np.testing.assert_array_equal(tol, [SAT_RTOL * 1.0 + SAT_ATOL, SAT_RTOL * 2.0 + SAT_ATOL,
-                                        SAT_ATOL])  # fmt: skip
+    np.testing.assert_array_equal(
+        tol, [SAT_RTOL * 1.0 + SAT_ATOL, SAT_RTOL * 2.0 + SAT_ATOL, SAT_ATOL]
+    )

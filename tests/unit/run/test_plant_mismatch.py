@@ -28,8 +28,11 @@ def test_a_delay_of_two_steps_acts_the_command_two_periods_late(robot):
     """Zero commands first (the queue's initial content), then u0, u1, ... exactly."""
     plant = MismatchedPlant(robot.limits, PlantMismatch(delay_steps=2), seed=0)
     s0 = robot.state([1.0, 2.0, 0.5], robot.home)
-    cmds = [np.array([0.4, 0.3, 0.1, -0.2, 0.05]), np.array([0.2, -0.5, 0.0, 0.1, 0.0]),
-            np.array([0.0, 0.0, 0.0, 0.0, 0.0])]  # fmt: skip
+    cmds = [
+        np.array([0.4, 0.3, 0.1, -0.2, 0.05]),
+        np.array([0.2, -0.5, 0.0, 0.1, 0.0]),
+        np.array([0.0, 0.0, 0.0, 0.0, 0.0]),
+    ]
     s, applied = s0, []
     for u in cmds:
         ps = plant.step(s, u, DT)
@@ -42,8 +45,11 @@ def test_a_delay_of_two_steps_acts_the_command_two_periods_late(robot):
     x, y, phi = 1.0, 2.0, 0.5
     v, w = 0.4, 0.3
     chord = 2 * v / w * math.sin(w * DT / 2)
-    want = [x + chord * math.cos(phi + w * DT / 2), y + chord * math.sin(phi + w * DT / 2),
-            phi + w * DT]  # fmt: skip
+    want = [
+        x + chord * math.cos(phi + w * DT / 2),
+        y + chord * math.sin(phi + w * DT / 2),
+        phi + w * DT,
+    ]
     np.testing.assert_allclose(s[:3], want, rtol=0, atol=1e-15)
     np.testing.assert_allclose(s[3:], np.asarray(robot.home) + cmds[0][2:] * DT, atol=1e-15)
 
@@ -57,8 +63,11 @@ def test_the_speed_scales_act_on_the_saturated_command(robot):
     ps = plant.step(s, np.array([0.5, 1.0, 0.0, 0.0, 0.0]), DT)
     v, w = 0.5 * 0.95, 1.0 * 1.1
     chord = 2 * v / w * math.sin(w * DT / 2)
-    np.testing.assert_allclose(ps.state[:3], [chord * math.cos(w * DT / 2),
-                                              chord * math.sin(w * DT / 2), w * DT], atol=1e-15)  # fmt: skip
+    np.testing.assert_allclose(
+        ps.state[:3],
+        [chord * math.cos(w * DT / 2), chord * math.sin(w * DT / 2), w * DT],
+        atol=1e-15,
+    )
     assert not ps.saturated
     ps = plant.step(s, np.array([2.0, 0.0, 0.0, 0.0, 0.0]), DT)
     np.testing.assert_allclose(ps.state[:3], [0.95 * 1.0 * DT, 0.0, 0.0], atol=1e-15)
@@ -75,18 +84,26 @@ def test_slip_is_a_seeded_sideways_velocity_drawn_per_substep(robot):
     one = MismatchedPlant(robot.limits, PlantMismatch(slip_std=std), seed)
     ps = one.step(s, u, DT)
     side = std * z[0]
-    want = [1.0 + DT * (v * math.cos(phi) - side * math.sin(phi)),
-            1.0 + DT * (v * math.sin(phi) + side * math.cos(phi)), phi]  # fmt: skip
+    want = [
+        1.0 + DT * (v * math.cos(phi) - side * math.sin(phi)),
+        1.0 + DT * (v * math.sin(phi) + side * math.cos(phi)),
+        phi,
+    ]
     np.testing.assert_allclose(ps.state[:3], want, rtol=0, atol=1e-15)
     two = MismatchedPlant(robot.limits, PlantMismatch(slip_std=std, substeps=2), seed)
     ps = two.step(s, u, DT)
     side = std * (z[0] + z[1]) / 2  # the mean sideways velocity over the period
-    want = [1.0 + DT * (v * math.cos(phi) - side * math.sin(phi)),
-            1.0 + DT * (v * math.sin(phi) + side * math.cos(phi)), phi]  # fmt: skip
+    want = [
+        1.0 + DT * (v * math.cos(phi) - side * math.sin(phi)),
+        1.0 + DT * (v * math.sin(phi) + side * math.cos(phi)),
+        phi,
+    ]
     np.testing.assert_allclose(ps.state[:3], want, rtol=0, atol=1e-15)
     # the same seed: the same slip; another seed: another
-    a, b, c = (MismatchedPlant(robot.limits, PlantMismatch(slip_std=std), k).step(s, u, DT)
-               for k in (seed, seed, seed + 1))  # fmt: skip
+    a, b, c = (
+        MismatchedPlant(robot.limits, PlantMismatch(slip_std=std), k).step(s, u, DT)
+        for k in (seed, seed, seed + 1)
+    )
     np.testing.assert_array_equal(a.state, b.state)
     assert not np.array_equal(a.state, c.state)
 
@@ -105,8 +122,11 @@ def test_delay_scale_and_slip_together_in_one_hand_computed_step(robot):
     vx, vy, w = 0.6 * 1.05, 0.02 * z[1], 0.8 * 0.9
     k = 2 / w * math.sin(w * DT / 2)  # dt sinc(w dt / 2)
     mid = w * DT / 2
-    want = [s1[0] + k * (math.cos(mid) * vx - math.sin(mid) * vy),
-            s1[1] + k * (math.sin(mid) * vx + math.cos(mid) * vy), w * DT]  # fmt: skip
+    want = [
+        s1[0] + k * (math.cos(mid) * vx - math.sin(mid) * vy),
+        s1[1] + k * (math.sin(mid) * vx + math.cos(mid) * vy),
+        w * DT,
+    ]
     np.testing.assert_allclose(s2[:3], want, rtol=0, atol=1e-15)
 
 
@@ -162,5 +182,6 @@ def test_a_holonomic_base_scales_both_speeds_and_slips_sideways():
     vy = 0.05 * np.random.default_rng([3, SLIP_STREAM]).standard_normal()
     u_slip = u.copy()
     u_slip[1] += vy
-    np.testing.assert_allclose(slip.state, Plant(holo.limits).step(s0, u_slip, DT).state,
-                               rtol=0, atol=1e-15)  # fmt: skip
+    np.testing.assert_allclose(
+        slip.state, Plant(holo.limits).step(s0, u_slip, DT).state, rtol=0, atol=1e-15
+    )

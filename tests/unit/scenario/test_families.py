@@ -34,9 +34,19 @@ ROOT = Path(__file__).resolve().parents[3]
 SHIPPED = ("crossing_obstacles", "lines", "noisy_lines", "obstacle_field", "tiago_lines")
 # timing and provenance: the only columns two runs of one instance may differ in (and
 # the file it was read from)
-NOT_COMPARED = {"step_time_median_us", "step_time_p95_us", "step_time_max_us",
-                "deadline_miss_rate", "setup_time_ms", "created_utc", "trace", "commit",
-                "dirty", "env_id", "scenario_source"}  # fmt: skip
+NOT_COMPARED = {
+    "step_time_median_us",
+    "step_time_p95_us",
+    "step_time_max_us",
+    "deadline_miss_rate",
+    "setup_time_ms",
+    "created_utc",
+    "trace",
+    "commit",
+    "dirty",
+    "env_id",
+    "scenario_source",
+}
 
 TINY = """[family]
 name = "tiny"
@@ -65,8 +75,13 @@ def tiny(robot: str = "paper_mm", z: str = "0.2", redraws: int = 100, extra: str
 
 
 def bench(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "mmbench.bench", *args], capture_output=True,
-                          text=True, timeout=120, cwd=ROOT)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "mmbench.bench", *args],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=ROOT,
+    )
 
 
 def test_the_shipped_families_are_registered_and_apart_from_the_scenarios():
@@ -131,8 +146,10 @@ def test_unreachable_draws_are_redrawn_from_the_same_generator(tmp_path):
         attempts.append(inst.attempt)
         # the rule: draw after draw from the one generator, the first valid one kept
         rng = family_expand.family_rng("tiny", seed)
-        texts = [family_expand.instance_text(fam, seed, a, family_expand.draw(fam, rng))
-                 for a in range(1, inst.attempt + 1)]  # fmt: skip
+        texts = [
+            family_expand.instance_text(fam, seed, a, family_expand.draw(fam, rng))
+            for a in range(1, inst.attempt + 1)
+        ]
         assert texts[-1] == inst.text
     assert max(attempts) > 1 and 1 in attempts
 
@@ -162,13 +179,21 @@ radius = 0.15
     [
         ("1.5", "", r"start: start height 1\.500 m is out of robot 'tiago'"),
         ("0.9", "", None),  # reachable: no error
-        ("0.9", "\n[draw.obstacles]\ncount = 2\nalong = 0.5\noffset = 0.0\nheight = 0.0\n"
-         "radius = 0.1\n", r"obstacles\[1\] overlaps obstacles\[0\]"),
-        ("0.9", "\n[draw.obstacles]\ncount = 1\nalong = 0.0\noffset = 0.0\nheight = 0.0\n"
-         "radius = 0.1\n", r"obstacles\[0\]\.center = .*starts inside the safety sphere of the "
-         r"trajectory's start"),
+        (
+            "0.9",
+            "\n[draw.obstacles]\ncount = 2\nalong = 0.5\noffset = 0.0\nheight = 0.0\n"
+            "radius = 0.1\n",
+            r"obstacles\[1\] overlaps obstacles\[0\]",
+        ),
+        (
+            "0.9",
+            "\n[draw.obstacles]\ncount = 1\nalong = 0.0\noffset = 0.0\nheight = 0.0\n"
+            "radius = 0.1\n",
+            r"obstacles\[0\]\.center = .*starts inside the safety sphere of the "
+            r"trajectory's start",
+        ),
     ],
-)  # fmt: skip
+)
 def test_a_family_that_never_draws_a_valid_instance_is_a_clear_error(tmp_path, z, extra, reason):
     path = tmp_path / "tiny.toml"
     path.write_text(tiny("tiago", z, redraws=5, extra=extra))
@@ -184,27 +209,79 @@ def test_a_family_that_never_draws_a_valid_instance_is_a_clear_error(tmp_path, z
 
 
 BAD = [
-    ("name = \"tiny\"", "name = \"Tiny\"", r"family\.name = 'Tiny': must match"),
-    ("robot = \"paper_mm\"", "robot = \"r2d2\"", r"family\.robot = 'r2d2': unknown robot"),
-    ("redraws = 100", "redraws = 0", r"family\.redraws = 0: must be a finite number in \[1, 10000\]"),
+    ('name = "tiny"', 'name = "Tiny"', r"family\.name = 'Tiny': must match"),
+    ('robot = "paper_mm"', 'robot = "r2d2"', r"family\.robot = 'r2d2': unknown robot"),
+    (
+        "redraws = 100",
+        "redraws = 0",
+        r"family\.redraws = 0: must be a finite number in \[1, 10000\]",
+    ),
     ("redraws = 100", "redraws = 2.5", r"family\.redraws = 2\.5: must be an integer"),
     ("redraws = 100", "redraws = 100\ncolour = 1", r"family\.colour = 1: unknown key \(allowed: "),
-    ("y = 1.0", "y = { uniform = [2.0, 1.0] }", r"draw\.start\.y\.uniform = \[2\.0, 1\.0\]: needs lo <= hi"),
-    ("y = 1.0", "y = { normal = [0, 1] }", r"draw\.start\.y = .*must be a number or a table with one of"),
-    ("y = 1.0", "y = \"one\"", r"draw\.start\.y = 'one': must be a number or a table"),
-    ("y = 1.0", "y = { uniform = [0.0, 1e9] }", r"draw\.start\.y\.uniform\[1\] = 1000000000\.0: must be a finite number in \[-1000, 1000\] m"),
-    ("y = 1.0", "y = { choice = [] }", r"draw\.start\.y\.choice = \[\]: must be a list of 1 to 1000 numbers"),
+    (
+        "y = 1.0",
+        "y = { uniform = [2.0, 1.0] }",
+        r"draw\.start\.y\.uniform = \[2\.0, 1\.0\]: needs lo <= hi",
+    ),
+    (
+        "y = 1.0",
+        "y = { normal = [0, 1] }",
+        r"draw\.start\.y = .*must be a number or a table with one of",
+    ),
+    ("y = 1.0", 'y = "one"', r"draw\.start\.y = 'one': must be a number or a table"),
+    (
+        "y = 1.0",
+        "y = { uniform = [0.0, 1e9] }",
+        r"draw\.start\.y\.uniform\[1\] = 1000000000\.0: must be a finite number in \[-1000, 1000\] m",
+    ),
+    (
+        "y = 1.0",
+        "y = { choice = [] }",
+        r"draw\.start\.y\.choice = \[\]: must be a list of 1 to 1000 numbers",
+    ),
     ("y = 1.0\n", "", r"draw\.start\.y = None: required key is missing"),
-    ("length = 1.0", "length = 0.0", r"draw\.line\.length = 0\.0: must be a finite number in \(0, 1000\] m"),
-    ("speed = 0.5", "speed = { uniform = [0.0, 1.0] }", r"draw\.motion\.speed\.uniform\[0\] = 0\.0: .*\(0, 100\] m/s"),
-    ("[draw.line]", "[draw.end]\nx = 1\ny = 1\nz = 1\n[draw.line]", r"draw = \['end', 'line', .*exactly one of \[draw\.end\] and \[draw\.line\]"),
-    ("[draw.motion]", "[draw.wind]\nx = 1\n[draw.motion]", r"draw\.wind = \{'x': 1\}: unknown key \(allowed: end, line, motion, noise, obstacles, start\)"),
-    ("dt = 0.01\n", "dt = 0.01\n[draw.obstacles]\ncount = { uniform = [0, 2] }\nalong = 0.5\noffset = 0\nheight = 0\nradius = 0.1\n", r"draw\.obstacles\.count = .*must be an integer"),
-    ("dt = 0.01\n", "dt = 0.01\n[template]\nsuccess = { rms = 1 }\n", r"template\.success\.rms = 1: unknown key"),
-    ("dt = 0.01\n", "dt = 0.01\n[template]\nsafety = { ee_radius = -1 }\n", r"template\.safety\.ee_radius = -1: must be a finite"),
-    ("dt = 0.01\n", "dt = 0.01\n[template]\ntiming = \"fast\"\n", r"template\.timing = 'fast': allowed: uniform, min_jerk"),
+    (
+        "length = 1.0",
+        "length = 0.0",
+        r"draw\.line\.length = 0\.0: must be a finite number in \(0, 1000\] m",
+    ),
+    (
+        "speed = 0.5",
+        "speed = { uniform = [0.0, 1.0] }",
+        r"draw\.motion\.speed\.uniform\[0\] = 0\.0: .*\(0, 100\] m/s",
+    ),
+    (
+        "[draw.line]",
+        "[draw.end]\nx = 1\ny = 1\nz = 1\n[draw.line]",
+        r"draw = \['end', 'line', .*exactly one of \[draw\.end\] and \[draw\.line\]",
+    ),
+    (
+        "[draw.motion]",
+        "[draw.wind]\nx = 1\n[draw.motion]",
+        r"draw\.wind = \{'x': 1\}: unknown key \(allowed: end, line, motion, noise, obstacles, start\)",
+    ),
+    (
+        "dt = 0.01\n",
+        "dt = 0.01\n[draw.obstacles]\ncount = { uniform = [0, 2] }\nalong = 0.5\noffset = 0\nheight = 0\nradius = 0.1\n",
+        r"draw\.obstacles\.count = .*must be an integer",
+    ),
+    (
+        "dt = 0.01\n",
+        "dt = 0.01\n[template]\nsuccess = { rms = 1 }\n",
+        r"template\.success\.rms = 1: unknown key",
+    ),
+    (
+        "dt = 0.01\n",
+        "dt = 0.01\n[template]\nsafety = { ee_radius = -1 }\n",
+        r"template\.safety\.ee_radius = -1: must be a finite",
+    ),
+    (
+        "dt = 0.01\n",
+        'dt = 0.01\n[template]\ntiming = "fast"\n',
+        r"template\.timing = 'fast': allowed: uniform, min_jerk",
+    ),
     ("[family]", "[family\n", r"not valid TOML: "),
-]  # fmt: skip
+]
 
 
 @pytest.mark.parametrize("old,new,fragment", BAD, ids=[b[2][:30] for b in BAD])
@@ -222,8 +299,18 @@ def test_a_malformed_family_file_is_one_line_naming_file_key_and_value(old, new,
 def test_a_malformed_family_file_through_the_command_exits_2(tmp_path):
     path = tmp_path / "tiny.toml"
     path.write_text(tiny().replace("length = 1.0", "length = -1"))
-    for args in (["scenario", str(path)], ["run", "--method", "pinv_nullspace", "--scenario",
-                                           str(path), "--out", str(tmp_path / "out")]):  # fmt: skip
+    for args in (
+        ["scenario", str(path)],
+        [
+            "run",
+            "--method",
+            "pinv_nullspace",
+            "--scenario",
+            str(path),
+            "--out",
+            str(tmp_path / "out"),
+        ],
+    ):
         r = bench(*args)
         assert r.returncode == 2 and len(r.stderr.splitlines()) == 1, r.stderr
         assert r.stderr.startswith(f"bench: error: {path}: draw.line.length = -1: must be")
@@ -258,8 +345,9 @@ def test_bench_run_runs_a_family_instance_per_seed(tmp_path, capsys):
     assert list(runs["scenario"]) == ["obstacle_field"] * 3 and list(runs["seed"]) == [0, 1, 2]
     fam = load_family("obstacle_field")
     assert list(runs["scenario_sha256"]) == [expand(fam, k).sha256 for k in range(3)]
-    assert list(runs["scenario_source"]) == [f"bench/scenario/families/obstacle_field.toml seed {k}"
-                                             for k in range(3)]  # fmt: skip
+    assert list(runs["scenario_source"]) == [
+        f"bench/scenario/families/obstacle_field.toml seed {k}" for k in range(3)
+    ]
     assert "the 3 seeds change nothing" not in capsys.readouterr().err
 
 
@@ -291,14 +379,21 @@ def test_max_steps_refuses_a_long_instance_and_never_redraws(capsys, tmp_path):
 def test_names_are_resolved_with_families_in_the_message(capsys):
     from mmbench.bench.scenario.cases import resolve_cases
 
-    with pytest.raises(UsageError, match=r"unknown scenario 'nope' \(scenarios: .*; families: "
-                                         r"crossing_obstacles, lines, noisy_lines, obstacle_field, tiago_lines;"):  # fmt: skip
+    with pytest.raises(
+        UsageError,
+        match=r"unknown scenario 'nope' \(scenarios: .*; families: "
+        r"crossing_obstacles, lines, noisy_lines, obstacle_field, tiago_lines;",
+    ):
         resolve_cases("nope", (0,))
     assert main(["scenario", "line"]) == 2
     assert "'line' is a scenario, not a family" in capsys.readouterr().err
     cases = resolve_cases("line,lines,lines", (0, 1))
     assert [(c.scenario.name, c.seed, c.family) for c in cases] == [
-        ("line", 0, None), ("line", 1, None), ("lines", 0, "lines"), ("lines", 1, "lines")]  # fmt: skip
+        ("line", 0, None),
+        ("line", 1, None),
+        ("lines", 0, "lines"),
+        ("lines", 1, "lines"),
+    ]
 
 
 def test_a_family_and_a_file_with_its_name_are_refused_together(tmp_path):

@@ -39,17 +39,21 @@ STILL = GOOD.replace("duration = 2.0", "duration = 4.0").replace(
 PASSING = (
     STILL + "[[obstacles]]\ncenter = [1.4, 0.0, 0.2]\nradius = 0.1\nvelocity = [0.0, 0.5, 0.0]\n"
 )
-ON_PATH = STILL + ("[[obstacles]]\nradius = 0.1\n"
-                   "path = [[1.0, 1.4, -0.5, 0.2], [3.0, 1.4, 2.5, 0.2], [3.5, 1.4, 2.5, 0.7]]\n")  # fmt: skip
+ON_PATH = STILL + (
+    "[[obstacles]]\nradius = 0.1\n"
+    "path = [[1.0, 1.4, -0.5, 0.2], [3.0, 1.4, 2.5, 0.2], [3.5, 1.4, 2.5, 0.7]]\n"
+)
 
 
 def test_a_velocity_moves_the_centre_and_a_path_is_held_interpolated_and_held():
     sc = parse_scenario(ON_PATH, "p.toml")
     (o,) = sc.obstacles
     assert o.center == (1.4, -0.5, 0.2)  # the path's first point
-    np.testing.assert_allclose(o.positions([0.0, 1.0, 2.0, 3.25, 9.0]),
-                               [[1.4, -0.5, 0.2], [1.4, -0.5, 0.2], [1.4, 1.0, 0.2],
-                                [1.4, 2.5, 0.45], [1.4, 2.5, 0.7]], atol=1e-15)  # fmt: skip
+    np.testing.assert_allclose(
+        o.positions([0.0, 1.0, 2.0, 3.25, 9.0]),
+        [[1.4, -0.5, 0.2], [1.4, -0.5, 0.2], [1.4, 1.0, 0.2], [1.4, 2.5, 0.45], [1.4, 2.5, 0.7]],
+        atol=1e-15,
+    )
     (now,) = sc.task().obstacles_at(2.0)  # what a method sees: position and velocity now
     np.testing.assert_allclose(now.center, [1.4, 1.0, 0.2], atol=1e-15)
     np.testing.assert_allclose(now.velocity, [0.0, 1.5, 0.0], atol=1e-15)
@@ -93,58 +97,131 @@ def test_the_distance_function_takes_each_row_at_its_time():
 
 
 BAD = [
-    ("velocity = [0.0, 0.5, 0.0]", "velocity = [0.0, 0.5]", "obstacles[0].velocity",
-     "list of 3 numbers"),
-    ("velocity = [0.0, 0.5, 0.0]", "velocity = [0.0, 500.0, 0.0]", "obstacles[0].velocity[1]",
-     "in [-100, 100] m/s"),
-    ("velocity = [0.0, 0.5, 0.0]", 'velocity = [0.0, "fast", 0.0]', "obstacles[0].velocity[1]",
-     "must be a number"),
-    ("velocity = [0.0, 0.5, 0.0]", "velocity = [0.0, 0.5, 0.0]\npath = [[0, 1, 1, 1], [1, 2, 2, 2]]",
-     "obstacles[0].velocity", "not allowed with path"),
-    ("velocity = [0.0, 0.5, 0.0]", "path = [[0, 1, 1, 1], [1, 2, 2, 2]]", "obstacles[0].center",
-     "not allowed with path"),
+    (
+        "velocity = [0.0, 0.5, 0.0]",
+        "velocity = [0.0, 0.5]",
+        "obstacles[0].velocity",
+        "list of 3 numbers",
+    ),
+    (
+        "velocity = [0.0, 0.5, 0.0]",
+        "velocity = [0.0, 500.0, 0.0]",
+        "obstacles[0].velocity[1]",
+        "in [-100, 100] m/s",
+    ),
+    (
+        "velocity = [0.0, 0.5, 0.0]",
+        'velocity = [0.0, "fast", 0.0]',
+        "obstacles[0].velocity[1]",
+        "must be a number",
+    ),
+    (
+        "velocity = [0.0, 0.5, 0.0]",
+        "velocity = [0.0, 0.5, 0.0]\npath = [[0, 1, 1, 1], [1, 2, 2, 2]]",
+        "obstacles[0].velocity",
+        "not allowed with path",
+    ),
+    (
+        "velocity = [0.0, 0.5, 0.0]",
+        "path = [[0, 1, 1, 1], [1, 2, 2, 2]]",
+        "obstacles[0].center",
+        "not allowed with path",
+    ),
     ("center = [1.4, 0.0, 0.2]\n", "", "obstacles[0].center", "required key is missing"),
     ("velocity = [0.0, 0.5, 0.0]", "speed = 0.5", "obstacles[0].speed", "unknown key"),
-    ("center = [1.4, 0.0, 0.2]\nradius = 0.1\nvelocity = [0.0, 0.5, 0.0]",
-     "radius = 0.1\npath = [[0.0, 1.4, 0.0, 0.2], [0.0, 1.4, 1.0, 0.2]]", "obstacles[0].path[1][0]",
-     "times strictly increase"),
-    ("center = [1.4, 0.0, 0.2]\nradius = 0.1\nvelocity = [0.0, 0.5, 0.0]",
-     "radius = 0.1\npath = [[2.0, 1.4, 0.0, 0.2], [1.0, 1.4, 1.0, 0.2]]", "obstacles[0].path[1][0]",
-     "times strictly increase"),
-    ("center = [1.4, 0.0, 0.2]\nradius = 0.1\nvelocity = [0.0, 0.5, 0.0]",
-     "radius = 0.1\npath = [[-1.0, 1.4, 0.0, 0.2], [1.0, 1.4, 1.0, 0.2]]", "obstacles[0].path[0][0]",
-     "in [0, 3600] s"),
-    ("center = [1.4, 0.0, 0.2]\nradius = 0.1\nvelocity = [0.0, 0.5, 0.0]",
-     "radius = 0.1\npath = [[0.0, 1.4, 0.0, 0.2]]", "obstacles[0].path", "list of 2 to 10000"),
-    ("center = [1.4, 0.0, 0.2]\nradius = 0.1\nvelocity = [0.0, 0.5, 0.0]",
-     "radius = 0.1\npath = [[0.0, 1.4, 0.0], [1.0, 1.4, 1.0]]", "obstacles[0].path[0]",
-     "list of 4 numbers"),
-    ("center = [1.4, 0.0, 0.2]\nradius = 0.1\nvelocity = [0.0, 0.5, 0.0]",
-     "radius = 0.1\npath = [[0.0, 1.4, 0.0, 0.2], [1.0, 1.4, nan, 0.2]]",
-     "obstacles[0].path[1][2]", "must be finite"),
+    (
+        "center = [1.4, 0.0, 0.2]\nradius = 0.1\nvelocity = [0.0, 0.5, 0.0]",
+        "radius = 0.1\npath = [[0.0, 1.4, 0.0, 0.2], [0.0, 1.4, 1.0, 0.2]]",
+        "obstacles[0].path[1][0]",
+        "times strictly increase",
+    ),
+    (
+        "center = [1.4, 0.0, 0.2]\nradius = 0.1\nvelocity = [0.0, 0.5, 0.0]",
+        "radius = 0.1\npath = [[2.0, 1.4, 0.0, 0.2], [1.0, 1.4, 1.0, 0.2]]",
+        "obstacles[0].path[1][0]",
+        "times strictly increase",
+    ),
+    (
+        "center = [1.4, 0.0, 0.2]\nradius = 0.1\nvelocity = [0.0, 0.5, 0.0]",
+        "radius = 0.1\npath = [[-1.0, 1.4, 0.0, 0.2], [1.0, 1.4, 1.0, 0.2]]",
+        "obstacles[0].path[0][0]",
+        "in [0, 3600] s",
+    ),
+    (
+        "center = [1.4, 0.0, 0.2]\nradius = 0.1\nvelocity = [0.0, 0.5, 0.0]",
+        "radius = 0.1\npath = [[0.0, 1.4, 0.0, 0.2]]",
+        "obstacles[0].path",
+        "list of 2 to 10000",
+    ),
+    (
+        "center = [1.4, 0.0, 0.2]\nradius = 0.1\nvelocity = [0.0, 0.5, 0.0]",
+        "radius = 0.1\npath = [[0.0, 1.4, 0.0], [1.0, 1.4, 1.0]]",
+        "obstacles[0].path[0]",
+        "list of 4 numbers",
+    ),
+    (
+        "center = [1.4, 0.0, 0.2]\nradius = 0.1\nvelocity = [0.0, 0.5, 0.0]",
+        "radius = 0.1\npath = [[0.0, 1.4, 0.0, 0.2], [1.0, 1.4, nan, 0.2]]",
+        "obstacles[0].path[1][2]",
+        "must be finite",
+    ),
     # the start pose's end-effector (1, 1, 0.2) inside R_o + R_E = 0.2 m of the sphere at t = 0
-    ("center = [1.4, 0.0, 0.2]", "center = [1.15, 1.1, 0.2]", "obstacles[0].center",
-     "starts inside the safety sphere of the trajectory's start"),
-    ("center = [1.4, 0.0, 0.2]\nradius = 0.1\nvelocity = [0.0, 0.5, 0.0]",
-     "radius = 0.1\npath = [[3.0, 1.1, 1.1, 0.2], [4.0, 1.4, 2.5, 0.2]]", "obstacles[0].center",
-     "starts inside the safety sphere"),
-    ("velocity = [0.0, 0.5, 0.0]", "velocity = [0.0, 0.5, 0.0]\n[plant]\ndelay = 2",
-     "plant.delay", "unknown key (allowed: base_speed_scale, delay_steps, slip_std, substeps, "
-     "yaw_rate_scale)"),
-    ("velocity = [0.0, 0.5, 0.0]", "velocity = [0.0, 0.5, 0.0]\n[plant]\ndelay_steps = 1.5",
-     "plant.delay_steps", "must be an integer"),
-    ("velocity = [0.0, 0.5, 0.0]", "velocity = [0.0, 0.5, 0.0]\n[plant]\ndelay_steps = -1",
-     "plant.delay_steps", "in [0, 1000] control periods"),
-    ("velocity = [0.0, 0.5, 0.0]", "velocity = [0.0, 0.5, 0.0]\n[plant]\nsubsteps = 0",
-     "plant.substeps", "in [1, 1000]"),
-    ("velocity = [0.0, 0.5, 0.0]", "velocity = [0.0, 0.5, 0.0]\n[plant]\nbase_speed_scale = 0",
-     "plant.base_speed_scale", "in (0, 10]"),
-    ("velocity = [0.0, 0.5, 0.0]", "velocity = [0.0, 0.5, 0.0]\n[plant]\nyaw_rate_scale = inf",
-     "plant.yaw_rate_scale", "must be finite"),
-    ("velocity = [0.0, 0.5, 0.0]", "velocity = [0.0, 0.5, 0.0]\n[plant]\nslip_std = -0.1",
-     "plant.slip_std", "in [0, 10] m/s"),
+    (
+        "center = [1.4, 0.0, 0.2]",
+        "center = [1.15, 1.1, 0.2]",
+        "obstacles[0].center",
+        "starts inside the safety sphere of the trajectory's start",
+    ),
+    (
+        "center = [1.4, 0.0, 0.2]\nradius = 0.1\nvelocity = [0.0, 0.5, 0.0]",
+        "radius = 0.1\npath = [[3.0, 1.1, 1.1, 0.2], [4.0, 1.4, 2.5, 0.2]]",
+        "obstacles[0].center",
+        "starts inside the safety sphere",
+    ),
+    (
+        "velocity = [0.0, 0.5, 0.0]",
+        "velocity = [0.0, 0.5, 0.0]\n[plant]\ndelay = 2",
+        "plant.delay",
+        "unknown key (allowed: base_speed_scale, delay_steps, slip_std, substeps, yaw_rate_scale)",
+    ),
+    (
+        "velocity = [0.0, 0.5, 0.0]",
+        "velocity = [0.0, 0.5, 0.0]\n[plant]\ndelay_steps = 1.5",
+        "plant.delay_steps",
+        "must be an integer",
+    ),
+    (
+        "velocity = [0.0, 0.5, 0.0]",
+        "velocity = [0.0, 0.5, 0.0]\n[plant]\ndelay_steps = -1",
+        "plant.delay_steps",
+        "in [0, 1000] control periods",
+    ),
+    (
+        "velocity = [0.0, 0.5, 0.0]",
+        "velocity = [0.0, 0.5, 0.0]\n[plant]\nsubsteps = 0",
+        "plant.substeps",
+        "in [1, 1000]",
+    ),
+    (
+        "velocity = [0.0, 0.5, 0.0]",
+        "velocity = [0.0, 0.5, 0.0]\n[plant]\nbase_speed_scale = 0",
+        "plant.base_speed_scale",
+        "in (0, 10]",
+    ),
+    (
+        "velocity = [0.0, 0.5, 0.0]",
+        "velocity = [0.0, 0.5, 0.0]\n[plant]\nyaw_rate_scale = inf",
+        "plant.yaw_rate_scale",
+        "must be finite",
+    ),
+    (
+        "velocity = [0.0, 0.5, 0.0]",
+        "velocity = [0.0, 0.5, 0.0]\n[plant]\nslip_std = -0.1",
+        "plant.slip_std",
+        "in [0, 10] m/s",
+    ),
     ('name = "t"', 'plant = "exact"\nname = "t"', "plant", "must be a table"),
-]  # fmt: skip
+]
 
 
 @pytest.mark.parametrize("old,new,key,fragment", BAD)
@@ -170,15 +247,32 @@ def test_an_obstacle_on_the_initial_pose_is_refused_and_bench_exits_2(tmp_path):
     # 0.56 m from the trajectory's start
     moved = text.replace("base = [0.3458, 0.1211, 0.7854]", "base = [-0.1542, 0.1211, 0.7854]")
     c = p0 + np.array([-0.5, 0.25, 0.0])
-    moved = moved.replace("center = [3.0707, 2.9293, 0.35]",
-                          f"center = [{float(c[0])!r}, {float(c[1])!r}, {float(c[2])!r}]")  # fmt: skip
+    moved = moved.replace(
+        "center = [3.0707, 2.9293, 0.35]",
+        f"center = [{float(c[0])!r}, {float(c[1])!r}, {float(c[2])!r}]",
+    )
     path = tmp_path / "bad.toml"
     path.write_text(moved)
     with pytest.raises(ScenarioError, match=r"starts inside the safety sphere of the \[initial\]"):
         parse_scenario(moved, "bad.toml")
-    r = subprocess.run([sys.executable, "-m", "mmbench.bench", "run", "--method", "qp_ik",
-                        "--scenario", str(path), "--out", str(tmp_path / "out")],
-                       capture_output=True, text=True, timeout=120, cwd=ROOT)  # fmt: skip
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mmbench.bench",
+            "run",
+            "--method",
+            "qp_ik",
+            "--scenario",
+            str(path),
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=ROOT,
+    )
     assert r.returncode == 2 and "Traceback" not in r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "obstacles[0].center" in lines[0] and "safety sphere" in lines[0]
@@ -236,8 +330,9 @@ def test_the_dampers_feed_forward_the_obstacles_velocity(method):
 
     class NoVelocity(SpyTask):
         def obstacles_at(self, t):
-            return tuple(dataclasses.replace(o, velocity=np.zeros(3))
-                         for o in super().obstacles_at(t))  # fmt: skip
+            return tuple(
+                dataclasses.replace(o, velocity=np.zeros(3)) for o in super().obstacles_at(t)
+            )
 
     base = sc.task()
     task = NoVelocity(**{f.name: getattr(base, f.name) for f in dataclasses.fields(Task)})

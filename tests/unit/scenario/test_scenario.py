@@ -133,10 +133,12 @@ def test_unreadable_and_invalid_toml(tmp_path):
 
 def test_trajectory_kinds_and_timings():
     circle = parse_scenario(
-        GOOD.replace('kind = "line"\nstart = [1.0, 1.0, 0.2]\nend = [2.0, 1.5, 0.3]',
-                     'kind = "circle"\ncenter = [0, 0, 0.3]\nradius = 1.0\nstart_angle = 0.5'),
+        GOOD.replace(
+            'kind = "line"\nstart = [1.0, 1.0, 0.2]\nend = [2.0, 1.5, 0.3]',
+            'kind = "circle"\ncenter = [0, 0, 0.3]\nradius = 1.0\nstart_angle = 0.5',
+        ),
         "c.toml",
-    )  # fmt: skip
+    )
     ref = circle.reference
     np.testing.assert_allclose(ref.position(0.0), [math.cos(0.5), math.sin(0.5), 0.3])
     np.testing.assert_allclose(ref.position(2.0), ref.position(0.0), atol=1e-12)  # one full turn

@@ -12,8 +12,13 @@ from mmbench.bench.run.metrics import success_columns
 from mmbench.bench.run.single import run
 from mmbench.bench.scenario.model import Success, load_scenario, load_scenario_file, parse_scenario
 
-OK = {"status": "ok", "tail_max_error_m": 0.002, "final_error_m": 0.001, "rms_error_m": 0.05,
-      "min_obstacle_distance_m": 0.1}  # fmt: skip
+OK = {
+    "status": "ok",
+    "tail_max_error_m": 0.002,
+    "final_error_m": 0.001,
+    "rms_error_m": 0.05,
+    "min_obstacle_distance_m": 0.1,
+}
 
 # written by hand as a new user would: a sphere beside the paper's line, no [success]
 HAND_WRITTEN = """
@@ -60,17 +65,24 @@ def test_the_safety_margin_is_kept_within_one_millimetre(clearance, success):
 
 @pytest.mark.parametrize(
     ("column", "value", "reason"),
-    [("tail_max_error_m", 0.011, "tail error 11 mm > 10 mm"),
-     ("final_error_m", 0.02, "final error 20 mm > 10 mm"),
-     ("tail_max_error_m", math.nan, "tail error nan mm > 10 mm")],
-)  # fmt: skip
+    [
+        ("tail_max_error_m", 0.011, "tail error 11 mm > 10 mm"),
+        ("final_error_m", 0.02, "final error 20 mm > 10 mm"),
+        ("tail_max_error_m", math.nan, "tail error nan mm > 10 mm"),
+    ],
+)
 def test_off_the_path_or_the_target_is_not_a_success(column, value, reason):
     assert _verdict({**OK, column: value}) == {"success": False, "success_reason": reason}
 
 
-@pytest.mark.parametrize(("column", "bound", "sign"), [("tail_max_error_m", 0.01, 1),
-                                                     ("final_error_m", 0.01, 1),
-                                                     ("min_obstacle_distance_m", 0.099, -1)])  # fmt: skip
+@pytest.mark.parametrize(
+    ("column", "bound", "sign"),
+    [
+        ("tail_max_error_m", 0.01, 1),
+        ("final_error_m", 0.01, 1),
+        ("min_obstacle_distance_m", 0.099, -1),
+    ],
+)
 def test_a_value_a_last_bit_past_its_bound_still_meets_it(column, bound, sign):
     """Another CPU's last bits never flip a criterion (CRITERION_RTOL = 1e-9 of the bound);
     1e-6 of the bound past it always fails."""
@@ -85,7 +97,9 @@ def test_a_value_a_last_bit_past_its_bound_still_meets_it(column, bound, sign):
 
 def test_a_failed_run_is_never_a_success():
     assert _verdict({**OK, "status": "diverged"}) == {
-        "success": False, "success_reason": "status diverged"}  # fmt: skip
+        "success": False,
+        "success_reason": "status diverged",
+    }
 
 
 def test_an_explicit_clearance_bound_replaces_the_margin_rule():
@@ -104,8 +118,10 @@ def test_a_hand_written_obstacle_scenario_separates_safe_and_unsafe_methods(tmp_
     sc = load_scenario_file(path)
     # pinv_nullspace with its damper acting only inside the safety sphere cuts into it
     unsafe = {"influence": "0", "margin": "0"}
-    rows = {"qp_ik": run("qp_ik", sc).row,
-            "pinv_nullspace": run("pinv_nullspace", sc, overrides=unsafe).row}  # fmt: skip
+    rows = {
+        "qp_ik": run("qp_ik", sc).row,
+        "pinv_nullspace": run("pinv_nullspace", sc, overrides=unsafe).row,
+    }
     assert rows["qp_ik"]["success"], rows["qp_ik"]["success_reason"]
     assert rows["qp_ik"]["min_obstacle_distance_m"] >= sc.ee_radius - 1e-3
     bad = rows["pinv_nullspace"]
@@ -116,6 +132,9 @@ def test_a_hand_written_obstacle_scenario_separates_safe_and_unsafe_methods(tmp_
 @pytest.mark.parametrize("name", ["obstacle", "two_obstacles", "obstacle_centered"])
 def test_shipped_obstacle_scenarios_use_the_margin_rule(name):
     crit = load_scenario(name).success.criteria(True, 0.1)
-    assert [c.column for c in crit] == ["tail_max_error_m", "final_error_m",
-                                        "min_obstacle_distance_m"]  # fmt: skip
+    assert [c.column for c in crit] == [
+        "tail_max_error_m",
+        "final_error_m",
+        "min_obstacle_distance_m",
+    ]
     assert crit[-1].bound == pytest.approx(0.099)

@@ -139,43 +139,112 @@ def _cut_in_a_quote(text: str) -> str:
 
 # name -> (damage, the file named, what the message says)
 DAMAGED: dict[str, tuple[Callable[[Path], None], str, str]] = {
-    "truncated last line": (_text(RUNS_FILE, lambda t: t[:-40]), RUNS_FILE, "line 3: the last line is cut short"),
-    "row with fewer fields": (_fewer_fields, RUNS_FILE, f"line 3: {len(SCHEMA) - 3} fields, the header has {len(SCHEMA)}: the row is cut short"),
-    "row cut inside a quoted field": (_text(RUNS_FILE, _cut_in_a_quote), RUNS_FILE, "line 3: not valid CSV (a quoted field is never closed"),
-    "duplicated line": (_text(RUNS_FILE, lambda t: t + t.splitlines(keepends=True)[1]), RUNS_FILE,
-                        "line 4: the same run_id as line 2"),
-    "same key, other run_id": (_same_key_other_run_id, RUNS_FILE,
-                               "line 4: the same (method, settings, scenario, robot, seed) as line 2"),
+    "truncated last line": (
+        _text(RUNS_FILE, lambda t: t[:-40]),
+        RUNS_FILE,
+        "line 3: the last line is cut short",
+    ),
+    "row with fewer fields": (
+        _fewer_fields,
+        RUNS_FILE,
+        f"line 3: {len(SCHEMA) - 3} fields, the header has {len(SCHEMA)}: the row is cut short",
+    ),
+    "row cut inside a quoted field": (
+        _text(RUNS_FILE, _cut_in_a_quote),
+        RUNS_FILE,
+        "line 3: not valid CSV (a quoted field is never closed",
+    ),
+    "duplicated line": (
+        _text(RUNS_FILE, lambda t: t + t.splitlines(keepends=True)[1]),
+        RUNS_FILE,
+        "line 4: the same run_id as line 2",
+    ),
+    "same key, other run_id": (
+        _same_key_other_run_id,
+        RUNS_FILE,
+        "line 4: the same (method, settings, scenario, robot, seed) as line 2",
+    ),
     "seed 0.5": (_cell("seed", "0.5"), RUNS_FILE, "line 3: seed = '0.5': not an integer"),
     "negative seed": (_cell("seed", "-1"), RUNS_FILE, "line 3: seed = '-1': must be >= 0"),
     "blank env_id": (_cell("env_id", ""), RUNS_FILE, "line 3: env_id = '': empty"),
     "blank method": (_cell("method", " ", line=2), RUNS_FILE, "line 2: method = ' ': empty"),
     "empty steps": (_cell("steps", ""), RUNS_FILE, "line 3: steps = '': empty, needs an integer"),
-    "a word for a number": (_cell("rms_error_m", "small"), RUNS_FILE, "line 3: rms_error_m = 'small': not a number"),
-    "status not allowed": (_cell("status", "finished"), RUNS_FILE, "line 3: status = 'finished': not one of ok,"),
-    "success not a boolean": (_cell("success", "yes"), RUNS_FILE, "line 3: success = 'yes': not a boolean"),
+    "a word for a number": (
+        _cell("rms_error_m", "small"),
+        RUNS_FILE,
+        "line 3: rms_error_m = 'small': not a number",
+    ),
+    "status not allowed": (
+        _cell("status", "finished"),
+        RUNS_FILE,
+        "line 3: status = 'finished': not one of ok,",
+    ),
+    "success not a boolean": (
+        _cell("success", "yes"),
+        RUNS_FILE,
+        "line 3: success = 'yes': not a boolean",
+    ),
     "dirty not a boolean": (_cell("dirty", "1"), RUNS_FILE, "line 3: dirty = '1': not a boolean"),
-    "empty success": (_cell("success", ""), RUNS_FILE, "line 3: success = '': not a boolean (True or False)"),
-    "empty dirty": (_cell("dirty", ""), RUNS_FILE, "line 3: dirty = '': not a boolean (True or False)"),
-    "contract column missing": (_text(RUNS_FILE, lambda t: t.replace("rms_error_m,", "", 1)), RUNS_FILE,
-                                "line 1 (the header): missing columns rms_error_m"),
-    "column named twice": (_text(RUNS_FILE, lambda t: t.replace("message,", "seed,", 1)), RUNS_FILE,
-                           "line 1 (the header): column 'seed' appears twice"),
+    "empty success": (
+        _cell("success", ""),
+        RUNS_FILE,
+        "line 3: success = '': not a boolean (True or False)",
+    ),
+    "empty dirty": (
+        _cell("dirty", ""),
+        RUNS_FILE,
+        "line 3: dirty = '': not a boolean (True or False)",
+    ),
+    "contract column missing": (
+        _text(RUNS_FILE, lambda t: t.replace("rms_error_m,", "", 1)),
+        RUNS_FILE,
+        "line 1 (the header): missing columns rms_error_m",
+    ),
+    "column named twice": (
+        _text(RUNS_FILE, lambda t: t.replace("message,", "seed,", 1)),
+        RUNS_FILE,
+        "line 1 (the header): column 'seed' appears twice",
+    ),
     "empty file": (_text(RUNS_FILE, lambda t: ""), RUNS_FILE, "line 1: the file is empty"),
-    "not UTF-8": (lambda f: (f / RUNS_FILE).write_bytes((f / RUNS_FILE).read_bytes() + b"\xff,\n"), RUNS_FILE,
-                  "line 4: not UTF-8 text"),
-    "folder for runs.csv": (_replace(RUNS_FILE, "folder"), RUNS_FILE, "is a folder, expected a file"),
+    "not UTF-8": (
+        lambda f: (f / RUNS_FILE).write_bytes((f / RUNS_FILE).read_bytes() + b"\xff,\n"),
+        RUNS_FILE,
+        "line 4: not UTF-8 text",
+    ),
+    "folder for runs.csv": (
+        _replace(RUNS_FILE, "folder"),
+        RUNS_FILE,
+        "is a folder, expected a file",
+    ),
     "meta not JSON": (_text(META_FILE, lambda t: t[: len(t) // 2]), META_FILE, "not valid JSON"),
     "meta empty": (_text(META_FILE, lambda t: ""), META_FILE, "line 1: not valid JSON"),
-    "meta a list": (_text(META_FILE, lambda t: "[1, 2]\n"), META_FILE, "line 1: expected a JSON object, found list"),
-    "meta environments a list": (_text(META_FILE, lambda t: '{"environments": []}\n'), META_FILE,
-                                 "environments: expected an object, found list"),
-    "meta environment a string": (_text(META_FILE, lambda t: '{"environments": {"e1": "x"}}\n'), META_FILE,
-                                  "environments.e1: expected an object, found str"),
-    "folder for runs.meta.json": (_replace(META_FILE, "folder"), META_FILE, "is a folder, expected a file"),
+    "meta a list": (
+        _text(META_FILE, lambda t: "[1, 2]\n"),
+        META_FILE,
+        "line 1: expected a JSON object, found list",
+    ),
+    "meta environments a list": (
+        _text(META_FILE, lambda t: '{"environments": []}\n'),
+        META_FILE,
+        "environments: expected an object, found list",
+    ),
+    "meta environment a string": (
+        _text(META_FILE, lambda t: '{"environments": {"e1": "x"}}\n'),
+        META_FILE,
+        "environments.e1: expected an object, found str",
+    ),
+    "folder for runs.meta.json": (
+        _replace(META_FILE, "folder"),
+        META_FILE,
+        "is a folder, expected a file",
+    ),
     "file for traces/": (_replace("traces", "file"), "traces", "is not a folder"),
-    "folder for the lock file": (_replace(LOCK_FILE, "folder"), LOCK_FILE, "is a folder, expected a file"),
-}  # fmt: skip
+    "folder for the lock file": (
+        _replace(LOCK_FILE, "folder"),
+        LOCK_FILE,
+        "is a folder, expected a file",
+    ),
+}
 
 
 def _snapshot(folder: Path) -> dict[str, bytes | None]:
@@ -266,8 +335,9 @@ def test_an_empty_boolean_cell_is_refused_by_the_full_read(column, valid, tmp_pa
 
 
 @pytest.mark.parametrize("column", BOOLEANS)
-def test_an_empty_boolean_cell_is_refused_by_the_append_check(column, valid, rows,
-                                                              tmp_path) -> None:  # fmt: skip
+def test_an_empty_boolean_cell_is_refused_by_the_append_check(
+    column, valid, rows, tmp_path
+) -> None:
     """Rows appended to a runs.csv this process wrote last are checked as a later reader
     checks them: a row whose boolean is empty (what a None or NaN is written as) is
     refused, and the file is left as it was."""
@@ -315,8 +385,10 @@ def test_an_invalid_meta_is_not_reset_by_bench_perf(valid: Path, tmp_path: Path)
     folder = tmp_path / "results"
     shutil.copytree(valid, folder)
     (folder / META_FILE).write_text("[]\n")
-    row = {c: {"string": "x", "int64": 1, "float64": 1.0, "bool": False}[t]
-           for c, t in PERF_SCHEMA.items()}  # fmt: skip
+    row = {
+        c: {"string": "x", "int64": 1, "float64": 1.0, "bool": False}[t]
+        for c, t in PERF_SCHEMA.items()
+    }
     with pytest.raises(ResultsError, match="expected a JSON object"):
         write_perf(folder, pd.DataFrame([row]))
     assert (folder / META_FILE).read_text() == "[]\n" and not (folder / PERF_FILE).exists()
@@ -339,8 +411,11 @@ def test_every_committed_results_folder_passes_the_checks() -> None:
 def _bad_outs(tmp_path: Path) -> list[tuple[str, str]]:
     a_file = tmp_path / "a_file"
     a_file.write_text("")
-    outs = [(str(a_file), "exists and is not a folder"), (str(a_file / "sub"), "cannot write there"),
-            ("", "an empty path is not a folder")]  # fmt: skip
+    outs = [
+        (str(a_file), "exists and is not a folder"),
+        (str(a_file / "sub"), "cannot write there"),
+        ("", "an empty path is not a folder"),
+    ]
     if Path("/proc/self").is_dir():
         outs.append(("/proc/x", "cannot write there"))
     return outs

@@ -51,15 +51,25 @@ def test_a_run_writes_no_absolute_path_into_runs_meta_json(
     mine = _my_robot(tmp_path / "robots")
     short_scenario.write(tmp_path, "tiny_line", 0.2, robot="paper_mm_holonomic")
     out = results_dir
-    df = run_suite("pinv_nullspace", "tiny_line.toml", robot="robots/my_robot.toml",
-                   out_dir=out, quiet=True, traces="none")  # fmt: skip
+    df = run_suite(
+        "pinv_nullspace",
+        "tiny_line.toml",
+        robot="robots/my_robot.toml",
+        out_dir=out,
+        quiet=True,
+        traces="none",
+    )
     assert list(df["robot"]) == ["my_robot"] and list(df["status"]) == ["ok"]
     text = (out / META_FILE).read_text()
     meta = json.loads(text)
     absolute = [s for s in _strings(meta) if s.startswith("/") or Path(s).is_absolute()]
     assert not absolute, absolute
-    assert subprocess.run(["grep", "-c", '"/', str(out / META_FILE)], capture_output=True,
-                          text=True).stdout.strip() == "0"  # fmt: skip
+    assert (
+        subprocess.run(
+            ["grep", "-c", '"/', str(out / META_FILE)], capture_output=True, text=True
+        ).stdout.strip()
+        == "0"
+    )
     robots = meta["robots"]
     assert robots["my_robot"] == {
         "file": "robots/my_robot.toml",
@@ -94,9 +104,16 @@ def test_a_robot_file_outside_the_current_folder_goes_by_its_name(tmp_path):
 def test_an_older_files_absolute_paths_are_made_portable_when_rewritten(tmp_path):
     """Entries of robots this process does not know stay, their paths made portable."""
     erd = "/tmp/rvenv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots"
-    old = {"robots": {"gone": {"file": "/home/someone/robots/gone.toml", "sha256": "ab",
-                               "urdf": f"{erd}/tiago_description/robots/tiago_no_hand.urdf",
-                               "urdf_sha256": "cd"}}}  # fmt: skip
+    old = {
+        "robots": {
+            "gone": {
+                "file": "/home/someone/robots/gone.toml",
+                "sha256": "ab",
+                "urdf": f"{erd}/tiago_description/robots/tiago_no_hand.urdf",
+                "urdf_sha256": "cd",
+            }
+        }
+    }
     (tmp_path / META_FILE).write_text(json.dumps(old))
     write_meta(tmp_path)
     text = (tmp_path / META_FILE).read_text()

@@ -29,8 +29,9 @@ from mmbench.bench.tolerances import DISTANCE_TOL_M
 @pytest.fixture(scope="module")
 def obstacle_run():
     # the damper acting only inside the safety sphere: the end-effector enters it
-    return run("pinv_nullspace", load_scenario("obstacle"), overrides={"influence": "0",
-               "margin": "0"})  # fmt: skip
+    return run(
+        "pinv_nullspace", load_scenario("obstacle"), overrides={"influence": "0", "margin": "0"}
+    )
 
 
 @pytest.mark.parametrize("columns", [schema.RUNS, schema.PERF], ids=["runs", "perf"])
@@ -78,8 +79,14 @@ def test_the_schemas_start_with_the_design_contracts():
     names = [c.name for c in schema.RUNS]
     assert tuple(names[: len(schema.CONTRACT_COLUMNS)]) == schema.CONTRACT_COLUMNS
     perf = tuple(c.name for c in schema.PERF)
-    assert perf[:6] == ("method", "robot", "step_time_median_us", "step_time_p95_us",
-                        "step_time_p99_us", "step_time_max_us")  # fmt: skip
+    assert perf[:6] == (
+        "method",
+        "robot",
+        "step_time_median_us",
+        "step_time_p95_us",
+        "step_time_p99_us",
+        "step_time_max_us",
+    )
     assert f"ratio_to_{schema.PEER}" in perf
 
 
@@ -178,8 +185,9 @@ def test_a_runs_csv_from_before_scenario_doc_is_read_with_it_empty(obstacle_run,
 
 def test_an_old_perf_csv_is_read_with_its_new_columns_empty(tmp_path):
     assert perf_file.read_perf(tmp_path) is None
-    pd.DataFrame({"method": ["floor"], "robot": ["paper_mm"], "step_time_median_us": [2.5],
-                  "samples": [10]}).to_csv(tmp_path / perf_file.PERF_FILE, index=False)  # fmt: skip
+    pd.DataFrame(
+        {"method": ["floor"], "robot": ["paper_mm"], "step_time_median_us": [2.5], "samples": [10]}
+    ).to_csv(tmp_path / perf_file.PERF_FILE, index=False)
     read = perf_file.read_perf(tmp_path)
     assert "step_time_p99_us" in read.lacking and "samples" not in read.lacking
     assert list(read.frame.columns) == list(schema.PERF_SCHEMA)

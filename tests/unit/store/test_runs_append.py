@@ -22,8 +22,9 @@ def _rows(n: int, first_seed: int = 0, rms: float = 0.001) -> pd.DataFrame:
     res = run("pinv_nullspace", sc)
     base = pd.DataFrame([res.row] * n)
     base["seed"] = np.arange(first_seed, first_seed + n)
-    base["run_id"] = [run_id(r.method, r.settings, r.scenario, r.robot, r.seed)
-                      for r in base.itertuples()]  # fmt: skip
+    base["run_id"] = [
+        run_id(r.method, r.settings, r.scenario, r.robot, r.seed) for r in base.itertuples()
+    ]
     base["rms_error_m"] = rms
     return base
 
@@ -58,8 +59,9 @@ def _save_elsewhere(folder, rows) -> None:
 @pytest.mark.slow
 def test_a_file_another_process_wrote_is_read_again(tmp_path):
     save_runs(tmp_path, _rows(2))
-    other = mp.get_context("spawn").Process(target=_save_elsewhere,
-                                            args=(tmp_path, _rows(2, first_seed=2)))  # fmt: skip
+    other = mp.get_context("spawn").Process(
+        target=_save_elsewhere, args=(tmp_path, _rows(2, first_seed=2))
+    )
     other.start()
     other.join()
     assert other.exitcode == 0

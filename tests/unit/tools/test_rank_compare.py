@@ -9,9 +9,19 @@ from mmbench.bench.tools.rank_compare import compare
 
 
 def _rows(scenario: str, seeds: int, rms: dict[str, float], robot: str = "paper_mm") -> list[dict]:
-    return [{"scenario": scenario, "seed": s, "robot": robot, "method": m, "status": "ok",
-             "success": True, "rms_error_m": v * (1 + 0.01 * s)}
-            for m, v in rms.items() for s in range(seeds)]  # fmt: skip
+    return [
+        {
+            "scenario": scenario,
+            "seed": s,
+            "robot": robot,
+            "method": m,
+            "status": "ok",
+            "success": True,
+            "rms_error_m": v * (1 + 0.01 * s),
+        }
+        for m, v in rms.items()
+        for s in range(seeds)
+    ]
 
 
 def test_same_order_is_tau_1_and_reversed_is_minus_1():
@@ -27,8 +37,10 @@ def test_same_order_is_tau_1_and_reversed_is_minus_1():
 
 
 def test_a_family_is_compared_with_its_own_robot_only():
-    single = pd.DataFrame(_rows("line", 1, {"a": 1.0, "b": 2.0})
-                          + _rows("tiago_line", 1, {"a": 2.0, "b": 1.0}, robot="tiago"))  # fmt: skip
+    single = pd.DataFrame(
+        _rows("line", 1, {"a": 1.0, "b": 2.0})
+        + _rows("tiago_line", 1, {"a": 2.0, "b": 1.0}, robot="tiago")
+    )
     fam = pd.DataFrame(_rows("tiago_fam", 4, {"a": 2.0, "b": 1.0}, robot="tiago"))
     row = compare(single, fam).iloc[0]
     assert row["kendall_tau"] == 1.0 and row["scenarios"] == 1
