@@ -1,6 +1,6 @@
 """How much two runs of the same rows differ, machine to machine.
 
-    python -m tests.machine_diff DIR_A DIR_B [--rtol R]
+    python -m tests.machine_diff DIR_A DIR_B [--rtol R] [--by-key]
 
 Reads DIR_A/runs.csv and DIR_B/runs.csv (two results folders: `bench run --out`, or the
 baseline tests' `--baseline-rows DIR`), matches their rows by `run_id` and prints, as a
@@ -10,6 +10,10 @@ relative difference, where; then the rows that differ in any column, and those w
 `saturation_rate` differs.  Timing and provenance columns are not compared
 (`tests.parallel_helpers.NOT_COMPARED`).  `.ci/run` prints it for the baseline tests run
 natively and under older OpenBLAS and numpy kernels (docs/portability.md).
+
+With `--by-key`, rows are matched by (method, scenario, robot, seed) instead: for a change
+that renames a setting, and so every run_id of that method, but must change no number.
+Each folder must then hold one row per key; the rows whose `settings` differ are counted.
 """
 
 from __future__ import annotations
@@ -78,8 +82,18 @@ def differences(a: pd.DataFrame, b: pd.DataFrame, rtol: float) -> tuple[pd.DataF
     return pd.DataFrame(out), any_row.set_axis(m["run_id"])
 
 
-def report(dir_a: Path, dir_b: Path, rtol: float = VALUE_TOLERANCE) -> str:
+def _keyed(runs: pd.DataFrame, where: Path) -> pd.DataFrame:
+    """The rows with run_id replaced by their key (method, scenario, robot, seed)."""
+    key = runs[list(KEY)].astype(str).agg("|".join, axis=1)
+    if key.duplicated().any():
+        raise SystemExit(f"machine_diff: {where}: --by-key needs one row per {KEY}")
+    return runs.assign(run_id=key)
+
+
+def report(dir_a: Path, dir_b: Path, rtol: float = VALUE_TOLERANCE, by_key: bool = False) -> str:
     a, b = load_runs(dir_a), load_runs(dir_b)
+    if by_key:
+        a, b = _keyed(a, dir_a), _keyed(b, dir_b)
     table, differs = differences(a, b, rtol)
     both = set(a["run_id"]) & set(b["run_id"])
     sat = table.set_index("column").loc["saturation_rate", "rows differing"]
@@ -94,6 +108,10 @@ def report(dir_a: Path, dir_b: Path, rtol: float = VALUE_TOLERANCE) -> str:
         "",
         table.to_markdown(index=False, floatfmt=".3g"),
     ]
+    if by_key:
+        s = a.merge(b, on="run_id", suffixes=("_a", "_b"))
+        renamed = s[s["settings_a"] != s["settings_b"]]
+        lines += ["", f"Matched by {', '.join(KEY)}; `settings` differs in {len(renamed)} row(s)."]
     if len(sat_rows):
         lines += ["", "saturation_rate, A and B:", ""]
         lines += [
@@ -117,9 +135,14 @@ def main(argv: list[str] | None = None) -> int:
         default=VALUE_TOLERANCE,
         help="relative tolerance (default: bench report --compare's, 1e-6)",
     )
+    p.add_argument(
+        "--by-key",
+        action="store_true",
+        help="match rows by (method, scenario, robot, seed), not run_id (a renamed setting)",
+    )
     args = p.parse_args(argv)
     try:
-        print(report(args.dir_a, args.dir_b, args.rtol))
+        print(report(args.dir_a, args.dir_b, args.rtol, args.by_key))
     except BenchError as e:  # a missing or damaged folder: one line, exit 2
         print(f"machine_diff: {e}", file=sys.stderr)
         return 2
