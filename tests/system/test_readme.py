@@ -216,3 +216,62 @@ def test_readme_example_method_runs_and_tracks() -> None:
     assert cmd.u.shape == (robot.nu,) and np.all(np.isfinite(cmd.u))
     wanted = np.array([0.1, 0.0, 0.0]) + method.settings.kp * np.array([0.0, 0.0, 0.01])
     np.testing.assert_allclose(J @ cmd.u, wanted, atol=1e-9)
+
+
+ARCHITECTURE = ROOT / "docs" / "architecture.md"
+_HOP = re.compile(r"`((?:[a-z_]+/)*[a-z_]+\.py):([A-Za-z_][A-Za-z_.]*)")
+
+
+def _hops(text: str) -> list[tuple[str, str]]:
+    """Each `path.py:name` the architecture's walk names (a path relative to the
+    project or to bench/)."""
+    return _HOP.findall(text)
+
+
+def _defined(path: Path, dotted: str) -> bool:
+    """Whether `dotted` (a function, class, or Class.method) is defined in the file."""
+    import ast
+
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    scope: list[ast.stmt] = tree.body
+    for part in dotted.split("."):
+        found = [
+            n
+            for n in scope
+            if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef)
+            and n.name == part
+            or isinstance(n, ast.Assign | ast.AnnAssign)
+            and part
+            in {
+                t.id
+                for t in getattr(n, "targets", [getattr(n, "target", None)])
+                if isinstance(t, ast.Name)
+            }
+        ]
+        if not found:
+            return False
+        node = found[0]
+        scope = node.body if isinstance(node, ast.ClassDef) else []
+    return True
+
+
+def test_the_architectures_walk_names_only_code_that_exists() -> None:
+    hops = _hops(ARCHITECTURE.read_text())
+    assert len(hops) >= 20
+    missing = []
+    for rel, name in hops:
+        path = next((p for p in (ROOT / rel, ROOT / "bench" / rel) if p.is_file()), None)
+        if path is None or not _defined(path, name):
+            missing.append(f"{rel}:{name}")
+    assert not missing, f"docs/architecture.md names code that is not there: {missing}"
+
+
+def test_the_walk_check_catches_a_stale_name(tmp_path: Path) -> None:
+    src = tmp_path / "m.py"
+    src.write_text("X = 1\nclass A:\n    def f(self): pass\ndef g(): pass\n")
+    assert _defined(src, "A.f") and _defined(src, "g") and _defined(src, "X")
+    assert not _defined(src, "A.h") and not _defined(src, "h")
+    assert _hops("`run/single.py:execute` and `bench/cli/main.py:main`") == [
+        ("run/single.py", "execute"),
+        ("bench/cli/main.py", "main"),
+    ]
