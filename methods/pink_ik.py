@@ -38,8 +38,8 @@ from pink.limits import ConfigurationLimit, Limit, VelocityLimit
 from pink.tasks import FrameTask, PostureTask
 
 from mmbench.methods.base import Array, Command, Method, Observation, Settings
+from mmbench.methods.common.reference_grid import ReferenceGrid
 from mmbench.methods.failures import FailureCounter
-from mmbench.methods.reference_grid import ReferenceGrid
 from mmbench.methods.task import Task
 from mmbench.robots.model import Limits, Robot
 

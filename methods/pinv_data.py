@@ -28,7 +28,7 @@ from mmbench.methods.common.compiled_kinematics import (
     obstacle_symbols,
     step_symbols,
 )
-from mmbench.methods.null_space_terms import PostureLimitPull
+from mmbench.methods.common.null_space_terms import PostureLimitPull
 from mmbench.robots.model import Robot
 
 __all__ = ["StepData", "smallest_eigenvalue_3x3", "step_data_function"]

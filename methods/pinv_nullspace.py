@@ -40,10 +40,10 @@ import numpy as np
 import numpy.typing as npt
 
 from mmbench.methods.base import Array, Command, Method, Observation, Settings
+from mmbench.methods.common.null_space_terms import PostureLimitPull
 from mmbench.methods.common.obstacle_damper import VelocityDamper, top_up_along_side
-from mmbench.methods.null_space_terms import PostureLimitPull
+from mmbench.methods.common.reference_grid import ReferenceGrid
 from mmbench.methods.pinv_data import StepData
-from mmbench.methods.reference_grid import ReferenceGrid
 from mmbench.methods.task import Task
 from mmbench.robots.model import Robot
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 from mmbench.methods.base import Array, Command, Method, Observation
+from mmbench.methods.common.reference_grid import ReferenceGrid
 from mmbench.methods.errors import Diverged
 from mmbench.methods.lm_net.control import Heading, LowLevel, ReachLimit
 from mmbench.methods.lm_net.frame import LocalFrame, local_output_in_world
@@ -20,7 +21,6 @@ from mmbench.methods.lm_net.learning import LmRule, Training
 from mmbench.methods.lm_net.network import ONES, Inputs, OperationNet
 from mmbench.methods.lm_net.objective import Point, spheres
 from mmbench.methods.lm_net.settings import LmNetSettings
-from mmbench.methods.reference_grid import ReferenceGrid
 from mmbench.methods.task import Task
 from mmbench.robots.model import Robot
 

@@ -33,7 +33,7 @@ from mmbench.methods.common.compiled_kinematics import (
     obstacle_symbols,
     step_symbols,
 )
-from mmbench.methods.null_space_terms import PostureLimitPull
+from mmbench.methods.common.null_space_terms import PostureLimitPull
 from mmbench.robots.model import Robot
 
 __all__ = ["OUTPUTS", "StepData", "step_data_function"]

@@ -72,14 +72,14 @@ import math
 import numpy as np
 
 from mmbench.methods.base import Array, Command, Method, Observation
+from mmbench.methods.common.null_space_terms import PostureLimitPull
 from mmbench.methods.common.obstacle_damper import VelocityDamper, tangential_bias
 from mmbench.methods.common.qp import QpResult, QpStatus
+from mmbench.methods.common.reference_grid import ReferenceGrid
 from mmbench.methods.failures import FailureCounter
-from mmbench.methods.null_space_terms import PostureLimitPull
 from mmbench.methods.qp_ik.backends import INF, IkProblem, make_backend
 from mmbench.methods.qp_ik.data import StepData
 from mmbench.methods.qp_ik.settings import QpIkSettings
-from mmbench.methods.reference_grid import ReferenceGrid
 from mmbench.methods.task import Task
 from mmbench.robots.model import Robot
 

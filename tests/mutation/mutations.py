@@ -780,7 +780,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "compiled_limit_repulsion_off",
-        "methods/null_space_terms.py",
+        "methods/common/null_space_terms.py",
         "rep = ca.fmin(ca.fmax(q, lo), hi) - q",
         "rep = 0.0 * q",
         (PINV_STEP, QP_STEP),
@@ -788,7 +788,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "compiled_posture_pull_off",
-        "methods/null_space_terms.py",
+        "methods/common/null_space_terms.py",
         "return (home - q) * self.c_posture + rep",
         "return (home - q) * 0.0 + rep",
         (PINV_STEP, QP_STEP),

@@ -5,7 +5,7 @@ import pytest
 
 from mmbench.bench.scenario.model import load_scenario
 from mmbench.methods.base import Observation
-from mmbench.methods.reference_grid import ReferenceGrid
+from mmbench.methods.common.reference_grid import ReferenceGrid
 
 
 @pytest.mark.parametrize("name", ["circle", "waypoints", "line_min_jerk"])
