@@ -102,7 +102,7 @@ _ENTRIES = [
         "mmbench.methods.qp_ik",
         "QpIk",
         {},
-        "QP differential IK with hard obstacle velocity dampers, OSQP via qpsolvers",
+        "QP differential IK with hard obstacle velocity dampers, OSQP through its own API",
     ),
     MethodEntry(
         "qp_ik_daqp",

@@ -7,13 +7,13 @@ The report is generated from `runs.csv` (plus `runs.meta.json` and the traces be
 it) alone: `report.md` (tables under one-line titles, so two reports diff),
 `report.html` (the same blocks as one page that opens from disk, figures by relative
 path) and the PNG figures in `figures/`.  Every file is read through its owner in
-`bench.results`, and what is said and drawn of a scenario comes from the copy its rows
-recorded (`report_scenario`), never from a scenario file.  The header, contents and
-reading notes are built in `report_intro`, the headline tables (one per question) in
-`report_headline`, the other tables in `report_tables` and `report_settings`, every
-number through `report_format`, figures in `report_figures` and `report_run_figures`,
-the `bench perf` section in `report_perf`, `--compare` in `report_compare`, rendering
-in `report_doc`; this module decides what goes in, in which order, and writes the files.
+`bench.store`, and what is said and drawn of a scenario comes from the copy its rows
+recorded (`scenario_section`), never from a scenario file.  The header, contents and
+reading notes are built in `intro`, the headline tables (one per question) in
+`headline`, the other tables in `tables` and `settings`, every
+number through `formatting`, figures in `figures` and `run_figures`,
+the `bench perf` section in `perf`, `--compare` in `compare`, rendering
+in `doc`; this module decides what goes in, in which order, and writes the files.
 """
 
 from __future__ import annotations
@@ -149,7 +149,7 @@ class _Inputs:
 
 
 def _headline_blocks(x: _Inputs) -> list[Block]:
-    """The answer first: a table per question (report_headline)."""
+    """The answer first: a table per question (headline)."""
     times = {
         rid: figs.steps_times(r.trace)
         for rid, r in x.traces.items()

@@ -5,8 +5,8 @@ A family, here, is a scenario name whose rows have several seeds (a family file 
 per method, not run by run: success rate with a Wilson interval, medians and quartiles
 of the errors and the clearance, the CVaR of the max error, the step times pooled over
 all steps, performance profiles, and paired comparisons on the same seeds
-(`bench.stats` computes, `report_profiles` draws, this module formats).  What a figure or
-table says of step times is marked per origin (`report_origin`), as everywhere else.
+(`report.stats` computes, `profiles` draws, this module formats).  What a figure or
+table says of step times is marked per origin (`origin`), as everywhere else.
 A scenario with one seed is not a family: today's sections report it, unchanged.
 
 How to read it: docs/statistics.md.
@@ -40,7 +40,6 @@ MATRIX_MAX = 10  # most methods shown in the win matrix
 ImageFn = Callable[[Path, str], Image]
 Colours = dict[str, tuple[float, ...]]
 
-# (runs.csv column, header, scale to the shown unit): median (q1-q3) over the ok runs
 # the columns shown as their spread over a family's ok runs (label and kind: the schema's)
 SPREAD_COLUMNS = tuple(
     COLUMNS[name]

@@ -1,5 +1,5 @@
 """`bench report --compare DIR_A DIR_B`: what changed per (method, scenario, robot, seed)
-from one results folder to another, as `compare.md` (tables in `report_tables`)."""
+from one results folder to another, as `compare.md` (tables in `tables`)."""
 
 from __future__ import annotations
 

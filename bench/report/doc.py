@@ -40,7 +40,7 @@ class Text:
 
 @dataclass(frozen=True)
 class Table:
-    """`frame` holds strings only: the formatting is decided by report_tables."""
+    """`frame` holds strings only: the formatting is decided by tables."""
 
     title: str
     frame: pd.DataFrame

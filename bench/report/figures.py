@@ -3,7 +3,7 @@
 Comparison figures (per scenario, every method overlaid: tracking error over time, X-Y
 paths with the obstacles, step-time distribution; and the step-time distribution over
 all scenarios), and the panels the paper's figure set for one run shares with them (in
-`report_run_figures`).
+`run_figures`).
 
 A method keeps one colour in every figure: the colour is fixed by the method's place in
 the sorted registry, not by which methods a report happens to contain.  The colours are

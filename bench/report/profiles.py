@@ -1,6 +1,6 @@
 """The campaign section's figures: Dolan-More performance profiles of a family, and each
 metric against a swept setting (a `--grid`).  Matplotlib Figure objects on Agg, as in
-`report_figures`; the numbers come from `bench.stats`."""
+`figures`; the numbers come from `report.stats`."""
 
 from __future__ import annotations
 
@@ -12,16 +12,30 @@ import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from mmbench.bench.report import formatting as rf
 from mmbench.bench.report import stats
 from mmbench.bench.report.figures import save
+from mmbench.bench.store.schema import COLUMNS
 
-# (runs.csv column, axis label, scale) of the grid figure's panels after the success rate
-GRID_METRICS = (
-    ("rms_error_m", "RMS error [mm]", 1e3),
-    ("max_error_m", "max error [mm]", 1e3),
-    ("tail_max_error_m", "tail max error [mm]", 1e3),
-    ("min_obstacle_distance_m", "clearance [mm]", 1e3),
-    ("step_time_median_us", "median step time [µs]", 1.0),
+
+def _axis(name: str) -> tuple[str, str, float]:
+    """(runs.csv column, axis label, scale) of a figure's panel: the schema's label, in the
+    unit its kind is shown in (lengths in mm, whatever their size, so panels compare)."""
+    col = COLUMNS[name]
+    unit = rf.MM if col.kind == rf.LENGTH else rf.unit_for(col.kind, [])
+    return name, col.label + unit.suffix(), unit.scale
+
+
+# the grid figure's panels after the success rate
+GRID_METRICS = tuple(
+    _axis(c)
+    for c in (
+        "rms_error_m",
+        "max_error_m",
+        "tail_max_error_m",
+        "min_obstacle_distance_m",
+        "step_time_median_us",
+    )
 )
 
 
@@ -172,12 +186,10 @@ def _grid_lines(
         ax.set_ylabel(name + ", median (q1-q3)")
 
 
-# (runs.csv column, axis label, scale) of the distribution figure's panels
-DISTRIBUTION_METRICS = (
-    ("rms_error_m", "RMS error [mm]", 1e3),
-    ("tail_max_error_m", "tail max error [mm]", 1e3),
-    ("min_obstacle_distance_m", "clearance [mm]", 1e3),
-    ("step_time_median_us", "median step time per run [µs]", 1.0),
+# the distribution figure's panels (a run's step time: its median)
+DISTRIBUTION_METRICS = tuple(
+    _axis(c)
+    for c in ("rms_error_m", "tail_max_error_m", "min_obstacle_distance_m", "step_time_median_us")
 )
 
 

@@ -1,5 +1,5 @@
 """The report's inputs: the rows of `runs.csv` and each run's trace, read through their
-file owners (`results.runs_file`, `results.traces`)."""
+file owners (`store.runs_file`, `results.traces`)."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """The report's settings and provenance tables: each method's settings as `key=value`
 items (the full JSON kept for a <details> in HTML) with every robot and scenario it ran
 on, and the environments and commits the runs were made in.  Pure functions of
-`runs.csv` and `runs.meta.json`, as in `report_tables`."""
+`runs.csv` and `runs.meta.json`, as in `tables`."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Ctrl-C and the per-run time limit, told apart however a library wraps them.
 
-While `guarded()` is active (the suite holds it over all its runs, `runner.execute` over
+While `guarded()` is active (the suite holds it over all its runs, `run.single.execute` over
 one), SIGINT is recorded, then raised as `KeyboardInterrupt`, and SIGALRM is the current
 run's time limit (`TimeLimit`).  A library may turn the KeyboardInterrupt into something
 else (CasADi's IPOPT callback returns a `SystemError`, "returned a result with an

@@ -1,7 +1,7 @@
 """The columns of the results files: one `Column` each, with its dtype, unit, meaning,
 label and how it is shown.
 
-`RUNS` is `runs.csv` (DESIGN.md's contract columns first, in the contract's order, then
+`RUNS` is `runs.csv` (the contract columns of docs/runs_csv.md first, in the contract's order, then
 the extensions; a new column goes at the end), `PERF` is `perf.csv`.  The readers'
 dtypes, the report's tables and headers (`bench.report.formatting` renders each column
 by its `kind`), `bench run`'s summary, `bench perf`'s table, `bench report --compare`
@@ -224,7 +224,7 @@ PERF_BY_NAME: dict[str, Column] = {c.name: c for c in PERF}
 for _cols, _contract in ((RUNS, CONTRACT_COLUMNS), (PERF, PERF_CONTRACT_COLUMNS)):
     _names = tuple(c.name for c in _cols)
     if _names[: len(_contract)] != _contract or len(set(_names)) != len(_names):
-        raise ImportError("bench.results.schema: a schema must start with its contract columns")
+        raise ImportError("bench.store.schema: a schema must start with its contract columns")
     for _col in _cols:  # a column shown by its kind is stored in the unit the kind shows from
         if _col.kind and (_col.kind not in KINDS or _col.unit != _KIND_UNITS[_col.kind]):
             raise ImportError(f"bench.store.schema: {_col.name}: {_col.kind!r} in {_col.unit!r}")

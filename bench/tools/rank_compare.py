@@ -3,7 +3,7 @@
     python -m mmbench.bench.tools.rank_compare [--single results/published] [--campaign results/campaign]
 
 For each family in the campaign folder, the methods are ranked as the report ranks them
-(`report_campaign.ranking`: success rate, then the median RMS error with a run that is
+(`campaign.ranking`: success rate, then the median RMS error with a run that is
 not a success counted +inf), and so are the same methods over the single scenarios (one
 seed each) of the single folder on the family's robot.  The two orders are compared by
 Kendall's tau (scipy.stats.kendalltau: 1 the same order, -1 reversed), and the method

@@ -8,14 +8,13 @@ scenario, robot, seed), nothing from the state of the process.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 from mmbench.bench.run.row import TRACE_POLICIES, Context, keeps_trace
 from mmbench.bench.run.single import RunSpec, execute
 from mmbench.bench.store.provenance import environment
 from mmbench.bench.store.traces import TIMING_COLUMNS, encode_trace
 
-TracePolicy = Literal["all", "failed", "timing", "none"]
 __all__ = ["TRACE_POLICIES", "Finished", "keeps_trace", "make_run", "make_runs"]
 
 
