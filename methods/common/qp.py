@@ -17,6 +17,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from mmbench.methods.base import Array
 
@@ -46,10 +47,13 @@ class QpStatus(enum.Enum):
     @property
     def code(self) -> float:
         """The status as a trace records it: its index in `QP_STATUSES` (0: solved)."""
-        return float(QP_STATUSES.index(self.value))
+        return self._code  # type: ignore[attr-defined]  # set below, once
 
 
 QP_STATUSES = tuple(s.value for s in QpStatus)
+for _index, _status in enumerate(QpStatus):
+    # read at every step inside the timed `method.step`: looked up once here, not there
+    _status._code = float(_index)  # type: ignore[attr-defined]
 
 
 @dataclass(frozen=True)
@@ -74,9 +78,10 @@ class QpProblem:
     u: Array
 
 
-@dataclass(frozen=True, slots=True)
-class QpResult:
-    """The outcome of one solve.
+class QpResult(NamedTuple):
+    """The outcome of one solve, immutable.  A named tuple rather than a frozen dataclass:
+    one is made at every step inside the timed `method.step`, and a frozen dataclass's
+    construction (0.4-0.9 us) was 5-7 % of qp_ik's step in `bench perf` (2026-12-22).
 
     Attributes:
         x: The solution when `status` is SOLVED, else None.
