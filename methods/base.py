@@ -59,9 +59,15 @@ class Method(abc.ABC):
     Subclasses set `Settings` to a frozen dataclass (scalar fields with defaults) and
     implement `reset` and `step`.  Work that can be done once (building a solver,
     allocating buffers) belongs in `reset`: it is timed apart from the steps.
+
+    `base_types` names the robot bases the method drives (keys of
+    `robots.spec.BASE_TYPES`); `bench check` runs it on a shipped robot of each.  A method
+    whose model holds for one base only lists that one (and raises `OutOfDomain` in
+    `reset` on any other).
     """
 
     Settings: ClassVar[type[Any]] = Settings
+    base_types: ClassVar[tuple[str, ...]] = ("diff_drive", "holonomic")
 
     def __init__(self, settings: Any | None = None) -> None:
         self.settings = settings if settings is not None else self.Settings()

@@ -31,6 +31,7 @@ class LmNet(Method):
     """The operation network trained by Levenberg-Marquardt, plus Fig. 4's controllers."""
 
     Settings = LmNetSettings
+    base_types = ("diff_drive",)  # the paper's unicycle model: OutOfDomain on a holonomic base
 
     def reset(self, robot: Robot, task: Task, state: Array) -> None:
         st = self.settings
