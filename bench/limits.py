@@ -10,6 +10,7 @@ Scenario files (checked by `bench.checker` as `bench.scenario` parses them):
 |---|---|
 | the file | a regular file of at most 1 MiB (not a FIFO, device or folder), UTF-8 TOML |
 | `name` | `[a-z0-9_]{1,64}` (it names files of the report and keys the rows) |
+| `robot` | a robot name from `bench list`, or a robot file `*.toml` (relative to the scenario file, or absolute) |
 | `description` | one line of at most 300 characters |
 | `duration` | (0, 3600] s |
 | `dt` | [1e-4, 1] s |
@@ -30,10 +31,11 @@ Scenario files (checked by `bench.checker` as `bench.scenario` parses them):
 | `[plant]` `slip_std` | [0, 10] m/s |
 | `[plant]` `substeps` | integers in [1, 1000] |
 
-Family files (`bench.family`; the same file rules and name pattern): a distribution
-is a number (fixed), `uniform = [lo, hi]`, `int = [lo, hi]` or `choice = [...]` (1 to
-1000 values), every value within its key's range below (`FAMILY_BOUNDS`, or the
-scenario one of the same name); `family.redraws` in [1, 10 000] (default 100).
+Family files (`bench.scenario.family`; the same file rules and name pattern): a
+distribution is a number (fixed), `uniform = [lo, hi]`, `int = [lo, hi]` or `choice =
+[...]` (1 to 1000 values; a key of strings: a string, or `choice = [...]` of strings),
+every value within its key's range below (`FAMILY_BOUNDS`, or the scenario one of the
+same name); `family.redraws` in [1, 10 000] (default 100).
 
 | key | allowed |
 |---|---|
@@ -43,12 +45,25 @@ scenario one of the same name); `family.redraws` in [1, 10 000] (default 100).
 | `draw.motion.speed` | (0, 100] m/s |
 | `draw.motion.dt` | [1e-4, 1] s |
 | `draw.obstacles.count` | integers in [0, 100] |
-| `draw.obstacles.along` | [0, 1] (fraction of the line from its start) |
+| `draw.obstacles.along` | [0, 1] (fraction of the path's length from its start) |
 | `draw.obstacles.offset`, `.height` | [-100, 100] m |
 | `draw.obstacles.radius` | (0, 100] m |
 | `draw.obstacles.speed` | [0, 100] m/s (optional: the obstacle moves) |
-| `draw.obstacles.course` | [-1000, 1000] rad from the line's direction (optional) |
+| `draw.obstacles.course` | [-1000, 1000] rad from the path's direction (optional) |
 | `draw.noise.*` | [0, 10] m or rad |
+| `draw.trajectory.kind` | `line`, `circle`, `waypoints` (a string or a `choice` of them) |
+| `draw.trajectory.timing` | `uniform`, `min_jerk` (a string or a `choice` of them) |
+| `draw.circle.x`, `.y`, `.z` | [-1000, 1000] m (the centre; z its height) |
+| `draw.circle.radius` | (0, 100] m |
+| `draw.circle.start_angle` | [-1000, 1000] rad (optional, default 0) |
+| `draw.circle.turns` | (0, 1000] (optional, default 1) |
+| `draw.waypoints.segments` | integers in [1, 1000] (straight pieces after the start) |
+| `draw.waypoints.heading`, `.turn` | [-1000, 1000] rad (first direction; change at each corner) |
+| `draw.waypoints.length` | (0, 1000] m (of each piece, horizontal) |
+| `draw.waypoints.rise` | [-1000, 1000] m (of each piece) |
+| `draw.plant.*` | the `[plant]` ranges above (`delay_steps`, `substeps`: integers) |
+| `draw.safety.ee_radius` | [0, 100] m (not with `template.safety`) |
+| `family.robot` | a robot name, or a robot file `*.toml` (relative to the family file, or absolute); or a `choice` of 1 to 1000 of them |
 
 Command line: `--seed` values in [0, 2**32 - 1] (what every seeded generator takes,
 and within the int64 `seed` column), at most 10 000 of them per call; `--set` keys and
@@ -74,6 +89,7 @@ __all__ = [
     "MAX_POINTS",
     "MAX_REDRAWS",
     "MAX_SCENARIO_BYTES",
+    "MAX_SEGMENTS",
     "MAX_SEED",
     "MAX_SEEDS",
     "MAX_SET_CHARS",
@@ -153,6 +169,7 @@ SCENARIO_BOUNDS: dict[str, Bound] = {
 DEFAULT_REDRAWS = 100
 MAX_REDRAWS = 10_000
 MAX_CHOICES = 1000
+MAX_SEGMENTS = 1000  # pieces of a drawn waypoint path (each drawn: a loop of draws)
 
 FAMILY_BOUNDS: dict[str, Bound] = {
     "length": Bound(0.0, 1000.0, lo_open=True, unit="m"),
@@ -162,6 +179,7 @@ FAMILY_BOUNDS: dict[str, Bound] = {
     "offset": Bound(-100.0, 100.0, unit="m"),
     "redraws": Bound(1.0, float(MAX_REDRAWS)),
     "obstacle_speed": Bound(0.0, 100.0, unit="m/s"),
+    "segments": Bound(1.0, float(MAX_SEGMENTS)),
 }
 
 MAX_GRID_VALUES = 100  # values of one --grid key

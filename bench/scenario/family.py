@@ -54,30 +54,44 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-import numpy as np
-
 from mmbench.bench.errors import ScenarioError, UsageError
 from mmbench.bench.limits import (
     DEFAULT_REDRAWS,
     FAMILY_BOUNDS,
-    MAX_CHOICES,
     MAX_DESCRIPTION_CHARS,
     MAX_SCENARIO_BYTES,
     SCENARIO_BOUNDS,
     Bound,
 )
 from mmbench.bench.scenario.checker import Checker, load_toml, read_text_file
-from mmbench.bench.scenario.model import _ee_radius, _success, display_path
-from mmbench.bench.scenario.trajectory import TIMINGS
+from mmbench.bench.scenario.dists import Dist, Pick, one_of, parse_dist, parse_pick, parse_value
+from mmbench.bench.scenario.model import _ee_radius, _success, display_path, robot_ref
+from mmbench.bench.scenario.trajectory import TIMINGS, TRAJECTORY_KINDS
 
 FAMILY_DIR = Path(__file__).resolve().parent / "families"
 
 # [draw.TABLE] -> its keys -> the name of each key's bound (FAMILY_BOUNDS or
-# SCENARIO_BOUNDS); the order is the order of the draws (docs/families.md)
+# SCENARIO_BOUNDS); the order is the order of the draws (docs/families.md).  The
+# [draw.trajectory] table (strings: the kind and timing) is `TRAJECTORY_KEYS`.
 DRAW_TABLES: dict[str, dict[str, str]] = {
     "start": {"x": "coordinate", "y": "coordinate", "z": "coordinate"},
     "end": {"x": "coordinate", "y": "coordinate", "z": "coordinate"},
     "line": {"heading": "angle", "length": "length", "rise": "coordinate"},
+    "circle": {
+        "x": "coordinate",
+        "y": "coordinate",
+        "z": "coordinate",
+        "radius": "radius",
+        "start_angle": "angle",
+        "turns": "turns",
+    },
+    "waypoints": {
+        "segments": "segments",
+        "heading": "angle",
+        "turn": "angle",
+        "length": "length",
+        "rise": "coordinate",
+    },
     "motion": {"speed": "speed", "dt": "dt"},
     "obstacles": {
         "count": "count",
@@ -89,48 +103,36 @@ DRAW_TABLES: dict[str, dict[str, str]] = {
         "course": "angle",
     },
     "noise": {"base_xy_m": "noise", "heading_rad": "noise", "joints": "noise"},
+    "plant": {
+        k: f"plant.{k}"
+        for k in ("delay_steps", "base_speed_scale", "yaw_rate_scale", "slip_std", "substeps")
+    },
+    "safety": {"ee_radius": "ee_radius"},
 }
-_OPTIONAL_KEYS = {"noise": set(DRAW_TABLES["noise"]), "obstacles": {"speed", "course"}}
-_INTEGER_KEYS = {("obstacles", "count")}
-_DIST_KINDS = ("uniform", "int", "choice")
+TRAJECTORY_KEYS: dict[str, tuple[str, ...]] = {"kind": TRAJECTORY_KINDS, "timing": TIMINGS}
+# the [draw.*] tables of each trajectory kind's path (the other tables serve every kind)
+KIND_TABLES: dict[str, tuple[str, ...]] = {
+    "line": ("start", "end", "line"),
+    "circle": ("circle",),
+    "waypoints": ("start", "waypoints"),
+}
+PATH_TABLES = frozenset(t for tables in KIND_TABLES.values() for t in tables)
+_OPTIONAL_KEYS = {
+    "noise": set(DRAW_TABLES["noise"]),
+    "obstacles": {"speed", "course"},
+    "circle": {"start_angle", "turns"},
+    "plant": set(DRAW_TABLES["plant"]),
+}
+_INTEGER_KEYS = {
+    ("obstacles", "count"),
+    ("waypoints", "segments"),
+    ("plant", "delay_steps"),
+    ("plant", "substeps"),
+}
 
 
 def _bound(name: str) -> Bound:
     return FAMILY_BOUNDS.get(name) or SCENARIO_BOUNDS[name]
-
-
-@dataclass(frozen=True)
-class Dist:
-    """One parameter's distribution.
-
-    Attributes:
-        kind: "value" (fixed), "uniform" (continuous on [lo, hi]), "int" (integers
-            lo..hi, both included) or "choice" (one of the values, equally likely).
-        values: The value; lo, hi; or the choices.
-    """
-
-    kind: str
-    values: tuple[float, ...]
-
-    def draw(self, rng: np.random.Generator) -> float:
-        """One value; a fixed value draws nothing from `rng`."""
-        if self.kind == "value":
-            return self.values[0]
-        if self.kind == "uniform":
-            lo, hi = self.values
-            return float(rng.uniform(lo, hi))
-        if self.kind == "int":
-            lo, hi = self.values
-            return float(rng.integers(int(lo), int(hi), endpoint=True))
-        return self.values[int(rng.integers(len(self.values)))]
-
-    def describe(self) -> str:
-        """As docs/families.md shows it, e.g. "uniform [0.5, 1.5]"."""
-        if self.kind == "value":
-            return f"{self.values[0]:g}"
-        if self.kind == "choice":
-            return "one of " + ", ".join(f"{v:g}" for v in self.values)
-        return f"{self.kind} [{self.values[0]:g}, {self.values[1]:g}]"
 
 
 @dataclass(frozen=True)
@@ -140,85 +142,115 @@ class Family:
     Attributes:
         name: The family's name: every instance's `name`, and the rows' `scenario`.
         description: One line, every instance's too.
-        robot: Robot name.
-        redraws: Draws tried per seed before `bench.family_expand` gives up.
-        timing: The line's timing (`bench.trajectory.TIMINGS`).
+        robot: The robot: a name or a robot file as the file gives it (relative to
+            `folder`), fixed or a choice.
+        redraws: Draws tried per seed before `bench.scenario.expand` gives up.
+        kind: The trajectory's kind (`trajectory.TRAJECTORY_KINDS`): "line" unless
+            [draw.trajectory] draws it.
+        timing: The trajectory's timing (`trajectory.TIMINGS`), [template]'s or drawn.
         template: The scenario tables copied as they are (`safety`, `success`).
         draws: [draw.TABLE] -> key -> its distribution, in `DRAW_TABLES` order.
         source: The file, as errors and rows name it.
         sha256: Of the file's text.
+        folder: The folder a robot file's relative path starts from: the family file's.
     """
 
     name: str
     description: str
-    robot: str
+    robot: Pick
     redraws: int
-    timing: str
+    kind: Pick
+    timing: Pick
     template: MappingProxyType
     draws: MappingProxyType
     source: str
     sha256: str
+    folder: Path
 
 
-def _dist(c: Checker, raw: object, key: str, bound: Bound, integer: bool) -> Dist:
-    kinds = ", ".join(f"{k} = [...]" for k in _DIST_KINDS)
-    allowed = f"must be a number or a table with one of {kinds}"
-    if not isinstance(raw, dict):
-        if isinstance(raw, bool) or not isinstance(raw, int | float):
-            raise c.fail(key, raw, allowed)
-        return Dist("value", (_value(c, raw, key, bound, integer),))
-    if len(raw) != 1 or next(iter(raw)) not in _DIST_KINDS:
-        raise c.fail(key, raw, allowed)
-    kind, args = next(iter(raw.items()))
-    if kind == "choice":
-        items = c.items(args, f"{key}.choice", 1, MAX_CHOICES, "numbers")
-        return Dist(
-            kind,
-            tuple(_value(c, v, f"{key}.choice[{i}]", bound, integer) for i, v in enumerate(items)),
+def _table_draws(c: Checker, table: str, raw: object) -> dict[str, Dist]:
+    """One [draw.TABLE]: each key's distribution, in `DRAW_TABLES` order."""
+    keys = DRAW_TABLES[table]
+    t = c.table(raw, f"draw.{table}")
+    required = set(keys) - _OPTIONAL_KEYS.get(table, set())
+    c.keys(t, f"draw.{table}.", set(keys), required)
+    if table == "obstacles" and "course" in t and "speed" not in t:
+        raise c.fail("draw.obstacles.course", t["course"], "needs draw.obstacles.speed")
+    return {
+        k: parse_dist(c, t[k], f"draw.{table}.{k}", _bound(b), (table, k) in _INTEGER_KEYS)
+        for k, b in keys.items()
+        if k in t
+    }
+
+
+def _trajectory(c: Checker, draw: dict, template_timing: str | None) -> tuple[Pick, Pick]:
+    """[draw.trajectory]: the kind (default line) and the timing (default [template]'s,
+    else uniform), each a string or a choice of them."""
+    t = c.table(draw.get("trajectory", {}), "draw.trajectory")
+    c.keys(t, "draw.trajectory.", set(TRAJECTORY_KEYS), set())
+    if "timing" in t and template_timing is not None:
+        raise c.fail(
+            "draw.trajectory.timing",
+            t["timing"],
+            f"not with template.timing = {template_timing!r}: give the timing in one place",
         )
-    pair = c.items(args, f"{key}.{kind}", 2, 2, "numbers, [lo, hi]")
-    lo, hi = (_value(c, v, f"{key}.{kind}[{i}]", bound, kind == "int") for i, v in enumerate(pair))
-    if lo > hi:
-        raise c.fail(f"{key}.{kind}", args, "needs lo <= hi")
-    if integer and kind == "uniform":
-        raise c.fail(key, raw, "must be an integer, int = [lo, hi] or choice = [...] of integers")
-    return Dist(kind, (lo, hi))
+    kind, timing = (
+        parse_pick(
+            c,
+            t.get(k, default),
+            f"draw.trajectory.{k}",
+            one_of(c, TRAJECTORY_KEYS[k]),
+        )
+        for k, default in (("kind", "line"), ("timing", template_timing or "uniform"))
+    )
+    return kind, timing
 
 
-def _value(c: Checker, v: object, key: str, bound: Bound, integer: bool) -> float:
-    if integer and (isinstance(v, bool) or not isinstance(v, int)):
-        raise c.fail(key, v, "must be an integer")
-    return c.number(v, key, bound)
-
-
-def _draws(c: Checker, raw: object) -> dict[str, dict[str, Dist]]:
-    draw = c.table(raw, "draw")
-    c.keys(draw, "draw.", set(DRAW_TABLES), {"start", "motion"})
-    if ("end" in draw) == ("line" in draw):
+def _path_tables(c: Checker, draw: dict, kinds: set[str]) -> None:
+    """The path tables the drawn kinds need are there, and no other one is."""
+    used = {t for k in kinds for t in KIND_TABLES[k]}
+    required = {"motion"} | (used - {"end", "line"})
+    c.keys(draw, "draw.", set(DRAW_TABLES) | {"trajectory"}, required)
+    for table in sorted(PATH_TABLES - used):
+        if table in draw:
+            raise c.fail(
+                f"draw.{table}",
+                draw[table],
+                f"not used: draw.trajectory.kind draws {', '.join(sorted(kinds))} only",
+            )
+    if "line" in kinds and ("end" in draw) == ("line" in draw):
         raise c.fail("draw", sorted(draw), "needs exactly one of [draw.end] and [draw.line]")
-    out: dict[str, dict[str, Dist]] = {}
-    for table, keys in DRAW_TABLES.items():  # in the documented order, whatever the file's
-        if table not in draw:
-            continue
-        t = c.table(draw[table], f"draw.{table}")
-        required = set(keys) - _OPTIONAL_KEYS.get(table, set())
-        c.keys(t, f"draw.{table}.", set(keys), required)
-        out[table] = {
-            k: _dist(c, t[k], f"draw.{table}.{k}", _bound(b), (table, k) in _INTEGER_KEYS)
-            for k, b in keys.items()
-            if k in t
-        }
-        if table == "obstacles" and "course" in t and "speed" not in t:
-            raise c.fail("draw.obstacles.course", t["course"], "needs draw.obstacles.speed")
-    return out
 
 
-def _template(c: Checker, raw: object) -> tuple[str, dict[str, Any]]:
-    """`[template]`: the timing, and the scenario tables checked as a scenario's are."""
+def _draws(
+    c: Checker, raw: object, template: dict[str, Any], template_timing: str | None
+) -> tuple[Pick, Pick, dict[str, dict[str, Dist]]]:
+    """[draw.*]: the trajectory's kind and timing, and every table's distributions."""
+    draw = c.table(raw, "draw")
+    c.keys(draw, "draw.", set(DRAW_TABLES) | {"trajectory"}, {"motion"})
+    kind, timing = _trajectory(c, draw, template_timing)
+    _path_tables(c, draw, set(kind.values))
+    if "safety" in draw and "safety" in template:
+        raise c.fail(
+            "draw.safety",
+            draw["safety"],
+            "not with template.safety: give R_E (ee_radius) in one of them",
+        )
+    out = {
+        table: _table_draws(c, table, draw[table])
+        for table in DRAW_TABLES  # in the documented order, whatever the file's
+        if table in draw
+    }
+    return kind, timing, out
+
+
+def _template(c: Checker, raw: object) -> tuple[str | None, dict[str, Any]]:
+    """`[template]`: the timing (None: not given), and the scenario tables checked as a
+    scenario's are."""
     t = c.table(raw, "template")
     c.keys(t, "template.", {"timing", "safety", "success"}, set())
-    timing = t.get("timing", "uniform")
-    if timing not in TIMINGS:
+    timing = t.get("timing")
+    if timing is not None and timing not in TIMINGS:
         raise c.fail("template.timing", timing, f"allowed: {', '.join(TIMINGS)}")
     tables = {k: t[k] for k in ("safety", "success") if k in t}
     # checked by the scenario parser's own table checks, the keys shown as `template.*`
@@ -239,11 +271,23 @@ class _Prefixed(Checker):
         return super().fail(self.prefix + key, value, allowed)
 
 
-def parse_family(text: str, source: str) -> Family:
-    """Parse and validate the TOML text of a family; `source` names it in errors."""
-    doc = load_toml(text, source)
-    from mmbench.robots import ROBOTS, robot_names
+def _robot(c: Checker, raw: object, folder: Path) -> Pick:
+    """`family.robot`: a robot name or file (relative to `folder`), or a choice of them;
+    each is checked as a scenario's `robot` is (`model.robot_ref`), kept as written."""
 
+    def check(v: object, key: str) -> str:
+        robot_ref(c, v, key, folder)
+        return str(v)
+
+    return parse_pick(c, raw, "family.robot", check)
+
+
+def parse_family(text: str, source: str, folder: Path | None = None) -> Family:
+    """Parse and validate the TOML text of a family; `source` names it in errors, and a
+    robot file it names is relative to `folder` (the family file's folder; the working
+    directory when None)."""
+    doc = load_toml(text, source)
+    folder = (folder or Path.cwd()).resolve()
     c = Checker(source)
     c.keys(doc, "", {"family", "template", "draw"}, {"family", "draw"})
     head = c.table(doc["family"], "family")
@@ -255,25 +299,24 @@ def parse_family(text: str, source: str) -> Family:
     )
     name = c.name(head["name"], "family.name")
     description = c.string(head["description"], "family.description", MAX_DESCRIPTION_CHARS)
-    robot = c.string(head["robot"], "family.robot")
-    if robot not in ROBOTS:
-        raise c.fail(
-            "family.robot", robot, f"unknown robot (available: {', '.join(robot_names())})"
-        )
-    redraws = _value(
+    robot = _robot(c, head["robot"], folder)
+    redraws = parse_value(
         c, head.get("redraws", DEFAULT_REDRAWS), "family.redraws", FAMILY_BOUNDS["redraws"], True
     )
-    timing, tables = _template(c, doc.get("template", {}))
+    template_timing, tables = _template(c, doc.get("template", {}))
+    kind, timing, draws = _draws(c, doc["draw"], tables, template_timing)
     return Family(
         name=name,
         description=description,
         robot=robot,
         redraws=int(redraws),
+        kind=kind,
         timing=timing,
         template=MappingProxyType(tables),
-        draws=MappingProxyType({k: MappingProxyType(v) for k, v in _draws(c, doc["draw"]).items()}),
+        draws=MappingProxyType({k: MappingProxyType(v) for k, v in draws.items()}),
         source=source,
         sha256=hashlib.sha256(text.encode()).hexdigest(),
+        folder=folder,
     )
 
 
@@ -283,9 +326,11 @@ def family_names() -> list[str]:
 
 
 def load_family_file(path: Path) -> Family:
+    """A family file (its robot files relative to its folder)."""
     what = f"a family is a path to a .toml file or one of: {', '.join(family_names())}"
     text = read_text_file(path, MAX_SCENARIO_BYTES, what)
-    return parse_family(text, display_path(path) if path.is_absolute() else str(path))
+    source = display_path(path) if path.is_absolute() else str(path)
+    return parse_family(text, source, path.resolve().parent)
 
 
 def is_family_file(path: Path) -> bool:

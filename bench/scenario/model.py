@@ -13,7 +13,9 @@ between them, the first point held before its time and the last after; the path 
 gives the centre, so `center` is not given).  The optional `[plant]` table
 (`bench.plant_mismatch`) makes the simulated plant differ from the model; it is the
 plant's, never the method's task's.  An obstacle whose safety sphere (R_o + R_E) holds the
-start pose's end-effector at t = 0 is an error.
+start pose's end-effector at t = 0 is an error.  `robot` is a registered robot's name or a
+robot file (`*.toml`, relative to the scenario file or absolute), which `Scenario.robot`
+holds as its absolute path (the text, and so the digest, stay the file's).
 """
 
 from __future__ import annotations
@@ -88,7 +90,7 @@ class Initial:
 class Scenario:
     name: str
     description: str
-    robot: str
+    robot: str  # a registered name, or a robot file's absolute path (`robot_ref`)
     duration: float
     dt: float
     reference: Reference
@@ -168,17 +170,44 @@ def _trajectory(c: Checker, t: dict, duration: float) -> Reference:
     return Reference(path=path, duration=duration, timing=timing)
 
 
-def _top_level(c: Checker, doc: dict, max_steps: int) -> tuple[str, str, float, float]:
-    """The top-level keys: name, robot, duration [s] and dt [s] (at most `max_steps`)."""
-    from mmbench.robots import ROBOTS, robot_names
+def robot_ref(c: Checker, raw: object, key: str, folder: Path | None) -> str:
+    """The robot a file's `key` names, as the run stage opens it: a registered name as it
+    is, or a robot file (`*.toml`) as its absolute path, a relative one resolved against
+    `folder` (the file's folder; the working directory when None).  The file is loaded
+    (its URDF too) here, so a missing or invalid one is this file's one-line error."""
+    from mmbench.robots import ROBOTS, RobotError, is_robot_file, robot_names
+    from mmbench.robots.model import load_robot
 
+    ref = c.string(raw, key)
+    allowed = (
+        f"available: {', '.join(robot_names())}, or a robot file PATH.toml (relative to "
+        "this file, or absolute)"
+    )
+    if not is_robot_file(ref):
+        if ref not in ROBOTS:
+            raise c.fail(key, ref, f"unknown robot ({allowed})")
+        return ref
+    path = Path(ref).expanduser()
+    resolved = str((path if path.is_absolute() else (folder or Path.cwd()) / path).resolve())
+    try:
+        load_robot(resolved)
+    except RobotError as exc:
+        why = " ".join(str(exc).split())
+        why = why if len(why) <= 240 else f"{why[:240]}..."
+        raise c.fail(key, ref, f"not a robot: {why} ({allowed})") from None
+    return resolved
+
+
+def _top_level(
+    c: Checker, doc: dict, max_steps: int, folder: Path | None
+) -> tuple[str, str, float, float]:
+    """The top-level keys: name, robot (`robot_ref`), duration [s] and dt [s] (at most
+    `max_steps`)."""
     top = {"name", "description", "robot", "duration", "dt", "trajectory", "obstacles"}
     top |= {"safety", "initial", "success", "noise", "plant"}
     c.keys(doc, "", top, {"name", "robot", "duration", "dt", "trajectory"})
     name = c.name(doc["name"], "name")
-    robot = c.string(doc["robot"], "robot")
-    if not isinstance(robot, str) or robot not in ROBOTS:
-        raise c.fail("robot", robot, f"unknown robot (available: {', '.join(robot_names())})")
+    robot = robot_ref(c, doc["robot"], "robot", folder)
     duration = c.number(doc["duration"], "duration", B["duration"])
     dt = c.number(doc["dt"], "dt", B["dt"])
     c.steps(duration, dt, max_steps)
@@ -193,14 +222,15 @@ def _ee_radius(c: Checker, doc: dict) -> float:
 
 
 def _initial(c: Checker, doc: dict, robot: str) -> Initial | None:
-    """`[initial]`, whose arm has one value per joint of the scenario's robot."""
-    from mmbench.robots import ROBOTS
+    """`[initial]`, whose arm has one value per joint of the scenario's robot (a name or
+    a robot file's path, `robot_ref`)."""
+    from mmbench.robots import resolve_spec
 
     if "initial" not in doc:
         return None
     ini = c.table(doc["initial"], "initial")
     c.keys(ini, "initial.", {"base", "arm"}, {"base", "arm"})
-    n_arm = len(ROBOTS[robot].joints)
+    n_arm = len(resolve_spec(robot).joints)
     base = c.vector(ini["base"], "initial.base", B["pose"])
     return Initial(base, c.vector(ini["arm"], "initial.arm", B["joint"], n_arm))
 
@@ -225,16 +255,21 @@ def _noise(c: Checker, doc: dict) -> Noise:
     return Noise(**{k: c.number(v, f"noise.{k}", B["noise"]) for k, v in raw_noise.items()})
 
 
-def parse_scenario(text: str, source: str, max_steps: int = MAX_STEPS) -> Scenario:
-    """Parse and validate the TOML text of a scenario; `source` names it in errors.
+def parse_scenario(
+    text: str, source: str, max_steps: int = MAX_STEPS, folder: Path | None = None
+) -> Scenario:
+    """Parse and validate the TOML text of a scenario; `source` names it in errors, and a
+    robot file it names is relative to `folder` (the file's folder; the working
+    directory when None).
 
     The tables are checked in file order (top level, trajectory, obstacles, safety,
     initial, success, noise, plant), so a file with several mistakes reports the first;
-    then that no obstacle starts on the end-effector.
+    then that no obstacle starts on the end-effector.  The digest is of `text` alone (a
+    robot file's path is resolved, the text kept as it is).
     """
     doc = load_toml(text, source)
     c = Checker(source)
-    name, robot, duration, dt = _top_level(c, doc, max_steps)
+    name, robot, duration, dt = _top_level(c, doc, max_steps, folder)
     reference = _trajectory(c, c.table(doc["trajectory"], "trajectory"), duration)
     obstacles = parse_obstacles(c, doc)
     ee_radius = _ee_radius(c, doc)
@@ -277,7 +312,7 @@ def load_scenario_file(path: Path, max_steps: int = MAX_STEPS) -> Scenario:
     what = f"a scenario is a path to a .toml file or one of: {', '.join(scenario_names())}"
     text = read_text_file(path, MAX_SCENARIO_BYTES, what)
     source = display_path(path) if path.is_absolute() else str(path)
-    return parse_scenario(text, source, max_steps)
+    return parse_scenario(text, source, max_steps, path.resolve().parent)
 
 
 def scenario_names() -> list[str]:
@@ -303,10 +338,18 @@ def load_scenario(name_or_path: str, max_steps: int = MAX_STEPS) -> Scenario:
     return sc
 
 
+def robot_name_of(ref: str) -> str:
+    """The name of the robot `ref` (a registered name, or a robot file's path)."""
+    from mmbench.robots import is_robot_file, resolve_spec
+
+    return resolve_spec(ref).name if is_robot_file(ref) else ref
+
+
 def scenario_for_robot(scenario: Scenario, robot_name: str) -> Scenario:
     """The scenario as run on `robot_name`: an explicit start pose belongs to the
-    scenario's own robot, so on another robot the start is computed."""
-    if robot_name == scenario.robot or scenario.initial is None:
+    scenario's own robot (by name, a robot file's too), so on another robot the start is
+    computed."""
+    if scenario.initial is None or robot_name == robot_name_of(scenario.robot):
         return scenario
     return dataclasses.replace(scenario, initial=None)
 
