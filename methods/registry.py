@@ -4,6 +4,12 @@ Modules are imported on first use; a module whose import fails (a missing option
 dependency such as pin-pink) makes its entries unavailable, with the reason kept, and
 the rest of the package keeps working.  A named variant (`lm_net_paper`, `nmpc_ipopt`)
 is an entry with the same class and other presets.
+
+Every function here that takes a method takes a reference: a registered name, or a
+method from outside the package (`methods.plugins`: an entry point's name,
+`package.module:Class`, `path/to/file.py:Class`).  Once resolved, an outside method is
+known by its name in this process too (`--set NAME.KEY`), and its entry keeps the
+reference a worker process resolves it by.
 """
 
 from __future__ import annotations
@@ -12,8 +18,11 @@ import dataclasses
 import importlib
 import math
 from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
 from typing import Any
 
+import mmbench.methods.plugins as plugins
 from mmbench.methods.base import Method
 from mmbench.methods.errors import MethodConfigError
 
@@ -29,6 +38,10 @@ class MethodEntry:
         preset: Settings this entry fixes on top of the class defaults.
         description: One line for `bench list`.
         extra: The pip extra that provides an optional dependency, if any.
+        ref: How a method from outside is given (`plugins`): the reference another
+            process resolves it by (a file's made absolute); None for a registered one
+            and for an entry point (found by its name).
+        plugin: The entry point of an installed distribution, if it is one.
     """
 
     name: str
@@ -37,6 +50,13 @@ class MethodEntry:
     preset: dict[str, Any] = field(default_factory=dict)
     description: str = ""
     extra: str | None = None
+    ref: str | None = None
+    plugin: plugins.Plugin | None = None
+
+    @property
+    def outside(self) -> bool:
+        """Whether the method comes from outside the package."""
+        return self.ref is not None or self.plugin is not None
 
 
 _ENTRIES = [
@@ -115,33 +135,119 @@ _ENTRIES = [
 
 METHODS: dict[str, MethodEntry] = {e.name: e for e in _ENTRIES}
 
-_unavailable: dict[str, str] = {}
+_outside: dict[str, MethodEntry] = {}  # name -> a class reference resolved in this process
+_classes: dict[str, tuple[type[Method], plugins.Origin]] = {}  # name -> loaded class, origin
 
 
-def method_class(name: str) -> type[Method]:
-    """The class of a registered method; `MethodConfigError` if unknown or unavailable."""
-    entry = get_entry(name)
+def _plugins() -> dict[str, plugins.Plugin]:
+    return plugins.entry_points(frozenset(METHODS))
+
+
+def _outside_entry(ref: str) -> MethodEntry:
+    """The entry of `package.module:Class` or `file.py:Class`, its class loaded."""
+    cls, origin = plugins.load_class_ref(ref)
+    name = plugins.class_name(cls)
+    where = f"method {ref!r}"
+    if not plugins.NAME_RE.fullmatch(name):
+        raise MethodConfigError(
+            f"{where}: its name {name!r} (the class's `name`, else its class name in snake "
+            "case) must match [a-z0-9_]{1,64}"
+        )
+    if name in METHODS or name in _plugins():
+        what = "a registered method" if name in METHODS else "an installed entry point"
+        raise MethodConfigError(
+            f"{where}: its name {name!r} is {what}'s; give the class another `name`"
+        )
+    target, _, attr = ref.rpartition(":")
+    if origin.kind == "file":
+        ref = f"{Path(target).resolve()}:{attr}"  # the same file from any folder, any worker
+    known = _outside.get(name)
+    if known is not None and known.ref != ref:
+        raise MethodConfigError(
+            f"{where}: its name {name!r} is already that of {known.ref!r}; give one "
+            "class another `name`"
+        )
+    entry = MethodEntry(name, origin.module, attr, {}, _doc_line(cls), ref=ref)
+    _outside[name] = entry
+    _classes[name] = (cls, origin)
+    return entry
+
+
+def _doc_line(cls: type) -> str:
+    doc = (cls.__doc__ or "").strip()
+    return doc.splitlines()[0] if doc else f"{cls.__module__}.{cls.__qualname__}"
+
+
+def get_entry(ref: str) -> MethodEntry:
+    """The entry of a method reference (module docstring); `MethodConfigError` if it
+    names none."""
+    if ref in METHODS:
+        return METHODS[ref]
+    if ref in _outside:
+        return _outside[ref]
+    if plugins.is_class_ref(ref):
+        return _outside_entry(ref)
+    plugin = _plugins().get(ref)
+    if plugin is not None:
+        module, _, cls = plugin.value.partition(":")
+        return MethodEntry(ref, module.strip(), cls.strip(), {}, "", plugin=plugin)
+    shown = ref if len(ref) <= 70 else f"{ref[:60]}..."
+    raise MethodConfigError(
+        f"unknown method {shown!r} (available: {', '.join(all_names())}; or "
+        "package.module:Class, path/to/file.py:Class)"
+    )
+
+
+def all_names() -> list[str]:
+    """The registered methods and the installed entry points', sorted."""
+    return sorted({*METHODS, *_plugins()})
+
+
+def method_class(ref: str) -> type[Method]:
+    """The class of a method; `MethodConfigError` if unknown or unavailable."""
+    return _load(get_entry(ref))[0]
+
+
+def method_origin(ref: str) -> plugins.Origin:
+    """Where the method's class comes from: the row's `method_origin` (`plugins.Origin`)."""
+    return _load(get_entry(ref))[1]
+
+
+def loaded_origins() -> dict[str, dict[str, str]]:
+    """name -> origin (`plugins.Origin.as_dict`) of every method this process has loaded,
+    for runs.meta.json: a row's `method_origin` in full."""
+    return {name: origin.as_dict() for name, (_, origin) in sorted(_classes.items())}
+
+
+def _load(entry: MethodEntry) -> tuple[type[Method], plugins.Origin]:
+    if entry.name in _classes:
+        return _classes[entry.name]
+    if entry.plugin is not None:
+        loaded = plugins.load_entry_point(entry.plugin)
+        _classes[entry.name] = loaded
+        return loaded
     try:
         module = importlib.import_module(entry.module)
     except ImportError as exc:
         hint = f"; pip install 'mmbench[{entry.extra}]'" if entry.extra else ""
-        raise MethodConfigError(f"method {name!r} is unavailable: {exc}{hint}") from None
-    return getattr(module, entry.cls)
+        raise MethodConfigError(f"method {entry.name!r} is unavailable: {exc}{hint}") from None
+    loaded = (getattr(module, entry.cls), plugins.Origin("mmbench", "mmbench", _version()))
+    _classes[entry.name] = loaded
+    return loaded
 
 
-def get_entry(name: str) -> MethodEntry:
+def _version() -> str:
     try:
-        return METHODS[name]
-    except KeyError:
-        raise MethodConfigError(
-            f"unknown method {name!r} (available: {', '.join(sorted(METHODS))})"
-        ) from None
+        return metadata.version("mmbench")
+    except metadata.PackageNotFoundError:  # a source tree never installed
+        return "unknown"
 
 
 def availability() -> dict[str, str | None]:
-    """name -> None if available, else the reason it is not."""
+    """name -> None if available, else the reason it is not: the registered methods and
+    the installed entry points' (each imported here: a broken one keeps its reason)."""
     out: dict[str, str | None] = {}
-    for name in sorted(METHODS):
+    for name in all_names():
         try:
             method_class(name)
             out[name] = None
@@ -152,6 +258,19 @@ def availability() -> dict[str, str | None]:
 
 def available_methods() -> list[str]:
     return [n for n, why in availability().items() if why is None]
+
+
+def description(name: str) -> str:
+    """`bench list`'s line of a method: the entry's, else its class's first doc line,
+    and where an outside method comes from."""
+    entry = get_entry(name)
+    if not entry.outside:
+        return entry.description
+    try:
+        cls, origin = _load(entry)
+    except MethodConfigError:
+        return f"entry point of {entry.plugin.distribution if entry.plugin else '?'}"
+    return f"{_doc_line(cls)} [{origin.text()}]"
 
 
 # Coercion's own limits, before a settings class checks its ranges: a value is at most
@@ -222,9 +341,15 @@ def make_settings(name: str, overrides: dict[str, Any] | None = None) -> Any:
     type of the default, and the settings class may validate further in __post_init__.
     """
     entry = get_entry(name)
-    cls = method_class(name)
-    settings_cls = cls.Settings
-    defaults = {f.name: getattr(settings_cls(), f.name) for f in dataclasses.fields(settings_cls)}
+    name = entry.name
+    settings_cls = method_class(name).Settings
+    try:
+        default = settings_cls()
+    except (ValueError, TypeError) as exc:  # an outside method's Settings lacks a default
+        raise MethodConfigError(
+            f"method {name!r}: its Settings() must be valid with no argument: {exc}"
+        ) from None
+    defaults = {f.name: getattr(default, f.name) for f in dataclasses.fields(settings_cls)}
     values = dict(defaults)
     for source in (entry.preset, overrides or {}):
         for key, raw in source.items():

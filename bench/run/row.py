@@ -37,6 +37,20 @@ class Identity:
 
 
 @dataclass(frozen=True)
+class Origins:
+    """Where the method and the robot come from (outside the row's key).
+
+    Attributes:
+        method: `plugins.Origin.text()`: "mmbench 0.1.0", "entry point DIST VERSION",
+            "module MOD (DIST VERSION)" or "file NAME sha256:HEX".
+        robot_sha256: Of the robot file the robot was read from.
+    """
+
+    method: str = ""
+    robot_sha256: str = ""
+
+
+@dataclass(frozen=True)
 class Outcome:
     """How the run ended.
 
@@ -105,10 +119,13 @@ def build_row(
     sc: Scenario,
     trace: pd.DataFrame,
     context: Context | None = None,
+    origins: Origins | None = None,
 ) -> dict[str, Any]:
     """The row of a run of the resolved scenario `sc` with this trace, made as `context`
-    says (default: alone, the trace not kept), in schema order."""
+    says (default: alone, the trace not kept), its method and robot from `origins`, in
+    schema order."""
     context = context or Context()
+    origins = origins or Origins()
     row: dict[str, Any] = {
         "run_id": who.run_id,
         "method": who.method,
@@ -120,6 +137,8 @@ def build_row(
         "message": outcome.message,
         "diverged_step": outcome.diverged_step,
         "setup_time_ms": outcome.setup_time_ms,
+        "method_origin": origins.method,
+        "robot_sha256": origins.robot_sha256,
         **scenario_columns(sc),
         **metrics.metric_columns(trace, sc),
     }

@@ -26,7 +26,7 @@ from mmbench.bench.run.record import Record
 from mmbench.bench.scenario.model import Scenario, initial_state, scenario_for_robot
 from mmbench.bench.store.runs_file import run_id
 from mmbench.methods.base import Command, Method, Observation, settings_dict
-from mmbench.methods.registry import make_settings, method_class
+from mmbench.methods.registry import get_entry, make_settings, method_class, method_origin
 from mmbench.methods.task import Task
 from mmbench.robots import get_spec, is_robot_file
 from mmbench.robots.model import Robot, load_robot
@@ -58,6 +58,9 @@ class RunSpec:
         robot: Robot name (a robot file's `name`).
         seed: The run's seed.
         robot_file: The robot file the robot is read from, if it is not a registered one.
+        method_ref: How a method from outside the package is found in any process
+            (`registry.MethodEntry.ref`); None for a registered one or an entry point's,
+            found by its name.
     """
 
     method: str
@@ -66,6 +69,16 @@ class RunSpec:
     robot: str
     seed: int = 0
     robot_file: str | None = None
+    method_ref: str | None = None
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickled for a worker: an outside method's settings travel as a dict and are
+        made again there, after its class is loaded (a file's module exists in no other
+        process until then)."""
+        if self.method_ref is None:
+            return super().__reduce__()
+        args = (self.method_ref, settings_dict(self.settings), self.scenario, self.robot)
+        return (_outside_spec, (*args, self.seed, self.robot_file))
 
     @cached_property
     def settings_json(self) -> str:
@@ -74,6 +87,26 @@ class RunSpec:
     @cached_property
     def run_id(self) -> str:
         return run_id(self.method, self.settings_json, self.scenario.name, self.robot, self.seed)
+
+
+def _outside_spec(
+    ref: str,
+    settings: dict[str, Any],
+    scenario: Scenario,
+    robot: str,
+    seed: int,
+    robot_file: str | None,
+) -> RunSpec:
+    """A `RunSpec` of an outside method, unpickled (`RunSpec.__reduce__`)."""
+    name = get_entry(ref).name
+    return RunSpec(name, make_settings(ref, settings), scenario, robot, seed, robot_file, ref)
+
+
+def method_key(ref: str) -> tuple[str, str | None]:
+    """(name, ref) of `--method REF`: its name, and the reference a worker finds an
+    outside method by (None for a registered one)."""
+    entry = get_entry(ref)
+    return entry.name, entry.ref
 
 
 def run(
@@ -92,8 +125,9 @@ def run(
     the method does wrong becomes the row."""
     if settings is None:
         settings = make_settings(method_name, overrides)
+    method, ref = method_key(method_name)
     name, robot_file = robot_key(robot_name or scenario.robot)
-    spec = RunSpec(method_name, settings, scenario, name, seed, robot_file)
+    spec = RunSpec(method, settings, scenario, name, seed, robot_file, ref)
     return execute(spec, timeout_s=timeout_s)
 
 
@@ -117,7 +151,7 @@ def execute(
     the method or its libraries turn the interrupt into (see `interrupts`)."""
     with interrupts.guarded():
         try:
-            method = method_class(spec.method)(spec.settings)
+            method = method_class(spec.method_ref or spec.method)(spec.settings)
             robot = load_robot(spec.robot_file or spec.robot)
             scenario = scenario_for_robot(spec.scenario, robot.name)
             s = initial_state(scenario, robot)
@@ -279,7 +313,9 @@ def _row(
     who = rows.Identity(
         spec.run_id, spec.method, spec.settings_json, sc.name, robot.name, int(spec.seed)
     )
-    return rows.build_row(who, outcome, sc, trace, context)
+    origin = method_origin(spec.method_ref or spec.method).text()
+    where = rows.Origins(origin, robot.spec.sha256)
+    return rows.build_row(who, outcome, sc, trace, context, where)
 
 
 __all__ = ["RunResult", "run", "BenchError"]

@@ -20,24 +20,33 @@ from mmbench.bench.scenario.select import Seeds, split_names
 from mmbench.bench.store import load_runs
 from mmbench.bench.store.folder import check_out_dir
 from mmbench.bench.store.runs_file import RUN_PARTS
-from mmbench.methods.registry import METHODS, availability, get_entry, method_class
+from mmbench.methods.errors import MethodConfigError
+from mmbench.methods.registry import METHODS, get_entry, method_class
 
 
 def resolve_methods(value: str) -> list[str]:
-    """NAMES of methods; `all` is every available one, and each one left out (an optional
-    extra is not installed) is named on stderr with its install hint."""
-    if value.strip() == "all":
-        names = []
-        for name, why in availability().items():
-            if why is None:
-                names.append(name)
-            else:
-                print(f"bench: note: skipping {why}", file=sys.stderr)
-        return names
-    names = split_names(value, sorted(METHODS), "method")
-    for n in names:
-        get_entry(n)
-        method_class(n)  # unavailable -> UsageError with the pip hint
+    """NAMES of methods: names and references (`methods.registry`); `all`, alone or in
+    the list, is every available shipped method, and each one left out (an optional
+    extra is not installed) is named on stderr with its install hint.  Methods from
+    outside are named, never part of `all` (`--method all,my_method`)."""
+    names: list[str] = []
+    for ref in split_names(value, ["all"], "method"):
+        if ref == "all":
+            names += _available_shipped()
+            continue
+        method_class(ref)  # unknown or unavailable -> one line, with the pip hint
+        names.append(get_entry(ref).name)
+    return list(dict.fromkeys(names))  # each once, in order
+
+
+def _available_shipped() -> list[str]:
+    names = []
+    for name in sorted(METHODS):
+        try:
+            method_class(name)
+            names.append(name)
+        except MethodConfigError as exc:
+            print(f"bench: note: skipping {exc}", file=sys.stderr)
     return names
 
 
@@ -97,7 +106,9 @@ def run_suite(
         if not rerun:
             existing = _resumable(previous, scs, keep_changed)
     specs = [
-        RunSpec(m, st, c.scenario, robot_name or c.scenario.robot, c.seed, robot_file)
+        RunSpec(
+            m, st, c.scenario, robot_name or c.scenario.robot, c.seed, robot_file, get_entry(m).ref
+        )
         for c in cases
         for m, st in variants
     ]

@@ -15,6 +15,7 @@ from mmbench.bench.store.provenance import (
     environment,
     environment_id,
     git_state,
+    method_files,
     now_utc,
     portable_robots,
     robot_files,
@@ -119,4 +120,5 @@ def write_meta(
     meta["environments"] = envs
     # name -> file, URDF and their SHA-256; no absolute path, an older file's made portable
     meta["robots"] = {**portable_robots(meta.get("robots") or {}), **robot_files()}
+    meta["methods"] = {**(meta.get("methods") or {}), **method_files()}
     write_atomically(meta_path, json.dumps(meta, indent=2, sort_keys=True) + "\n")

@@ -118,6 +118,18 @@ def robot_files() -> dict[str, dict[str, str]]:
     }
 
 
+def method_files() -> dict[str, dict[str, str]]:
+    """name -> where the code of every method this process loaded comes from (the
+    distribution and version, or the file and its SHA-256; a file by `portable_path`)."""
+    from mmbench.methods.registry import loaded_origins
+
+    out = loaded_origins()
+    for origin in out.values():
+        if "file" in origin:
+            origin["file"] = portable_path(origin["file"])
+    return out
+
+
 def portable_path(path: Path | str, cwd: Path | None = None) -> str:
     """How `runs.meta.json` names a file, never by an absolute path: a file shipped in
     the package as "mmbench:<layer>/<path>" (mmbench:robots/paper_mm.toml), one of

@@ -29,6 +29,8 @@ _STRING_FILLED = (
     "message",
     "scenario_doc",
     "success_reason",
+    "method_origin",
+    "robot_sha256",
 )  # empty, never NA: "" is their "none"
 
 

@@ -139,6 +139,12 @@ RUNS: tuple[Column, ...] = (
     _c("jobs", "int64", "",
        "runs executing at once beside it (--jobs, Dask worker threads); step times of a row "
        "with jobs > 1 were measured under parallel load (1 in a file written before the column)"),
+    _c("method_origin", "string", "",
+       "where the method's code comes from: mmbench VERSION, entry point DIST VERSION, module "
+       "MOD (DIST VERSION) or file NAME sha256:HEX (empty in a file written before the column)"),
+    _c("robot_sha256", "string", "",
+       "sha256 of the robot file the robot was read from (empty in a file written before the "
+       "column)"),
 )
 
 PERF: tuple[Column, ...] = (
