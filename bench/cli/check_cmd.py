@@ -1,0 +1,53 @@
+"""`bench check METHOD`: the `Method` contract checked clause by clause (`run.check`),
+one line each with its evidence; exit 0 if every clause passes, 1 if one fails."""
+
+from __future__ import annotations
+
+import argparse
+
+from mmbench.bench.cli.options import parse_sets
+from mmbench.bench.run.check import CLAUSES, check_method
+
+NAME = "check"
+SUMMARY = "check a method against the Method contract, clause by clause"
+HELP = (
+    "Run METHOD on a short scenario of each base type it claims (Method.base_types: "
+    "paper_mm for diff_drive, paper_mm_holonomic for holonomic) and print one line per "
+    "clause of the Method contract, PASS or FAIL with its evidence.  Exit 0 if every "
+    "clause passes, 1 if one fails, 2 for an unknown method or a bad setting.  What "
+    "each clause checks and how to read a failure: docs/check.md.",
+    "clauses:\n"
+    + "\n".join(f"  {c.name:<12} {c.checks}" for c in CLAUSES)
+    + """
+
+examples:
+  bench check qp_ik
+  bench check qp_ik --set kp=20
+  bench check my_package.my_module:MyMethod
+  bench check path/to/my_method.py:MyMethod""",
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "method",
+        metavar="METHOD",
+        help="a name from `bench list`, package.module:Class or path/file.py:Class",
+    )
+    p.add_argument(
+        "--set",
+        dest="sets",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a setting of the method (repeatable); default: its own",
+    )
+
+
+def main(args: argparse.Namespace) -> int:
+    """`bench check`: every clause's line, then a summary; 0 if all pass, else 1."""
+    report = check_method(args.method, parse_sets(args.sets))
+    for verdict in report.verdicts:
+        print(verdict.line(), flush=True)
+    print(report.summary())
+    return 0 if report.passed else 1
