@@ -31,7 +31,16 @@ from mmbench.bench.store import load_runs
 from mmbench.robots.model import load_robot
 
 ROOT = Path(__file__).resolve().parents[3]
-SHIPPED = ("crossing_obstacles", "lines", "noisy_lines", "obstacle_field", "tiago_lines")
+SHIPPED = (
+    "crossing_obstacles",
+    "lines",
+    "mixed_paths",
+    "noisy_lines",
+    "obstacle_field",
+    "randomised_obstacles",
+    "tiago_lines",
+)
+NEW = ("mixed_paths", "randomised_obstacles")  # issue 24: paths of any shape, randomised plants
 # timing and provenance: the only columns two runs of one instance may differ in (and
 # the file it was read from)
 NOT_COMPARED = {
@@ -93,38 +102,60 @@ def test_the_shipped_families_are_registered_and_apart_from_the_scenarios():
 
 
 @pytest.mark.slow
-def test_same_family_and_seed_give_byte_identical_text_in_two_processes():
-    a, b = (bench("scenario", "obstacle_field", "--seed", "7") for _ in range(2))
+@pytest.mark.parametrize("name", SHIPPED)
+def test_same_family_and_seed_give_byte_identical_text_in_two_processes(name):
+    a, b = (bench("scenario", name, "--seed", "7") for _ in range(2))
     assert a.returncode == b.returncode == 0, a.stderr
-    assert a.stdout == b.stdout and a.stdout == instance_of(load_family("obstacle_field"), 7).text
-    assert a.stdout.startswith("# instance 7 of family obstacle_field (draw ")
+    assert a.stdout == b.stdout and a.stdout == instance_of(load_family(name), 7).text
+    assert a.stdout.startswith(f"# instance 7 of family {name} (draw ")
     # the generator is seeded from sha256 of the name, never hash(): this pins the stream
     # a machine draws (and says when an edit of the family file changed its instances)
-    assert hashlib.sha256(a.stdout.encode()).hexdigest()[:16] == "87958eafea08dbaa"
+    assert hashlib.sha256(a.stdout.encode()).hexdigest()[:16] == PINNED[name]
 
 
-def test_a_hundred_seeds_give_a_hundred_distinct_instances():
-    fam = load_family("lines")
+# sha256 of instance 7's text, its first 16 hex digits: a changed draw rule or family file
+# shows here first (the shipped families' instances never change)
+PINNED = {
+    "crossing_obstacles": "6cc7d83be06310d5",
+    "lines": "3c07db7b104e607d",
+    "mixed_paths": "3cc7c3cba6c75c12",
+    "noisy_lines": "1d5866c989c219f6",
+    "obstacle_field": "87958eafea08dbaa",
+    "randomised_obstacles": "68c20fe073ff7943",
+    "tiago_lines": "f0947b59b574713c",
+}
+
+
+@pytest.mark.parametrize("name", ("lines", *NEW))
+def test_a_hundred_seeds_give_a_hundred_distinct_instances(name):
+    fam = load_family(name)
     scs = [expand(fam, seed) for seed in range(100)]
     assert len({sc.sha256 for sc in scs}) == 100
-    assert len({sc.reference.path.start for sc in scs}) == 100  # distinct draws, not only text
+    # distinct draws, not only text
+    assert len({tuple(sc.reference.position(0.0)) for sc in scs}) == 100
     assert expand(fam, 5) == scs[5]  # and again the same
 
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_every_shipped_family_expands_to_valid_cheap_scenarios(name):
     fam = load_family(name)
-    robot = load_robot(fam.robot)
+    (robot_name,) = fam.robot.values  # one robot each
+    robot = load_robot(robot_name)
+    kinds, timings = set(), set()
     for seed in range(50):
         inst = instance_of(fam, seed)
         sc = inst.scenario
+        kinds.add(type(sc.reference.path).__name__.lower())
+        timings.add(sc.reference.timing)
         assert parse_scenario(inst.text, "again") == dataclasses.replace(sc, source="again")
-        assert sc.name == name and sc.robot == fam.robot and sc.description == fam.description
-        assert 500 <= sc.steps <= 1000 and sc.dt == 0.01  # 5 to 10 s: campaigns stay cheap
+        assert sc.name == name and sc.robot == robot_name and sc.description == fam.description
+        # 5 to 10 s (a new family's paths: 4 to 12 s): campaigns stay cheap
+        lo, hi = (400, 1200) if name in NEW else (500, 1000)
+        assert lo <= sc.steps <= hi and sc.dt == 0.01
         initial_state(sc, robot)  # reachable
-        path = sc.reference.path
+        start, end = sc.reference.position(0.0), sc.reference.position(sc.duration)
         for i, o in enumerate(sc.obstacles):
-            for p, t in ((path.start, 0.0), (path.end, sc.duration)):  # a moving one: then
+            for p, t in ((start, 0.0), (end, sc.duration)):  # a moving one: then
                 assert np.linalg.norm(o.positions(t) - p) > sc.detection_radius(o)
             for other in sc.obstacles[:i]:
                 assert (
@@ -134,6 +165,8 @@ def test_every_shipped_family_expands_to_valid_cheap_scenarios(name):
             count = fam.draws["obstacles"]["count"].values  # (n,) fixed, (lo, hi) drawn
             assert count[0] <= len(sc.obstacles) <= count[-1]
         assert sc.noise.active == ("noise" in fam.draws)
+        assert sc.plant.exact == ("plant" not in fam.draws)
+    assert kinds == set(fam.kind.values) and timings == set(fam.timing.values)  # each is drawn
 
 
 def test_unreachable_draws_are_redrawn_from_the_same_generator(tmp_path):
@@ -146,8 +179,9 @@ def test_unreachable_draws_are_redrawn_from_the_same_generator(tmp_path):
         attempts.append(inst.attempt)
         # the rule: draw after draw from the one generator, the first valid one kept
         rng = family_expand.family_rng("tiny", seed)
+        robot = family_expand.draw_robot(fam, rng)
         texts = [
-            family_expand.instance_text(fam, seed, a, family_expand.draw(fam, rng))
+            family_expand.instance_text(fam, seed, a, family_expand.draw(fam, rng, robot))
             for a in range(1, inst.attempt + 1)
         ]
         assert texts[-1] == inst.text
@@ -258,7 +292,8 @@ BAD = [
     (
         "[draw.motion]",
         "[draw.wind]\nx = 1\n[draw.motion]",
-        r"draw\.wind = \{'x': 1\}: unknown key \(allowed: end, line, motion, noise, obstacles, start\)",
+        r"draw\.wind = \{'x': 1\}: unknown key \(allowed: circle, end, line, motion, noise, "
+        r"obstacles, plant, safety, start, trajectory, waypoints\)",
     ),
     (
         "dt = 0.01\n",
@@ -320,13 +355,18 @@ def test_the_grammar_is_documented_with_the_shipped_tables():
     """docs/families.md has a row per drawn parameter of every shipped family, with the
     distribution as `Dist.describe` says it, and names every [draw.*] table."""
     doc = (ROOT / "docs" / "families.md").read_text()
-    for table in DRAW_TABLES:
+    for table in (*DRAW_TABLES, "trajectory"):
         assert f"`[draw.{table}]`" in doc
     for name in SHIPPED:
-        for table, keys in load_family(name).draws.items():
-            for key, dist in keys.items():
-                row = f"| `{name}` | `{table}.{key}` | {dist.describe()} |"
-                assert row in doc, f"docs/families.md lacks {row}"
+        fam = load_family(name)
+        drawn = [(f"{t}.{k}", d) for t, keys in fam.draws.items() for k, d in keys.items()]
+        picks = {"trajectory.kind": fam.kind, "trajectory.timing": fam.timing}
+        drawn += [(key, pick) for key, pick in picks.items() if pick.kind == "choice"]
+        if fam.robot.kind == "choice":
+            drawn.append(("family.robot", fam.robot))
+        for key, dist in drawn:
+            row = f"| `{name}` | `{key}` | {dist.describe()} |"
+            assert row in doc, f"docs/families.md lacks {row}"
 
 
 def test_bench_list_shows_the_families(capsys):
@@ -382,7 +422,8 @@ def test_names_are_resolved_with_families_in_the_message(capsys):
     with pytest.raises(
         UsageError,
         match=r"unknown scenario 'nope' \(scenarios: .*; families: "
-        r"crossing_obstacles, lines, noisy_lines, obstacle_field, tiago_lines;",
+        r"crossing_obstacles, lines, mixed_paths, noisy_lines, obstacle_field, "
+        r"randomised_obstacles, tiago_lines;",
     ):
         resolve_cases("nope", (0,))
     assert main(["scenario", "line"]) == 2
