@@ -136,7 +136,9 @@ _ENTRIES = [
 METHODS: dict[str, MethodEntry] = {e.name: e for e in _ENTRIES}
 
 _outside: dict[str, MethodEntry] = {}  # name -> a class reference resolved in this process
-_classes: dict[str, tuple[type[Method], plugins.Origin]] = {}  # name -> loaded class, origin
+# (name, module, class, ref) -> the class loaded and its origin (keyed by the whole entry:
+# a test may register another class under a name)
+_classes: dict[tuple[str, str, str, str | None], tuple[type[Method], plugins.Origin]] = {}
 
 
 def _plugins() -> dict[str, plugins.Plugin]:
@@ -169,7 +171,7 @@ def _outside_entry(ref: str) -> MethodEntry:
         )
     entry = MethodEntry(name, origin.module, attr, {}, _doc_line(cls), ref=ref)
     _outside[name] = entry
-    _classes[name] = (cls, origin)
+    _classes[_key(entry)] = (cls, origin)
     return entry
 
 
@@ -216,15 +218,20 @@ def method_origin(ref: str) -> plugins.Origin:
 def loaded_origins() -> dict[str, dict[str, str]]:
     """name -> origin (`plugins.Origin.as_dict`) of every method this process has loaded,
     for runs.meta.json: a row's `method_origin` in full."""
-    return {name: origin.as_dict() for name, (_, origin) in sorted(_classes.items())}
+    return {key[0]: origin.as_dict() for key, (_, origin) in sorted(_classes.items())}
+
+
+def _key(entry: MethodEntry) -> tuple[str, str, str, str | None]:
+    return entry.name, entry.module, entry.cls, entry.ref
 
 
 def _load(entry: MethodEntry) -> tuple[type[Method], plugins.Origin]:
-    if entry.name in _classes:
-        return _classes[entry.name]
+    key = _key(entry)
+    if key in _classes:
+        return _classes[key]
     if entry.plugin is not None:
         loaded = plugins.load_entry_point(entry.plugin)
-        _classes[entry.name] = loaded
+        _classes[key] = loaded
         return loaded
     try:
         module = importlib.import_module(entry.module)
@@ -232,7 +239,7 @@ def _load(entry: MethodEntry) -> tuple[type[Method], plugins.Origin]:
         hint = f"; pip install 'mmbench[{entry.extra}]'" if entry.extra else ""
         raise MethodConfigError(f"method {entry.name!r} is unavailable: {exc}{hint}") from None
     loaded = (getattr(module, entry.cls), plugins.Origin("mmbench", "mmbench", _version()))
-    _classes[entry.name] = loaded
+    _classes[key] = loaded
     return loaded
 
 
@@ -261,16 +268,14 @@ def available_methods() -> list[str]:
 
 
 def description(name: str) -> str:
-    """`bench list`'s line of a method: the entry's, else its class's first doc line,
-    and where an outside method comes from."""
+    """`bench list`'s line of a method: the entry's, else its class's first doc line."""
     entry = get_entry(name)
     if not entry.outside:
         return entry.description
     try:
-        cls, origin = _load(entry)
+        return _doc_line(_load(entry)[0])
     except MethodConfigError:
-        return f"entry point of {entry.plugin.distribution if entry.plugin else '?'}"
-    return f"{_doc_line(cls)} [{origin.text()}]"
+        return f"an entry point of {entry.plugin.distribution if entry.plugin else '?'}"
 
 
 # Coercion's own limits, before a settings class checks its ranges: a value is at most
