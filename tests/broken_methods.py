@@ -15,6 +15,7 @@ from typing import ClassVar
 import numpy as np
 
 from mmbench.methods.base import Command, Method, Observation, Settings
+from mmbench.methods.errors import OutOfDomain
 from mmbench.methods.task import Task
 from mmbench.robots.model import Robot
 
@@ -24,11 +25,12 @@ FAULT_AT = 10  # the step a fault shows at (past the timing's warm-up steps)
 @dataclass(frozen=True)
 class ToySettings(Settings):
     kp: float = 5.0  # feedback gain [1/s]
+    nan_at: int = -1  # the step whose command gets a NaN (-1: none): a fault --set plants
 
 
 class Toy(Method):
     """The README's method: the reference's velocity plus a proportional pull, through
-    the Jacobian's pseudo-inverse.  Keeps every clause."""
+    the Jacobian's pseudo-inverse.  Keeps every clause (with its default settings)."""
 
     Settings = ToySettings
 
@@ -40,6 +42,8 @@ class Toy(Method):
         ref, dt = self.task.reference, self.task.dt
         xd = (ref.position(obs.t + dt) - ref.position(obs.t)) / dt
         u = np.linalg.pinv(J) @ (xd + self.settings.kp * (ref.position(obs.t) - p))
+        if obs.k == self.settings.nan_at:
+            u[1] = np.nan
         return Command(u, info={"error_m": float(np.linalg.norm(ref.position(obs.t) - p))})
 
 
@@ -50,14 +54,15 @@ class WrongLength(Toy):
         return Command(super().step(obs).u[:-1])
 
 
+@dataclass(frozen=True)
+class NanSettings(ToySettings):
+    nan_at: int = FAULT_AT
+
+
 class NanCommand(Toy):
     """A NaN in the command's second entry at step `FAULT_AT`."""
 
-    def step(self, obs: Observation) -> Command:
-        u = super().step(obs).u.copy()
-        if obs.k == FAULT_AT:
-            u[1] = np.nan
-        return Command(u)
+    Settings = NanSettings
 
 
 class LeakyReset(Toy):
@@ -116,3 +121,18 @@ class OpensFile(Toy):
             with open(os.devnull) as f:
                 f.read()
         return super().step(obs)
+
+
+class ClaimsHolonomic(Toy):
+    """Claims both base types (the default) but refuses a holonomic base in `reset`."""
+
+    def reset(self, robot: Robot, task: Task, state: np.ndarray) -> None:
+        if robot.limits.base == "holonomic":
+            raise OutOfDomain("a holonomic base", quantity="the robot's base")
+        super().reset(robot, task, state)
+
+
+class UnknownBase(Toy):
+    """Claims a base type no robot has."""
+
+    base_types = ("tracks",)
