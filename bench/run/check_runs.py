@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import linecache
+import os
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -151,8 +152,10 @@ class Watch:
 
 
 def _shown(arg: object) -> str:
-    """An audit event's argument in evidence: a plain value's repr (cut short), another
-    object's type."""
+    """An audit event's argument in evidence: a plain value's repr (cut short), a path's
+    as a string, another object's type."""
+    if isinstance(arg, os.PathLike):
+        arg = os.fspath(arg)
     if isinstance(arg, str | bytes | int | float | tuple | type(None)):
         text = repr(arg)
         return text if len(text) <= 80 else f"{text[:70]}..."
