@@ -2,29 +2,38 @@
 
 The generator is numpy's `Generator(PCG64(SeedSequence([key, seed])))`, `key` the first
 16 bytes of sha256(family name) as an integer (never Python's `hash()`, which differs
-from process to process).  One draw takes the parameters in `family.DRAW_TABLES` order
-(start x, y, z; end x, y, z or heading, length, rise; speed, dt; the obstacle count,
-then along, offset, height, radius (and speed, course when given) of each obstacle; the
-noise), a fixed value taking nothing from the generator.  A moving obstacle (`speed`) is
-at its drawn point at t = along x duration, when a uniform-speed reference passes that
-point, and moves horizontally at `course` [rad] from the line's direction (+: to the
-left) all the while: the instance's `center` is its position at t = 0, and `velocity`.  Every written number is rounded (coordinates and radii to
-0.1 mm, dt to 0.1 ms, noise to 1e-6), so a last-bit difference of a machine's cos or sin
+from process to process).  It draws the robot first, once per seed (`draw_robot`); then
+each draw takes, in this order: the trajectory's kind and timing; the drawn kind's path
+tables in `family.DRAW_TABLES` order (a line: start x, y, z, then heading, length, rise
+or end x, y, z; a circle: x, y, z, radius, start_angle, turns; waypoints: start x, y, z,
+then segments, heading and each piece's turn (from the second), length and rise);
+speed, dt; the noise; the plant; the safety; last the obstacle count, then along,
+offset, height, radius (and speed, course when given) of each obstacle.  A fixed value
+takes nothing from the generator, so a family of a line (no [draw.trajectory]) draws
+what it always drew.  An obstacle is at a fraction `along` of the path's length (a
+line's point is p0 + along (p1 - p0), as it always was), moved `offset` to the left of
+the motion there; a moving one (`speed`) is at that point at t = along x duration, when
+a uniform-timed reference passes it, and moves horizontally at `course` [rad] from the
+path's direction (+: to the left) all the while: the instance's `center` is its
+position at t = 0, and `velocity`.  Every written number is rounded (coordinates, radii,
+angles and turns to 1e-4, dt to 0.1 ms, noise and the plant's numbers to 1e-6), and the
+lengths are summed in pure Python, so a last-bit difference of a machine's cos or sin
 cannot change the text.
 
-The draw is written as scenario TOML and parsed by the ordinary scenario parser, so the
-instance is exactly that text (its `sha256` is the rows' `scenario_sha256`, and
-`bench scenario` prints it).  A draw is rejected when:
+The draw is written as scenario TOML and parsed by the ordinary scenario parser (a
+robot file relative to the family file), so the instance is exactly that text (its
+`sha256` is the rows' `scenario_sha256`, and `bench scenario` prints it).  A draw is
+rejected when:
   - the text does not validate (a derived value out of a scenario range);
-  - the start or the end height is out of the robot's reach from its home posture
-    (`bench.scenario.initial_state` refuses it);
+  - the start, the end or a waypoint's height is out of the robot's reach from its home
+    posture (`bench.scenario.initial_state` refuses it; a circle keeps its height);
   - an obstacle's centre is within R_d = R_o + R_E of the start (at t = 0; the scenario
     parser refuses it) or the end (at t = duration);
   - two obstacles overlap at t = 0 (centres closer than the sum of their radii).
-A rejected draw is followed by a whole new draw from the same generator, up to the
-family's `redraws` (default 100) draws in all; then a `ScenarioError` names the family,
-the seed and the last reason.  Accepted instances therefore follow the distributions
-conditioned on being valid.
+A rejected draw is followed by a whole new draw (the robot stays) from the same
+generator, up to the family's `redraws` (default 100) draws in all; then a
+`ScenarioError` names the family, the seed and the last reason.  Accepted instances
+therefore follow the distributions conditioned on being valid.
 """
 
 from __future__ import annotations
@@ -47,6 +56,7 @@ from mmbench.bench.scenario.model import Scenario, initial_state, parse_scenario
 from mmbench.bench.scenario.trajectory import Circle, Line, Path, Reference, Waypoints
 
 _PLANT_INTEGERS = ("delay_steps", "substeps")
+Point = tuple[float, float, float]
 
 
 def family_rng(name: str, seed: int) -> np.random.Generator:
@@ -76,6 +86,11 @@ def _waypoint_draws(keys: Any, rng: np.random.Generator) -> dict[str, Any]:
     return {"heading": heading, "pieces": pieces}
 
 
+def _xyz(table: dict[str, float]) -> Point:
+    """A drawn point's x, y, z, rounded as written."""
+    return _r(table["x"]), _r(table["y"]), _r(table["z"])
+
+
 def _path(kind: str, d: dict[str, Any]) -> tuple[Path, float]:
     """The drawn path, its numbers rounded as they are written, and its length [m]
     (pure Python: the same last bit on every machine)."""
@@ -86,9 +101,10 @@ def _path(kind: str, d: dict[str, Any]) -> tuple[Path, float]:
             (_r(c["x"]), _r(c["y"]), _r(c["z"])), radius, _r(c.get("start_angle", 0.0)), turns
         )
         return circle, 2.0 * math.pi * radius * turns
-    start = tuple(_r(d["start"][k]) for k in "xyz")
+    start = _xyz(d["start"])
     if kind == "waypoints":
-        points, h = [start], d["waypoints"]["heading"]
+        points: list[Point] = [start]
+        h = d["waypoints"]["heading"]
         for turn, length, rise in d["waypoints"]["pieces"]:
             h += turn
             p = points[-1]
@@ -97,7 +113,7 @@ def _path(kind: str, d: dict[str, Any]) -> tuple[Path, float]:
             )
         return Waypoints(tuple(points)), sum(math.dist(a, b) for a, b in pairwise(points))
     if "end" in d:
-        end = tuple(_r(d["end"][k]) for k in "xyz")
+        end = _xyz(d["end"])
     else:
         h, length, rise = (d["line"][k] for k in ("heading", "length", "rise"))
         end = (
@@ -271,7 +287,7 @@ def _ends(sc: Scenario) -> tuple[tuple[float, ...], tuple[float, ...]]:
     return tuple(float(x) for x in start), tuple(float(x) for x in end)
 
 
-def _height_checks(sc: Scenario) -> list[tuple[str, tuple[float, ...], tuple[float, ...]]]:
+def _height_checks(sc: Scenario) -> list[tuple[str, Point, Point]]:
     """(what, point, a point before it) of every point past the start whose height must
     be in reach: a line's end, each later point of a waypoint path (its last: the end);
     a circle keeps the start's height."""

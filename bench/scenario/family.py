@@ -1,48 +1,72 @@
 """Scenario family files (TOML) -> frozen, validated `Family` objects.
 
-A family is a scenario template plus distributions for its parameters; `bench.
-family_expand` turns a family and a seed into one ordinary `Scenario`.  The grammar
-(docs/families.md has it with the shipped families' tables):
+A family is a scenario template plus distributions for its parameters;
+`bench.scenario.expand` turns a family and a seed into one ordinary `Scenario`.  The
+grammar (docs/families.md has it whole, with the shipped families' tables):
 
 ```toml
 [family]
-name = "obstacle_field"          # required, [a-z0-9_]{1,64}, the file's stem when shipped
+name = "mixed_paths"             # required, [a-z0-9_]{1,64}, the file's stem when shipped
 description = "one line"         # required
-robot = "paper_mm"               # required: a name from `bench list`
+robot = "paper_mm"               # required: a name from `bench list`, a robot file
+                                 # (relative to this file), or { choice = [...] } of them
 redraws = 100                    # optional: draws tried per seed before giving up
 
 [template]                       # optional: copied into every instance as they are
-timing = "uniform"               # the line's timing: uniform | min_jerk
+timing = "uniform"               # the path's timing: uniform | min_jerk
 safety = { ee_radius = 0.1 }     # the scenario's [safety] table
 success = { final_error_m = 0.005 }   # the scenario's [success] table
 
-[draw.start]                     # required: the line's start [m], world frame
+[draw.trajectory]                # optional; absent: a line at [template]'s timing
+kind = { choice = ["line", "circle", "waypoints"] }   # or a string (default "line")
+timing = { choice = ["uniform", "min_jerk"] }         # or a string (not with the template's)
+[draw.start]                     # a line's or waypoint path's start [m], world frame
 x = { uniform = [0.5, 1.5] }
 y = { uniform = [0.5, 1.5] }
 z = 0.2                          # a number is a fixed value
-[draw.line]                      # the line from its start (or [draw.end] with x, y, z)
+[draw.line]                      # a line from its start (or [draw.end] with x, y, z)
 heading = { uniform = [-3.14159, 3.14159] }   # [rad] of its horizontal direction
 length = { uniform = [3.0, 4.5] }             # [m] horizontal length
 rise = { uniform = [-0.1, 0.3] }              # [m] end height - start height
+[draw.circle]                    # a counter-clockwise horizontal circle
+x = 2.0                          # its centre [m] (z: its height)
+y = 2.0
+z = 0.3
+radius = { uniform = [1.0, 1.2] }             # [m]
+start_angle = { uniform = [-3.14159, 3.14159] }  # optional [rad], default 0
+turns = { uniform = [0.5, 0.6] }              # optional, default 1
+[draw.waypoints]                 # a waypoint path from [draw.start]
+segments = { int = [2, 3] }      # straight pieces
+heading = { uniform = [-3.14159, 3.14159] }   # [rad] of the first piece
+turn = { uniform = [-1.2, 1.2] }              # [rad] at each corner
+length = { uniform = [1.2, 1.6] }             # [m] each piece's, horizontal
+rise = { uniform = [-0.1, 0.1] }              # [m] each piece's
 [draw.motion]                    # required
-speed = { uniform = [0.45, 0.6] }   # [m/s]: duration = length / speed, up to a whole dt
+speed = { uniform = [0.45, 0.6] }   # [m/s]: duration = path length / speed, whole dt
 dt = 0.01                        # [s]
-[draw.obstacles]                 # optional: spheres near the line
+[draw.obstacles]                 # optional: spheres near the path
 count = { int = [1, 4] }         # how many
-along = { uniform = [0.25, 0.85] }   # centre's point on the line, fraction from the start
+along = { uniform = [0.25, 0.85] }   # centre's point, fraction of the path's length
 offset = { uniform = [-0.15, 0.15] } # [m] horizontal, left of the direction of motion
 height = { uniform = [-0.05, 0.05] } # [m] above that point
 radius = { uniform = [0.1, 0.2] }    # R_o [m]
 speed = { uniform = [0.1, 0.3] }     # optional [m/s]: the sphere moves, and is at the
-course = { choice = [1.5708, -1.5708] }  # point above when the reference passes it;
-                                     # course [rad] from the line's direction, + = left
+course = { choice = [1.5708, -1.5708] }  # point above at t = along x duration;
+                                     # course [rad] from the path's direction, + = left
 [draw.noise]                     # optional: the scenario's [noise] (absent keys: 0)
 joints = { choice = [0.0005, 0.001, 0.002] }
+[draw.plant]                     # optional: the scenario's [plant] (absent keys: the model's)
+delay_steps = { int = [0, 2] }   # integers, as substeps
+slip_std = { uniform = [0.0, 0.03] }  # and base_speed_scale, yaw_rate_scale
+[draw.safety]                    # optional (not with template.safety)
+ee_radius = { uniform = [0.08, 0.12] }  # R_E [m]
 ```
-A distribution is a number (fixed), or a table with exactly one of `uniform = [lo,
-hi]`, `int = [lo, hi]` (inclusive) or `choice = [v, ...]`.  Every key is checked like a
-scenario's: an unknown key, a wrong type or a value out of its range (`bench.limits`)
-is a `ScenarioError` naming the file, the key and the value.
+A number's distribution is a number (fixed), or a table with exactly one of `uniform =
+[lo, hi]`, `int = [lo, hi]` (inclusive) or `choice = [v, ...]`; a string's is a string
+or `choice = [s, ...]` (`bench.scenario.dists`).  A kind's path tables are required
+when it can be drawn, and a path table no drawn kind uses is refused.  Every key is
+checked like a scenario's: an unknown key, a wrong type or a value out of its range
+(`bench.limits`) is a `ScenarioError` naming the file, the key and the value.
 """
 
 from __future__ import annotations
