@@ -4,6 +4,7 @@ one line each with its evidence; exit 0 if every clause passes, 1 if one fails."
 from __future__ import annotations
 
 import argparse
+import textwrap
 
 from mmbench.bench.cli.options import parse_sets
 from mmbench.bench.run.check import CLAUSES, check_method
@@ -17,13 +18,15 @@ HELP = (
     "clause passes, 1 if one fails, 2 for an unknown method or a bad setting.  What "
     "each clause checks and how to read a failure: docs/check.md.",
     "clauses:\n"
-    + "\n".join(f"  {c.name:<12} {c.checks}" for c in CLAUSES)
+    + "\n".join(
+        textwrap.fill(c.checks, 78, initial_indent=f"  {c.name:<12} ", subsequent_indent=" " * 15)
+        for c in CLAUSES
+    )
     + """
 
 examples:
   bench check qp_ik
   bench check qp_ik --set kp=20
-  bench check my_package.my_module:MyMethod
   bench check path/to/my_method.py:MyMethod""",
 )
 
