@@ -89,7 +89,8 @@ from mmbench.bench.limits import (
 )
 from mmbench.bench.scenario.checker import Checker, load_toml, read_text_file
 from mmbench.bench.scenario.dists import Dist, Pick, one_of, parse_dist, parse_pick, parse_value
-from mmbench.bench.scenario.model import _ee_radius, _success, display_path, robot_ref
+from mmbench.bench.scenario.model import _ee_radius, _success, display_path
+from mmbench.bench.scenario.robot_ref import robot_ref
 from mmbench.bench.scenario.trajectory import TIMINGS, TRAJECTORY_KINDS
 
 FAMILY_DIR = Path(__file__).resolve().parent / "families"

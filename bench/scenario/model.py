@@ -41,6 +41,7 @@ from mmbench.bench.limits import SCENARIO_BOUNDS as B
 from mmbench.bench.scenario.checker import Checker, load_toml, read_text_file
 from mmbench.bench.scenario.obstacles import Obstacle, check_start_clear, parse_obstacles
 from mmbench.bench.scenario.plant_spec import PlantMismatch, parse_plant
+from mmbench.bench.scenario.robot_ref import robot_name_of, robot_ref
 from mmbench.bench.scenario.success import Success
 from mmbench.bench.scenario.trajectory import (
     TIMINGS,
@@ -168,34 +169,6 @@ def _trajectory(c: Checker, t: dict, duration: float) -> Reference:
     if timing not in TIMINGS:
         raise c.fail("trajectory.timing", timing, f"allowed: {', '.join(TIMINGS)}")
     return Reference(path=path, duration=duration, timing=timing)
-
-
-def robot_ref(c: Checker, raw: object, key: str, folder: Path | None) -> str:
-    """The robot a file's `key` names, as the run stage opens it: a registered name as it
-    is, or a robot file (`*.toml`) as its absolute path, a relative one resolved against
-    `folder` (the file's folder; the working directory when None).  The file is loaded
-    (its URDF too) here, so a missing or invalid one is this file's one-line error."""
-    from mmbench.robots import ROBOTS, RobotError, is_robot_file, robot_names
-    from mmbench.robots.model import load_robot
-
-    ref = c.string(raw, key)
-    allowed = (
-        f"available: {', '.join(robot_names())}, or a robot file PATH.toml (relative to "
-        "this file, or absolute)"
-    )
-    if not is_robot_file(ref):
-        if ref not in ROBOTS:
-            raise c.fail(key, ref, f"unknown robot ({allowed})")
-        return ref
-    path = Path(ref).expanduser()
-    resolved = str((path if path.is_absolute() else (folder or Path.cwd()) / path).resolve())
-    try:
-        load_robot(resolved)
-    except RobotError as exc:
-        why = " ".join(str(exc).split())
-        why = why if len(why) <= 240 else f"{why[:240]}..."
-        raise c.fail(key, ref, f"not a robot: {why} ({allowed})") from None
-    return resolved
 
 
 def _top_level(
@@ -336,13 +309,6 @@ def load_scenario(name_or_path: str, max_steps: int = MAX_STEPS) -> Scenario:
             str(path), "name", sc.name, f"must equal the file's stem {name_or_path!r}"
         )
     return sc
-
-
-def robot_name_of(ref: str) -> str:
-    """The name of the robot `ref` (a registered name, or a robot file's path)."""
-    from mmbench.robots import is_robot_file, resolve_spec
-
-    return resolve_spec(ref).name if is_robot_file(ref) else ref
 
 
 def scenario_for_robot(scenario: Scenario, robot_name: str) -> Scenario:
