@@ -97,9 +97,7 @@ def _path(kind: str, d: dict[str, Any]) -> tuple[Path, float]:
     if kind == "circle":
         c = d["circle"]
         radius, turns = _r(c["radius"]), _r(c.get("turns", 1.0))
-        circle = Circle(
-            (_r(c["x"]), _r(c["y"]), _r(c["z"])), radius, _r(c.get("start_angle", 0.0)), turns
-        )
+        circle = Circle(_xyz(c), radius, _r(c.get("start_angle", 0.0)), turns)
         return circle, 2.0 * math.pi * radius * turns
     start = _xyz(d["start"])
     if kind == "waypoints":
