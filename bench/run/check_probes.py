@@ -97,11 +97,8 @@ def _timed(subject: Subject, c: CaseRuns) -> tuple[bool, str]:
     if not m["samples"]:
         row = c.first.result.row
         made = f"the first run made {row['steps']} steps, ended {row['status']}"
-        why = f"{made}: {row['message']}" if row["message"] else made
-        return (
-            False,
-            f"{where}: no step timed past the {WARMUP_STEPS} warm-up ones ({why}){stopped}",
-        )
+        why = stopped or (f" ({made}: {row['message']})" if row["message"] else f" ({made})")
+        return False, f"{where}: no step timed past the {WARMUP_STEPS} warm-up ones{why}"
     med, floor = m["step_time_median_us"], f["step_time_median_us"]
     return True, (
         f"{where}: step median {_us(med)} µs, p99 {_us(m['step_time_p99_us'])} µs; floor "
