@@ -113,7 +113,7 @@ def test_several_seeds_are_several_rows(tmp_path, capsys):
 # --- conventions: version, bare command, flag names, help, clean messages ----------
 
 
-SUBCOMMANDS = ("list", "run", "perf", "report", "scenario", "new")
+SUBCOMMANDS = ("list", "run", "perf", "report", "scenario", "new", "check")
 
 
 def _subparsers() -> dict:
