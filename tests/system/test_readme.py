@@ -1,5 +1,5 @@
 """The README is the front door and says only what is true: a line per registered method
-with a note in docs/methods/, links that resolve, an example method that runs, measured
+with a note in docs/methods/, links that resolve, the way to bring a method, measured
 numbers only in the generated block (anything hand-typed is dated and names its command),
 and generated blocks that are current."""
 
@@ -8,15 +8,10 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from mmbench.bench.tools import readme_block
-from mmbench.methods.base import Method, Observation
 from mmbench.methods.registry import METHODS
-from mmbench.methods.task import Task
-from mmbench.robots import ROBOTS
-from mmbench.robots.model import Robot
 
 ROOT = Path(__file__).resolve().parents[2]
 README = ROOT / "README.md"
@@ -187,35 +182,18 @@ def test_check_fails_when_stale_and_passes_after_a_rewrite(tmp_path: Path) -> No
     assert readme_block.main(argv) == 2
 
 
-class Line:
-    """A reference moving at 0.1 m/s along x from the end-effector's start."""
-
-    def __init__(self, p0: np.ndarray) -> None:
-        self.p0 = p0
-
-    def position(self, t: float) -> np.ndarray:
-        return self.p0 + np.array([0.1, 0.0, 0.0]) * t
-
-
-def test_readme_example_method_runs_and_tracks() -> None:
+def test_readme_shows_how_to_bring_a_method() -> None:
+    """The way in for a method author: the generator, the check and the tutorial (whose
+    every command tests/system/test_tutorial.py runs; the generated method's own test is
+    tests/unit/tools/test_new_method.py)."""
     text = section(README.read_text(), "## Layout, adding a robot or a method")
-    code = re.search(r"```python\n(.*?)```", text, re.S)
-    assert code, "README has no example method"
-    scope: dict[str, object] = {}
-    exec(compile(code.group(1), "README example", "exec"), scope)
-    cls = scope["MyMethod"]
-    assert isinstance(cls, type) and issubclass(cls, Method)
-    robot = Robot(ROBOTS["paper_mm"])
-    spec = ROBOTS["paper_mm"]
-    state = robot.state([0.3, 0.1, 0.78], spec.home)
-    p, J = robot.ee_position_jacobian(state)
-    task = Task(dt=0.01, steps=10, reference=Line(p + [0.0, 0.0, 0.01]))
-    method = cls()
-    method.reset(robot, task, state)
-    cmd = method.step(Observation(k=0, t=0.0, state=state))
-    assert cmd.u.shape == (robot.nu,) and np.all(np.isfinite(cmd.u))
-    wanted = np.array([0.1, 0.0, 0.0]) + method.settings.kp * np.array([0.0, 0.0, 0.01])
-    np.testing.assert_allclose(J @ cmd.u, wanted, atol=1e-9)
+    for said in (
+        "`bench new method",
+        "`bench check",
+        "docs/your_method.md",
+        "package.module:Class",
+    ):
+        assert said in text, f"README's layout section does not say {said}"
 
 
 ARCHITECTURE = ROOT / "docs" / "architecture.md"
