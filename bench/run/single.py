@@ -76,7 +76,9 @@ class RunSpec:
         made again there, after its class is loaded (a file's module exists in no other
         process until then)."""
         if self.method_ref is None:
-            return super().__reduce__()
+            reduced = super().__reduce__()
+            assert isinstance(reduced, tuple)  # object's is a tuple for a dataclass
+            return reduced
         args = (self.method_ref, settings_dict(self.settings), self.scenario, self.robot)
         return (_outside_spec, (*args, self.seed, self.robot_file))
 
