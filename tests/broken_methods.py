@@ -15,7 +15,7 @@ from typing import ClassVar
 import numpy as np
 
 from mmbench.methods.base import Command, Method, Observation, Settings
-from mmbench.methods.errors import OutOfDomain
+from mmbench.methods.errors import Diverged, OutOfDomain, SolverFailure
 from mmbench.methods.task import Task
 from mmbench.robots.model import Robot
 
@@ -29,7 +29,7 @@ class ToySettings(Settings):
 
 
 class Toy(Method):
-    """The README's method: the reference's velocity plus a proportional pull, through
+    """A resolved-rate tracker: the reference's velocity plus a proportional pull, through
     the Jacobian's pseudo-inverse.  Keeps every clause (with its default settings)."""
 
     Settings = ToySettings
@@ -136,3 +136,21 @@ class UnknownBase(Toy):
     """Claims a base type no robot has."""
 
     base_types = ("tracks",)
+
+
+class DivergesAtOnce(Toy):
+    """Raises `Diverged` at its first step, every run: it keeps the contract, honestly,
+    but gives no command to check and no step to time (`lm_net_paper`'s case)."""
+
+    def step(self, obs: Observation) -> Command:
+        raise Diverged(
+            f"the update blew up at step {obs.k}", quantity="the update", value=float("inf")
+        )
+
+
+class FailsInReset(Toy):
+    """Raises `SolverFailure` in `reset` on the base types it claims: not a step-0
+    divergence, a method that cannot start, so `command` fails."""
+
+    def reset(self, robot: Robot, task: Task, state: np.ndarray) -> None:
+        raise SolverFailure("the solver would not build")

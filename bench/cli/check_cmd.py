@@ -1,5 +1,5 @@
 """`bench check METHOD`: the `Method` contract checked clause by clause (`run.check`),
-one line each with its evidence; exit 0 if every clause passes, 1 if one fails."""
+one line each with its evidence; exit 0 if no clause fails, 1 if one does."""
 
 from __future__ import annotations
 
@@ -14,8 +14,9 @@ SUMMARY = "check a method against the Method contract, clause by clause"
 HELP = (
     "Run METHOD on a short scenario of each base type it claims (Method.base_types: "
     "paper_mm for diff_drive, paper_mm_holonomic for holonomic) and print one line per "
-    "clause of the Method contract, PASS or FAIL with its evidence.  Exit 0 if every "
-    "clause passes, 1 if one fails, 2 for an unknown method or a bad setting.  What "
+    "clause of the Method contract, PASS, FAIL or SKIP (not checkable: every run ended "
+    "with the method's own failure at step 0) with its evidence.  Exit 0 if no clause "
+    "fails, 1 if one does, 2 for an unknown method or a bad setting.  What "
     "each clause checks and how to read a failure: docs/check.md.",
     "clauses:\n"
     + "\n".join(
@@ -48,7 +49,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    """`bench check`: every clause's line, then a summary; 0 if all pass, else 1."""
+    """`bench check`: every clause's line, then a summary; 0 if none fails, else 1."""
     report = check_method(args.method, parse_sets(args.sets))
     for verdict in report.verdicts:
         print(verdict.line(), flush=True)

@@ -27,6 +27,7 @@ from mmbench.bench.run.check_runs import (
     Subject,
     case_runs,
     subject_of,
+    valid_failure,
 )
 from mmbench.bench.run.failures import METHOD_STATUSES, describe
 from mmbench.bench.run.single import RunResult
@@ -36,7 +37,9 @@ from mmbench.methods.errors import MethodFailure
 __all__ = ["CLAUSES", "Clause", "Report", "Verdict", "check_method"]
 
 
-Judge = Callable[[Subject, Runs], tuple[bool, str]]
+# a judge's verdict: True (passes), False (fails) or None (not checkable: every run
+# ended, honestly, before the clause had anything to judge), with its evidence
+Judge = Callable[[Subject, Runs], tuple[bool | None, str]]
 
 
 @dataclass(frozen=True)
@@ -50,15 +53,21 @@ class Clause:
 
 @dataclass(frozen=True)
 class Verdict:
-    """A clause's outcome."""
+    """A clause's outcome: `passed` True or False, or None if it could not be checked
+    (`SKIP`: every run ended with the method's own failure before the clause had
+    anything to judge; the `exceptions` clause judges those failures)."""
 
     clause: str
-    passed: bool
+    passed: bool | None
     evidence: str
+
+    @property
+    def word(self) -> str:
+        return {True: "PASS", False: "FAIL", None: "SKIP"}[self.passed]
 
     def line(self) -> str:
         """`PASS  name         evidence`, as `bench check` prints it."""
-        return f"{'PASS' if self.passed else 'FAIL'}  {self.clause:<12} {self.evidence}"
+        return f"{self.word}  {self.clause:<12} {self.evidence}"
 
 
 @dataclass(frozen=True)
@@ -71,23 +80,32 @@ class Report:
 
     @property
     def passed(self) -> bool:
-        return all(v.passed for v in self.verdicts)
+        """No clause fails (a clause that could not be checked does not)."""
+        return not any(v.passed is False for v in self.verdicts)
 
     def summary(self) -> str:
-        """One closing line: how many clauses failed, and which."""
-        failed = [v.clause for v in self.verdicts if not v.passed]
-        took = f"{self.seconds:.1f} s"
-        if not failed:
-            return f"{self.ref}: every clause passes ({len(self.verdicts)}; {took})"
-        return f"{self.ref}: {len(failed)} of {len(self.verdicts)} clauses fail: {', '.join(failed)} ({took})"
+        """One closing line: how many clauses failed, and which; and which could not be
+        checked."""
+        failed = [v.clause for v in self.verdicts if v.passed is False]
+        skipped = [v.clause for v in self.verdicts if v.passed is None]
+        n, took = len(self.verdicts), f"{self.seconds:.1f} s"
+        unchecked = f"; not checkable: {', '.join(skipped)}" if skipped else ""
+        if failed:
+            return f"{self.ref}: {len(failed)} of {n} clauses fail: {', '.join(failed)}{unchecked} ({took})"
+        if skipped:
+            return (
+                f"{self.ref}: no clause fails, {n - len(skipped)} of {n} pass{unchecked} ({took})"
+            )
+        return f"{self.ref}: every clause passes ({n}; {took})"
 
 
 # --- the clauses ----------------------------------------------------------------------
 
 
-def command(subject: Subject, runs: Runs) -> tuple[bool, str]:
+def command(subject: Subject, runs: Runs) -> tuple[bool | None, str]:
     """Every step returned a `Command` of the robot's size, finite, info scalars only;
-    and on every claimed robot at least one did."""
+    and on every claimed robot at least one did (not checkable if every run raised a
+    method's failure at step 0)."""
     for r in runs.all:
         if r.watch.bad is not None:
             n = sum(1 for x in runs.all if x.watch.bad is not None)
@@ -96,6 +114,10 @@ def command(subject: Subject, runs: Runs) -> tuple[bool, str]:
     seen = []
     for c in runs.cases:
         n = sum(r.watch.commands for r in c.runs)
+        if n == 0 and c.honest_stop():
+            if all(x.honest_stop() for x in runs.cases):
+                return None, f"no command to check: {c.honest_stop()}"
+            continue
         if n == 0:
             row = c.first.result.row
             return False, (
@@ -103,11 +125,14 @@ def command(subject: Subject, runs: Runs) -> tuple[bool, str]:
                 f"run ended {row['status']}: {row['message']}"
             )
         seen.append((n, c))
+    unchecked = "".join(
+        f"; {c.honest_stop()}" for c in runs.cases if all(c is not x for _, x in seen)
+    )
     steps = ", ".join(f"{n} steps on {c.robot.name} ({c.case.base})" for n, c in seen)
     sizes = " / ".join(str(c.robot.nu) for _, c in seen)
     keys = sorted({k for r in runs.all for k in r.watch.info_keys})
     info = f"info {len(keys)} scalars ({', '.join(keys)})" if keys else "no info"
-    return True, f"{steps}: u has {sizes} entries, finite; {info}"
+    return True, f"{steps}: u has {sizes} entries, finite; {info}{unchecked}"
 
 
 def difference(a: RunResult, b: RunResult) -> str:
@@ -203,16 +228,12 @@ def task_only(subject: Subject, runs: Runs) -> tuple[bool, str]:
     return True, f"no file, network or process event in {_n(steps, 'step')} of {len(runs.all)} runs"
 
 
-def _valid(exc: Exception) -> bool:
-    return isinstance(exc, MethodFailure) and exc.status in METHOD_STATUSES
-
-
 def exceptions(subject: Subject, runs: Runs) -> tuple[bool, str]:
     """Every exception the method raised in the check's runs is a `MethodFailure` with
     a status a method may claim."""
     raised = [(r.watch.label, where, exc) for r in runs.all for where, exc in r.watch.raised]
     for label, where, exc in raised:
-        if not _valid(exc):
+        if not valid_failure(exc):
             why = (
                 f"status {exc.status!r} is none of {', '.join(METHOD_STATUSES)}"
                 if isinstance(exc, MethodFailure)

@@ -107,8 +107,15 @@ def _timed(subject: Subject, c: CaseRuns) -> tuple[bool, str]:
     )
 
 
-def timing(subject: Subject, runs: Runs) -> tuple[bool, str]:
+def timing(subject: Subject, runs: Runs) -> tuple[bool | None, str]:
     """The step time's median and p99 beside the floor's, in the same loop, on each
-    claimed robot; passes unless no step could be timed."""
-    results = [_timed(subject, c) for c in runs.cases]
+    claimed robot; passes unless no step could be timed (not checkable if every run
+    raised a method's failure at step 0)."""
+    stops = [c.honest_stop() for c in runs.cases]
+    if all(stops):
+        return None, f"no step to time: {stops[0]}"
+    results = [
+        (True, f"{c.robot.name}: not timed: {s}") if s else _timed(subject, c)
+        for c, s in zip(runs.cases, stops, strict=True)
+    ]
     return any(ok for ok, _ in results), "; ".join(text for _, text in results)

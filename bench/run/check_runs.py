@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from mmbench.bench.run import interrupts, single
+from mmbench.bench.run.failures import METHOD_STATUSES
 from mmbench.bench.run.single import RunResult, RunSpec
 from mmbench.bench.scenario.model import (
     Scenario,
@@ -40,7 +41,7 @@ from mmbench.bench.scenario.model import (
     scenario_for_robot,
 )
 from mmbench.methods.base import Command, Method, Observation
-from mmbench.methods.errors import MethodConfigError
+from mmbench.methods.errors import MethodConfigError, MethodFailure
 from mmbench.methods.registry import make_settings, method_class
 from mmbench.methods.task import Task
 from mmbench.robots.model import Robot, load_robot
@@ -310,6 +311,11 @@ def watched_run(
     return Checked(result, watch, method.inner)
 
 
+def valid_failure(exc: Exception) -> bool:
+    """Whether `exc` is a `MethodFailure` with a status a method may claim."""
+    return isinstance(exc, MethodFailure) and exc.status in METHOD_STATUSES
+
+
 @dataclass(frozen=True)
 class CaseRuns:
     """One case's watched runs, in the order they were made."""
@@ -326,6 +332,19 @@ class CaseRuns:
     @property
     def runs(self) -> tuple[Checked, ...]:
         return (self.first, self.again, self.other, self.fresh_after, self.reset_after)
+
+    def honest_stop(self) -> str:
+        """If every run ended at its first step by the method's own failure with a
+        method's status (raised in step 0, not in reset), what ended the first; else "".
+        Such a case has no command to check and no step to time."""
+        for r in self.runs:
+            if r.watch.commands or len(r.watch.raised) != 1:
+                return ""
+            where, exc = r.watch.raised[0]
+            if where != "step 0" or not valid_failure(exc):
+                return ""
+        row = self.first.result.row
+        return f"every run on {self.robot.name} ended {row['status']}, {row['message']}"
 
 
 def case_runs(subject: Subject, case: Case) -> CaseRuns:

@@ -12,8 +12,8 @@ from mmbench.bench.run.single import run
 from mmbench.methods.registry import METHODS, availability, method_class
 from mmbench.robots.model import load_robot
 
-# a method that fails clauses by design: exactly these, and why
-EXPECTED_FAILURES = {
+# a method whose clauses cannot all be checked, by design: exactly these, and why
+NOT_CHECKABLE = {
     "lm_net_paper": (
         {"command", "timing"},
         "the paper's rule as printed diverges at step 0 (its baseline): no command to "
@@ -37,14 +37,15 @@ def test_a_registered_method_keeps_the_contract(method):
     report = check_method(method)
     shown = "\n".join(v.line() for v in report.verdicts)
     assert [v.clause for v in report.verdicts] == [c.name for c in CLAUSES]
-    expected, reason = EXPECTED_FAILURES.get(method, (set(), ""))
-    failed = {v.clause for v in report.verdicts if not v.passed}
-    assert failed == expected, f"{shown}\n(expected to fail: {sorted(expected)} {reason})"
+    expected, reason = NOT_CHECKABLE.get(method, (set(), ""))
+    assert report.passed, shown
+    skipped = {v.clause for v in report.verdicts if v.passed is None}
+    assert skipped == expected, f"{shown}\n(expected not checkable: {sorted(expected)} {reason})"
 
 
-def test_the_expected_failures_name_registered_methods_and_clauses():
+def test_the_uncheckable_clauses_name_registered_methods_and_clauses():
     names = {c.name for c in CLAUSES}
-    for method, (clauses, _) in EXPECTED_FAILURES.items():
+    for method, (clauses, _) in NOT_CHECKABLE.items():
         assert method in METHODS and clauses <= names, method
     assert SLOW <= set(METHODS)
 

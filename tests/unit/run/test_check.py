@@ -55,6 +55,15 @@ BROKEN = {
         "command": "no step on paper_mm_holonomic (holonomic) returned a command: the first "
         "run ended error: out of domain: a holonomic base"
     },
+    # a failure in reset is not a step-0 divergence: it cannot start, so nothing is skipped
+    "FailsInReset": {
+        "command": "no step on paper_mm (diff_drive) returned a command: the first run ended "
+        "solver_failure: the solver would not build",
+        # the raising subclass fails in reset too, before the step that would raise
+        "statuses": "the run ended solver_failure (the solver would not build), documented "
+        "diverged",
+        "timing": "paper_mm: not timed: reset ended solver_failure",
+    },
 }
 
 
@@ -72,11 +81,11 @@ def broken(monkeypatch: pytest.MonkeyPatch):
 
 
 def lines(out: str) -> dict[str, tuple[str, str]]:
-    """clause -> (PASS or FAIL, evidence) of `bench check`'s output."""
+    """clause -> (PASS, FAIL or SKIP, evidence) of `bench check`'s output."""
     parsed = {}
     for line in out.splitlines():
         verdict, _, rest = line.partition("  ")
-        if verdict in ("PASS", "FAIL"):
+        if verdict in ("PASS", "FAIL", "SKIP"):
             name, _, evidence = rest.partition(" ")
             parsed[name] = (verdict, evidence.strip())
     return parsed
@@ -110,6 +119,22 @@ def test_a_method_that_keeps_the_contract_passes_every_clause(broken, capsys):
     )
     assert "floor (FK + Jacobian) median" in verdicts["timing"][1]
     assert out.splitlines()[-1].startswith("broken_toy: every clause passes (8; ")
+
+
+def test_a_method_that_fails_honestly_at_once_is_not_checkable_and_passes(broken, capsys):
+    """Every run ends `diverged` at step 0: no command to check, no step to time (SKIP,
+    with what ended them); the rest pass, and so does the check (exit 0)."""
+    code, verdicts, out = checked(capsys, broken("DivergesAtOnce"))
+    assert code == 0, out
+    skipped = {name for name, (v, _) in verdicts.items() if v == "SKIP"}
+    assert skipped == {"command", "timing"}, out
+    assert all(v == "PASS" for n, (v, _) in verdicts.items() if n not in skipped), out
+    ended = "every run on paper_mm ended diverged, step 0: the update blew up at step 0"
+    assert ended in verdicts["command"][1] and ended in verdicts["timing"][1], out
+    last = out.splitlines()[-1]
+    assert last.startswith(
+        "broken_divergesatonce: no clause fails, 6 of 8 pass; not checkable: command, timing"
+    )
 
 
 def test_settings_given_with_set_are_the_checked_ones(broken, capsys):
