@@ -29,7 +29,7 @@ from mmbench.bench.report.doc import Block, Heading, Image, Table, Text
 from mmbench.bench.report.origin import Origins, mark
 from mmbench.bench.report.settings import key_values
 from mmbench.bench.report.styles import method_colours
-from mmbench.bench.report.tables import settings_tag
+from mmbench.bench.report.tables import swept_labels
 from mmbench.bench.store import traces
 from mmbench.bench.store.schema import COLUMNS
 from mmbench.bench.store.traces import WARMUP_STEPS
@@ -54,13 +54,14 @@ def split_campaign(runs: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
 
 
 def campaign_labels(rows: pd.DataFrame) -> pd.Series:
-    """A family's method variants: the method, plus its settings tag where the method
-    has several settings in the family, plus the robot where it has several robots."""
+    """A family's method variants: the method, plus the values that tell its settings
+    apart where it has several in the family (`qp_ik [kp=5]`, `swept_labels`), plus the
+    robot where it has several robots."""
     labels = rows["method"].astype(str)
     for _, g in rows.groupby("method", sort=False):
         parts = []
         if g["settings"].nunique() > 1:
-            parts.append("settings " + g["settings"].astype(str).map(settings_tag))
+            parts.append(swept_labels(g["settings"]))
         if g["robot"].nunique() > 1:
             parts.append("robot " + g["robot"].astype(str))
         if parts:
@@ -308,7 +309,7 @@ def campaign_blocks(
     )
     for f in fams:
         blocks += _family_blocks(f, origins, fig_dir, image, colours)
-    tags = rows[rows["label"].str.contains(r"\[settings", regex=True)]
+    tags = rows[rows.groupby("method")["settings"].transform("nunique") > 1]
     if not tags.empty:
         first = tags.drop_duplicates("label").sort_values("label")
         blocks.append(

@@ -211,6 +211,7 @@ def settings_values(settings: pd.Series) -> pd.DataFrame:
 
 
 def swept_keys(settings: pd.Series) -> list[str]:
-    """The settings keys whose values differ between the rows (sorted)."""
+    """The settings keys whose values differ between the rows (sorted); a key some rows
+    lack differs."""
     values = settings_values(settings)
-    return sorted(k for k in values.columns if values[k].astype(str).nunique() > 1)
+    return sorted(k for k in values.columns if values[k].map(str).nunique(dropna=False) > 1)

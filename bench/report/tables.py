@@ -12,6 +12,7 @@ status.
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 from dataclasses import dataclass
 
@@ -19,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from mmbench.bench.report import formatting as rf
+from mmbench.bench.report import stats
 from mmbench.bench.store.scenario_doc import doc_robot
 from mmbench.bench.store.schema import COLUMNS, Column
 
@@ -34,6 +36,44 @@ FAILURE_PENALTY_FACTOR = 10.0
 def settings_tag(settings: str) -> str:
     """A short stable tag of a settings JSON string (6 hex digits)."""
     return hashlib.sha1(settings.encode()).hexdigest()[:6]
+
+
+def _value(v: object) -> str:
+    """A setting's value as a person reads it: `5` for 5.0, `0.05`, `true`, `daqp`."""
+    if isinstance(v, np.generic):  # a column of parsed settings holds numpy scalars
+        v = v.item()
+    if isinstance(v, str):
+        return v
+    if isinstance(v, float) and math.isfinite(v):
+        short = f"{v:g}"
+        return short if float(short) == v else repr(v)
+    return json.dumps(v, separators=(",", ":"))
+
+
+def swept_labels(settings: pd.Series) -> pd.Series:
+    """Each of one method's settings JSON strings named by what tells it apart from the
+    others: the keys whose values differ among them (`stats.swept_keys`), `kp=5` or
+    `kp=5, w_v=0.1` (a key one of them lacks shows `-`).  A string that is not a JSON
+    object falls back to `settings <tag>` (`settings_tag`)."""
+    text = settings.astype(str)
+    unique = pd.Series(text.unique())
+    try:
+        values = stats.settings_values(unique)
+    except (ValueError, TypeError):
+        return "settings " + text.map(settings_tag)
+    keys = stats.swept_keys(unique)
+    if not keys:
+        return "settings " + text.map(settings_tag)
+    named = {
+        s: ", ".join(f"{k}={_value(v[k]) if k in v and not _absent(v[k]) else '-'}" for k in keys)
+        for s, (_, v) in zip(unique, values.iterrows(), strict=True)
+    }
+    return text.map(named)
+
+
+def _absent(v: object) -> bool:
+    """A key a settings object lacks (pandas fills it with NaN)."""
+    return isinstance(v, float) and math.isnan(v)
 
 
 def run_labels(runs: pd.DataFrame) -> pd.Series:
@@ -63,7 +103,7 @@ def run_labels(runs: pd.DataFrame) -> pd.Series:
         if g["seed"].nunique() > 1:
             parts.append("seed " + g["seed"].astype(str))
         if g["settings"].nunique() > 1:
-            parts.append("settings " + g["settings"].astype(str).map(settings_tag))
+            parts.append(swept_labels(g["settings"]))
         if parts:
             suffix = parts[0]
             for p in parts[1:]:

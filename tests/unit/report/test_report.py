@@ -370,7 +370,26 @@ def test_labels_tell_variants_apart() -> None:
     )
     labels = report_tables.run_labels(df)
     assert labels[2] == "b"
-    assert labels[0] != labels[1] and labels[0].startswith("a [settings ")
+    assert labels.tolist() == ["a [k=1]", "a [k=2]", "b"]
+
+
+@pytest.mark.parametrize(
+    ("settings", "labels"),
+    [
+        (['{"kp":5.0,"w":1}', '{"kp":10.0,"w":1}'], ["kp=5", "kp=10"]),
+        (['{"kp":0.1,"s":"osqp"}', '{"kp":0.1,"s":"daqp"}'], ["s=osqp", "s=daqp"]),
+        (['{"kp":1.0}', '{"kp":1.0,"on":true}'], ["on=-", "on=true"]),
+        (['{"kp":0.30000000000000004}', '{"kp":0.3}'], ["kp=0.30000000000000004", "kp=0.3"]),
+        (['{"a":1,"b":2.5}', '{"a":2,"b":0.5}'], ["a=1, b=2.5", "a=2, b=0.5"]),
+        (["not json", "{}"], None),
+    ],
+)
+def test_a_variant_is_named_by_the_values_that_tell_it_apart(settings, labels) -> None:
+    got = report_tables.swept_labels(pd.Series(settings)).tolist()
+    if labels is None:  # no key to name it by: the settings' tag
+        assert all(g.startswith("settings ") for g in got) and got[0] != got[1]
+    else:
+        assert got == labels
 
 
 def test_default_figure_runs_are_lm_net_on_line_and_obstacle() -> None:

@@ -113,7 +113,7 @@ def test_grid_figure(campaign: Path, tmp_path: Path) -> None:
     fig = tmp_path / "figures" / "grid_tiny_noisy_qp_ik_kp.png"
     assert fig in files.figures and fig.read_bytes()[:8] == PNG_MAGIC
     # the three kp variants are three labelled rows of the family table
-    assert md.count("| qp_ik [settings ") >= 3
+    assert all(f"| qp_ik [kp={kp}]" in md for kp in (5, 10, 20)), md
     assert "settings of the method variants in the families" in md
 
 
@@ -147,7 +147,7 @@ def test_campaign_labels_tell_settings_apart() -> None:
         }
     )
     labels = report_campaign.campaign_labels(rows).tolist()
-    assert labels[0].startswith("a [settings ") and labels[0] != labels[1] and labels[2] == "b"
+    assert labels == ["a [k=1]", "a [k=2]", "b"]
 
 
 def test_p_values_are_printed_for_people() -> None:
