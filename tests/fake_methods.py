@@ -72,10 +72,13 @@ class Recorder(Boom):
 @dataclass(frozen=True)
 class SleepSettings(Settings):
     sleep_ms: float = 0.0
+    at: int = -1  # the one step that takes `sleep_ms` (-1: every step)
+    spin: bool = False  # compute (a busy loop) for `sleep_ms` instead of sleeping
 
 
 class Sleeper(Method):
-    """Holds still, taking `sleep_ms` per step: a known step time."""
+    """Holds still, taking `sleep_ms` per step (or at step `at` only): a known step
+    time, waited (wall time, as a preempted step) or, with `spin`, computed (CPU time)."""
 
     Settings = SleepSettings
 
@@ -83,8 +86,14 @@ class Sleeper(Method):
         self.nu = robot.nu
 
     def step(self, obs):
-        if self.settings.sleep_ms:
-            time.sleep(self.settings.sleep_ms / 1e3)
+        s = self.settings
+        if s.sleep_ms and s.at in (-1, obs.k):
+            if s.spin:
+                end = time.thread_time() + s.sleep_ms / 1e3
+                while time.thread_time() < end:
+                    pass
+            else:
+                time.sleep(s.sleep_ms / 1e3)
         return Command(np.zeros(self.nu))
 
 

@@ -8,20 +8,11 @@ from pathlib import Path
 import pandas as pd
 
 from mmbench.bench.store import load_runs, load_trace
+from mmbench.bench.store.schema import PROVENANCE, TIMING
+from mmbench.bench.store.traces import MEASURED
 
 # what differs between two runs of the same key wherever they ran (and `jobs`, by design)
-NOT_COMPARED = (
-    "step_time_median_us",
-    "step_time_p95_us",
-    "step_time_max_us",
-    "deadline_miss_rate",
-    "setup_time_ms",
-    "commit",
-    "dirty",
-    "env_id",
-    "created_utc",
-    "jobs",
-)
+NOT_COMPARED = (*TIMING, *PROVENANCE)
 METHODS = "pinv_nullspace,qp_ik,lm_net"  # three of the shipped methods, each quick
 SCENARIO = "line_noisy"  # measurement noise drawn from the seed: seeds differ (kill test)
 
@@ -35,6 +26,6 @@ def assert_same_rows(a: Path, b: Path) -> None:
     ra, rb = rows_by_key(a), rows_by_key(b)
     pd.testing.assert_frame_equal(ra.drop(columns="trace"), rb.drop(columns="trace"))
     for rid in ra.index:
-        ta = load_trace(a, ra.loc[rid]).drop(columns="step_time_us")
-        tb = load_trace(b, rb.loc[rid]).drop(columns="step_time_us")
+        ta = load_trace(a, ra.loc[rid]).drop(columns=list(MEASURED))
+        tb = load_trace(b, rb.loc[rid]).drop(columns=list(MEASURED))
         pd.testing.assert_frame_equal(ta, tb)

@@ -64,9 +64,7 @@ def summary_table(df: pd.DataFrame) -> str:
     text = [c for c in text if c != "seed" or df["seed"].nunique() > 1]
     t = df[text].astype(str).reset_index(drop=True)
     t["success"] = ["yes" if bool(v) else "no" for v in df["success"]]  # the report's words
-    t["real-time"] = [
-        real_time(s, m) for s, m in zip(df["status"], df["deadline_miss_rate"], strict=True)
-    ]
+    t["real-time"] = [real_time(v) for v in df["real_time"]]
     for col in SUMMARY_METRICS:
         header, cells = rf.shown(COLUMNS[col], df[col].tolist(), mark_best=False)
         t[header] = cells

@@ -28,7 +28,7 @@ import pandas as pd
 from mmbench.bench.errors import ResultsError, UsageError
 from mmbench.bench.report import figures as figs
 from mmbench.bench.report import formatting as rf
-from mmbench.bench.report import tables
+from mmbench.bench.report import labels, tables
 from mmbench.bench.report.campaign import campaign_blocks, grid_blocks, split_campaign
 from mmbench.bench.report.doc import (
     Block,
@@ -163,8 +163,9 @@ def _headline_blocks(x: _Inputs) -> list[Block]:
         Text(
             "One table per question, a row per method, ordered by successes, then by the "
             "question's error; the best value of each column is in bold. `real-time`: "
-            "how many runs (status ok) had every step within the control period, i.e. were "
-            "real-time feasible. The per-scenario tables are under Scenarios."
+            "how many runs (status ok) were real-time, their step time's p99.9 and their "
+            "largest step CPU time both within the control period. The per-scenario tables "
+            "are under Scenarios."
         ),
     ]
     for q in qs:
@@ -292,7 +293,7 @@ def build_report(
     meta = read_meta(in_dir)
     read_perf(in_dir)
     single, campaign = split_campaign(raw)  # several seeds: the Campaigns section
-    runs = tables.with_labels(single)
+    runs = labels.with_labels(single)
     chosen = parse_figure_specs(figure_specs, runs)  # a bad spec fails before any drawing
     check_out_dir(out_dir, REPORT_PARTS)  # before anything is drawn
     origin = origins(raw)

@@ -26,10 +26,10 @@ from mmbench.bench.report import formatting as rf
 from mmbench.bench.report import profiles as prof
 from mmbench.bench.report import stats
 from mmbench.bench.report.doc import Block, Heading, Image, Table, Text
+from mmbench.bench.report.labels import swept_labels
 from mmbench.bench.report.origin import Origins, mark
 from mmbench.bench.report.settings import key_values
 from mmbench.bench.report.styles import method_colours
-from mmbench.bench.report.tables import swept_labels
 from mmbench.bench.store import traces
 from mmbench.bench.store.schema import COLUMNS
 from mmbench.bench.store.traces import WARMUP_STEPS

@@ -87,7 +87,9 @@ def reading_blocks(x: Counted) -> list[Block]:
             "runs.csv, `n/a` a metric that does not apply or was not measured (no obstacles, no "
             "steps); a failed run keeps its status, and its metrics cover the steps it made. "
             "Clearance is the distance of the end-effector point to the obstacle surface; "
-            "`real-time` says whether every step fit the control period; the best value of a "
+            "`real-time` says whether the step time's p99.9 and the largest step CPU time "
+            "(the thread's, so preemption by another process is not counted) fit the "
+            "control period; the best value of a "
             "column is in bold, and each column has one unit (in its header) and one number "
             "of decimals."
         ),

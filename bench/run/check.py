@@ -141,7 +141,7 @@ def difference(a: RunResult, b: RunResult) -> str:
     for key in ("status", "message"):
         if a.row[key] != b.row[key]:
             return f"{key} {a.row[key]!r} vs {b.row[key]!r}"
-    ta, tb = (r.trace.drop(columns=traces.STEP_TIME) for r in (a, b))
+    ta, tb = (r.trace.drop(columns=list(traces.MEASURED), errors="ignore") for r in (a, b))
     if list(ta.columns) != list(tb.columns):
         odd = sorted(set(ta.columns) ^ set(tb.columns)) or "the same, in another order"
         return f"trace columns differ: {odd}"

@@ -21,11 +21,15 @@ from mmbench.bench.store import traces
 from mmbench.bench.store.traces import WARMUP_STEPS
 
 TAIL_FRACTION = 0.2
+# a run is real-time when this percentile of its steps' wall times is within the control
+# period and no step's CPU time exceeds it (`real_time`): one step preempted by another
+# process on a shared machine does not make it "no", a step that computes too long does
+REAL_TIME_PERCENTILE = 99.9
 Array = npt.NDArray[np.float64]
 
 # a metric function: a run's trace and scenario -> some of its row's columns (each one
 # described once, by its `store.schema.Column`; `row.build_row` refuses any other)
-MetricFunction = Callable[[pd.DataFrame, Scenario], dict[str, float]]
+MetricFunction = Callable[[pd.DataFrame, Scenario], dict[str, Any]]
 
 
 def tracking_error(p_ee: Array, p_ref: Array) -> Array:
@@ -109,9 +113,10 @@ def step_time_stats(
 ) -> dict[str, float]:
     """The one step-time statistic (a run's row and `bench perf` both take theirs from
     it): from the step times [us] of `method.step` alone, the first `warmup` steps
-    excluded, their median, p95, p99, max and mean [us] (NaN when there were no more
-    steps than that), how many were timed (`samples`) and, given the control period `dt`
-    [s], the fraction slower than it (`deadline_miss_rate`)."""
+    excluded, their median, p95, p99, p99.9 (`REAL_TIME_PERCENTILE`), max and mean [us]
+    (NaN when there were no more steps than that), how many were timed (`samples`) and,
+    given the control period `dt` [s], the fraction slower than it
+    (`deadline_miss_rate`)."""
     us = np.asarray(step_time_us, dtype=float)[warmup:]
     stats: dict[str, float] = dict.fromkeys(STEP_TIME_STATS, np.nan)
     if dt is not None:
@@ -123,6 +128,7 @@ def step_time_stats(
         step_time_median_us=float(np.median(us)),
         step_time_p95_us=float(np.percentile(us, 95)),
         step_time_p99_us=float(np.percentile(us, 99)),
+        step_time_p999_us=float(np.percentile(us, REAL_TIME_PERCENTILE)),
         step_time_max_us=float(np.max(us)),
         step_time_mean_us=float(np.mean(us)),
     )
@@ -135,6 +141,7 @@ STEP_TIME_STATS = (
     "step_time_median_us",
     "step_time_p95_us",
     "step_time_p99_us",
+    "step_time_p999_us",
     "step_time_max_us",
     "step_time_mean_us",
 )
@@ -144,20 +151,40 @@ RUN_TIMING_COLUMNS = (
     "step_time_p95_us",
     "step_time_max_us",
     "deadline_miss_rate",
+    "step_time_p999_us",
 )
 
 
+def real_time(p999_us: float, cpu_max_us: float, dt: float) -> str:
+    """The real-time verdict: "yes" if the p99.9 of the step's wall time
+    (`REAL_TIME_PERCENTILE`) and the largest step CPU time are both within the control
+    period `dt` [s], "no" if either is not, "" if either was not measured."""
+    if not (np.isfinite(p999_us) and np.isfinite(cpu_max_us)):
+        return ""
+    return "yes" if max(p999_us, cpu_max_us) <= dt * 1e6 else "no"
+
+
 def timing_metrics(
-    step_time_us: npt.ArrayLike, dt: float, warmup: int = WARMUP_STEPS
-) -> dict[str, float]:
-    """The runs.csv step-time columns of `step_time_stats` (`RUN_TIMING_COLUMNS`)."""
+    step_time_us: npt.ArrayLike,
+    dt: float,
+    warmup: int = WARMUP_STEPS,
+    step_cpu_us: npt.ArrayLike | None = None,
+) -> dict[str, Any]:
+    """The runs.csv step-time columns of `step_time_stats` (`RUN_TIMING_COLUMNS`), the
+    largest step CPU time [us] (`step_cpu_us`, warm-up excluded; NaN if not given) and
+    the `real_time` verdict."""
     stats = step_time_stats(step_time_us, dt, warmup)
-    return {c: stats[c] for c in RUN_TIMING_COLUMNS}
+    out: dict[str, Any] = {c: stats[c] for c in RUN_TIMING_COLUMNS}
+    cpu = np.asarray([] if step_cpu_us is None else step_cpu_us, dtype=float)[warmup:]
+    out["step_cpu_max_us"] = float(np.max(cpu)) if cpu.size else np.nan
+    out["real_time"] = real_time(out["step_time_p999_us"], out["step_cpu_max_us"], dt)
+    return out
 
 
-def step_time_metrics(trace: pd.DataFrame, scenario: Scenario) -> dict[str, float]:
-    """`timing_metrics` of the trace's step times."""
-    return timing_metrics(_steps(trace, traces.STEP_TIME), scenario.dt)
+def step_time_metrics(trace: pd.DataFrame, scenario: Scenario) -> dict[str, Any]:
+    """`timing_metrics` of the trace's step wall and CPU times."""
+    cpu = _steps(trace, traces.STEP_CPU) if traces.STEP_CPU in trace.columns else None
+    return timing_metrics(_steps(trace, traces.STEP_TIME), scenario.dt, step_cpu_us=cpu)
 
 
 def plant_metrics(trace: pd.DataFrame, scenario: Scenario) -> dict[str, float]:

@@ -19,8 +19,8 @@ from mmbench.robots.model import Robot
 
 class Record:
     """The run's arrays: states S, end-effector P, commands U, applied commands UA,
-    saturation flags SAT, step times T_NS [ns] and the method's info dicts, one row per
-    step made (`done` of them) after the start."""
+    saturation flags SAT, step wall times T_NS and CPU times C_NS [ns] and the method's
+    info dicts, one row per step made (`done` of them) after the start."""
 
     def __init__(self, n: int, robot: Robot, s0: np.ndarray) -> None:
         nu, ns = robot.nu, robot.n_state
@@ -30,6 +30,7 @@ class Record:
         self.UA = np.full((n + 1, nu), np.nan)
         self.SAT = np.zeros(n + 1, dtype=bool)
         self.T_NS = np.zeros(n + 1, dtype=np.int64)
+        self.C_NS = np.zeros(n + 1, dtype=np.int64)
         self.infos: list[dict[str, float]] = [{}]
         self.S[0], self.P[0] = s0, robot.ee_position(s0)
         self.done = 0
@@ -37,7 +38,7 @@ class Record:
     def add(
         self, s: np.ndarray, p: np.ndarray, u: np.ndarray, ps: PlantStep, info: dict[str, float]
     ) -> None:
-        """Step `done` made (its time already in T_NS[done + 1])."""
+        """Step `done` made (its times already in T_NS[done + 1] and C_NS[done + 1])."""
         i = self.done + 1
         self.S[i], self.P[i], self.U[i] = s, p, u
         self.UA[i], self.SAT[i] = ps.u_applied, ps.saturated
@@ -68,6 +69,7 @@ class Record:
             cols[f"applied_{j}"] = UA[:, i]
         cols[traces.SATURATED] = self.SAT[:m]
         cols[traces.STEP_TIME] = np.where(k > 0, T_NS / 1e3, np.nan)
+        cols[traces.STEP_CPU] = np.where(k > 0, self.C_NS[:m] / 1e3, np.nan)
         trace = pd.DataFrame(cols)
         infos = self.infos[:m]
         for key in sorted({key for info in infos for key in info}):

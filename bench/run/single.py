@@ -230,7 +230,8 @@ def _steps(
     )
     # drawn at once: the generator fills the array as it would the steps' draws one by one
     W = sigma * rng.standard_normal((n, ns)) if noise.active else None
-    s, T_NS = rec.S[0], rec.T_NS
+    s, T_NS, C_NS = rec.S[0], rec.T_NS, rec.C_NS
+    cpu_ns = time.thread_time_ns
     for k in range(n):
         if limit.expired():
             return _timeout(limit, k, n)
@@ -238,9 +239,11 @@ def _steps(
         obs = Observation(k=k, t=k * dt, state=measured)
         interrupts.enter_method()  # where the alarm may raise
         try:
+            c = cpu_ns()  # outside the wall-time window: its own cost is not the step's
             a = time.perf_counter_ns()
             cmd = method.step(obs)
             T_NS[k + 1] = time.perf_counter_ns() - a
+            C_NS[k + 1] = cpu_ns() - c
         except BaseException as exc:
             interrupts.leave_method()
             return _ended_by(exc, limit, k, n)

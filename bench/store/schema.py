@@ -145,6 +145,14 @@ RUNS: tuple[Column, ...] = (
     _c("robot_sha256", "string", "",
        "sha256 of the robot file the robot was read from (empty in a file written before the "
        "column)"),
+    _c("step_time_p999_us", "float64", "us", "99.9th percentile of the step time",
+       "step time p99.9", TIME_US, "low"),
+    _c("step_cpu_max_us", "float64", "us",
+       "largest thread CPU time of method.step (time.thread_time_ns), warm-up excluded",
+       "step CPU max", TIME_US, "low"),
+    _c("real_time", "string", "",
+       "yes if the step time's p99.9 and the largest step CPU time are within dt, else no "
+       "(empty: not measured, or a file written before the column)"),
 )
 
 PERF: tuple[Column, ...] = (
@@ -174,6 +182,8 @@ PERF: tuple[Column, ...] = (
     _c("dt_s", "float64", "s", "the scenario's control period", "control period"),
     _c("p99_within_period", "bool", "", "the step time's p99 is at most the control period",
        "p99 <= period"),
+    _c("step_time_p999_us", "float64", "us", "99.9th percentile of the step time",
+       "step time p99.9", TIME_US, "low"),
 )
 # fmt: on
 
@@ -208,6 +218,21 @@ PERF_CONTRACT_COLUMNS = (
     "step_time_p99_us",
     "step_time_max_us",
 )
+
+# the runs.csv columns that measure the machine (two runs of one key differ in them
+# wherever they run), and those that say where and when a row was made: the rest is
+# the same for the same key on any machine, with any executor
+TIMING = (
+    "step_time_median_us",
+    "step_time_p95_us",
+    "step_time_max_us",
+    "deadline_miss_rate",
+    "setup_time_ms",
+    "step_time_p999_us",
+    "step_cpu_max_us",
+    "real_time",
+)
+PROVENANCE = ("commit", "dirty", "env_id", "created_utc", "jobs")
 
 SCHEMA: dict[str, str] = {c.name: c.dtype for c in RUNS}  # runs.csv column -> dtype
 PERF_SCHEMA: dict[str, str] = {c.name: c.dtype for c in PERF}

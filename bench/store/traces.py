@@ -39,6 +39,9 @@ TRACE_SUFFIX = ".npz"  # what `save_trace` writes; `load_trace` also reads ".csv
 OLD_TRACE_SUFFIX = ".csv.gz"
 TIME = "t_s"
 STEP_TIME = "step_time_us"
+# the thread's CPU time over the same call (time.thread_time_ns): a step preempted by
+# another process has a long wall time and a short CPU time
+STEP_CPU = "step_cpu_us"
 # the first steps' times (caches, lazy set-up) are not the steady state: every step-time
 # statistic (the rows', `bench perf`'s, the report's figures) leaves them out
 WARMUP_STEPS = 5
@@ -52,7 +55,9 @@ JOINT_PREFIX = "q_"
 INFO_PREFIX = "info_"
 STEP = "k"
 # what `bench run --traces timing` keeps of every run: enough to pool step times
-TIMING_COLUMNS = (STEP, TIME, STEP_TIME)
+TIMING_COLUMNS = (STEP, TIME, STEP_TIME, STEP_CPU)
+# what differs between two runs of the same code on the same inputs
+MEASURED = (STEP_TIME, STEP_CPU)
 # what the report's figures read; a trace without one of them is not drawn
 FIGURE_COLUMNS = (TIME, *REF, *EE, ERROR, *BASE, STEP_TIME)
 

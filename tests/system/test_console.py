@@ -11,7 +11,8 @@ import pytest
 
 from mmbench.bench.cli.main import main
 from mmbench.bench.cli.summary import MESSAGE_CHARS, outcome_text
-from mmbench.bench.report.tables import scenario_table, with_labels
+from mmbench.bench.report.labels import with_labels
+from mmbench.bench.report.tables import scenario_table
 from mmbench.bench.run.suite import run_suite
 from mmbench.bench.store import load_runs
 

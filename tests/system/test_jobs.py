@@ -49,7 +49,7 @@ def test_timing_traces_keep_the_step_times_only(tmp_path):
     run_suite("pinv_nullspace", SCENARIO, seeds=(0,), out_dir=tmp_path, traces="timing", quiet=True)
     row = load_runs(tmp_path).iloc[0]
     trace = load_trace(tmp_path, row)
-    assert list(trace.columns) == ["k", "t_s", "step_time_us"]
+    assert list(trace.columns) == ["k", "t_s", "step_time_us", "step_cpu_us"]
     assert len(trace) == int(row["steps"]) + 1
     steady = trace["step_time_us"].to_numpy()[1:][WARMUP_STEPS:]
     assert np.median(steady) == pytest.approx(float(row["step_time_median_us"]), rel=1e-9)

@@ -13,6 +13,8 @@ import pytest
 
 from mmbench.bench.run.single import run
 from mmbench.bench.scenario.model import initial_state, load_scenario
+from mmbench.bench.store.schema import TIMING
+from mmbench.bench.store.traces import MEASURED
 from mmbench.methods.common import codegen
 from mmbench.methods.common.compiled_kinematics import input_jacobian
 from mmbench.methods.pinv_data import smallest_eigenvalue_3x3
@@ -22,13 +24,6 @@ from mmbench.robots.model import load_robot
 
 # the methods whose step data is one compiled function
 COMPILED_STEP = ["lm_net", "pinv_nullspace", "qp_ik", "qp_ik_daqp"]
-TIMING = (
-    "step_time_median_us",
-    "step_time_p95_us",
-    "step_time_max_us",
-    "deadline_miss_rate",
-    "setup_time_ms",
-)
 
 
 @pytest.fixture
@@ -67,7 +62,7 @@ def test_compiled_rows_equal_the_virtual_machine_rows(method, cache):
 
     assert cells(compiled.row) == cells(vm.row)
     pd.testing.assert_frame_equal(
-        compiled.trace.drop(columns="step_time_us"), vm.trace.drop(columns="step_time_us")
+        compiled.trace.drop(columns=list(MEASURED)), vm.trace.drop(columns=list(MEASURED))
     )
 
 
@@ -115,7 +110,7 @@ def test_lm_net_compiled_loop_gives_the_python_loops_rows(method, scenario, cach
         k: str(v) for k, v in python.row.items() if k not in skip
     }
     pd.testing.assert_frame_equal(
-        compiled.trace.drop(columns="step_time_us"),
-        python.trace.drop(columns="step_time_us"),
+        compiled.trace.drop(columns=list(MEASURED)),
+        python.trace.drop(columns=list(MEASURED)),
         check_exact=True,
     )

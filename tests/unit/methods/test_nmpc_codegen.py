@@ -11,20 +11,14 @@ import pytest
 
 from mmbench.bench.run.single import run
 from mmbench.bench.scenario.model import initial_state
+from mmbench.bench.store.schema import TIMING
+from mmbench.bench.store.traces import MEASURED
 from mmbench.methods.common import codegen
 from mmbench.methods.nmpc import piqp_step
 from mmbench.methods.nmpc.solver import QP_OPTIONS
 from mmbench.methods.registry import make_method
 from mmbench.robots.model import load_robot
 from tests.helpers import scenario_slice
-
-TIMING = (
-    "step_time_median_us",
-    "step_time_p95_us",
-    "step_time_max_us",
-    "deadline_miss_rate",
-    "setup_time_ms",
-)
 
 
 @pytest.fixture
@@ -54,7 +48,7 @@ def test_compiled_rows_equal_the_virtual_machine_rows(variant, cache):
 
     assert cells(compiled.row) == cells(vm.row)
     pd.testing.assert_frame_equal(
-        compiled.trace.drop(columns="step_time_us"), vm.trace.drop(columns="step_time_us")
+        compiled.trace.drop(columns=list(MEASURED)), vm.trace.drop(columns=list(MEASURED))
     )
 
 

@@ -19,6 +19,7 @@ from mmbench.bench.report import build as report
 from mmbench.bench.report import compare as report_compare
 from mmbench.bench.report import figures as figs
 from mmbench.bench.report import formatting as report_format
+from mmbench.bench.report import labels as report_labels
 from mmbench.bench.report import runs as report_runs
 from mmbench.bench.report import styles as report_styles
 from mmbench.bench.report import tables as report_tables
@@ -368,7 +369,7 @@ def test_labels_tell_variants_apart() -> None:
             "seed": [0, 0, 0],
         }
     )
-    labels = report_tables.run_labels(df)
+    labels = report_labels.run_labels(df)
     assert labels[2] == "b"
     assert labels.tolist() == ["a [k=1]", "a [k=2]", "b"]
 
@@ -385,7 +386,7 @@ def test_labels_tell_variants_apart() -> None:
     ],
 )
 def test_a_variant_is_named_by_the_values_that_tell_it_apart(settings, labels) -> None:
-    got = report_tables.swept_labels(pd.Series(settings)).tolist()
+    got = report_labels.swept_labels(pd.Series(settings)).tolist()
     if labels is None:  # no key to name it by: the settings' tag
         assert all(g.startswith("settings ") for g in got) and got[0] != got[1]
     else:

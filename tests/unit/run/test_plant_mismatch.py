@@ -12,6 +12,7 @@ from mmbench.bench.run.plant_mismatch import SLIP_STREAM, MismatchedPlant, make_
 from mmbench.bench.run.single import run
 from mmbench.bench.scenario.model import load_scenario, parse_scenario, scenario_names
 from mmbench.bench.scenario.plant_spec import PlantMismatch
+from mmbench.bench.store.traces import MEASURED
 from mmbench.methods.task import Task
 from mmbench.robots.model import load_robot
 from tests.unit.scenario.test_scenario import GOOD
@@ -145,7 +146,7 @@ def test_a_default_table_gives_the_same_run_and_a_delay_shifts_the_applied_comma
     base = load_scenario("obstacle")
     default = dataclasses.replace(base, plant=PlantMismatch())
     a, b = run("qp_ik", base), run("qp_ik", default)
-    assert a.trace.drop(columns="step_time_us").equals(b.trace.drop(columns="step_time_us"))
+    assert a.trace.drop(columns=list(MEASURED)).equals(b.trace.drop(columns=list(MEASURED)))
     delayed = dataclasses.replace(base, plant=PlantMismatch(delay_steps=3))
     tr = run("qp_ik", delayed).trace
     cmd = tr[[c for c in tr.columns if c.startswith("u_")]].to_numpy()[1:]

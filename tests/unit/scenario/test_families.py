@@ -28,6 +28,7 @@ from mmbench.bench.scenario.family import (
 )
 from mmbench.bench.scenario.model import initial_state, parse_scenario, scenario_names
 from mmbench.bench.store import load_runs
+from mmbench.bench.store.schema import PROVENANCE, TIMING
 from mmbench.robots.model import load_robot
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -43,19 +44,7 @@ SHIPPED = (
 NEW = ("mixed_paths", "randomised_obstacles")  # issue 24: paths of any shape, randomised plants
 # timing and provenance: the only columns two runs of one instance may differ in (and
 # the file it was read from)
-NOT_COMPARED = {
-    "step_time_median_us",
-    "step_time_p95_us",
-    "step_time_max_us",
-    "deadline_miss_rate",
-    "setup_time_ms",
-    "created_utc",
-    "trace",
-    "commit",
-    "dirty",
-    "env_id",
-    "scenario_source",
-}
+NOT_COMPARED = {*TIMING, *PROVENANCE, "trace", "scenario_source"}
 
 TINY = """[family]
 name = "tiny"
