@@ -22,7 +22,7 @@ Scenario files (checked by `bench.checker` as `bench.scenario` parses them):
 | `trajectory.turns` | (0, 1000] |
 | `trajectory.points` | 2 to 10 000 points |
 | `obstacles` | at most 100 |
-| `[success]` thresholds | [0, 1000] m (`diverge_error_m` > 0; `min_obstacle_distance_m` [-1000, 1000] m) |
+| `[success]` thresholds | [0, 1000] m (`diverge_error_m` > 0; `min_obstacle_distance_m` [-1000, 1000] m; `settle_s` [0, 3600] s) |
 | `[noise]` standard deviations | [0, 10] m or rad |
 | `obstacles[i].velocity` | [-100, 100] m/s a component |
 | `obstacles[i].path` | 2 to 10 000 [t, x, y, z] points, t in [0, 3600] s strictly increasing |
@@ -157,6 +157,7 @@ SCENARIO_BOUNDS: dict[str, Bound] = {
     "noise": Bound(0.0, 10.0, unit="m or rad"),
     "velocity": Bound(-100.0, 100.0, unit="m/s"),
     "path_time": Bound(0.0, 3600.0, unit="s"),
+    "settle": Bound(0.0, 3600.0, unit="s"),
     "plant.delay_steps": Bound(0.0, 1000.0, unit="control periods"),
     "plant.base_speed_scale": Bound(0.0, 10.0, lo_open=True),
     "plant.yaw_rate_scale": Bound(0.0, 10.0, lo_open=True),

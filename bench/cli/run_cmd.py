@@ -47,11 +47,15 @@ prints one); `all` is the shipped scenarios, without the families.
                           at the same scope is a usage error
 
 success (the summary's `success`; why not: the row's `success_reason`):
-  status ok, tail error (last 20 % of the steps) <= 10 mm, final error <= 10 mm,
-  and with obstacles a clearance never below R_E - 1 mm (inside R_E the hand
-  touches the obstacle); the RMS error (<= 10 mm) counts only without obstacles
-  or where the scenario's [success] table sets rms_error_m.  Being real time is
-  the separate `deadline-miss rate`, since it depends on the machine.
+  status ok, tail error <= 10 mm (over the steps of the last 20 % whose
+  reference is clear of every detection sphere R_o + R_E from settle_s = 1 s
+  before to 1 s after: a safe detour is no tracking error; none: not judged),
+  final error
+  <= 10 mm, and with obstacles a clearance never below R_E - 1 mm (inside R_E
+  the hand touches the obstacle); the RMS error (<= 10 mm) counts only without
+  obstacles or where the scenario's [success] table sets rms_error_m.  Being
+  real time (`real_time`: step time p99.9 and CPU max within dt) is shown
+  beside it, since it depends on the machine.
 
 limits (each a one-line error, exit 2, before any run; bench/limits.py):
   a scenario file is a regular file of at most 1 MiB; name [a-z0-9_]{1,64};

@@ -80,6 +80,35 @@ def error_metrics(trace: pd.DataFrame, scenario: Scenario | None = None) -> dict
     }
 
 
+def tail_metrics(trace: pd.DataFrame, scenario: Scenario) -> dict[str, Any]:
+    """The tail error where tracking is possible: the max error over the steps of the
+    last 20 % whose reference point is outside every detection sphere (R_o + R_E, less
+    `tolerances.DISTANCE_TOL_M`; a moving sphere where it is at each row's time) from
+    the success rule's `settle_s` before the step to `settle_s` after it (counted in
+    steps): a method may end its detour late, and start it early, as a method with an
+    influence zone or a horizon does; and how many steps that is.  Without obstacles
+    every step counts: the plain tail max.  NaN with no such step."""
+    e = _steps(trace, traces.ERROR)
+    n = e.size
+    tail_start = int(np.floor((1 - TAIL_FRACTION) * n))
+    settled = np.ones(n, dtype=bool)
+    if scenario.obstacles and n:
+        t = trace[traces.TIME].to_numpy()
+        d = obstacle_distances(trace[list(traces.REF)].to_numpy(), scenario, t)
+        clear = d >= scenario.ee_radius - tolerances.DISTANCE_TOL_M
+        k = np.arange(len(t))
+        far = 10 * len(t) + 10  # a row index no window reaches
+        last_blocked = np.maximum.accumulate(np.where(clear, -far, k))
+        next_blocked = np.minimum.accumulate(np.where(clear, far, k)[::-1])[::-1]
+        settle = int(np.ceil(scenario.success.settle_s / scenario.dt - 1e-9))
+        settled = ((k - last_blocked > settle) & (next_blocked - k > settle))[1:]  # as `e`
+    judged = e[tail_start:][settled[tail_start:]]
+    return {
+        "tail_tracked_max_error_m": float(np.max(judged)) if judged.size else np.nan,
+        "tail_tracked_steps": int(judged.size),
+    }
+
+
 def steps_metrics(trace: pd.DataFrame, scenario: Scenario) -> dict[str, float]:
     """Steps made, and the steps the scenario asks for."""
     return {"steps": int(len(trace) - 1), "steps_planned": scenario.steps}
@@ -202,6 +231,7 @@ def plant_metrics(trace: pd.DataFrame, scenario: Scenario) -> dict[str, float]:
 METRICS: tuple[MetricFunction, ...] = (
     steps_metrics,
     error_metrics,
+    tail_metrics,
     obstacle_metrics,
     step_time_metrics,
     plant_metrics,
@@ -227,6 +257,8 @@ def success_columns(row: dict, scenario: Scenario) -> dict[str, object]:
     missed = []
     for c in crits:
         value = float(row[c.column])
+        if c.optional and np.isnan(value):  # nothing to judge: not applied
+            continue
         if not tolerances.meets(value, c.bound, c.at_least):  # a NaN is never a pass
             missed.append(c.describe(value))
     return {"success": not missed, "success_reason": "; ".join(missed)}

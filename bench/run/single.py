@@ -7,6 +7,7 @@ the other runs go on.
 
 from __future__ import annotations
 
+import gc
 import json
 import time
 from dataclasses import dataclass
@@ -193,10 +194,16 @@ def _loop(
         end = _timeout(limit, None, sc.steps)
     setup_ms = (time.perf_counter_ns() - t0) / 1e6
     if end is None:
+        # the objects made so far (the harness's, earlier runs' in a worker) frozen out of
+        # the collector: a collection inside a step scans what this run made, as in a
+        # controller's own process, not a campaign's heap (docs/runs_csv.md#real-time)
+        gc.freeze()
         try:
             end = _steps(spec.seed, method, sc, robot, rec, limit)
         except interrupts.RunTimedOut:
             end = _timeout(limit, rec.done, sc.steps)
+        finally:
+            gc.unfreeze()
     trace = rec.trace(robot, sc)
     outcome = rows.Outcome(end.status, end.message, end.diverged_step, setup_ms)
     return RunResult(row=_row(spec, sc, robot, outcome, trace, context), trace=trace)

@@ -208,7 +208,11 @@ def _initial(c: Checker, doc: dict, robot: str) -> Initial | None:
     return Initial(base, c.vector(ini["arm"], "initial.arm", B["joint"], n_arm))
 
 
-_SUCCESS_BOUND = {"min_obstacle_distance_m": "distance", "diverge_error_m": "diverge"}
+_SUCCESS_BOUND = {
+    "min_obstacle_distance_m": "distance",
+    "diverge_error_m": "diverge",
+    "settle_s": "settle",
+}
 
 
 def _success(c: Checker, doc: dict) -> Success:

@@ -150,6 +150,12 @@ RUNS: tuple[Column, ...] = (
     _c("step_cpu_max_us", "float64", "us",
        "largest thread CPU time of method.step (time.thread_time_ns), warm-up excluded",
        "step CPU max", TIME_US, "low"),
+    _c("tail_tracked_max_error_m", "float64", "m",
+       "largest error over the steps of the last 20 % whose reference is clear of every "
+       "detection sphere settle_s either side (the tail error judged; empty: no such step)",
+       "tail error judged", LENGTH, "low"),
+    _c("tail_tracked_steps", "int64", "",
+       "steps the judged tail error covers (0: none; the tail is then not judged)"),
     _c("real_time", "string", "",
        "yes if the step time's p99.9 and the largest step CPU time are within dt, else no "
        "(empty: not measured, or a file written before the column)"),

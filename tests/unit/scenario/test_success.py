@@ -8,13 +8,14 @@ import math
 import numpy as np
 import pytest
 
+from mmbench.bench.errors import ScenarioError
 from mmbench.bench.run.metrics import success_columns
 from mmbench.bench.run.single import run
 from mmbench.bench.scenario.model import Success, load_scenario, load_scenario_file, parse_scenario
 
 OK = {
     "status": "ok",
-    "tail_max_error_m": 0.002,
+    "tail_tracked_max_error_m": 0.002,
     "final_error_m": 0.001,
     "rms_error_m": 0.05,
     "min_obstacle_distance_m": 0.1,
@@ -66,19 +67,43 @@ def test_the_safety_margin_is_kept_within_one_millimetre(clearance, success):
 @pytest.mark.parametrize(
     ("column", "value", "reason"),
     [
-        ("tail_max_error_m", 0.011, "tail error 11 mm > 10 mm"),
+        (
+            "tail_tracked_max_error_m",
+            0.011,
+            "tail error 11 mm > 10 mm (reference ±1 s clear of the spheres)",
+        ),
         ("final_error_m", 0.02, "final error 20 mm > 10 mm"),
-        ("tail_max_error_m", math.nan, "tail error nan mm > 10 mm"),
+        ("final_error_m", math.nan, "final error nan mm > 10 mm"),
     ],
 )
 def test_off_the_path_or_the_target_is_not_a_success(column, value, reason):
     assert _verdict({**OK, column: value}) == {"success": False, "success_reason": reason}
 
 
+def test_a_tail_with_no_step_to_judge_is_not_judged_and_the_final_error_decides():
+    none = {**OK, "tail_tracked_max_error_m": math.nan}
+    assert _verdict(none) == {"success": True, "success_reason": ""}
+    v = _verdict({**none, "final_error_m": 0.02})
+    assert v == {"success": False, "success_reason": "final error 20 mm > 10 mm"}
+
+
+def test_without_obstacles_the_tail_note_is_not_shown():
+    v = _verdict({**OK, "tail_tracked_max_error_m": 0.011, "rms_error_m": 0.001}, obstacles=False)
+    assert v["success_reason"] == "tail error 11 mm > 10 mm"
+
+
+def test_the_settling_time_is_a_success_key_with_its_limits():
+    sc = parse_scenario(HAND_WRITTEN + "[success]\nsettle_s = 2.5\n", "t.toml")
+    assert sc.success.settle_s == 2.5
+    assert "±2.5 s" in sc.success.criteria(True, 0.1)[0].note
+    with pytest.raises(ScenarioError, match=r"success\.settle_s.*-1"):
+        parse_scenario(HAND_WRITTEN + "[success]\nsettle_s = -1\n", "t.toml")
+
+
 @pytest.mark.parametrize(
     ("column", "bound", "sign"),
     [
-        ("tail_max_error_m", 0.01, 1),
+        ("tail_tracked_max_error_m", 0.01, 1),
         ("final_error_m", 0.01, 1),
         ("min_obstacle_distance_m", 0.099, -1),
     ],
@@ -133,7 +158,7 @@ def test_a_hand_written_obstacle_scenario_separates_safe_and_unsafe_methods(tmp_
 def test_shipped_obstacle_scenarios_use_the_margin_rule(name):
     crit = load_scenario(name).success.criteria(True, 0.1)
     assert [c.column for c in crit] == [
-        "tail_max_error_m",
+        "tail_tracked_max_error_m",
         "final_error_m",
         "min_obstacle_distance_m",
     ]
