@@ -68,6 +68,8 @@ def main(args: argparse.Namespace) -> int:
     print(table_markdown(Table("success rate and step time per method", console)))
     if files.origins.mixed:
         print("\n" + files.origins.note(pooled=True))
+    for said in files.warnings:
+        print(f"\nwarning: {said}")
     print(
         f"\nwrote {files.markdown}, {files.html.name} and {len(files.figures)} figure(s) "
         f"in {files.seconds:.1f} s"

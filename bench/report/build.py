@@ -28,7 +28,7 @@ import pandas as pd
 from mmbench.bench.errors import ResultsError, UsageError
 from mmbench.bench.report import figures as figs
 from mmbench.bench.report import formatting as rf
-from mmbench.bench.report import labels, tables
+from mmbench.bench.report import labels, tables, unsolved
 from mmbench.bench.report.campaign import campaign_blocks, grid_blocks, split_campaign
 from mmbench.bench.report.doc import (
     Block,
@@ -81,6 +81,7 @@ class ReportFiles:
     seconds: float
     aggregate: pd.DataFrame
     origins: Origins
+    warnings: tuple[str, ...] = ()  # what `bench report` says before the files it wrote
 
 
 def _slug(text: str) -> str:
@@ -352,7 +353,12 @@ def build_report(
     md.write_text(to_markdown(blocks))
     page.write_text(to_html(blocks, f"mmbench report: {in_dir}"))
     aggregate = aggregate if len(runs) else overview
-    return ReportFiles(md, page, tuple(x.written), time.perf_counter() - t0, aggregate, origin)
+    said = tuple(
+        w for name, g in campaign.groupby("scenario") if (w := unsolved.warning(str(name), g))
+    )
+    return ReportFiles(
+        md, page, tuple(x.written), time.perf_counter() - t0, aggregate, origin, said
+    )
 
 
 def _not_run_blocks(runs: pd.DataFrame) -> list[Block]:

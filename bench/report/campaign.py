@@ -24,7 +24,7 @@ import pandas as pd
 
 from mmbench.bench.report import formatting as rf
 from mmbench.bench.report import profiles as prof
-from mmbench.bench.report import stats
+from mmbench.bench.report import stats, unsolved
 from mmbench.bench.report.doc import Block, Heading, Image, Table, Text
 from mmbench.bench.report.labels import swept_labels
 from mmbench.bench.report.origin import Origins, mark
@@ -235,6 +235,7 @@ def _family_blocks(
     blocks: list[Block] = [Heading(f.name, 3), Table(title, table)]
     if marked:
         blocks.append(Text(origins.note(pooled=True)))
+    blocks += _unsolved_blocks(f)
     legend = {lb: lb + origins.tag(run_ids[lb]) for lb in f.order}
     err = pd.DataFrame({legend[lb]: _cost(f.rows[f.rows["label"] == lb]) for lb in f.order})
     tim = pd.DataFrame(
@@ -265,6 +266,23 @@ def _family_blocks(
         image(dist, f"{f.name}: distribution of each metric across the seeds, per method")
     )
     return blocks + paired_blocks(f)
+
+
+def _unsolved_blocks(f: FamilyStats) -> list[Block]:
+    """The seeds no method solved, with each method's reason; a warning above
+    `unsolved.WARN_FRACTION` of the seeds."""
+    seeds, n = unsolved.unsolved_seeds(f.rows), f.rows["seed"].nunique()
+    if not seeds:
+        return [Text(f"Every one of the {n} seeds of {f.name} was solved by some method.")]
+    title = (
+        f"{f.name}: the {len(seeds)} of {n} seeds no method solved, and why each method "
+        "missed (its success_reason)"
+    )
+    blocks: list[Block] = [Table(title, unsolved.unsolved_table(f.rows, list(f.order)))]
+    said = unsolved.warning(f.name, f.rows)
+    if said:
+        blocks.insert(0, Text(f"**Warning: {said}.**"))
+    return blocks
 
 
 def _slug(text: str) -> str:
