@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from mmbench.bench.tolerances import changed, saturation_tolerance
+from mmbench.robots.kinematics import base_motion
 from mmbench.robots.model import Limits
 
 Array = npt.NDArray[np.float64]
@@ -42,51 +43,6 @@ class PlantStep:
     @property
     def saturated(self) -> bool:
         return bool(self.input_saturated.any() or self.joint_clamped.any())
-
-
-_EPS = float(np.finfo(np.float64).eps)
-
-
-def _sinc(x: float) -> float:
-    """`np.sinc(x)` of one float64 by numpy's own operations (sin(pi x) / (pi x), eps for
-    0): the same value, without the array machinery that made it a third of a step."""
-    y = np.pi * x
-    if y == 0:
-        y = _EPS
-    return np.sin(y) / y
-
-
-def unicycle_arc(x: float, y: float, phi: float, v: float, omega: float, dt: float) -> Array:
-    """Exact pose after moving at constant (v, omega) for dt [s] from (x, y, phi)."""
-    dphi = omega * dt
-    # sinc form: exact for all omega, no division blow-up near omega = 0
-    half = 0.5 * dphi
-    chord = v * dt * (_sinc(half / np.pi))
-    mid = phi + half
-    return np.array([x + chord * np.cos(mid), y + chord * np.sin(mid), phi + dphi])
-
-
-def omni_arc(
-    x: float, y: float, phi: float, vx: float, vy: float, omega: float, dt: float
-) -> Array:
-    """Exact pose after moving at constant body-frame (vx, vy) [m/s] and yaw rate omega
-    [rad/s] for dt [s] from (x, y, phi).
-
-    The world velocity R(phi + omega t) (vx, vy) integrates to R(phi + omega dt / 2)
-    (vx, vy) dt sinc(omega dt / 2): the chord of the arc, turned to its midpoint heading
-    (with vy = 0 it is `unicycle_arc`)."""
-    half = 0.5 * omega * dt
-    k = dt * _sinc(half / np.pi)
-    mid = phi + half
-    c, s = np.cos(mid), np.sin(mid)
-    return np.array([x + k * (c * vx - s * vy), y + k * (s * vx + c * vy), phi + omega * dt])
-
-
-def base_motion(base: str, s: Array, u: Array, dt: float) -> Array:
-    """The base's exact pose after the base inputs at the front of `u` held for dt [s]."""
-    if base == "holonomic":
-        return omni_arc(s[0], s[1], s[2], u[0], u[1], u[2], dt)
-    return unicycle_arc(s[0], s[1], s[2], u[0], u[1], dt)
 
 
 def arm_step(

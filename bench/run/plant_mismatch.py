@@ -10,9 +10,10 @@ from collections import deque
 
 import numpy as np
 
-from mmbench.bench.run.plant import Array, Plant, PlantStep, arm_step, omni_arc
+from mmbench.bench.run.plant import Array, Plant, PlantStep, arm_step
 from mmbench.bench.scenario.plant_spec import PlantMismatch
 from mmbench.bench.tolerances import changed
+from mmbench.robots.kinematics import omni_arc
 from mmbench.robots.model import Limits
 
 __all__ = ["SLIP_STREAM", "MismatchedPlant", "make_plant"]

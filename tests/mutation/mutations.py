@@ -39,7 +39,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     # --- the plant: integration -----------------------------------------------------
     Mutation(
         "plant_euler_chord",
-        "bench/run/plant.py",
+        "robots/kinematics.py",
         "chord = v * dt * (_sinc(half / np.pi))",
         "chord = v * dt",
         (f"{PLANT}::test_exact_arc_matches_fine_rk4",),
@@ -47,7 +47,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "plant_heading_at_start",
-        "bench/run/plant.py",
+        "robots/kinematics.py",
         "chord = v * dt * (_sinc(half / np.pi))\n    mid = phi + half",
         "chord = v * dt * (_sinc(half / np.pi))\n    mid = phi",
         (
@@ -92,7 +92,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     # --- the holonomic base (robot files, issue 14) ----------------------------------
     Mutation(
         "plant_omni_euler_chord",
-        "bench/run/plant.py",
+        "robots/kinematics.py",
         "k = dt * _sinc(half / np.pi)",
         "k = dt",
         ("tests/unit/robots/test_robot_files.py::test_omni_arc_against_a_hand_computation",),
@@ -100,7 +100,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "plant_omni_vy_sign",
-        "bench/run/plant.py",
+        "robots/kinematics.py",
         "y + k * (s * vx + c * vy)",
         "y + k * (s * vx - c * vy)",
         (

@@ -12,13 +12,13 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from mmbench.bench.run.plant import unicycle_arc
 from mmbench.bench.run.single import run
 from mmbench.bench.scenario.model import Obstacle, initial_state, load_scenario
 from mmbench.methods import nmpc
 from mmbench.methods.errors import MethodConfigError
 from mmbench.methods.nmpc import Nmpc, project_reference, transition
 from mmbench.methods.registry import make_method, make_settings
+from mmbench.robots.kinematics import unicycle_arc
 from mmbench.robots.model import load_robot
 from tests.helpers import drive, scenario_slice
 from tests.unit.methods.nmpc_plans import last_plan

@@ -32,7 +32,7 @@ def test_pinocchio_fk_equals_paper_eq1():
 
 def test_input_jacobian_matches_finite_differences_of_the_plant():
     """J maps u = (v, omega, arm rates) to the end-effector velocity (no-slip base)."""
-    from mmbench.bench.run.plant import unicycle_arc
+    from mmbench.robots.kinematics import unicycle_arc
 
     robot = load_robot("tiago")
     rng = np.random.default_rng(1)

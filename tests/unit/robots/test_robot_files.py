@@ -17,12 +17,13 @@ import pandas as pd
 import pytest
 
 from mmbench.bench.cli.main import main
-from mmbench.bench.run.plant import Plant, base_motion, omni_arc, unicycle_arc
+from mmbench.bench.run.plant import Plant
 from mmbench.bench.run.single import run
 from mmbench.bench.scenario.model import load_scenario
 from mmbench.methods.errors import OutOfDomain
 from mmbench.methods.lm_net.geometry import paper_geometry
 from mmbench.robots import ROBOTS, RobotFileError, resolve_spec
+from mmbench.robots.kinematics import base_motion, omni_arc, unicycle_arc
 from mmbench.robots.model import Robot, load_robot
 from mmbench.robots.spec import BASE_TYPES
 from mmbench.robots.spec_file import read_robot_file

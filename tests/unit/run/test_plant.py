@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from mmbench.bench.run.plant import Plant, unicycle_arc
+from mmbench.bench.run.plant import Plant
+from mmbench.robots.kinematics import unicycle_arc
 from mmbench.robots.model import load_robot
 
 
