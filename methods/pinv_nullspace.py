@@ -40,6 +40,7 @@ import numpy as np
 import numpy.typing as npt
 
 from mmbench.methods.base import Array, Command, Method, Observation, Settings
+from mmbench.methods.common.delay import DelayCompensation, check_delay_steps
 from mmbench.methods.common.null_space_terms import PostureLimitPull
 from mmbench.methods.common.obstacle_damper import VelocityDamper, top_up_along_side
 from mmbench.methods.common.reference_grid import ReferenceGrid
@@ -73,6 +74,8 @@ class PinvSettings(Settings):
             others (SNS).
         codegen: Compile the common step (`pinv_data`) to C (false, or no C compiler:
             CasADi's virtual machine, the same values, slower).
+        delay_steps: The actuation delay the method assumes [control periods]: it plans
+            from the state its commands in flight lead to (`common.delay`); 0 = none.
     """
 
     kp: float = 20.0
@@ -91,8 +94,10 @@ class PinvSettings(Settings):
     scale_to_limits: bool = True
     saturate_in_nullspace: bool = True
     codegen: bool = True
+    delay_steps: int = 0
 
     def __post_init__(self) -> None:
+        check_delay_steps(self.delay_steps)
         for name in ("kp", "damping", "sigma_min", "w_v", "w_omega", "w_arm", "limit_margin"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} = {getattr(self, name)} must be > 0")
@@ -133,6 +138,7 @@ class PinvNullspace(Method):
         st = self.settings
         self.robot = robot
         self.dt = task.dt
+        self._delay = DelayCompensation(st.delay_steps, robot, task.dt)
         self.kp = min(st.kp, 1.0 / task.dt)
         self.nb = nb = robot.n_base  # (v, omega) or (vx, vy, omega): w_v weighs vx and vy
         w = np.concatenate([[st.w_v] * (nb - 1), [st.w_omega], np.full(robot.n_arm, st.w_arm)])
@@ -171,6 +177,7 @@ class PinvNullspace(Method):
 
     def step(self, obs: Observation) -> Command:
         st = self.settings
+        obs = self._delay.ahead(obs)  # with a delay: the state its command will act on
         s = obs.state
         data = self.data
         p_ref, ff = self.grid.pair(obs)
@@ -186,7 +193,8 @@ class PinvNullspace(Method):
         if not near and data.inside[0]:
             # no obstacle task and no bound crossed: the common step is the answer (and
             # inside the bounds it is inside the limits: no scaling)
-            return Command(data.u.copy(), {"obstacle_active": 0.0, "scale": 1.0, "fixed": 0.0})
+            info = {"obstacle_active": 0.0, "scale": 1.0, "fixed": 0.0}
+            return self._delay.out(Command(data.u.copy(), info))
         xd = data.xd.copy()
         # an obstacle's task is active when the motion would approach it faster than its
         # damper allows: first judged on the tracking velocity, then on the command
@@ -212,9 +220,8 @@ class PinvNullspace(Method):
             if ratio > 1.0:
                 scale = 1.0 / ratio
                 u = u * scale
-        return Command(
-            u, {"obstacle_active": float(rows), "scale": scale, "fixed": float(fixed.sum())}
-        )
+        info = {"obstacle_active": float(rows), "scale": scale, "fixed": float(fixed.sum())}
+        return self._delay.out(Command(u, info))
 
     def _obstacles_now(self, t: float) -> list[tuple[Array, float, Array | None]]:
         """The obstacles as they are at t [s]: centre, d_s and velocity."""

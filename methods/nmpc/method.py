@@ -16,6 +16,7 @@ import numpy as np
 from mmbench.methods.base import Array, Command, Method, Observation
 from mmbench.methods.common.buffered_call import BufferedCall
 from mmbench.methods.common.codegen import Codegen, CompileError, codegen_for, note_once
+from mmbench.methods.common.delay import DelayCompensation
 from mmbench.methods.failures import FailureCounter
 from mmbench.methods.nmpc.ocp import build_ocp, shift_maps
 from mmbench.methods.nmpc.params import ParamWriter
@@ -39,6 +40,7 @@ class Nmpc(Method):
         st = self.settings
         self.robot = robot
         self.dt = task.dt
+        self._delay = DelayCompensation(st.delay_steps, robot, task.dt)
         self.ref = task.reference
         self.ocp = ocp = build_ocp(robot, task, st)
         self._timed_out = False
@@ -221,6 +223,7 @@ class Nmpc(Method):
 
     def step(self, obs: Observation) -> Command:
         st = self.settings
+        obs = self._delay.ahead(obs)  # with a delay: the state its command will act on
         s = obs.state
         first = obs.k == 0
         if not st.warm_start:
@@ -264,7 +267,7 @@ class Nmpc(Method):
             self._failures.failed(f"last status {status}", status=status, step=obs.k)
         u = np.clip(self._x[self.ocp.iu[0]], self._u_lo, self._u_hi)
         self._u_last = u
-        return Command(u, self._info(stats, ok, retried))
+        return self._delay.out(Command(u, self._info(stats, ok, retried)))
 
     def _order_next(self, ok: bool, retried: bool) -> None:
         """After a step qrqp failed on and PIQP solved, the next `piqp_first` steps

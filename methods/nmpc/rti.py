@@ -17,6 +17,7 @@ import numpy as np
 from mmbench.methods.base import Array, Command, Method, Observation
 from mmbench.methods.common.buffered_call import BufferedCall
 from mmbench.methods.common.codegen import CompileError, codegen_for, note_once
+from mmbench.methods.common.delay import DelayCompensation
 from mmbench.methods.common.qp import QpResult, QpStatus, daqp_status
 from mmbench.methods.failures import FailureCounter
 from mmbench.methods.nmpc.condensed import INF, block_shift, build_condensed
@@ -41,6 +42,7 @@ class NmpcRti(Method):
 
         st = self.settings
         self.robot, self.dt, self.ref = robot, task.dt, task.reference
+        self._delay = DelayCompensation(st.delay_steps, robot, task.dt)
         self.cq = cq = build_condensed(robot, task, st)
         self.nx, self.nu, self.N = robot.n_state, robot.nu, st.horizon
         funs = [cq.qp, cq.plan]
@@ -150,6 +152,7 @@ class NmpcRti(Method):
 
     def step(self, obs: Observation) -> Command:
         st, cq = self.settings, self.cq
+        obs = self._delay.ahead(obs)  # with a delay: the state its command will act on
         s = obs.state
         first = obs.k == 0
         z = self._z
@@ -181,4 +184,4 @@ class NmpcRti(Method):
         }
         if self.n_obs:
             info["slack_max"] = float(np.max(z[cq.isl]))
-        return Command(u, info)
+        return self._delay.out(Command(u, info))

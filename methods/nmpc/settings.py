@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from mmbench.methods.base import Settings
+from mmbench.methods.common.delay import check_delay_steps
 
 __all__ = ["SOLVERS", "NmpcSettings", "OcpSettings", "RtiSettings"]
 
@@ -53,6 +54,8 @@ class OcpSettings(Settings):
         codegen: Compile the problem's functions to C (CasADi's code generator and the
             system C compiler, cached on disk: `common.codegen`); False, or no compiler,
             evaluates them in CasADi's virtual machine.  The same numbers either way.
+        delay_steps: The actuation delay the method assumes [control periods]: it plans
+            from the state its commands in flight lead to (`common.delay`); 0 = none.
     """
 
     horizon: int = 20
@@ -72,8 +75,10 @@ class OcpSettings(Settings):
     warm_start: bool = True
     step_limit: float = 100.0
     codegen: bool = True
+    delay_steps: int = 0
 
     def __post_init__(self) -> None:
+        check_delay_steps(self.delay_steps)
         if not 1 <= self.horizon <= MAX_HORIZON:
             raise ValueError(f"horizon = {self.horizon} must be in [1, {MAX_HORIZON}]")
         if self.max_failures < 1:

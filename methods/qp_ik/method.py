@@ -72,6 +72,7 @@ import math
 import numpy as np
 
 from mmbench.methods.base import Array, Command, Method, Observation
+from mmbench.methods.common.delay import DelayCompensation
 from mmbench.methods.common.null_space_terms import PostureLimitPull
 from mmbench.methods.common.obstacle_damper import VelocityDamper, tangential_bias
 from mmbench.methods.common.qp import QpResult, QpStatus
@@ -94,6 +95,7 @@ class QpIk(Method):
         st = self.settings
         self.robot = robot
         self.dt = dt = task.dt
+        self._delay = DelayCompensation(st.delay_steps, robot, dt)
         self.kp = min(st.kp, 1.0 / dt)
         nu = self.nu = robot.nu
         centers, r_d = task.obstacle_arrays(0.0)
@@ -293,6 +295,7 @@ class QpIk(Method):
         return True
 
     def step(self, obs: Observation) -> Command:
+        obs = self._delay.ahead(obs)  # with a delay: where its command will act
         self.build(obs)
         res = self.solve()
         z = res.x
@@ -301,7 +304,7 @@ class QpIk(Method):
             self.failures.failed(detail, status=res.status.value, code=res.code, step=obs.k)
             u = np.zeros(self.nu)  # holds still: safe for this plant (module docstring)
             self.pred_k = -2  # no prediction to correct against after a fallback
-            return Command(u, self._info(res, 1.0, 0.0))
+            return self._delay.out(Command(u, self._info(res, 1.0, 0.0)))
         self.failures.succeeded()
         if self.free_step:  # the unconstrained optimum: inside the bounds already
             u = z[: self.nu].copy()
@@ -315,7 +318,7 @@ class QpIk(Method):
             act = self.active
             self.d_pred[act] += self.dt * (self.A[self.r_obs :][act, : self.nu] @ u)
             self.pred_k = obs.k
-        return Command(u, self._info(res, 0.0, n_active))
+        return self._delay.out(Command(u, self._info(res, 0.0, n_active)))
 
     @staticmethod
     def _info(res: QpResult, fallback: float, active: float) -> dict[str, float]:

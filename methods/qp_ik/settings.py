@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from mmbench.methods.base import Settings
+from mmbench.methods.common.delay import check_delay_steps
 
 OWN_APIS = ("osqp", "daqp")  # solvers called through their own API, not qpsolvers
 
@@ -50,6 +51,8 @@ class QpIkSettings(Settings):
         unconstrained_first: Return the QP's unconstrained optimum, without calling the
             solver, when it meets every constraint (module docstring); false calls the
             solver every step.
+        delay_steps: The actuation delay the method assumes [control periods]: it plans
+            from the state its commands in flight lead to (`common.delay`); 0 = none.
     """
 
     solver: str = "osqp"
@@ -73,6 +76,7 @@ class QpIkSettings(Settings):
     max_failures: int = 5
     codegen: bool = True
     unconstrained_first: bool = True
+    delay_steps: int = 0
 
     def __post_init__(self) -> None:
         if self.solver not in OWN_APIS and self.solver not in _qpsolvers_backends():
@@ -88,6 +92,7 @@ class QpIkSettings(Settings):
                 raise ValueError(f"{name} = {getattr(self, name)} must be >= 0")
         if not 0.0 < self.limit_margin < 0.5:
             raise ValueError(f"limit_margin = {self.limit_margin}: must be in (0, 0.5)")
+        check_delay_steps(self.delay_steps)
         if not 1 <= self.max_iter <= 100_000:
             raise ValueError(f"max_iter = {self.max_iter} must be in [1, 100000]")
         if self.max_failures < 1:

@@ -115,9 +115,10 @@ def _obstacle_scenarios():
 def test_keeps_the_safety_margin_at_both_control_periods(name, dt):
     """The damper task keeps the end-effector outside R_o + R_E (to the 1 mm the success
     rule allows) at the shipped period and at 5x coarser; before it acted only inside
-    the safety sphere and let the end-effector in by up to 82 mm."""
+    the safety sphere and let the end-effector in by up to 82 mm.  On a delayed plant
+    the method is told the delay (`delay_steps`)."""
     sc = dataclasses.replace(load_scenario(name), dt=dt)
-    row = run("pinv_nullspace", sc).row
+    row = run("pinv_nullspace", sc, overrides={"delay_steps": str(sc.plant.delay_steps)}).row
     assert row["status"] == "ok"
     assert row["min_obstacle_distance_m"] >= sc.ee_radius - 1e-3
 
