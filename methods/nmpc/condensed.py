@@ -37,6 +37,7 @@ import numpy as np
 from mmbench.methods.base import Array
 from mmbench.methods.nmpc.ocp import (
     Params,
+    obstacle_at,
     obstacle_row,
     residuals,
     shared_parts,
@@ -110,7 +111,13 @@ def block_shift(tau: Array, block: np.ndarray, dt: float) -> np.ndarray:
 
 
 def _rows(
-    robot: Robot, par: Params, block: np.ndarray, S: list[ca.SX], ee: list[ca.SX], SL: ca.SX
+    robot: Robot,
+    par: Params,
+    block: np.ndarray,
+    S: list[ca.SX],
+    ee: list[ca.SX],
+    SL: ca.SX,
+    tau: Array,
 ) -> tuple[ca.SX, Array, Array, int]:
     """g with its bounds: the joint limits at each block's end, then each obstacle's row at
     every node (with the obstacle's slack); and how many of the rows are node 1's (first)."""
@@ -126,7 +133,8 @@ def _rows(
             g_lo.append(lim.q_lower[finite])
             g_hi.append(lim.q_upper[finite])
         for o in range(no):
-            g.append(obstacle_row(ee[k], par.obs[:3, o], par.obs[3, o]) + SL[o])
+            # node k + 1, tau[k + 1] ahead: the obstacle where its velocity takes it
+            g.append(obstacle_row(ee[k], *obstacle_at(par, o, float(tau[k + 1]))) + SL[o])
             g_lo.append(np.zeros(1))
             g_hi.append(np.full(1, INF))
         if k == 0:
@@ -176,7 +184,7 @@ def build_condensed(robot: Robot, task: Task, st: RtiSettings) -> Condensed:
         S.append(s_k)
     ee = [model.ee(s) for s in S]
     r = residuals(robot, st, h, par, U, S, ee, SL if no else None)
-    gg, glo, ghi, n1 = _rows(robot, par, block, S, ee, SL)
+    gg, glo, ghi, n1 = _rows(robot, par, block, S, ee, SL, tau)
     m = gg.numel()
     Jr = ca.jacobian(r, z)
     H = ca.mtimes(Jr.T, Jr) + st.hess_reg * ca.SX.eye(n)

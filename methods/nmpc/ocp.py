@@ -1,7 +1,9 @@
 """`build_ocp`: the optimal control problem, transcribed by multiple shooting.
 
 The decision vector is [u_0, s_1, u_1, s_2, ..., u_{N-1}, s_N, slacks], the parameter
-vector [s0, p_ref(t + tau_1..N), u_prev, rate0, (c_o, R_d,o) per obstacle]: obstacles
+vector [s0, p_ref(t + tau_1..N), u_prev, rate0, (c_o, v_o, R_d,o) per obstacle]: each
+obstacle's centre and velocity as observed now, so that node k sees it at c_o + v_o
+tau_k (constant velocity from the observation: never its future path).  Obstacles
 are parameters, not constants, so every instance of a family with as many obstacles
 shares one problem (and one compiled library, `common.codegen`).  Built once per run in `Nmpc.reset`:
 the time grid, the model's CasADi functions, the least-squares residual of the cost,
@@ -32,6 +34,7 @@ __all__ = [
     "build_ocp",
     "limit_penetration",
     "model_functions",
+    "obstacle_at",
     "obstacle_row",
     "param_indices",
     "parameters",
@@ -89,10 +92,13 @@ class _Model:
     F: ca.Function
 
 
+OBSTACLE_PARAMS = 7  # per obstacle: centre (3), velocity (3), R_d
+
+
 @dataclass(frozen=True)
 class Params:
-    """Parameter symbols; p = [s0, vec(P_ref), u_prev, rate0, vec(obs)], obs (4, n_obs):
-    each obstacle's centre and detection radius R_d."""
+    """Parameter symbols; p = [s0, vec(P_ref), u_prev, rate0, vec(obs)], obs (7, n_obs):
+    each obstacle's centre and velocity now, and its detection radius R_d."""
 
     s0: ca.SX
     P_ref: ca.SX
@@ -155,16 +161,22 @@ def parameters(nx: int, nu: int, N: int, no: int) -> Params:
     P_ref = ca.SX.sym("p_ref", 3, N)
     u_prev = ca.SX.sym("u_prev", nu)
     rate0 = ca.SX.sym("rate0")  # 0 at the first step: no previous command to smooth against
-    obs = ca.SX.sym("obs", 4, no)
+    obs = ca.SX.sym("obs", OBSTACLE_PARAMS, no)
     p = ca.vertcat(s0, ca.vec(P_ref), u_prev, rate0, ca.vec(obs))
     return Params(s0=s0, P_ref=P_ref, u_prev=u_prev, rate0=rate0, obs=obs, p=p)
 
 
 def param_indices(nx: int, nu: int, N: int, no: int) -> tuple[int, np.ndarray]:
-    """Index of rate0 in the parameter vector, and of (c_x, c_y, c_z, R_d) of each
-    obstacle, shape (no, 4)."""
+    """Index of rate0 in the parameter vector, and of (c_x, c_y, c_z, v_x, v_y, v_z, R_d)
+    of each obstacle, shape (no, 7)."""
     i_rate0 = nx + 3 * N + nu
-    return i_rate0, (i_rate0 + 1 + np.arange(4 * no)).reshape(no, 4)
+    k = OBSTACLE_PARAMS
+    return i_rate0, (i_rate0 + 1 + np.arange(k * no)).reshape(no, k)
+
+
+def obstacle_at(par: Params, o: int, t: float) -> tuple[ca.SX, ca.SX]:
+    """Obstacle o's centre predicted t [s] ahead at its observed velocity, and its R_d."""
+    return par.obs[:3, o] + t * par.obs[3:6, o], par.obs[6, o]
 
 
 def _decision(N: int, nx: int, nu: int, no: int) -> _Decision:
@@ -255,12 +267,13 @@ def _constraints(
     lbg: list[float] = []
     ubg: list[float] = []
     prev_s = par.s0
+    tau = np.cumsum(h)  # node k + 1's time ahead [s]: where its state dec.S[k] is
     for k in range(len(h)):
         g.append(dec.S[k] - model.F(prev_s, dec.U[k], h[k]))
         lbg += [0.0] * nx
         ubg += [0.0] * nx
         for o in range(par.obs.shape[1]):
-            g.append(obstacle_row(ee[k], par.obs[:3, o], par.obs[3, o]) + dec.SL[k][o])
+            g.append(obstacle_row(ee[k], *obstacle_at(par, o, float(tau[k]))) + dec.SL[k][o])
             lbg.append(0.0)
             ubg.append(np.inf)
         prev_s = dec.S[k]

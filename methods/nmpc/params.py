@@ -1,7 +1,7 @@
 """`ParamWriter`: one step's values written into the OCP's parameter vector.
 
 Both transcriptions (`ocp.Ocp`, `condensed.Condensed`) read the same vector
-p = [s0, vec(P_ref), u_prev, rate0, (c_o, R_d,o) per obstacle]; this writes it in place,
+p = [s0, vec(P_ref), u_prev, rate0, (c_o, v_o, R_d,o) per obstacle]; this writes it in place,
 so the compiled functions bound to it see the new values without a copy.
 """
 
@@ -49,8 +49,10 @@ class ParamWriter:
         p[self._ip_rate0] = 0.0 if first else 1.0
 
     def observe_obstacles(self, t: float) -> None:
-        """The obstacles now, at t [s], as the OCP's parameters: every node of the
-        horizon sees them where they are now (no prediction of their motion)."""
-        self.obstacles = [(o.center, o.detection_radius) for o in self._task.obstacles_at(t)]
-        for idx, (c, r_d) in zip(self._ip_obs, self.obstacles, strict=True):
-            self.p[idx] = [*c, r_d]
+        """The obstacles now, at t [s], as the OCP's parameters: their centre and
+        velocity as observed now (each node of the horizon predicts the centre at
+        constant velocity: `ocp.obstacle_at`) and R_d."""
+        now = self._task.obstacles_at(t)
+        self.obstacles = [(o.center, o.detection_radius) for o in now]
+        for idx, o in zip(self._ip_obs, now, strict=True):
+            self.p[idx] = [*o.center, *o.velocity, o.detection_radius]
