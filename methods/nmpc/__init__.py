@@ -75,7 +75,7 @@ Modules, one concept each:
 - `settings`: `OcpSettings` (the problem), `NmpcSettings`, `RtiSettings`, their validation.
 - `dynamics`: the transition F (`transition`).
 - `ocp`: `build_ocp` (the transcription above: variables, parameters, cost residual,
-  constraints, bounds, Gauss-Newton Hessian, rollout) and `shift_maps` (warm starts).
+  constraints, bounds, Gauss-Newton Hessian, rollout) and `shift.shift_maps` (warm starts).
 - `condensed`: `build_condensed`, the single-shooting, move-blocked QP of `nmpc_rti`.
 - `params`: `ParamWriter`, one step's values in the parameter vector of either.
 - `qp_check`: the QP-solution test behind `_qp_solved`.

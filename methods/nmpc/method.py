@@ -18,10 +18,11 @@ from mmbench.methods.common.buffered_call import BufferedCall
 from mmbench.methods.common.codegen import Codegen, CompileError, codegen_for, note_once
 from mmbench.methods.common.delay import DelayCompensation
 from mmbench.methods.failures import FailureCounter
-from mmbench.methods.nmpc.ocp import build_ocp, shift_maps
+from mmbench.methods.nmpc.ocp import build_ocp
 from mmbench.methods.nmpc.params import ParamWriter
 from mmbench.methods.nmpc.piqp_step import PiqpStep, qp_data_function
 from mmbench.methods.nmpc.settings import NmpcSettings
+from mmbench.methods.nmpc.shift import shift_maps
 from mmbench.methods.nmpc.solver import STATUS_CODES, build_solver
 from mmbench.methods.task import ReferenceLike, Task
 from mmbench.robots.model import Robot

@@ -8,7 +8,7 @@ are parameters, not constants, so every instance of a family with as many obstac
 shares one problem (and one compiled library, `common.codegen`).  Built once per run in `Nmpc.reset`:
 the time grid, the model's CasADi functions, the least-squares residual of the cost,
 the constraints and bounds, the Gauss-Newton Hessian, the functions behind warm starts
-(`rollout`, `shift_maps`) and the QP-solution check (`qp_check`).
+(`rollout`; `shift.shift_maps`) and the QP-solution check (`qp_check`).
 """
 
 from __future__ import annotations
@@ -30,7 +30,6 @@ from mmbench.robots.model import Robot
 __all__ = [
     "Ocp",
     "Params",
-    "ShiftMaps",
     "build_ocp",
     "limit_penetration",
     "model_functions",
@@ -40,7 +39,6 @@ __all__ = [
     "parameters",
     "residuals",
     "shared_parts",
-    "shift_maps",
     "time_grid",
 ]
 
@@ -368,36 +366,3 @@ def build_ocp(robot: Robot, task: Task, st: NmpcSettings) -> Ocp:
         g_fun=ca.Function("nmpc_g", [dec.x, par.p], [con.g], ["x", "p"], ["g"]),
         qp_kkt=build_qp_kkt(nlp, r, rows, lbx, ubx, st.hess_reg),
     )
-
-
-@dataclass(frozen=True)
-class ShiftMaps:
-    """Index maps that shift a plan by one control period on the (non-uniform) grid.
-
-    Attributes:
-        intervals: Old interval behind each new one, shape (N,).
-        x: Map of the decision vector, for its multipliers, shape (n_x,).
-        g: Map of the constraint rows, for their multipliers, shape (n_g,).
-    """
-
-    intervals: np.ndarray
-    x: np.ndarray
-    g: np.ndarray
-
-
-def shift_maps(ocp: Ocp, dt: float) -> ShiftMaps:
-    """New interval k covers [dt + tau_k, dt + tau_{k+1}] of the old plan's time axis; it
-    takes the old input in effect at its midpoint (the last one past the horizon)."""
-    tau = ocp.tau
-    N = len(ocp.h)
-    mid = dt + 0.5 * (tau[:-1] + tau[1:])
-    j = np.clip(np.searchsorted(tau, mid, side="right") - 1, 0, N - 1)
-    xmap = np.arange(len(ocp.lbx))
-    gmap = np.arange(len(ocp.lbg))
-    for k in range(N):
-        xmap[ocp.iu[k]] = ocp.iu[j[k]]
-        xmap[ocp.is_[k]] = ocp.is_[j[k]]
-        xmap[ocp.isl[k]] = ocp.isl[j[k]]
-        gmap[ocp.ig_dyn[k]] = ocp.ig_dyn[j[k]]
-        gmap[ocp.ig_obs[k]] = ocp.ig_obs[j[k]]
-    return ShiftMaps(intervals=j, x=xmap, g=gmap)

@@ -587,8 +587,30 @@ MUTATIONS: tuple[Mutation, ...] = (
         "the warm start (and the fallback) reuses the last plan without shifting it",
     ),
     Mutation(
-        "nmpc_shift_map_by_nothing",
+        "nmpc_no_obstacle_prediction",
         "methods/nmpc/ocp.py",
+        "return par.obs[:3, o] + t * par.obs[3:6, o], par.obs[6, o]",
+        "return par.obs[:3, o], par.obs[6, o]",
+        (
+            "tests/unit/methods/test_nmpc_prediction.py::test_a_node_sees_the_obstacle_where_its_velocity_takes_it",
+            "tests/unit/methods/test_nmpc_prediction.py::test_the_margin_is_kept_against_a_moving_sphere[obstacle_crossing-nmpc_rti]",
+        ),
+        "every node of the horizon sees an obstacle where it is now (no prediction of its motion)",
+    ),
+    Mutation(
+        "delay_not_predicted",
+        "methods/common/delay.py",
+        "return Observation(obs.k, obs.t + self.steps * self.dt, self.predict(obs.state))",
+        "return obs",
+        (
+            "tests/unit/methods/test_delay.py::test_the_prediction_is_the_plant_over_the_commands_in_flight",
+            "tests/unit/methods/test_delay.py::test_told_the_plant_s_delay_a_method_tracks_and_keeps_its_margin[line_delay-nmpc_rti]",
+        ),
+        "a method told its delay plans from the measured state, not from where its commands in flight lead",
+    ),
+    Mutation(
+        "nmpc_shift_map_by_nothing",
+        "methods/nmpc/shift.py",
         "mid = dt + 0.5 * (tau[:-1] + tau[1:])",
         "mid = 0.5 * (tau[:-1] + tau[1:])",
         (f"{NMPC}::test_shift_map_on_the_default_grid",),

@@ -20,9 +20,10 @@ from mmbench.bench.scenario.model import initial_state, load_scenario
 from mmbench.methods.base import Observation
 from mmbench.methods.errors import MethodConfigError, SolverFailure
 from mmbench.methods.nmpc.condensed import block_lengths, block_shift
-from mmbench.methods.nmpc.ocp import build_ocp, shift_maps
+from mmbench.methods.nmpc.ocp import build_ocp
 from mmbench.methods.nmpc.rti import NmpcRti
 from mmbench.methods.nmpc.settings import NmpcSettings
+from mmbench.methods.nmpc.shift import shift_maps
 from mmbench.methods.registry import make_method, make_settings
 from mmbench.robots.model import load_robot
 from tests.helpers import drive, scenario_slice
