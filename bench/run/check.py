@@ -111,12 +111,13 @@ def command(subject: Subject, runs: Runs) -> tuple[bool | None, str]:
             n = sum(1 for x in runs.all if x.watch.bad is not None)
             k, problem = r.watch.bad
             return False, f"step {k} of {r.watch.label}: {problem}; in {n} of {len(runs.all)} runs"
+    stops = [c.honest_stop() for c in runs.cases]  # "" where commands were returned
+    if all(stops):
+        return None, f"no command to check: {stops[0]}"
     seen = []
-    for c in runs.cases:
+    for c, stop in zip(runs.cases, stops, strict=True):
         n = sum(r.watch.commands for r in c.runs)
-        if n == 0 and c.honest_stop():
-            if all(x.honest_stop() for x in runs.cases):
-                return None, f"no command to check: {c.honest_stop()}"
+        if stop:
             continue
         if n == 0:
             row = c.first.result.row
@@ -125,9 +126,7 @@ def command(subject: Subject, runs: Runs) -> tuple[bool | None, str]:
                 f"run ended {row['status']}: {row['message']}"
             )
         seen.append((n, c))
-    unchecked = "".join(
-        f"; {c.honest_stop()}" for c in runs.cases if all(c is not x for _, x in seen)
-    )
+    unchecked = "".join(f"; {stop}" for stop in stops if stop)
     steps = ", ".join(f"{n} steps on {c.robot.name} ({c.case.base})" for n, c in seen)
     sizes = " / ".join(str(c.robot.nu) for _, c in seen)
     keys = sorted({k for r in runs.all for k in r.watch.info_keys})
