@@ -16,9 +16,12 @@ Pinocchio model's tangent space (planar base: body-frame [vx, vy, wz], then the 
   d_min = R_o + R_E: a control-barrier inequality on h = |p - c|^2 - d_min^2,
   dh/dt >= -gain h / (1 + |h|).  Pink has no tie-break: on an obstacle dead on the path the
   end-effector can stall in front of it, and that is recorded, not patched.  A moving
-  obstacle's frame is moved to its centre now at each step; the barrier sees a frame
-  fixed to the world, so it ignores the obstacle's velocity (Pink's barrier has no term
-  for a moving target).
+  obstacle's frame is moved to its centre now at each step.  Pink's barrier treats the
+  frame as fixed to the world (its dh/dt has no term for the frame's own motion) and
+  caches h and its Jacobian keyed on q alone, so `MovingSphereBarrier` (a subclass
+  through Pink's Barrier API) adds the observed velocity's term -2 (p - c)^T v_o and
+  evaluates h afresh each step (`obstacle_velocity`, default on; off is Pink's stock
+  barrier).
 
 The velocity it returns is mapped to the plant's input u = [vx, wz, arm rates]; with vy
 forced to 0 this mapping loses nothing.
@@ -55,6 +58,9 @@ class PinkIkSettings(Settings):
         k_posture: Rate [1/s] of the posture pull; Pink's task gain is k_posture * dt.
         barrier_gain: Gain of the obstacle barriers (5 matches `qp_ik`'s damper rate).
         obstacles: Add the obstacle barriers (false: Pink without obstacle avoidance).
+        obstacle_velocity: Put each obstacle's observed velocity into its barrier
+            (`MovingSphereBarrier`; false: Pink's stock `BodySphericalBarrier`, which
+            takes the obstacle for standing still).
         max_failures: Consecutive failed solves that end the run as `solver_failure`.
     """
 
@@ -64,6 +70,7 @@ class PinkIkSettings(Settings):
     k_posture: float = 1.0
     barrier_gain: float = 5.0
     obstacles: bool = True
+    obstacle_velocity: bool = True
     max_failures: int = 5
 
     def __post_init__(self) -> None:
@@ -104,6 +111,36 @@ class NoSidewaysLimit(Limit):
         self, configuration: pink.Configuration, dt: float
     ) -> tuple[Array, Array]:
         return self.G, self.h
+
+
+class MovingSphereBarrier(BodySphericalBarrier):
+    """Pink's `BodySphericalBarrier` between the end-effector and an obstacle's frame,
+    with the obstacle's own motion in its rate condition.
+
+    With h = |p - c|^2 - d_min^2, p the end-effector and c the obstacle's centre moving at
+    v_o, dh/dt = J_h q_dot - 2 (p - c)^T v_o.  Pink's condition J_h q_dot >= -gain a(h),
+    a(h) = h / (1 + |h|) its class-K function, in its G dq <= h form
+    -J_h dq / dt <= gain a(h), becomes -J_h dq / dt <= gain a(h) - 2 (p - c)^T v_o.
+    h and J_h are evaluated afresh at each call: the parent caches them keyed on q, which
+    misses a frame moved while q stays within np.allclose of the last one.
+
+    Attributes:
+        velocity: v_o [m/s], world frame, set by the method each step.
+    """
+
+    def __init__(self, frames: tuple[str, str], d_min: float, gain: float) -> None:
+        super().__init__(frames, d_min=d_min, gain=gain, safe_displacement_gain=0.0)
+        self.velocity = np.zeros(3)
+
+    def compute_qp_inequalities(
+        self, configuration: pink.Configuration, dt: float = 1e-3
+    ) -> tuple[Array, Array]:
+        p = configuration.get_transform_frame_to_world(self.frames[0]).translation
+        c = configuration.get_transform_frame_to_world(self.frames[1]).translation
+        value = self.compute_barrier(configuration)
+        G = -self.compute_jacobian(configuration) / dt
+        h = self.gain * self.gain_function(value) - 2.0 * float((p - c) @ self.velocity)
+        return G, h
 
 
 def root_velocity_bounds(lim: Limits) -> list[float]:
@@ -162,16 +199,16 @@ class PinkIk(Method):
         ]
         if lim.base == "diff_drive":
             self.limits.append(NoSidewaysLimit(model))
-        self.barriers = (
-            [
-                BodySphericalBarrier(
+        self.barriers: list[BodySphericalBarrier] = []
+        if st.obstacles:
+            self.barriers = [
+                MovingSphereBarrier((ee, name), d_min=d_s, gain=st.barrier_gain)
+                if st.obstacle_velocity
+                else BodySphericalBarrier(
                     (ee, name), d_min=d_s, gain=st.barrier_gain, safe_displacement_gain=0.0
                 )
                 for name, d_s in frames
             ]
-            if st.obstacles
-            else []
-        )
         self.u_cols = robot.u_cols  # the obstacle frames add no joints
         self.u_lo, self.u_hi = lim.u_lower, lim.u_upper
         self.failures = FailureCounter(st.max_failures, f"pink/{st.solver}")
@@ -213,6 +250,8 @@ class PinkIk(Method):
 
     def _move_obstacle_frames(self, t: float) -> None:
         """Place each obstacle's frame at its centre now, at t [s] (before the update
-        that computes the frames' placements)."""
-        for fid, now in zip(self.obstacle_frames, self.task.obstacles_at(t), strict=True):
-            self.model.frames[fid].placement.translation = now.center
+        that computes the frames' placements), and give its barrier the velocity now."""
+        for i, now in enumerate(self.task.obstacles_at(t)):
+            self.model.frames[self.obstacle_frames[i]].placement.translation = now.center
+            if self.barriers and isinstance(self.barriers[i], MovingSphereBarrier):
+                self.barriers[i].velocity = now.velocity

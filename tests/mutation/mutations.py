@@ -620,12 +620,20 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "pink_barriers_off",
         "methods/pink_ik.py",
-        "            if st.obstacles\n",
-        "            if not st.obstacles\n",
+        "        if st.obstacles:\n",
+        "        if not st.obstacles:\n",
         (
             f"{PINK}::test_pinks_spherical_barrier_keeps_the_margin_and_without_it_the_margin_is_entered",
         ),
         "pink_ik adds its obstacle barriers only when asked not to",
+    ),
+    Mutation(
+        "pink_barrier_ignores_obstacle_velocity",
+        "methods/pink_ik.py",
+        "gain_function(value) - 2.0 * float((p - c) @ self.velocity)",
+        "gain_function(value)",
+        (f"{PINK}::test_the_moving_sphere_barrier_keeps_the_margin_where_pinks_stock_one_does_not",),
+        "pink_ik's barrier takes every obstacle for standing still",
     ),
     Mutation(
         "pink_barrier_at_obstacle_radius",

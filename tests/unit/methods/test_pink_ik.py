@@ -110,3 +110,36 @@ def test_a_state_beyond_a_joint_limit_is_pulled_back_or_a_fallback_not_an_error(
     else:
         assert cmd.info["fallback"] == 1.0
         np.testing.assert_array_equal(cmd.u, 0.0)
+
+
+def test_the_moving_sphere_barrier_is_pinks_own_plus_the_obstacles_velocity_term():
+    st = started("pink_ik", "obstacle")
+    method = st.method
+    conf = method.configuration
+    mine = method.barriers[0]
+    assert isinstance(mine, pink_ik.MovingSphereBarrier)
+    stock = pink_ik.BodySphericalBarrier(
+        mine.frames, d_min=mine.d_min, gain=float(mine.gain[0]), safe_displacement_gain=0.0
+    )
+    G0, h0 = stock.compute_qp_inequalities(conf, 0.01)
+    G, h = mine.compute_qp_inequalities(conf, 0.01)
+    np.testing.assert_array_equal(G, G0)
+    np.testing.assert_array_equal(h, h0)  # a standing obstacle: Pink's barrier exactly
+    p = conf.get_transform_frame_to_world(mine.frames[0]).translation
+    c = conf.get_transform_frame_to_world(mine.frames[1]).translation
+    mine.velocity = 0.3 * (p - c) / np.linalg.norm(p - c)  # coming at the end-effector
+    _, h_moving = mine.compute_qp_inequalities(conf, 0.01)
+    np.testing.assert_allclose(h_moving, h0 - 0.6 * np.linalg.norm(p - c), rtol=1e-12)
+    assert h_moving[0] < h0[0]  # less room: the end-effector must move away faster
+
+
+@pytest.mark.parametrize("name", ["obstacle_crossing", "obstacle_head_on"])
+def test_the_moving_sphere_barrier_keeps_the_margin_where_pinks_stock_one_does_not(name):
+    # measured 2026-12-22: 105.4 and 106.5 mm with the velocity term; Pink's stock
+    # barrier (the frame taken for standing) 65.3 and 81.6 mm, against R_E = 100 mm
+    sc = load_scenario(name)
+    row = run("pink_ik", sc).row
+    assert row["status"] == "ok" and row["success"]
+    assert row["min_obstacle_distance_m"] >= sc.ee_radius - 1e-3
+    stock = run("pink_ik", sc, overrides={"obstacle_velocity": False}).row
+    assert stock["min_obstacle_distance_m"] < sc.ee_radius - 0.01
