@@ -5,8 +5,13 @@ and a method that predicts its own future state (a delay it knows) can too."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import numpy.typing as npt
+
+if TYPE_CHECKING:
+    from mmbench.robots.model import Limits
 
 Array = npt.NDArray[np.float64]
 
@@ -53,3 +58,13 @@ def base_motion(base: str, s: Array, u: Array, dt: float) -> Array:
     if base == "holonomic":
         return omni_arc(s[0], s[1], s[2], u[0], u[1], u[2], dt)
     return unicycle_arc(s[0], s[1], s[2], u[0], u[1], dt)
+
+
+def nominal_step(lim: Limits, s: Array, u: Array, dt: float) -> Array:
+    """The state after u held for dt [s] by the nominal robot (no `[plant]` mismatch):
+    u clipped to the limits as the plant clips it, the base's exact motion, the arm
+    integrated and held within its joint ranges."""
+    u_sat = np.asarray(u, dtype=float).clip(lim.u_lower, lim.u_upper)
+    base = base_motion(lim.base, s, u_sat, dt)
+    arm = (s[3:] + u_sat[lim.n_base :] * dt).clip(lim.q_lower, lim.q_upper)
+    return np.concatenate([base, arm])

@@ -21,7 +21,7 @@ from collections import deque
 import numpy as np
 
 from mmbench.methods.base import Array, Command, Observation
-from mmbench.robots.kinematics import base_motion
+from mmbench.robots.kinematics import nominal_step
 from mmbench.robots.model import Robot
 
 __all__ = ["DelayCompensation", "check_delay_steps"]
@@ -48,14 +48,9 @@ class DelayCompensation:
 
     def predict(self, state: Array) -> Array:
         """The state after the queued commands, from `state`."""
-        lim = self.robot.limits
         s = np.array(state, dtype=float)
-        nb = lim.n_base
         for u in self.queue:
-            u_sat = u.clip(lim.u_lower, lim.u_upper)
-            base = base_motion(lim.base, s, u_sat, self.dt)
-            arm = (s[3:] + u_sat[nb:] * self.dt).clip(lim.q_lower, lim.q_upper)
-            s = np.concatenate([base, arm])
+            s = nominal_step(self.robot.limits, s, u, self.dt)
         return s
 
     def ahead(self, obs: Observation) -> Observation:

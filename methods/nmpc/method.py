@@ -3,7 +3,9 @@
 `reset` builds the problem and its solvers (setup time, not step time) and primes the
 plan; `step` warm-starts from the previous plan shifted by one period, solves, keeps the
 plan if `_accepted` (the sqp variant retries a rejected step with PIQP), and falls back
-to the shifted plan otherwise.
+otherwise (`_fallback_input`): to the shifted plan's first input, unless that or a
+rejected solve's input leaves the end-effector less deep in the obstacles' margins after
+one period, or standing still does.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from mmbench.methods.nmpc.settings import NmpcSettings
 from mmbench.methods.nmpc.shift import shift_maps
 from mmbench.methods.nmpc.solver import STATUS_CODES, build_solver
 from mmbench.methods.task import ReferenceLike, Task
+from mmbench.robots.kinematics import nominal_step
 from mmbench.robots.model import Robot
 
 __all__ = ["Nmpc"]
@@ -43,6 +46,7 @@ class Nmpc(Method):
         self.dt = task.dt
         self._delay = DelayCompensation(st.delay_steps, robot, task.dt)
         self.ref = task.reference
+        self._task = task
         self.ocp = ocp = build_ocp(robot, task, st)
         self._timed_out = False
         try:
@@ -247,6 +251,7 @@ class Nmpc(Method):
         stats = self._solve(x0, lam_x0, lam_g0)
         ok = self._accepted(stats)
         retried = False
+        rejected = [] if ok else [self._nlp.res["x"][self.ocp.iu[0]].copy()]
         # a retry is no use once the step has used its time: fall back, counted
         self._timed_out = stats["return_status"] == "Maximum_WallTime_Exceeded" or (
             not ok and time.perf_counter() - t0 > st.step_limit * self.dt
@@ -255,6 +260,8 @@ class Nmpc(Method):
             self._nlp, retried = second_call, True
             stats = self._solve(x0, lam_x0, lam_g0)
             ok = self._accepted(stats)
+            if not ok:
+                rejected.append(self._nlp.res["x"][self.ocp.iu[0]].copy())
         self._order_next(ok, retried)
         if ok:
             res = self._nlp.res
@@ -262,13 +269,49 @@ class Nmpc(Method):
             self._lam_x = res["lam_x"].copy()
             self._lam_g = res["lam_g"].copy()
             self._failures.succeeded()
+            u = np.clip(self._x[self.ocp.iu[0]], self._u_lo, self._u_hi)
         else:
             self._x, self._lam_x, self._lam_g = x0, lam_x0, lam_g0
             status = stats["return_status"]
             self._failures.failed(f"last status {status}", status=status, step=obs.k)
-        u = np.clip(self._x[self.ocp.iu[0]], self._u_lo, self._u_hi)
+            u = self._fallback_input(s, obs.t, [self._x[self.ocp.iu[0]], *rejected])
         self._u_last = u
         return self._delay.out(Command(u, self._info(stats, ok, retried)))
+
+    def _fallback_input(self, s: Array, t: float, candidates: list[Array]) -> Array:
+        """The input of a step whose solves were all rejected.
+
+        The first candidate (the shifted plan's first input) unless another leaves the
+        end-effector less deep inside the obstacles' margins one period on (the
+        obstacles where their observed velocity takes them, as in the OCP): a rejected
+        solve's input, standing still, or the escape (`_escape_input`).  The shifted
+        plan was checked at its first node only, so its second may lead inside a margin.
+        Clear of every margin, the first candidate, as without obstacles."""
+        inputs = [np.clip(u, self._u_lo, self._u_hi) for u in candidates if np.all(np.isfinite(u))]
+        if not self.n_obs:
+            return inputs[0]
+        lim, dt = self.robot.limits, self.dt
+        ahead = [(o.center + dt * o.velocity, o.detection_radius) for o in self._task.obstacles_at(t)]
+        inputs += [np.zeros(self.nu), self._escape_input(s, ahead)]
+
+        def depth(u: Array) -> float:
+            p = self.robot.ee_position(nominal_step(lim, s, u, dt))
+            return max(max(r - float(np.linalg.norm(p - c)), 0.0) for c, r in ahead)
+
+        depths = [depth(u) for u in inputs]
+        return inputs[int(np.argmin(depths))]  # the first of the least deep
+
+    def _escape_input(self, s: Array, ahead: list[tuple[Array, float]]) -> Array:
+        """The input that moves the end-effector away from the nearest margin fastest:
+        J^T n (n the outward normal, J the end-effector's Jacobian w.r.t. u) scaled until
+        its first component reaches its limit."""
+        p, J = self.robot.ee_position_jacobian(s)
+        c, _ = min(ahead, key=lambda o: float(np.linalg.norm(p - o[0])) - o[1])
+        n = (p - c) / max(float(np.linalg.norm(p - c)), 1e-9)
+        g = J.T @ n
+        room = np.where(g > 0, self._u_hi, -self._u_lo)
+        scale = np.min(room / np.maximum(np.abs(g), 1e-12))
+        return np.clip(g * scale, self._u_lo, self._u_hi)
 
     def _order_next(self, ok: bool, retried: bool) -> None:
         """After a step qrqp failed on and PIQP solved, the next `piqp_first` steps

@@ -616,6 +616,16 @@ MUTATIONS: tuple[Mutation, ...] = (
         (f"{NMPC}::test_shift_map_on_the_default_grid",),
         "the shift map does not move the plan by one control period",
     ),
+    Mutation(
+        "nmpc_fallback_always_shifted",
+        "methods/nmpc/method.py",
+        "return inputs[int(np.argmin(depths))]",
+        "return inputs[0]",
+        (
+            "tests/unit/methods/test_nmpc_prediction.py::test_a_fallback_next_to_a_sphere_takes_the_input_that_stays_out",
+        ),
+        "a rejected nmpc step applies the shifted plan even when it leads into a margin",
+    ),
     # --- pink_ik ----------------------------------------------------------------------
     Mutation(
         "pink_barriers_off",
