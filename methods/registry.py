@@ -83,24 +83,26 @@ _ENTRIES = [
     ),
     MethodEntry(
         "nmpc",
-        "mmbench.methods.nmpc",
-        "Nmpc",
+        "mmbench.methods.nmpc.rti",
+        "NmpcRti",
         {},
-        "CasADi nonlinear MPC, real-time SQP, warm-started",
+        "nonlinear MPC, the family's real-time pick: one SQP iteration a step on the "
+        "condensed, move-blocked problem, DAQP",
     ),
     MethodEntry(
         "nmpc_ipopt",
         "mmbench.methods.nmpc",
         "Nmpc",
         {"solver": "ipopt"},
-        "CasADi nonlinear MPC solved by IPOPT to convergence",
+        "nonlinear MPC converged each step: IPOPT on the multiple-shooting problem",
     ),
     MethodEntry(
-        "nmpc_rti",
-        "mmbench.methods.nmpc.rti",
-        "NmpcRti",
+        "nmpc_ms",
+        "mmbench.methods.nmpc",
+        "Nmpc",
         {},
-        "nmpc's real-time iteration condensed: single shooting, move blocking, DAQP",
+        "nonlinear MPC, one SQP iteration a step on the full multiple-shooting problem, "
+        "qrqp with a PIQP retry",
     ),
     MethodEntry(
         "pink_ik",
@@ -134,6 +136,9 @@ _ENTRIES = [
 ]
 
 METHODS: dict[str, MethodEntry] = {e.name: e for e in _ENTRIES}
+
+# names that were registered once and now mean another entry: an old command gets told
+RENAMED = {"nmpc_rti": "it is nmpc since 2026-12-22 (the old nmpc is nmpc_ms)"}
 
 _outside: dict[str, MethodEntry] = {}  # name -> a class reference resolved in this process
 # (name, module, class, ref) -> the class loaded and its origin (keyed by the whole entry:
@@ -194,6 +199,8 @@ def get_entry(ref: str) -> MethodEntry:
         module, _, cls = plugin.value.partition(":")
         return MethodEntry(ref, module.strip(), cls.strip(), {}, "", plugin=plugin)
     shown = ref if len(ref) <= 70 else f"{ref[:60]}..."
+    if ref in RENAMED:
+        raise MethodConfigError(f"unknown method {shown!r}: {RENAMED[ref]}")
     raise MethodConfigError(
         f"unknown method {shown!r} (available: {', '.join(all_names())}; or "
         "package.module:Class, path/to/file.py:Class)"

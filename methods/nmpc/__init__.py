@@ -1,4 +1,6 @@
-"""`nmpc`, `nmpc_ipopt`: nonlinear MPC in CasADi, kinematics generated from the Pinocchio model.
+"""The nmpc family: nonlinear MPC in CasADi, kinematics generated from the Pinocchio model.
+
+`nmpc` (the family's real-time pick, `rti.NmpcRti`), `nmpc_ms` and `nmpc_ipopt` (`Nmpc`).
 
 The optimal control problem (multiple shooting, built once per run in `reset`):
 
@@ -43,7 +45,7 @@ projection on the sphere (`project_reference`, with a deterministic tie-break fo
 reference through the centre, a saddle a Gauss-Newton method never leaves).
 
 Variants:
-- `solver = "sqp"` (`nmpc`): real-time SQP, CasADi `sqpmethod` with the `qrqp` QP solver
+- `solver = "sqp"` (`nmpc_ms`): real-time SQP, CasADi `sqpmethod` with the `qrqp` QP solver
   and a Gauss-Newton Hessian J_r^T J_r (+ hess_reg I) of the least-squares residual (the
   exact Hessian adds the concave curvature of the obstacle rows and makes the QP
   indefinite), at most `max_iter` iterations per control step (default 1: the
@@ -56,7 +58,7 @@ Variants:
   an interior-point method, bounded at ~1.5 ms) under the same test.
 - `solver = "ipopt"` (`nmpc_ipopt`): the same problem solved by IPOPT (exact Hessian) to
   convergence (tol), warm-started the same way, the accurate reference.
-- `nmpc_rti` (`rti.NmpcRti`, `RtiSettings`): the same cost and constraints by single
+- `nmpc` (`rti.NmpcRti`, `RtiSettings`): the same cost and constraints by single
   shooting with move blocking (`condensed`): a dense QP of a few dozen variables, built
   by one compiled function and solved by DAQP hot-started, one to `max_iter` real-time
   iterations per step with a trust region on the far blocks.
@@ -65,7 +67,8 @@ Numerics per step are buffer calls only: the solvers are built in `reset`, input
 outputs are numpy arrays bound once to CasADi's function buffers (a DM conversion costs
 tens of microseconds per argument).
 
-A failed solve falls back to the previous plan shifted by one period (info fallback = 1);
+A step whose solves are all rejected falls back (info fallback = 1; `Nmpc._fallback_input`:
+the shifted plan's input unless another leaves the end-effector less deep in a margin);
 `max_failures` consecutive failures end the run as `solver_failure`.  Per-step info:
 iterations, success, status (index in STATUS_CODES, -1 other), fallback, backup_qp, piqp
 and qp_rejects (sqp: the step needed its second solver; PIQP solved it; solves
@@ -76,7 +79,7 @@ Modules, one concept each:
 - `dynamics`: the transition F (`transition`).
 - `ocp`: `build_ocp` (the transcription above: variables, parameters, cost residual,
   constraints, bounds, Gauss-Newton Hessian, rollout) and `shift.shift_maps` (warm starts).
-- `condensed`: `build_condensed`, the single-shooting, move-blocked QP of `nmpc_rti`.
+- `condensed`: `build_condensed`, the single-shooting, move-blocked QP of `nmpc`.
 - `params`: `ParamWriter`, one step's values in the parameter vector of either.
 - `qp_check`: the QP-solution test behind `_qp_solved`.
 - `piqp_step`: the real-time step solved by PIQP, the bounded retry.
@@ -85,7 +88,7 @@ Modules, one concept each:
 - `reference`: `project_reference`.
 - `casadi_kinematics`: p(s) in CasADi from the Pinocchio model.
 - `method`: `Nmpc`, the Method (reset, warm starts, step).
-- `rti`: `NmpcRti`, the Method of `nmpc_rti`.
+- `rti`: `NmpcRti`, the Method of `nmpc`.
 """
 
 from mmbench.methods.nmpc.dynamics import transition

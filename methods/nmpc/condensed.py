@@ -1,5 +1,5 @@
 """`build_condensed`: the OCP by single shooting with move blocking, its Gauss-Newton QP
-condensed to a few dozen dense variables (the real-time iteration of `nmpc_rti`).
+condensed to a few dozen dense variables (the real-time iteration of `nmpc`).
 
 The same horizon, time grid, model, cost and constraints as `ocp.build_ocp`, with two
 changes that shrink the QP from ~250 sparse variables to ~30 dense ones:

@@ -36,7 +36,7 @@ _SOLVER_OUTPUTS = ("x", "f", "g", "lam_x", "lam_g")
 
 
 class Nmpc(Method):
-    """Nonlinear MPC: real-time SQP (`nmpc`) or IPOPT to convergence (`nmpc_ipopt`)."""
+    """Nonlinear MPC: real-time SQP (`nmpc_ms`) or IPOPT to convergence (`nmpc_ipopt`)."""
 
     Settings = NmpcSettings
 
@@ -52,7 +52,7 @@ class Nmpc(Method):
         try:
             self._build_solvers(codegen_for(st.codegen, "nmpc"))
         except CompileError as exc:  # the compiler failed on generated code: rare
-            note_once(f"nmpc: {exc}; running CasADi's virtual machine instead")
+            note_once(f"nmpc_ms/nmpc_ipopt: {exc}; running CasADi's virtual machine instead")
             self._build_solvers(None)
         self.nx, self.nu, self.N = robot.n_state, robot.nu, st.horizon
         shift = shift_maps(ocp, task.dt)

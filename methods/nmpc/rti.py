@@ -1,4 +1,4 @@
-"""`NmpcRti`: the real-time iteration on the condensed, move-blocked QP (`nmpc_rti`).
+"""`NmpcRti`: the real-time iteration on the condensed, move-blocked QP (`nmpc`).
 
 Gauss-Newton SQP iterations on the problem of `nmpc.condensed`, one per control step
 and at most `max_iter` while the plan violates a row: one compiled call builds the dense
@@ -51,7 +51,7 @@ class NmpcRti(Method):
             try:
                 funs = self.codegen.compile_functions("nmpc_rti", funs)
             except CompileError as exc:
-                note_once(f"nmpc_rti: {exc}; running CasADi's virtual machine instead")
+                note_once(f"nmpc: {exc}; running CasADi's virtual machine instead")
                 self.codegen = None
         self._qp = BufferedCall(funs[0])
         self._plan = BufferedCall(funs[1], share_args=self._qp)

@@ -1,5 +1,5 @@
 """`OcpSettings`, the problem both NMPC classes share, and the settings of each: `NmpcSettings`
-(`nmpc`, `nmpc_ipopt`) and `RtiSettings` (`nmpc_rti`), checked on construction."""
+(`nmpc_ms`, `nmpc_ipopt`) and `RtiSettings` (`nmpc`), checked on construction."""
 
 from __future__ import annotations
 
@@ -103,7 +103,7 @@ class OcpSettings(Settings):
 
 @dataclass(frozen=True)
 class NmpcSettings(OcpSettings):
-    """Settings of `nmpc` / `nmpc_ipopt`: the problem (`OcpSettings`) and its solvers.
+    """Settings of `nmpc_ms` / `nmpc_ipopt`: the problem (`OcpSettings`) and its solvers.
 
     Attributes:
         solver: "sqp" (real-time SQP, sqpmethod + qrqp, Gauss-Newton) or "ipopt".
@@ -155,7 +155,7 @@ class NmpcSettings(OcpSettings):
 
 @dataclass(frozen=True)
 class RtiSettings(OcpSettings):
-    """Settings of `nmpc_rti`: the problem (`OcpSettings`), its move blocking and QP.
+    """Settings of `nmpc`: the problem (`OcpSettings`), its move blocking and QP.
 
     Attributes:
         blocks: Distinct input values over the horizon (move blocking, `condensed`):

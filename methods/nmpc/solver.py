@@ -1,6 +1,6 @@
 """The NLP solvers of the two variants, their options, and the statuses they return.
 
-- `solver = "sqp"` (`nmpc`): CasADi `sqpmethod` with the `qrqp` QP solver (at most 5
+- `solver = "sqp"` (`nmpc_ms`): CasADi `sqpmethod` with the `qrqp` QP solver (at most 5
   active-set iterations; the retry is `piqp_step`'s) and the Gauss-Newton Hessian of
   `Ocp.gn_hessian`, at most `max_iter` iterations per control step.
 - `solver = "ipopt"` (`nmpc_ipopt`): IPOPT (exact Hessian) to convergence (tol).

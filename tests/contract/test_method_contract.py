@@ -21,8 +21,8 @@ NOT_CHECKABLE = {
     ),
 }
 # whose check takes more than ~5 s on the shared 2-core machine (measured 2026-12-22:
-# nmpc 12 s, nmpc_ipopt 17 s, nmpc_rti 5 s; the others 0.3-1.1 s)
-SLOW = {"nmpc", "nmpc_ipopt", "nmpc_rti"}
+# nmpc_ms 12 s, nmpc_ipopt 17 s, nmpc 5 s; the others 0.3-1.1 s)
+SLOW = {"nmpc_ms", "nmpc_ipopt", "nmpc"}
 
 
 def _param(name: str):

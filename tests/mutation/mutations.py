@@ -506,11 +506,11 @@ MUTATIONS: tuple[Mutation, ...] = (
         "return (ca.dot(d, d) - r_d**2) / (2.0 * r_d)",
         "return (ca.dot(d, d) - (0.9 * r_d) ** 2) / (2.0 * r_d)",
         (
-            f"{NMPC}::test_obstacle_constraint_holds_at_every_node_of_the_returned_plans[nmpc]",
+            f"{NMPC}::test_obstacle_constraint_holds_at_every_node_of_the_returned_plans[nmpc_ms]",
             f"{RTI}::test_obstacle_rows_hold_at_every_node_of_the_returned_plans",
-            *baseline("nmpc", "obstacle"),
+            *baseline("nmpc_ms", "obstacle"),
         ),
-        "the obstacle row of nmpc and nmpc_rti keeps 0.9 R_d from the centre instead of R_d",
+        "the obstacle row of nmpc_ms and nmpc keeps 0.9 R_d from the centre instead of R_d",
     ),
     Mutation(
         "rti_joint_rows_dropped",
@@ -518,7 +518,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "if finite.size and (k == N - 1 or block[k + 1] != block[k]):  # a block's end",
         "if False:",
         (f"{RTI}::test_joint_limits_hold_at_every_node_though_rows_are_at_block_ends_only",),
-        "nmpc_rti's plans have no joint-limit rows",
+        "nmpc's plans have no joint-limit rows",
     ),
     Mutation(
         "rti_shift_ignores_the_period",
@@ -526,7 +526,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "mid = dt + 0.5 * (tau[first] + tau[last])",
         "mid = 0.5 * (tau[first] + tau[last])",
         (f"{RTI}::test_unblocked_shift_is_the_multiple_shooting_shift",),
-        "nmpc_rti's warm start is the previous plan unshifted",
+        "nmpc's warm start is the previous plan unshifted",
     ),
     Mutation(
         "rti_no_trust_region",
@@ -534,7 +534,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "if fraction > 0 and count > 0:",
         "if False:",
         (f"{RTI}::test_obstacle_rows_hold_at_every_node_of_the_returned_plans",),
-        "nmpc_rti's blocks move without trust regions (the far nodes' rollout enters the obstacle)",
+        "nmpc's blocks move without trust regions (the far nodes' rollout enters the obstacle)",
     ),
     Mutation(
         "nmpc_piqp_bound_multipliers_flipped",
@@ -560,7 +560,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         (
             f"{NMPC}::test_the_limit_repulsion_is_zero_inside_the_band_edges_and_counts_in_band_units",
         ),
-        "nmpc's joint-limit repulsion is zero everywhere",
+        "nmpc_ms's joint-limit repulsion is zero everywhere",
     ),
     Mutation(
         "nmpc_qp_check_ignores_the_bounds",
@@ -575,7 +575,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "methods/nmpc/ocp.py",
         "+ dec.SL[k][o])",
         "- dec.SL[k][o])",
-        (f"{NMPC}::test_slack_is_used_only_when_the_start_is_inside_the_margin[nmpc]",),
+        (f"{NMPC}::test_slack_is_used_only_when_the_start_is_inside_the_margin[nmpc_ms]",),
         "the obstacle slack tightens the constraint instead of relaxing it",
     ),
     Mutation(
@@ -583,7 +583,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "methods/nmpc/method.py",
         "U = self._x[ocp.iu][self._jmap]",
         "U = self._x[ocp.iu]",
-        (f"{NMPC}::test_failed_solves_fall_back_to_the_shifted_plan_then_end_the_run[nmpc]",),
+        (f"{NMPC}::test_failed_solves_fall_back_to_the_shifted_plan_then_end_the_run[nmpc_ms]",),
         "the warm start (and the fallback) reuses the last plan without shifting it",
     ),
     Mutation(
@@ -593,7 +593,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "return par.obs[:3, o], par.obs[6, o]",
         (
             "tests/unit/methods/test_nmpc_prediction.py::test_a_node_sees_the_obstacle_where_its_velocity_takes_it",
-            "tests/unit/methods/test_nmpc_prediction.py::test_the_margin_is_kept_against_a_moving_sphere[obstacle_crossing-nmpc_rti]",
+            "tests/unit/methods/test_nmpc_prediction.py::test_the_margin_is_kept_against_a_moving_sphere[obstacle_crossing-nmpc]",
         ),
         "every node of the horizon sees an obstacle where it is now (no prediction of its motion)",
     ),
@@ -604,7 +604,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "return obs",
         (
             "tests/unit/methods/test_delay.py::test_the_prediction_is_the_plant_over_the_commands_in_flight",
-            "tests/unit/methods/test_delay.py::test_told_the_plant_s_delay_a_method_tracks_and_keeps_its_margin[line_delay-nmpc_rti]",
+            "tests/unit/methods/test_delay.py::test_told_the_plant_s_delay_a_method_tracks_and_keeps_its_margin[line_delay-nmpc]",
         ),
         "a method told its delay plans from the measured state, not from where its commands in flight lead",
     ),
@@ -624,7 +624,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         (
             "tests/unit/methods/test_nmpc_prediction.py::test_a_fallback_next_to_a_sphere_takes_the_input_that_stays_out",
         ),
-        "a rejected nmpc step applies the shifted plan even when it leads into a margin",
+        "a rejected nmpc_ms step applies the shifted plan even when it leads into a margin",
     ),
     # --- pink_ik ----------------------------------------------------------------------
     Mutation(
@@ -714,7 +714,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "        if self._moving:\n            self.observe_obstacles(t)\n",
         "",
         (f"{MOVING}::test_every_method_reads_a_moving_obstacle_now_and_never_ahead",),
-        "nmpc and nmpc_rti keep the obstacles where they were at t = 0",
+        "nmpc_ms and nmpc keep the obstacles where they were at t = 0",
     ),
     # --- the compiled common steps of pinv_nullspace and qp_ik ---------------------------
     Mutation(

@@ -22,6 +22,10 @@ def bench(*args: str) -> subprocess.CompletedProcess:
     "args,fragment",
     [
         (["run", "--method", "nope", "--scenario", "line"], "unknown method 'nope' (available: "),
+        (
+            ["run", "--method", "nmpc_rti", "--scenario", "line"],
+            "unknown method 'nmpc_rti': it is nmpc since 2026-12-22 (the old nmpc is nmpc_ms)",
+        ),
         (["run", "--method", "pinv_nullspace", "--scenario", "nope"], "unknown scenario 'nope'"),
         (
             ["run", "--method", "pinv_nullspace", "--scenario", "line", "--robot", "r2d2"],
@@ -153,8 +157,8 @@ def test_method_flag_and_its_alias_on_run_and_perf(flag):
     from mmbench.bench.cli.main import build_parser
 
     parser = build_parser()
-    args = parser.parse_args(["run", flag, "qp_ik,nmpc", "--scenario", "line"])
-    assert args.method == "qp_ik,nmpc"
+    args = parser.parse_args(["run", flag, "qp_ik,nmpc_ms", "--scenario", "line"])
+    assert args.method == "qp_ik,nmpc_ms"
     args = parser.parse_args(["perf", flag, "pinv_nullspace"])
     assert args.methods == "pinv_nullspace"
     assert parser.parse_args(["perf"]).methods == "all"
@@ -208,8 +212,8 @@ def test_set_scoping_is_the_documented_rule():
     ):
         method_settings({"solver": "daqp"}, both)  # qp_ik has it, pinv_nullspace does not
     assert method_settings({"qp_ik.solver": "daqp"}, both)["qp_ik"].solver == "daqp"
-    with pytest.raises(UsageError, match="method 'nmpc' is not selected"):
-        method_settings({"nmpc.horizon": "5"}, both)
+    with pytest.raises(UsageError, match="method 'nmpc_ms' is not selected"):
+        method_settings({"nmpc_ms.horizon": "5"}, both)
 
 
 @pytest.mark.slow

@@ -316,8 +316,8 @@ def test_scenario_arguments_that_cannot_be_names_or_paths(tmp_path, capsys, scen
     [
         ("lm_net", "iterations=100000000", "iterations = 100000000 must be in [1, 1000]"),
         ("lm_net", "iterations=" + "9" * 30, "must be an integer within +-(2**63 - 1)"),
-        ("nmpc", "horizon=100000", "horizon = 100000 must be in [1, 200]"),
-        ("nmpc", "max_iter=100000", "max_iter = 100000 must be in [0, 1000]"),
+        ("nmpc_ms", "horizon=100000", "horizon = 100000 must be in [1, 200]"),
+        ("nmpc_ms", "max_iter=100000", "max_iter = 100000 must be in [0, 1000]"),
         ("nmpc_ipopt", "ipopt_max_iter=10000000", "must be in [0, 10000]"),
         ("qp_ik", "max_iter=100000000", "max_iter = 100000000 must be in [1, 100000]"),
         ("qp_ik", "solver=" + "s" * 150, "solver = 'sss"),
@@ -350,9 +350,9 @@ def test_settings_limits_in_the_api_and_defaults_unchanged():
     with pytest.raises(MethodConfigError, match="must be a number"):
         make_settings("pinv_nullspace", {"kp": 10**400})
     assert make_settings("lm_net", {"iterations": 1000}).iterations == 1000
-    assert make_settings("nmpc", {"horizon": 200}).horizon == 200
+    assert make_settings("nmpc_ms", {"horizon": 200}).horizon == 200
     # the defaults are inside the new limits (the default suite's numbers do not move)
-    for name in ("lm_net", "lm_net_paper", "nmpc", "nmpc_ipopt", "qp_ik", "pinv_nullspace"):
+    for name in ("lm_net", "lm_net_paper", "nmpc_ms", "nmpc_ipopt", "qp_ik", "pinv_nullspace"):
         make_settings(name)
 
 

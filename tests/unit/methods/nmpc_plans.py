@@ -20,7 +20,7 @@ class Plan:
         states: Node states, shape (N+1, n_state); row 0 is the measured state.
         inputs: Interval inputs, shape (N, nu).
         ee: End-effector positions at the nodes [m], shape (N+1, 3).
-        slack: Obstacle slacks [m], shape (N, n_obstacles) (nmpc: nodes 1..N; nmpc_rti:
+        slack: Obstacle slacks [m], shape (N, n_obstacles) (nmpc_ms: nodes 1..N; nmpc:
             one per obstacle, repeated at every node).
     """
 

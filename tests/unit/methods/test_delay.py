@@ -17,8 +17,8 @@ from mmbench.methods.common.delay import DelayCompensation, check_delay_steps
 from mmbench.methods.registry import make_settings, method_class
 from mmbench.robots.model import load_robot
 
-DELAYED = ["qp_ik", "qp_ik_daqp", "pinv_nullspace", "nmpc_rti", "nmpc", "nmpc_ipopt"]
-SLOW = {"nmpc", "nmpc_ipopt"}  # 10-20 s a run on the shared 2-core machine
+DELAYED = ["qp_ik", "qp_ik_daqp", "pinv_nullspace", "nmpc", "nmpc_ms", "nmpc_ipopt"]
+SLOW = {"nmpc_ms", "nmpc_ipopt"}  # 10-20 s a run on the shared 2-core machine
 
 
 @pytest.mark.parametrize("robot_name", ["paper_mm", "paper_mm_holonomic"])

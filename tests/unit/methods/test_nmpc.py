@@ -1,4 +1,4 @@
-"""`nmpc` / `nmpc_ipopt`: model, warm start, constraints, slack, failure handling.
+"""`nmpc_ms` / `nmpc_ipopt` (class Nmpc): model, warm start, constraints, slack, failure handling.
 
 Short scenario slices keep this file fast; the full scenarios run in test_baselines.py.
 """
@@ -23,7 +23,7 @@ from mmbench.robots.model import load_robot
 from tests.helpers import drive, scenario_slice
 from tests.unit.methods.nmpc_plans import last_plan
 
-VARIANTS = ("nmpc", "nmpc_ipopt")
+VARIANTS = ("nmpc_ms", "nmpc_ipopt")
 
 
 def record_qp_tests(monkeypatch: pytest.MonkeyPatch) -> dict[int, tuple[float, ...]]:
@@ -68,14 +68,14 @@ def test_reference_projection_moves_only_unreachable_points_and_breaks_ties_left
 
 def test_unknown_solver_is_a_usage_error():
     with pytest.raises(MethodConfigError, match="solver"):
-        make_settings("nmpc", {"solver": "snopt"})
+        make_settings("nmpc_ms", {"solver": "snopt"})
     assert make_settings("nmpc_ipopt").solver == "ipopt"
 
 
 def test_the_real_time_variant_needs_an_iteration():
     """Zero SQP iterations would return the warm start as if it were a solution."""
     with pytest.raises(MethodConfigError, match="max_iter"):
-        make_settings("nmpc", {"max_iter": 0})
+        make_settings("nmpc_ms", {"max_iter": 0})
     assert make_settings("nmpc_ipopt", {"max_iter": 0}).max_iter == 0  # unused by IPOPT
 
 
@@ -84,7 +84,7 @@ def test_shift_map_on_the_default_grid():
     second interval; every later interval moves up by one; the last repeats."""
     sc = scenario_slice("line", 0.1)
     assert sc.dt == 0.01
-    method = make_method("nmpc")
+    method = make_method("nmpc_ms")
     assert method.settings.mpc_dt == 0.05
     robot = load_robot(sc.robot)
     method.reset(robot, sc.task(), initial_state(sc, robot))
@@ -97,7 +97,7 @@ def test_shift_map_on_the_default_grid():
 def test_shifted_warm_start_takes_fewer_iterations_than_a_cold_start(variant):
     sc = scenario_slice("line", 0.3)
     # the SQP to convergence (not the real-time budget) so iteration counts can differ
-    extra = {"max_iter": 30} if variant == "nmpc" else {}
+    extra = {"max_iter": 30} if variant == "nmpc_ms" else {}
     warm = run(variant, sc, overrides={**extra, "warm_start": True}).trace
     cold = run(variant, sc, overrides={**extra, "warm_start": False}).trace
     it_warm = warm["info_iterations"].iloc[2:].to_numpy()
@@ -201,7 +201,7 @@ def test_only_consecutive_failures_end_the_run(monkeypatch):
 
     monkeypatch.setattr(Nmpc, "_accepted", accepted)
     monkeypatch.setattr(Nmpc, "step", step)
-    row = run("nmpc", scenario_slice("line", 0.3), overrides={"max_failures": 3}).row
+    row = run("nmpc_ms", scenario_slice("line", 0.3), overrides={"max_failures": 3}).row
     assert row["status"] == "ok", row["message"]
     assert row["fallback_steps"] == 4
 
@@ -234,10 +234,10 @@ def test_wrong_qp_steps_are_retried_not_accepted(monkeypatch):
     robot = load_robot(sc.robot)
     # the reference solves each QP fully (qrqp to 100 iterations), built before qrqp is crippled
     monkeypatch.setitem(nmpc.QP_OPTIONS, "qrqp", {**nmpc.QP_OPTIONS["qrqp"], "max_iter": 100})
-    reference = make_method("nmpc")
+    reference = make_method("nmpc_ms")
     reference.reset(robot, sc.task(), initial_state(sc, robot))
     monkeypatch.setitem(nmpc.QP_OPTIONS, "qrqp", {**nmpc.QP_OPTIONS["qrqp"], "max_iter": 1})
-    method = make_method("nmpc", {"piqp_first": 0})  # every step tries qrqp first
+    method = make_method("nmpc_ms", {"piqp_first": 0})  # every step tries qrqp first
     right_u0: list[np.ndarray] = []
     start_u0: list[np.ndarray] = []
     wrong: list[bool] = []
@@ -300,7 +300,7 @@ def test_the_piqp_retry_is_the_qp_solution_with_multipliers_that_pass_the_qp_tes
     monkeypatch.setitem(nmpc.QP_OPTIONS, "qrqp", {**nmpc.QP_OPTIONS["qrqp"], "max_iter": 100})
     qp_tests = record_qp_tests(monkeypatch)
     sc = scenario_slice("obstacle", 5.0)
-    method = make_method("nmpc")
+    method = make_method("nmpc_ms")
     compared = []
 
     def solve(self, x0, lam_x0, lam_g0, _orig=Nmpc._solve):
@@ -329,7 +329,7 @@ def test_after_a_step_qrqp_failed_on_the_next_steps_start_with_piqp(monkeypatch)
     order returns to qrqp."""
     monkeypatch.setitem(nmpc.QP_OPTIONS, "qrqp", {**nmpc.QP_OPTIONS["qrqp"], "max_iter": 1})
     sc = scenario_slice("obstacle", 5.2)
-    method = make_method("nmpc", {"piqp_first": 3})
+    method = make_method("nmpc_ms", {"piqp_first": 3})
     infos = [cmd.info for _k, cmd in drive(method, sc, sc.steps)]
     rescued = [k for k, i in enumerate(infos) if i["backup_qp"] == 1.0 and i["piqp"] == 1.0]
     assert len(rescued) >= 5
@@ -351,7 +351,7 @@ def test_the_limit_repulsion_is_zero_inside_the_band_edges_and_counts_in_band_un
     from mmbench.methods.nmpc.ocp import limit_penetration
 
     robot = load_robot("paper_mm")
-    st = make_settings("nmpc", {"limit_margin": 0.1})
+    st = make_settings("nmpc_ms", {"limit_margin": 0.1})
     lo, hi = robot.limits.q_lower, robot.limits.q_upper
     edge = 0.1 * (hi - lo)
     q = ca.SX.sym("q", robot.n_arm)
@@ -365,4 +365,4 @@ def test_the_limit_repulsion_is_zero_inside_the_band_edges_and_counts_in_band_un
 @pytest.mark.parametrize("margin", ["0", "0.5", "-0.1"])
 def test_limit_margin_outside_its_range_is_a_settings_error(margin):
     with pytest.raises(MethodConfigError, match="limit_margin"):
-        make_settings("nmpc", {"limit_margin": margin})
+        make_settings("nmpc_ms", {"limit_margin": margin})

@@ -1,4 +1,4 @@
-"""`nmpc` compiled (`common.codegen`): the same rows as CasADi's virtual machine, a cache
+"""The nmpc family compiled (`common.codegen`): the same rows as CasADi's virtual machine, a cache
 that loads the second time, a one-line note and the virtual machine where no compiler
 exists or it fails, and a step bounded in iterations and wall time."""
 
@@ -35,7 +35,7 @@ def _reset(name: str, sc, **settings):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("variant", ["nmpc", "nmpc_ipopt", "nmpc_rti"])
+@pytest.mark.parametrize("variant", ["nmpc_ms", "nmpc_ipopt", "nmpc"])
 def test_compiled_rows_equal_the_virtual_machine_rows(variant, cache):
     sc = scenario_slice("obstacle", 1.5)
     compiled = run(variant, sc, overrides={"codegen": "true"})
@@ -54,7 +54,7 @@ def test_compiled_rows_equal_the_virtual_machine_rows(variant, cache):
 
 @pytest.mark.slow
 def test_second_reset_loads_from_the_cache_and_instances_share_a_library(cache):
-    first = _reset("nmpc", scenario_slice("obstacle", 0.2))
+    first = _reset("nmpc_ms", scenario_slice("obstacle", 0.2))
     # two libraries: sqpmethod's functions, and the step's own (the PIQP retry's QP
     # data among them)
     assert len(first.codegen.compiled) == 2 and not first.codegen.loaded
@@ -64,14 +64,14 @@ def test_second_reset_loads_from_the_cache_and_instances_share_a_library(cache):
     moved = dataclasses.replace(
         sc.obstacles[0], center=tuple(c + 0.05 for c in sc.obstacles[0].center)
     )
-    second = _reset("nmpc", dataclasses.replace(sc, obstacles=(moved,)))
+    second = _reset("nmpc_ms", dataclasses.replace(sc, obstacles=(moved,)))
     assert second.codegen.loaded and not second.codegen.compiled
 
 
 def test_no_compiler_is_one_line_and_the_virtual_machine(cache, monkeypatch, capsys):
     monkeypatch.setattr(codegen, "compiler", lambda: None)
     monkeypatch.setattr(codegen, "_NOTED", set())
-    method = _reset("nmpc", scenario_slice("line", 0.1))
+    method = _reset("nmpc_ms", scenario_slice("line", 0.1))
     err = capsys.readouterr().err.strip().splitlines()
     assert method.codegen is None and not any(cache.glob("*"))
     assert len(err) == 1 and "no C compiler found" in err[0]
@@ -80,7 +80,7 @@ def test_no_compiler_is_one_line_and_the_virtual_machine(cache, monkeypatch, cap
 def test_a_failing_compiler_falls_back_with_its_message(cache, monkeypatch, capsys):
     monkeypatch.setattr(codegen, "FLAGS", ("-fno-such-flag-mmbench", "-shared"))
     monkeypatch.setattr(codegen, "_NOTED", set())
-    method = _reset("nmpc", scenario_slice("line", 0.1))
+    method = _reset("nmpc_ms", scenario_slice("line", 0.1))
     err = capsys.readouterr().err.strip().splitlines()
     assert method.codegen is None
     assert len(err) == 1 and "failed on" in err[0] and "no-such-flag" in err[0]
@@ -91,7 +91,7 @@ def test_an_unwritable_cache_falls_back_with_its_message(tmp_path, monkeypatch, 
     blocker.write_text("not a folder")
     monkeypatch.setenv(codegen.CACHE_ENV, str(blocker / "cache"))
     monkeypatch.setattr(codegen, "_NOTED", set())
-    method = _reset("nmpc", scenario_slice("line", 0.1))
+    method = _reset("nmpc_ms", scenario_slice("line", 0.1))
     err = capsys.readouterr().err.strip().splitlines()
     assert method.codegen is None
     assert len(err) == 1 and "not compiled into" in err[0]

@@ -17,7 +17,7 @@ from mmbench.robots.kinematics import nominal_step
 from mmbench.robots.model import load_robot
 from mmbench.methods.nmpc.ocp import OBSTACLE_PARAMS, obstacle_at, param_indices, parameters
 
-NMPC = ["nmpc_rti", pytest.param("nmpc", marks=pytest.mark.slow)]
+NMPC = ["nmpc", pytest.param("nmpc_ms", marks=pytest.mark.slow)]
 NMPC += [pytest.param("nmpc_ipopt", marks=pytest.mark.slow)]
 
 
@@ -58,7 +58,7 @@ def test_a_fallback_next_to_a_sphere_takes_the_input_that_stays_out():
     r_d = 0.1 + base.ee_radius
     beside = Obstacle(center=tuple(p0 + [r_d + 0.002, 0.0, 0.0]), radius=0.1)
     sc = dataclasses.replace(base, obstacles=(beside,))
-    method = make_method("nmpc", None)  # the multiple-shooting SQP: the Nmpc class
+    method = make_method("nmpc_ms", None)  # the multiple-shooting SQP: the Nmpc class
     method.reset(robot, sc.task(), s0.copy())
     ahead = [(np.asarray(beside.center), r_d)]
     toward = -method._escape_input(s0, ahead)  # straight at the sphere at full rate

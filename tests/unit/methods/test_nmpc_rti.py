@@ -1,6 +1,6 @@
-"""`nmpc_rti`: the condensed, move-blocked real-time iteration (`nmpc.condensed`, `nmpc.rti`).
+"""`nmpc` (class NmpcRti): the condensed, move-blocked real-time iteration (`nmpc.condensed`, `nmpc.rti`).
 
-Its problem is `nmpc`'s with the inputs blocked and the states eliminated: unblocked it
+Its problem is `nmpc_ms`'s with the inputs blocked and the states eliminated: unblocked it
 has the same optimum; its joint rows at the block ends keep every node within the
 limits; its obstacle rows hold at every node; a QP DAQP does not solve falls back to the
 shifted plan, and enough of them in a row end the run.
@@ -64,7 +64,7 @@ def test_unblocked_condensed_problem_has_the_multiple_shooting_optimum(scenario,
     plans = []
     # the virtual machine: a compile of the unblocked TIAGo problem is not worth a test
     for name, settings in (
-        ("nmpc_rti", {"blocks": 20, "codegen": False}),
+        ("nmpc", {"blocks": 20, "codegen": False}),
         ("nmpc_ipopt", {"tol": 1e-10}),
     ):
         method = make_method(name, settings)
@@ -84,7 +84,7 @@ def test_joint_limits_hold_at_every_node_though_rows_are_at_block_ends_only():
     sc = load_scenario("tiago_line")
     robot = load_robot(sc.robot)
     lo, hi = robot.limits.q_lower, robot.limits.q_upper
-    method = make_method("nmpc_rti", {"w_posture": 0.0, "w_limits": 0.0, "codegen": False})
+    method = make_method("nmpc", {"w_posture": 0.0, "w_limits": 0.0, "codegen": False})
     worst, closest = -np.inf, np.inf
     for _k, _cmd in drive(method, sc, 600, start=300):
         q = last_plan(method).states[1:, 3:]
@@ -98,7 +98,7 @@ def test_obstacle_rows_hold_at_every_node_of_the_returned_plans():
     sc = load_scenario("obstacle")
     (o,) = sc.obstacles
     c, r_d = np.asarray(o.center), sc.detection_radius(o)
-    method = make_method("nmpc_rti")
+    method = make_method("nmpc")
     worst_node, worst_node1, active = np.inf, np.inf, 0
     for _k, cmd in drive(method, sc, 520, start=420):  # passing the obstacle
         plan = last_plan(method)
@@ -123,7 +123,7 @@ def test_slack_is_used_only_when_the_start_is_inside_the_margin():
     robot = load_robot(base.robot)
     p0 = robot.ee_position(initial_state(base, robot))
     inside = Obstacle(center=tuple(p0 + [0.0, 0.0, 0.25]), radius=0.2)  # 0.05 m inside
-    res = run("nmpc_rti", dataclasses.replace(base, obstacles=(inside,)))
+    res = run("nmpc", dataclasses.replace(base, obstacles=(inside,)))
     tr = res.trace
     assert res.row["status"] == "ok"
     assert tr["info_slack_max"].iloc[1] > 1e-3
@@ -148,7 +148,7 @@ def test_an_unsolved_qp_falls_back_to_the_shifted_plan_then_ends_the_run(monkeyp
 
     monkeypatch.setattr(NmpcRti, "_iterate", iterate)
     monkeypatch.setattr(NmpcRti, "step", step)
-    method = make_method("nmpc_rti", {"max_failures": 5})
+    method = make_method("nmpc", {"max_failures": 5})
     sc = scenario_slice("line", 0.5)
     plans, cmds = [], []
     with pytest.raises(SolverFailure, match="5 consecutive failed solves"):
@@ -169,7 +169,7 @@ def test_an_unsolved_qp_falls_back_to_the_shifted_plan_then_ends_the_run(monkeyp
 def test_a_qp_past_its_iteration_limit_is_a_failed_solve():
     """DAQP allowed one active-set iteration solves no QP: priming fails, every step
     falls back, and the fifth failure ends the run with DAQP's exit flag."""
-    row = run("nmpc_rti", scenario_slice("line", 0.5), overrides={"qp_max_iter": 1}).row
+    row = run("nmpc", scenario_slice("line", 0.5), overrides={"qp_max_iter": 1}).row
     assert row["status"] == "solver_failure"
     assert row["fallback_steps"] == 4 and row["steps"] == 4
     assert "consecutive failed solves" in row["message"] and "DAQP exit flag" in row["message"]
@@ -182,7 +182,7 @@ def test_a_problem_without_rows_runs():
     inf = np.full_like(robot.limits.q_lower, np.inf)
     free = copy.copy(robot)
     free.limits = dataclasses.replace(robot.limits, q_lower=-inf, q_upper=inf)
-    method = make_method("nmpc_rti")
+    method = make_method("nmpc")
     s = initial_state(sc, robot)
     method.reset(free, sc.task(), s.copy())
     plant = Plant(free.limits)
@@ -199,7 +199,7 @@ def test_a_problem_without_rows_runs():
 
 
 def test_tracks_a_linescenario_slice():
-    row = run("nmpc_rti", scenario_slice("line", 1.0)).row
+    row = run("nmpc", scenario_slice("line", 1.0)).row
     assert row["status"] == "ok" and row["fallback_steps"] == 0
     assert row["rms_error_m"] < 1e-6 and row["final_error_m"] < 1e-6
 
@@ -217,4 +217,4 @@ def test_tracks_a_linescenario_slice():
 )
 def test_bad_settings_are_settings_errors(field, value):
     with pytest.raises(MethodConfigError, match=field):
-        make_settings("nmpc_rti", {field: value})
+        make_settings("nmpc", {field: value})

@@ -75,9 +75,9 @@ def test_scoping_is_the_set_rule():
         ),
         (
             {},
-            ["nmpc.horizon=5,10"],
+            ["nmpc_ms.horizon=5,10"],
             UsageError,
-            "--grid nmpc.horizon=5,10: method 'nmpc' is not selected (pinv_nullspace, qp_ik)",
+            "--grid nmpc_ms.horizon=5,10: method 'nmpc_ms' is not selected (pinv_nullspace, qp_ik)",
         ),
         ({"kp": "3"}, ["kp=5,10"], UsageError, "--set kp=3 and --grid kp=5,10: the same setting"),
         (
