@@ -86,7 +86,7 @@ _ENTRIES = [
         "mmbench.methods.nmpc.rti",
         "NmpcRti",
         {},
-        "nonlinear MPC, the family's real-time pick: one SQP iteration a step on the "
+        "nonlinear MPC, the family's real-time pick: 1-3 SQP iterations a step on the "
         "condensed, move-blocked problem, DAQP",
     ),
     MethodEntry(

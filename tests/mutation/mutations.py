@@ -560,7 +560,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         (
             f"{NMPC}::test_the_limit_repulsion_is_zero_inside_the_band_edges_and_counts_in_band_units",
         ),
-        "nmpc_ms's joint-limit repulsion is zero everywhere",
+        "the nmpc family's joint-limit repulsion is zero everywhere",
     ),
     Mutation(
         "nmpc_qp_check_ignores_the_bounds",

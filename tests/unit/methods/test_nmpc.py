@@ -103,7 +103,7 @@ def test_shifted_warm_start_takes_fewer_iterations_than_a_cold_start(variant):
     it_warm = warm["info_iterations"].iloc[2:].to_numpy()
     it_cold = cold["info_iterations"].iloc[2:].to_numpy()
     assert (warm["info_success"].iloc[1:] == 1).all() and (cold["info_success"].iloc[1:] == 1).all()
-    # measured (2026-12-16): nmpc 3 iterations a step warm against 5 cold
+    # measured (2026-12-16): nmpc_ms 3 iterations a step warm against 5 cold
     assert it_warm.sum() < 0.65 * it_cold.sum()
     assert np.median(it_warm) < np.median(it_cold)
 
@@ -131,7 +131,7 @@ def test_obstacle_constraint_holds_at_every_node_of_the_returned_plans(variant):
     # method bounds by feas_tol at node 1 (the next plant state)
     tol = 1e-6 if variant == "nmpc_ipopt" else method.settings.feas_tol
     assert worst_node1 > -tol
-    # nmpc's later nodes are a prediction after one real-time iteration: measured
+    # nmpc_ms's later nodes are a prediction after one real-time iteration: measured
     # -0.73 mm at node 19 on the step the obstacle enters the horizon (2026-12-16, with
     # the posture and limit weights of the IK methods' objective; -12 um before it)
     assert worst_node > -(1e-6 if variant == "nmpc_ipopt" else 1.5e-3)

@@ -50,7 +50,7 @@ def test_a_fallback_next_to_a_sphere_takes_the_input_that_stays_out():
     """All solves rejected beside a margin: the shifted plan's input would drive the
     end-effector in; the fallback takes the least deep input (here the escape) and,
     clear of every margin, the shifted plan's as before (crossing_obstacles seed 26:
-    nmpc's one fallback went 4.8 mm in, 95.2 mm against R_E = 100 mm, 2026-12-21)."""
+    nmpc_ms's one fallback went 4.8 mm in, 95.2 mm against R_E = 100 mm, 2026-12-21)."""
     base = load_scenario("obstacle")
     robot = load_robot(base.robot)
     s0 = initial_state(base, robot)
