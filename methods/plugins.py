@@ -26,6 +26,7 @@ file's SHA-256.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import importlib
 import importlib.util
@@ -256,7 +257,14 @@ def class_name(cls: type[Method]) -> str:
 def _distribution_of(module_name: str) -> tuple[str, str]:
     """(distribution, version) of the installed distribution providing the module's
     top-level package, ("", "") if none does."""
-    top = module_name.split(".", 1)[0]
+    return _distribution_of_package(module_name.split(".", 1)[0])
+
+
+@functools.cache
+def _distribution_of_package(top: str) -> tuple[str, str]:
+    """`_distribution_of` for a top-level package, once per process: the scan of every
+    installed distribution's files behind `packages_distributions` took about 0.5 s, and
+    it was made for every run of a `package.module:Class` method."""
     dists = metadata.packages_distributions().get(top) or []
     if not dists:
         return "", ""
