@@ -101,13 +101,17 @@ def run_specs(
         ):
             _note_replaced(specs, previous)
             progress.started = True
+            failed = 0  # runs that did not end ok so far, shown in the bar
             for done in executor.results(specs, timeout_s, traces):
                 progress.saving = done.index
                 with interrupts.deferred():  # the row and its trace: both or neither
                     rows.append(save_finished(out_dir, done))
                 progress.saving = None
+                failed += done.row["status"] != "ok"
                 bar.update(1)
-                bar.set_postfix_str(label(specs[done.index], progress.with_seed))
+                bar.set_postfix_str(
+                    f"failed {failed}, last {label(specs[done.index], progress.with_seed)}"
+                )
     except KeyboardInterrupt:
         print(
             f"bench: note: interrupted {progress.where(len(rows))}; {len(rows)} row(s) of "

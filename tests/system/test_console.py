@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import io
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -104,6 +105,15 @@ def test_the_progress_bar_is_drawn_only_on_a_terminal(monkeypatch, short, tmp_pa
     run_suite("pinv_nullspace,qp_ik", short, out_dir=tmp_path, quiet=False)
     assert ("\r" in err.getvalue()) is drawn
     assert ("runs:" in err.getvalue()) is drawn
+    assert ("failed 0, last " in err.getvalue()) is drawn  # failures so far, then the run
+
+
+def test_the_progress_bar_counts_the_runs_that_did_not_end_ok(monkeypatch, tmp_path):
+    err = _Terminal()
+    monkeypatch.setattr(sys, "stderr", err)
+    boom = f"{Path(__file__).parents[1] / 'fake_methods.py'}:Boom"
+    run_suite(f"pinv_nullspace,{boom}", "line", out_dir=tmp_path, quiet=False)
+    assert "failed 1, last " in err.getvalue()
 
 
 @pytest.mark.parametrize("stream, drawn", [(io.StringIO, False), (_Terminal, True)])
