@@ -184,7 +184,9 @@ def per_step(repeats: int) -> None:
 
     single._steps = timed  # type: ignore[assignment]
     try:
-        print("| robot | scenario | steps | harness a step, median of runs [us] | max of runs [us] | floor [us] | harness / floor |")
+        print(
+            "| robot | scenario | steps | harness a step, median of runs [us] | max of runs [us] | floor [us] | harness / floor |"
+        )
         print("|---|---|--:|--:|--:|--:|--:|")
         for robot, name in cases:
             sc = load_scenario(name)

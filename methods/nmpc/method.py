@@ -291,7 +291,9 @@ class Nmpc(Method):
         if not self.n_obs:
             return inputs[0]
         lim, dt = self.robot.limits, self.dt
-        ahead = [(o.center + dt * o.velocity, o.detection_radius) for o in self._task.obstacles_at(t)]
+        ahead = [
+            (o.center + dt * o.velocity, o.detection_radius) for o in self._task.obstacles_at(t)
+        ]
         inputs += [np.zeros(self.nu), self._escape_input(s, ahead)]
 
         def depth(u: Array) -> float:

@@ -642,7 +642,9 @@ MUTATIONS: tuple[Mutation, ...] = (
         "methods/pink_ik.py",
         "gain_function(value) - 2.0 * float((p - c) @ self.velocity)",
         "gain_function(value)",
-        (f"{PINK}::test_the_moving_sphere_barrier_keeps_the_margin_where_pinks_stock_one_does_not",),
+        (
+            f"{PINK}::test_the_moving_sphere_barrier_keeps_the_margin_where_pinks_stock_one_does_not",
+        ),
         "pink_ik's barrier takes every obstacle for standing still",
     ),
     Mutation(

@@ -12,10 +12,10 @@ import pytest
 
 from mmbench.bench.run.single import run
 from mmbench.bench.scenario.model import Obstacle, initial_state, load_scenario
+from mmbench.methods.nmpc.ocp import OBSTACLE_PARAMS, obstacle_at, param_indices, parameters
 from mmbench.methods.registry import make_method
 from mmbench.robots.kinematics import nominal_step
 from mmbench.robots.model import load_robot
-from mmbench.methods.nmpc.ocp import OBSTACLE_PARAMS, obstacle_at, param_indices, parameters
 
 NMPC = ["nmpc", pytest.param("nmpc_ms", marks=pytest.mark.slow)]
 NMPC += [pytest.param("nmpc_ipopt", marks=pytest.mark.slow)]

@@ -335,7 +335,8 @@ def test_traces_name_every_input_of_the_robots_base(name):
 
 
 @pytest.mark.parametrize(
-    "method", [pytest.param("nmpc_ms", marks=pytest.mark.slow), "pink_ik", "pinv_nullspace", "qp_ik"]
+    "method",
+    [pytest.param("nmpc_ms", marks=pytest.mark.slow), "pink_ik", "pinv_nullspace", "qp_ik"],
 )
 def test_the_holonomic_robot_tracks_the_paper_line_moving_sideways(method):
     """Issue 14: these track line_holonomic to <= 1 mm RMS, and it is not the diff-drive
