@@ -228,3 +228,39 @@ class OsqpInterrupted(Boom):
             self.status = solver.solve(raise_error=False).info.status
             timer.join()
         return Command(np.zeros(self.nu))
+
+
+@dataclass(frozen=True)
+class CrashSettings(Settings):
+    how: str = "segfault"  # segfault, abort, killed (as the out-of-memory killer), hang
+    at: int = 5  # the step
+    seed_only: int = -1  # crash only on the run of this seed (-1: every run)
+
+
+class Crasher(Method):
+    """Takes its process down at step `at`, as C code can: `segfault` (a read of address
+    0 through ctypes), `abort` (os.abort), `killed` (SIGKILL to itself: what the kernel's
+    out-of-memory killer sends), or `hang` (stuck where no alarm reaches it: SIGALRM
+    blocked, then a long sleep, as native code that never returns to Python)."""
+
+    Settings = CrashSettings
+
+    def reset(self, robot, task, state):
+        self.nu = robot.nu
+        self.seed = task.seed
+
+    def step(self, obs):
+        s = self.settings
+        if obs.k == s.at and s.seed_only in (-1, self.seed):
+            if s.how == "segfault":
+                import ctypes
+
+                ctypes.string_at(0)
+            elif s.how == "abort":
+                os.abort()
+            elif s.how == "killed":
+                os.kill(os.getpid(), signal.SIGKILL)
+            elif s.how == "hang":
+                signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGALRM})
+                time.sleep(3600)
+        return Command(np.zeros(self.nu))

@@ -157,6 +157,13 @@ def _add_parallel_arguments(r: argparse.ArgumentParser) -> None:
         "each row records it (`jobs`): step times under parallel load differ",
     )
     r.add_argument(
+        "--isolate",
+        action="store_true",
+        help="make even --jobs 1's runs in a watched worker process: a run that crashes "
+        "it (segfault, abort, out of memory) is a `crashed` row, one stuck in native "
+        "code past --timeout a `timeout` row, and the others go on (--jobs N always does)",
+    )
+    r.add_argument(
         "--executor",
         choices=EXECUTORS,
         default="local",
@@ -208,6 +215,7 @@ def main(args: argparse.Namespace) -> int:
         executor=args.executor,
         scheduler=args.scheduler,
         traces=args.traces,
+        isolate=args.isolate,
     )
     print(outcome_text(df, Path(args.out), skipped=df.attrs["skipped"]))
     return 0

@@ -166,6 +166,20 @@ def execute(
             raise
 
 
+def unfinished(
+    spec: RunSpec, status: str, message: str, context: rows.Context | None = None
+) -> RunResult:
+    """The row of a run its worker process could not finish: it died (`crashed`) or was
+    killed, stuck past the time limit in native code (`timeout`).  What the harness knows
+    of it is its start: the trace holds row 0 only."""
+    robot = load_robot(spec.robot_file or spec.robot)
+    scenario = scenario_for_robot(spec.scenario, robot.name)
+    rec = Record(scenario.steps, robot, initial_state(scenario, robot))
+    trace = rec.trace(robot, scenario)
+    outcome = rows.Outcome(status, message, np.nan, np.nan)
+    return RunResult(row=_row(spec, scenario, robot, outcome, trace, context), trace=trace)
+
+
 @dataclass(frozen=True)
 class _End:
     """How a run ended: its status, why ("" if it ran to the end) and the step it

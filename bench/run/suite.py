@@ -78,6 +78,7 @@ def run_suite(
     executor: str = "local",
     scheduler: str | None = None,
     traces: str = "all",
+    isolate: bool = False,
 ) -> pd.DataFrame:
     """`bench run`: everything resolved and checked before the first run.
 
@@ -89,7 +90,7 @@ def run_suite(
     none); see docs/campaigns.md.
     """
     seeds = Seeds.of(seeds)  # once: `--seed`'s are already
-    options = Options(executor, jobs, scheduler, traces)
+    options = Options(executor, jobs, scheduler, traces, isolate)
     names = resolve_methods(methods)
     if not names:
         raise UsageError("no method available (see `bench list`)")

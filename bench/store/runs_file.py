@@ -23,7 +23,8 @@ from mmbench.bench.store.schema import CONTRACT_COLUMNS, SCHEMA
 from mmbench.bench.store.traces import TRACE_DIR
 
 RUNS_FILE = "runs.csv"
-STATUSES = ("ok", "diverged", "solver_failure", "timeout", "error")  # timeout: past --timeout
+# timeout: past --timeout; crashed: its worker process died (the signal in the message)
+STATUSES = ("ok", "diverged", "solver_failure", "timeout", "crashed", "error")
 KEY = ("method", "settings", "scenario", "robot", "seed")
 _STRING_FILLED = (
     "message",

@@ -626,6 +626,16 @@ MUTATIONS: tuple[Mutation, ...] = (
         ),
         "a rejected nmpc_ms step applies the shifted plan even when it leads into a margin",
     ),
+    Mutation(
+        "pool_dead_worker_taken_for_alive",
+        "bench/run/executors/pool.py",
+        "        if w.process.is_alive():\n            if limit is None",
+        "        if True:\n            if limit is None",
+        (
+            "tests/system/test_isolation.py::test_a_run_that_takes_its_worker_down_is_a_row_and_the_campaign_goes_on[segfault-crashed-its worker process was killed by SIGSEGV during the run]",
+        ),
+        "a worker that died in a run is waited on as if it were still making it",
+    ),
     # --- pink_ik ----------------------------------------------------------------------
     Mutation(
         "pink_barriers_off",

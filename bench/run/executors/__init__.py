@@ -29,7 +29,8 @@ class Executor(Protocol):
 
 @dataclass(frozen=True)
 class Options:
-    """`bench run`'s executor options (`--executor`, `--jobs`, `--scheduler`, `--traces`),
+    """`bench run`'s executor options (`--executor`, `--jobs`, `--scheduler`, `--traces`,
+    `--isolate`),
     checked once, when made: `UsageError` for options that cannot work (before any run):
     an unknown executor or trace policy, a number of jobs outside [1, MAX_JOBS], a
     scheduler without Dask, Dask not installed."""
@@ -38,6 +39,7 @@ class Options:
     jobs: int = 1
     scheduler: str | None = None
     traces: str = "all"
+    isolate: bool = False  # --isolate: even one job in a watched worker process
 
     def __post_init__(self) -> None:
         if self.executor not in EXECUTORS:
@@ -60,7 +62,7 @@ def make_executor(options: Options) -> Executor:
         from mmbench.bench.run.executors.dask_ import DaskExecutor
 
         return DaskExecutor(options.jobs, options.scheduler)
-    if options.jobs == 1:
+    if options.jobs == 1 and not options.isolate:
         from mmbench.bench.run.executors.serial import SerialExecutor
 
         return SerialExecutor()

@@ -1,20 +1,26 @@
-"""The runs in a local process pool (`bench run --jobs N`, N > 1).
+"""The runs in local worker processes the parent watches (`bench run --jobs N`, N > 1,
+or `--isolate`).
 
 Each run goes to a worker process as its `RunSpec` (small, picklable; CasADi and
 Pinocchio objects are not, so the worker builds the method and loads the robot itself)
 and comes back as its row and trace, which the calling process alone writes.  The row
 and trace come back in a file of the pool's temporary folder; only its path goes
-through the pool's pipe.  A trace is hundreds of KB, many writes to a pipe: a worker
-killed in the middle of one (Ctrl-C) left half a message, and the pool's result thread
-waited for the rest of it for ever, so `bench run --jobs 2` hung after a Ctrl-C.  A path
-is one write, which a pipe makes atomic.  Workers
+through the worker's pipe (a path is one write, which a pipe makes atomic: a worker
+killed in the middle of a long message left the reader waiting for the rest).  Workers
 start from a forkserver that has imported the harness already (spawn where there is no
 forkserver), never by forking a process that holds solvers and threads.
 
+A worker makes one run at a time, and the parent watches each one:
+- a worker that dies in a run (a segfault or abort in a method's C code, the kernel's
+  out-of-memory killer) makes that run a `crashed` row, the signal in its message;
+- a run not back `GRACE_S` (plus a tenth of the limit) past `--timeout` is stuck where
+  the worker's own alarm cannot reach it (native code that never returns to Python): its
+  worker is killed and the run is a `timeout` row;
+in both cases a fresh worker takes the next run, and the campaign goes on.
+
 Workers ignore SIGINT and sit in their own process group: a Ctrl-C reaches the parent
-only, which cancels what has not started and ends the workers; no row is made for a run
-that did not finish.  A worker whose parent is gone (kill -9) exits within a second: it
-would otherwise wait forever on a queue it holds both ends of.
+only, which ends the workers; no row is made for a run that did not finish.  A worker
+whose parent is gone (kill -9) exits within a second.
 """
 
 from __future__ import annotations
@@ -27,17 +33,22 @@ import signal
 import tempfile
 import threading
 import time
+from collections import deque
 from collections.abc import Iterator
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from multiprocessing.connection import Connection, wait
+from multiprocessing.process import BaseProcess
 from pathlib import Path
+from typing import Any
 
 from mmbench.bench.run import interrupts
-from mmbench.bench.run.executors.worker import Finished, make_run
+from mmbench.bench.run.executors.worker import Finished, make_run, unfinished_run
 from mmbench.bench.run.single import RunSpec
 
 PRELOAD = ["mmbench.bench.run.executors.worker"]  # imported once by the forkserver
 WATCH_S = 0.5  # how often a worker looks whether its parent is still there
 POLL_S = 0.2  # the parent's wait for a result, between looks for a Ctrl-C [s]
+GRACE_S = 2.0  # past --timeout (and a tenth of it) a run not back is stuck: its worker killed
 
 
 def _context() -> mp.context.BaseContext:
@@ -104,24 +115,62 @@ def _make_run_file(
     return path
 
 
-def _load(fut: Future[str]) -> Finished:
-    path = fut.result()
+def _serve(conn: Connection, parent: int, folder: str) -> None:
+    """A worker's life: make each run it is sent, send back the path of its result, until
+    it is sent None or its parent is gone."""
+    _worker_start(parent)
+    while True:
+        try:
+            msg = conn.recv()
+        except (EOFError, OSError):
+            return
+        if msg is None:
+            return
+        conn.send(_make_run_file(folder, *msg))
+
+
+def _read(path: str) -> Finished:
     with open(path, "rb") as f:
         done: Finished = pickle.load(f)
     os.remove(path)
     return done
 
 
+def death(exitcode: int | None) -> str:
+    """What ended a worker process, for its run's message."""
+    if exitcode is None:
+        return "its worker process died"
+    if exitcode < 0:
+        try:
+            name = signal.Signals(-exitcode).name
+        except ValueError:
+            name = f"signal {-exitcode}"
+        hint = " (as the kernel's out-of-memory killer ends a process)" if name == "SIGKILL" else ""
+        return f"its worker process was killed by {name}{hint}"
+    return f"its worker process exited with code {exitcode}"
+
+
+@dataclass
+class _Worker:
+    """One worker process, its end of the pipe, and the run it is making (None: idle)."""
+
+    process: BaseProcess
+    conn: Connection
+    index: int | None = None
+    since: float = 0.0
+
+
 class PoolExecutor:
-    """`jobs` worker processes; results in the order runs finish."""
+    """`jobs` watched worker processes; results in the order runs finish."""
 
     name = "pool"
 
     def __init__(self, jobs: int) -> None:
         self.jobs = jobs
-        self._pool: ProcessPoolExecutor | None = None
-        self._pending: set[Future[str]] = set()
+        self._workers: list[_Worker] = []
         self._folder: str | None = None
+        self._timeout_s: float | None = None
+        self._ctx: Any = _context()
 
     def results(
         self, specs: list[RunSpec], timeout_s: float | None, policy: str
@@ -131,43 +180,94 @@ class PoolExecutor:
         self.jobs = max(1, min(self.jobs, len(specs)))
         _sweep_orphans()
         self._folder = tempfile.mkdtemp(prefix=f"{FOLDER_PREFIX}{os.getpid()}-")
-        # the workers start in `submit`: a Ctrl-C there could leave one started and not
-        # yet known to the pool (not ended by `close`); it is raised once all are known
+        queue = deque(enumerate(specs))
+        self._timeout_s = timeout_s
+        limit = None if timeout_s is None else timeout_s * 1.1 + GRACE_S
+        # a Ctrl-C while a worker starts could leave one not yet known to `close`: it is
+        # raised once all are known
         with interrupts.deferred():
-            self._pool = ProcessPoolExecutor(
-                self.jobs, mp_context=_context(), initializer=_worker_start, initargs=(os.getpid(),)
-            )
-            self._pending = {
-                self._pool.submit(
-                    _make_run_file, self._folder, i, spec, timeout_s, policy, self.jobs
-                )
-                for i, spec in enumerate(specs)
-            }
-        while self._pending:
-            # a Ctrl-C must not land inside `wait`, which holds the futures' locks (cancel
-            # would then wait on them forever): it is raised on leaving, within POLL_S
+            self._workers = [self._start() for _ in range(self.jobs)]
+        while True:
+            for w in self._workers:
+                if w.index is None and queue:
+                    index, spec = queue.popleft()
+                    w.conn.send((index, spec, timeout_s, policy, self.jobs))
+                    w.index, w.since = index, time.monotonic()
+            busy = [w for w in self._workers if w.index is not None]
+            if not busy:
+                return
+            # a Ctrl-C is raised on leaving, within POLL_S
             with interrupts.deferred():
-                done, self._pending = wait(self._pending, POLL_S, FIRST_COMPLETED)
-            # several done at once: in submission order, so the file's order is less
-            # arbitrary (a failed future raises here, before any is yielded)
-            yield from sorted(map(_load, done), key=lambda finished: finished.index)
+                wait([x for w in busy for x in (w.conn, w.process.sentinel)], POLL_S)
+            done = [d for w in busy if (d := self._look(w, specs, limit, policy)) is not None]
+            yield from sorted(done, key=lambda finished: finished.index)
+
+    def _look(
+        self, w: _Worker, specs: list[RunSpec], limit: float | None, policy: str
+    ) -> Finished | None:
+        """The run of busy worker `w` if it is over: its result, or the row of a worker
+        that died or was killed past the limit (then replaced); None while it runs."""
+        index = w.index
+        assert index is not None
+        if w.conn.poll():
+            try:
+                path = w.conn.recv()
+            except (EOFError, OSError):  # it died writing: the sentinel says how
+                pass
+            else:
+                w.index = None
+                return _read(path)
+        if w.process.is_alive():
+            if limit is None or time.monotonic() - w.since <= limit:
+                return None
+            w.process.kill()
+            w.process.join()
+            message = (
+                f"past the time limit of {self._timeout_s:g} s (--timeout) and not back "
+                f"{limit:.3g} s after it started: stuck in native code, its worker killed"
+            )
+            status = "timeout"
+        else:
+            w.process.join()
+            status, message = "crashed", f"{death(w.process.exitcode)} during the run"
+        self._replace(w)
+        return unfinished_run(index, specs[index], status, message, policy, self.jobs)
+
+    def _start(self) -> _Worker:
+        assert self._folder is not None
+        mine, theirs = self._ctx.Pipe()
+        process = self._ctx.Process(
+            target=_serve, args=(theirs, os.getpid(), self._folder), daemon=True
+        )
+        process.start()
+        theirs.close()
+        return _Worker(process, mine)
+
+    def _replace(self, w: _Worker) -> None:
+        """A fresh worker in the place of `w` (dead or killed)."""
+        w.conn.close()
+        with interrupts.deferred():
+            fresh = self._start()
+        self._workers[self._workers.index(w)] = fresh
 
     def close(self) -> None:
-        """End the pool: at once, dropping unfinished runs, if any are left (Ctrl-C, an
-        error), else after its workers exit."""
-        pool, self._pool = self._pool, None
+        """End the workers: at once, dropping unfinished runs, if any are left (Ctrl-C,
+        an error), else by telling each to stop."""
+        workers, self._workers = self._workers, []
         folder, self._folder = self._folder, None
-        if pool is not None:
-            self._end(pool)
+        for w in workers:
+            if w.index is not None or not w.process.is_alive():
+                w.process.kill()
+            else:
+                try:
+                    w.conn.send(None)
+                except OSError:
+                    w.process.kill()
+        for w in workers:
+            w.process.join(timeout=5)
+            if w.process.is_alive():
+                w.process.kill()
+                w.process.join()
+            w.conn.close()
         if folder is not None:
             shutil.rmtree(folder, ignore_errors=True)
-
-    def _end(self, pool: ProcessPoolExecutor) -> None:
-        if self._pending:
-            for fut in self._pending:
-                fut.cancel()
-            for proc in list(getattr(pool, "_processes", {}).values()):
-                if proc.is_alive():
-                    proc.kill()
-            self._pending = set()
-        pool.shutdown(wait=True, cancel_futures=True)

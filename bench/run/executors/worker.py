@@ -11,11 +11,18 @@ from dataclasses import dataclass
 from typing import Any
 
 from mmbench.bench.run.row import TRACE_POLICIES, Context, keeps_trace
-from mmbench.bench.run.single import RunSpec, execute
+from mmbench.bench.run.single import RunResult, RunSpec, execute, unfinished
 from mmbench.bench.store.provenance import environment
 from mmbench.bench.store.traces import TIMING_COLUMNS, encode_trace
 
-__all__ = ["TRACE_POLICIES", "Finished", "keeps_trace", "make_run", "make_runs"]
+__all__ = [
+    "TRACE_POLICIES",
+    "Finished",
+    "keeps_trace",
+    "make_run",
+    "make_runs",
+    "unfinished_run",
+]
 
 
 @dataclass(frozen=True)
@@ -50,7 +57,20 @@ def make_run(
 ) -> Finished:
     """Make one run; its row records `jobs`, the runs executing beside it, and names its
     trace file if `policy` keeps it (the bytes of which come with it)."""
-    result = execute(spec, timeout_s=timeout_s, context=Context(jobs, policy))
+    return _finished(
+        index, execute(spec, timeout_s=timeout_s, context=Context(jobs, policy)), policy
+    )
+
+
+def unfinished_run(
+    index: int, spec: RunSpec, status: str, message: str, policy: str, jobs: int
+) -> Finished:
+    """The `Finished` of a run its worker could not finish (`single.unfinished`), made
+    by the process that watched the worker."""
+    return _finished(index, unfinished(spec, status, message, Context(jobs, policy)), policy)
+
+
+def _finished(index: int, result: RunResult, policy: str) -> Finished:
     keep = bool(result.row["trace"])
     trace = encode_trace(kept_trace(policy, result.trace)) if keep else None
     return Finished(index, result.row, trace, environment())
