@@ -72,3 +72,26 @@ def test_a_worker_s_death_is_told_by_its_signal_or_code():
     assert death(-11) == "its worker process was killed by SIGSEGV"
     assert death(3) == "its worker process exited with code 3"
     assert death(None) == "its worker process died"
+
+
+@pytest.mark.slow
+def test_on_dask_a_run_that_kills_its_workers_is_a_crashed_row(tmp_path, short_scenario):
+    """The scheduler makes a task again when its worker dies; a batch that keeps killing
+    them is made run by run, and the run that still does is `crashed`."""
+    pytest.importorskip("distributed")
+    short = short_scenario.write(tmp_path, "short", 0.3)
+    df = run_suite(
+        CRASHER,
+        str(short),
+        seeds=(0, 1, 2, 3),
+        overrides={"crasher.how": "abort", "crasher.seed_only": "2"},
+        out_dir=tmp_path / "out",
+        executor="dask",
+        jobs=2,
+        quiet=True,
+    )
+    runs = load_runs(tmp_path / "out")
+    assert len(df) == len(runs) == 4
+    status = dict(zip(runs["seed"].astype(int), runs["status"], strict=True))
+    assert status == {0: "ok", 1: "ok", 2: "crashed", 3: "ok"}
+    assert "its Dask worker died during the run" in runs.set_index("seed").loc[2, "message"]

@@ -9,6 +9,9 @@ commit (the rows record the commit each worker ran).
 
 A Dask worker runs tasks in a thread, where no signal handler can be installed: there
 `--timeout` is checked between steps only (a step stuck in native code is not cut).
+A worker that dies has its tasks made again elsewhere (the scheduler's own rule); a
+batch whose workers keep dying (`KilledWorker`) is made again run by run, and a run
+whose task still kills its worker is a `crashed` row.
 
 `distributed` is the optional extra `mmbench[dask]`; without it this is a usage error
 with the install hint.
@@ -23,7 +26,7 @@ from collections.abc import Iterator
 from typing import Any
 
 from mmbench.bench.errors import UsageError
-from mmbench.bench.run.executors.worker import Finished, make_runs
+from mmbench.bench.run.executors.worker import Finished, make_runs, unfinished_run
 from mmbench.bench.run.single import RunSpec
 
 ADDRESS_VARIABLE = "DASK_SCHEDULER_ADDRESS"
@@ -83,15 +86,31 @@ class DaskExecutor:
         indexed = list(enumerate(specs))
         size = batch_size(len(indexed), self.jobs)
         jobs = min(self.jobs, len(indexed)) if indexed else 1
-        self._futures = [
-            self._client.submit(
-                make_runs, indexed[i : i + size], timeout_s, policy, jobs, pure=False
-            )
-            for i in range(0, len(indexed), size)
-        ]
-        for fut in self._dist.as_completed(self._futures):
-            yield from fut.result()
+        batches = [indexed[i : i + size] for i in range(0, len(indexed), size)]
+        self._futures = [self._submit(b, timeout_s, policy, jobs) for b in batches]
+        of = {fut.key: b for fut, b in zip(self._futures, batches, strict=True)}
+        done = self._dist.as_completed(self._futures)
+        for fut in done:
             self._futures.remove(fut)
+            try:
+                yield from fut.result()
+            except self._dist.KilledWorker as exc:
+                batch = of[fut.key]
+                if len(batch) > 1:  # which run killed it: each again, alone
+                    for run in batch:
+                        single = self._submit([run], timeout_s, policy, jobs)
+                        of[single.key] = [run]
+                        self._futures.append(single)
+                        done.add(single)
+                    continue
+                index, spec = batch[0]
+                message = f"its Dask worker died during the run, every time it was tried ({exc})"
+                yield unfinished_run(index, spec, "crashed", message[:300], policy, jobs)
+
+    def _submit(
+        self, batch: list[tuple[int, RunSpec]], timeout_s: float | None, policy: str, jobs: int
+    ) -> Any:
+        return self._client.submit(make_runs, batch, timeout_s, policy, jobs, pure=False)
 
     def close(self) -> None:
         if self._futures:
