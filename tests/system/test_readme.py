@@ -77,6 +77,16 @@ def test_relative_links_resolve(doc: Path) -> None:
         assert (doc.parent / target.split("#")[0]).exists(), f"{doc.name}: broken link {target}"
 
 
+@pytest.mark.parametrize("doc", [README, *DOCS], ids=lambda p: str(p.relative_to(ROOT)))
+def test_every_committed_file_a_doc_cites_exists(doc: Path) -> None:
+    """A results file named in prose or in a command (a trace whose run_id changed with a
+    rename, a report) is there to open."""
+    for path in re.findall(
+        r"results/(?:published|campaign|delay)/[\w./-]+\.(?:npz|csv|md|json)", doc.read_text()
+    ):
+        assert (ROOT / path).exists(), f"{doc.name}: {path} is not committed"
+
+
 def prose_sections(doc: Path) -> list[str]:
     """The doc's sections (split at headings) without code blocks or generated blocks."""
     text = re.sub(r"```.*?```", "", doc.read_text(), flags=re.S)
