@@ -23,7 +23,9 @@ CRASHER = f"{Path(__file__).parents[1] / 'fake_methods.py'}:Crasher"
         ("segfault", "crashed", "its worker process was killed by SIGSEGV during the run"),
         ("abort", "crashed", "its worker process was killed by SIGABRT during the run"),
         ("killed", "crashed", "killed by SIGKILL (as the kernel's out-of-memory killer"),
-        ("hang", "timeout", "stuck in native code, its worker killed"),
+        pytest.param(
+            "hang", "timeout", "stuck in native code, its worker killed", marks=pytest.mark.slow
+        ),  # the limit waited out: 3 s
     ],
 )
 def test_a_run_that_takes_its_worker_down_is_a_row_and_the_campaign_goes_on(

@@ -103,9 +103,10 @@ def test_every_inner_solver_has_an_iteration_limit():
 
 
 @pytest.mark.slow
-def test_a_step_past_its_wall_time_limit_falls_back_and_is_counted(cache):
+def test_a_step_past_its_wall_time_limit_falls_back_and_is_counted():
     """IPOPT given 1e-9 control periods stops at its max_wall_time: every step falls back
-    (the shifted plan), counted, and max_failures of them end the run."""
+    (the shifted plan), counted, and max_failures of them end the run.  The user's own
+    cache (an empty one cost this test a 25 s compile; the compile is tested above)."""
     result = run("nmpc_ipopt", scenario_slice("line", 0.5), overrides={"step_limit": "1e-9"})
     row, trace = result.row, result.trace
     assert row["status"] == "solver_failure" and row["fallback_steps"] == row["steps"]
