@@ -4,7 +4,9 @@
 
 For each size N it writes a results folder of N rows made from the real rows of
 `--from` (cycled, each copy with new seeds from 1 000 000 on and its own run_id; no
-traces: the report's step-time pools and figures drawn from traces have none to read),
+traces: the report's step-time pools and figures drawn from traces have none to read;
+a last partial copy holds some methods of a seed only, which the report may count as
+unsolved seeds),
 then times `bench report --in FOLDER` in a subprocess, as a user runs it: wall time
 and the peak resident memory of the process (`resource.getrusage` of the child).
 """
