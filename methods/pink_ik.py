@@ -132,14 +132,21 @@ class MovingSphereBarrier(BodySphericalBarrier):
         super().__init__(frames, d_min=d_min, gain=gain, safe_displacement_gain=0.0)
         self.velocity = np.zeros(3)
 
+    def compute_qp_objective(self, configuration: pink.Configuration) -> tuple[Array, Array]:
+        """No safe-displacement cost (its gain is 0): Pink's zeros, without the parent's
+        evaluation of h and J_h for its cache, which `compute_qp_inequalities` makes."""
+        nv = configuration.model.nv
+        return np.zeros((nv, nv)), np.zeros(nv)
+
     def compute_qp_inequalities(
         self, configuration: pink.Configuration, dt: float = 1e-3
     ) -> tuple[Array, Array]:
         p = configuration.get_transform_frame_to_world(self.frames[0]).translation
         c = configuration.get_transform_frame_to_world(self.frames[1]).translation
-        value = self.compute_barrier(configuration)
+        d = p - c
+        value = np.array([d.dot(d) - self.d_min**2])  # `compute_barrier`, its frames read once
         G = -self.compute_jacobian(configuration) / dt
-        h = self.gain * self.gain_function(value) - 2.0 * float((p - c) @ self.velocity)
+        h = self.gain * self.gain_function(value) - 2.0 * float(d @ self.velocity)
         return G, h
 
 

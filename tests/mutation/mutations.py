@@ -650,7 +650,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "pink_barrier_ignores_obstacle_velocity",
         "methods/pink_ik.py",
-        "gain_function(value) - 2.0 * float((p - c) @ self.velocity)",
+        "gain_function(value) - 2.0 * float(d @ self.velocity)",
         "gain_function(value)",
         (
             f"{PINK}::test_the_moving_sphere_barrier_keeps_the_margin_where_pinks_stock_one_does_not",
