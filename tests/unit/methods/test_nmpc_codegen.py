@@ -36,11 +36,14 @@ def _reset(name: str, sc, **settings):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("variant", ["nmpc_ms", "nmpc_ipopt", "nmpc"])
-def test_compiled_rows_equal_the_virtual_machine_rows(variant, cache):
+def test_compiled_rows_equal_the_virtual_machine_rows(variant):
+    """On the user's cache (the compile into an empty one is the next test's): the
+    method's libraries compiled or loaded, never the virtual machine's fallback."""
     sc = scenario_slice("obstacle", 1.5)
+    method = _reset(variant, sc, codegen=True)
+    assert method.codegen is not None and (method.codegen.compiled or method.codegen.loaded)
     compiled = run(variant, sc, overrides={"codegen": "true"})
     vm = run(variant, sc, overrides={"codegen": "false"})
-    assert any(cache.glob("*.so"))
     skip = {*TIMING, "run_id", "settings", "created_utc"}  # settings: codegen true / false
 
     def cells(row):
