@@ -187,9 +187,11 @@ class Robot:
         return q
 
     def ee_position(self, s: Array) -> Array:
-        """End-effector position in the world frame [m]."""
-        pin.framesForwardKinematics(self.model, self.data, self.q_pin(s))
-        return self.data.oMf[self.ee_frame_id].translation.copy()
+        """End-effector position in the world frame [m] (the joints' placements, then the
+        end-effector frame's alone: `framesForwardKinematics`'s value, without the other
+        frames)."""
+        pin.forwardKinematics(self.model, self.data, self.q_pin(s))
+        return pin.updateFramePlacement(self.model, self.data, self.ee_frame_id).translation.copy()
 
     def ee_position_jacobian(self, s: Array) -> tuple[Array, Array]:
         """End-effector position [m] and its Jacobian w.r.t. the input u, shape (3, nu)."""

@@ -97,6 +97,7 @@ class guarded:  # noqa: N801 (used as a context manager, like contextlib's)
         _state.handles_sigint = signal.SIGINT in self._previous
         _state.handles_alarm = True
         _probe_cache.clear()  # re-armed for this guard: a flag set before it is stale
+        _probe_list.clear()
 
     def __exit__(self, *exc: object) -> None:
         _state.depth -= 1
@@ -124,8 +125,11 @@ class deferred:  # noqa: N801
 
 def interrupted() -> bool:
     """Whether a SIGINT arrived (even one a library swallowed); call it after method code."""
-    if not _state.interrupted and any(probe.caught() for probe in _probes()):
-        _state.interrupted = True
+    if not _state.interrupted:
+        for probe in _probes():  # a loop, not any(generator): this runs every step
+            if probe.caught():
+                _state.interrupted = True
+                break
     return _state.interrupted
 
 
@@ -154,20 +158,18 @@ class _Probe:
 
 
 _probe_cache: dict[str, _Probe | None] = {}
+_probe_list: list[_Probe] = []  # the cache's probes (not None)
 
 
 def _probes() -> list[_Probe]:
-    """The probes of the listed libraries loaded so far (armed as they are first seen)."""
-    out = []
-    for module, function in NATIVE_LISTENERS:
-        if module not in _probe_cache:
-            if module not in sys.modules:
-                continue
-            _probe_cache[module] = _load_probe(sys.modules[module], function)
-        probe = _probe_cache[module]
-        if probe is not None:
-            out.append(probe)
-    return out
+    """The probes of the listed libraries loaded so far (armed as they are first seen);
+    the listed ones not loaded yet are looked for again at each call."""
+    if len(_probe_cache) < len(NATIVE_LISTENERS):
+        for module, function in NATIVE_LISTENERS:
+            if module not in _probe_cache and module in sys.modules:
+                _probe_cache[module] = _load_probe(sys.modules[module], function)
+                _probe_list[:] = [p for p in _probe_cache.values() if p is not None]
+    return _probe_list
 
 
 def _load_probe(module: ModuleType, function: str) -> _Probe | None:

@@ -34,8 +34,9 @@ MetricFunction = Callable[[pd.DataFrame, Scenario], dict[str, Any]]
 
 def tracking_error(p_ee: Array, p_ref: Array) -> Array:
     """|p_EE - p_ref| [m] along the last axis: of one step (3,) -> () or of every row of a
-    trace (n, 3) -> (n,); the same sum either way, so the runner's divergence check and
-    the trace's `error_m` agree to the bit."""
+    trace (n, 3) -> (n,); the same sum either way (dx^2 + dy^2, then + dz^2), which the
+    runner's divergence check makes in floats, so it and the trace's `error_m` agree to
+    the bit."""
     return np.linalg.norm(np.asarray(p_ee) - p_ref, axis=-1)
 
 

@@ -7,13 +7,13 @@ is integrated exactly, as by `run.plant.Plant`.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Sequence
 
 import numpy as np
 
-from mmbench.bench.run.plant import Array, Plant, PlantStep, arm_step
+from mmbench.bench.run.plant import Advance, Plant, arm_advance
 from mmbench.bench.scenario.plant_spec import PlantMismatch
-from mmbench.bench.tolerances import changed
-from mmbench.robots.kinematics import omni_arc
+from mmbench.robots.kinematics import omni_pose
 from mmbench.robots.model import Limits
 
 __all__ = ["SLIP_STREAM", "MismatchedPlant", "make_plant"]
@@ -34,28 +34,27 @@ class MismatchedPlant(Plant):
         super().__init__(limits)
         self.mismatch = mismatch
         nu = len(limits.u_lower)
-        self.queue: deque[Array] = deque(np.zeros(nu) for _ in range(mismatch.delay_steps))
+        self.queue: deque[list[float]] = deque([0.0] * nu for _ in range(mismatch.delay_steps))
         self.rng = np.random.default_rng([int(seed), SLIP_STREAM])
 
-    def step(self, s: Array, u: Array, dt: float) -> PlantStep:
-        mm, lim = self.mismatch, self.limits
-        self.queue.append(np.asarray(u, dtype=float))
+    def advance(self, s: Sequence[float], u: list[float], dt: float) -> Advance:
+        mm = self.mismatch
+        self.queue.append([float(v) for v in u])
         u_act = self.queue.popleft()  # the command of delay_steps periods ago
-        u_sat = u_act.clip(lim.u_lower, lim.u_upper)
-        input_saturated = changed(u_act, u_sat, self.u_tol)
+        u_sat, input_saturated = self.u_box.clip(u_act)
         # the real base: forward (and, holonomic, sideways) speed and yaw rate scaled
-        if lim.base == "holonomic":
+        if self.limits.base == "holonomic":
             vx, vy0, omega = u_sat[0], u_sat[1], u_sat[2]
         else:
             vx, vy0, omega = u_sat[0], 0.0, u_sat[1]
         vx, vy0 = vx * mm.base_speed_scale, vy0 * mm.base_speed_scale
         omega = omega * mm.yaw_rate_scale
         h = dt / mm.substeps
-        pose = np.asarray(s[:3], dtype=float)
+        pose = (float(s[0]), float(s[1]), float(s[2]))
         for _ in range(mm.substeps):
-            slip = mm.slip_std * self.rng.standard_normal() if mm.slip_std > 0 else 0.0
-            pose = omni_arc(pose[0], pose[1], pose[2], vx, vy0 + slip, omega, h)
-        return arm_step(lim, s, pose, u_sat, input_saturated, dt, self.q_tol)
+            slip = mm.slip_std * float(self.rng.standard_normal()) if mm.slip_std > 0 else 0.0
+            pose = omni_pose(pose[0], pose[1], pose[2], vx, vy0 + slip, omega, h)
+        return arm_advance(s, pose, u_sat, input_saturated, dt, self.q_box, self.nb)
 
 
 def make_plant(limits: Limits, mismatch: PlantMismatch, seed: int) -> Plant:

@@ -11,7 +11,6 @@ import numpy.typing as npt
 import pandas as pd
 
 from mmbench.bench.run.metrics import obstacle_distances, tracking_error
-from mmbench.bench.run.plant import PlantStep
 from mmbench.bench.scenario.model import Scenario
 from mmbench.bench.store import traces
 from mmbench.robots.model import Robot
@@ -24,10 +23,13 @@ class Record:
 
     def __init__(self, n: int, robot: Robot, s0: np.ndarray) -> None:
         nu, ns = robot.nu, robot.n_state
-        self.S = np.full((n + 1, ns), np.nan)
-        self.P = np.full((n + 1, 3), np.nan)
-        self.U = np.full((n + 1, nu), np.nan)
-        self.UA = np.full((n + 1, nu), np.nan)
+        # one preallocated array, a row a step: [s, p, u, u applied] (`add` writes a row
+        # in one assignment); S, P, U and UA are its column blocks
+        self.X = np.full((n + 1, ns + 3 + 2 * nu), np.nan)
+        self.S = self.X[:, :ns]
+        self.P = self.X[:, ns : ns + 3]
+        self.U = self.X[:, ns + 3 : ns + 3 + nu]
+        self.UA = self.X[:, ns + 3 + nu :]
         self.SAT = np.zeros(n + 1, dtype=bool)
         self.T_NS = np.zeros(n + 1, dtype=np.int64)
         self.C_NS = np.zeros(n + 1, dtype=np.int64)
@@ -35,13 +37,12 @@ class Record:
         self.S[0], self.P[0] = s0, robot.ee_position(s0)
         self.done = 0
 
-    def add(
-        self, s: np.ndarray, p: np.ndarray, u: np.ndarray, ps: PlantStep, info: dict[str, float]
-    ) -> None:
-        """Step `done` made (its times already in T_NS[done + 1] and C_NS[done + 1])."""
+    def add(self, row: list[float], saturated: bool, info: dict[str, float]) -> None:
+        """Step `done` made: its row [s, p, u, u applied] (floats) and whether the plant
+        saturated it (its times already in T_NS[done + 1] and C_NS[done + 1])."""
         i = self.done + 1
-        self.S[i], self.P[i], self.U[i] = s, p, u
-        self.UA[i], self.SAT[i] = ps.u_applied, ps.saturated
+        self.X[i] = row
+        self.SAT[i] = saturated
         self.infos.append(info)
         self.done = i
 

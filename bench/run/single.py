@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import gc
 import json
+import math
 import time
 from dataclasses import dataclass
 from functools import cached_property
@@ -21,7 +22,6 @@ import pandas as pd
 from mmbench.bench.errors import BenchError
 from mmbench.bench.run import failures, interrupts
 from mmbench.bench.run import row as rows
-from mmbench.bench.run.metrics import tracking_error
 from mmbench.bench.run.plant_mismatch import make_plant
 from mmbench.bench.run.record import Record
 from mmbench.bench.scenario.model import Scenario, initial_state, scenario_for_robot
@@ -240,9 +240,16 @@ def _reset(
 def _steps(
     seed: int, method: Method, sc: Scenario, robot: Robot, rec: Record, limit: interrupts.TimeLimit
 ) -> _End:
-    """Step the method and the plant to the end of the scenario, or to how it ended."""
+    """Step the method and the plant to the end of the scenario, or to how it ended.
+
+    The harness's own work a step (outside the timed window) is Python floats and one
+    row written into the record's preallocated array: the plant's step
+    (`Plant.advance`), the end-effector position (one Pinocchio call), the divergence
+    check against the reference computed for every row at once (`Record.trace`'s, the
+    same values); `python -m tests.harness_speed --per-step` measures it."""
     plant = make_plant(robot.limits, sc.plant, seed)  # `Plant` itself without [plant]
-    ref, n, dt, nu, ns = sc.reference, sc.steps, sc.dt, robot.nu, robot.n_state
+    advance, ee_position = plant.advance, robot.ee_position
+    n, dt, nu, ns = sc.steps, sc.dt, robot.nu, robot.n_state
     bound = sc.success.diverge_error_m
     noise = sc.noise
     rng = np.random.default_rng(seed)
@@ -251,19 +258,23 @@ def _steps(
     )
     # drawn at once: the generator fills the array as it would the steps' draws one by one
     W = sigma * rng.standard_normal((n, ns)) if noise.active else None
-    s, T_NS, C_NS = rec.S[0], rec.T_NS, rec.C_NS
-    cpu_ns = time.thread_time_ns
+    # the reference at every row's time k dt, as the trace computes it
+    R = sc.reference.position(np.arange(n + 1) * dt).tolist()
+    S, T_NS, C_NS = rec.S, rec.T_NS, rec.C_NS
+    s = S[0].tolist()
+    cpu_ns, wall_ns = time.thread_time_ns, time.perf_counter_ns
+    isfinite, sqrt = math.isfinite, math.sqrt
     for k in range(n):
         if limit.expired():
             return _timeout(limit, k, n)
-        measured = s + W[k] if W is not None else s.copy()
-        obs = Observation(k=k, t=k * dt, state=measured)
+        measured = S[k] + W[k] if W is not None else S[k].copy()
+        obs = _observation(k, k * dt, measured)
         interrupts.enter_method()  # where the alarm may raise
         try:
             c = cpu_ns()  # outside the wall-time window: its own cost is not the step's
-            a = time.perf_counter_ns()
+            a = wall_ns()
             cmd = method.step(obs)
-            T_NS[k + 1] = time.perf_counter_ns() - a
+            T_NS[k + 1] = wall_ns() - a
             C_NS[k + 1] = cpu_ns() - c
         except BaseException as exc:
             interrupts.leave_method()
@@ -274,17 +285,28 @@ def _steps(
         u, problem = _command_input(cmd, nu)
         if problem:
             return _End("error", f"step {k}: {problem}")
-        if not np.isfinite(u).all():
+        if not all(map(isfinite, u)):
             return _End("diverged", f"step {k}: non-finite command", k)
-        ps = plant.step(s, u, dt)
-        s = ps.state
-        p = robot.ee_position(s)
-        rec.add(s, p, u, ps, cmd.info)
-        err = float(tracking_error(p, ref.position((k + 1) * dt)))  # the trace's error_m
-        if not np.isfinite(err) or err > bound:
+        s, u_applied, input_saturated, joint_clamped = advance(s, u, dt)
+        p = ee_position(s).tolist()
+        saturated = True in input_saturated or True in joint_clamped  # plant.saturated
+        rec.add([*s, *p, *u, *u_applied], saturated, cmd.info)
+        r = R[k + 1]  # the trace's error_m: the reference after the step
+        dx, dy, dz = p[0] - r[0], p[1] - r[1], p[2] - r[2]
+        err = sqrt(dx * dx + dy * dy + dz * dz)  # metrics.tracking_error, the same sum
+        if not isfinite(err) or err > bound:
             message = f"step {k}: tracking error {err:.3g} m exceeds the bound {bound} m"
             return _End("diverged", message, k)
     return _End()
+
+
+def _observation(k: int, t: float, state: np.ndarray) -> Observation:
+    """`Observation(k, t, state)`, made without the frozen dataclass's `__init__` (three
+    `object.__setattr__` calls: two thirds of its cost); the same object."""
+    obs = object.__new__(Observation)
+    fields = obs.__dict__
+    fields["k"], fields["t"], fields["state"] = k, t, state
+    return obs
 
 
 def _ended_by(exc: BaseException, limit: interrupts.TimeLimit, k: int | None, n: int) -> _End:
@@ -308,10 +330,10 @@ def _timeout(limit: interrupts.TimeLimit, k: int | None, n: int) -> _End:
     return _End("timeout", f"{when}: past the time limit of {limit.seconds:g} s (--timeout)")
 
 
-def _command_input(cmd: object, nu: int) -> tuple[np.ndarray, str]:
-    """A method's return value as the input u (float array), and what is wrong with it
+def _command_input(cmd: object, nu: int) -> tuple[list[float], str]:
+    """A method's return value as the input u (Python floats), and what is wrong with it
     ("" if nothing; u is then not to be used)."""
-    none = np.empty(0)
+    none: list[float] = []
     if not isinstance(cmd, Command):
         return none, f"step returned {type(cmd).__name__}, expected methods.base.Command"
     try:
@@ -325,7 +347,7 @@ def _command_input(cmd: object, nu: int) -> tuple[np.ndarray, str]:
     for v in cmd.info.values():
         if not isinstance(v, _SCALARS):
             return none, "command info must be a dict of scalars"
-    return u, ""
+    return u.tolist(), ""
 
 
 def _row(

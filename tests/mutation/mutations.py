@@ -40,7 +40,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "plant_euler_chord",
         "robots/kinematics.py",
-        "chord = v * dt * (_sinc(half / np.pi))",
+        "chord = v * dt * (_sinc(half / math.pi))",
         "chord = v * dt",
         (f"{PLANT}::test_exact_arc_matches_fine_rk4",),
         "the base moves by the Euler chord v dt instead of the arc's v dt sinc(omega dt / 2)",
@@ -48,8 +48,8 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "plant_heading_at_start",
         "robots/kinematics.py",
-        "chord = v * dt * (_sinc(half / np.pi))\n    mid = phi + half",
-        "chord = v * dt * (_sinc(half / np.pi))\n    mid = phi",
+        "chord = v * dt * (_sinc(half / math.pi))\n    mid = phi + half",
+        "chord = v * dt * (_sinc(half / math.pi))\n    mid = phi",
         (
             f"{PLANT}::test_exact_arc_matches_fine_rk4",
             f"{PLANT}::test_plant_base_step_is_the_no_slip_unicycle_integrated_independently",
@@ -60,32 +60,32 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "plant_no_input_clip",
         "bench/run/plant.py",
-        "u_sat = u.clip(lim.u_lower, lim.u_upper)",
-        "u_sat = u.copy()",
+        "u_sat, input_saturated = self.u_box.clip(u)",
+        "u_sat, input_saturated = list(u), self.u_box.unmoved",
         (f"{PLANT}::test_saturation_and_clamping_are_counted",),
         "inputs are not clipped to the robot's rate limits",
     ),
     Mutation(
         "plant_arm_unsaturated_rate",
         "bench/run/plant.py",
-        "arm = s[3:] + u_sat[nb:] * dt",
-        "arm = s[3:] + u[nb:] * dt",
+        "return arm_advance(s, base, u_sat, input_saturated",
+        "return arm_advance(s, base, list(u), input_saturated",
         (f"{PLANT}::test_a_saturated_step_integrates_the_applied_input_not_the_command",),
         "the arm integrates the commanded rate u[2:] instead of the saturated u_sat[2:]",
     ),
     Mutation(
         "plant_no_joint_clamp",
         "bench/run/plant.py",
-        "arm_c = arm.clip(lim.q_lower, lim.q_upper)",
-        "arm_c = arm",
+        "arm_c, joint_clamped = q_box.clip(arm)",
+        "arm_c, joint_clamped = arm, q_box.unmoved",
         (f"{PLANT}::test_saturation_and_clamping_are_counted",),
         "arm positions are not clamped to the joint limits",
     ),
     Mutation(
         "plant_clamp_keeps_rate",
         "bench/run/plant.py",
-        "u_sat[nb:] = (arm_c - s[3:]) / dt",
-        "u_sat[nb:] = u_sat[nb:]",
+        "u_sat = u_sat[:nb] + [(c - qi) / dt for c, qi in zip(arm_c, q, strict=True)]",
+        "u_sat = u_sat[:nb] + u_sat[nb:]",
         (f"{TARGETS}::test_a_clamped_joint_reports_the_rate_it_actually_moved",),
         "after a joint clamp the applied rate is not recomputed (records motion that did not happen)",
     ),
@@ -93,7 +93,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "plant_omni_euler_chord",
         "robots/kinematics.py",
-        "k = dt * _sinc(half / np.pi)",
+        "k = dt * _sinc(half / math.pi)",
         "k = dt",
         ("tests/unit/robots/test_robot_files.py::test_omni_arc_against_a_hand_computation",),
         "the omnidirectional base moves by the Euler step instead of the arc's chord",
@@ -138,8 +138,8 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "runner_divergence_at_previous_reference",
         "bench/run/single.py",
-        "err = float(tracking_error(p, ref.position((k + 1) * dt)))",
-        "err = float(tracking_error(p, ref.position(k * dt)))",
+        "r = R[k + 1]  # the trace's error_m",
+        "r = R[k]  # the trace's error_m",
         (f"{TARGETS}::test_the_divergence_check_uses_the_reference_after_the_step",),
         "the divergence check compares the state after step k with the reference at k dt",
     ),
@@ -180,20 +180,20 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "timing_window_holds_the_plant",
         "bench/run/single.py",
-        "            cmd = method.step(obs)\n            T_NS[k + 1] = time.perf_counter_ns() - a\n",
+        "            cmd = method.step(obs)\n            T_NS[k + 1] = wall_ns() - a\n",
         "            cmd = method.step(obs)\n"
-        "            ps = plant.step(s, np.asarray(cmd.u, dtype=float), dt)\n"
-        "            T_NS[k + 1] = time.perf_counter_ns() - a\n",
+        "            advance(s, np.asarray(cmd.u, dtype=float).tolist(), dt)\n"
+        "            T_NS[k + 1] = wall_ns() - a\n",
         (f"{TIMING}::test_a_slow_plant_is_not_in_the_step_time",),
         "the plant step is inside the timed window of method.step",
     ),
     Mutation(
         "timing_window_holds_the_kinematics",
         "bench/run/single.py",
-        "            cmd = method.step(obs)\n            T_NS[k + 1] = time.perf_counter_ns() - a\n",
+        "            cmd = method.step(obs)\n            T_NS[k + 1] = wall_ns() - a\n",
         "            cmd = method.step(obs)\n"
-        "            robot.ee_position(s)\n"
-        "            T_NS[k + 1] = time.perf_counter_ns() - a\n",
+        "            ee_position(s)\n"
+        "            T_NS[k + 1] = wall_ns() - a\n",
         (f"{TIMING}::test_a_slow_forward_kinematics_is_not_in_the_step_time",),
         "forward kinematics is inside the timed window of method.step",
     ),
@@ -890,18 +890,14 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "saturation_exact",
         "bench/run/plant.py",
-        "input_saturated = changed(u, u_sat, self.u_tol)",
-        "input_saturated = u_sat != u",
-        (f"{PLANT}::test_a_command_on_its_bound_within_the_tolerance_is_not_saturated",),
-        "a command on its bound to the last bits counts as saturated (a CPU's rounding)",
-    ),
-    Mutation(
-        "clamp_exact",
-        "bench/run/plant.py",
-        "joint_clamped = np.abs(moved) > q_tol",
-        "joint_clamped = moved != 0",
-        (f"{PLANT}::test_a_joint_on_its_limit_within_the_tolerance_is_not_clamped",),
-        "an arm position a few ulps past its limit counts as clamped",
+        "moved.append(abs(c - v) > tol)",
+        "moved.append(c != v)",
+        (
+            f"{PLANT}::test_a_command_on_its_bound_within_the_tolerance_is_not_saturated",
+            f"{PLANT}::test_a_joint_on_its_limit_within_the_tolerance_is_not_clamped",
+        ),
+        "a command on its bound, or an arm position past its limit, to the last bits counts "
+        "as saturated (a CPU's rounding)",
     ),
     Mutation(
         "saturation_tolerance_wide",

@@ -24,7 +24,8 @@ from mmbench.bench.store import load_runs
 from mmbench.bench.store.runs_file import RUNS_FILE
 from tests.parallel_helpers import METHODS, SCENARIO, assert_same_rows
 
-pytestmark = pytest.mark.slow  # a cluster started, 30 runs twice
+# a cluster started, 30 runs twice; serial: its processes want the cores to themselves
+pytestmark = [pytest.mark.slow, pytest.mark.serial]
 SEEDS = tuple(range(10))
 START_S = 60.0  # the scheduler's file and both workers, at most
 

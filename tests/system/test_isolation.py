@@ -14,6 +14,8 @@ from mmbench.bench.run.executors.pool import death
 from mmbench.bench.run.suite import run_suite
 from mmbench.bench.store import load_runs
 
+pytestmark = pytest.mark.serial  # hang limits measured on the clock: .ci/run runs it alone
+
 CRASHER = f"{Path(__file__).parents[1] / 'fake_methods.py'}:Crasher"
 
 

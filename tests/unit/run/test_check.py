@@ -253,12 +253,13 @@ def test_the_audit_hook_records_a_steps_file_access_but_not_an_import_or_outside
     reset's) is not a step's."""
     (tmp_path / "check_lazy_module.py").write_text("X = 1\n")
     monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.chdir(tmp_path)  # a short path: the event shows at most 80 characters
     watch = Watch("test")
     check_runs._install_hook()
     with check_runs._calling(watch, 7):
         import check_lazy_module  # noqa: F401 (a lazy import inside a step)
 
-        (tmp_path / "data.txt").write_text("1")
+        Path("data.txt").write_text("1")
     with check_runs._calling(watch, None):  # a reset
         (tmp_path / "data.txt").read_text()
     (tmp_path / "data.txt").read_text()  # no call of the method at all

@@ -163,3 +163,59 @@ def test_an_infinite_side_of_a_box_sets_no_tolerance():
     np.testing.assert_array_equal(
         tol, [SAT_RTOL * 1.0 + SAT_ATOL, SAT_RTOL * 2.0 + SAT_ATOL, SAT_ATOL]
     )
+
+
+def _numpy_step(robot, s, u, dt):
+    """The plant's step in numpy arrays, as it was computed before it moved to Python
+    floats (`np.sin`, `ndarray.clip`, array arithmetic): the reference the float step
+    must equal to the bit."""
+    lim = robot.limits
+    u_sat = u.clip(lim.u_lower, lim.u_upper)
+    x, y, phi = s[:3]
+    if lim.base == "holonomic":
+        vx, vy, omega = u_sat[:3]
+        half = 0.5 * omega * dt
+        y_ = np.pi * (half / np.pi)
+        k = dt * (np.sin(y_) / y_ if y_ != 0 else 1.0)
+        c, sn = np.cos(phi + half), np.sin(phi + half)
+        base = [x + k * (c * vx - sn * vy), y + k * (sn * vx + c * vy), phi + omega * dt]
+    else:
+        v, omega = u_sat[:2]
+        dphi = omega * dt
+        half = 0.5 * dphi
+        y_ = np.pi * (half / np.pi)
+        sinc = np.sin(y_) / y_ if y_ != 0 else 1.0
+        chord = v * dt * sinc
+        base = [x + chord * np.cos(phi + half), y + chord * np.sin(phi + half), phi + dphi]
+    nb = lim.n_base
+    arm = s[3:] + u_sat[nb:] * dt
+    arm_c = arm.clip(lim.q_lower, lim.q_upper)
+    if (arm_c - arm).any():
+        u_sat = u_sat.copy()
+        u_sat[nb:] = (arm_c - s[3:]) / dt
+    return np.concatenate([base, arm_c]), u_sat
+
+
+@pytest.mark.parametrize("robot_name", ["paper_mm", "paper_mm_holonomic", "tiago"])
+def test_the_float_step_is_the_array_step_to_the_bit(robot_name):
+    """`Plant.advance` in Python floats gives numpy's values exactly: commands inside,
+    on and past their bounds (signed zeros, ties), joints driven into their limits, a
+    zero yaw rate."""
+    robot = load_robot(robot_name)
+    lim, plant = robot.limits, Plant(robot.limits)
+    rng = np.random.default_rng(7)
+    q_lo = np.where(np.isfinite(lim.q_lower), lim.q_lower, -4.0)
+    q_hi = np.where(np.isfinite(lim.q_upper), lim.q_upper, 4.0)
+    for i in range(3000):
+        s = np.concatenate([rng.uniform(-3, 3, 3), rng.uniform(q_lo, q_hi)])
+        u = rng.uniform(1.5 * lim.u_lower, 1.5 * lim.u_upper)
+        pick = rng.integers(0, 4, u.size)  # some components exactly on a bound or zero
+        u = np.where(pick == 1, lim.u_lower, np.where(pick == 2, lim.u_upper, u))
+        u = np.where(pick == 3, -0.0 if i % 2 else 0.0, u)
+        if i % 5 == 0:
+            u[robot.limits.n_base - 1] = 0.0  # no yaw rate: the sinc's zero branch
+        dt = 0.01 if i % 3 else 0.5  # a long step drives joints into their limits
+        want_s, want_u = _numpy_step(robot, s, u, dt)
+        got = plant.step(s, u, dt)
+        assert got.state.tobytes() == want_s.tobytes(), (s, u)
+        assert got.u_applied.tobytes() == want_u.tobytes(), (s, u)

@@ -16,6 +16,8 @@ from mmbench.bench.run.single import run
 from mmbench.bench.scenario.model import load_scenario
 from mmbench.bench.store import traces
 
+pytestmark = pytest.mark.serial  # the verdicts are measured on the clock: .ci/run runs it alone
+
 DT = 0.01  # the line's control period [s]
 PAST_MS = 15.0  # one step's wait or computation, past the 10 ms period
 

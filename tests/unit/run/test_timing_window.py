@@ -27,13 +27,13 @@ def _short_line():
 
 
 def test_a_slow_plant_is_not_in_the_step_time(sleeper, monkeypatch):
-    original = plant_module.Plant.step
+    original = plant_module.Plant.advance  # the runner's step of the plant
 
     def slow_step(self, s, u, dt):
         time.sleep(SLEEP_S)
         return original(self, s, u, dt)
 
-    monkeypatch.setattr(plant_module.Plant, "step", slow_step)
+    monkeypatch.setattr(plant_module.Plant, "advance", slow_step)
     row = run("sleeper", _short_line()).row
     assert row["status"] == "ok" and row["steps"] == 40
     assert row["step_time_median_us"] < 0.25 * SLEEP_S * 1e6
