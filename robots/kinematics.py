@@ -85,7 +85,11 @@ def base_pose(
 
 def base_motion(base: str, s: Array, u: Array, dt: float) -> Array:
     """`base_pose` of a state and an input array, as an array."""
-    return np.array(base_pose(base, float(s[0]), float(s[1]), float(s[2]), np.asarray(u, dtype=float).tolist(), dt))
+    return np.array(
+        base_pose(
+            base, float(s[0]), float(s[1]), float(s[2]), np.asarray(u, dtype=float).tolist(), dt
+        )
+    )
 
 
 def nominal_step(lim: Limits, s: Array, u: Array, dt: float) -> Array:

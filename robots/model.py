@@ -16,6 +16,7 @@ Input layout (what methods return), `n_base` base inputs then the arm rates:
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
 
@@ -172,7 +173,7 @@ class Robot:
         return pin.buildReducedModel(full, lock_ids, q_ref)
 
     # --- state helpers -------------------------------------------------------------
-    def q_pin(self, s: Array, out: Array | None = None) -> Array:
+    def q_pin(self, s: Array | Sequence[float], out: Array | None = None) -> Array:
         """Pinocchio configuration of state `s`, written into `out` (shape (model.nq,)).
 
         Without `out` it is the robot's own buffer, overwritten by the next call; a
@@ -186,7 +187,7 @@ class Robot:
         q[4:] = s[3:]
         return q
 
-    def ee_position(self, s: Array) -> Array:
+    def ee_position(self, s: Array | Sequence[float]) -> Array:
         """End-effector position in the world frame [m] (the joints' placements, then the
         end-effector frame's alone: `framesForwardKinematics`'s value, without the other
         frames)."""

@@ -15,9 +15,9 @@ operation for operation); `Plant.step` is the same step in arrays.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from itertools import repeat
 from operator import add, lt, mul
-from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt

@@ -672,8 +672,8 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "plant_delay_one_period_short",
         "bench/run/plant_mismatch.py",
-        "deque(np.zeros(nu) for _ in range(mismatch.delay_steps))",
-        "deque(np.zeros(nu) for _ in range(mismatch.delay_steps - 1))",
+        "deque([0.0] * nu for _ in range(mismatch.delay_steps))",
+        "deque([0.0] * nu for _ in range(mismatch.delay_steps - 1))",
         (f"{MISMATCH}::test_a_delay_of_two_steps_acts_the_command_two_periods_late",),
         "a command acts delay_steps - 1 periods late",
     ),
@@ -688,8 +688,8 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "plant_slip_forward_not_sideways",
         "bench/run/plant_mismatch.py",
-        "pose = omni_arc(pose[0], pose[1], pose[2], vx, vy0 + slip, omega, h)",
-        "pose = omni_arc(pose[0], pose[1], pose[2], vx + slip, vy0, omega, h)",
+        "pose = omni_pose(pose[0], pose[1], pose[2], vx, vy0 + slip, omega, h)",
+        "pose = omni_pose(pose[0], pose[1], pose[2], vx + slip, vy0, omega, h)",
         (f"{MISMATCH}::test_slip_is_a_seeded_sideways_velocity_drawn_per_substep",),
         "the slip acts along the heading instead of sideways",
     ),
