@@ -26,6 +26,8 @@ def assert_same_rows(a: Path, b: Path) -> None:
     ra, rb = rows_by_key(a), rows_by_key(b)
     pd.testing.assert_frame_equal(ra.drop(columns="trace"), rb.drop(columns="trace"))
     for rid in ra.index:
-        ta = load_trace(a, ra.loc[rid]).drop(columns=list(MEASURED))
-        tb = load_trace(b, rb.loc[rid]).drop(columns=list(MEASURED))
+        row_a, row_b = ra.loc[rid].copy(), rb.loc[rid].copy()
+        row_a["run_id"] = row_b["run_id"] = rid  # the columnar store finds a trace by it
+        ta = load_trace(a, row_a).drop(columns=list(MEASURED))
+        tb = load_trace(b, row_b).drop(columns=list(MEASURED))
         pd.testing.assert_frame_equal(ta, tb)

@@ -20,6 +20,7 @@ from typing import NoReturn
 
 from mmbench.bench.cli import (
     check_cmd,
+    compact_cmd,
     list_cmd,
     new_cmd,
     perf_cmd,
@@ -31,7 +32,7 @@ from mmbench.bench.errors import USER_ERRORS, UsageError
 
 # the subcommands, in `bench --help`'s order: each module has NAME, SUMMARY, HELP
 # (description, epilog), add_arguments(parser) and main(args) -> exit status
-COMMANDS = (list_cmd, run_cmd, perf_cmd, report_cmd, scenario_cmd, new_cmd, check_cmd)
+COMMANDS = (list_cmd, run_cmd, perf_cmd, report_cmd, compact_cmd, scenario_cmd, new_cmd, check_cmd)
 EXIT_BROKEN_PIPE = 128 + 13  # what a shell reports for a process ended by SIGPIPE
 
 

@@ -185,6 +185,16 @@ def _add_parallel_arguments(r: argparse.ArgumentParser) -> None:
         "run's step times only (timing: ~5 KB a run, for big campaigns), or "
         "none (default all)",
     )
+    r.add_argument(
+        "--store",
+        choices=("csv", "parquet"),
+        default=None,
+        help="where the rows and traces go: csv (runs.csv and a file a trace) or parquet "
+        "(runs.parquet/ and traces.parquet/, a few part files for any number of runs: "
+        "for campaigns past ~10^4 runs and cluster filesystems; pip install "
+        "'mmbench[parquet]'); default: the --out folder's own, else csv "
+        "(docs/campaigns.md#the-columnar-store)",
+    )
 
 
 def timeout_type(text: str) -> float:
@@ -216,6 +226,7 @@ def main(args: argparse.Namespace) -> int:
         scheduler=args.scheduler,
         traces=args.traces,
         isolate=args.isolate,
+        store=args.store,
     )
     print(outcome_text(df, Path(args.out), skipped=df.attrs["skipped"]))
     return 0

@@ -11,7 +11,7 @@ import pandas as pd
 from mmbench.bench.report import formatting as rf
 from mmbench.bench.report.perf import perf_table
 from mmbench.bench.report.tables import MESSAGE_CHARS, one_line, real_time
-from mmbench.bench.store.runs_file import RUNS_FILE
+from mmbench.bench.store.runs_file import rows_name
 from mmbench.bench.store.schema import COLUMNS
 
 # the runs.csv columns of the summary table, each shown as the report shows it (its
@@ -51,7 +51,7 @@ def outcome_text(df: pd.DataFrame, out_dir: Path, *, skipped: int = 0) -> str:
                 "runs that ended ok but are not a success:\n"
                 + "\n".join(f"{who(r)}: {one_line(r.success_reason)}" for r in missed.itertuples())
             )
-    count = f"{len(df)} run(s) written to {out_dir / RUNS_FILE}"
+    count = f"{len(df)} run(s) written to {out_dir / rows_name(out_dir)}"
     if skipped:
         count += f"; {skipped} skipped, their rows already there (--resume)"
     parts.append(count)

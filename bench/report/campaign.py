@@ -74,7 +74,7 @@ def step_times(folder: Path, row: pd.Series) -> np.ndarray | None:
     """The run's step times [us] from its trace, warm-up and the start row left out, as
     the row's own step-time columns count them; None without a readable trace."""
     try:
-        trace = traces.load_trace(folder, row)
+        trace = traces.load_trace(folder, row, columns=(traces.STEP_TIME,))
     except (OSError, ValueError, EOFError, pd.errors.ParserError):
         return None
     if trace is None or traces.STEP_TIME not in trace.columns:

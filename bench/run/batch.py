@@ -21,8 +21,8 @@ from mmbench.bench.run import interrupts
 from mmbench.bench.run.executors import Executor, Finished
 from mmbench.bench.run.executors.serial import SerialExecutor
 from mmbench.bench.run.single import RunSpec
-from mmbench.bench.store import save_runs, save_trace
-from mmbench.bench.store.runs_file import RUNS_FILE
+from mmbench.bench.store import columnar_writer, save_runs, save_trace
+from mmbench.bench.store.runs_file import layout, rows_name, typed
 
 
 def label(spec: RunSpec, with_seed: bool) -> str:
@@ -39,13 +39,18 @@ def _note_replaced(specs: list[RunSpec], previous: dict[str, str]) -> None:
             )
 
 
-def save_finished(out_dir: Path, done: Finished) -> dict[str, Any]:
+def save_finished(out_dir: Path, done: Finished, store: str = "csv") -> dict[str, Any]:
     """Save one finished run: its trace (if kept: the file its row names) and then its
-    row, as it came."""
+    row, as it came; in the columnar store (`store` parquet) its writer's journal and
+    pending trace, its row's `trace` naming the part the trace goes into."""
     row = done.row
+    env = done.environment
+    if store == "parquet":
+        saved = typed(pd.DataFrame([row]))
+        columnar_writer.writer(out_dir).save(saved, done.trace, layout(), env)
+        return dict(saved.iloc[0])
     if done.trace is not None:
         save_trace(out_dir, row["run_id"], done.trace)
-    env = done.environment
     save_runs(out_dir, pd.DataFrame([row]), {row["env_id"]: env} if env else None)
     return row
 
@@ -83,6 +88,7 @@ def run_specs(
     quiet: bool,
     executor: Executor | None = None,
     traces: str = "all",
+    store: str = "csv",
 ) -> list[dict[str, Any]]:
     """Make each run with `executor` (serial if None) and save its row and trace as soon
     as it exists; `previous` maps the run_ids already in runs.csv to their
@@ -105,7 +111,7 @@ def run_specs(
             for done in executor.results(specs, timeout_s, traces):
                 progress.saving = done.index
                 with interrupts.deferred():  # the row and its trace: both or neither
-                    rows.append(save_finished(out_dir, done))
+                    rows.append(save_finished(out_dir, done, store))
                 progress.saving = None
                 failed += done.row["status"] != "ok"
                 bar.update(1)
@@ -115,10 +121,12 @@ def run_specs(
     except KeyboardInterrupt:
         print(
             f"bench: note: interrupted {progress.where(len(rows))}; {len(rows)} row(s) of "
-            f"this call saved in {out_dir / RUNS_FILE}",
+            f"this call saved in {out_dir / rows_name(out_dir)}",
             file=sys.stderr,
         )
         raise
     finally:
         executor.close()
+        if store == "parquet":  # the journal's rows into a part, also on an interrupt
+            columnar_writer.close_writers(layout())
     return rows

@@ -18,8 +18,9 @@ from mmbench.bench.scenario.cases import resolve_cases
 from mmbench.bench.scenario.model import Scenario
 from mmbench.bench.scenario.select import Seeds, split_names
 from mmbench.bench.store import load_runs
+from mmbench.bench.store.columnar import pyarrow_modules
 from mmbench.bench.store.folder import check_out_dir
-from mmbench.bench.store.runs_file import RUN_PARTS
+from mmbench.bench.store.runs_file import RUN_PARTS, has_rows, store_of
 from mmbench.methods.errors import MethodConfigError
 from mmbench.methods.registry import METHODS, get_entry, method_class
 
@@ -79,6 +80,7 @@ def run_suite(
     scheduler: str | None = None,
     traces: str = "all",
     isolate: bool = False,
+    store: str | None = None,
 ) -> pd.DataFrame:
     """`bench run`: everything resolved and checked before the first run.
 
@@ -99,9 +101,10 @@ def run_suite(
     robot_name, robot_file = robot_key(robot) if robot is not None else (None, None)
     variants = settings_grid(overrides or {}, grid or {}, names)  # (method, settings)
     check_out_dir(out_dir, RUN_PARTS)  # writable, and no damaged file to merge into
+    store = chosen_store(out_dir, store)
     existing: set[str] = set()
     previous: dict[str, str] = {}
-    if (out_dir / "runs.csv").exists():
+    if has_rows(out_dir):  # runs.csv or the columnar store
         old = load_runs(out_dir)
         previous = dict(zip(old["run_id"], old["scenario_sha256"], strict=True))
         if not rerun:
@@ -118,11 +121,35 @@ def run_suite(
     note_inert_seeds(list(fixed.values()), seeds)  # a family's seed is its instance
     runner = make_executor(options) if todo else None
     rows = run_specs(
-        todo, out_dir, previous, timeout_s=timeout_s, quiet=quiet, executor=runner, traces=traces
+        todo,
+        out_dir,
+        previous,
+        timeout_s=timeout_s,
+        quiet=quiet,
+        executor=runner,
+        traces=traces,
+        store=store,
     )
     df = pd.DataFrame(rows)
     df.attrs["skipped"] = len(specs) - len(todo)  # rows already there (--resume)
     return df
+
+
+def chosen_store(out_dir: Path, asked: str | None) -> str:
+    """`--store`: the folder's own store when it has rows (a different one asked for is
+    a `UsageError`: one store a folder), else the one asked for, else csv; parquet
+    needs pyarrow (a one-line `UsageError` if it is missing)."""
+    have = store_of(out_dir)
+    if asked is not None and have is not None and asked != have:
+        raise UsageError(
+            f"--store {asked}: {out_dir} already keeps its rows as {have} "
+            f"({'runs.parquet/' if have == 'parquet' else 'runs.csv'}); a folder keeps one "
+            "store: give another --out, or leave --store out"
+        )
+    store = asked or have or "csv"
+    if store == "parquet":
+        pyarrow_modules()
+    return store
 
 
 def note_inert_seeds(scenarios: list[Scenario], seeds: tuple[int, ...]) -> None:

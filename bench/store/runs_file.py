@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 
 from mmbench.bench.errors import ResultsError
+from mmbench.bench.store import columnar
 from mmbench.bench.store.csv_rows import Layout, read_rows, read_text
 from mmbench.bench.store.folder import LOCK_FILE, Part, folder_lock, write_atomically
 from mmbench.bench.store.meta_file import META_FILE, read_meta, write_meta
@@ -111,15 +112,51 @@ def read_runs_file(out_dir: Path) -> tuple[pd.DataFrame, tuple[str, ...]]:
     merged into, reported and compared; a missing contract column is a `ResultsError`.
     """
     path = Path(out_dir) / RUNS_FILE
-    if not path.exists() and not path.is_symlink():
+    source = str(path)
+    if columnar.has_store(out_dir):
+        _one_store(Path(out_dir))
+        df = columnar.read_rows_store(Path(out_dir), layout())
+        source = str(Path(out_dir) / columnar.ROWS_DIR)
+    elif not path.exists() and not path.is_symlink():
         raise ResultsError(f"{path}: no such file (run `bench run` first)")
-    df = read_rows(path, layout())
+    else:
+        df = read_rows(path, layout())
     lacking = tuple(c for c in SCHEMA if c not in df.columns)
     for c in lacking:
         _fill_lacking(df, c)
     for c in _STRING_FILLED:
         df[c] = df[c].fillna("")
-    return typed(df, str(path)), lacking
+    return typed(df, source), lacking
+
+
+def has_rows(out_dir: Path) -> bool:
+    """Whether the folder holds rows: a runs.csv or a columnar store (`columnar`)."""
+    path = Path(out_dir) / RUNS_FILE
+    return path.exists() or path.is_symlink() or columnar.has_store(out_dir)
+
+
+def store_of(out_dir: Path) -> str | None:
+    """The folder's store: "csv" (runs.csv), "parquet" (runs.parquet/) or None (no
+    rows yet); `ResultsError` if it holds both."""
+    if columnar.has_store(out_dir):
+        _one_store(Path(out_dir))
+        return "parquet"
+    path = Path(out_dir) / RUNS_FILE
+    return "csv" if path.exists() or path.is_symlink() else None
+
+
+def rows_name(out_dir: Path) -> str:
+    """What holds the folder's rows, for messages: `runs.csv` or `runs.parquet/`."""
+    return f"{columnar.ROWS_DIR}/" if columnar.has_store(out_dir) else RUNS_FILE
+
+
+def _one_store(folder: Path) -> None:
+    path = folder / RUNS_FILE
+    if path.exists() or path.is_symlink():
+        raise ResultsError(
+            f"{folder}: holds both {RUNS_FILE} and {columnar.ROWS_DIR}/: a results folder "
+            "keeps its rows in one store; move one of them to a folder of its own"
+        )
 
 
 def load_runs(out_dir: Path) -> pd.DataFrame:
@@ -128,9 +165,9 @@ def load_runs(out_dir: Path) -> pd.DataFrame:
 
 
 def check_runs(out_dir: Path) -> None:
-    """`ResultsError` if `out_dir/runs.csv` exists and is damaged (see `read_runs_file`)."""
-    path = Path(out_dir) / RUNS_FILE
-    if path.exists() or path.is_symlink():
+    """`ResultsError` if `out_dir`'s rows (runs.csv or the columnar store) exist and are
+    damaged (see `read_runs_file`)."""
+    if has_rows(out_dir):
         load_runs(out_dir)
 
 
@@ -191,6 +228,8 @@ def save_runs(
 # what `bench run` writes into its --out folder, each checked before the first run
 RUN_PARTS: tuple[Part, ...] = (
     Part(RUNS_FILE, check=check_runs),
+    Part(columnar.ROWS_DIR, folder=True, check=check_runs),
+    Part(columnar.TRACES_DIR, folder=True),
     Part(META_FILE, check=read_meta),
     Part(TRACE_DIR, folder=True),
     Part(LOCK_FILE),

@@ -37,6 +37,7 @@ import pandas as pd
 TRACE_DIR = "traces"
 TRACE_SUFFIX = ".npz"  # what `save_trace` writes; `load_trace` also reads ".csv.gz"
 OLD_TRACE_SUFFIX = ".csv.gz"
+COLUMNAR_PREFIX = "traces.parquet/"  # a row's trace cell in the columnar store (`columnar`)
 TIME = "t_s"
 STEP_TIME = "step_time_us"
 # the thread's CPU time over the same call (time.thread_time_ns): a step preempted by
@@ -105,7 +106,13 @@ def save_trace(out_dir: Path, rid: str, trace: pd.DataFrame | bytes) -> str:
     data = trace if isinstance(trace, bytes) else encode_trace(trace)
     path = trace_path(out_dir, rid)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{rid}.", suffix=TRACE_SUFFIX)
+    write_whole(path, data)
+    return trace_file(rid)
+
+
+def write_whole(path: Path, data: bytes) -> None:
+    """`data` as the file `path`, written to a temporary name and renamed (whole)."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=TRACE_SUFFIX)
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
@@ -114,7 +121,6 @@ def save_trace(out_dir: Path, rid: str, trace: pd.DataFrame | bytes) -> str:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-    return trace_file(rid)
 
 
 def read_trace_file(path: Path) -> pd.DataFrame:
@@ -126,9 +132,20 @@ def read_trace_file(path: Path) -> pd.DataFrame:
         return pd.DataFrame({name: data[name] for name in data.files})
 
 
-def load_trace(out_dir: Path, row: pd.Series) -> pd.DataFrame | None:
-    """The trace a row names, None when it names none or the file is gone."""
-    path = Path(out_dir) / str(row["trace"])
-    if not str(row["trace"]) or not path.exists():
+def load_trace(
+    out_dir: Path, row: pd.Series, columns: tuple[str, ...] | None = None
+) -> pd.DataFrame | None:
+    """The trace a row names, None when it names none or the file is gone; `columns`:
+    only those it has (all if None).  A trace in the columnar store
+    (`traces.parquet/...`, `columnar_traces`) is read from its part."""
+    cell = str(row["trace"])
+    if cell.startswith(COLUMNAR_PREFIX):
+        # imported here: the columnar store reads and writes this module's .npz files
+        from mmbench.bench.store import columnar_traces
+
+        return columnar_traces.load(Path(out_dir), cell, str(row["run_id"]), columns)
+    path = Path(out_dir) / cell
+    if not cell or not path.exists():
         return None
-    return read_trace_file(path)
+    trace = read_trace_file(path)
+    return trace if columns is None else trace[[c for c in columns if c in trace.columns]]
