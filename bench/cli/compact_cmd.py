@@ -23,7 +23,11 @@ HELP = (
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--in", dest="in_dir", type=out_folder, required=True, metavar="DIR",
+        "--in",
+        dest="in_dir",
+        type=out_folder,
+        required=True,
+        metavar="DIR",
         help="the results folder (holding runs.parquet/)",
     )
 

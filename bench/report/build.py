@@ -52,7 +52,7 @@ from mmbench.bench.report.styles import method_colours
 from mmbench.bench.store.folder import Part, check_out_dir
 from mmbench.bench.store.meta_file import read_meta
 from mmbench.bench.store.perf_file import read_perf
-from mmbench.bench.store.runs_file import RUNS_FILE
+from mmbench.bench.store.runs_file import rows_name
 from mmbench.bench.store.traces import STEP_TIME
 
 REPORT_MD = "report.md"
@@ -290,7 +290,7 @@ def build_report(
     read = read_runs(in_dir)  # every file read is checked: a damaged one is refused
     raw = read.frame
     if raw.empty:
-        raise ResultsError(f"{in_dir / RUNS_FILE}: no runs")
+        raise ResultsError(f"{in_dir / rows_name(in_dir)}: no runs")
     meta = read_meta(in_dir)
     read_perf(in_dir)
     single, campaign = split_campaign(raw)  # several seeds: the Campaigns section

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from mmbench.bench.errors import ResultsError
 from mmbench.bench.report import formatting as rf
 from mmbench.bench.report import profiles as prof
 from mmbench.bench.report import stats, unsolved
@@ -75,7 +76,7 @@ def step_times(folder: Path, row: pd.Series) -> np.ndarray | None:
     the row's own step-time columns count them; None without a readable trace."""
     try:
         trace = traces.load_trace(folder, row, columns=(traces.STEP_TIME,))
-    except (OSError, ValueError, EOFError, pd.errors.ParserError):
+    except (OSError, ValueError, EOFError, pd.errors.ParserError, ResultsError):
         return None
     if trace is None or traces.STEP_TIME not in trace.columns:
         return None

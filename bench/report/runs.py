@@ -8,10 +8,11 @@ from pathlib import Path
 
 import pandas as pd
 
+from mmbench.bench.errors import ResultsError
 from mmbench.bench.report.doc import Block, Text
 from mmbench.bench.report.figures import RunTrace
 from mmbench.bench.store.folder import LOCK_FILE, Part, check_part
-from mmbench.bench.store.runs_file import RUNS_FILE, read_runs_file
+from mmbench.bench.store.runs_file import read_runs_file, rows_name
 from mmbench.bench.store.traces import FIGURE_COLUMNS, TRACE_DIR, load_trace
 
 
@@ -32,7 +33,9 @@ class Runs:
                 "recorded, where one is found)"
             )
         return [
-            Text(f"`{folder / RUNS_FILE}` predates the columns {', '.join(self.lacking)}: {how}.")
+            Text(
+                f"`{folder / rows_name(folder)}` predates the columns {', '.join(self.lacking)}: {how}."
+            )
         ]
 
 
@@ -53,7 +56,7 @@ def run_trace(folder: Path, row: pd.Series) -> tuple[RunTrace, str | None]:
         trace = load_trace(folder, row)
         if trace is None:
             problem = "trace file missing"
-    except (OSError, ValueError, pd.errors.ParserError, EOFError) as exc:
+    except (OSError, ValueError, pd.errors.ParserError, EOFError, ResultsError) as exc:
         trace, problem = None, f"trace unreadable ({type(exc).__name__})"
     if trace is not None:
         lacking = [c for c in FIGURE_COLUMNS if c not in trace.columns]

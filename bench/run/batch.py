@@ -46,9 +46,10 @@ def save_finished(out_dir: Path, done: Finished, store: str = "csv") -> dict[str
     row = done.row
     env = done.environment
     if store == "parquet":
-        saved = typed(pd.DataFrame([row]))
-        columnar_writer.writer(out_dir).save(saved, done.trace, layout(), env)
-        return dict(saved.iloc[0])
+        saved = columnar_writer.writer(out_dir).save(
+            typed(pd.DataFrame([row])), done.trace, layout(), env
+        )
+        return {**row, "trace": saved["trace"].iloc[0]}
     if done.trace is not None:
         save_trace(out_dir, row["run_id"], done.trace)
     save_runs(out_dir, pd.DataFrame([row]), {row["env_id"]: env} if env else None)

@@ -3,8 +3,9 @@ a few files for any number of runs, beside `runs.meta.json`.
 
     runs.parquet/part-<writer>-<n>.parquet     rows, one part per batch of a writer
     runs.parquet/journal-<writer>.csv          the writer's rows not in a part yet
+    runs.parquet/live-<writer>.lock            held (flock) while the writer lives
     traces.parquet/part-<writer>-<n>.parquet   the same runs' traces, a run_id column
-    traces.parquet/pending/<run_id>.npz        a journaled row's trace, until its part
+    traces.parquet/pending/<part>.<run_id>.npz a journaled row's trace, until its part
 
 A writer is one `bench run` process (its start time, host and pid name it), so any number
 of them (array jobs on a cluster) add to one folder without a lock between them.  Each
@@ -42,7 +43,7 @@ ROWS_DIR = "runs.parquet"
 TRACES_DIR = "traces.parquet"
 PENDING_DIR = "pending"
 BATCH_RUNS = 500  # runs a part holds (a writer's last part fewer)
-PART_PREFIX, JOURNAL_PREFIX = "part-", "journal-"
+PART_PREFIX, JOURNAL_PREFIX, LEASE_PREFIX = "part-", "journal-", "live-"
 INSTALL_HINT = "pip install 'mmbench[parquet]' (pyarrow)"
 
 
@@ -78,10 +79,27 @@ def write_parquet(path: Path, frame: pd.DataFrame, metadata: dict[str, str] | No
     try:
         pq.write_table(table, tmp, compression="zstd")  # type: ignore[attr-defined]
         os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
+        durable_replace(Path(tmp), path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def durable_replace(tmp: Path, path: Path) -> None:
+    """Rename the written file `tmp` to `path`, both on disk first (file and folder
+    synced), so that a file removed after this (a journal, an old part) never outlives
+    the one that replaces it after a power cut."""
+    fd = os.open(tmp, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+    os.replace(tmp, path)
+    dfd = os.open(path.parent, os.O_RDONLY)
+    try:
+        os.fsync(dfd)
+    finally:
+        os.close(dfd)
 
 
 def read_parquet(
@@ -123,24 +141,44 @@ def row_files(folder: Path) -> list[Path]:
 
 def read_rows_store(folder: Path, layout: Layout) -> pd.DataFrame:
     """Every row of the store (see the module docstring), each file checked by `layout`;
-    a run_id saved twice keeps its newest row."""
+    a run_id saved twice keeps its newest row (the later `created_utc`, then the later
+    file).  A file a writer folds into a part while this reads (its journal gone, its
+    part new) is read again from a fresh listing."""
+    for _ in range(5):
+        try:
+            return _read_listed(row_files(folder), layout)
+        except FileNotFoundError:
+            continue  # a writer's flush renamed a journal into a part meanwhile
+    raise ResultsError(f"{Path(folder) / ROWS_DIR}: its files keep changing while read")
+
+
+def _read_listed(files: list[Path], layout: Layout) -> pd.DataFrame:
+    """The rows of the listed files (FileNotFoundError if one is gone since listed)."""
     frames = []
-    for path in row_files(folder):
-        if path.name.startswith(JOURNAL_PREFIX):
-            if path.stat().st_size == 0:
-                continue  # made, not yet written to: no rows
-            frames.append(read_rows(path, layout))
-            continue
-        frame = read_parquet(path)
-        check_frame(path, frame, layout)
-        frames.append(frame)
+    for order, path in enumerate(files):
+        try:
+            if path.name.startswith(JOURNAL_PREFIX):
+                if path.stat().st_size == 0:
+                    continue  # made, not yet written to: no rows
+                frame = read_rows(path, layout)
+            else:
+                frame = read_parquet(path)
+                check_frame(path, frame, layout)
+        except ResultsError:
+            if not path.exists():
+                raise FileNotFoundError(path) from None
+            raise
+        frames.append(frame.assign(_file_order=order))
     if not frames:
         return pd.DataFrame(columns=list(layout.schema))
     rows = pd.concat(frames, ignore_index=True)
-    return rows.drop_duplicates("run_id", keep="last").reset_index(drop=True)
+    rows = rows.sort_values(["created_utc", "_file_order"], kind="stable")
+    rows = rows.drop_duplicates("run_id", keep="last").drop(columns="_file_order")
+    return rows.reset_index(drop=True)
 
 
 def iter_parts(folder: Path, kind: str) -> Iterator[Path]:
+    """The part files of `kind` (ROWS_DIR or TRACES_DIR), by name."""
     root = Path(folder) / kind
     if root.is_dir():
         yield from sorted(p for p in root.iterdir() if p.name.startswith(PART_PREFIX))

@@ -1,19 +1,28 @@
 """A `bench run` process's writes into a folder's columnar store (`columnar`, whose
 docstring has the layout): each finished run's row journaled and its trace pending at
-once, every `BATCH_RUNS` runs (and at the end) one row part and one trace part."""
+once, every `BATCH_RUNS` runs (and at the end) one row part and one trace part.
+
+A writer holds a lease while it lives: an exclusive `flock` on
+`runs.parquet/live-<writer>.lock`, which `bench compact` tests, so that it never folds a
+folder a writer is still adding to (the lease ends with the process, however it ends).
+"""
 
 from __future__ import annotations
 
+import fcntl
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import IO
 
 import pandas as pd
 
+from mmbench.bench.errors import ResultsError
 from mmbench.bench.store import columnar_traces
 from mmbench.bench.store.columnar import (
     BATCH_RUNS,
     JOURNAL_PREFIX,
+    LEASE_PREFIX,
     PART_PREFIX,
     ROWS_DIR,
     TRACES_DIR,
@@ -35,7 +44,8 @@ class Writer:
     seq: int = 0
     journaled: list[str] = field(default_factory=list)  # run_ids in the journal
     pending: list[str] = field(default_factory=list)  # run_ids with a pending trace
-    environments: set[str] = field(default_factory=set)  # env_ids in runs.meta.json
+    environments: dict[str, dict | None] = field(default_factory=dict)  # for runs.meta.json
+    lease: IO[str] | None = None
 
     @property
     def journal(self) -> Path:
@@ -45,44 +55,67 @@ class Writer:
         """The trace part the journaled runs' traces go into (a row's `trace` cell)."""
         return f"{TRACES_DIR}/{PART_PREFIX}{self.name}-{self.seq:05d}.parquet"
 
+    def _take_lease(self) -> None:
+        if self.lease is None:
+            (self.folder / ROWS_DIR).mkdir(parents=True, exist_ok=True)
+            path = self.folder / ROWS_DIR / f"{LEASE_PREFIX}{self.name}.lock"
+            self.lease = open(path, "a")  # noqa: SIM115 - held for the writer's life
+            fcntl.flock(self.lease, fcntl.LOCK_EX | fcntl.LOCK_NB)
+
     def save(
         self, row: pd.DataFrame, trace: bytes | None, layout: Layout, environment: dict | None
-    ) -> None:
+    ) -> pd.DataFrame:
         """Save one finished run: its trace pending (the row's `trace` cell then names
-        the part it goes into), its environment in runs.meta.json if new, its row
-        (typed, one) journaled."""
+        the part it goes into), its row (typed, one) journaled; the row as saved."""
+        self._take_lease()
         if trace is not None:
             rid = str(row["run_id"].iloc[0])
-            columnar_traces.save_pending(self.folder, rid, trace)
+            columnar_traces.save_pending(self.folder, self.trace_part(), rid, trace)
             self.pending.append(rid)
             row = row.assign(trace=self.trace_part())
         env_id = str(row["env_id"].iloc[0])
         if env_id not in self.environments:
-            with folder_lock(self.folder):
-                meta = read_meta(self.folder)
-                write_meta(
-                    self.folder, meta=meta, others={env_id: environment} if environment else None
-                )
-            self.environments.add(env_id)
-        self._add(row, layout)
-
-    def _add(self, row: pd.DataFrame, layout: Layout) -> None:
-        """Append one typed row (its trace already pending) to the journal."""
-        (self.folder / ROWS_DIR).mkdir(parents=True, exist_ok=True)
-        new = not self.journal.exists() or self.journal.stat().st_size == 0
-        text = rows_text(row, header=new)
-        fd = os.open(self.journal, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
-        try:
-            os.write(fd, text.encode("utf-8"))
-        finally:
-            os.close(fd)
+            self.environments[env_id] = environment
+            self._write_meta()
+        self._append(row)
         self.journaled += list(row["run_id"])
         if len(self.journaled) >= BATCH_RUNS:
             self.flush(layout)
+        return row
+
+    def _write_meta(self) -> None:
+        others = {k: v for k, v in self.environments.items() if v}
+        with folder_lock(self.folder):
+            write_meta(self.folder, meta=read_meta(self.folder), others=others or None)
+
+    def _append(self, row: pd.DataFrame) -> None:
+        """One `write(2)` of the row's line (and the header into a new journal); a short
+        write (a full disk) is undone before the error."""
+        new = not self.journal.exists() or self.journal.stat().st_size == 0
+        data = rows_text(row, header=new).encode("utf-8")
+        fd = os.open(self.journal, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            size = os.fstat(fd).st_size
+            try:
+                written = os.write(fd, data)
+            except OSError as exc:
+                os.ftruncate(fd, size)
+                raise ResultsError(
+                    f"{self.journal}: cannot append the row ({exc.strerror})"
+                ) from None
+            if written != len(data):
+                os.ftruncate(fd, size)
+                raise ResultsError(
+                    f"{self.journal}: wrote {written} of {len(data)} bytes of the row (is "
+                    "the disk full?); the journal is as it was"
+                )
+        finally:
+            os.close(fd)
 
     def flush(self, layout: Layout) -> None:
-        """The journal as one row part, the pending traces as one trace part; then both
-        removed.  Nothing to do without journaled rows."""
+        """The journal as one row part, the pending traces as one trace part (each on
+        disk before the journal and the pending files are removed); nothing to do
+        without journaled rows."""
         if not self.journaled:
             return
         rows = read_rows(self.journal, layout)
@@ -91,10 +124,19 @@ class Writer:
         part = self.folder / ROWS_DIR / f"{PART_PREFIX}{self.name}-{self.seq:05d}.parquet"
         write_parquet(part, rows)
         self.journal.unlink()
-        if self.pending:
-            columnar_traces.remove_pending(self.folder, self.pending)
+        columnar_traces.remove_pending(self.folder, self.trace_part(), self.pending)
+        self._write_meta()  # the latest write's date
         self.seq += 1
         self.journaled, self.pending = [], []
+
+    def close(self, layout: Layout) -> None:
+        try:
+            self.flush(layout)
+        finally:
+            if self.lease is not None:
+                self.lease.close()
+                Path(self.lease.name).unlink(missing_ok=True)
+                self.lease = None
 
 
 _WRITERS: dict[str, Writer] = {}
@@ -109,7 +151,10 @@ def writer(folder: Path) -> Writer:
 
 
 def close_writers(layout: Layout) -> None:
-    """Flush every writer of this process (the end of `bench run`, or its interrupt)."""
-    for w in list(_WRITERS.values()):
-        w.flush(layout)
-    _WRITERS.clear()
+    """Flush and close every writer of this process (the end of `bench run`, or its
+    interrupt)."""
+    try:
+        for w in list(_WRITERS.values()):
+            w.close(layout)
+    finally:
+        _WRITERS.clear()

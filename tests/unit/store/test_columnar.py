@@ -86,16 +86,64 @@ def test_a_part_holds_a_batch_and_a_rerun_is_its_newest_row(tmp_path, monkeypatc
     out = tmp_path / "p"
     _run(out, "parquet")
     assert len(_parts(out, columnar.ROWS_DIR)) == 2  # 4 runs, then the last 2
+    assert len(_parts(out, columnar.TRACES_DIR)) == 2
     first = load_runs(out)
-    _run(out, None)  # again: a second writer, six rows again
+    again = _run(out, None).set_index("run_id")  # a second writer, six rows again
+    rows = load_runs(out).set_index("run_id")
+    assert len(rows) == 6 and set(rows.index) == set(first["run_id"])
+    # each run's row is the rerun's (its own creation time), not the first writer's
+    assert (rows["created_utc"] == again.loc[rows.index, "created_utc"]).all()
+    assert (rows["created_utc"] > first.set_index("run_id").loc[rows.index, "created_utc"]).all()
+    for rid, row in rows.iterrows():
+        row["run_id"] = rid
+        assert row["trace"] == again.loc[rid, "trace"] and load_trace(out, row) is not None
+
+
+def test_the_newest_row_wins_whatever_the_writers_names(tmp_path):
+    """A writer that started first but saved a run last has that run's row."""
+    out = tmp_path / "p"
+    _run(out, "parquet")
     rows = load_runs(out)
-    assert len(rows) == 6 and set(rows["run_id"]) == set(first["run_id"])
-    assert (rows["created_utc"].to_numpy() >= first.set_index("run_id").loc[rows["run_id"], "created_utc"].to_numpy()).all()
-    for _, row in rows.iterrows():
-        assert load_trace(out, row) is not None
+    late = rows.iloc[[0]].copy()
+    late["created_utc"] = "2999-01-01T00:00:00Z"
+    late["message"] = "the later row"
+    part = sorted((out / columnar.ROWS_DIR).glob("part-*"))[0]
+    columnar.write_parquet(part.with_name("part-00000000T000000.000000-a-1-00000.parquet"), late)
+    got = load_runs(out).set_index("run_id")
+    assert got.loc[late["run_id"].iloc[0], "message"] == "the later row"
+    assert len(got) == 6
 
 
-def test_a_killed_writer_loses_no_saved_run_and_compact_folds_it_in(parquet_folder, tmp_path, monkeypatch):
+def test_compact_waits_for_a_live_writer(parquet_folder, tmp_path):
+    out = tmp_path / "p"
+    shutil.copytree(parquet_folder, out)
+    w = columnar_writer.Writer(out)
+    w._take_lease()
+    try:
+        with pytest.raises(UsageError, match="held by a bench run still writing there"):
+            compact(out)
+    finally:
+        w.close(None)  # nothing journaled: nothing to flush
+    assert compact(out)[0] == 6
+
+
+def test_compact_keeps_each_traces_columns_and_dtypes(tmp_path):
+    """Whole traces and `--traces timing` ones in one folder: after compaction each run's
+    trace has its own columns, in order, with their dtypes (a bool column stays bool)."""
+    out = tmp_path / "p"
+    _run(out, "parquet")
+    run_suite("nmpc", SCENARIO, seeds=(0,), out_dir=out, quiet=True, traces="timing")
+    rows = load_runs(out)
+    before = {r["run_id"]: load_trace(out, r) for _, r in rows.iterrows()}
+    assert {len(t.columns) for t in before.values()} > {4}
+    compact(out)
+    for _, r in load_runs(out).iterrows():
+        pd.testing.assert_frame_equal(load_trace(out, r), before[r["run_id"]])
+
+
+def test_a_killed_writer_loses_no_saved_run_and_compact_folds_it_in(
+    parquet_folder, tmp_path, monkeypatch
+):
     out = tmp_path / "p"
     shutil.copytree(parquet_folder, out)
     before = load_runs(out)
