@@ -75,12 +75,12 @@ def step_times(folder: Path, row: pd.Series) -> np.ndarray | None:
     """The run's step times [us] from its trace, warm-up and the start row left out, as
     the row's own step-time columns count them; None without a readable trace."""
     try:
-        trace = traces.load_trace(folder, row, columns=(traces.STEP_TIME,))
+        trace = traces.load_columns(folder, row, (traces.STEP_TIME,))
     except (OSError, ValueError, EOFError, pd.errors.ParserError, ResultsError):
         return None
-    if trace is None or traces.STEP_TIME not in trace.columns:
+    if trace is None or traces.STEP_TIME not in trace:
         return None
-    return trace[traces.STEP_TIME].to_numpy(dtype=float)[1:][WARMUP_STEPS:]
+    return np.asarray(trace[traces.STEP_TIME], dtype=float)[1:][WARMUP_STEPS:]
 
 
 def _ranges(spreads: list[stats.Spread], kind: str) -> tuple[str, list[str]]:

@@ -99,6 +99,12 @@ def write_part(folder: Path, cell: str, rids: list[str]) -> None:
 
 
 def _meta(path: Path) -> dict[str, list[list[str]]]:
+    """The part's run columns (its metadata), read once while the file is unchanged."""
+    return _meta_of(path, path.stat().st_mtime_ns)
+
+
+@lru_cache(maxsize=512)
+def _meta_of(path: Path, mtime_ns: int) -> dict[str, list[list[str]]]:
     _, pq = pyarrow_modules()
     try:
         schema = pq.read_schema(path)  # type: ignore[attr-defined]
@@ -168,10 +174,8 @@ def _from_part(path: Path, rid: str, columns: tuple[str, ...] | None) -> pd.Data
         return None
     own = per_run[rid]
     if columns is not None:
-        arrays, spans = _columns(path, path.stat().st_mtime_ns, columns)
-        a, b = spans[rid]
-        frame = pd.DataFrame({c: v[a:b] for c, v in arrays.items()})
-        return _own(frame, [c for c in own if c[0] in columns])
+        arrays = columns_of(path, rid, columns)
+        return None if arrays is None else pd.DataFrame(arrays)
     _, pq = pyarrow_modules()
     try:
         table = pq.read_table(path, filters=[(RUN_ID, "==", rid)])  # type: ignore[attr-defined]
@@ -179,6 +183,23 @@ def _from_part(path: Path, rid: str, columns: tuple[str, ...] | None) -> pd.Data
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise ResultsError(f"{path}: not a readable Parquet part ({first})") from None
     return _own(table.to_pandas(), own)
+
+
+def columns_of(path: Path, rid: str, columns: tuple[str, ...]) -> dict[str, np.ndarray] | None:
+    """The `columns` run `rid` has in the part `path`, as arrays in their saved dtypes
+    (views of the part's columns, read once for all its runs); None if it holds no such
+    run."""
+    per_run = _meta(path)
+    if rid not in per_run:
+        return None
+    arrays, spans = _columns(path, path.stat().st_mtime_ns, columns)
+    a, b = spans[rid]
+    out = {}
+    for name, dtype in per_run[rid]:
+        if name in arrays:
+            v = arrays[name][a:b]
+            out[name] = v if str(v.dtype) == dtype else v.astype(dtype)
+    return out
 
 
 def part_traces(folder: Path, cell: str, rids: list[str]) -> Iterator[Trace]:

@@ -132,6 +132,23 @@ def read_trace_file(path: Path) -> pd.DataFrame:
         return pd.DataFrame({name: data[name] for name in data.files})
 
 
+def load_columns(
+    out_dir: Path, row: pd.Series, columns: tuple[str, ...]
+) -> dict[str, np.ndarray] | None:
+    """Only `columns` (those it has) of the trace a row names, as arrays, without the
+    rest of the trace: None when it names none or it is gone.  What the report's
+    step-time pools read of every run."""
+    cell = str(row["trace"])
+    if cell.startswith(COLUMNAR_PREFIX):
+        from mmbench.bench.store import columnar_traces  # see load_trace
+
+        path = Path(out_dir) / cell
+        if path.exists():
+            return columnar_traces.columns_of(path, str(row["run_id"]), columns)
+    trace = load_trace(out_dir, row, columns)  # a pending trace, a .npz, a .csv.gz
+    return None if trace is None else {str(c): trace[c].to_numpy() for c in trace.columns}
+
+
 def load_trace(
     out_dir: Path, row: pd.Series, columns: tuple[str, ...] | None = None
 ) -> pd.DataFrame | None:
@@ -147,5 +164,8 @@ def load_trace(
     path = Path(out_dir) / cell
     if not cell or not path.exists():
         return None
+    if columns is not None and cell.endswith(TRACE_SUFFIX):
+        with np.load(path, allow_pickle=False) as data:  # only those members are read
+            return pd.DataFrame({c: data[c] for c in data.files if c in columns})
     trace = read_trace_file(path)
     return trace if columns is None else trace[[c for c in columns if c in trace.columns]]
