@@ -17,7 +17,8 @@ HELP = (
     "(docs/campaigns.md#the-columnar-store). Everything is checked first: a damaged "
     "file is refused and nothing is written. Run it once no `bench run` writes there.",
     """examples:
-  bench compact --in results/sweep""",
+  bench compact --in results/sweep
+  bench compact --in /scratch/campaign_2026""",
 )
 
 

@@ -18,8 +18,9 @@ from pathlib import Path
 
 import pandas as pd
 
+import mmbench.bench.store.columnar as columnar
+import mmbench.bench.store.columnar_traces as columnar_traces
 from mmbench.bench.errors import UsageError
-from mmbench.bench.store import columnar, columnar_traces
 from mmbench.bench.store.folder import folder_lock
 from mmbench.bench.store.runs_file import layout, typed
 

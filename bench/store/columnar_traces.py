@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+import mmbench.bench.store.trace_files as npz
 from mmbench.bench.errors import ResultsError
-from mmbench.bench.store import traces as npz
 from mmbench.bench.store.columnar import (
     PENDING_DIR,
     TRACES_DIR,

@@ -17,8 +17,8 @@ from typing import IO
 
 import pandas as pd
 
+import mmbench.bench.store.columnar_traces as columnar_traces
 from mmbench.bench.errors import ResultsError
-from mmbench.bench.store import columnar_traces
 from mmbench.bench.store.columnar import (
     BATCH_RUNS,
     JOURNAL_PREFIX,

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+import mmbench.bench.store.columnar as columnar
 from mmbench.bench.errors import ResultsError
-from mmbench.bench.store import columnar
 from mmbench.bench.store.csv_rows import Layout, read_rows, read_text
 from mmbench.bench.store.folder import LOCK_FILE, Part, folder_lock, write_atomically
 from mmbench.bench.store.meta_file import META_FILE, read_meta, write_meta

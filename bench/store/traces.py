@@ -26,17 +26,19 @@ The trace columns (this module names them all):
 from __future__ import annotations
 
 import io
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from mmbench.bench.store.trace_files import (
+    TRACE_SUFFIX,
+    read_trace_file,
+    write_whole,
+)
+
 TRACE_DIR = "traces"
-TRACE_SUFFIX = ".npz"  # what `save_trace` writes; `load_trace` also reads ".csv.gz"
-OLD_TRACE_SUFFIX = ".csv.gz"
 COLUMNAR_PREFIX = "traces.parquet/"  # a row's trace cell in the columnar store (`columnar`)
 TIME = "t_s"
 STEP_TIME = "step_time_us"
@@ -110,28 +112,6 @@ def save_trace(out_dir: Path, rid: str, trace: pd.DataFrame | bytes) -> str:
     return trace_file(rid)
 
 
-def write_whole(path: Path, data: bytes) -> None:
-    """`data` as the file `path`, written to a temporary name and renamed (whole)."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=TRACE_SUFFIX)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def read_trace_file(path: Path) -> pd.DataFrame:
-    """A trace file as a DataFrame: `.npz` (columns in their stored order and dtypes) or
-    the older gzip CSV."""
-    if str(path).endswith(OLD_TRACE_SUFFIX):
-        return pd.read_csv(path)
-    with np.load(path, allow_pickle=False) as data:
-        return pd.DataFrame({name: data[name] for name in data.files})
-
-
 def load_columns(
     out_dir: Path, row: pd.Series, columns: tuple[str, ...]
 ) -> dict[str, np.ndarray] | None:
@@ -140,7 +120,7 @@ def load_columns(
     step-time pools read of every run."""
     cell = str(row["trace"])
     if cell.startswith(COLUMNAR_PREFIX):
-        from mmbench.bench.store import columnar_traces  # see load_trace
+        import mmbench.bench.store.columnar_traces as columnar_traces  # see load_trace
 
         path = Path(out_dir) / cell
         if path.exists():
@@ -158,7 +138,7 @@ def load_trace(
     cell = str(row["trace"])
     if cell.startswith(COLUMNAR_PREFIX):
         # imported here: the columnar store reads and writes this module's .npz files
-        from mmbench.bench.store import columnar_traces
+        import mmbench.bench.store.columnar_traces as columnar_traces
 
         return columnar_traces.load(Path(out_dir), cell, str(row["run_id"]), columns)
     path = Path(out_dir) / cell

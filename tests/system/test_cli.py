@@ -117,7 +117,7 @@ def test_several_seeds_are_several_rows(tmp_path, capsys):
 # --- conventions: version, bare command, flag names, help, clean messages ----------
 
 
-SUBCOMMANDS = ("list", "run", "perf", "report", "scenario", "new", "check")
+SUBCOMMANDS = ("list", "run", "perf", "report", "compact", "scenario", "new", "check")
 
 
 def _subparsers() -> dict:

@@ -63,6 +63,14 @@ def _table_lines(md: str) -> list[str]:
     ]
 
 
+def test_a_process_pool_writes_the_same_store(csv_folder, tmp_path):
+    """--jobs 2: the rows come from worker processes, the parent saves them alone."""
+    out = tmp_path / "p"
+    _run(out, "parquet", jobs=2)
+    assert_same_rows(csv_folder, out)
+    assert not list((out / columnar.ROWS_DIR).glob("journal-*"))  # flushed at the end
+
+
 def test_the_report_reads_either_store_to_the_same_tables(csv_folder, parquet_folder, tmp_path):
     md_a = report.build_report(csv_folder, tmp_path / "a").markdown.read_text()
     md_b = report.build_report(parquet_folder, tmp_path / "b").markdown.read_text()
