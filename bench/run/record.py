@@ -36,6 +36,15 @@ class Record:
         self.infos: list[dict[str, float]] = [{}]
         self.S[0], self.P[0] = s0, robot.ee_position(s0)
         self.done = 0
+        self._reference: np.ndarray | None = None
+
+    def reference(self, sc: Scenario) -> np.ndarray:
+        """p_ref at every row's time k dt [m], shape (n + 1, 3), computed once: the
+        runner's divergence check and the trace read the same values."""
+        if self._reference is None:
+            t = np.arange(len(self.SAT)) * sc.dt
+            self._reference = sc.reference.position(t)
+        return self._reference
 
     def add(self, row: list[float], saturated: bool, info: dict[str, float]) -> None:
         """Step `done` made: its row [s, p, u, u applied] (floats) and whether the plant
@@ -52,7 +61,7 @@ class Record:
         S, P, U, UA, T_NS = self.S[:m], self.P[:m], self.U[:m], self.UA[:m], self.T_NS[:m]
         k = np.arange(m)
         t = cast(npt.NDArray[np.float64], k * sc.dt)  # int * float: float64
-        R = sc.reference.position(t)
+        R = self.reference(sc)[:m]
         cols: dict[str, Any] = {traces.STEP: k, traces.TIME: t}
         for i, name in enumerate(traces.REF):
             cols[name] = R[:, i]

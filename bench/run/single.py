@@ -258,8 +258,7 @@ def _steps(
     )
     # drawn at once: the generator fills the array as it would the steps' draws one by one
     W = sigma * rng.standard_normal((n, ns)) if noise.active else None
-    # the reference at every row's time k dt, as the trace computes it
-    R = sc.reference.position(np.arange(n + 1) * dt).tolist()
+    R = rec.reference(sc).tolist()  # p_ref at every row's time, the trace's too
     S, T_NS, C_NS = rec.S, rec.T_NS, rec.C_NS
     s = S[0].tolist()
     cpu_ns, wall_ns = time.thread_time_ns, time.perf_counter_ns
@@ -289,7 +288,7 @@ def _steps(
             return _End("diverged", f"step {k}: non-finite command", k)
         s, u_applied, input_saturated, joint_clamped = advance(s, u, dt)
         p = ee_position(s).tolist()
-        saturated = True in input_saturated or True in joint_clamped  # plant.saturated
+        saturated = True in input_saturated or True in joint_clamped  # PlantStep.saturated
         rec.add([*s, *p, *u, *u_applied], saturated, cmd.info)
         r = R[k + 1]  # the trace's error_m: the reference after the step
         dx, dy, dz = p[0] - r[0], p[1] - r[1], p[2] - r[2]

@@ -31,6 +31,7 @@ import socket
 import tempfile
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pandas as pd
@@ -68,21 +69,42 @@ def _writer_name() -> str:
     return f"{stamp}-{host}-{os.getpid()}"
 
 
+def part_name(writer: str, seq: int) -> str:
+    """The file name of a writer's `seq`-th part (rows and traces alike)."""
+    return f"{PART_PREFIX}{writer}-{seq:05d}.parquet"
+
+
+@contextmanager
+def replacing(path: Path) -> Iterator[Path]:
+    """A temporary path beside `path` to write the new file to; on leaving, it becomes
+    `path`, on disk (`durable_replace`), or is removed if the writing failed."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".parquet")
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        os.chmod(tmp, 0o644)
+        durable_replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
 def write_parquet(path: Path, frame: pd.DataFrame, metadata: dict[str, str] | None = None) -> None:
-    """`frame` as the Parquet file `path`, written to a temporary name and renamed."""
+    """`frame` as the Parquet file `path`, written whole (`replacing`)."""
     pa, pq = pyarrow_modules()
     table = pa.Table.from_pandas(frame, preserve_index=False)  # type: ignore[attr-defined]
     if metadata:
         table = table.replace_schema_metadata({**(table.schema.metadata or {}), **metadata})
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".parquet")
-    os.close(fd)
-    try:
+    with replacing(path) as tmp:
         pq.write_table(table, tmp, compression="zstd")  # type: ignore[attr-defined]
-        os.chmod(tmp, 0o644)
-        durable_replace(Path(tmp), path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+
+
+def unreadable(path: Path, exc: BaseException) -> ResultsError:
+    """The one-line error of a part pyarrow cannot read (its message's first line)."""
+    first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return ResultsError(f"{path}: not a readable Parquet part ({first})")
 
 
 def durable_replace(tmp: Path, path: Path) -> None:
@@ -112,8 +134,7 @@ def read_parquet(
         table = pq.read_table(path, columns=columns, read_dictionary=list(dictionary) or None)  # type: ignore[attr-defined]
         return table.to_pandas()
     except (OSError, ValueError) as exc:  # pyarrow's ArrowInvalid is a ValueError
-        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise ResultsError(f"{path}: not a readable Parquet part ({first})") from None
+        raise unreadable(path, exc) from None
 
 
 def row_files(folder: Path) -> list[Path]:

@@ -56,11 +56,11 @@ def compact(folder: Path) -> tuple[int, int, int]:
         leases = sorted((folder / columnar.ROWS_DIR).glob(f"{columnar.LEASE_PREFIX}*.lock"))
         rows = typed(columnar.read_rows_store(folder, layout()), str(folder / columnar.ROWS_DIR))
         name = columnar._writer_name() + "-compact"  # after every writer there
-        cell = f"{columnar.TRACES_DIR}/{columnar.PART_PREFIX}{name}-00000.parquet"
+        cell = f"{columnar.TRACES_DIR}/{columnar.part_name(name, 0)}"
         kept = _fold_traces(folder, rows, folder / cell)
         has = rows["run_id"].isin(kept)
         rows.loc[has, "trace"] = cell
-        row_part = folder / columnar.ROWS_DIR / f"{columnar.PART_PREFIX}{name}-00000.parquet"
+        row_part = folder / columnar.ROWS_DIR / columnar.part_name(name, 0)
         columnar.write_parquet(row_part, rows)
         for path in [*listed, *leases]:
             if path not in (row_part, folder / cell):

@@ -21,9 +21,10 @@ from mmbench.bench.errors import ResultsError
 from mmbench.bench.store.columnar import (
     PENDING_DIR,
     TRACES_DIR,
-    durable_replace,
     pyarrow_modules,
     read_parquet,
+    replacing,
+    unreadable,
 )
 
 RUN_ID = "run_id"
@@ -51,7 +52,7 @@ def remove_pending(folder: Path, cell: str, rids: Iterable[str]) -> None:
 def write_traces(path: Path, schema_of: list[Trace], traces: Iterable[Trace]) -> set[str]:
     """The traces as the one part `path` (a row group a run), its schema the union of
     `schema_of`'s columns (the same runs, or their first rows: only names and dtypes are
-    read); written under a temporary name and renamed.  The run_ids written."""
+    read); written whole (`columnar.replacing`).  The run_ids written."""
     pa, pq = pyarrow_modules()
     fields: dict[str, object] = {RUN_ID: pa.string()}  # type: ignore[attr-defined]
     per_run: dict[str, list[list[str]]] = {}
@@ -61,34 +62,22 @@ def write_traces(path: Path, schema_of: list[Trace], traces: Iterable[Trace]) ->
             fields.setdefault(field.name, field.type)
     schema = pa.schema(list(fields.items()))  # type: ignore[attr-defined]
     schema = schema.with_metadata({COLUMNS_KEY: json.dumps(per_run)})
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.part")
     written: set[str] = set()
-    try:
-        with pq.ParquetWriter(tmp, schema, compression="zstd") as sink:  # type: ignore[attr-defined]
-            for rid, trace in traces:
-                columns = {
-                    name: (
-                        np.full(len(trace), rid, dtype=object)
-                        if name == RUN_ID
-                        else trace[name].to_numpy()
-                        if name in trace.columns
-                        else None
-                    )
-                    for name in schema.names
-                }
-                arrays = [
-                    pa.nulls(len(trace), type=schema.field(n).type)  # type: ignore[attr-defined]
-                    if v is None
-                    else pa.array(v, type=schema.field(n).type)  # type: ignore[attr-defined]
-                    for n, v in columns.items()
-                ]
-                sink.write_table(pa.Table.from_arrays(arrays, schema=schema))  # type: ignore[attr-defined]
-                written.add(rid)
-        durable_replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    with replacing(path) as tmp, pq.ParquetWriter(tmp, schema, compression="zstd") as sink:  # type: ignore[attr-defined]
+        for rid, trace in traces:
+            n = len(trace)
+            arrays = []
+            for field in schema:
+                if field.name == RUN_ID:
+                    values = np.full(n, rid, dtype=object)
+                elif field.name in trace.columns:
+                    values = trace[field.name].to_numpy()
+                else:  # a column another run of the part has
+                    arrays.append(pa.nulls(n, type=field.type))  # type: ignore[attr-defined]
+                    continue
+                arrays.append(pa.array(values, type=field.type))  # type: ignore[attr-defined]
+            sink.write_table(pa.Table.from_arrays(arrays, schema=schema))  # type: ignore[attr-defined]
+            written.add(rid)
     return written
 
 
@@ -109,8 +98,7 @@ def _meta_of(path: Path, mtime_ns: int) -> dict[str, list[list[str]]]:
     try:
         schema = pq.read_schema(path)  # type: ignore[attr-defined]
     except (OSError, ValueError) as exc:
-        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise ResultsError(f"{path}: not a readable Parquet part ({first})") from None
+        raise unreadable(path, exc) from None
     meta = schema.metadata or {}
     if COLUMNS_KEY not in meta or RUN_ID not in schema.names:
         raise ResultsError(f"{path}: not a trace part (no run_id column or run columns)")
@@ -180,8 +168,7 @@ def _from_part(path: Path, rid: str, columns: tuple[str, ...] | None) -> pd.Data
     try:
         table = pq.read_table(path, filters=[(RUN_ID, "==", rid)])  # type: ignore[attr-defined]
     except (OSError, ValueError) as exc:
-        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise ResultsError(f"{path}: not a readable Parquet part ({first})") from None
+        raise unreadable(path, exc) from None
     return _own(table.to_pandas(), own)
 
 

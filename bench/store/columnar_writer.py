@@ -18,21 +18,20 @@ from typing import IO
 import pandas as pd
 
 import mmbench.bench.store.columnar_traces as columnar_traces
-from mmbench.bench.errors import ResultsError
 from mmbench.bench.store.columnar import (
     BATCH_RUNS,
     JOURNAL_PREFIX,
     LEASE_PREFIX,
-    PART_PREFIX,
     ROWS_DIR,
     TRACES_DIR,
     _writer_name,
+    part_name,
     write_parquet,
 )
 from mmbench.bench.store.csv_rows import Layout, read_rows
 from mmbench.bench.store.folder import folder_lock
 from mmbench.bench.store.meta_file import read_meta, write_meta
-from mmbench.bench.store.runs_append import rows_text
+from mmbench.bench.store.runs_append import append_bytes, rows_text
 
 
 @dataclass
@@ -53,7 +52,7 @@ class Writer:
 
     def trace_part(self) -> str:
         """The trace part the journaled runs' traces go into (a row's `trace` cell)."""
-        return f"{TRACES_DIR}/{PART_PREFIX}{self.name}-{self.seq:05d}.parquet"
+        return f"{TRACES_DIR}/{part_name(self.name, self.seq)}"
 
     def _take_lease(self) -> None:
         if self.lease is None:
@@ -89,28 +88,9 @@ class Writer:
             write_meta(self.folder, meta=read_meta(self.folder), others=others or None)
 
     def _append(self, row: pd.DataFrame) -> None:
-        """One `write(2)` of the row's line (and the header into a new journal); a short
-        write (a full disk) is undone before the error."""
+        """The row's line (and the header into a new journal), one `write(2)`."""
         new = not self.journal.exists() or self.journal.stat().st_size == 0
-        data = rows_text(row, header=new).encode("utf-8")
-        fd = os.open(self.journal, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
-        try:
-            size = os.fstat(fd).st_size
-            try:
-                written = os.write(fd, data)
-            except OSError as exc:
-                os.ftruncate(fd, size)
-                raise ResultsError(
-                    f"{self.journal}: cannot append the row ({exc.strerror})"
-                ) from None
-            if written != len(data):
-                os.ftruncate(fd, size)
-                raise ResultsError(
-                    f"{self.journal}: wrote {written} of {len(data)} bytes of the row (is "
-                    "the disk full?); the journal is as it was"
-                )
-        finally:
-            os.close(fd)
+        append_bytes(self.journal, rows_text(row, header=new).encode("utf-8"), create=True)
 
     def flush(self, layout: Layout) -> None:
         """The journal as one row part, the pending traces as one trace part (each on
@@ -121,8 +101,7 @@ class Writer:
         rows = read_rows(self.journal, layout)
         if self.pending:
             columnar_traces.write_part(self.folder, self.trace_part(), self.pending)
-        part = self.folder / ROWS_DIR / f"{PART_PREFIX}{self.name}-{self.seq:05d}.parquet"
-        write_parquet(part, rows)
+        write_parquet(self.folder / ROWS_DIR / part_name(self.name, self.seq), rows)
         self.journal.unlink()
         columnar_traces.remove_pending(self.folder, self.trace_part(), self.pending)
         self._write_meta()  # the latest write's date

@@ -113,16 +113,18 @@ def _check_header(path: Path, header: list[str], layout: Layout) -> None:
         raise ResultsError(f"{where}: missing columns {', '.join(missing)}")
 
 
-def _short(value: str) -> str:
+def shown(value: str) -> str:
+    """A bad value as a message quotes it: at most _SHOWN characters."""
     return value if len(value) <= _SHOWN else value[: _SHOWN - 3] + "..."
 
 
 def _bad(path: Path, line: int, col: str, value: str, why: str) -> ResultsError:
-    return ResultsError(f"{path}: line {line}: {col} = {_short(value)!r}: {why}")
+    return ResultsError(f"{path}: line {line}: {col} = {shown(value)!r}: {why}")
 
 
-def _first(mask: pd.Series) -> int | None:
-    hits = np.flatnonzero(mask.to_numpy())
+def first_true(mask: pd.Series | np.ndarray) -> int | None:
+    """The position of the first True of `mask`, None if none."""
+    hits = np.flatnonzero(np.asarray(mask))
     return int(hits[0]) if hits.size else None
 
 
@@ -135,32 +137,32 @@ def _typed_column(
         return _bad(path, lines[i], col, str(cells.iloc[i]), why)
 
     if dtype == "int64":
-        i = _first(~cells.str.fullmatch(_INTEGER))
+        i = first_true(~cells.str.fullmatch(_INTEGER))
         if i is not None:
             raise fail(i, "not an integer" if cells.iloc[i].strip() else "empty, needs an integer")
         big = cells.map(lambda v: abs(int(v)) > INT64_MAX)
-        if (i := _first(big)) is not None:
+        if (i := first_true(big)) is not None:
             raise fail(i, "outside the 64-bit integer range")
         values = cells.map(int).astype("int64")
         low = layout.minimum.get(col)
-        if low is not None and (i := _first(values < low)) is not None:
+        if low is not None and (i := first_true(values < low)) is not None:
             raise fail(i, f"must be >= {low}")
         return values
     if dtype == "float64":
         values = pd.to_numeric(cells.where(cells.str.strip() != "", np.nan), errors="coerce")
-        i = _first(values.isna() & ~cells.str.strip().str.lower().isin(_FLOAT_NA))
+        i = first_true(values.isna() & ~cells.str.strip().str.lower().isin(_FLOAT_NA))
         if i is not None:
             raise fail(i, "not a number")
         return values.astype("float64")
     if dtype == "bool":
         low = cells.str.strip().str.lower()
-        if (i := _first(~low.isin(("true", "false")))) is not None:
+        if (i := first_true(~low.isin(("true", "false")))) is not None:
             raise fail(i, "not a boolean (True or False)")
         return low == "true"
-    if col in layout.not_blank and (i := _first(cells.str.strip() == "")) is not None:
+    if col in layout.not_blank and (i := first_true(cells.str.strip() == "")) is not None:
         raise fail(i, "empty")
     allowed = layout.allowed.get(col)
-    if allowed is not None and (i := _first(~cells.isin(allowed))) is not None:
+    if allowed is not None and (i := first_true(~cells.isin(allowed))) is not None:
         raise fail(i, f"not one of {', '.join(allowed)}")
     return cells.astype("string")
 
@@ -170,15 +172,15 @@ def _check_keys(path: Path, df: pd.DataFrame, lines: list[int], layout: Layout) 
         cols = [c for c in key if c in df.columns]
         if not cols:
             continue
-        first_dup = _first(df.duplicated(cols, keep="first"))
+        first_dup = first_true(df.duplicated(cols, keep="first"))
         if first_dup is None:
             continue
         same = df[cols].iloc[first_dup]
-        earlier = _first((df[cols] == same).all(axis=1))
+        earlier = first_true((df[cols] == same).all(axis=1))
         what = cols[0] if len(cols) == 1 else f"({', '.join(cols)})"
         raise ResultsError(
             f"{path}: line {lines[first_dup]}: the same {what} as line {lines[earlier or 0]} "
-            f"({', '.join(_short(str(v)) for v in same)}): each row must have its own"
+            f"({', '.join(shown(str(v)) for v in same)}): each row must have its own"
         )
 
 
@@ -266,6 +268,6 @@ def check_text(path: Path, text: str, layout: Layout) -> None:
                 what = cols[0] if len(cols) == 1 else f"({', '.join(cols)})"
                 raise ResultsError(
                     f"{path}: line {line}: the same {what} as line {earlier} "
-                    f"({', '.join(_short(v) for v in values)}): each row must "
+                    f"({', '.join(shown(v) for v in values)}): each row must "
                     "have its own"
                 )

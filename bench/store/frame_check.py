@@ -8,25 +8,18 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from mmbench.bench.errors import ResultsError
-from mmbench.bench.store.csv_rows import Layout
+from mmbench.bench.store.csv_rows import Layout, shown
+from mmbench.bench.store.csv_rows import first_true as _first
 
 # a column's pandas dtype kind -> the schema types it can hold
 _KINDS = {"int64": "iu", "float64": "fiu", "bool": "b", "string": "OUST"}
 
 
-def _first(mask: np.ndarray) -> int | None:
-    hits = np.flatnonzero(mask)
-    return int(hits[0]) if hits.size else None
-
-
 def _bad(path: Path, i: int, col: str, value: object, why: str) -> ResultsError:
-    shown = str(value)
-    shown = shown if len(shown) <= 60 else shown[:57] + "..."
-    return ResultsError(f"{path}: row {i + 1}: {col} = {shown!r}: {why}")
+    return ResultsError(f"{path}: row {i + 1}: {col} = {shown(str(value))!r}: {why}")
 
 
 def check_frame(path: Path, df: pd.DataFrame, layout: Layout) -> None:

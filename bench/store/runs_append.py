@@ -86,7 +86,11 @@ def append(path: Path, rows: pd.DataFrame, layout: Layout) -> bool:
     body = rows_text(rows, header=False)
     head = rows_text(rows.iloc[:0], header=True)
     check_text(Path(f"{path} (to be appended)"), head + body, layout)
-    _write_appended(path, body.encode("utf-8"), known.identity[2])
+    try:
+        append_bytes(path, body.encode("utf-8"))
+    except ResultsError:
+        forget(path)
+        raise
     known.run_ids.update(new_ids)
     identity = _identity(path)
     if identity is None:
@@ -96,20 +100,26 @@ def append(path: Path, rows: pd.DataFrame, layout: Layout) -> bool:
     return True
 
 
-def _write_appended(path: Path, data: bytes, size_before: int) -> None:
-    fd = os.open(path, os.O_WRONLY | os.O_APPEND)
+def append_bytes(path: Path, data: bytes, create: bool = False) -> None:
+    """`data` (whole lines) appended to `path` in one `write(2)` (`create`: the file
+    made if it is not there); a short write (a full disk) or a failed one is undone
+    before the `ResultsError`, so the file is as it was."""
+    flags = os.O_WRONLY | os.O_APPEND | (os.O_CREAT if create else 0)
+    fd = os.open(path, flags, 0o644)
     try:
-        written = os.write(fd, data)
+        size_before = os.fstat(fd).st_size
+        try:
+            written = os.write(fd, data)
+        except OSError as exc:
+            os.ftruncate(fd, size_before)
+            raise ResultsError(
+                f"{path}: cannot append the new rows ({exc.strerror or exc})"
+            ) from None
         if written != len(data):
             os.ftruncate(fd, size_before)
-            forget(path)
             raise ResultsError(
                 f"{path}: could not append the new rows (wrote {written} of "
                 f"{len(data)} bytes: is the disk full?); the file is as it was"
             )
-    except OSError as exc:
-        os.ftruncate(fd, size_before)
-        forget(path)
-        raise ResultsError(f"{path}: cannot append the new rows ({exc.strerror or exc})") from None
     finally:
         os.close(fd)

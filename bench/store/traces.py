@@ -32,6 +32,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+import mmbench.bench.store.columnar_traces as columnar_traces
+from mmbench.bench.store.columnar import TRACES_DIR as COLUMNAR_DIR
 from mmbench.bench.store.trace_files import (
     TRACE_SUFFIX,
     read_trace_file,
@@ -39,7 +41,6 @@ from mmbench.bench.store.trace_files import (
 )
 
 TRACE_DIR = "traces"
-COLUMNAR_PREFIX = "traces.parquet/"  # a row's trace cell in the columnar store (`columnar`)
 TIME = "t_s"
 STEP_TIME = "step_time_us"
 # the thread's CPU time over the same call (time.thread_time_ns): a step preempted by
@@ -119,9 +120,7 @@ def load_columns(
     rest of the trace: None when it names none or it is gone.  What the report's
     step-time pools read of every run."""
     cell = str(row["trace"])
-    if cell.startswith(COLUMNAR_PREFIX):
-        import mmbench.bench.store.columnar_traces as columnar_traces  # see load_trace
-
+    if cell.startswith(f"{COLUMNAR_DIR}/"):
         path = Path(out_dir) / cell
         if path.exists():
             return columnar_traces.columns_of(path, str(row["run_id"]), columns)
@@ -136,10 +135,7 @@ def load_trace(
     only those it has (all if None).  A trace in the columnar store
     (`traces.parquet/...`, `columnar_traces`) is read from its part."""
     cell = str(row["trace"])
-    if cell.startswith(COLUMNAR_PREFIX):
-        # imported here: the columnar store reads and writes this module's .npz files
-        import mmbench.bench.store.columnar_traces as columnar_traces
-
+    if cell.startswith(f"{COLUMNAR_DIR}/"):  # a trace of the columnar store
         return columnar_traces.load(Path(out_dir), cell, str(row["run_id"]), columns)
     path = Path(out_dir) / cell
     if not cell or not path.exists():

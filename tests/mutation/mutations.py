@@ -130,8 +130,8 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "trace_error_at_previous_reference",
         "bench/run/record.py",
-        "R = sc.reference.position(t)",
-        "R = sc.reference.position(np.maximum(t - sc.dt, 0.0))",
+        "self._reference = sc.reference.position(t)",
+        "self._reference = sc.reference.position(np.maximum(t - sc.dt, 0.0))",
         ("tests/unit/run/test_runner.py::test_metrics_follow_design_definitions",),
         "row k+1's error is against the reference at k dt instead of (k+1) dt",
     ),
